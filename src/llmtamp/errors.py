@@ -1,0 +1,47 @@
+"""One exception hierarchy for the whole project, so callers can catch by kind."""
+
+from __future__ import annotations
+
+
+class LlmTampError(Exception):
+    """Base of every error llmtamp raises on purpose."""
+
+
+class ParseError(LlmTampError):
+    """Malformed PDDL, stream file, config or answer; carries a file:line:col location."""
+
+    def __init__(self, message: str, file: str | None = None, line: int | None = None, col: int | None = None):
+        self.message = message
+        self.file = file
+        self.line = line
+        self.col = col
+        super().__init__(self.located())
+
+    def located(self) -> str:
+        where = ":".join(str(p) for p in (self.file or "<string>", self.line, self.col) if p is not None)
+        return f"{where}: {self.message}" if self.line is not None else f"{self.file or '<string>'}: {self.message}"
+
+
+class ValidationError(LlmTampError):
+    """A model that parsed but breaks a semantic rule (undeclared predicate, bad stream signature, ...)."""
+
+
+class PlanningError(LlmTampError):
+    """A planner or algorithm could not run (not: could not find a plan)."""
+
+
+class ConfigError(LlmTampError):
+    """A bad sweep spec, option or CLI argument; names the offending key or value."""
+
+
+class ProviderError(LlmTampError):
+    """A classified LLM provider failure (rate_limit, server, network, timeout, auth, bad_response, ...)."""
+
+    def __init__(self, kind: str, message: str, status: int | None = None):
+        self.kind = kind
+        self.status = status
+        super().__init__(f"{kind}: {message}")
+
+
+class TokenLimitError(LlmTampError):
+    """An emulated provider token limit was hit under the paper protocol: the run ends as token_limit."""

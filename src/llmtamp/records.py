@@ -1,0 +1,107 @@
+"""The run record (DESIGN.md): one row per run, every counter present and zero when unused.
+
+Shared by the solver (which fills it), the harness (which stores it) and the analysis (which reads it).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass, field
+from typing import Any
+
+OUTCOMES = ("solved", "timeout", "gave_up", "token_limit", "invalid_plan", "error")
+TOKEN_ROLES = ("pddl", "sampling", "integrated", "model")
+TOKEN_KINDS = ("input", "thinking", "output")
+PDDL_FAILURES = ("invalid_action", "precondition", "goal", "no_plan")
+SAMPLING_FAILURES = (
+    "collision",
+    "not_stable",
+    "out_of_bounds",
+    "not_visible",
+    "out_of_range",
+    "not_reachable",
+    "not_optimistic",
+    "format",
+    "no_samples",
+)
+
+
+def _counter_fields() -> list[str]:
+    names = [f"pddl_fail_{k}" for k in PDDL_FAILURES]
+    names += [f"sample_fail_{k}" for k in SAMPLING_FAILURES]
+    names += [f"tokens_{r}_{k}" for r in TOKEN_ROLES for k in TOKEN_KINDS]
+    return names
+
+
+COUNTER_FIELDS = tuple(_counter_fields())
+
+
+@dataclass
+class RunRecord:
+    # identity
+    run_id: str = ""
+    sweep_id: str = ""
+    planner: str = ""
+    base: str = ""
+    llm: str = "none"
+    mode: str = "direct"
+    model: str = "none"
+    domain: str = ""
+    k: int = 0
+    seed: int = 0
+    time_limit_s: float = 0.0
+    code_version: str = ""
+    # outcome
+    outcome: str = "error"
+    error: str = ""
+    # times (run_time_s is wall time including LLM latency: the paper's measure)
+    run_time_s: float = 0.0
+    search_time_s: float = 0.0
+    sampling_time_s: float = 0.0
+    llm_time_s: float = 0.0
+    quota_wait_s: float = 0.0
+    cpu_time_s: float = 0.0
+    # plan
+    plan_length: int = 0
+    plan_cost: float | None = None
+    plan_json: str = "[]"
+    valid: bool = False
+    # search
+    planner_calls: int = 0
+    iterations: int = 0
+    stream_evaluations: int = 0
+    samples_used: int = 0
+    backtrack_failures: int = 0
+    llm_calls: int = 0
+    # failure and token counters (see COUNTER_FIELDS), stored flat for SQL/CSV friendliness
+    counters: dict[str, int] = field(default_factory=dict)
+    # cost metrics
+    flops_estimate: float = 0.0
+    cost_usd: float | None = None
+
+    def to_row(self) -> dict[str, Any]:
+        """Flat dict with every counter column present (zero when unused)."""
+        row = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "counters"}
+        for name in COUNTER_FIELDS:
+            row[name] = int(self.counters.get(name, 0))
+        unknown = set(self.counters) - set(COUNTER_FIELDS)
+        if unknown:
+            raise ValueError(f"unknown counters: {sorted(unknown)}")
+        return row
+
+    @classmethod
+    def from_row(cls, row: dict[str, Any]) -> "RunRecord":
+        names = {f.name for f in dataclasses.fields(cls)} - {"counters"}
+        rec = cls(**{k: v for k, v in row.items() if k in names})
+        rec.counters = {k: int(row.get(k) or 0) for k in COUNTER_FIELDS}
+        rec.valid = bool(rec.valid)
+        return rec
+
+    def plan(self) -> list[str]:
+        return json.loads(self.plan_json or "[]")
+
+
+def columns() -> list[str]:
+    """Column order of the store and of exports."""
+    return list(RunRecord().to_row().keys())
