@@ -1,0 +1,1 @@
+"""INCREMENTAL, FOCUSED, ADAPTIVE and BILEVEL over the optimistic stream machinery."""

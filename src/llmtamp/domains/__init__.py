@@ -1,0 +1,21 @@
+"""Benchmark domains: blocked, packing-k, rovers-k (see DOMAINS.md)."""
+
+from __future__ import annotations
+
+import importlib
+
+from llmtamp.domains.base import DomainInstance
+from llmtamp.identity import DomainId
+
+_FAMILY_MODULES = {
+    "blocked": "llmtamp.domains.blocked",
+    "packing": "llmtamp.domains.packing",
+    "rovers": "llmtamp.domains.rovers",
+}
+
+
+def make_domain(name: str, seed: int, algorithm: str = "adaptive") -> DomainInstance:
+    """Build `name` (e.g. 'packing-3') for `seed`; the algorithm picks per-algorithm stream settings."""
+    ident = DomainId.parse(name)
+    module = importlib.import_module(_FAMILY_MODULES[ident.family])
+    return module.make(k=ident.k, seed=seed, algorithm=algorithm)
