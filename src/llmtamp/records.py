@@ -105,3 +105,27 @@ class RunRecord:
 def columns() -> list[str]:
     """Column order of the store and of exports."""
     return list(RunRecord().to_row().keys())
+
+
+@dataclass
+class RunSpec:
+    """Everything one run needs; the harness builds these from a sweep spec, `llmtamp solve` from its flags."""
+
+    planner: str
+    domain: str
+    seed: int
+    time_limit_s: float = 300.0
+    model: str = "none"  # provider:model for LLM planners
+    run_id: str = ""
+    sweep_id: str = ""
+    token_protocol: str = "paper"  # "paper": a provider limit ends the run as token_limit; "patient": wait
+    cache_path: str | None = None  # LLM record/replay cache (SQLite)
+    cache_mode: str = "off"  # off | record | replay | auto
+    artifacts_dir: str | None = None  # event log, transcripts, plan.json (and pictures when requested)
+    memory_limit_mb: int | None = None
+    pictures: bool = False
+    options: dict[str, Any] = field(default_factory=dict)
+
+    def key(self) -> tuple:
+        """Identity used to resume a sweep: one row per (planner, domain, model, seed)."""
+        return (self.planner, self.domain, self.model, self.seed)
