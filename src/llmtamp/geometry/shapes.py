@@ -1,0 +1,350 @@
+"""2.5D shapes and vectorized overlap tests.
+
+A 2.5D shape is a convex planar region with a height interval ``[z0, z1]``; two shapes collide when their planar
+regions overlap AND their z-intervals overlap. Overlap is *strict* (shapes that only touch do not collide), so a
+block resting on a table top does not collide with the table. Every test takes a ``margin`` (metres): the shapes
+collide when they come closer than ``margin`` (planar and vertical), which makes a test conservative.
+
+Scalar shapes (immutable, cheap to build):
+
+- ``Box(x, y, yaw, hx, hy, z0, z1)``: oriented rectangle, centre (x, y), half extents (hx, hy) along its own axes.
+  ``Box.from_size(x, y, sx, sy, z0, z1, yaw=0.0)`` takes full sizes. ``corners()`` -> (4, 2); ``aabb()``.
+- ``Disc(x, y, r, z0, z1)``.
+- ``Polygon(vertices, z0, z1)``: convex polygon, vertices (N, 2) in either winding.
+
+Batches (one array per field, N shapes):
+
+- ``BoxSet(centers (N,2), halves (N,2), yaws (N,), zs (N,2), names=None)``; ``BoxSet.from_boxes([...])``,
+  ``len()``, ``[i] -> Box``, ``subset(mask_or_indices)``, ``concat(a, b)``, ``transformed(x, y, yaw)``.
+- ``set.hits(shape, margin=0.0) -> bool (N,)``: which boxes of the set collide with ``shape`` (Box, Disc,
+  Polygon); ``set.any_hit(shape)`` -> bool.
+- ``set.pairwise(other, margin=0.0) -> bool (N, M)``: every box of ``set`` against every box of ``other``.
+
+Array kernels (broadcasting over leading dimensions, for callers that keep their own arrays):
+
+- ``obb_overlap(c1, h1, yaw1, c2, h2, yaw2, margin=0.0)``: planar separating-axis test of oriented boxes.
+- ``disc_obb_overlap(c, r, cb, hb, yawb, margin=0.0)``; ``disc_disc_overlap(c1, r1, c2, r2, margin=0.0)``.
+- ``polygon_obb_overlap(vertices (K,2), cb (...,2), hb, yawb, margin=0.0)``: one convex polygon vs boxes.
+- ``z_overlap(z0a, z1a, z0b, z1b, margin=0.0)``.
+- ``collide(a, b, margin=0.0) -> bool``: any two scalar shapes.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+ArrayLike = np.ndarray | float
+
+
+# ----------------------------------------------------------------------------------------------- scalar shapes
+
+
+@dataclass(frozen=True)
+class Box:
+    """Oriented rectangle with a height interval; (hx, hy) are half extents along the box's own axes."""
+
+    x: float
+    y: float
+    yaw: float
+    hx: float
+    hy: float
+    z0: float
+    z1: float
+
+    @classmethod
+    def from_size(cls, x: float, y: float, sx: float, sy: float, z0: float, z1: float, yaw: float = 0.0) -> "Box":
+        return cls(float(x), float(y), float(yaw), sx / 2.0, sy / 2.0, float(z0), float(z1))
+
+    def corners(self) -> np.ndarray:
+        """Planar corners (4, 2), counter-clockwise."""
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        local = np.array([[-self.hx, -self.hy], [self.hx, -self.hy], [self.hx, self.hy], [-self.hx, self.hy]])
+        rot = np.array([[c, -s], [s, c]])
+        return local @ rot.T + np.array([self.x, self.y])
+
+    def aabb(self) -> tuple[float, float, float, float]:
+        """(xmin, ymin, xmax, ymax) of the planar footprint."""
+        ex, ey = rotated_half_extent(self.hx, self.hy, self.yaw)
+        return (self.x - ex, self.y - ey, self.x + ex, self.y + ey)
+
+    def moved(self, dx: float = 0.0, dy: float = 0.0, dz: float = 0.0) -> "Box":
+        return Box(self.x + dx, self.y + dy, self.yaw, self.hx, self.hy, self.z0 + dz, self.z1 + dz)
+
+    def __repr__(self) -> str:
+        return (
+            f"Box(x={self.x:.3f}, y={self.y:.3f}, yaw={self.yaw:.2f}, size={2 * self.hx:.3f}x{2 * self.hy:.3f}, "
+            f"z=[{self.z0:.3f},{self.z1:.3f}])"
+        )
+
+
+@dataclass(frozen=True)
+class Disc:
+    """Planar disc with a height interval (a vertical cylinder)."""
+
+    x: float
+    y: float
+    r: float
+    z0: float
+    z1: float
+
+
+@dataclass(frozen=True, eq=False)
+class Polygon:
+    """Convex planar polygon with a height interval."""
+
+    vertices: np.ndarray
+    z0: float
+    z1: float
+
+    def __post_init__(self):
+        v = np.asarray(self.vertices, dtype=float)
+        if v.ndim != 2 or v.shape[1] != 2 or v.shape[0] < 3:
+            raise ValueError(f"a polygon needs (N>=3, 2) vertices, got shape {v.shape}")
+        object.__setattr__(self, "vertices", v)
+
+
+Shape = Box | Disc | Polygon
+
+
+def rotated_half_extent(hx: ArrayLike, hy: ArrayLike, yaw: ArrayLike) -> tuple[ArrayLike, ArrayLike]:
+    """Half extents of the axis-aligned bounding box of a rotated rectangle."""
+    c, s = np.abs(np.cos(yaw)), np.abs(np.sin(yaw))
+    return hx * c + hy * s, hx * s + hy * c
+
+
+# ----------------------------------------------------------------------------------------------- array kernels
+
+
+def z_overlap(z0a: ArrayLike, z1a: ArrayLike, z0b: ArrayLike, z1b: ArrayLike, margin: float = 0.0) -> np.ndarray:
+    """Strict overlap of height intervals (closer than `margin` counts)."""
+    return (np.asarray(z0a) < np.asarray(z1b) + margin) & (np.asarray(z0b) < np.asarray(z1a) + margin)
+
+
+def _axes(yaw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.stack([c, s], axis=-1), np.stack([-s, c], axis=-1)
+
+
+def obb_overlap(
+    c1: np.ndarray,
+    h1: np.ndarray,
+    yaw1: ArrayLike,
+    c2: np.ndarray,
+    h2: np.ndarray,
+    yaw2: ArrayLike,
+    margin: float = 0.0,
+) -> np.ndarray:
+    """Separating-axis test of oriented rectangles; c and h are (..., 2), yaw (...); broadcasts."""
+    c1, h1, c2, h2 = (np.asarray(a, dtype=float) for a in (c1, h1, c2, h2))
+    u1, v1 = _axes(np.asarray(yaw1, dtype=float))
+    u2, v2 = _axes(np.asarray(yaw2, dtype=float))
+    d = c2 - c1
+    result = None
+    for axis in (u1, v1, u2, v2):
+        r1 = h1[..., 0] * np.abs(np.sum(u1 * axis, -1)) + h1[..., 1] * np.abs(np.sum(v1 * axis, -1))
+        r2 = h2[..., 0] * np.abs(np.sum(u2 * axis, -1)) + h2[..., 1] * np.abs(np.sum(v2 * axis, -1))
+        ok = np.abs(np.sum(d * axis, -1)) < r1 + r2 + margin
+        result = ok if result is None else result & ok
+    return result
+
+
+def disc_obb_overlap(
+    c: np.ndarray, r: ArrayLike, cb: np.ndarray, hb: np.ndarray, yawb: ArrayLike, margin: float = 0.0
+) -> np.ndarray:
+    """Disc vs oriented rectangle: distance from the centre to the rectangle below r (+ margin)."""
+    c, cb, hb = (np.asarray(a, dtype=float) for a in (c, cb, hb))
+    u, v = _axes(np.asarray(yawb, dtype=float))
+    d = c - cb
+    lx, ly = np.sum(d * u, -1), np.sum(d * v, -1)
+    qx = np.abs(lx) - hb[..., 0]
+    qy = np.abs(ly) - hb[..., 1]
+    outside = np.hypot(np.maximum(qx, 0.0), np.maximum(qy, 0.0))
+    inside = np.minimum(np.maximum(qx, qy), 0.0)
+    return outside + inside < np.asarray(r, dtype=float) + margin
+
+
+def disc_disc_overlap(c1: np.ndarray, r1: ArrayLike, c2: np.ndarray, r2: ArrayLike, margin: float = 0.0) -> np.ndarray:
+    d = np.asarray(c1, dtype=float) - np.asarray(c2, dtype=float)
+    return np.hypot(d[..., 0], d[..., 1]) < np.asarray(r1) + np.asarray(r2) + margin
+
+
+def polygon_obb_overlap(
+    vertices: np.ndarray, cb: np.ndarray, hb: np.ndarray, yawb: ArrayLike, margin: float = 0.0
+) -> np.ndarray:
+    """One convex polygon (K, 2) against oriented rectangles (..., 2): separating-axis test on all edge normals."""
+    vertices = np.asarray(vertices, dtype=float)
+    cb, hb = np.asarray(cb, dtype=float), np.asarray(hb, dtype=float)
+    u, v = _axes(np.asarray(yawb, dtype=float))
+    edges = np.roll(vertices, -1, axis=0) - vertices
+    normals = np.stack([-edges[:, 1], edges[:, 0]], axis=-1)
+    lengths = np.linalg.norm(normals, axis=-1)
+    normals = normals[lengths > 1e-12] / lengths[lengths > 1e-12, None]
+    result = np.ones(np.broadcast_shapes(cb.shape[:-1], hb.shape[:-1], np.shape(yawb)), dtype=bool)
+    # Polygon normals: project the polygon (fixed) and each box (centre +- radius).
+    proj = vertices @ normals.T  # (K, A)
+    pmin, pmax = proj.min(axis=0), proj.max(axis=0)
+    for a, n in enumerate(normals):
+        centre = cb @ n
+        rad = hb[..., 0] * np.abs(u @ n) + hb[..., 1] * np.abs(v @ n)
+        result &= (centre - rad < pmax[a] + margin) & (centre + rad > pmin[a] - margin)
+    # Box axes: project the polygon on each box's axes.
+    for axis, h in ((u, hb[..., 0]), (v, hb[..., 1])):
+        pv = np.einsum("kd,...d->...k", vertices, axis)  # (..., K)
+        centre = np.sum(cb * axis, -1)
+        result &= (pv.min(axis=-1) < centre + h + margin) & (pv.max(axis=-1) > centre - h - margin)
+    return result
+
+
+def _polygon_disc_overlap(vertices: np.ndarray, c: np.ndarray, r: float, margin: float) -> bool:
+    """Distance from a disc centre to a convex polygon below r (+ margin)."""
+    p = np.asarray(c, dtype=float)
+    a = vertices
+    b = np.roll(vertices, -1, axis=0)
+    ab = b - a
+    t = np.clip(np.sum((p - a) * ab, -1) / np.maximum(np.sum(ab * ab, -1), 1e-24), 0.0, 1.0)
+    dist = np.min(np.linalg.norm(a + t[:, None] * ab - p, axis=-1))
+    cross = ab[:, 0] * (p[1] - a[:, 1]) - ab[:, 1] * (p[0] - a[:, 0])
+    inside = bool(np.all(cross >= 0) or np.all(cross <= 0))
+    return inside or dist < r + margin
+
+
+def _polygon_polygon_overlap(va: np.ndarray, vb: np.ndarray, margin: float) -> bool:
+    for poly in (va, vb):
+        edges = np.roll(poly, -1, axis=0) - poly
+        for n in np.stack([-edges[:, 1], edges[:, 0]], axis=-1):
+            norm = np.linalg.norm(n)
+            if norm < 1e-12:
+                continue
+            n = n / norm
+            pa, pb = va @ n, vb @ n
+            if pa.max() + margin <= pb.min() or pb.max() + margin <= pa.min():
+                return False
+    return True
+
+
+def collide(a: Shape, b: Shape, margin: float = 0.0) -> bool:
+    """Whether two scalar shapes collide (planar overlap and z-interval overlap)."""
+    if not bool(z_overlap(a.z0, a.z1, b.z0, b.z1, margin)):
+        return False
+    if isinstance(a, Box) and isinstance(b, Box):
+        return bool(obb_overlap((a.x, a.y), (a.hx, a.hy), a.yaw, (b.x, b.y), (b.hx, b.hy), b.yaw, margin))
+    if isinstance(a, Disc) and isinstance(b, Disc):
+        return bool(disc_disc_overlap((a.x, a.y), a.r, (b.x, b.y), b.r, margin))
+    if isinstance(b, Disc) and not isinstance(a, Disc):
+        a, b = b, a
+    if isinstance(a, Disc):
+        if isinstance(b, Box):
+            return bool(disc_obb_overlap((a.x, a.y), a.r, (b.x, b.y), (b.hx, b.hy), b.yaw, margin))
+        return _polygon_disc_overlap(b.vertices, (a.x, a.y), a.r, margin)
+    if isinstance(a, Polygon) and isinstance(b, Box):
+        a, b = b, a
+    if isinstance(b, Polygon) and isinstance(a, Box):
+        return bool(polygon_obb_overlap(b.vertices, (a.x, a.y), (a.hx, a.hy), a.yaw, margin))
+    return _polygon_polygon_overlap(a.vertices, b.vertices, margin)
+
+
+# ----------------------------------------------------------------------------------------------- batches
+
+
+class BoxSet:
+    """N oriented boxes as arrays, for one-against-many and many-against-many tests."""
+
+    __slots__ = ("centers", "halves", "yaws", "zs", "names")
+
+    def __init__(
+        self,
+        centers: np.ndarray,
+        halves: np.ndarray,
+        yaws: np.ndarray,
+        zs: np.ndarray,
+        names: Sequence[str] | None = None,
+    ):
+        self.centers = np.asarray(centers, dtype=float).reshape(-1, 2)
+        n = len(self.centers)
+        self.halves = np.asarray(halves, dtype=float).reshape(n, 2)
+        self.yaws = np.asarray(yaws, dtype=float).reshape(n)
+        self.zs = np.asarray(zs, dtype=float).reshape(n, 2)
+        self.names = list(names) if names is not None else [""] * n
+        if len(self.names) != n:
+            raise ValueError(f"{len(self.names)} names for {n} boxes")
+
+    @classmethod
+    def from_boxes(cls, boxes: Iterable[Box], names: Sequence[str] | None = None) -> "BoxSet":
+        boxes = list(boxes)
+        if not boxes:
+            return cls(np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2)), names)
+        arr = np.array([(b.x, b.y, b.hx, b.hy, b.yaw, b.z0, b.z1) for b in boxes], dtype=float)
+        return cls(arr[:, 0:2], arr[:, 2:4], arr[:, 4], arr[:, 5:7], names)
+
+    @staticmethod
+    def concat(*sets: "BoxSet") -> "BoxSet":
+        return BoxSet(
+            np.concatenate([s.centers for s in sets]),
+            np.concatenate([s.halves for s in sets]),
+            np.concatenate([s.yaws for s in sets]),
+            np.concatenate([s.zs for s in sets]),
+            [n for s in sets for n in s.names],
+        )
+
+    def __len__(self) -> int:
+        return len(self.centers)
+
+    def __getitem__(self, i: int) -> Box:
+        (x, y), (hx, hy), (z0, z1) = self.centers[i], self.halves[i], self.zs[i]
+        return Box(float(x), float(y), float(self.yaws[i]), float(hx), float(hy), float(z0), float(z1))
+
+    def __iter__(self):
+        return (self[i] for i in range(len(self)))
+
+    def subset(self, index) -> "BoxSet":
+        """Boxes selected by a boolean mask or an index array."""
+        idx = np.arange(len(self))[index]
+        return BoxSet(self.centers[idx], self.halves[idx], self.yaws[idx], self.zs[idx], [self.names[i] for i in idx])
+
+    def transformed(self, x: float, y: float, yaw: float, dz: float = 0.0) -> "BoxSet":
+        """The set moved by the planar rigid transform (rotate by yaw about the origin, then translate)."""
+        c, s = math.cos(yaw), math.sin(yaw)
+        rot = np.array([[c, -s], [s, c]])
+        return BoxSet(self.centers @ rot.T + (x, y), self.halves, self.yaws + yaw, self.zs + dz, self.names)
+
+    def hits(self, shape: Shape, margin: float = 0.0) -> np.ndarray:
+        """bool (N,): which boxes collide with `shape`."""
+        zok = z_overlap(self.zs[:, 0], self.zs[:, 1], shape.z0, shape.z1, margin)
+        if isinstance(shape, Box):
+            planar = obb_overlap(
+                self.centers, self.halves, self.yaws, (shape.x, shape.y), (shape.hx, shape.hy), shape.yaw, margin
+            )
+        elif isinstance(shape, Disc):
+            planar = disc_obb_overlap((shape.x, shape.y), shape.r, self.centers, self.halves, self.yaws, margin)
+        elif isinstance(shape, Polygon):
+            planar = polygon_obb_overlap(shape.vertices, self.centers, self.halves, self.yaws, margin)
+        else:
+            raise TypeError(f"not a shape: {type(shape).__name__}")
+        return zok & planar
+
+    def any_hit(self, shape: Shape, margin: float = 0.0) -> bool:
+        return bool(len(self)) and bool(np.any(self.hits(shape, margin)))
+
+    def pairwise(self, other: "BoxSet", margin: float = 0.0) -> np.ndarray:
+        """bool (N, M): box i of self collides with box j of other."""
+        zok = z_overlap(self.zs[:, None, 0], self.zs[:, None, 1], other.zs[None, :, 0], other.zs[None, :, 1], margin)
+        planar = obb_overlap(
+            self.centers[:, None],
+            self.halves[:, None],
+            self.yaws[:, None],
+            other.centers[None],
+            other.halves[None],
+            other.yaws[None],
+            margin,
+        )
+        return zok & planar
+
+    def any_pairwise(self, other: "BoxSet", margin: float = 0.0) -> bool:
+        return bool(len(self) and len(other)) and bool(np.any(self.pairwise(other, margin)))
+
+    def __repr__(self) -> str:
+        return f"BoxSet({len(self)} boxes)"
