@@ -1,0 +1,487 @@
+"""PDDL domain/problem reader: s-expressions -> model, with file:line:col on every error."""
+
+from __future__ import annotations
+
+import math
+
+from llmtamp.errors import ParseError
+from llmtamp.pddl.model import (
+    TRUE,
+    Action,
+    AddEffect,
+    And,
+    AndEffect,
+    Atom,
+    Axiom,
+    DelEffect,
+    Domain,
+    Effect,
+    Exists,
+    Forall,
+    ForallEffect,
+    Formula,
+    FuncTerm,
+    FunctionDef,
+    Imply,
+    Increase,
+    Not,
+    NumericFact,
+    Or,
+    Param,
+    PredicateDef,
+    Problem,
+    When,
+    is_var,
+)
+from llmtamp.pddl.sexpr import SList, Sym, read_sexprs, where
+
+SUPPORTED_REQUIREMENTS = {
+    ":strips",
+    ":typing",
+    ":negative-preconditions",
+    ":equality",
+    ":disjunctive-preconditions",
+    ":existential-preconditions",
+    ":universal-preconditions",
+    ":quantified-preconditions",
+    ":conditional-effects",
+    ":derived-predicates",
+    ":action-costs",
+    ":adl",
+    ":numeric-fluents",
+}
+
+
+class _Reader:
+    """Carries the file name for located errors and the declared symbols for semantic checks."""
+
+    def __init__(self, file: str | None):
+        self.file = file
+        self.predicates: dict[str, int] = {}
+        self.functions: dict[str, int] = {}
+        self.types: set[str] = {"object"}
+        self.constants: dict[str, str] = {}
+        self.check_symbols = True
+
+    def error(self, msg: str, node) -> ParseError:
+        line, col = where(node)
+        return ParseError(msg, self.file, line, col)
+
+    # ---- small pieces --------------------------------------------------------------------------------------
+    def sym(self, node, what: str) -> str:
+        if not isinstance(node, Sym):
+            raise self.error(f"expected {what}, got a list", node)
+        return node.lower()
+
+    def lst(self, node, what: str) -> SList:
+        if not isinstance(node, SList):
+            raise self.error(f"expected {what} in parentheses, got {node!r}", node)
+        return node
+
+    def typed_list(self, node, variables: bool) -> tuple[Param, ...]:
+        items = self.lst(node, "a typed list")
+        out: list[Param] = []
+        pending: list[Sym] = []
+        i = 0
+        while i < len(items):
+            tok = items[i]
+            name = self.sym(tok, "a name")
+            if name == "-":
+                if not pending or i + 1 >= len(items):
+                    raise self.error("'-' must follow names and precede a type", tok)
+                tnode = items[i + 1]
+                if isinstance(tnode, SList):
+                    raise self.error("'either' types are not supported", tnode)
+                tname = tnode.lower()
+                if tname not in self.types:
+                    raise self.error(f"unknown type {tname!r}", tnode)
+                out.extend(Param(p.lower(), tname) for p in pending)
+                pending = []
+                i += 2
+                continue
+            if variables != is_var(name):
+                raise self.error(f"expected a {'variable ?x' if variables else 'name'}, got {name!r}", tok)
+            if name in [p.lower() for p in pending] or name in [p.name for p in out]:
+                raise self.error(f"duplicate name {name!r}", tok)
+            pending.append(tok)
+            i += 1
+        out.extend(Param(p.lower(), "object") for p in pending)
+        return tuple(out)
+
+    def term(self, node, scope: set[str]) -> str:
+        name = self.sym(node, "a term")
+        if is_var(name):
+            if name not in scope:
+                raise self.error(f"unbound variable {name}", node)
+        return name
+
+    # ---- formulas --------------------------------------------------------------------------------------------
+    def atom(self, node, scope: set[str], allow_derived: bool = True) -> Atom:
+        items = self.lst(node, "an atom")
+        if not items:
+            raise self.error("empty atom", node)
+        pred = self.sym(items[0], "a predicate name")
+        args = tuple(self.term(a, scope) for a in items[1:])
+        if pred == "=":
+            if len(args) != 2:
+                raise self.error("'=' takes two arguments", node)
+            return Atom("=", args)
+        if not self.check_symbols:
+            return Atom(pred, args)
+        if pred not in self.predicates:
+            raise self.error(f"undeclared predicate {pred!r}", items[0])
+        if self.predicates[pred] != len(args):
+            raise self.error(f"predicate {pred!r} takes {self.predicates[pred]} arguments, got {len(args)}", node)
+        return Atom(pred, args)
+
+    def formula(self, node, scope: set[str]) -> Formula:
+        items = self.lst(node, "a formula")
+        if not items:
+            return TRUE
+        head = items[0].lower() if isinstance(items[0], Sym) else None
+        if head == "and":
+            return And(tuple(self.formula(x, scope) for x in items[1:]))
+        if head == "or":
+            return Or(tuple(self.formula(x, scope) for x in items[1:]))
+        if head == "not":
+            if len(items) != 2:
+                raise self.error("'not' takes one formula", node)
+            return Not(self.formula(items[1], scope))
+        if head == "imply":
+            if len(items) != 3:
+                raise self.error("'imply' takes two formulas", node)
+            return Imply(self.formula(items[1], scope), self.formula(items[2], scope))
+        if head in ("exists", "forall"):
+            if len(items) != 3:
+                raise self.error(f"'{head}' takes a variable list and a formula", node)
+            params = self.typed_list(items[1], variables=True)
+            inner = scope | {p.name for p in params}
+            body = self.formula(items[2], inner)
+            return (Exists if head == "exists" else Forall)(params, body)
+        return self.atom(node, scope)
+
+    # ---- effects ---------------------------------------------------------------------------------------------
+    def effect(self, node, scope: set[str], derived: frozenset[str]) -> Effect:
+        items = self.lst(node, "an effect")
+        if not items:
+            return AndEffect(())
+        head = items[0].lower() if isinstance(items[0], Sym) else None
+        if head == "and":
+            return AndEffect(tuple(self.effect(x, scope, derived) for x in items[1:]))
+        if head == "forall":
+            if len(items) != 3:
+                raise self.error("'forall' effect takes a variable list and an effect", node)
+            params = self.typed_list(items[1], variables=True)
+            return ForallEffect(params, self.effect(items[2], scope | {p.name for p in params}, derived))
+        if head == "when":
+            if len(items) != 3:
+                raise self.error("'when' takes a condition and an effect", node)
+            return When(self.formula(items[1], scope), self.effect(items[2], scope, derived))
+        if head == "increase":
+            if len(items) != 3:
+                raise self.error("'increase' takes a function term and a value", node)
+            target = self.func_term(items[1], scope)
+            if target.name != "total-cost":
+                raise self.error("only (increase (total-cost) ...) is supported", items[1])
+            return Increase(target, self.numeric_value(items[2], scope))
+        if head in ("decrease", "assign", "scale-up", "scale-down"):
+            raise self.error(f"numeric effect '{head}' is not supported (only increase total-cost)", node)
+        if head == "not":
+            if len(items) != 2:
+                raise self.error("'not' takes one atom", node)
+            atom = self.atom(items[1], scope)
+            self._check_effect_atom(atom, items[1], derived)
+            return DelEffect(atom)
+        atom = self.atom(node, scope)
+        self._check_effect_atom(atom, node, derived)
+        return AddEffect(atom)
+
+    def _check_effect_atom(self, atom: Atom, node, derived: frozenset[str]) -> None:
+        if atom.pred == "=":
+            raise self.error("an effect cannot change equality", node)
+        if atom.pred in derived:
+            raise self.error(f"derived predicate {atom.pred!r} cannot appear in an effect", node)
+
+    def func_term(self, node, scope: set[str]) -> FuncTerm:
+        items = self.lst(node, "a function term")
+        if not items:
+            raise self.error("empty function term", node)
+        name = self.sym(items[0], "a function name")
+        args = tuple(self.term(a, scope) for a in items[1:])
+        if not self.check_symbols:
+            return FuncTerm(name, args)
+        if name not in self.functions:
+            raise self.error(f"undeclared function {name!r}", items[0])
+        if self.functions[name] != len(args):
+            raise self.error(f"function {name!r} takes {self.functions[name]} arguments, got {len(args)}", node)
+        return FuncTerm(name, args)
+
+    def number(self, node) -> float:
+        text = self.sym(node, "a number")
+        try:
+            value = float(text)
+        except ValueError:
+            raise self.error(f"expected a number, got {text!r}", node) from None
+        if not math.isfinite(value):
+            raise self.error(f"expected a finite number, got {text!r}", node)
+        return value
+
+    def numeric_value(self, node, scope: set[str]) -> float | FuncTerm:
+        if isinstance(node, SList):
+            return self.func_term(node, scope)
+        return self.number(node)
+
+    # ---- domain ----------------------------------------------------------------------------------------------
+    def domain(self, text: str) -> Domain:
+        body = self._define(text, "domain")
+        name = self._header(body, "domain")
+        sections: dict[str, list] = {}
+        for sec in body[2:]:
+            sec = self.lst(sec, "a domain section")
+            if not sec or not isinstance(sec[0], Sym):
+                raise self.error("expected a section like (:predicates ...)", sec)
+            key = sec[0].lower()
+            if key in (":action", ":derived"):
+                sections.setdefault(key, []).append(sec)
+            elif key in (":requirements", ":types", ":constants", ":predicates", ":functions"):
+                if key in sections:
+                    raise self.error(f"duplicate section {key}", sec)
+                sections[key] = sec
+            else:
+                raise self.error(f"unknown domain section {key!r}", sec[0])
+        requirements = self._requirements(sections.get(":requirements"))
+        types = self._types(sections.get(":types"))
+        constants = self.typed_list(SList(sections[":constants"][1:], *where(sections[":constants"])), False) if ":constants" in sections else ()
+        self.constants = {c.name: c.type for c in constants}
+        predicates = self._predicates(sections.get(":predicates"))
+        functions = self._functions(sections.get(":functions"))
+        axioms = tuple(self._axiom(sec) for sec in sections.get(":derived", []))
+        derived = frozenset(a.name for a in axioms)
+        actions = []
+        for sec in sections.get(":action", []):
+            action = self._action(sec, derived)
+            if any(a.name == action.name for a in actions):
+                raise self.error(f"duplicate action {action.name!r}", sec)
+            actions.append(action)
+        return Domain(name, requirements, types, constants, predicates, functions, tuple(actions), axioms)
+
+    def _define(self, text: str, kind: str) -> SList:
+        exprs = read_sexprs(text, self.file)
+        if len(exprs) != 1:
+            node = exprs[1] if len(exprs) > 1 else Sym("", 1, 1)
+            raise self.error(f"expected exactly one (define ({kind} ...) ...)", node)
+        body = self.lst(exprs[0], "(define ...)")
+        if not body or not isinstance(body[0], Sym) or body[0].lower() != "define" or len(body) < 2:
+            raise self.error(f"expected (define ({kind} NAME) ...)", body)
+        return body
+
+    def _header(self, body: SList, kind: str) -> str:
+        head = self.lst(body[1], f"({kind} NAME)")
+        if len(head) != 2 or not isinstance(head[0], Sym) or head[0].lower() != kind:
+            raise self.error(f"expected ({kind} NAME)", head)
+        return self.sym(head[1], f"a {kind} name")
+
+    def _requirements(self, sec) -> tuple[str, ...]:
+        if sec is None:
+            return ()
+        out = []
+        for tok in sec[1:]:
+            req = self.sym(tok, "a requirement")
+            if req not in SUPPORTED_REQUIREMENTS:
+                raise self.error(f"unsupported requirement {req}", tok)
+            out.append(req)
+        return tuple(out)
+
+    def _types(self, sec) -> tuple[tuple[str, str], ...]:
+        if sec is None:
+            return ()
+        items = sec[1:]
+        # declare all names first so a type may be used as a parent before its own line
+        for tok in items:
+            if isinstance(tok, Sym) and tok != "-":
+                self.types.add(tok.lower())
+        params = self.typed_list(SList(items, *where(sec)), variables=False)
+        out = tuple((p.name, p.type) for p in params if p.name != "object")
+        parent = dict(out)
+        for t in parent:  # reject cycles
+            seen, cur = set(), t
+            while cur in parent:
+                if cur in seen:
+                    raise self.error(f"cyclic type hierarchy at {t!r}", sec)
+                seen.add(cur)
+                cur = parent[cur]
+        return out
+
+    def _predicates(self, sec) -> tuple[PredicateDef, ...]:
+        out = []
+        for item in (sec or [None])[1:] if sec is not None else []:
+            item = self.lst(item, "a predicate declaration")
+            if not item:
+                raise self.error("empty predicate declaration", item)
+            name = self.sym(item[0], "a predicate name")
+            if name in self.predicates or name == "=":
+                raise self.error(f"duplicate predicate {name!r}", item[0])
+            params = self.typed_list(SList(item[1:], *where(item)), variables=True)
+            self.predicates[name] = len(params)
+            out.append(PredicateDef(name, params))
+        return tuple(out)
+
+    def _functions(self, sec) -> tuple[FunctionDef, ...]:
+        if sec is None:
+            return ()
+        out = []
+        items = list(sec[1:])
+        i = 0
+        while i < len(items):
+            item = items[i]
+            if isinstance(item, Sym) and item == "-":
+                if i + 1 >= len(items) or not isinstance(items[i + 1], Sym) or items[i + 1].lower() != "number":
+                    raise self.error("function type must be 'number'", item)
+                i += 2
+                continue
+            item = self.lst(item, "a function declaration")
+            if not item:
+                raise self.error("empty function declaration", item)
+            name = self.sym(item[0], "a function name")
+            if name in self.functions:
+                raise self.error(f"duplicate function {name!r}", item[0])
+            params = self.typed_list(SList(item[1:], *where(item)), variables=True)
+            self.functions[name] = len(params)
+            out.append(FunctionDef(name, params))
+            i += 1
+        return tuple(out)
+
+    def _keyword_args(self, sec: SList, allowed: tuple[str, ...]) -> dict[str, object]:
+        out: dict[str, object] = {}
+        i = 2
+        while i < len(sec):
+            key = self.sym(sec[i], "a keyword")
+            if key not in allowed:
+                raise self.error(f"unexpected {key!r} (expected one of {', '.join(allowed)})", sec[i])
+            if key in out:
+                raise self.error(f"duplicate {key}", sec[i])
+            if i + 1 >= len(sec):
+                raise self.error(f"missing value after {key}", sec[i])
+            out[key] = sec[i + 1]
+            i += 2
+        return out
+
+    def _action(self, sec: SList, derived: frozenset[str]) -> Action:
+        if len(sec) < 2:
+            raise self.error("action needs a name", sec)
+        name = self.sym(sec[1], "an action name")
+        kw = self._keyword_args(sec, (":parameters", ":precondition", ":effect"))
+        params = self.typed_list(kw[":parameters"], variables=True) if ":parameters" in kw else ()
+        scope = {p.name for p in params}
+        pre = self.formula(kw[":precondition"], scope) if ":precondition" in kw else TRUE
+        eff = self.effect(kw[":effect"], scope, derived) if ":effect" in kw else AndEffect(())
+        return Action(name, params, pre, eff)
+
+    def _axiom(self, sec: SList) -> Axiom:
+        if len(sec) != 3:
+            raise self.error("expected (:derived (PRED ?args) FORMULA)", sec)
+        head = self.lst(sec[1], "(PRED ?args)")
+        if not head:
+            raise self.error("empty derived head", head)
+        name = self.sym(head[0], "a predicate name")
+        if name not in self.predicates:
+            raise self.error(f"derived predicate {name!r} is not declared in :predicates", head[0])
+        params = self.typed_list(SList(head[1:], *where(head)), variables=True)
+        if len(params) != self.predicates[name]:
+            raise self.error(f"derived predicate {name!r} takes {self.predicates[name]} arguments", head)
+        return Axiom(name, params, self.formula(sec[2], {p.name for p in params}))
+
+    # ---- problem ---------------------------------------------------------------------------------------------
+    def problem(self, text: str, domain: Domain | None) -> Problem:
+        if domain is not None:
+            self.predicates = {p.name: len(p.params) for p in domain.predicates}
+            self.functions = {f.name: len(f.params) for f in domain.functions}
+            self.types = {"object"} | {t for pair in domain.types for t in pair}
+            self.constants = {c.name: c.type for c in domain.constants}
+        else:
+            self.check_symbols = False
+        body = self._define(text, "problem")
+        name = self._header(body, "problem")
+        domain_name, objects, init, goal, metric, reqs = None, (), (), TRUE, None, ()
+        seen = set()
+        for sec in body[2:]:
+            sec = self.lst(sec, "a problem section")
+            if not sec or not isinstance(sec[0], Sym):
+                raise self.error("expected a section like (:init ...)", sec)
+            key = sec[0].lower()
+            if key in seen:
+                raise self.error(f"duplicate section {key}", sec)
+            seen.add(key)
+            if key == ":domain":
+                if len(sec) != 2:
+                    raise self.error("expected (:domain NAME)", sec)
+                domain_name = self.sym(sec[1], "a domain name")
+                if domain is not None and domain_name != domain.name:
+                    raise self.error(f"problem is for domain {domain_name!r}, not {domain.name!r}", sec[1])
+            elif key == ":requirements":
+                reqs = self._requirements(sec)
+            elif key == ":objects":
+                objects = self.typed_list(SList(sec[1:], *where(sec)), variables=False)
+            elif key == ":init":
+                init = self._init(sec[1:], {o.name for o in objects})
+            elif key == ":goal":
+                if len(sec) != 2:
+                    raise self.error("expected (:goal FORMULA)", sec)
+                goal = self.formula(sec[1], set())
+            elif key == ":metric":
+                if len(sec) != 3 or self.sym(sec[1], "minimize/maximize") not in ("minimize", "maximize"):
+                    raise self.error("expected (:metric minimize (total-cost))", sec)
+                metric = (sec[1].lower(), self.func_term(sec[2], set()))
+            else:
+                raise self.error(f"unknown problem section {key!r}", sec[0])
+        if domain_name is None:
+            raise self.error("missing (:domain NAME)", body)
+        if ":goal" not in seen:
+            raise self.error("missing (:goal ...)", body)
+        if domain is not None:
+            known = {o.name for o in objects} | set(self.constants)
+            self._check_ground(goal, known, body)
+            for fact in init:
+                args = fact.term.args if isinstance(fact, NumericFact) else fact.args
+                for a in args:
+                    if a not in known:
+                        raise self.error(f"unknown object {a!r} in init fact", body)
+        return Problem(name, domain_name, objects, init, goal, metric, reqs)
+
+    def _check_ground(self, f: Formula, known: set[str], node) -> None:
+        if isinstance(f, Atom):
+            for a in f.args:
+                if not is_var(a) and a not in known:
+                    raise self.error(f"unknown object {a!r} in goal", node)
+        elif isinstance(f, Not):
+            self._check_ground(f.arg, known, node)
+        elif isinstance(f, (And, Or)):
+            for p in f.parts:
+                self._check_ground(p, known, node)
+        elif isinstance(f, Imply):
+            self._check_ground(f.cond, known, node)
+            self._check_ground(f.then, known, node)
+        elif isinstance(f, (Exists, Forall)):
+            self._check_ground(f.body, known, node)
+
+    def _init(self, items, objects: set[str]) -> tuple:
+        out = []
+        for item in items:
+            item = self.lst(item, "an init fact")
+            if item and isinstance(item[0], Sym) and item[0] == "=":
+                if len(item) != 3:
+                    raise self.error("expected (= (f args) number)", item)
+                out.append(NumericFact(self.func_term(item[1], set()), self.number(item[2])))
+                continue
+            atom = self.atom(item, set())
+            out.append(atom)
+        return tuple(out)
+
+
+def parse_domain(text: str, file: str | None = None) -> Domain:
+    return _Reader(file).domain(text)
+
+
+def parse_problem(text: str, domain: Domain | None = None, file: str | None = None) -> Problem:
+    """Parse a problem; with `domain`, predicates, functions and objects are checked against it."""
+    return _Reader(file).problem(text, domain)

@@ -1,0 +1,448 @@
+"""Ground semantics of the PDDL model: formulas in states, derived predicates, effects, and explanations.
+
+A state is a set of ground atoms written as tuples ``(pred, arg1, ...)``; derived atoms are computed from it by a
+stratified fixpoint. `explain` returns the base literals that make a formula true (or false), which the validator
+uses to name unsatisfied literals and the engine uses to find the stream facts and tests a plan relies on.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+
+from llmtamp.errors import ValidationError
+from llmtamp.pddl.model import (
+    Action,
+    AddEffect,
+    And,
+    AndEffect,
+    Atom,
+    DelEffect,
+    Domain,
+    Exists,
+    Forall,
+    ForallEffect,
+    Formula,
+    FuncTerm,
+    Imply,
+    Increase,
+    Not,
+    Or,
+    Param,
+    When,
+    is_var,
+)
+
+GroundAtom = tuple  # (pred, arg, ...)
+Binding = dict[str, str]
+Literal = tuple[GroundAtom, bool]  # (atom, required truth)
+
+
+class Universe:
+    """Objects with their types, for quantifiers over typed variables."""
+
+    def __init__(self, domain: Domain, objects: Iterable[Param]):
+        self.by_type: dict[str, list[str]] = defaultdict(list)
+        seen: set[str] = set()
+        for obj in list(domain.constants) + list(objects):
+            if obj.name in seen:
+                continue
+            seen.add(obj.name)
+            for t in domain.supertypes(obj.type):
+                self.by_type[t].append(obj.name)
+        self.type_of = {o.name: o.type for o in list(domain.constants) + list(objects)}
+
+    def of(self, type_name: str) -> list[str]:
+        return self.by_type.get(type_name, [])
+
+
+class StateIndex:
+    """Atoms of one state grouped by predicate, with lazily built per-argument indexes for joins."""
+
+    def __init__(self, atoms: Iterable[GroundAtom]):
+        self.atoms: set[GroundAtom] = set(atoms)
+        self.by_pred: dict[str, list[tuple]] = defaultdict(list)
+        for a in self.atoms:
+            self.by_pred[a[0]].append(a[1:])
+        self._pos: dict[tuple[str, int], dict[str, list[tuple]]] = {}
+
+    def add(self, atom: GroundAtom) -> bool:
+        if atom in self.atoms:
+            return False
+        self.atoms.add(atom)
+        self.by_pred[atom[0]].append(atom[1:])
+        for (pred, i), idx in self._pos.items():
+            if pred == atom[0]:
+                idx[atom[1 + i]].append(atom[1:])
+        return True
+
+    def __contains__(self, atom: GroundAtom) -> bool:
+        return atom in self.atoms
+
+    def matches(self, pred: str, pattern: tuple[str | None, ...]) -> list[tuple]:
+        """Argument tuples of `pred` agreeing with the bound (non-None) positions of `pattern`."""
+        best = None
+        for i, v in enumerate(pattern):
+            if v is not None:
+                key = (pred, i)
+                idx = self._pos.get(key)
+                if idx is None:
+                    idx = defaultdict(list)
+                    for args in self.by_pred.get(pred, ()):
+                        idx[args[i]].append(args)
+                    self._pos[key] = idx
+                cand = idx.get(v, [])
+                if best is None or len(cand) < len(best):
+                    best = cand
+        cands = self.by_pred.get(pred, []) if best is None else best
+        return [c for c in cands if all(p is None or p == c[i] for i, p in enumerate(pattern))]
+
+
+def ground(atom: Atom, b: Binding) -> GroundAtom:
+    return (atom.pred,) + tuple(b.get(t, t) if is_var(t) else t for t in atom.args)
+
+
+def free_vars(f: Formula) -> set[str]:
+    if isinstance(f, Atom):
+        return {t for t in f.args if is_var(t)}
+    if isinstance(f, Not):
+        return free_vars(f.arg)
+    if isinstance(f, (And, Or)):
+        return set().union(*(free_vars(p) for p in f.parts)) if f.parts else set()
+    if isinstance(f, Imply):
+        return free_vars(f.cond) | free_vars(f.then)
+    if isinstance(f, (Exists, Forall)):
+        return free_vars(f.body) - {p.name for p in f.params}
+    raise TypeError(f)
+
+
+class Evaluator:
+    """Evaluates formulas over one state (base atoms + derived atoms computed on construction)."""
+
+    def __init__(self, domain: Domain, universe: Universe, base: Iterable[GroundAtom]):
+        self.domain = domain
+        self.universe = universe
+        self.derived = domain.derived_names
+        self.index = StateIndex(base)
+        self.base_atoms = set(self.index.atoms)
+        self.why: dict[GroundAtom, Binding] = {}  # derived atom -> binding of its axiom that proved it
+        self._axioms_by_head = defaultdict(list)
+        for ax in domain.axioms:
+            self._axioms_by_head[ax.name].append(ax)
+        self._compute_derived()
+
+    # ---- derived predicates (stratified fixpoint) -----------------------------------------------------------
+    def _compute_derived(self) -> None:
+        for stratum in stratify(self.domain):
+            changed = True
+            while changed:
+                changed = False
+                for ax in stratum:
+                    head_vars = [p.name for p in ax.params]
+                    for b in list(self.solutions(ax.body, {}, needed=head_vars)):
+                        atom = (ax.name,) + tuple(b[v] for v in head_vars)
+                        if self.index.add(atom):
+                            self.why[atom] = b
+                            changed = True
+
+    # ---- truth ----------------------------------------------------------------------------------------------
+    def holds(self, f: Formula, b: Binding | None = None) -> bool:
+        b = b or {}
+        if isinstance(f, Atom):
+            g = ground(f, b)
+            if f.pred == "=":
+                return g[1] == g[2]
+            return g in self.index
+        if isinstance(f, Not):
+            return not self.holds(f.arg, b)
+        if isinstance(f, And):
+            return all(self.holds(p, b) for p in f.parts)
+        if isinstance(f, Or):
+            return any(self.holds(p, b) for p in f.parts)
+        if isinstance(f, Imply):
+            return (not self.holds(f.cond, b)) or self.holds(f.then, b)
+        if isinstance(f, Exists):
+            return next(iter(self.solutions(f.body, b, needed=[p.name for p in f.params], params=f.params)), None) is not None
+        if isinstance(f, Forall):
+            return all(self.holds(f.body, nb) for nb in self._enumerate(f.params, b))
+        raise TypeError(f)
+
+    def _enumerate(self, params: tuple[Param, ...], b: Binding) -> Iterator[Binding]:
+        if not params:
+            yield b
+            return
+        first, rest = params[0], params[1:]
+        for obj in self.universe.of(first.type):
+            nb = dict(b)
+            nb[first.name] = obj
+            yield from self._enumerate(rest, nb)
+
+    def solutions(self, f: Formula, b: Binding, needed: list[str], params: tuple[Param, ...] = ()) -> Iterator[Binding]:
+        """Bindings extending `b` (over at least `needed`) under which `f` holds; joins positive atoms first."""
+        parts = list(f.parts) if isinstance(f, And) else [f]
+        types = {p.name: p.type for p in params}
+        yield from self._join(parts, b, set(needed), types)
+
+    def _join(self, parts: list[Formula], b: Binding, needed: set[str], types: dict[str, str]) -> Iterator[Binding]:
+        if not parts:
+            missing = [v for v in needed if v not in b]
+            if not missing:
+                yield b
+                return
+            for nb in self._enumerate(tuple(Param(v, types.get(v, "object")) for v in missing), b):
+                yield nb
+            return
+        # pick the most constrained positive base/derived atom; otherwise a part whose vars are all bound
+        pick, best = None, None
+        for i, p in enumerate(parts):
+            if isinstance(p, Atom) and p.pred != "=":
+                unbound = sum(1 for t in p.args if is_var(t) and t not in b)
+                score = (unbound, len(self.index.by_pred.get(p.pred, ())))
+                if best is None or score < best:
+                    pick, best = i, score
+        if pick is None:
+            for i, p in enumerate(parts):
+                if not (free_vars(p) - set(b)):
+                    pick = i
+                    break
+        if pick is None:
+            for i, p in enumerate(parts):
+                if isinstance(p, (Or, Exists, And)):
+                    pick = i
+                    break
+        if pick is None:
+            # a nested formula with unbound variables and nothing to join on: bind them by enumeration
+            p = parts[0]
+            unbound = sorted(free_vars(p) - set(b))
+            for nb in self._enumerate(tuple(Param(v, types.get(v, "object")) for v in unbound), b):
+                if self.holds(p, nb):
+                    yield from self._join(parts[1:], nb, needed, types)
+            return
+        p, rest = parts[pick], parts[:pick] + parts[pick + 1 :]
+        unbound = free_vars(p) - set(b)
+        if not unbound:
+            if self.holds(p, b):
+                yield from self._join(rest, b, needed, types)
+            return
+        if isinstance(p, Atom):
+            pattern = tuple(None if (is_var(t) and t not in b) else b.get(t, t) for t in p.args)
+            for args in self.index.matches(p.pred, pattern):
+                nb = dict(b)
+                ok = True
+                for t, v in zip(p.args, args):
+                    if is_var(t) and nb.setdefault(t, v) != v:
+                        ok = False
+                        break
+                if ok:
+                    yield from self._join(rest, nb, needed, types)
+            return
+        if isinstance(p, And):
+            yield from self._join(list(p.parts) + rest, b, needed, types)
+            return
+        if isinstance(p, Or):
+            seen: list[Binding] = []
+            for q in p.parts:
+                for nb in self._join([q] + rest, b, needed, types):
+                    if nb not in seen:
+                        seen.append(nb)
+                        yield nb
+            return
+        # Exists whose free variables are not bound yet: join its body in place (renaming is unnecessary
+        # because quantified names are local to the axiom or action that declares them)
+        inner_types = dict(types, **{q.name: q.type for q in p.params})
+        yield from self._join([p.body] + rest, b, needed, inner_types)
+
+    # ---- explanations ---------------------------------------------------------------------------------------
+    def explain(self, f: Formula, b: Binding | None = None, truth: bool = True) -> list[Literal]:
+        """Base literals (atom, truth) that make `f` evaluate to `truth` here (which it must)."""
+        out: list[Literal] = []
+        self._explain(f, b or {}, truth, out, set())
+        return out
+
+    def _explain(self, f: Formula, b: Binding, truth: bool, out: list, seen: set) -> None:
+        if isinstance(f, Atom):
+            g = ground(f, b)
+            if f.pred == "=":
+                return
+            if f.pred in self.derived:
+                key = (g, truth)
+                if key in seen:
+                    return
+                seen.add(key)
+                for ax in self._axioms_by_head[f.pred]:
+                    hb = dict(zip([p.name for p in ax.params], g[1:]))
+                    if truth:
+                        if g in self.why and self._axiom_matches(ax, g):
+                            self._explain(ax.body, self.why[g], True, out, seen)
+                            return
+                    else:
+                        self._explain_false_body(ax.body, hb, out, seen)
+                if truth and g not in self.why:
+                    raise ValidationError(f"cannot explain derived atom {g}")
+                return
+            out.append((g, truth))
+            return
+        if isinstance(f, Not):
+            self._explain(f.arg, b, not truth, out, seen)
+            return
+        if isinstance(f, Imply):
+            self._explain(Or((Not(f.cond), f.then)), b, truth, out, seen)
+            return
+        if isinstance(f, (And, Or)):
+            conj = isinstance(f, And) == truth  # need all parts at `truth`
+            if conj:
+                for p in f.parts:
+                    self._explain(p, b, truth, out, seen)
+            else:
+                for p in f.parts:
+                    if self.holds(p, b) == truth:
+                        self._explain(p, b, truth, out, seen)
+                        return
+            return
+        if isinstance(f, Exists) and truth or isinstance(f, Forall) and not truth:
+            body = f.body if truth else Not(f.body)
+            for nb in self.solutions(body, b, needed=[p.name for p in f.params], params=f.params):
+                self._explain(body, nb, True, out, seen)
+                return
+            return
+        # Exists false / Forall true: every instance needs explaining
+        body = f.body if isinstance(f, Forall) else Not(f.body)
+        self._explain_false_body(Not(body), b, out, seen, params=f.params)
+
+    def _axiom_matches(self, ax, g: GroundAtom) -> bool:
+        b = self.why[g]
+        return all(b.get(p.name) == v for p, v in zip(ax.params, g[1:]))
+
+    def _explain_false_body(self, body: Formula, b: Binding, out: list, seen: set, params: tuple[Param, ...] = ()) -> None:
+        """Explain that `body` is false for every extension of `b` over its free variables (and `params`)."""
+        body_parts = list(body.parts) if isinstance(body, And) else [body]
+        # flatten a top-level Exists so its variables are enumerated too
+        extra: list[Param] = list(params)
+        flat = []
+        for p in body_parts:
+            if isinstance(p, Exists):
+                extra += list(p.params)
+                flat += list(p.body.parts) if isinstance(p.body, And) else [p.body]
+            else:
+                flat.append(p)
+        # a binding must make the "anchor" positive atoms true before any other part can be blamed
+        anchors = [p for p in flat if isinstance(p, Atom) and p.pred != "=" and not self._is_blocked_pred(p.pred)]
+        others = [p for p in flat if p not in anchors]
+        unbound = [v for v in (set().union(*(free_vars(p) for p in flat)) if flat else set()) if v not in b]
+        types = {p.name: p.type for p in extra}
+        for nb in self._join(anchors, b, set(unbound) & set().union(*(free_vars(a) for a in anchors)) if anchors else set(), types):
+            # everything in `others` must not all hold; blame the first false one, preferring non-blocked parts
+            for p in sorted(others, key=lambda q: self._mentions_blocked(q)):
+                if not (free_vars(p) - set(nb)) and not self.holds(p, nb):
+                    self._explain(p, nb, False, out, seen)
+                    break
+                if free_vars(p) - set(nb):
+                    if not self.holds(Exists(tuple(Param(v, types.get(v, "object")) for v in sorted(free_vars(p) - set(nb))), p), nb):
+                        self._explain(Exists(tuple(Param(v, types.get(v, "object")) for v in sorted(free_vars(p) - set(nb))), p), nb, False, out, seen)
+                        break
+
+    blocked_predicates: frozenset[str] = frozenset()
+
+    def _is_blocked_pred(self, pred: str) -> bool:
+        return pred in self.blocked_predicates
+
+    def _mentions_blocked(self, f: Formula) -> bool:
+        if isinstance(f, Atom):
+            return f.pred in self.blocked_predicates
+        if isinstance(f, Not):
+            return self._mentions_blocked(f.arg)
+        if isinstance(f, (And, Or)):
+            return any(self._mentions_blocked(p) for p in f.parts)
+        if isinstance(f, Imply):
+            return self._mentions_blocked(f.cond) or self._mentions_blocked(f.then)
+        if isinstance(f, (Exists, Forall)):
+            return self._mentions_blocked(f.body)
+        return False
+
+
+def stratify(domain: Domain) -> list[list]:
+    """Group axioms into strata so a predicate used negatively is complete before it is read."""
+    derived = domain.derived_names
+    if not derived:
+        return []
+    level = {d: 0 for d in derived}
+
+    def deps(f: Formula, neg: bool, acc: list):
+        if isinstance(f, Atom):
+            if f.pred in derived:
+                acc.append((f.pred, neg))
+        elif isinstance(f, Not):
+            deps(f.arg, not neg, acc)
+        elif isinstance(f, (And, Or)):
+            for p in f.parts:
+                deps(p, neg, acc)
+        elif isinstance(f, Imply):
+            deps(f.cond, not neg, acc)
+            deps(f.then, neg, acc)
+        elif isinstance(f, Exists):
+            deps(f.body, neg, acc)
+        elif isinstance(f, Forall):  # forall = not exists not: its body is read negatively twice
+            deps(f.body, neg, acc)
+            deps(f.body, not neg, acc)
+
+    edges = []
+    for ax in domain.axioms:
+        acc: list = []
+        deps(ax.body, False, acc)
+        edges += [(ax.name, d, neg) for d, neg in acc]
+    n = len(derived)
+    for _ in range(n + 1):
+        changed = False
+        for head, dep, neg in edges:
+            need = level[dep] + (1 if neg else 0)
+            if level[head] < need:
+                level[head] = need
+                changed = True
+        if not changed:
+            break
+    else:
+        raise ValidationError("derived predicates are not stratifiable (negation through recursion)")
+    if any(v > n for v in level.values()):
+        raise ValidationError("derived predicates are not stratifiable (negation through recursion)")
+    strata: dict[int, list] = defaultdict(list)
+    for ax in domain.axioms:
+        strata[level[ax.name]].append(ax)
+    return [strata[k] for k in sorted(strata)]
+
+
+@dataclass
+class StepEffects:
+    adds: set[GroundAtom]
+    dels: set[GroundAtom]
+    cost_terms: list[float | tuple]  # numbers, or ground function terms (name, args...)
+
+
+def collect_effects(ev: Evaluator, eff, b: Binding, out: StepEffects) -> None:
+    """Ground effects of an action under binding `b`, with conditions evaluated in the pre-state `ev`."""
+    if isinstance(eff, AndEffect):
+        for p in eff.parts:
+            collect_effects(ev, p, b, out)
+    elif isinstance(eff, AddEffect):
+        out.adds.add(ground(eff.atom, b))
+    elif isinstance(eff, DelEffect):
+        out.dels.add(ground(eff.atom, b))
+    elif isinstance(eff, When):
+        if ev.holds(eff.cond, b):
+            collect_effects(ev, eff.effect, b, out)
+    elif isinstance(eff, ForallEffect):
+        for nb in ev._enumerate(eff.params, b):
+            collect_effects(ev, eff.effect, nb, out)
+    elif isinstance(eff, Increase):
+        v = eff.value
+        out.cost_terms.append((v.name,) + tuple(b.get(t, t) for t in v.args) if isinstance(v, FuncTerm) else float(v))
+    else:
+        raise TypeError(eff)
+
+
+def apply_action(ev: Evaluator, action: Action, args: tuple[str, ...], base: set[GroundAtom]) -> tuple[set[GroundAtom], StepEffects]:
+    """Successor base state (deletes before adds, as in PDDL) and the step's effects."""
+    b = dict(zip([p.name for p in action.params], args))
+    eff = StepEffects(set(), set(), [])
+    collect_effects(ev, action.effect, b, eff)
+    return (base - eff.dels) | eff.adds, eff

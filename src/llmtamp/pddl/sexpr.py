@@ -1,0 +1,79 @@
+"""S-expression reader that remembers where every token came from, so errors can say file:line:col."""
+
+from __future__ import annotations
+
+from llmtamp.errors import ParseError
+
+
+class Sym(str):
+    """An atom token (lower-cased by the caller when needed) with its source position."""
+
+    line: int
+    col: int
+
+    def __new__(cls, text: str, line: int = 0, col: int = 0):
+        obj = super().__new__(cls, text)
+        obj.line = line
+        obj.col = col
+        return obj
+
+
+class SList(list):
+    """A parenthesised list with the position of its opening parenthesis."""
+
+    def __init__(self, items=(), line: int = 0, col: int = 0):
+        super().__init__(items)
+        self.line = line
+        self.col = col
+
+
+def read_sexprs(text: str, file: str | None = None) -> list:
+    """Parse every top-level s-expression in `text`; `;` starts a comment to end of line."""
+    stack: list[SList] = []
+    top: list = []
+    line, col = 1, 1
+    i, n = 0, len(text)
+    while i < n:
+        ch = text[i]
+        if ch == "\n":
+            line += 1
+            col = 1
+            i += 1
+            continue
+        if ch in " \t\r\f\v":
+            i += 1
+            col += 1
+            continue
+        if ch == ";":
+            while i < n and text[i] != "\n":
+                i += 1
+            continue
+        if ch == "(":
+            stack.append(SList(line=line, col=col))
+            i += 1
+            col += 1
+            continue
+        if ch == ")":
+            if not stack:
+                raise ParseError("unexpected ')'", file, line, col)
+            done = stack.pop()
+            (stack[-1] if stack else top).append(done)
+            i += 1
+            col += 1
+            continue
+        start, start_col = i, col
+        while i < n and text[i] not in " \t\r\n\f\v();":
+            i += 1
+            col += 1
+        token = text[start:i]
+        if not token.isprintable():
+            raise ParseError(f"invalid character in token {token!r}", file, line, start_col)
+        (stack[-1] if stack else top).append(Sym(token, line, start_col))
+    if stack:
+        unclosed = stack[-1]
+        raise ParseError("unclosed '(' (missing ')')", file, unclosed.line, unclosed.col)
+    return top
+
+
+def where(node) -> tuple[int | None, int | None]:
+    return getattr(node, "line", None), getattr(node, "col", None)

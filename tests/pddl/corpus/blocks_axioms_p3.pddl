@@ -1,0 +1,5 @@
+(define (problem blocks-3)
+  (:domain blocks-derived)
+  (:objects a b c)
+  (:init (block a) (block b) (block c) (on c a) (ontable a) (ontable b) (handempty))
+  (:goal (and (on a b) (on b c))))

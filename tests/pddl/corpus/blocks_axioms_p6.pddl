@@ -1,0 +1,5 @@
+(define (problem blocks-6)
+  (:domain blocks-derived)
+  (:objects a b c d e f)
+  (:init (block a) (block b) (block c) (block d) (block e) (block f) (on a b) (on b c) (ontable c) (on d e) (ontable e) (ontable f) (handempty))
+  (:goal (and (above f a) (on a e) (on c d) (on b f))))
