@@ -1,0 +1,255 @@
+"""Fast Downward as a task planner: a warm translator process plus the compiled search binary per call.
+
+Fast Downward is GPL, so it only ever runs in separate processes. Costs are scaled by COST_SCALE and rounded up
+to integers (FD needs integer costs); reported costs are scaled back.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+import json
+import math
+import os
+import re
+import resource
+import select
+import shutil
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+from llmtamp.errors import PlanningError
+from llmtamp.pddl.model import AndEffect, Domain, ForallEffect, Increase, NumericFact, Problem, When
+from llmtamp.pddl.writer import write_domain, write_problem
+from llmtamp.planners.base import PlanResult
+
+COST_SCALE = 1000
+# Weighted A* (w=3) over FF with preferred operators, lazy: the reference's ff-wastar3 family. FF needs
+# approximate_negative axioms to stay cheap on domains full of negated derived predicates.
+DEFAULT_SEARCH = (
+    "let(hff, ff(axioms=approximate_negative), "
+    "lazy_wastar([hff], preferred=[hff], w=3, boost=100, reopen_closed=true, cost_type=plusone, bound={bound}))"
+)
+# Exit codes of the search binary (FD's driver/returncodes.py).
+_SEARCH_CODES = {11: "unsolvable", 12: "unsolvable", 22: "out_of_memory", 23: "timeout", 24: "out_of_memory"}
+
+
+def fd_bin_dir() -> Path:
+    spec = importlib.util.find_spec("up_fast_downward")
+    if spec is None or not spec.submodule_search_locations:
+        raise PlanningError("Fast Downward not found: pip install up-fast-downward==1.0.0")
+    path = Path(list(spec.submodule_search_locations)[0]) / "downward" / "builds" / "release" / "bin"
+    if not (path / "downward").exists():
+        raise PlanningError(f"Fast Downward search binary missing under {path}")
+    return path
+
+
+def scale_costs(domain: Domain, problem: Problem) -> tuple[Domain, Problem]:
+    """Integer costs for FD: constants in increase effects and numeric init values times COST_SCALE, rounded up."""
+
+    def eff(e):
+        if isinstance(e, Increase) and not hasattr(e.value, "name"):
+            return Increase(e.target, float(math.ceil(COST_SCALE * e.value - 1e-9)))
+        if isinstance(e, AndEffect):
+            return AndEffect(tuple(eff(p) for p in e.parts))
+        if isinstance(e, When):
+            return When(e.cond, eff(e.effect))
+        if isinstance(e, ForallEffect):
+            return ForallEffect(e.params, eff(e.effect))
+        return e
+
+    actions = tuple(dataclasses.replace(a, effect=eff(a.effect)) for a in domain.actions)
+    init = tuple(
+        NumericFact(f.term, float(math.ceil(COST_SCALE * f.value - 1e-9))) if isinstance(f, NumericFact) else f
+        for f in problem.init
+    )
+    return dataclasses.replace(domain, actions=actions), dataclasses.replace(problem, init=init)
+
+
+def _limit_memory(mb: int | None):
+    if mb is None:
+        return None
+
+    def apply():
+        limit = mb * 1024 * 1024
+        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+
+    return apply
+
+
+class _TranslatorWorker:
+    """One warm translator subprocess, restarted after a timeout or crash."""
+
+    def __init__(self, memory_limit_mb: int | None):
+        self.memory_limit_mb = memory_limit_mb
+        self.proc: subprocess.Popen | None = None
+
+    def _start(self) -> None:
+        self.proc = subprocess.Popen(
+            [sys.executable, "-u", "-m", "llmtamp.planners.fd_translate_worker", str(fd_bin_dir())],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+            text=True,
+            preexec_fn=_limit_memory(self.memory_limit_mb),
+            env=dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path)),
+        )
+
+    def translate(self, domain_path: Path, problem_path: Path, sas_path: Path, timeout: float) -> tuple[str, str]:
+        """Returns (status, message): status in ok | timeout | error | out_of_memory."""
+        if self.proc is None or self.proc.poll() is not None:
+            self._start()
+        assert self.proc and self.proc.stdin and self.proc.stdout
+        request = {"domain": str(domain_path), "problem": str(problem_path), "sas": str(sas_path)}
+        try:
+            self.proc.stdin.write(json.dumps(request) + "\n")
+            self.proc.stdin.flush()
+        except BrokenPipeError:
+            self.close()
+            return "error", "translator process died"
+        ready, _, _ = select.select([self.proc.stdout], [], [], max(timeout, 0.0))
+        if not ready:
+            self.close()
+            return "timeout", "translation timed out"
+        line = self.proc.stdout.readline()
+        if not line:
+            code = self.proc.poll()
+            self.close()
+            return ("out_of_memory" if code in (-9, 137) or code is None else "error"), f"translator died ({code})"
+        reply = json.loads(line)
+        if reply["ok"]:
+            return "ok", ""
+        if reply["error"] == "out_of_memory":
+            return "out_of_memory", "translator ran out of memory"
+        return "error", reply["error"]
+
+    def close(self) -> None:
+        if self.proc is not None:
+            try:
+                self.proc.kill()
+                self.proc.wait(timeout=5)
+            except (OSError, subprocess.TimeoutExpired):
+                pass
+        self.proc = None
+
+
+class FastDownwardPlanner:
+    """`solve(domain, problem, time_limit)`; each call gets its own temp dir, so processes never share files.
+
+    One instance keeps one warm translator process; instances are cheap, and threads in one process should each
+    use their own instance (a lock guards accidental sharing).
+    """
+
+    def __init__(self, search: str = DEFAULT_SEARCH, memory_limit_mb: int | None = 4096, keep_files: bool = False):
+        self.search = search
+        self.memory_limit_mb = memory_limit_mb
+        self.keep_files = keep_files
+        self._worker = _TranslatorWorker(memory_limit_mb)
+        self._lock = threading.Lock()
+        self._bin = fd_bin_dir() / "downward"
+
+    def close(self) -> None:
+        self._worker.close()
+
+    def __del__(self):  # best effort: do not leave translator processes behind
+        try:
+            self.close()
+        except Exception:
+            pass
+
+    def solve(
+        self,
+        domain: Domain,
+        problem: Problem,
+        time_limit: float = 60.0,
+        max_cost: float = math.inf,
+        want_ground_actions: bool = False,
+    ) -> PlanResult:
+        with self._lock:
+            return self._solve(domain, problem, time_limit, max_cost, want_ground_actions)
+
+    def _solve(self, domain, problem, time_limit, max_cost, want_ground_actions) -> PlanResult:
+        start = time.perf_counter()
+        uses_costs = problem.metric is not None
+        if uses_costs:
+            domain, problem = scale_costs(domain, problem)
+        tmp = Path(tempfile.mkdtemp(prefix="llmtamp-fd-"))
+        try:
+            (tmp / "domain.pddl").write_text(write_domain(domain))
+            (tmp / "problem.pddl").write_text(write_problem(problem))
+            status, msg = self._worker.translate(tmp / "domain.pddl", tmp / "problem.pddl", tmp / "output.sas", time_limit)
+            translate_s = time.perf_counter() - start
+            if status != "ok":
+                return PlanResult(status, time_s=translate_s, message=msg, translate_s=translate_s)
+            sas = (tmp / "output.sas").read_text()
+            ground = _ground_operators(sas) if want_ground_actions else []
+            remaining = time_limit - translate_s
+            if remaining <= 0:
+                return PlanResult("timeout", time_s=translate_s, translate_s=translate_s, ground_actions=ground)
+            bound = "infinity" if math.isinf(max_cost) else str(int(math.ceil(max_cost * (COST_SCALE if uses_costs else 1))))
+            config = self.search.format(bound=bound)
+            s0 = time.perf_counter()
+            try:
+                proc = subprocess.run(
+                    [str(self._bin), "--search", config, "--internal-plan-file", str(tmp / "sas_plan")],
+                    input=sas,
+                    capture_output=True,
+                    text=True,
+                    timeout=remaining + 0.5,
+                    preexec_fn=_limit_memory(self.memory_limit_mb),
+                    cwd=tmp,
+                )
+            except subprocess.TimeoutExpired:
+                t = time.perf_counter() - start
+                return PlanResult("timeout", time_s=t, translate_s=translate_s, search_s=time.perf_counter() - s0, ground_actions=ground)
+            search_s = time.perf_counter() - s0
+            total = time.perf_counter() - start
+            if proc.returncode == 0 and (tmp / "sas_plan").exists():
+                plan, cost = _read_plan((tmp / "sas_plan").read_text())
+                if uses_costs:
+                    cost = cost / COST_SCALE
+                return PlanResult("solved", plan, cost, total, "", translate_s, search_s, ground)
+            outcome = _SEARCH_CODES.get(proc.returncode)
+            if outcome is None:
+                if proc.returncode < 0 and -proc.returncode == 9:
+                    outcome = "out_of_memory"
+                else:
+                    tail = (proc.stdout[-1500:] + proc.stderr[-1500:]).strip()
+                    return PlanResult("error", time_s=total, message=f"search exited {proc.returncode}: {tail}",
+                                      translate_s=translate_s, search_s=search_s, ground_actions=ground)
+            return PlanResult(outcome, time_s=total, translate_s=translate_s, search_s=search_s, ground_actions=ground)
+        finally:
+            if not self.keep_files:
+                shutil.rmtree(tmp, ignore_errors=True)
+
+
+_COST_RE = re.compile(r";\s*cost\s*=\s*(\d+)")
+
+
+def _read_plan(text: str) -> tuple[list[tuple[str, tuple[str, ...]]], float]:
+    plan, cost = [], None
+    for line in text.splitlines():
+        line = line.strip()
+        if line.startswith(";"):
+            m = _COST_RE.search(line)
+            if m:
+                cost = float(m.group(1))
+            continue
+        if line:
+            parts = line.strip("()").split()
+            plan.append((parts[0], tuple(parts[1:])))
+    return plan, float(len(plan) if cost is None else cost)
+
+
+def _ground_operators(sas: str) -> list[str]:
+    """Names of the ground operators FD kept (relaxed reachable), e.g. 'pick a o1 p3 g0 q2 t1'."""
+    out = []
+    lines = sas.split("\n")
+    for i, line in enumerate(lines):
+        if line == "begin_operator" and i + 1 < len(lines):
+            out.append(lines[i + 1].strip())
+    return out
