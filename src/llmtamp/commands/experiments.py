@@ -1,0 +1,121 @@
+"""`llmtamp sweep | status | export | study`: run sweeps into a results store and read it back."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+from pathlib import Path
+
+from llmtamp.errors import ConfigError
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("sweep", help="run (or resume) a sweep spec into a results store")
+    p.add_argument("spec", help="sweep spec (TOML)")
+    p.add_argument("--db", required=True, help="results store (SQLite); runs already in it are skipped")
+    _add_run_options(p)
+    p.set_defaults(handler=_sweep)
+
+    p = subparsers.add_parser("status", help="progress and outcomes of a running or finished sweep")
+    p.add_argument("db", help="results store")
+    p.add_argument("--json", action="store_true", help='print {"total": n, "done": n, "by_outcome": {...}}')
+    p.set_defaults(handler=_status)
+
+    p = subparsers.add_parser("export", help="write a results store as CSV and/or Parquet (one row per run)")
+    p.add_argument("db", help="results store")
+    p.add_argument("--csv", metavar="FILE", help="CSV output")
+    p.add_argument("--parquet", metavar="FILE", help="Parquet output")
+    p.set_defaults(handler=_export)
+
+    p = subparsers.add_parser("study", help="run a sweep into DIR/results.sqlite, then write DIR/report")
+    p.add_argument("spec", help="sweep spec (TOML)")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    _add_run_options(p)
+    p.set_defaults(handler=_study)
+
+
+def _add_run_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--workers", type=int, help="concurrent runs (default: the spec's workers)")
+    p.add_argument("--executor", choices=("local", "dask"), default="local",
+                   help="local process pool (default) or a Dask cluster")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="Dask scheduler address (tcp://host:8786); without it a local cluster is started")
+    p.add_argument("--run-fn", metavar="MODULE:FUNCTION", help="override the spec's run function")
+    p.add_argument("--no-progress", action="store_true", help="no live progress display")
+
+
+def _run(args: argparse.Namespace, db: Path) -> int:
+    from rich.console import Console
+
+    from llmtamp.experiments.display import summary_table
+    from llmtamp.experiments.spec import load_spec
+    from llmtamp.experiments.store import ResultsStore
+    from llmtamp.experiments.sweep import run_sweep
+
+    spec = load_spec(args.spec)
+    if args.run_fn:
+        spec.run_fn = args.run_fn
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError(f"--workers: expected a positive integer, got {args.workers}")
+    # a polite kill (SIGTERM) stops the runs and leaves the store as consistent as a SIGKILL does
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    console = Console(stderr=True)
+    result = run_sweep(spec, db, args.executor, args.workers, args.scheduler, not args.no_progress, console)
+    with ResultsStore(db, readonly=True) as store:
+        keys = {r.key() for r in spec.runs()}
+        records = [r for r in store.records() if (r.planner, r.domain, r.model, r.seed) in keys]
+    console.print(summary_table(records, f"{spec.name}: {result.ran} run now, {result.skipped} resumed"))
+    if result.lost:
+        console.print(f"[red]{len(result.lost)} runs lost by the executor (no row written); run the sweep again")
+        return 1
+    return 0
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    return _run(args, Path(args.db))
+
+
+def _study(args: argparse.Namespace) -> int:
+    out = Path(args.out)
+    code = _run(args, out / "results.sqlite")
+    try:
+        from llmtamp.analysis import write_report
+    except ImportError as exc:
+        raise ConfigError(f"study: the report needs llmtamp.analysis.write_report ({exc})") from exc
+    write_report(out / "results.sqlite", out / "report", write_json=True)
+    return code
+
+
+def _status(args: argparse.Namespace) -> int:
+    from llmtamp.experiments.store import ResultsStore
+
+    with ResultsStore(args.db, readonly=True) as store:
+        status = store.status()
+    if args.json:
+        print(json.dumps(status))
+        return 0
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=f"{args.db}: {status['done']}/{status['total']} runs done")
+    table.add_column("outcome")
+    table.add_column("runs", justify="right")
+    for outcome, n in status["by_outcome"].items():
+        table.add_row(outcome, str(n))
+    Console().print(table)
+    return 0
+
+
+def _export(args: argparse.Namespace) -> int:
+    from llmtamp.experiments.store import ResultsStore
+
+    if not args.csv and not args.parquet:
+        raise ConfigError("export: give --csv FILE and/or --parquet FILE")
+    with ResultsStore(args.db, readonly=True) as store:
+        if args.csv:
+            n = store.export_csv(args.csv)
+        if args.parquet:
+            n = store.export_parquet(args.parquet)
+    print(f"exported {n} runs")
+    return 0

@@ -1,0 +1,281 @@
+"""Isolated runs: every run in a fresh process with a hard wall-clock limit, a memory cap, its own
+temp dir and seed; whatever happens inside becomes a RunRecord.
+
+The reference let runs overrun the 300 s limit by up to 1,145 s because it only checked the clock
+between LLM calls. Here the supervising process kills the run's whole process group at
+`time_limit_s + grace_s` and records a `timeout` with the counters of the run's last heartbeat.
+A crash, a kill by the kernel or an exception becomes outcome `error` with its message.
+
+Children come from a forkserver (a clean, single-threaded server process that has preloaded the
+harness and the run function), so each run still gets its own address space while starting in a
+few milliseconds instead of the ~100 ms of a fresh interpreter.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import json
+import logging
+import multiprocessing
+import os
+import random
+import resource
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+import traceback
+from dataclasses import dataclass, replace
+from multiprocessing.connection import Connection, wait
+from pathlib import Path
+from typing import Iterable, Iterator
+
+import llmtamp
+from llmtamp.errors import ConfigError
+from llmtamp.experiments import metrics
+from llmtamp.experiments.heartbeat import HEARTBEAT_OPTION, read_heartbeat
+from llmtamp.experiments.spec import resolve_run_fn
+from llmtamp.identity import DomainId, PlannerId
+from llmtamp.records import RunRecord, RunSpec
+
+LOG = logging.getLogger(__name__)
+
+PR_SET_PDEATHSIG = 1
+
+
+@dataclass
+class _Child:
+    spec: RunSpec
+    process: multiprocessing.process.BaseProcess
+    conn: Connection
+    started: float
+    deadline: float
+    tmpdir: str
+    message: tuple | None = None
+    conn_open: bool = True
+
+
+class Supervisor:
+    """Runs RunSpecs in fresh child processes, at most `slots` at a time, each under hard limits."""
+
+    def __init__(self, run_fn: str, slots: int = 1, grace_s: float = 1.0, start_method: str = "forkserver"):
+        resolve_run_fn(run_fn)  # fail fast, in the caller, on a bad path
+        if slots < 1:
+            raise ConfigError(f"workers: expected a positive integer, got {slots!r}")
+        self.run_fn = run_fn
+        self.slots = slots
+        self.grace_s = grace_s
+        self.ctx = multiprocessing.get_context(start_method)
+        if start_method == "forkserver":
+            # '__main__' too: children then inherit the imported main module instead of re-running it
+            self.ctx.set_forkserver_preload(["__main__", __name__, run_fn.partition(":")[0]])
+
+    def run(self, specs: Iterable[RunSpec]) -> Iterator[RunRecord]:
+        """Yield one finished record per spec, in completion order; closing the iterator kills live runs."""
+        pending = iter(specs)
+        running: list[_Child] = []
+        try:
+            while True:
+                while len(running) < self.slots:
+                    spec = next(pending, None)
+                    if spec is None:
+                        break
+                    running.append(self._launch(spec))
+                if not running:
+                    return
+                for child in self._wait(running):
+                    running.remove(child)
+                    yield self._finish(child)
+        finally:
+            for child in running:
+                self._kill(child)
+                shutil.rmtree(child.tmpdir, ignore_errors=True)
+
+    def _launch(self, spec: RunSpec) -> _Child:
+        tmpdir = tempfile.mkdtemp(prefix="llmtamp-run-")
+        spec = replace(spec, options={**spec.options, HEARTBEAT_OPTION: os.path.join(tmpdir, "heartbeat.json")})
+        if spec.artifacts_dir:
+            shutil.rmtree(spec.artifacts_dir, ignore_errors=True)  # leftovers of an interrupted attempt
+            Path(spec.artifacts_dir).mkdir(parents=True)
+            _event(spec, "harness.start", time_limit_s=spec.time_limit_s, pid_parent=os.getpid())
+        recv, send = self.ctx.Pipe(duplex=False)
+        process = self.ctx.Process(target=_child_main, args=(send, spec, self.run_fn, tmpdir), daemon=False,
+                                   name=f"run-{spec.run_id or spec.planner}")
+        started = time.monotonic()
+        process.start()
+        send.close()
+        return _Child(spec, process, recv, started, started + spec.time_limit_s + self.grace_s, tmpdir)
+
+    def _wait(self, running: list[_Child]) -> list[_Child]:
+        """Block until at least one child finished (result, death or deadline); return those."""
+        while True:
+            now = time.monotonic()
+            overdue = [c for c in running if now >= c.deadline and c.message is None]
+            done = [c for c in running if c.message is not None or (not c.conn_open and not c.process.is_alive())]
+            if overdue or done:
+                return overdue + [c for c in done if c not in overdue]
+            waitables = [c.conn for c in running if c.conn_open] + [c.process.sentinel for c in running]
+            timeout = max(0.0, min(c.deadline for c in running) - now)
+            for obj in wait(waitables, timeout):
+                child = next((c for c in running if c.conn is obj), None)
+                if child is not None:
+                    self._receive(child)
+                else:  # a sentinel: the process ended; take what it sent, if anything
+                    child = next(c for c in running if c.process.sentinel == obj)
+                    if child.conn_open and child.message is None and child.conn.poll():
+                        self._receive(child)
+                    child.conn_open = False
+
+    @staticmethod
+    def _receive(child: _Child) -> None:
+        try:
+            child.message = child.conn.recv()
+        except (EOFError, OSError):
+            child.conn_open = False
+
+    def _finish(self, child: _Child) -> RunRecord:
+        spec, elapsed = child.spec, time.monotonic() - child.started
+        if child.message is not None:
+            self._kill(child)  # reaps the child and any process it left behind
+            record = _record_from_message(child.message)
+        elif elapsed >= child.deadline - child.started:
+            self._kill(child)
+            record = read_heartbeat(spec.options[HEARTBEAT_OPTION]) or RunRecord()
+            record.outcome = "timeout"
+            record.run_time_s = elapsed
+            record.error = f"hard limit: killed after {elapsed:.2f} s (limit {spec.time_limit_s:g} s + grace {self.grace_s:g} s)"
+        else:
+            child.process.join()
+            self._kill(child)
+            record = read_heartbeat(spec.options[HEARTBEAT_OPTION]) or RunRecord()
+            record.outcome = "error"
+            record.run_time_s = record.run_time_s or elapsed
+            record.error = _death_message(child.process.exitcode, spec.memory_limit_mb)
+        shutil.rmtree(child.tmpdir, ignore_errors=True)
+        return _finalize(record, spec)
+
+    @staticmethod
+    def _kill(child: _Child) -> None:
+        pid = child.process.pid
+        if child.process.is_alive():
+            child.process.kill()
+        try:
+            os.killpg(pid, signal.SIGKILL)  # the run's own session: Fast Downward and other helpers
+        except (ProcessLookupError, PermissionError):
+            pass
+        child.process.join()
+        child.conn.close()
+
+
+def run_one(spec: RunSpec, run_fn: str, grace_s: float = 1.0) -> RunRecord:
+    """Run a single spec isolated and return its record (the task function of distributed executors)."""
+    return next(iter(Supervisor(run_fn, 1, grace_s).run([spec])))
+
+
+@functools.lru_cache(maxsize=1)
+def code_version() -> str:
+    """Package version plus the git commit of the checkout it runs from, when there is one."""
+    try:
+        out = subprocess.run(
+            ["git", "describe", "--always", "--dirty", "--exclude", "*"],
+            cwd=Path(llmtamp.__file__).parent, capture_output=True, text=True, timeout=5,
+        )
+        rev = out.stdout.strip() if out.returncode == 0 else ""
+    except (OSError, subprocess.SubprocessError):
+        rev = ""
+    return f"{llmtamp.__version__}+{rev}" if rev else llmtamp.__version__
+
+
+def _record_from_message(message: tuple) -> RunRecord:
+    kind, payload = message[0], message[1]
+    if kind == "ok":
+        return RunRecord.from_row(payload)
+    return RunRecord(outcome="error", error=payload, run_time_s=message[2])
+
+
+def _death_message(exitcode: int | None, memory_limit_mb: int | None) -> str:
+    if exitcode is not None and exitcode < 0:
+        name = signal.Signals(-exitcode).name
+        hint = f" (out of memory? limit {memory_limit_mb} MB)" if name == "SIGKILL" and memory_limit_mb else ""
+        return f"run process died from {name} without a result{hint}"
+    return f"run process exited with code {exitcode} without a result"
+
+
+def _finalize(record: RunRecord, spec: RunSpec) -> RunRecord:
+    """Stamp identity from the spec (never trusted to the run function) and compute the metrics."""
+    record.run_id, record.sweep_id = spec.run_id, spec.sweep_id
+    record.planner, record.model, record.domain, record.seed = spec.planner, spec.model, spec.domain, spec.seed
+    record.time_limit_s = spec.time_limit_s
+    record.code_version = code_version()
+    try:
+        pid, did = PlannerId.parse(spec.planner), DomainId.parse(spec.domain)
+        record.base, record.llm, record.mode, record.k = pid.base, pid.llm, pid.mode, did.k
+    except ConfigError as exc:
+        record.outcome, record.error = "error", str(exc)
+    if not record.llm or record.llm == "none":
+        record.model = "none" if spec.model in ("", "none") else spec.model
+    record.flops_estimate = metrics.flops_estimate(record)
+    record.cost_usd = metrics.cost_usd(record)
+    if spec.artifacts_dir:
+        Path(spec.artifacts_dir, "plan.json").write_text(record.plan_json or "[]")
+        _event(spec, "harness.end", outcome=record.outcome, run_time_s=record.run_time_s, error=record.error)
+    return record
+
+
+def _event(spec: RunSpec, event: str, **fields) -> None:
+    with open(Path(spec.artifacts_dir, "events.jsonl"), "a") as fh:
+        fh.write(json.dumps({"t": time.time(), "event": event, "run_id": spec.run_id, **fields}) + "\n")
+
+
+def _child_main(conn: Connection, spec: RunSpec, run_fn: str, tmpdir: str) -> None:
+    """Entry point of the run process: limits, temp dir, seed, then the run function."""
+    os.setsid()  # own process group, so a kill reaches everything the run starts
+    _die_with_parent()
+    if spec.memory_limit_mb:
+        soft = spec.memory_limit_mb * 2**20
+        _, hard = resource.getrlimit(resource.RLIMIT_AS)
+        resource.setrlimit(resource.RLIMIT_AS, (soft if hard == resource.RLIM_INFINITY else min(soft, hard), hard))
+    if spec.artifacts_dir:
+        log = os.open(os.path.join(spec.artifacts_dir, "output.log"), os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+        os.dup2(log, 1)
+        os.dup2(log, 2)
+        os.close(log)
+        logging.basicConfig(level=logging.INFO, stream=sys.stderr, force=True,
+                            format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    os.environ["TMPDIR"] = tempfile.tempdir = tmpdir
+    os.chdir(tmpdir)
+    random.seed(spec.seed)
+    if "numpy" in sys.modules:
+        sys.modules["numpy"].random.seed(spec.seed)
+    t0 = time.perf_counter()
+    try:
+        record = resolve_run_fn(run_fn)(spec)
+        if not isinstance(record, RunRecord):
+            raise TypeError(f"run function {run_fn} returned {type(record).__name__}, not RunRecord")
+        usage = resource.getrusage(resource.RUSAGE_SELF)
+        children = resource.getrusage(resource.RUSAGE_CHILDREN)
+        record.run_time_s = record.run_time_s or time.perf_counter() - t0
+        record.cpu_time_s = record.cpu_time_s or (usage.ru_utime + usage.ru_stime + children.ru_utime + children.ru_stime)
+        message: tuple = ("ok", record.to_row())
+    except BaseException as exc:  # noqa: BLE001 - every failure of a run becomes its record
+        traceback.print_exc()
+        text = f"{type(exc).__name__}: {exc}"
+        if isinstance(exc, MemoryError):
+            text += f"(memory limit {spec.memory_limit_mb} MB)"
+        message = ("error", text, time.perf_counter() - t0)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    conn.send(message)
+    conn.close()
+
+
+def _die_with_parent() -> None:
+    """Linux: get SIGKILL when the forkserver (and so the sweep) dies, so no run outlives a killed sweep."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    except (OSError, AttributeError):
+        pass

@@ -1,0 +1,312 @@
+"""Sweep specifications: a TOML file that names a grid of runs and how to run them.
+
+A sweep is the union of `[[grid]]` blocks; each block is planners x domains x seeds x models.
+Planners without an LLM component ignore `models` and run once with model "none", so a grid can
+list baselines and LLM planners together without duplicating the baselines per model. Every error
+names the file, the key and the bad value, so a typo in a 15,000-run spec fails before any run.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import json
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+from llmtamp.errors import ConfigError
+from llmtamp.identity import DomainId, PlannerId
+from llmtamp.records import RunRecord, RunSpec
+
+DEFAULT_RUN_FN = "llmtamp.runs:execute"
+TOKEN_PROTOCOLS = ("paper", "patient")
+CACHE_MODES = ("off", "record", "replay", "auto")
+MODEL_RE = re.compile(r"[a-z][a-z0-9_.-]*:\S+")
+
+_TOP_KEYS = (
+    "name", "run_fn", "time_limit_s", "grace_s", "token_protocol", "cache_mode", "cache_path", "workers",
+    "memory_limit_mb", "pictures", "options", "rate_limits", "grid",
+)
+_GRID_KEYS = ("planners", "domains", "seeds", "models", "time_limit_s", "memory_limit_mb", "options")
+
+
+@dataclass
+class GridSpec:
+    """One `[[grid]]` block after validation."""
+
+    planners: list[PlannerId]
+    domains: list[DomainId]
+    seeds: list[int]
+    models: list[str]
+    time_limit_s: float
+    memory_limit_mb: int | None
+    options: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class SweepSpec:
+    """A validated sweep: global settings plus its grids. `runs()` expands it to RunSpecs."""
+
+    name: str
+    grids: list[GridSpec]
+    run_fn: str = DEFAULT_RUN_FN
+    time_limit_s: float = 300.0
+    grace_s: float = 1.0
+    token_protocol: str = "paper"
+    cache_mode: str = "off"
+    cache_path: str | None = None
+    workers: int = 1
+    memory_limit_mb: int | None = 8192
+    pictures: bool = False
+    options: dict[str, Any] = field(default_factory=dict)
+    # quota name ("gemini" for a provider-wide quota, "gemini:gemini-2.5-flash" for a per-model one) -> limits
+    rate_limits: dict[str, dict[str, Any]] = field(default_factory=dict)
+    source: str = "<spec>"
+
+    def runs(self, artifacts_root: str | Path | None = None) -> list[RunSpec]:
+        """Every run of the sweep, in grid order; `artifacts_dir` is `artifacts_root/<run_id>` when given."""
+        out: list[RunSpec] = []
+        seen: dict[tuple, int] = {}
+        for gi, grid in enumerate(self.grids):
+            for planner in grid.planners:
+                models = grid.models if planner.uses_llm else ["none"]
+                for model in models:
+                    for domain in grid.domains:
+                        for seed in grid.seeds:
+                            key = (planner.name, domain.name, model, seed)
+                            if key in seen:
+                                if seen[key] == gi:
+                                    continue
+                                raise ConfigError(
+                                    f"{self.source}: grid[{gi}] repeats run {key} of grid[{seen[key]}]"
+                                )
+                            seen[key] = gi
+                            out.append(self._run(grid, planner, domain, model, seed, artifacts_root))
+        return out
+
+    def quota_of(self, model: str) -> str | None:
+        """The `rate_limits` key whose quota a model draws on: the model itself, else its provider."""
+        for key in (model, model.split(":", 1)[0]):
+            if key in self.rate_limits:
+                return key
+        return None
+
+    def _run(self, grid: GridSpec, planner: PlannerId, domain: DomainId, model: str, seed: int,
+             artifacts_root: str | Path | None) -> RunSpec:
+        run_id = run_id_for(planner.name, domain.name, model, seed)
+        options = {**self.options, **grid.options}
+        quota = self.quota_of(model) if planner.uses_llm else None
+        if quota is not None:
+            options["rate_limit"] = {"quota": quota, **self.rate_limits[quota]}
+        return RunSpec(
+            planner=planner.name,
+            domain=domain.name,
+            seed=seed,
+            time_limit_s=grid.time_limit_s,
+            model=model,
+            run_id=run_id,
+            sweep_id=self.name,
+            token_protocol=self.token_protocol,
+            cache_path=self.cache_path,
+            cache_mode=self.cache_mode,
+            artifacts_dir=str(Path(artifacts_root) / run_id) if artifacts_root is not None else None,
+            memory_limit_mb=grid.memory_limit_mb,
+            pictures=self.pictures,
+            options=options,
+        )
+
+
+def run_id_for(planner: str, domain: str, model: str, seed: int) -> str:
+    """A readable, filesystem-safe id that is a pure function of RunSpec.key() (so resuming finds it)."""
+    digest = hashlib.sha1(json.dumps([planner, domain, model, seed]).encode()).hexdigest()[:8]
+    model_slug = re.sub(r"[^A-Za-z0-9.+-]+", "_", model)
+    return f"{planner}__{domain}__{model_slug}__s{seed}__{digest}"
+
+
+def resolve_run_fn(path: str) -> Callable[[RunSpec], RunRecord]:
+    """Import a "module:function" run function; a bad path is a ConfigError naming it."""
+    module_name, sep, attr = path.partition(":")
+    if not sep or not module_name or not attr:
+        raise ConfigError(f"run_fn {path!r}: expected 'module:function'")
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as exc:
+        raise ConfigError(f"run_fn {path!r}: cannot import {module_name!r} ({exc})") from exc
+    fn = getattr(module, attr, None)
+    if not callable(fn):
+        raise ConfigError(f"run_fn {path!r}: {module_name!r} has no function {attr!r}")
+    return fn
+
+
+def load_spec(path: str | Path) -> SweepSpec:
+    """Read and validate a sweep TOML file; relative `cache_path` is taken relative to the file."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read sweep spec ({exc.strerror})") from exc
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: invalid TOML: {exc}") from exc
+    spec = parse_spec(data, source=str(path), default_name=path.stem)
+    if spec.cache_path and not Path(spec.cache_path).is_absolute():
+        spec.cache_path = str((path.parent / spec.cache_path).resolve())
+    return spec
+
+
+def parse_spec(data: dict[str, Any], source: str = "<spec>", default_name: str = "sweep") -> SweepSpec:
+    """Validate a decoded TOML document into a SweepSpec."""
+    v = _Validator(source)
+    v.known(data, _TOP_KEYS, "")
+    time_limit = v.positive_float(data, "time_limit_s", 300.0)
+    memory = v.memory(data, "memory_limit_mb", 8192)
+    spec = SweepSpec(
+        name=v.string(data, "name", default_name),
+        grids=[],
+        run_fn=v.run_fn(data, "run_fn"),
+        time_limit_s=time_limit,
+        grace_s=v.positive_float(data, "grace_s", 1.0),
+        token_protocol=v.choice(data, "token_protocol", TOKEN_PROTOCOLS, "paper"),
+        cache_mode=v.choice(data, "cache_mode", CACHE_MODES, "off"),
+        cache_path=v.string(data, "cache_path", None),
+        workers=v.positive_int(data, "workers", 1),
+        memory_limit_mb=memory,
+        pictures=v.boolean(data, "pictures", False),
+        options=v.table(data, "options"),
+        rate_limits=v.rate_limits(data),
+        source=source,
+    )
+    if spec.cache_mode != "off" and not spec.cache_path:
+        raise ConfigError(f"{source}: cache_mode = {spec.cache_mode!r} needs a cache_path")
+    grids = data.get("grid")
+    if not isinstance(grids, list) or not grids or not all(isinstance(g, dict) for g in grids):
+        raise ConfigError(f"{source}: key 'grid' must be one or more [[grid]] tables")
+    for i, g in enumerate(grids):
+        spec.grids.append(v.grid(g, f"grid[{i}].", time_limit, memory))
+    return spec
+
+
+class _Validator:
+    """Type checks that name the file and key path of the offending value."""
+
+    def __init__(self, source: str):
+        self.source = source
+
+    def fail(self, key: str, msg: str) -> ConfigError:
+        return ConfigError(f"{self.source}: key '{key}': {msg}")
+
+    def known(self, table: dict, keys: tuple[str, ...], prefix: str) -> None:
+        for key in table:
+            if key not in keys:
+                raise ConfigError(f"{self.source}: unknown key '{prefix}{key}' (known: {', '.join(keys)})")
+
+    def string(self, t: dict, key: str, default: str | None, prefix: str = "") -> str | None:
+        val = t.get(key, default)
+        if val is not None and (not isinstance(val, str) or not val.strip()):
+            raise self.fail(prefix + key, f"expected a non-empty string, got {val!r}")
+        return val
+
+    def choice(self, t: dict, key: str, choices: tuple[str, ...], default: str) -> str:
+        val = t.get(key, default)
+        if val not in choices:
+            raise self.fail(key, f"expected one of {', '.join(choices)}, got {val!r}")
+        return val
+
+    def boolean(self, t: dict, key: str, default: bool) -> bool:
+        val = t.get(key, default)
+        if not isinstance(val, bool):
+            raise self.fail(key, f"expected true or false, got {val!r}")
+        return val
+
+    def positive_int(self, t: dict, key: str, default: int, prefix: str = "") -> int:
+        val = t.get(key, default)
+        if isinstance(val, bool) or not isinstance(val, int) or val < 1:
+            raise self.fail(prefix + key, f"expected a positive integer, got {val!r}")
+        return val
+
+    def positive_float(self, t: dict, key: str, default: float, prefix: str = "") -> float:
+        val = t.get(key, default)
+        if isinstance(val, bool) or not isinstance(val, (int, float)) or not val > 0 or val == float("inf"):
+            raise self.fail(prefix + key, f"expected a positive number of seconds, got {val!r}")
+        return float(val)
+
+    def memory(self, t: dict, key: str, default: int | None, prefix: str = "") -> int | None:
+        if t.get(key) == 0:  # 0 switches the limit off
+            return None
+        return self.positive_int(t, key, default, prefix) if key in t else default
+
+    def table(self, t: dict, key: str, prefix: str = "") -> dict[str, Any]:
+        val = t.get(key, {})
+        if not isinstance(val, dict):
+            raise self.fail(prefix + key, f"expected a table, got {val!r}")
+        return dict(val)
+
+    def run_fn(self, t: dict, key: str) -> str:
+        val = self.string(t, key, DEFAULT_RUN_FN)
+        if not re.fullmatch(r"[A-Za-z_][\w.]*:[A-Za-z_]\w*", val):
+            raise self.fail(key, f"expected 'module:function', got {val!r}")
+        return val
+
+    def rate_limits(self, t: dict) -> dict[str, dict[str, Any]]:
+        out = {}
+        for quota, limit in self.table(t, "rate_limits").items():
+            key = f"rate_limits.{quota}"
+            if not (MODEL_RE.fullmatch(quota) or re.fullmatch(r"[a-z][a-z0-9_.-]*", quota)):
+                raise self.fail(key, f"expected a provider (gemini) or provider:model, got {quota!r}")
+            if not isinstance(limit, dict):
+                raise self.fail(key, f"expected a table like {{tokens_per_minute = 1000000}}, got {limit!r}")
+            self.known(limit, ("tokens_per_minute", "requests_per_minute"), key + ".")
+            out[quota] = {k: self.positive_int(limit, k, 1, key + ".") for k in limit}
+        return out
+
+    def grid(self, g: dict, prefix: str, time_limit: float, memory: int | None) -> GridSpec:
+        self.known(g, _GRID_KEYS, prefix)
+        planners = [self._parse(PlannerId.parse, p, prefix + "planners") for p in self._names(g, "planners", prefix)]
+        domains = [self._parse(DomainId.parse, d, prefix + "domains") for d in self._names(g, "domains", prefix)]
+        models = self._names(g, "models", prefix, required=False)
+        for m in models:
+            if not MODEL_RE.fullmatch(m):
+                raise self.fail(prefix + "models", f"expected 'provider:model' (e.g. gemini:gemini-2.5-flash), got {m!r}")
+        if any(p.uses_llm for p in planners) and not models:
+            llm = next(p.name for p in planners if p.uses_llm)
+            raise self.fail(prefix + "models", f"required: planner {llm!r} uses an LLM")
+        return GridSpec(
+            planners=planners,
+            domains=domains,
+            seeds=self._seeds(g, prefix),
+            models=models,
+            time_limit_s=self.positive_float(g, "time_limit_s", time_limit, prefix),
+            memory_limit_mb=self.memory(g, "memory_limit_mb", memory, prefix),
+            options=self.table(g, "options", prefix),
+        )
+
+    def _names(self, g: dict, key: str, prefix: str, required: bool = True) -> list[str]:
+        val = g.get(key, [] if not required else None)
+        if val is None:
+            raise self.fail(prefix + key, "required")
+        if not isinstance(val, list) or not all(isinstance(x, str) for x in val) or (required and not val):
+            raise self.fail(prefix + key, f"expected a non-empty list of names, got {val!r}")
+        if len(set(val)) != len(val):
+            raise self.fail(prefix + key, f"lists a name twice: {val!r}")
+        return val
+
+    def _parse(self, parse: Callable, name: str, key: str):
+        try:
+            return parse(name)
+        except ConfigError as exc:
+            raise self.fail(key, str(exc)) from None
+
+    def _seeds(self, g: dict, prefix: str) -> list[int]:
+        key = prefix + "seeds"
+        val = g.get("seeds")
+        if isinstance(val, int) and not isinstance(val, bool) and val >= 1:
+            return list(range(val))
+        if isinstance(val, list) and val and all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in val):
+            if len(set(val)) != len(val):
+                raise self.fail(key, f"lists a seed twice: {val!r}")
+            return list(val)
+        raise self.fail(key, f"expected a count N (seeds 0..N-1) or a list of non-negative integers, got {val!r}")

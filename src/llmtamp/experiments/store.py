@@ -1,0 +1,178 @@
+"""The results store: one SQLite file (WAL) with a `runs` table of run records, one row per run.
+
+The sweep driver is the only writer. Each row is inserted in its own transaction, so a SIGKILL at
+any moment leaves every finished run and no partial row; `synchronous=FULL` makes a committed run
+survive a power cut too. A second table, `planned`, lists the runs a sweep intends, so `status` can
+report progress of a sweep that is still running. Readers (status, export, analysis) may open the
+file while a sweep writes.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import sqlite3
+from collections import Counter
+from pathlib import Path
+from typing import Any, Iterable
+
+from llmtamp.errors import ConfigError
+from llmtamp.records import RunRecord, RunSpec, columns
+
+SCHEMA_VERSION = 1
+_SQL_TYPES = {"str": "TEXT", "int": "INTEGER", "float": "REAL", "bool": "INTEGER", "float | None": "REAL"}
+
+
+def column_types() -> dict[str, str]:
+    """Python type name of every store column ('str', 'int', 'float', 'bool', 'float | None')."""
+    types = {f.name: str(f.type) for f in dataclasses.fields(RunRecord)}
+    return {c: types.get(c, "int") for c in columns()}  # counters are flattened ints
+
+
+class ResultsStore:
+    """A results database. Open with `ResultsStore(path)` to write, `ResultsStore(path, readonly=True)` to read."""
+
+    def __init__(self, path: str | Path, readonly: bool = False):
+        self.path = Path(path)
+        if readonly:
+            if not self.path.exists():
+                raise ConfigError(f"results store {self.path} does not exist")
+            self.conn = sqlite3.connect(f"file:{self.path}?mode=ro", uri=True, timeout=30)
+        else:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self.conn = sqlite3.connect(self.path, timeout=30, isolation_level=None)
+            self.conn.execute("PRAGMA journal_mode=WAL")
+            self.conn.execute("PRAGMA synchronous=FULL")
+            self._create()
+        self._check_columns()
+
+    def close(self) -> None:
+        self.conn.close()
+
+    def __enter__(self) -> "ResultsStore":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def _create(self) -> None:
+        cols = ", ".join(
+            f'"{c}" {_SQL_TYPES[t]}' + (" PRIMARY KEY" if c == "run_id" else "") for c, t in column_types().items()
+        )
+        with self._transaction():
+            self.conn.execute(f"CREATE TABLE IF NOT EXISTS runs ({cols})")
+            self.conn.execute(
+                "CREATE TABLE IF NOT EXISTS planned (run_id TEXT PRIMARY KEY, sweep_id TEXT, planner TEXT, "
+                "domain TEXT, model TEXT, seed INTEGER, spec_json TEXT)"
+            )
+            self.conn.execute("CREATE INDEX IF NOT EXISTS runs_key ON runs (planner, domain, model, seed)")
+            self.conn.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
+
+    def _transaction(self):
+        return _Transaction(self.conn)
+
+    def _check_columns(self) -> None:
+        try:
+            have = [r[1] for r in self.conn.execute("PRAGMA table_info(runs)")]
+        except sqlite3.DatabaseError as exc:
+            raise ConfigError(f"{self.path}: not a results store ({exc})") from exc
+        if not have:
+            raise ConfigError(f"{self.path}: not a results store (no 'runs' table)")
+        if have != columns():
+            missing, extra = sorted(set(columns()) - set(have)), sorted(set(have) - set(columns()))
+            raise ConfigError(f"{self.path}: runs table does not match this version's record "
+                              f"(missing {missing}, unexpected {extra})")
+
+    # writing (driver only)
+
+    def plan(self, specs: Iterable[RunSpec]) -> None:
+        """Record the runs a sweep intends (idempotent), so status can show a total."""
+        rows = [(s.run_id, s.sweep_id, s.planner, s.domain, s.model, s.seed, json.dumps(dataclasses.asdict(s)))
+                for s in specs]
+        with self._transaction():
+            self.conn.executemany("INSERT OR IGNORE INTO planned VALUES (?, ?, ?, ?, ?, ?, ?)", rows)
+
+    def add(self, record: RunRecord) -> bool:
+        """Insert one run atomically; False (and nothing written) if a run with its key is already stored."""
+        row = record.to_row()
+        names = columns()
+        quoted = ", ".join(f'"{c}"' for c in names)
+        with self._transaction():
+            exists = self.conn.execute(
+                "SELECT 1 FROM runs WHERE run_id = ? OR (planner = ? AND domain = ? AND model = ? AND seed = ?)",
+                (row["run_id"], row["planner"], row["domain"], row["model"], row["seed"]),
+            ).fetchone()
+            if exists:
+                return False
+            self.conn.execute(
+                f"INSERT INTO runs ({quoted}) VALUES ({', '.join('?' * len(names))})",
+                [row[c] for c in names],
+            )
+        return True
+
+    # reading
+
+    def completed_keys(self) -> set[tuple]:
+        """RunSpec.key() of every stored run."""
+        return {tuple(r) for r in self.conn.execute("SELECT planner, domain, model, seed FROM runs")}
+
+    def records(self, sweep_id: str | None = None) -> list[RunRecord]:
+        return [RunRecord.from_row(r) for r in self.rows(sweep_id)]
+
+    def rows(self, sweep_id: str | None = None) -> list[dict[str, Any]]:
+        """Stored rows in insertion order, optionally for one sweep."""
+        cur = self.conn.execute(
+            "SELECT * FROM runs" + (" WHERE sweep_id = ?" if sweep_id else "") + " ORDER BY rowid",
+            (sweep_id,) if sweep_id else (),
+        )
+        names = [d[0] for d in cur.description]
+        return [dict(zip(names, r)) for r in cur]
+
+    def status(self) -> dict[str, Any]:
+        """`{"total": planned or stored, "done": stored, "by_outcome": {outcome: n}}`."""
+        by_outcome = Counter(dict(self.conn.execute("SELECT outcome, COUNT(*) FROM runs GROUP BY outcome")))
+        done = sum(by_outcome.values())
+        not_planned = self.conn.execute(
+            "SELECT COUNT(*) FROM runs WHERE run_id NOT IN (SELECT run_id FROM planned)").fetchone()[0]
+        planned = self.conn.execute("SELECT COUNT(*) FROM planned").fetchone()[0]
+        return {"total": planned + not_planned, "done": done, "by_outcome": dict(sorted(by_outcome.items()))}
+
+    # export
+
+    def export_csv(self, path: str | Path) -> int:
+        """Write every run as one CSV row with the store's columns; returns the number of rows."""
+        rows = self.rows()
+        with open(path, "w", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=columns())
+            writer.writeheader()
+            writer.writerows(rows)
+        return len(rows)
+
+    def export_parquet(self, path: str | Path) -> int:
+        """Write every run to a typed Parquet file (cost_usd stays null where unknown)."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        pa_types = {"str": pa.string(), "int": pa.int64(), "float": pa.float64(), "bool": pa.bool_(),
+                    "float | None": pa.float64()}
+        types = column_types()
+        schema = pa.schema([(c, pa_types[types[c]]) for c in columns()])
+        rows = self.rows()
+        for row in rows:
+            row["valid"] = bool(row["valid"])
+        pq.write_table(pa.Table.from_pylist(rows, schema=schema), path)
+        return len(rows)
+
+
+class _Transaction:
+    """BEGIN IMMEDIATE ... COMMIT, rolled back on error (the connection runs in autocommit mode)."""
+
+    def __init__(self, conn: sqlite3.Connection):
+        self.conn = conn
+
+    def __enter__(self) -> None:
+        self.conn.execute("BEGIN IMMEDIATE")
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        self.conn.execute("ROLLBACK" if exc_type else "COMMIT")

@@ -1,0 +1,79 @@
+"""The sweep driver: expand a spec, skip what the store already holds, run the rest on an executor,
+and write each finished record to the store as it arrives (the driver is the store's only writer).
+
+Resuming is the same call again: runs whose RunSpec.key() is stored are skipped; runs that were in
+flight when a sweep died have no row and run again from scratch (their artifacts are replaced).
+"""
+
+from __future__ import annotations
+
+import logging
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from rich.console import Console
+
+from llmtamp.experiments.display import SweepProgress
+from llmtamp.experiments.executors import make_executor
+from llmtamp.experiments.spec import SweepSpec
+from llmtamp.experiments.store import ResultsStore
+from llmtamp.records import RunSpec
+
+LOG = logging.getLogger(__name__)
+
+
+@dataclass
+class SweepResult:
+    db: Path
+    total: int
+    skipped: int  # already in the store when the sweep started
+    ran: int
+    lost: list[tuple[RunSpec, str]] = field(default_factory=list)  # runs the executor lost (no row; rerun to retry)
+
+
+def artifacts_root(db: str | Path) -> Path:
+    """Per-run artifact directories live next to the store: results.sqlite -> results.artifacts/<run_id>/."""
+    db = Path(db)
+    return db.with_name(db.stem + ".artifacts")
+
+
+def plan_runs(spec: SweepSpec, db: str | Path) -> list[RunSpec]:
+    """The sweep's runs with their artifact dirs and, for rate-limited providers, the shared limiter state."""
+    runs = spec.runs(artifacts_root(db))
+    db = Path(db)
+    for run in runs:
+        limit = run.options.get("rate_limit")
+        if limit is not None:
+            # one limiter state per provider, shared by every run process of every sweep on this store
+            slug = re.sub(r"[^A-Za-z0-9.+-]+", "_", limit["quota"])
+            limit.setdefault("state_path", str(db.with_name(f"{db.stem}.ratelimit-{slug}.sqlite")))
+    return runs
+
+
+def run_sweep(
+    spec: SweepSpec,
+    db: str | Path,
+    executor: str = "local",
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: bool = True,
+    console: Console | None = None,
+) -> SweepResult:
+    """Run every run of `spec` not yet in the store `db`; returns counts (the records are in the store)."""
+    runs = plan_runs(spec, db)
+    ex = make_executor(executor, spec.run_fn, workers or spec.workers, spec.grace_s, scheduler)
+    with ResultsStore(db) as store:
+        store.plan(runs)
+        stored = store.completed_keys()
+        pending = [r for r in runs if r.key() not in stored]
+        keys = {r.key() for r in runs}
+        done = [r for r in store.records() if (r.planner, r.domain, r.model, r.seed) in keys]
+        LOG.info("sweep %s: %d runs, %d already stored, %d to run", spec.name, len(runs), len(done), len(pending))
+        ran = 0
+        with SweepProgress(len(runs), done, console=console, enabled=progress) as bar:
+            for record in ex.run(pending):
+                if store.add(record):
+                    ran += 1
+                bar.update(record)
+    return SweepResult(Path(db), len(runs), len(runs) - len(pending), ran, list(ex.failures))

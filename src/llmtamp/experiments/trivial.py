@@ -1,0 +1,56 @@
+"""Run functions for tests and benchmarks of the harness (fixtures, not planners).
+
+They live in the package, not in tests/, because run processes must import them by
+"module:function" path. `trivial` measures pure harness overhead; the others misbehave on purpose
+so tests can check that the harness contains them: `sleeper` ignores its time limit, `failing`
+raises, `crashing` dies from a signal, `hog` allocates until the memory limit stops it.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import time
+
+from llmtamp.experiments.heartbeat import Heartbeat
+from llmtamp.records import RunRecord, RunSpec
+
+
+def trivial(spec: RunSpec) -> RunRecord:
+    """Solve nothing, instantly: a one-step 'plan' derived from the seed."""
+    return RunRecord(outcome="solved", plan_json=f'["noop-{spec.seed}"]', plan_length=1, valid=True,
+                     planner_calls=1)
+
+
+def sleeper(spec: RunSpec) -> RunRecord:
+    """Beat the heartbeat every 50 ms for options['sleep_s'] seconds (default: 10x the limit), ignoring the limit.
+
+    Seeds listed in options['solve_seeds'] finish at once as solved, so one sweep can mix quick and stuck runs.
+    """
+    record = RunRecord(outcome="solved")
+    if spec.seed in spec.options.get("solve_seeds", []):
+        return record
+    heartbeat = Heartbeat.for_spec(spec, min_interval_s=0.0)
+    end = time.monotonic() + float(spec.options.get("sleep_s", 10 * spec.time_limit_s))
+    while time.monotonic() < end:
+        record.iterations += 1
+        record.counters["pddl_fail_no_plan"] = record.iterations
+        heartbeat.beat(record)
+        time.sleep(0.05)
+    return record
+
+
+def failing(spec: RunSpec) -> RunRecord:
+    raise RuntimeError(f"planner exploded on seed {spec.seed}")
+
+
+def crashing(spec: RunSpec) -> RunRecord:
+    os.kill(os.getpid(), signal.SIGSEGV)
+    raise AssertionError("unreachable")
+
+
+def hog(spec: RunSpec) -> RunRecord:
+    """Allocate 64 MB blocks until the address-space limit raises MemoryError."""
+    blocks = []
+    while True:
+        blocks.append(bytearray(64 * 2**20))
