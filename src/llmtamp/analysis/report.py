@@ -1,0 +1,179 @@
+"""`llmtamp report`: tables, tests, letters and figures of a store or CSV as report.md, report.html, stats.json."""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from llmtamp.analysis.analyze import METRICS, Analysis, Group, PairTest, analyze
+from llmtamp.analysis.document import Block, Bullets, Details, Heading, Image, Paragraph, Table, to_html, to_markdown
+from llmtamp.analysis.load import load_runs
+from llmtamp.records import OUTCOMES
+
+if TYPE_CHECKING:  # figures imports matplotlib: only load it when drawing
+    from llmtamp.analysis.figures import FigureFile
+
+log = logging.getLogger(__name__)
+
+FIGURES_DIR = "figures"
+
+
+def write_report(source: str | Path, out_dir: str | Path, *, write_json: bool = True) -> Path:
+    """Analyse a results store (SQLite) or CSV and write the report into out_dir.
+
+    Writes ``report.md``, ``report.html``, the figures (PDF and PNG) under ``figures/`` and, when
+    `write_json`, ``stats.json`` (schema in `stats_json`). Returns the path of ``report.md``.
+    Raises ConfigError / ParseError / ValidationError (all LlmTampError) on bad input.
+    """
+    from llmtamp.analysis.figures import write_figures
+
+    out = Path(out_dir)
+    table = load_runs(source)
+    analysis = analyze(table)
+    figures = write_figures(analysis, out / FIGURES_DIR)
+    blocks = report_blocks(analysis, figures)
+    md = out / "report.md"
+    md.write_text(to_markdown(blocks), encoding="utf-8")
+    (out / "report.html").write_text(to_html(blocks, "llmtamp report"), encoding="utf-8")
+    if write_json:
+        (out / "stats.json").write_text(json.dumps(stats_json(analysis), indent=1) + "\n", encoding="utf-8")
+    log.info("report of %d runs written to %s", len(table.records), out)
+    return md
+
+
+def stats_json(analysis: Analysis) -> dict[str, list[dict[str, Any]]]:
+    """The stable stats.json contract: success rows, time rows, and every pairwise test (raw and Holm p)."""
+    return {
+        "success": [
+            {"domain": r.domain, "model": r.model, "planner": r.planner, "n": r.n, "solved": r.solved,
+             "rate": r.rate, "ci": [r.ci[0], r.ci[1]], "letters": r.letters}
+            for r in analysis.success
+        ],
+        "time": [
+            {"domain": r.domain, "model": r.model, "planner": r.planner, "n_solved": r.n_solved,
+             "mean_s": r.mean_s, "median_s": r.median_s, "in_test": r.in_test, "letters": r.letters}
+            for r in analysis.time
+        ],
+        "pairs": [
+            {"metric": p.metric, "domain": p.domain, "model": p.model, "a": p.a, "b": p.b,
+             "statistic": p.statistic, "p_raw": p.p_raw, "p_holm": p.p_holm, "significant": p.significant}
+            for p in analysis.pairs
+        ],
+    }
+
+
+def fmt_rate(x: float) -> str:
+    return f"{x:.3f}"
+
+
+def fmt_seconds(x: float | None) -> str:
+    return "" if x is None else f"{x:.2f}"
+
+
+def fmt_p(p: float) -> str:
+    return f"{p:.4g}"
+
+
+def fmt_metric(x: float | None) -> str:
+    if x is None:
+        return ""
+    return f"{x:.3e}" if abs(x) >= 1e6 else f"{x:.2f}"
+
+
+def _pairs_table(tests: list[PairTest], metric: str) -> Table:
+    better = ("only a solved", "only b solved") if metric == "success" else ("a faster", "b faster")
+    paired = "seeds paired" if metric == "success" else "joint successes"
+    stat = "min(n10, n01)" if metric == "success" else "W"
+    return Table(
+        ["a", "b", paired, *better, stat, "p", "Holm p", "significant"],
+        [[t.a, t.b, str(t.n_paired), str(t.a_better), str(t.b_better), f"{t.statistic:g}", fmt_p(t.p_raw),
+          fmt_p(t.p_holm), "yes" if t.significant else "no"] for t in tests],
+        [False, False, True, True, True, True, True, True, False],
+    )
+
+
+def _tests_blocks(analysis: Analysis, tests: list[PairTest], metric: str, name: str) -> list[Block]:
+    if not tests:
+        return [Paragraph(f"No {name} comparisons (fewer than two planners in the test).")]
+    significant = [t for t in tests if t.significant]
+    blocks: list[Block] = [Paragraph(f"{name}: {len(significant)} of {len(tests)} pairs significantly different "
+                                     f"(Holm-adjusted p <= {analysis.alpha:g}).")]
+    if significant:
+        blocks.append(_pairs_table(significant, metric))
+    blocks.append(Details(f"All {len(tests)} {name} pairs", [_pairs_table(tests, metric)]))
+    return blocks
+
+
+def _group_blocks(analysis: Analysis, group: Group) -> list[Block]:
+    planners = analysis.planners(group)
+    success = [analysis.find(analysis.success, group, p) for p in planners]
+    time = [analysis.find(analysis.time, group, p) for p in planners]
+    failures = [analysis.find(analysis.failures, group, p) for p in planners]
+    metrics = [analysis.find(analysis.metrics, group, p) for p in planners]
+    blocks: list[Block] = [
+        Heading(3, f"{group.domain} · {group.label}"),
+        Heading(4, "Success rate"),
+        Table(["planner", "runs", "solved", "rate", "95% CI (Wilson)", "letters"],
+              [[r.planner, str(r.n), str(r.solved), fmt_rate(r.rate), f"[{fmt_rate(r.ci[0])}, {fmt_rate(r.ci[1])}]",
+                r.letters] for r in success],
+              [False, True, True, True, True, False]),
+        *_tests_blocks(analysis, analysis.group_pairs(group, "success"), "success", "Exact McNemar"),
+        Heading(4, "Time to solve (successful runs)"),
+        Table(["planner", "solved", "mean (s)", "median (s)", "in test", "letters"],
+              [[r.planner, str(r.n_solved), fmt_seconds(r.mean_s), fmt_seconds(r.median_s),
+                "yes" if r.in_test else ("no (none solved)" if r.n_solved == 0 else "no (below threshold)"),
+                r.letters] for r in time],
+              [False, True, True, True, False, False]),
+        *_tests_blocks(analysis, analysis.group_pairs(group, "time"), "time", "Wilcoxon signed-rank"),
+        Heading(4, "Outcomes (fraction of runs)"),
+        Table(["planner", "runs", *[o.replace("_", " ") for o in OUTCOMES]],
+              [[r.planner, str(r.n), *[fmt_rate(r.fractions[o]) for o in OUTCOMES]] for r in failures],
+              [False] + [True] * (len(OUTCOMES) + 1)),
+    ]
+    if analysis.available_metrics:
+        blocks += [
+            Heading(4, "Usage (mean per run)"),
+            Table(["planner", *[METRICS[m][0] for m in analysis.available_metrics]],
+                  [[r.planner, *[fmt_metric(r.values[m]) for m in analysis.available_metrics]] for r in metrics],
+                  [False] + [True] * len(analysis.available_metrics)),
+        ]
+    return blocks
+
+
+def _image(figure: FigureFile) -> Image:
+    return Image(f"{FIGURES_DIR}/{figure.png.name}", figure.title, f"{FIGURES_DIR}/{figure.pdf.name}")
+
+
+def report_blocks(analysis: Analysis, figures: list[FigureFile]) -> list[Block]:
+    """The report as a document; figures are linked from the figures/ folder next to it."""
+    table = analysis.table
+    planners = sorted({r.planner for r in table.records})
+    blocks: list[Block] = [
+        Heading(1, "llmtamp report"),
+        Paragraph(f"Source: {table.source} ({'results store' if table.kind == 'sqlite' else 'CSV'}), "
+                  f"{len(table.records)} runs, {len(analysis.domains())} domain(s), {len(planners)} planner(s), "
+                  f"models: {', '.join(analysis.models())}."),
+        Paragraph(
+            "Method: success rates with Wilson 95% intervals; for every pair of planners within a (domain, model), "
+            "the exact two-sided McNemar test on the runs paired by seed (p = 1 without discordant pairs); "
+            f"times are over successful runs, compared by the paired Wilcoxon signed-rank test on the seeds both "
+            f"planners solved, only among planners with success rate >= {analysis.min_success:.0%}. "
+            f"p-values are Holm-adjusted over all pairs of a (domain, model) and metric; alpha = {analysis.alpha:g}. "
+            "Planners that share a letter are not significantly different; 'a' marks the best performer's group. "
+            "No-LLM baselines (model 'none') appear in every model's comparison of their domain."),
+    ]
+    if analysis.notes:
+        blocks += [Heading(2, "Notes"), Bullets(list(analysis.notes))]
+    for domain in analysis.domains():
+        blocks.append(Heading(2, f"Domain {domain}"))
+        for group in (g for g in analysis.groups if g.domain == domain):
+            blocks += _group_blocks(analysis, group)
+        blocks.append(Heading(3, f"Figures: {domain}"))
+        blocks += [_image(f) for f in figures if f.key == domain and f.kind != "heatmap"]
+    heatmaps = [f for f in figures if f.kind == "heatmap"]
+    if heatmaps:
+        blocks.append(Heading(2, "Heatmaps"))
+        blocks += [_image(f) for f in heatmaps]
+    return blocks
