@@ -58,17 +58,25 @@ class Universe:
 
 
 class StateIndex:
-    """Atoms of one state grouped by predicate, with lazily built per-argument indexes for joins."""
+    """Atoms of one state grouped by predicate, with lazily built per-argument indexes for joins.
 
-    def __init__(self, atoms: Iterable[GroundAtom]):
-        self.atoms: set[GroundAtom] = set(atoms)
+    An optional read-only `parent` holds atoms shared by many states (e.g. the static facts of a task), so a
+    per-state index only stores what differs.
+    """
+
+    def __init__(self, atoms: Iterable[GroundAtom], parent: "StateIndex | None" = None):
+        self.parent = parent
+        self.atoms: set[GroundAtom] = set()
         self.by_pred: dict[str, list[tuple]] = defaultdict(list)
-        for a in self.atoms:
-            self.by_pred[a[0]].append(a[1:])
         self._pos: dict[tuple[str, int], dict[str, list[tuple]]] = {}
+        for a in atoms:
+            if parent is None or a not in parent:
+                if a not in self.atoms:
+                    self.atoms.add(a)
+                    self.by_pred[a[0]].append(a[1:])
 
     def add(self, atom: GroundAtom) -> bool:
-        if atom in self.atoms:
+        if atom in self:
             return False
         self.atoms.add(atom)
         self.by_pred[atom[0]].append(atom[1:])
@@ -78,10 +86,24 @@ class StateIndex:
         return True
 
     def __contains__(self, atom: GroundAtom) -> bool:
-        return atom in self.atoms
+        return atom in self.atoms or (self.parent is not None and atom in self.parent)
+
+    def all_atoms(self) -> set[GroundAtom]:
+        return self.atoms | (self.parent.all_atoms() if self.parent is not None else set())
+
+    def count(self, pred: str) -> int:
+        return len(self.by_pred.get(pred, ())) + (self.parent.count(pred) if self.parent is not None else 0)
 
     def matches(self, pred: str, pattern: tuple[str | None, ...]) -> list[tuple]:
         """Argument tuples of `pred` agreeing with the bound (non-None) positions of `pattern`."""
+        own = self._own_matches(pred, pattern)
+        if self.parent is None:
+            return own
+        return self.parent.matches(pred, pattern) + own
+
+    def _own_matches(self, pred: str, pattern: tuple[str | None, ...]) -> list[tuple]:
+        if pred not in self.by_pred:
+            return []
         best = None
         for i, v in enumerate(pattern):
             if v is not None:
@@ -120,12 +142,19 @@ def free_vars(f: Formula) -> set[str]:
 class Evaluator:
     """Evaluates formulas over one state (base atoms + derived atoms computed on construction)."""
 
-    def __init__(self, domain: Domain, universe: Universe, base: Iterable[GroundAtom]):
+    def __init__(
+        self,
+        domain: Domain,
+        universe: Universe,
+        base: Iterable[GroundAtom],
+        shared: StateIndex | None = None,
+        blocked_predicates: frozenset[str] = frozenset(),
+    ):
         self.domain = domain
         self.universe = universe
         self.derived = domain.derived_names
-        self.index = StateIndex(base)
-        self.base_atoms = set(self.index.atoms)
+        self.blocked_predicates = blocked_predicates
+        self.index = StateIndex(base, parent=shared)
         self.why: dict[GroundAtom, Binding] = {}  # derived atom -> binding of its axiom that proved it
         self._axioms_by_head = defaultdict(list)
         for ax in domain.axioms:
@@ -198,7 +227,7 @@ class Evaluator:
         for i, p in enumerate(parts):
             if isinstance(p, Atom) and p.pred != "=":
                 unbound = sum(1 for t in p.args if is_var(t) and t not in b)
-                score = (unbound, len(self.index.by_pred.get(p.pred, ())))
+                score = (unbound, self.index.count(p.pred))
                 if best is None or score < best:
                     pick, best = i, score
         if pick is None:
@@ -341,8 +370,6 @@ class Evaluator:
                     if not self.holds(Exists(tuple(Param(v, types.get(v, "object")) for v in sorted(free_vars(p) - set(nb))), p), nb):
                         self._explain(Exists(tuple(Param(v, types.get(v, "object")) for v in sorted(free_vars(p) - set(nb))), p), nb, False, out, seen)
                         break
-
-    blocked_predicates: frozenset[str] = frozenset()
 
     def _is_blocked_pred(self, pred: str) -> bool:
         return pred in self.blocked_predicates

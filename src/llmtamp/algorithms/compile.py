@@ -1,0 +1,157 @@
+"""Compile negated tests into the domain: a failed test becomes a fact that switches on the axioms using it.
+
+A test (no outputs) whose certified predicates occur only negated in the domain (typically `(not (CFree...))`
+inside an `Unsafe...` axiom) is *negated*: optimistically it passes, so the planner never needs to ask for it,
+and when a real evaluation fails, the fact `(failed--TEST inputs)` is added. A literal `(not (P args))` becomes
+`(and (failed--TEST args') domain(args'))` and `(P args)` becomes `(and (not (failed--TEST args')) domain(args'))`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from llmtamp.errors import ValidationError
+from llmtamp.pddl.model import (
+    And,
+    Atom,
+    Domain,
+    Exists,
+    Forall,
+    Formula,
+    Imply,
+    Not,
+    Or,
+    Param,
+    PredicateDef,
+    When,
+    AndEffect,
+    ForallEffect,
+)
+from llmtamp.streams.definitions import StreamDef
+
+FAILED_PREFIX = "failed--"
+
+
+def failed_predicate(stream: StreamDef) -> str:
+    return FAILED_PREFIX + stream.name
+
+
+def _polarities(f: Formula, neg: bool, acc: dict[str, set[bool]]) -> None:
+    if isinstance(f, Atom):
+        acc.setdefault(f.pred, set()).add(neg)
+    elif isinstance(f, Not):
+        _polarities(f.arg, not neg, acc)
+    elif isinstance(f, (And, Or)):
+        for p in f.parts:
+            _polarities(p, neg, acc)
+    elif isinstance(f, Imply):
+        _polarities(f.cond, not neg, acc)
+        _polarities(f.then, neg, acc)
+    elif isinstance(f, (Exists, Forall)):
+        _polarities(f.body, neg, acc)
+
+
+def _effect_conditions(e, out: list) -> None:
+    if isinstance(e, When):
+        out.append(e.cond)
+        _effect_conditions(e.effect, out)
+    elif isinstance(e, AndEffect):
+        for p in e.parts:
+            _effect_conditions(p, out)
+    elif isinstance(e, ForallEffect):
+        _effect_conditions(e.effect, out)
+
+
+def domain_formulas(domain: Domain) -> list[Formula]:
+    out: list[Formula] = [a.precondition for a in domain.actions] + [ax.body for ax in domain.axioms]
+    for a in domain.actions:
+        _effect_conditions(a.effect, out)
+    return out
+
+
+def find_negated_tests(domain: Domain, streams: list[StreamDef], goal: Formula) -> list[StreamDef]:
+    pol: dict[str, set[bool]] = {}
+    for f in domain_formulas(domain) + [goal]:
+        _polarities(f, False, pol)
+    in_stream_domains = {a.pred for s in streams for a in s.domain}
+    certifiers: dict[str, int] = {}
+    for s in streams:
+        for a in s.certified:
+            certifiers[a.pred] = certifiers.get(a.pred, 0) + 1
+    out = []
+    for s in streams:
+        if s.kind not in ("test", "predicate"):
+            continue
+        preds = {a.pred for a in s.certified}
+        if any(p in in_stream_domains or certifiers[p] > 1 for p in preds):
+            continue
+        if not all(pol.get(p) == {True} for p in preds):
+            continue
+        # every input must be recoverable from each certified atom's arguments
+        if not all(set(s.inputs) <= set(a.args) for a in s.certified):
+            continue
+        out.append(s)
+    return out
+
+
+class NegationCompiler:
+    def __init__(self, negated: list[StreamDef]):
+        self.by_pred: dict[str, StreamDef] = {}
+        for s in negated:
+            for a in s.certified:
+                self.by_pred[a.pred] = s
+        self.templates = {a.pred: a for s in negated for a in s.certified}
+
+    def _replacement(self, atom: Atom, positive: bool) -> Formula:
+        s = self.by_pred[atom.pred]
+        template = self.templates[atom.pred]
+        mapping = dict(zip(template.args, atom.args))
+        failed = Atom(failed_predicate(s), tuple(mapping[v] for v in s.inputs))
+        dom = tuple(Atom(d.pred, tuple(mapping.get(t, t) for t in d.args)) for d in s.domain)
+        return And(((Not(failed) if positive else failed),) + dom)
+
+    def formula(self, f: Formula) -> Formula:
+        if isinstance(f, Atom):
+            return self._replacement(f, True) if f.pred in self.by_pred else f
+        if isinstance(f, Not):
+            if isinstance(f.arg, Atom) and f.arg.pred in self.by_pred:
+                return self._replacement(f.arg, False)
+            return Not(self.formula(f.arg))
+        if isinstance(f, (And, Or)):
+            return type(f)(tuple(self.formula(p) for p in f.parts))
+        if isinstance(f, Imply):
+            return Imply(self.formula(f.cond), self.formula(f.then))
+        if isinstance(f, (Exists, Forall)):
+            return type(f)(f.params, self.formula(f.body))
+        raise TypeError(f)
+
+    def effect(self, e):
+        if isinstance(e, When):
+            return When(self.formula(e.cond), self.effect(e.effect))
+        if isinstance(e, AndEffect):
+            return AndEffect(tuple(self.effect(p) for p in e.parts))
+        if isinstance(e, ForallEffect):
+            return ForallEffect(e.params, self.effect(e.effect))
+        return e
+
+
+def compile_negated(domain: Domain, negated: list[StreamDef]) -> Domain:
+    if not negated:
+        return domain
+    comp = NegationCompiler(negated)
+    actions = tuple(
+        dataclasses.replace(a, precondition=comp.formula(a.precondition), effect=comp.effect(a.effect))
+        for a in domain.actions
+    )
+    axioms = tuple(dataclasses.replace(ax, body=comp.formula(ax.body)) for ax in domain.axioms)
+    existing = {p.name for p in domain.predicates}
+    preds = list(domain.predicates)
+    for s in negated:
+        name = failed_predicate(s)
+        if name in existing:
+            raise ValidationError(f"predicate name {name!r} is reserved for the failed test {s.name!r}")
+        preds.append(PredicateDef(name, tuple(Param(v) for v in s.inputs)))
+    return dataclasses.replace(domain, actions=actions, axioms=axioms, predicates=tuple(preds))
+
+
+__all__ = ["FAILED_PREFIX", "failed_predicate", "find_negated_tests", "compile_negated"]

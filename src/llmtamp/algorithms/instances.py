@@ -1,0 +1,179 @@
+"""Stream instances and results, and the semi-naive instantiator that creates instances from new facts."""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+from collections import defaultdict
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+
+from llmtamp.pddl.model import Atom
+from llmtamp.streams.definitions import StreamDef
+
+Fact = tuple  # (pred, name, ...)
+
+
+def substitute(atoms: tuple[Atom, ...], mapping: dict[str, str]) -> list[Fact]:
+    return [(a.pred,) + tuple(mapping.get(t, t) for t in a.args) for a in atoms]
+
+
+@dataclass(eq=False)
+class StreamResult:
+    instance: "StreamInstance"
+    outputs: tuple[str, ...]
+    optimistic: bool
+    call_index: int = 0
+    complexity: int = 0  # for real results, fixed at creation
+
+    @property
+    def stream(self) -> StreamDef:
+        return self.instance.stream
+
+    def mapping(self) -> dict[str, str]:
+        m = dict(zip(self.stream.inputs, self.instance.inputs))
+        m.update(zip(self.stream.outputs, self.outputs))
+        return m
+
+    def certified(self) -> list[Fact]:
+        return substitute(self.stream.certified, self.mapping())
+
+    def domain_facts(self) -> list[Fact]:
+        return self.instance.domain_facts()
+
+    def __repr__(self) -> str:
+        ins = " ".join(self.instance.inputs)
+        outs = " ".join(self.outputs)
+        return f"{self.stream.name}({ins})->({outs})" if self.stream.outputs else f"{self.stream.name}({ins})"
+
+
+@dataclass(eq=False)
+class StreamInstance:
+    stream: StreamDef
+    inputs: tuple[str, ...]
+    num_calls: int = 0
+    enumerated: bool = False
+    disabled: bool = False  # no longer offers optimistic outputs
+    generator: Iterator | None = None
+    results: list[list[StreamResult]] = field(default_factory=list)  # per call
+    optimistic_result: StreamResult | None = None
+    successes: int = 0
+    creation_complexity: int = 0
+
+    def domain_facts(self) -> list[Fact]:
+        return substitute(self.stream.domain, dict(zip(self.stream.inputs, self.inputs)))
+
+    def all_results(self) -> list[StreamResult]:
+        return [r for batch in self.results for r in batch]
+
+    def __repr__(self) -> str:
+        return f"{self.stream.name}({' '.join(self.inputs)})"
+
+
+class Instantiator:
+    """Creates each stream instance once, when the last of its domain facts arrives (semi-naive join).
+
+    A new fact is joined only against the facts already seen for the other domain atoms of each stream, so
+    adding a fact never re-joins everything.
+    """
+
+    def __init__(self, streams: list[StreamDef]):
+        self.streams = streams
+        self.by_pred: dict[str, list[tuple[StreamDef, int]]] = defaultdict(list)
+        for s in streams:
+            for i, atom in enumerate(s.domain):
+                self.by_pred[atom.pred].append((s, i))
+        self.seen: dict[tuple[str, int], list[dict[str, str]]] = defaultdict(list)
+        self.facts: set[Fact] = set()
+        self.instances: dict[tuple[str, tuple[str, ...]], StreamInstance] = {}
+        self.pending: list[tuple[int, int, StreamInstance]] = []  # heap by creation complexity
+        self._tie = itertools.count()
+
+    def start(self, complexity_of) -> list[StreamInstance]:
+        out = []
+        for s in self.streams:
+            if not s.domain:
+                out.append(self._instance(s, (), 0))
+        return [i for i in out if i is not None]
+
+    def add_fact(self, fact: Fact, complexity_of) -> list[StreamInstance]:
+        """Register `fact`; returns the instances it completes (new ones only)."""
+        if fact in self.facts:
+            return []
+        self.facts.add(fact)
+        new = []
+        for stream, index in self.by_pred.get(fact[0], ()):
+            binding = _unify(stream.domain[index], fact)
+            if binding is None:
+                continue
+            self.seen[(stream.name, index)].append(binding)
+            for full in self._join(stream, index, binding):
+                inputs = tuple(full[v] for v in stream.inputs)
+                c = max((complexity_of(f) for f in substitute(stream.domain, full)), default=0)
+                inst = self._instance(stream, inputs, c)
+                if inst is not None:
+                    new.append(inst)
+        return new
+
+    def _join(self, stream: StreamDef, fixed: int, binding: dict[str, str]) -> Iterator[dict[str, str]]:
+        others = [i for i in range(len(stream.domain)) if i != fixed]
+        # most constrained first: fewest seen facts
+        others.sort(key=lambda i: len(self.seen[(stream.name, i)]))
+
+        def rec(k: int, b: dict[str, str]):
+            if k == len(others):
+                yield b
+                return
+            for cand in self.seen[(stream.name, others[k])]:
+                merged = _merge(b, cand)
+                if merged is not None:
+                    yield from rec(k + 1, merged)
+
+        yield from rec(0, binding)
+
+    def _instance(self, stream: StreamDef, inputs: tuple[str, ...], complexity: int) -> StreamInstance | None:
+        key = (stream.name, inputs)
+        if key in self.instances:
+            return None
+        inst = StreamInstance(stream, inputs, creation_complexity=complexity)
+        self.instances[key] = inst
+        heapq.heappush(self.pending, (complexity, next(self._tie), inst))
+        return inst
+
+    def get(self, stream: StreamDef, inputs: tuple[str, ...]) -> StreamInstance:
+        """The instance for these inputs, created on demand (e.g. for a remapped stream-plan step)."""
+        key = (stream.name, inputs)
+        inst = self.instances.get(key)
+        if inst is None:
+            inst = StreamInstance(stream, inputs)
+            self.instances[key] = inst
+        return inst
+
+    def pop_pending(self, limit: float) -> Iterator[StreamInstance]:
+        while self.pending and self.pending[0][0] <= limit:
+            yield heapq.heappop(self.pending)[2]
+
+    @property
+    def min_pending(self) -> float:
+        return self.pending[0][0] if self.pending else float("inf")
+
+
+def _unify(atom: Atom, fact: Fact) -> dict[str, str] | None:
+    if len(atom.args) != len(fact) - 1:
+        return None
+    b: dict[str, str] = {}
+    for t, v in zip(atom.args, fact[1:]):
+        if t.startswith("?"):
+            if b.setdefault(t, v) != v:
+                return None
+        elif t != v:
+            return None
+    return b
+
+
+def _merge(a: dict[str, str], b: dict[str, str]) -> dict[str, str] | None:
+    out = dict(a)
+    for k, v in b.items():
+        if out.setdefault(k, v) != v:
+            return None
+    return out

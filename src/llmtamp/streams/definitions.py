@@ -1,0 +1,40 @@
+"""Stream-file model: what each external declares (inputs, domain, outputs, certified facts)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from llmtamp.pddl.model import Atom, FuncTerm
+
+KINDS = ("stream", "test", "function", "predicate", "rule")
+
+
+@dataclass(frozen=True)
+class StreamDef:
+    """One external of a stream file.
+
+    kind: "stream" (has outputs), "test" (no outputs), "function" (numeric `head`), "predicate" (boolean
+    external certifying `head`, treated as a negated test), "rule" (always-true test).
+    """
+
+    name: str
+    kind: str
+    inputs: tuple[str, ...]
+    domain: tuple[Atom, ...]
+    outputs: tuple[str, ...] = ()
+    certified: tuple[Atom, ...] = ()
+    fluents: tuple[str, ...] = ()
+    head: FuncTerm | Atom | None = None  # functions and predicates
+
+    @property
+    def is_test(self) -> bool:
+        return not self.outputs and self.kind in ("test", "predicate", "rule")
+
+
+@dataclass(frozen=True)
+class StreamFile:
+    name: str
+    streams: tuple[StreamDef, ...]
+
+    def get(self, name: str) -> StreamDef | None:
+        return next((s for s in self.streams if s.name == name), None)
