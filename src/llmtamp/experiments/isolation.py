@@ -18,6 +18,7 @@ import functools
 import json
 import logging
 import multiprocessing
+import multiprocessing.forkserver
 import os
 import random
 import resource
@@ -264,7 +265,7 @@ def _child_main(conn: Connection, spec: RunSpec, run_fn: str, tmpdir: str) -> No
         traceback.print_exc()
         text = f"{type(exc).__name__}: {exc}"
         if isinstance(exc, MemoryError):
-            text += f"(memory limit {spec.memory_limit_mb} MB)"
+            text += f" (memory limit {spec.memory_limit_mb} MB)"
         message = ("error", text, time.perf_counter() - t0)
     sys.stdout.flush()
     sys.stderr.flush()
@@ -273,9 +274,18 @@ def _child_main(conn: Connection, spec: RunSpec, run_fn: str, tmpdir: str) -> No
 
 
 def _die_with_parent() -> None:
-    """Linux: get SIGKILL when the forkserver (and so the sweep) dies, so no run outlives a killed sweep."""
+    """Get SIGKILL when the forkserver dies, and let it die with the sweep, so no run outlives a killed sweep.
+
+    The forkserver exits when the last holder of its "alive" pipe closes it; multiprocessing hands a
+    copy to every child, which would keep the server (and so the runs) alive after the driver is gone.
+    """
+    server = getattr(multiprocessing.forkserver, "_forkserver", None)
+    alive_fd = getattr(server, "_forkserver_alive_fd", None)
+    if alive_fd is not None:
+        os.close(alive_fd)
+        server._forkserver_alive_fd = None
     try:
         libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+        libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL)  # Linux; elsewhere runs end at their own limit
     except (OSError, AttributeError):
         pass

@@ -42,10 +42,12 @@ class ResultsStore:
         else:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self.conn = sqlite3.connect(self.path, timeout=30, isolation_level=None)
+        exists = self._check_columns(missing_ok=not readonly)
+        if not readonly:
             self.conn.execute("PRAGMA journal_mode=WAL")
-            self.conn.execute("PRAGMA synchronous=FULL")
-            self._create()
-        self._check_columns()
+            self.conn.execute("PRAGMA synchronous=FULL")  # per connection: a committed run survives power loss
+            if not exists:
+                self._create()
 
     def close(self) -> None:
         self.conn.close()
@@ -72,17 +74,24 @@ class ResultsStore:
     def _transaction(self):
         return _Transaction(self.conn)
 
-    def _check_columns(self) -> None:
+    def _check_columns(self, missing_ok: bool) -> bool:
+        """True if the file already holds a store of this schema; refuses (never touches) anything else."""
         try:
             have = [r[1] for r in self.conn.execute("PRAGMA table_info(runs)")]
         except sqlite3.DatabaseError as exc:
+            self.conn.close()
             raise ConfigError(f"{self.path}: not a results store ({exc})") from exc
         if not have:
+            if missing_ok:
+                return False
+            self.conn.close()
             raise ConfigError(f"{self.path}: not a results store (no 'runs' table)")
         if have != columns():
             missing, extra = sorted(set(columns()) - set(have)), sorted(set(have) - set(columns()))
+            self.conn.close()
             raise ConfigError(f"{self.path}: runs table does not match this version's record "
                               f"(missing {missing}, unexpected {extra})")
+        return True
 
     # writing (driver only)
 

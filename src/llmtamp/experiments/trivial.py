@@ -3,23 +3,28 @@
 They live in the package, not in tests/, because run processes must import them by
 "module:function" path. `trivial` measures pure harness overhead; the others misbehave on purpose
 so tests can check that the harness contains them: `sleeper` ignores its time limit, `failing`
-raises, `crashing` dies from a signal, `hog` allocates until the memory limit stops it.
+raises, `crashing` dies from a signal, `spawner` leaves a helper process behind, `hog` allocates
+until the memory limit stops it.
 """
 
 from __future__ import annotations
 
+import json
 import os
+import random
 import signal
+import subprocess
 import time
+from pathlib import Path
 
 from llmtamp.experiments.heartbeat import Heartbeat
 from llmtamp.records import RunRecord, RunSpec
 
 
 def trivial(spec: RunSpec) -> RunRecord:
-    """Solve nothing, instantly: a one-step 'plan' derived from the seed."""
-    return RunRecord(outcome="solved", plan_json=f'["noop-{spec.seed}"]', plan_length=1, valid=True,
-                     planner_calls=1)
+    """Solve nothing, instantly: a one-step 'plan' drawn from `random`, which the harness seeds per run."""
+    return RunRecord(outcome="solved", plan_json=json.dumps([f"noop-{random.randrange(10**9)}"]), plan_length=1,
+                     valid=True, planner_calls=1)
 
 
 def sleeper(spec: RunSpec) -> RunRecord:
@@ -30,6 +35,8 @@ def sleeper(spec: RunSpec) -> RunRecord:
     record = RunRecord(outcome="solved")
     if spec.seed in spec.options.get("solve_seeds", []):
         return record
+    if spec.artifacts_dir:  # lets tests check that no run outlives a killed sweep
+        Path(spec.artifacts_dir, "sleeper.pid").write_text(str(os.getpid()))
     heartbeat = Heartbeat.for_spec(spec, min_interval_s=0.0)
     end = time.monotonic() + float(spec.options.get("sleep_s", 10 * spec.time_limit_s))
     while time.monotonic() < end:
@@ -47,6 +54,14 @@ def failing(spec: RunSpec) -> RunRecord:
 def crashing(spec: RunSpec) -> RunRecord:
     os.kill(os.getpid(), signal.SIGSEGV)
     raise AssertionError("unreachable")
+
+
+def spawner(spec: RunSpec) -> RunRecord:
+    """Start a long `sleep` helper (as a planner starts Fast Downward), record its pid, then ignore the limit."""
+    helper = subprocess.Popen(["sleep", "1000"])
+    Path(spec.artifacts_dir, "helper.pid").write_text(str(helper.pid))
+    time.sleep(10 * spec.time_limit_s)
+    return RunRecord(outcome="solved")
 
 
 def hog(spec: RunSpec) -> RunRecord:

@@ -1,0 +1,94 @@
+"""Isolated runs: hard limits, crashes and exceptions become records, seeds and identity are the spec's."""
+
+import json
+import os
+import time
+
+import pytest
+
+from llmtamp.errors import ConfigError
+from llmtamp.experiments.isolation import Supervisor, run_one
+from llmtamp.records import RunSpec
+
+FIXTURES = "llmtamp.experiments.trivial"
+
+
+def spec(tmp_path, seed=0, **kw):
+    kw.setdefault("artifacts_dir", str(tmp_path / f"run{seed}"))
+    return RunSpec("bilevel", "packing-3", seed, run_id=f"r{seed}", sweep_id="t", **kw)
+
+
+def test_run_that_ignores_its_limit_is_killed_within_2s_with_its_counters(tmp_path):
+    limit = 1.0
+    t0 = time.monotonic()
+    rec = run_one(spec(tmp_path, time_limit_s=limit), f"{FIXTURES}:sleeper", grace_s=0.5)
+    wall = time.monotonic() - t0
+    assert rec.outcome == "timeout"
+    assert "hard limit" in rec.error
+    assert limit <= rec.run_time_s <= limit + 2.0
+    assert wall <= limit + 2.0
+    # counters come from the run's last heartbeat, not zeros
+    assert rec.iterations > 0 and rec.counters["pddl_fail_no_plan"] == rec.iterations
+    assert (rec.planner, rec.base, rec.domain, rec.k, rec.time_limit_s) == ("bilevel", "bilevel", "packing-3", 3, 1.0)
+
+
+def test_kill_reaches_helper_processes_of_the_run(tmp_path):
+    s = spec(tmp_path, time_limit_s=0.5)
+    rec = run_one(s, f"{FIXTURES}:spawner", grace_s=0.2)
+    assert rec.outcome == "timeout"
+    pid = int((tmp_path / "run0" / "helper.pid").read_text())
+    for _ in range(50):  # the helper is reparented to init; give it a moment to be reaped
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            break
+        with open(f"/proc/{pid}/stat") as fh:
+            if fh.read().split()[2] == "Z":
+                break
+        time.sleep(0.05)
+    else:
+        pytest.fail(f"helper process {pid} outlived its run")
+
+
+@pytest.mark.parametrize(
+    "fn, message",
+    [
+        ("failing", "RuntimeError: planner exploded on seed 0"),
+        ("crashing", "SIGSEGV"),
+        ("hog", "MemoryError"),
+        ("trivial_missing", "no function"),
+    ],
+)
+def test_failures_become_error_records(tmp_path, fn, message):
+    s = spec(tmp_path, time_limit_s=20, memory_limit_mb=400)
+    if fn == "trivial_missing":
+        with pytest.raises(ConfigError, match=message):
+            run_one(s, f"{FIXTURES}:{fn}")
+        return
+    rec = run_one(s, f"{FIXTURES}:{fn}")
+    assert rec.outcome == "error"
+    assert message in rec.error
+    assert rec.run_id == "r0"
+
+
+def test_seed_fixes_the_run_and_artifacts_are_written(tmp_path):
+    sup = Supervisor(f"{FIXTURES}:trivial", slots=2)
+    specs = [spec(tmp_path, seed=s) for s in (0, 1, 0)]
+    specs[2].artifacts_dir = str(tmp_path / "again")
+    recs = list(sup.run(specs))
+    plans = sorted(r.plan_json for r in recs)
+    assert len(set(plans)) == 2  # seed 0 twice gives the same draw, seed 1 another
+    run_dir = tmp_path / "run0"
+    assert json.loads((run_dir / "plan.json").read_text()) == json.loads(
+        next(r.plan_json for r in recs if r.seed == 0))
+    events = [json.loads(line)["event"] for line in (run_dir / "events.jsonl").read_text().splitlines()]
+    assert events == ["harness.start", "harness.end"]
+    rec = recs[0]
+    assert rec.outcome == "solved" and rec.code_version and rec.cost_usd == 0.0 and rec.flops_estimate > 0
+
+
+def test_concurrent_slots_finish_stuck_and_quick_runs(tmp_path):
+    sup = Supervisor(f"{FIXTURES}:sleeper", slots=2, grace_s=0.2)
+    specs = [spec(tmp_path, seed=s, time_limit_s=0.6, options={"solve_seeds": [1, 2, 3]}) for s in range(4)]
+    outcomes = {r.seed: r.outcome for r in sup.run(specs)}
+    assert outcomes == {0: "timeout", 1: "solved", 2: "solved", 3: "solved"}
