@@ -1,0 +1,81 @@
+"""The Rovers stream functions (DOMAINS.md), their adapters and priors.
+
+Samplers draw base configurations around a target and keep the first that passes every local check
+(`RoverGeometry.check_conf`); after their attempt budget they yield nothing for that call, and the next call
+starts afresh (the reference's "3 tries, then reset").
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from llmtamp.domains.rovers import scene as S
+from llmtamp.domains.rovers.checks import RoverGeometry
+from llmtamp.domains.rovers.values import Conf, Ray, Trajectory
+from llmtamp.streams import StreamFn, StreamInfo, from_fn, from_sampler, from_test
+
+IMAGE_TRIES, COM_TRIES, ABOVE_TRIES = 3, 25, 1
+IMAGE_RANGE = S.CAMERA_DEPTH
+
+
+def facing_conf(rover: str, target_xy: tuple[float, float], x: float, y: float) -> Conf:
+    """The base at (x, y) turned to face the target."""
+    return Conf(rover, (x, y, math.atan2(target_xy[1] - y, target_xy[0] - x)))
+
+
+class RoverStreams:
+    """Python side of stream.pddl for one scene; `rng` drives every sample."""
+
+    def __init__(self, geometry: RoverGeometry, rng: np.random.Generator):
+        self.geometry = geometry
+        self.scene = geometry.scene
+        self.rng = rng
+
+    def _inverse_visible(self, rover: str, target: str, max_range: float, tries: int) -> tuple[Conf, Ray] | None:
+        box = self.scene.target_box(target)
+        for _ in range(tries):
+            angle = self.rng.uniform(-math.pi, math.pi)
+            dist = self.rng.uniform(0.0, max_range)
+            conf = facing_conf(rover, (box.x, box.y), box.x + dist * math.cos(angle), box.y + dist * math.sin(angle))
+            ray, check = self.geometry.check_conf(rover, conf, target)
+            if check.ok:
+                return conf, ray
+        return None
+
+    def obj_inv_visible(self, rover: str, objective: str) -> tuple[Conf, Ray] | None:
+        return self._inverse_visible(rover, objective, IMAGE_RANGE, IMAGE_TRIES)
+
+    def com_inv_visible(self, rover: str, lander: str) -> tuple[Conf, Ray] | None:
+        return self._inverse_visible(rover, lander, S.COM_RANGE, COM_TRIES)
+
+    def sample_above(self, rover: str, rock: str) -> tuple[Conf] | None:
+        box = self.scene.rocks[rock]
+        for _ in range(ABOVE_TRIES):
+            conf = Conf(rover, (box.x, box.y, self.rng.uniform(-math.pi, math.pi)))
+            if self.geometry.check_conf(rover, conf)[1].ok:
+                return (conf,)
+        return None
+
+    def sample_motion(self, rover: str, q1: Conf, q2: Conf) -> tuple[Trajectory] | None:
+        waypoints = self.geometry.planner.plan(q1.q, q2.q)
+        return None if waypoints is None else (Trajectory(rover, waypoints),)
+
+    def test_cfree_ray_conf(self, ray: Ray, rover: str, conf: Conf) -> bool:
+        """True when rover at conf leaves the ray clear (always for the ray's own rover)."""
+        return rover == ray.rover or not self.geometry.ray_hits_rover(ray, conf.q)
+
+    def stream_map(self) -> dict[str, StreamFn]:
+        return {
+            "obj-inv-visible": from_sampler(self.obj_inv_visible),
+            "com-inv-visible": from_sampler(self.com_inv_visible),
+            "sample-above": from_sampler(self.sample_above),
+            "sample-motion": from_fn(self.sample_motion),
+            "test-cfree-ray-conf": from_test(self.test_cfree_ray_conf),
+        }
+
+
+def stream_info() -> dict[str, StreamInfo]:
+    """Priors as in the reference: motion planning is the expensive stream."""
+    return {"sample-motion": StreamInfo(overhead=10.0)}
