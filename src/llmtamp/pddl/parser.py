@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from llmtamp.errors import ParseError
+from llmtamp.errors import ParseError, ValidationError
 from llmtamp.pddl.model import (
     TRUE,
     Action,
@@ -33,6 +33,7 @@ from llmtamp.pddl.model import (
     When,
     is_var,
 )
+from llmtamp.pddl.semantics import stratify
 from llmtamp.pddl.sexpr import SList, Sym, read_sexprs, where
 
 SUPPORTED_REQUIREMENTS = {
@@ -61,6 +62,7 @@ class _Reader:
         self.functions: dict[str, int] = {}
         self.types: set[str] = {"object"}
         self.constants: dict[str, str] = {}
+        self.objects: set[str] | None = None  # names a ground term may use; None = unchecked
         self.check_symbols = True
 
     def error(self, msg: str, node) -> ParseError:
@@ -72,6 +74,13 @@ class _Reader:
         if not isinstance(node, Sym):
             raise self.error(f"expected {what}, got a list", node)
         return node.lower()
+
+    def name(self, node, what: str) -> str:
+        """A symbol that names something (domain, action, predicate, function): never a ?variable."""
+        text = self.sym(node, what)
+        if is_var(text):
+            raise self.error(f"expected {what}, got the variable {text!r}", node)
+        return text
 
     def lst(self, node, what: str) -> SList:
         if not isinstance(node, SList):
@@ -93,7 +102,7 @@ class _Reader:
                 if isinstance(tnode, SList):
                     raise self.error("'either' types are not supported", tnode)
                 tname = tnode.lower()
-                if tname not in self.types:
+                if self.check_symbols and tname not in self.types:
                     raise self.error(f"unknown type {tname!r}", tnode)
                 out.extend(Param(p.lower(), tname) for p in pending)
                 pending = []
@@ -113,7 +122,17 @@ class _Reader:
         if is_var(name):
             if name not in scope:
                 raise self.error(f"unbound variable {name}", node)
+        elif self.objects is not None and name not in self.objects:
+            raise self.error(f"unknown object {name!r}", node)
         return name
+
+    def quantified(self, node, scope: set[str]) -> tuple[Param, ...]:
+        """The variable list of forall/exists; a name already bound outside would be ambiguous, so it is refused."""
+        params = self.typed_list(node, variables=True)
+        for p in params:
+            if p.name in scope:
+                raise self.error(f"quantified variable {p.name} shadows a variable of the same name", node)
+        return params
 
     # ---- formulas --------------------------------------------------------------------------------------------
     def atom(self, node, scope: set[str], allow_derived: bool = True) -> Atom:
@@ -121,6 +140,8 @@ class _Reader:
         if not items:
             raise self.error("empty atom", node)
         pred = self.sym(items[0], "a predicate name")
+        if is_var(pred):
+            raise self.error(f"expected a predicate name, got the variable {pred!r}", items[0])
         args = tuple(self.term(a, scope) for a in items[1:])
         if pred == "=":
             if len(args) != 2:
@@ -154,7 +175,7 @@ class _Reader:
         if head in ("exists", "forall"):
             if len(items) != 3:
                 raise self.error(f"'{head}' takes a variable list and a formula", node)
-            params = self.typed_list(items[1], variables=True)
+            params = self.quantified(items[1], scope)
             inner = scope | {p.name for p in params}
             body = self.formula(items[2], inner)
             return (Exists if head == "exists" else Forall)(params, body)
@@ -171,7 +192,7 @@ class _Reader:
         if head == "forall":
             if len(items) != 3:
                 raise self.error("'forall' effect takes a variable list and an effect", node)
-            params = self.typed_list(items[1], variables=True)
+            params = self.quantified(items[1], scope)
             return ForallEffect(params, self.effect(items[2], scope | {p.name for p in params}, derived))
         if head == "when":
             if len(items) != 3:
@@ -206,7 +227,7 @@ class _Reader:
         items = self.lst(node, "a function term")
         if not items:
             raise self.error("empty function term", node)
-        name = self.sym(items[0], "a function name")
+        name = self.name(items[0], "a function name")
         args = tuple(self.term(a, scope) for a in items[1:])
         if not self.check_symbols:
             return FuncTerm(name, args)
@@ -253,10 +274,16 @@ class _Reader:
         types = self._types(sections.get(":types"))
         constants = self.typed_list(SList(sections[":constants"][1:], *where(sections[":constants"])), False) if ":constants" in sections else ()
         self.constants = {c.name: c.type for c in constants}
+        self.objects = set(self.constants)
         predicates = self._predicates(sections.get(":predicates"))
         functions = self._functions(sections.get(":functions"))
         axioms = tuple(self._axiom(sec) for sec in sections.get(":derived", []))
         derived = frozenset(a.name for a in axioms)
+        if axioms:
+            try:
+                stratify(Domain(name, axioms=axioms))
+            except ValidationError as exc:
+                raise self.error(str(exc), sections[":derived"][0]) from None
         actions = []
         for sec in sections.get(":action", []):
             action = self._action(sec, derived)
@@ -279,7 +306,7 @@ class _Reader:
         head = self.lst(body[1], f"({kind} NAME)")
         if len(head) != 2 or not isinstance(head[0], Sym) or head[0].lower() != kind:
             raise self.error(f"expected ({kind} NAME)", head)
-        return self.sym(head[1], f"a {kind} name")
+        return self.name(head[1], f"a {kind} name")
 
     def _requirements(self, sec) -> tuple[str, ...]:
         if sec is None:
@@ -301,6 +328,8 @@ class _Reader:
             if isinstance(tok, Sym) and tok != "-":
                 self.types.add(tok.lower())
         params = self.typed_list(SList(items, *where(sec)), variables=False)
+        if any(p.name == "object" and p.type != "object" for p in params):
+            raise self.error("the type 'object' cannot have a parent type", sec)
         out = tuple((p.name, p.type) for p in params if p.name != "object")
         parent = dict(out)
         for t in parent:  # reject cycles
@@ -318,7 +347,7 @@ class _Reader:
             item = self.lst(item, "a predicate declaration")
             if not item:
                 raise self.error("empty predicate declaration", item)
-            name = self.sym(item[0], "a predicate name")
+            name = self.name(item[0], "a predicate name")
             if name in self.predicates or name == "=":
                 raise self.error(f"duplicate predicate {name!r}", item[0])
             params = self.typed_list(SList(item[1:], *where(item)), variables=True)
@@ -335,6 +364,8 @@ class _Reader:
         while i < len(items):
             item = items[i]
             if isinstance(item, Sym) and item == "-":
+                if i == 0 or isinstance(items[i - 1], Sym):
+                    raise self.error("'- number' must follow a function declaration", item)
                 if i + 1 >= len(items) or not isinstance(items[i + 1], Sym) or items[i + 1].lower() != "number":
                     raise self.error("function type must be 'number'", item)
                 i += 2
@@ -342,7 +373,7 @@ class _Reader:
             item = self.lst(item, "a function declaration")
             if not item:
                 raise self.error("empty function declaration", item)
-            name = self.sym(item[0], "a function name")
+            name = self.name(item[0], "a function name")
             if name in self.functions:
                 raise self.error(f"duplicate function {name!r}", item[0])
             params = self.typed_list(SList(item[1:], *where(item)), variables=True)
@@ -369,7 +400,7 @@ class _Reader:
     def _action(self, sec: SList, derived: frozenset[str]) -> Action:
         if len(sec) < 2:
             raise self.error("action needs a name", sec)
-        name = self.sym(sec[1], "an action name")
+        name = self.name(sec[1], "an action name")
         kw = self._keyword_args(sec, (":parameters", ":precondition", ":effect"))
         params = self.typed_list(kw[":parameters"], variables=True) if ":parameters" in kw else ()
         scope = {p.name for p in params}
@@ -383,7 +414,7 @@ class _Reader:
         head = self.lst(sec[1], "(PRED ?args)")
         if not head:
             raise self.error("empty derived head", head)
-        name = self.sym(head[0], "a predicate name")
+        name = self.name(head[0], "a predicate name")
         if name not in self.predicates:
             raise self.error(f"derived predicate {name!r} is not declared in :predicates", head[0])
         params = self.typed_list(SList(head[1:], *where(head)), variables=True)
@@ -402,69 +433,48 @@ class _Reader:
             self.check_symbols = False
         body = self._define(text, "problem")
         name = self._header(body, "problem")
-        domain_name, objects, init, goal, metric, reqs = None, (), (), TRUE, None, ()
-        seen = set()
+        sections: dict[str, SList] = {}
         for sec in body[2:]:
             sec = self.lst(sec, "a problem section")
             if not sec or not isinstance(sec[0], Sym):
                 raise self.error("expected a section like (:init ...)", sec)
             key = sec[0].lower()
-            if key in seen:
-                raise self.error(f"duplicate section {key}", sec)
-            seen.add(key)
-            if key == ":domain":
-                if len(sec) != 2:
-                    raise self.error("expected (:domain NAME)", sec)
-                domain_name = self.sym(sec[1], "a domain name")
-                if domain is not None and domain_name != domain.name:
-                    raise self.error(f"problem is for domain {domain_name!r}, not {domain.name!r}", sec[1])
-            elif key == ":requirements":
-                reqs = self._requirements(sec)
-            elif key == ":objects":
-                objects = self.typed_list(SList(sec[1:], *where(sec)), variables=False)
-            elif key == ":init":
-                init = self._init(sec[1:], {o.name for o in objects})
-            elif key == ":goal":
-                if len(sec) != 2:
-                    raise self.error("expected (:goal FORMULA)", sec)
-                goal = self.formula(sec[1], set())
-            elif key == ":metric":
-                if len(sec) != 3 or self.sym(sec[1], "minimize/maximize") not in ("minimize", "maximize"):
-                    raise self.error("expected (:metric minimize (total-cost))", sec)
-                metric = (sec[1].lower(), self.func_term(sec[2], set()))
-            else:
+            if key not in (":domain", ":requirements", ":objects", ":init", ":goal", ":metric"):
                 raise self.error(f"unknown problem section {key!r}", sec[0])
-        if domain_name is None:
+            if key in sections:
+                raise self.error(f"duplicate section {key}", sec)
+            sections[key] = sec
+        if ":domain" not in sections:
             raise self.error("missing (:domain NAME)", body)
-        if ":goal" not in seen:
-            raise self.error("missing (:goal ...)", body)
+        sec = sections[":domain"]
+        if len(sec) != 2:
+            raise self.error("expected (:domain NAME)", sec)
+        domain_name = self.name(sec[1], "a domain name")
+        if domain is not None and domain_name != domain.name:
+            raise self.error(f"problem is for domain {domain_name!r}, not {domain.name!r}", sec[1])
+        reqs = self._requirements(sections.get(":requirements"))
+        objects: tuple[Param, ...] = ()
+        if ":objects" in sections:  # read first: init and goal may only name declared objects
+            sec = sections[":objects"]
+            objects = self.typed_list(SList(sec[1:], *where(sec)), variables=False)
         if domain is not None:
-            known = {o.name for o in objects} | set(self.constants)
-            self._check_ground(goal, known, body)
-            for fact in init:
-                args = fact.term.args if isinstance(fact, NumericFact) else fact.args
-                for a in args:
-                    if a not in known:
-                        raise self.error(f"unknown object {a!r} in init fact", body)
+            self.objects = {o.name for o in objects} | set(self.constants)
+        init = self._init(sections[":init"][1:]) if ":init" in sections else ()
+        if ":goal" not in sections:
+            raise self.error("missing (:goal ...)", body)
+        sec = sections[":goal"]
+        if len(sec) != 2:
+            raise self.error("expected (:goal FORMULA)", sec)
+        goal = self.formula(sec[1], set())
+        metric = None
+        if ":metric" in sections:
+            sec = sections[":metric"]
+            if len(sec) != 3 or self.sym(sec[1], "minimize/maximize") not in ("minimize", "maximize"):
+                raise self.error("expected (:metric minimize (total-cost))", sec)
+            metric = (sec[1].lower(), self.func_term(sec[2], set()))
         return Problem(name, domain_name, objects, init, goal, metric, reqs)
 
-    def _check_ground(self, f: Formula, known: set[str], node) -> None:
-        if isinstance(f, Atom):
-            for a in f.args:
-                if not is_var(a) and a not in known:
-                    raise self.error(f"unknown object {a!r} in goal", node)
-        elif isinstance(f, Not):
-            self._check_ground(f.arg, known, node)
-        elif isinstance(f, (And, Or)):
-            for p in f.parts:
-                self._check_ground(p, known, node)
-        elif isinstance(f, Imply):
-            self._check_ground(f.cond, known, node)
-            self._check_ground(f.then, known, node)
-        elif isinstance(f, (Exists, Forall)):
-            self._check_ground(f.body, known, node)
-
-    def _init(self, items, objects: set[str]) -> tuple:
+    def _init(self, items) -> tuple:
         out = []
         for item in items:
             item = self.lst(item, "an init fact")

@@ -7,6 +7,7 @@ uses to name unsatisfied literals and the engine uses to find the stream facts a
 
 from __future__ import annotations
 
+import itertools
 from collections import defaultdict
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
@@ -52,9 +53,14 @@ class Universe:
             for t in domain.supertypes(obj.type):
                 self.by_type[t].append(obj.name)
         self.type_of = {o.name: o.type for o in list(domain.constants) + list(objects)}
+        self._members = {t: frozenset(objs) for t, objs in self.by_type.items()}
 
     def of(self, type_name: str) -> list[str]:
         return self.by_type.get(type_name, [])
+
+    def is_a(self, obj: str, type_name: str) -> bool:
+        """Whether `obj` belongs to `type_name` (untyped variables range over every object)."""
+        return type_name == "object" or obj in self._members.get(type_name, ())
 
 
 class StateIndex:
@@ -125,6 +131,22 @@ def ground(atom: Atom, b: Binding) -> GroundAtom:
     return (atom.pred,) + tuple(b.get(t, t) if is_var(t) else t for t in atom.args)
 
 
+def substitute(f: Formula, binding: dict[str, str]) -> Formula:
+    """`f` with free variables replaced by `binding` (quantified names shadow the binding)."""
+    if isinstance(f, Atom):
+        return Atom(f.pred, tuple(binding.get(t, t) for t in f.args))
+    if isinstance(f, Not):
+        return Not(substitute(f.arg, binding))
+    if isinstance(f, (And, Or)):
+        return type(f)(tuple(substitute(p, binding) for p in f.parts))
+    if isinstance(f, Imply):
+        return Imply(substitute(f.cond, binding), substitute(f.then, binding))
+    if isinstance(f, (Exists, Forall)):
+        inner = {k: v for k, v in binding.items() if k not in {p.name for p in f.params}}
+        return type(f)(f.params, substitute(f.body, inner))
+    raise TypeError(f)
+
+
 def free_vars(f: Formula) -> set[str]:
     if isinstance(f, Atom):
         return {t for t in f.args if is_var(t)}
@@ -156,6 +178,8 @@ class Evaluator:
         self.blocked_predicates = blocked_predicates
         self.index = StateIndex(base, parent=shared)
         self.why: dict[GroundAtom, Binding] = {}  # derived atom -> binding of its axiom that proved it
+        # suffixes for quantified variables joined in place: a space never occurs in a parsed name
+        self._fresh = itertools.count()
         self._axioms_by_head = defaultdict(list)
         for ax in domain.axioms:
             self._axioms_by_head[ax.name].append(ax)
@@ -169,7 +193,7 @@ class Evaluator:
                 changed = False
                 for ax in stratum:
                     head_vars = [p.name for p in ax.params]
-                    for b in list(self.solutions(ax.body, {}, needed=head_vars)):
+                    for b in list(self.solutions(ax.body, {}, needed=head_vars, params=ax.params)):
                         atom = (ax.name,) + tuple(b[v] for v in head_vars)
                         if self.index.add(atom):
                             self.why[atom] = b
@@ -260,6 +284,9 @@ class Evaluator:
                 nb = dict(b)
                 ok = True
                 for t, v in zip(p.args, args):
+                    if is_var(t) and t not in nb and not self.universe.is_a(v, types.get(t, "object")):
+                        ok = False
+                        break
                     if is_var(t) and nb.setdefault(t, v) != v:
                         ok = False
                         break
@@ -277,10 +304,16 @@ class Evaluator:
                         seen.append(nb)
                         yield nb
             return
-        # Exists whose free variables are not bound yet: join its body in place (renaming is unnecessary
-        # because quantified names are local to the axiom or action that declares them)
-        inner_types = dict(types, **{q.name: q.type for q in p.params})
-        yield from self._join([p.body] + rest, b, needed, inner_types)
+        # Exists whose free variables are not bound yet: join its body in place, under fresh names so that
+        # sibling quantifiers over the same variable name stay independent
+        params, body = self._rename_apart(p)
+        inner_types = dict(types, **{q.name: q.type for q in params})
+        yield from self._join([body] + rest, b, needed, inner_types)
+
+    def _rename_apart(self, f: Exists) -> tuple[tuple[Param, ...], Formula]:
+        k = next(self._fresh)
+        names = {q.name: f"{q.name} {k}" for q in f.params}
+        return tuple(Param(names[q.name], q.type) for q in f.params), substitute(f.body, names)
 
     # ---- explanations ---------------------------------------------------------------------------------------
     def explain(self, f: Formula, b: Binding | None = None, truth: bool = True) -> list[Literal]:
@@ -351,8 +384,9 @@ class Evaluator:
         flat = []
         for p in body_parts:
             if isinstance(p, Exists):
-                extra += list(p.params)
-                flat += list(p.body.parts) if isinstance(p.body, And) else [p.body]
+                params_p, body_p = self._rename_apart(p)
+                extra += list(params_p)
+                flat += list(body_p.parts) if isinstance(body_p, And) else [body_p]
             else:
                 flat.append(p)
         # a binding must make the "anchor" positive atoms true before any other part can be blamed

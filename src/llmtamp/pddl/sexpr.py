@@ -4,6 +4,9 @@ from __future__ import annotations
 
 from llmtamp.errors import ParseError
 
+# Deeper nesting than any real domain needs; the recursive readers and evaluators stay far from Python's stack limit.
+MAX_DEPTH = 128
+
 
 class Sym(str):
     """An atom token (lower-cased by the caller when needed) with its source position."""
@@ -49,6 +52,8 @@ def read_sexprs(text: str, file: str | None = None) -> list:
                 i += 1
             continue
         if ch == "(":
+            if len(stack) >= MAX_DEPTH:
+                raise ParseError(f"parentheses nested deeper than {MAX_DEPTH} levels", file, line, col)
             stack.append(SList(line=line, col=col))
             i += 1
             col += 1

@@ -9,8 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from llmtamp.errors import ParseError
-from llmtamp.pddl.model import And, Atom, Domain, Exists, Forall, Formula, Imply, Not, NumericFact, Or, Problem
-from llmtamp.pddl.semantics import Evaluator, Universe, apply_action
+from llmtamp.pddl.model import And, Atom, Domain, Formula, NumericFact, Problem
+from llmtamp.pddl.semantics import Evaluator, Universe, apply_action, substitute
 from llmtamp.pddl.sexpr import SList, Sym, read_sexprs
 from llmtamp.pddl.writer import write_formula
 
@@ -43,22 +43,6 @@ def parse_plan(text: str, file: str | None = None) -> list[tuple[str, tuple[str,
             raise ParseError("expected (action arg ...) with plain names", file, line, col)
         plan.append((expr[0].lower(), tuple(t.lower() for t in expr[1:])))
     return plan
-
-
-def substitute(f: Formula, binding: dict[str, str]) -> Formula:
-    """`f` with free variables replaced by their bound objects (quantified names shadow the binding)."""
-    if isinstance(f, Atom):
-        return Atom(f.pred, tuple(binding.get(t, t) for t in f.args))
-    if isinstance(f, Not):
-        return Not(substitute(f.arg, binding))
-    if isinstance(f, (And, Or)):
-        return type(f)(tuple(substitute(p, binding) for p in f.parts))
-    if isinstance(f, Imply):
-        return Imply(substitute(f.cond, binding), substitute(f.then, binding))
-    if isinstance(f, (Exists, Forall)):
-        inner = {k: v for k, v in binding.items() if k not in {p.name for p in f.params}}
-        return type(f)(f.params, substitute(f.body, inner))
-    raise TypeError(f)
 
 
 def ground_text(f: Formula, binding: dict[str, str]) -> str:

@@ -1,0 +1,7 @@
+(define (problem briefcase-1)
+  (:domain briefcase-adl)
+  (:objects home office vault book key1 gold)
+  (:init (place home) (place office) (place vault) (at-b home)
+    (item book) (item key1) (item gold) (key key1) (heavy gold) (heavy book)
+    (at book home) (at key1 office) (at gold vault) (road home office) (road office vault) (locked vault))
+  (:goal (and (forall (?o) (imply (heavy ?o) (at ?o office))) (at-b home) (not (in book)))))

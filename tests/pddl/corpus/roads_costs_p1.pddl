@@ -1,0 +1,10 @@
+; The direct road a-d is long (10); the detour a-b-c-d costs 1+2+3 plus refuelling 2 = 8.
+(define (problem roads-1)
+  (:domain roads-costs)
+  (:objects a b c d)
+  (:init (at a) (fuel-station a)
+    (road a b) (road b c) (road c d) (road a d)
+    (= (road-length a b) 1) (= (road-length b c) 2) (= (road-length c d) 3) (= (road-length a d) 10)
+    (= (total-cost) 0))
+  (:goal (at d))
+  (:metric minimize (total-cost)))

@@ -1,0 +1,12 @@
+; Fractional road lengths and a goal that needs a visit before the destination.
+(define (problem roads-2)
+  (:domain roads-costs)
+  (:objects a b c d e)
+  (:init (at a) (fuel-station b)
+    (road a b) (road b a) (road b c) (road c b) (road c d) (road d c) (road b e) (road e d) (road d e)
+    (= (road-length a b) 1.5) (= (road-length b a) 1.5) (= (road-length b c) 2.25) (= (road-length c b) 2.25)
+    (= (road-length c d) 1) (= (road-length d c) 1) (= (road-length b e) 4) (= (road-length e d) 0.5)
+    (= (road-length d e) 0.5)
+    (= (total-cost) 0))
+  (:goal (and (visited c) (at e)))
+  (:metric minimize (total-cost)))
