@@ -5,8 +5,10 @@ from __future__ import annotations
 import csv
 import random
 import sqlite3
+from itertools import combinations
 from pathlib import Path
 
+from llmtamp.analysis.cld import letter_name
 from llmtamp.records import OUTCOMES, RunRecord, columns
 
 
@@ -73,3 +75,31 @@ def synthetic_study(seed: int = 0, seeds: int = 20, domains=("blocked", "packing
                                    flops_estimate=float(rng.randrange(1, 10)) * (1e14 if llm else 1e9),
                                    counters=counters))
     return out
+
+
+def check_cld(items: list[str], different: set[frozenset], letters: dict[str, list[str]]) -> None:
+    """Brute force: every pair, every letter. Raises AssertionError naming the broken property."""
+    assert set(letters) == set(items)
+    for item in items:
+        assert letters[item], f"{item} has no letter"
+    for x, y in combinations(items, 2):
+        share = bool(set(letters[x]) & set(letters[y]))
+        if frozenset((x, y)) in different:
+            assert not share, f"{x} and {y} differ but share a letter"
+        else:
+            assert share, f"{x} and {y} do not differ but share no letter"
+    # letters ordered from the best: reading items best first, each new letter is the next one
+    order = []
+    for item in items:
+        for name in letters[item]:
+            if name not in order:
+                order.append(name)
+    assert order == [letter_name(i) for i in range(len(order))], order
+    assert letters[items[0]][0] == "a"
+    # no letter is redundant: dropping any one breaks a non-different pair or leaves an item bare
+    for name in order:
+        reduced = {i: [n for n in ls if n != name] for i, ls in letters.items()}
+        broken = any(not reduced[i] for i in items) or any(
+            frozenset((x, y)) not in different and not set(reduced[x]) & set(reduced[y])
+            for x, y in combinations(items, 2))
+        assert broken, f"letter {name} is redundant"

@@ -149,7 +149,7 @@ def _record(path: Path, where: str, row: dict[str, Any], present: Iterable[str])
     values: dict[str, Any] = {}
     for name in present:
         raw = row.get(name)
-        if name in REQUIRED_COLUMNS and (raw is None or (isinstance(raw, str) and not raw.strip())):
+        if name in REQUIRED_COLUMNS and name != "model" and (raw is None or (isinstance(raw, str) and not raw.strip())):
             raise ValidationError(f"{path}: {where}: empty value in required column {name!r}")
         try:
             values[name] = _coerce(_KINDS[name], raw)
@@ -161,7 +161,7 @@ def _record(path: Path, where: str, row: dict[str, Any], present: Iterable[str])
         )
     if values["run_time_s"] < 0:
         raise ValidationError(f"{path}: {where}: negative run_time_s {values['run_time_s']}")
-    values["model"] = values["model"] or "none"
+    values["model"] = values["model"] or "none"  # a blank model means an engineered planner
     return RunRecord.from_row(values)
 
 

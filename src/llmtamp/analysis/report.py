@@ -156,7 +156,8 @@ def report_blocks(analysis: Analysis, figures: list[FigureFile]) -> list[Block]:
                   f"{len(table.records)} runs, {len(analysis.domains())} domain(s), {len(planners)} planner(s), "
                   f"models: {', '.join(analysis.models())}."),
         Paragraph(
-            "Method: success rates with Wilson 95% intervals; for every pair of planners within a (domain, model), "
+            "Method: every recorded run counts, a run that ended in an error as a failure; "
+            "success rates with Wilson 95% intervals; for every pair of planners within a (domain, model), "
             "the exact two-sided McNemar test on the runs paired by seed (p = 1 without discordant pairs); "
             f"times are over successful runs, compared by the paired Wilcoxon signed-rank test on the seeds both "
             f"planners solved, only among planners with success rate >= {analysis.min_success:.0%}. "
