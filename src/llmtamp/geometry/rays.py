@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from llmtamp.geometry.shapes import Box, BoxSet
+from llmtamp.geometry.shapes import Box, BoxSet, rotated_half_extent
 
 _EPS = 1e-12
 
@@ -71,9 +71,28 @@ def convex_hits_boxes(
     Separating-axis theorem in 3D: the candidate axes are the polyhedron's face normals, the box's face normals
     and every cross product of a polyhedron edge with a box edge; degenerate axes never separate.
     """
-    if len(boxes) == 0:
-        return np.zeros(0, dtype=bool)
+    out = np.zeros(len(boxes), dtype=bool)
     vertices = np.asarray(vertices, dtype=float)
+    near = _bounds_overlap(vertices, boxes)
+    if not np.any(near):
+        return out
+    idx = np.flatnonzero(near)
+    out[idx] = _sat(vertices, edge_dirs, face_normals, boxes.subset(idx))
+    return out
+
+
+def _bounds_overlap(vertices: np.ndarray, boxes: BoxSet) -> np.ndarray:
+    """Broad phase: the axis-aligned bounds of the vertices overlap each box's bounds."""
+    lo, hi = vertices.min(axis=0), vertices.max(axis=0)
+    ex, ey = rotated_half_extent(boxes.halves[:, 0], boxes.halves[:, 1], boxes.yaws)
+    c = boxes.centers
+    return (
+        (c[:, 0] - ex < hi[0]) & (c[:, 0] + ex > lo[0]) & (c[:, 1] - ey < hi[1]) & (c[:, 1] + ey > lo[1])
+        & (boxes.zs[:, 0] < hi[2]) & (boxes.zs[:, 1] > lo[2])
+    )
+
+
+def _sat(vertices: np.ndarray, edge_dirs: np.ndarray, face_normals: np.ndarray, boxes: BoxSet) -> np.ndarray:
     centres, box_axes, halves = _box_vertices_axes(boxes)
     n = len(boxes)
     cross = np.cross(np.asarray(edge_dirs, dtype=float)[None, :, None, :], box_axes[:, None, :, :])  # (N, E, 3, 3)

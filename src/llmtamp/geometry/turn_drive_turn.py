@@ -224,9 +224,18 @@ class TurnDriveTurnPlanner:
         near = near[dist[near] <= self.connect_radius]
         if len(near) == 0:
             return []
+        links = self._attach_options(q, near, to_node, ((False, 0), (True, 0)), limit)
+        if not links:  # turning the long way round is rarely needed: try it only when the short way fails
+            links = self._attach_options(q, near, to_node, ((False, 1), (False, -1), (True, 1), (True, -1)), limit)
+        return links
+
+    def _attach_options(
+        self, q: np.ndarray, near: np.ndarray, to_node: bool, options: tuple[tuple[bool, int], ...], limit: int
+    ) -> list[tuple[int, np.ndarray]]:
+        """Links to the `near` nodes using the (drive backwards, turn direction) options, first free option each."""
+        nodes = self._map.nodes
         away = np.arctan2(nodes[near, 1] - q[1], nodes[near, 0] - q[0])  # heading from q towards each node
         travel = away if to_node else wrap(away + math.pi)
-        options = [(b, d) for b in (False, True) for d in (0, 1, -1)]
         headings = np.stack([wrap(travel + math.pi) if b else travel for b, _ in options])  # (O, K)
         turns = np.stack([_turn_delta(q[2], h, d) if to_node else _turn_delta(h, q[2], d) for (_, d), h in zip(options, headings)])
         k = len(near)
@@ -235,7 +244,7 @@ class TurnDriveTurnPlanner:
         turn_delta = np.column_stack([np.zeros((turns.size, 2)), turns.ravel()])
         drive_from = np.repeat(q[None, :2], k, 0) if to_node else nodes[near]
         drive_to = nodes[near] if to_node else np.repeat(q[None, :2], k, 0)
-        drive_start = np.vstack([np.column_stack([drive_from, headings[i]]) for i in (0, 3)])
+        drive_start = np.vstack([np.column_stack([drive_from, wrap(travel + math.pi * b)]) for b in (0, 1)])
         drive_delta = np.column_stack([np.tile(drive_to - drive_from, (2, 1)), np.zeros(2 * k)])
         free = self._legs_free(np.vstack([turn_start, drive_start]), np.vstack([turn_delta, drive_delta]))
         turn_ok = free[: turns.size].reshape(len(options), k)

@@ -75,15 +75,20 @@ class RoverGeometry:
         return bool(ray.pyramid.hits(box)[0])
 
     # -------------------------------------------------------------------------------------- configurations
-    def check_conf(self, rover: str, conf: Conf, target: str | None = None) -> tuple[Ray | None, SamplerCheck]:
-        """All local checks in order: limits, collision, (range, view, occlusion), reachability from the start."""
+    def check_conf(
+        self, rover: str, conf: Conf, target: str | None = None, explain: bool = True
+    ) -> tuple[Ray | None, SamplerCheck]:
+        """All local checks in order: limits, collision, (range, view, occlusion), reachability from the start.
+
+        `explain=False` skips naming the obstacles hit (the engineered samplers do not need the message)."""
         x, y, _ = conf.q
         if not np.all(np.isfinite(conf.q)):
             return None, SamplerCheck(False, "format", "non-finite configuration")
         if abs(x) > S.LIMIT or abs(y) > S.LIMIT:
             return None, SamplerCheck(False, "out_of_bounds", f"({x:.2f}, {y:.2f}) is outside +-{S.LIMIT}")
         if self.body.collides(conf.q[None])[0]:
-            return None, SamplerCheck(False, "collision", f"{rover} at ({x:.2f}, {y:.2f}) {self._collision_names(conf.q)}")
+            what = self._collision_names(conf.q) if explain else "collides"
+            return None, SamplerCheck(False, "collision", f"{rover} at ({x:.2f}, {y:.2f}) {what}")
         ray = None
         if target is not None:
             ray, check = self.sight_line(rover, target, conf)

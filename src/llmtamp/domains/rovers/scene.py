@@ -213,9 +213,9 @@ class RoverBody:
     def hit_names(self, q: np.ndarray) -> list[str]:
         """Names of the obstacles the rover at q touches (for failure messages)."""
         confs = np.asarray(q, dtype=float)[None]
-        n = len(self.obstacles)
-        hit = self._pair_hits(confs, np.zeros(n, dtype=int), np.arange(n))
-        return [name for name, h in zip(self.obstacles.names, hit) if h]
+        ci, bi = self._candidates(confs)
+        hit = self._pair_hits(confs, ci, bi) if len(ci) else np.zeros(0, dtype=bool)
+        return [self.obstacles.names[b] for b in bi[hit]]
 
 
 def occluder(q: np.ndarray) -> BoxSet:

@@ -39,7 +39,7 @@ class RoverStreams:
             angle = self.rng.uniform(-math.pi, math.pi)
             dist = self.rng.uniform(0.0, max_range)
             conf = facing_conf(rover, (box.x, box.y), box.x + dist * math.cos(angle), box.y + dist * math.sin(angle))
-            ray, check = self.geometry.check_conf(rover, conf, target)
+            ray, check = self.geometry.check_conf(rover, conf, target, explain=False)
             if check.ok:
                 return conf, ray
         return None
@@ -54,7 +54,7 @@ class RoverStreams:
         box = self.scene.rocks[rock]
         for _ in range(ABOVE_TRIES):
             conf = Conf(rover, (box.x, box.y, self.rng.uniform(-math.pi, math.pi)))
-            if self.geometry.check_conf(rover, conf)[1].ok:
+            if self.geometry.check_conf(rover, conf, explain=False)[1].ok:
                 return (conf,)
         return None
 
