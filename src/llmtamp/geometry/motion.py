@@ -13,7 +13,8 @@ API:
 - ``FootprintPlanner(footprint: BoxSet, obstacles: BoxSet, limits=(xmin, ymin, xmax, ymax), rng,
   step=0.05, yaw_step=0.1, yaw_weight=0.3, neighbours=12, initial_nodes=300, max_nodes=4800)``;
   `footprint` is given in the robot frame (z-intervals included; boxes are tested with their heights).
-- ``planner.free(confs (M, 3)) -> bool (M,)``: inside the limits and clear of every obstacle.
+- ``planner.free(confs (M, 3)) -> bool (M,)``: inside the limits and clear of every obstacle (the same as
+  ``footprint_free(footprint, obstacles, limits, confs)``, which needs no planner).
 - ``planner.edge_free(a, b) -> bool``: the interpolated straight SE(2) edge is free.
 - ``planner.plan(q1, q2) -> (K, 3) array | None``: waypoints from q1 to q2 (both must be free).
 - ``interpolate_path(path, step, yaw_step) -> (M, 3)``; ``path_length(path) -> float`` (planar metres).
@@ -27,7 +28,7 @@ import math
 import numpy as np
 from scipy.spatial import cKDTree
 
-from llmtamp.geometry.shapes import BoxSet, obb_overlap, z_overlap
+from llmtamp.geometry.shapes import BoxSet, box_box_overlap, obb_overlap, z_overlap
 
 
 def _wrap(angle):
@@ -51,6 +52,37 @@ def interpolate_path(path: np.ndarray, step: float = 0.05, yaw_step: float = 0.1
 def path_length(path: np.ndarray) -> float:
     path = np.asarray(path, dtype=float).reshape(-1, 3)
     return float(np.sum(np.hypot(*np.diff(path[:, :2], axis=0).T))) if len(path) > 1 else 0.0
+
+
+def footprint_free(
+    footprint: BoxSet, obstacles: BoxSet, limits: tuple[float, float, float, float], confs: np.ndarray
+) -> np.ndarray:
+    """bool (M,): the footprint at each conf (x, y, yaw) is inside the limits and clear of the obstacles."""
+    confs = np.asarray(confs, dtype=float).reshape(-1, 3)
+    xmin, ymin, xmax, ymax = limits
+    ok = (confs[:, 0] >= xmin) & (confs[:, 0] <= xmax) & (confs[:, 1] >= ymin) & (confs[:, 1] <= ymax)
+    if not len(obstacles) or not np.any(ok):
+        return ok
+    fp = footprint
+    if len(confs) * len(fp) * len(obstacles) <= 64:  # plain floats beat numpy's per-call overhead here
+        obs = list(obstacles)
+        for i, (x, y, yaw) in enumerate(confs.tolist()):
+            if ok[i]:
+                parts = list(fp.transformed(x, y, yaw))
+                ok[i] = not any(
+                    a.z0 < b.z1 and b.z0 < a.z1 and box_box_overlap(a, b) for a in parts for b in obs
+                )
+        return ok
+    c, s = np.cos(confs[:, 2]), np.sin(confs[:, 2])
+    lx, ly = fp.centers[:, 0], fp.centers[:, 1]
+    cx = confs[:, None, 0] + c[:, None] * lx - s[:, None] * ly
+    cy = confs[:, None, 1] + s[:, None] * lx + c[:, None] * ly
+    centers = np.stack([cx, cy], axis=-1)[:, :, None]  # (M, F, 1, 2)
+    yaws = (confs[:, None, 2] + fp.yaws)[:, :, None]  # (M, F, 1)
+    planar = obb_overlap(centers, fp.halves[None, :, None], yaws, obstacles.centers[None, None],
+                         obstacles.halves[None, None], obstacles.yaws[None, None])
+    zok = z_overlap(fp.zs[:, None, 0], fp.zs[:, None, 1], obstacles.zs[None, :, 0], obstacles.zs[None, :, 1])
+    return ok & ~np.any(planar & zok[None], axis=(1, 2))
 
 
 class FootprintPlanner:
@@ -86,23 +118,7 @@ class FootprintPlanner:
 
     # ------------------------------------------------------------------ collision
     def free(self, confs: np.ndarray) -> np.ndarray:
-        confs = np.asarray(confs, dtype=float).reshape(-1, 3)
-        xmin, ymin, xmax, ymax = self.limits
-        ok = (confs[:, 0] >= xmin) & (confs[:, 0] <= xmax) & (confs[:, 1] >= ymin) & (confs[:, 1] <= ymax)
-        if not len(self._relevant) or not np.any(ok):
-            return ok
-        obs, fp = self._relevant, self.footprint
-        c, s = np.cos(confs[:, 2]), np.sin(confs[:, 2])
-        lx, ly = fp.centers[:, 0], fp.centers[:, 1]
-        cx = confs[:, None, 0] + c[:, None] * lx - s[:, None] * ly
-        cy = confs[:, None, 1] + s[:, None] * lx + c[:, None] * ly
-        centers = np.stack([cx, cy], axis=-1)[:, :, None]  # (M, F, 1, 2)
-        yaws = (confs[:, None, 2] + fp.yaws)[:, :, None]  # (M, F, 1)
-        planar = obb_overlap(centers, fp.halves[None, :, None], yaws, obs.centers[None, None], obs.halves[None, None],
-                             obs.yaws[None, None])
-        zok = z_overlap(fp.zs[:, None, 0], fp.zs[:, None, 1], obs.zs[None, :, 0], obs.zs[None, :, 1])
-        hit = np.any(planar & zok[None], axis=(1, 2))
-        return ok & ~hit
+        return footprint_free(self.footprint, self._relevant, self.limits, confs)
 
     def edge_free(self, a: np.ndarray, b: np.ndarray) -> bool:
         return bool(np.all(self.free(interpolate_path(np.stack([a, b]), self.step, self.yaw_step))))

@@ -18,7 +18,8 @@ Batches (one array per field, N shapes):
   ``len()``, ``[i] -> Box``, ``subset(mask_or_indices)``, ``concat(a, b)``, ``transformed(x, y, yaw)``.
 - ``set.hits(shape, margin=0.0) -> bool (N,)``: which boxes of the set collide with ``shape`` (Box, Disc,
   Polygon); ``set.any_hit(shape)`` -> bool.
-- ``set.pairwise(other, margin=0.0) -> bool (N, M)``: every box of ``set`` against every box of ``other``.
+- ``set.pairwise(other, margin=0.0) -> bool (N, M)``: every box of ``set`` against every box of ``other``;
+  ``set.any_pairwise(other)`` -> bool (bounding-box pre-filtered); ``bounds()``, ``near(bounds)``.
 
 Array kernels (broadcasting over leading dimensions, for callers that keep their own arrays):
 
@@ -26,7 +27,8 @@ Array kernels (broadcasting over leading dimensions, for callers that keep their
 - ``disc_obb_overlap(c, r, cb, hb, yawb, margin=0.0)``; ``disc_disc_overlap(c1, r1, c2, r2, margin=0.0)``.
 - ``polygon_obb_overlap(vertices (K,2), cb (...,2), hb, yawb, margin=0.0)``: one convex polygon vs boxes.
 - ``z_overlap(z0a, z1a, z0b, z1b, margin=0.0)``.
-- ``collide(a, b, margin=0.0) -> bool``: any two scalar shapes.
+- ``collide(a, b, margin=0.0) -> bool``: any two scalar shapes; ``box_box_overlap(a, b, margin)``: planar only,
+  plain floats (fast for single pairs).
 """
 
 from __future__ import annotations
@@ -138,18 +140,22 @@ def obb_overlap(
     yaw2: ArrayLike,
     margin: float = 0.0,
 ) -> np.ndarray:
-    """Separating-axis test of oriented rectangles; c and h are (..., 2), yaw (...); broadcasts."""
+    """Separating-axis test of oriented rectangles; c and h are (..., 2), yaw (...); broadcasts.
+
+    Written per component with the relative angle, so it costs a few dozen elementwise operations.
+    """
     c1, h1, c2, h2 = (np.asarray(a, dtype=float) for a in (c1, h1, c2, h2))
-    u1, v1 = _axes(np.asarray(yaw1, dtype=float))
-    u2, v2 = _axes(np.asarray(yaw2, dtype=float))
-    d = c2 - c1
-    result = None
-    for axis in (u1, v1, u2, v2):
-        r1 = h1[..., 0] * np.abs(np.sum(u1 * axis, -1)) + h1[..., 1] * np.abs(np.sum(v1 * axis, -1))
-        r2 = h2[..., 0] * np.abs(np.sum(u2 * axis, -1)) + h2[..., 1] * np.abs(np.sum(v2 * axis, -1))
-        ok = np.abs(np.sum(d * axis, -1)) < r1 + r2 + margin
-        result = ok if result is None else result & ok
-    return result
+    yaw1, yaw2 = np.asarray(yaw1, dtype=float), np.asarray(yaw2, dtype=float)
+    dx, dy = c2[..., 0] - c1[..., 0], c2[..., 1] - c1[..., 1]
+    a1x, a1y, a2x, a2y = h1[..., 0], h1[..., 1], h2[..., 0], h2[..., 1]
+    co1, si1, co2, si2 = np.cos(yaw1), np.sin(yaw1), np.cos(yaw2), np.sin(yaw2)
+    rel = yaw2 - yaw1
+    cd, sd = np.abs(np.cos(rel)), np.abs(np.sin(rel))
+    ok = np.abs(dx * co1 + dy * si1) < a1x + a2x * cd + a2y * sd + margin
+    ok &= np.abs(-dx * si1 + dy * co1) < a1y + a2x * sd + a2y * cd + margin
+    ok &= np.abs(dx * co2 + dy * si2) < a2x + a1x * cd + a1y * sd + margin
+    ok &= np.abs(-dx * si2 + dy * co2) < a2y + a1x * sd + a1y * cd + margin
+    return ok
 
 
 def disc_obb_overlap(
@@ -226,12 +232,27 @@ def _polygon_polygon_overlap(va: np.ndarray, vb: np.ndarray, margin: float) -> b
     return True
 
 
+def box_box_overlap(a: Box, b: Box, margin: float = 0.0) -> bool:
+    """Planar separating-axis test of two scalar boxes in plain floats (no numpy overhead on hot paths)."""
+    dx, dy = b.x - a.x, b.y - a.y
+    reach = math.hypot(a.hx, a.hy) + math.hypot(b.hx, b.hy) + margin
+    if dx * dx + dy * dy >= reach * reach:
+        return False
+    ca, sa, cb, sb = math.cos(a.yaw), math.sin(a.yaw), math.cos(b.yaw), math.sin(b.yaw)
+    for ax, ay in ((ca, sa), (-sa, ca), (cb, sb), (-sb, cb)):
+        ra = a.hx * abs(ca * ax + sa * ay) + a.hy * abs(-sa * ax + ca * ay)
+        rb = b.hx * abs(cb * ax + sb * ay) + b.hy * abs(-sb * ax + cb * ay)
+        if abs(dx * ax + dy * ay) >= ra + rb + margin:
+            return False
+    return True
+
+
 def collide(a: Shape, b: Shape, margin: float = 0.0) -> bool:
     """Whether two scalar shapes collide (planar overlap and z-interval overlap)."""
-    if not bool(z_overlap(a.z0, a.z1, b.z0, b.z1, margin)):
+    if not (a.z0 < b.z1 + margin and b.z0 < a.z1 + margin):
         return False
     if isinstance(a, Box) and isinstance(b, Box):
-        return bool(obb_overlap((a.x, a.y), (a.hx, a.hy), a.yaw, (b.x, b.y), (b.hx, b.hy), b.yaw, margin))
+        return box_box_overlap(a, b, margin)
     if isinstance(a, Disc) and isinstance(b, Disc):
         return bool(disc_disc_overlap((a.x, a.y), a.r, (b.x, b.y), b.r, margin))
     if isinstance(b, Disc) and not isinstance(a, Disc):
@@ -253,7 +274,7 @@ def collide(a: Shape, b: Shape, margin: float = 0.0) -> bool:
 class BoxSet:
     """N oriented boxes as arrays, for one-against-many and many-against-many tests."""
 
-    __slots__ = ("centers", "halves", "yaws", "zs", "names")
+    __slots__ = ("centers", "halves", "yaws", "zs", "names", "_bounds", "_rows")
 
     def __init__(
         self,
@@ -269,6 +290,8 @@ class BoxSet:
         self.yaws = np.asarray(yaws, dtype=float).reshape(n)
         self.zs = np.asarray(zs, dtype=float).reshape(n, 2)
         self.names = list(names) if names is not None else [""] * n
+        self._bounds: np.ndarray | None = None  # caches: a BoxSet is treated as immutable
+        self._rows: list[Box] | None = None
         if len(self.names) != n:
             raise ValueError(f"{len(self.names)} names for {n} boxes")
 
@@ -311,6 +334,25 @@ class BoxSet:
         rot = np.array([[c, -s], [s, c]])
         return BoxSet(self.centers @ rot.T + (x, y), self.halves, self.yaws + yaw, self.zs + dz, self.names)
 
+    def bounds(self) -> np.ndarray:
+        """(xmin, ymin, zmin, xmax, ymax, zmax) over all boxes (the set must be non-empty; cached)."""
+        if self._bounds is None:
+            ex, ey = rotated_half_extent(self.halves[:, 0], self.halves[:, 1], self.yaws)
+            self._bounds = np.array([
+                np.min(self.centers[:, 0] - ex), np.min(self.centers[:, 1] - ey), np.min(self.zs[:, 0]),
+                np.max(self.centers[:, 0] + ex), np.max(self.centers[:, 1] + ey), np.max(self.zs[:, 1]),
+            ])
+        return self._bounds
+
+    def near(self, bounds: np.ndarray, margin: float = 0.0) -> np.ndarray:
+        """bool (N,): boxes whose bounding boxes meet `bounds` (a cheap pre-filter for the exact tests)."""
+        ex, ey = rotated_half_extent(self.halves[:, 0], self.halves[:, 1], self.yaws)
+        return (
+            (self.centers[:, 0] - ex < bounds[3] + margin) & (self.centers[:, 0] + ex > bounds[0] - margin)
+            & (self.centers[:, 1] - ey < bounds[4] + margin) & (self.centers[:, 1] + ey > bounds[1] - margin)
+            & (self.zs[:, 0] < bounds[5] + margin) & (self.zs[:, 1] > bounds[2] - margin)
+        )
+
     def hits(self, shape: Shape, margin: float = 0.0) -> np.ndarray:
         """bool (N,): which boxes collide with `shape`."""
         zok = z_overlap(self.zs[:, 0], self.zs[:, 1], shape.z0, shape.z1, margin)
@@ -327,7 +369,27 @@ class BoxSet:
         return zok & planar
 
     def any_hit(self, shape: Shape, margin: float = 0.0) -> bool:
-        return bool(len(self)) and bool(np.any(self.hits(shape, margin)))
+        """Whether any box collides with `shape`: bounding-box reject, then plain floats for small sets."""
+        if not len(self):
+            return False
+        bx0, by0, bz0, bx1, by1, bz1 = self.bounds().tolist()
+        if isinstance(shape, Box):
+            sx0, sy0, sx1, sy1 = shape.aabb()
+        elif isinstance(shape, Disc):
+            sx0, sy0, sx1, sy1 = shape.x - shape.r, shape.y - shape.r, shape.x + shape.r, shape.y + shape.r
+        else:
+            (sx0, sy0), (sx1, sy1) = shape.vertices.min(axis=0), shape.vertices.max(axis=0)
+        if (sx0 >= bx1 + margin or bx0 >= sx1 + margin or sy0 >= by1 + margin or by0 >= sy1 + margin
+                or shape.z0 >= bz1 + margin or bz0 >= shape.z1 + margin):
+            return False
+        if isinstance(shape, Box) and len(self) <= 16:
+            if self._rows is None:
+                self._rows = list(self)
+            return any(
+                r.z0 < shape.z1 + margin and shape.z0 < r.z1 + margin and box_box_overlap(r, shape, margin)
+                for r in self._rows
+            )
+        return bool(np.any(self.hits(shape, margin)))
 
     def pairwise(self, other: "BoxSet", margin: float = 0.0) -> np.ndarray:
         """bool (N, M): box i of self collides with box j of other."""
@@ -344,7 +406,15 @@ class BoxSet:
         return zok & planar
 
     def any_pairwise(self, other: "BoxSet", margin: float = 0.0) -> bool:
-        return bool(len(self) and len(other)) and bool(np.any(self.pairwise(other, margin)))
+        """Whether any box of self collides with any box of other (bounding-box pre-filtered)."""
+        if not (len(self) and len(other)):
+            return False
+        close = other.near(self.bounds(), margin)
+        if not np.any(close):
+            return False
+        other = other.subset(close)
+        mine = self.near(other.bounds(), margin)
+        return bool(np.any(mine)) and bool(np.any(self.subset(mine).pairwise(other, margin)))
 
     def __repr__(self) -> str:
         return f"BoxSet({len(self)} boxes)"

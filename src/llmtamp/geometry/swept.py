@@ -11,8 +11,9 @@ API:
 - ``interpolate(frames (K, 4), step=0.01, yaw_step=0.05) -> (M, 4)``: a polyline of frames resampled so that
   consecutive frames differ by at most `step` in position and `yaw_step` in yaw (yaw takes the short way).
 - ``sweep(local: BoxSet, frames (M, 4)) -> BoxSet``: the union over all frames, vectorized.
-- ``link(a (3,), b (3,), width, pieces) -> BoxSet``: a slanted straight link from point a to point b as a
-  staircase of `pieces` boxes, each with the z-range of its own part of the segment (padded by width / 2).
+- ``lift(local: BoxSet, frame, dz) -> BoxSet``: the exact sweep of a straight vertical motion (z-ranges grow).
+- ``link(a (3,) | (M, 3), b (3,) | (M, 3), width, pieces) -> BoxSet``: slanted straight links from a to b, each
+  a staircase of `pieces` boxes with the z-range of its own part of the segment (padded by width / 2).
 - ``compose(frame, local_frame) -> frame``: frame of a child given in its parent's frame.
 """
 
@@ -73,17 +74,28 @@ def sweep(local: BoxSet, frames: np.ndarray) -> BoxSet:
     return BoxSet(centers, halves, yaws, zs, local.names * m)
 
 
+def lift(local: BoxSet, frame: tuple[float, float, float, float], dz: float) -> BoxSet:
+    """Exact sweep of `local` at `frame` moved straight up by `dz` >= 0: each box's z-range grows by dz."""
+    placed = place(local, frame)
+    return BoxSet(placed.centers, placed.halves, placed.yaws, placed.zs + np.array([0.0, dz]), placed.names)
+
+
 def link(a: np.ndarray, b: np.ndarray, width: float, pieces: int = 4, name: str = "link") -> BoxSet:
-    """A straight link of square cross-section `width` from a to b, as `pieces` boxes."""
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    d = b - a
-    planar = math.hypot(d[0], d[1])
-    yaw = math.atan2(d[1], d[0]) if planar > 1e-12 else 0.0
+    """Straight links of square cross-section `width` from a to b, as `pieces` boxes each.
+
+    `a` and `b` are (3,) or (M, 3) (broadcast): M links give M * pieces boxes, link-major.
+    """
+    a, b = np.broadcast_arrays(np.atleast_2d(np.asarray(a, dtype=float)), np.atleast_2d(np.asarray(b, dtype=float)))
+    m = len(a)
+    d = b - a  # (M, 3)
+    planar = np.hypot(d[:, 0], d[:, 1])
+    yaw = np.where(planar > 1e-12, np.arctan2(d[:, 1], d[:, 0]), 0.0)
     t0 = np.arange(pieces) / pieces
     t1 = (np.arange(pieces) + 1) / pieces
-    mid = a[None, :2] + ((t0 + t1) / 2)[:, None] * d[None, :2]
-    half_len = planar / pieces / 2 + width / 2
-    za, zb = a[2] + t0 * d[2], a[2] + t1 * d[2]
-    zs = np.stack([np.minimum(za, zb) - width / 2, np.maximum(za, zb) + width / 2], axis=-1)
-    halves = np.tile([half_len, width / 2], (pieces, 1))
-    return BoxSet(mid, halves, np.full(pieces, yaw), zs, [name] * pieces)
+    mid = a[:, None, :2] + ((t0 + t1) / 2)[None, :, None] * d[:, None, :2]  # (M, P, 2)
+    half_len = np.repeat(planar / pieces / 2 + width / 2, pieces)
+    za = a[:, None, 2] + t0[None] * d[:, None, 2]
+    zb = a[:, None, 2] + t1[None] * d[:, None, 2]
+    zs = np.stack([np.minimum(za, zb) - width / 2, np.maximum(za, zb) + width / 2], axis=-1).reshape(m * pieces, 2)
+    halves = np.column_stack([half_len, np.full(m * pieces, width / 2)])
+    return BoxSet(mid.reshape(m * pieces, 2), halves, np.repeat(yaw, pieces), zs, [name] * (m * pieces))

@@ -1,0 +1,97 @@
+"""Top-down pictures of a pick-and-place scene, of a plan drawn on it, and an animated GIF of the plan."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from llmtamp.domains.drawing import Canvas, write_gif
+from llmtamp.domains.pick_place import robot
+from llmtamp.domains.pick_place.model import BaseConf, BaseTraj, Pose, Scene
+from llmtamp.domains.pick_place.simulate import PlanState, PlanViolation, Simulator
+from llmtamp.geometry.motion import interpolate_path
+
+_WIDTH_PX = 1000
+
+
+def _bounds(scene: Scene, plan: list[tuple[str, tuple]] | None) -> tuple[float, float, float, float]:
+    xmin, ymin, xmax, ymax = scene.view
+    for _, args in plan or []:
+        for a in args:
+            if isinstance(a, BaseConf):
+                xmin, ymin = min(xmin, a.x - 0.6), min(ymin, a.y - 0.6)
+                xmax, ymax = max(xmax, a.x + 0.6), max(ymax, a.y + 0.6)
+    return xmin, ymin, xmax, ymax
+
+
+def _draw_world(canvas: Canvas, scene: Scene, poses: dict[str, Pose | None], base: BaseConf,
+                held: tuple[str, object] | None = None, held_pose: Pose | None = None) -> None:
+    order = np.argsort(scene.fixed.zs[:, 1], kind="stable")  # low bodies first, so tables sit under walls
+    for i in order:
+        name = scene.fixed.names[i]
+        if "_leg" in name:
+            continue
+        canvas.box(scene.fixed[i], fill=scene.fixed_colors[i], outline="dimgray", label=None)
+    for name, surf in scene.surfaces.items():
+        canvas.text(surf.box.x, surf.box.y + surf.box.hy - 0.06, name, color="saddlebrown")
+    for body, pose in poses.items():
+        if pose is not None:
+            block = scene.blocks[body]
+            canvas.box(scene.block_box(body, pose), fill=block.color, outline="black", label=body)
+    canvas.box(robot.footprint_at(base)[0], fill="lightsteelblue", outline="navy", alpha=0.45)
+    canvas.heading(base.x, base.y, base.yaw, 0.3, "navy")
+    if held is not None and held_pose is not None:
+        block = scene.blocks[held[0]]
+        canvas.box(scene.block_box(held[0], held_pose), fill=block.color, outline="gold", width=3, label=held[0])
+
+
+def render_scene(scene: Scene, path: str | Path, plan: list[tuple[str, tuple]] | None = None,
+                 title: str | None = None) -> Path:
+    """The initial scene; with a plan, its base paths, base confs and the target poses drawn on top."""
+    canvas = Canvas(_bounds(scene, plan), width_px=_WIDTH_PX, title=title or scene.name)
+    sim = Simulator(scene, goal=lambda state, checks: "")
+    state = sim.initial_state()
+    _draw_world(canvas, scene, state.poses, state.base)
+    canvas.caption(scene.goal_text)
+    for i, (name, args) in enumerate(plan or []):
+        if name == "move_base" and isinstance(args[2], BaseTraj):
+            canvas.polyline(args[2].path[:, :2], "royalblue", width=2, arrow=True)
+            canvas.point(args[1].x, args[1].y, "navy", radius_px=3, label=str(i))
+        elif name == "place" and isinstance(args[2], Pose):
+            canvas.box(scene.block_box(args[1], args[2]), fill=None, outline="darkorange", width=2)
+    if plan is not None:
+        canvas.caption(f"{len(plan)} steps")
+    return canvas.save(path)
+
+
+def render_plan_gif(scene: Scene, path: str | Path, plan: list[tuple[str, tuple]], frames_per_move: int = 6,
+                    duration_ms: int = 350) -> Path:
+    """One frame per pick/place and several along each base move; the held block rides above the base."""
+    sim = Simulator(scene, goal=lambda state, checks: "")
+    state: PlanState = sim.initial_state()
+    bounds = _bounds(scene, plan)
+    frames = []
+
+    def frame(label: str, base: BaseConf) -> None:
+        canvas = Canvas(bounds, width_px=_WIDTH_PX, title=f"{scene.name}: {label}")
+        held_pose = None
+        if state.held is not None:
+            cx, cy, cz, cyaw = robot.carry_frame(base)
+            held_pose = Pose(state.held[0], cx, cy, cz, cyaw)
+        _draw_world(canvas, scene, state.poses, base, state.held, held_pose)
+        frames.append(canvas.image())
+
+    frame("start", state.base)
+    for i, (name, args) in enumerate(plan):
+        if name == "move_base" and isinstance(args[2], BaseTraj):
+            dense = interpolate_path(args[2].path, step=0.05, yaw_step=0.1)
+            for j in np.linspace(0, len(dense) - 1, frames_per_move).astype(int)[1:-1]:
+                frame(f"{i} move_base", BaseConf(*dense[j]))
+        try:
+            sim.apply(state, str(name).lower(), tuple(args))
+        except PlanViolation as exc:  # draw up to the first invalid step
+            frame(f"{i} {name}: INVALID ({exc})", state.base)
+            break
+        frame(f"{i} {name} {' '.join(str(a) for a in args[1:2])}", state.base)
+    return write_gif(path, frames, duration_ms=duration_ms)
