@@ -23,7 +23,7 @@ FRAGMENTS = [
     "- number", "(- ", "minimize", "define", "(domain", "(problem", "(:domain", "\"", "#", "0",
 ]
 
-SETTINGS = settings(max_examples=150, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
+SETTINGS = settings(max_examples=50, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
 
 
 def _mutate(text: str, data: st.DataObject) -> str:

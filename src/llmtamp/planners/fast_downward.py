@@ -70,15 +70,17 @@ def scale_costs(domain: Domain, problem: Problem) -> tuple[Domain, Problem]:
     return dataclasses.replace(domain, actions=actions), dataclasses.replace(problem, init=init)
 
 
-def _limit_memory(mb: int | None):
+def _limit_memory(proc: subprocess.Popen, mb: int | None) -> None:
+    """Cap a started child's address space. Done from the parent (prlimit) rather than in a preexec_fn, which is
+    unsafe when other threads run and forces the slow fork path; callers apply it before the child gets its input,
+    so the child cannot have grown yet."""
     if mb is None:
-        return None
-
-    def apply():
-        limit = mb * 1024 * 1024
-        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
-
-    return apply
+        return
+    limit = mb * 1024 * 1024
+    try:
+        resource.prlimit(proc.pid, resource.RLIMIT_AS, (limit, limit))
+    except ProcessLookupError:  # already gone; its exit status tells the rest
+        pass
 
 
 class _TranslatorWorker:
@@ -95,9 +97,9 @@ class _TranslatorWorker:
             stdout=subprocess.PIPE,
             stderr=subprocess.DEVNULL,
             text=True,
-            preexec_fn=_limit_memory(self.memory_limit_mb),
             env=dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path)),
         )
+        _limit_memory(self.proc, self.memory_limit_mb)
 
     def translate(self, domain_path: Path, problem_path: Path, sas_path: Path, timeout: float) -> tuple[str, str]:
         """Returns (status, message): status in ok | timeout | error | out_of_memory."""
@@ -191,40 +193,67 @@ class FastDownwardPlanner:
             if remaining <= 0:
                 return PlanResult("timeout", time_s=translate_s, translate_s=translate_s, ground_actions=ground)
             bound = "infinity" if math.isinf(max_cost) else str(int(math.ceil(max_cost * (COST_SCALE if uses_costs else 1))))
-            config = self.search.format(bound=bound)
+            # plain replacement, not str.format: a search string may contain other braces
+            config = self.search.replace("{bound}", bound)
             s0 = time.perf_counter()
-            try:
-                proc = subprocess.run(
-                    [str(self._bin), "--search", config, "--internal-plan-file", str(tmp / "sas_plan")],
-                    input=sas,
-                    capture_output=True,
-                    text=True,
-                    timeout=remaining + 0.5,
-                    preexec_fn=_limit_memory(self.memory_limit_mb),
-                    cwd=tmp,
-                )
-            except subprocess.TimeoutExpired:
-                t = time.perf_counter() - start
-                return PlanResult("timeout", time_s=t, translate_s=translate_s, search_s=time.perf_counter() - s0, ground_actions=ground)
+            code, log = self._run_search(config, sas, tmp, remaining + 0.5)
             search_s = time.perf_counter() - s0
             total = time.perf_counter() - start
-            if proc.returncode == 0 and (tmp / "sas_plan").exists():
-                plan, cost = _read_plan((tmp / "sas_plan").read_text())
+            if code is None:
+                return PlanResult("timeout", time_s=total, translate_s=translate_s, search_s=search_s, ground_actions=ground)
+            plan_file = _last_plan_file(tmp)
+            if code == 0 and plan_file is not None:
+                plan, cost = _read_plan(plan_file.read_text())
                 if uses_costs:
                     cost = cost / COST_SCALE
                 return PlanResult("solved", plan, cost, total, "", translate_s, search_s, ground)
-            outcome = _SEARCH_CODES.get(proc.returncode)
+            outcome = _SEARCH_CODES.get(code)
             if outcome is None:
-                if proc.returncode < 0 and -proc.returncode == 9:
+                if code == -9:  # killed by the kernel at the address-space limit
                     outcome = "out_of_memory"
                 else:
-                    tail = (proc.stdout[-1500:] + proc.stderr[-1500:]).strip()
-                    return PlanResult("error", time_s=total, message=f"search exited {proc.returncode}: {tail}",
+                    return PlanResult("error", time_s=total, message=f"search exited {code}: {log}",
                                       translate_s=translate_s, search_s=search_s, ground_actions=ground)
             return PlanResult(outcome, time_s=total, translate_s=translate_s, search_s=search_s, ground_actions=ground)
         finally:
             if not self.keep_files:
                 shutil.rmtree(tmp, ignore_errors=True)
+
+    def _run_search(self, config: str, sas: str, tmp: Path, timeout: float) -> tuple[int | None, str]:
+        """Exit code of the search binary (None on timeout) and the tail of its output."""
+        proc = subprocess.Popen(
+            [str(self._bin), "--search", config, "--internal-plan-file", str(tmp / "sas_plan")],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            cwd=tmp,
+        )
+        _limit_memory(proc, self.memory_limit_mb)  # before the task arrives on stdin
+        try:
+            out, _ = proc.communicate(sas, timeout=timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.communicate()
+            return None, ""
+        return proc.returncode, _log_tail(out)
+
+
+_LOG_PREFIX = re.compile(r"^\[t=[^\]]*\]\s?")
+
+
+def _log_tail(out: str, lines: int = 25) -> str:
+    """The last lines of FD's output without its `[t=..., ... KB]` prefixes: the part that says what went wrong."""
+    kept = [_LOG_PREFIX.sub("", line).rstrip() for line in out.splitlines()]
+    return "\n".join([line for line in kept if line][-lines:])
+
+
+def _last_plan_file(tmp: Path) -> Path | None:
+    """`sas_plan`, or the best (last) of `sas_plan.1`, `sas_plan.2`, ... written by anytime searches."""
+    if (tmp / "sas_plan").exists():
+        return tmp / "sas_plan"
+    numbered = [p for p in tmp.glob("sas_plan.*") if p.suffix[1:].isdigit()]
+    return max(numbered, key=lambda p: int(p.suffix[1:]), default=None)
 
 
 _COST_RE = re.compile(r";\s*cost\s*=\s*(\d+)")
