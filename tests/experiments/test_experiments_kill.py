@@ -1,5 +1,6 @@
 """A sweep killed with SIGKILL at arbitrary moments, then resumed: one row per run, nothing lost."""
 
+import json
 import os
 import signal
 import sqlite3
@@ -8,6 +9,7 @@ import sys
 import time
 from pathlib import Path
 
+from llmtamp.cli import main
 from llmtamp.experiments.spec import load_spec
 from llmtamp.experiments.store import ResultsStore
 from llmtamp.experiments.sweep import artifacts_root
@@ -52,12 +54,14 @@ def start_sweep(spec: Path, db: Path) -> subprocess.Popen:
                             env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
-def kill_when(proc: subprocess.Popen, db: Path, rows: int) -> None:
+def kill_when(proc: subprocess.Popen, db: Path, rows: int, kill: bool = True) -> None:
     deadline = time.monotonic() + 60
     while count_rows(db) < rows and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.02)
-    os.kill(proc.pid, signal.SIGKILL)
-    proc.wait()
+    assert proc.poll() is None, "the sweep ended before it could be killed"
+    if kill:
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
 
 
 def assert_no_live_runs(db: Path) -> None:
@@ -76,14 +80,22 @@ def assert_no_live_runs(db: Path) -> None:
             raise AssertionError(f"run process {pid} outlived the killed sweep")
 
 
-def test_sigkill_mid_sweep_then_resume_gives_one_row_per_run(tmp_path):
+def test_sigkill_mid_sweep_then_resume_gives_one_row_per_run(tmp_path, capsys):
     spec_path = tmp_path / "killme.toml"
     spec_path.write_text(SPEC)
     db = tmp_path / "results.sqlite"
     expected = {r.run_id for r in load_spec(spec_path).runs()}
     assert len(expected) == 17
 
-    kill_when(start_sweep(spec_path, db), db, rows=3)
+    proc = start_sweep(spec_path, db)
+    kill_when(proc, db, rows=1, kill=False)
+    # while it runs: status reads the store, and a second driver is refused rather than corrupting it
+    assert main(["status", str(db), "--json"]) == 0
+    status = json.loads(capsys.readouterr().out)
+    assert status["total"] == 17 and 1 <= status["done"] < 17
+    assert main(["sweep", str(spec_path), "--db", str(db), "--no-progress"]) == 2
+    assert "another sweep" in capsys.readouterr().err
+    kill_when(proc, db, rows=3)
     first = count_rows(db)
     assert 3 <= first < len(expected)
     assert_no_live_runs(db)

@@ -7,13 +7,18 @@ flight when a sweep died have no row and run again from scratch (their artifacts
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import logging
+import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Iterator
 
 from rich.console import Console
 
+from llmtamp.errors import ConfigError
 from llmtamp.experiments.display import SweepProgress
 from llmtamp.experiments.executors import make_executor
 from llmtamp.experiments.spec import SweepSpec
@@ -63,7 +68,7 @@ def run_sweep(
     """Run every run of `spec` not yet in the store `db`; returns counts (the records are in the store)."""
     runs = plan_runs(spec, db)
     ex = make_executor(executor, spec.run_fn, workers or spec.workers, spec.grace_s, scheduler)
-    with ResultsStore(db) as store:
+    with _sole_writer(Path(db)), ResultsStore(db) as store:
         store.plan(runs)
         stored = store.completed_keys()
         pending = [r for r in runs if r.key() not in stored]
@@ -77,3 +82,23 @@ def run_sweep(
                     ran += 1
                 bar.update(record)
     return SweepResult(Path(db), len(runs), len(runs) - len(pending), ran, list(ex.failures))
+
+
+@contextlib.contextmanager
+def _sole_writer(db: Path) -> Iterator[None]:
+    """Hold an exclusive lock on `<db>.lock` for the sweep: a second driver on the same store is refused.
+
+    The kernel drops the lock when the driver dies, however it dies, so a killed sweep never blocks a resume.
+    """
+    db.parent.mkdir(parents=True, exist_ok=True)
+    with open(db.with_name(db.name + ".lock"), "a+") as fh:
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            fh.seek(0)
+            raise ConfigError(f"{db}: another sweep (pid {fh.read().strip() or '?'}) is writing this store") from None
+        fh.seek(0)
+        fh.truncate()
+        fh.write(str(os.getpid()))
+        fh.flush()
+        yield
