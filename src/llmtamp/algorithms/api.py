@@ -37,3 +37,80 @@ class Solution:
     @property
     def solved(self) -> bool:
         return self.plan is not None
+
+
+ALGORITHMS = ("adaptive", "bilevel", "focused", "incremental")
+
+
+def solve(
+    problem: PDDLStreamProblem,
+    algorithm: str = "adaptive",
+    max_time: float = 300.0,
+    seed: int | None = None,
+    planner=None,
+    stream_info: dict | None = None,
+    unit_costs: bool = False,
+    success_cost: float = math.inf,
+    event_log=None,
+    stream_overrides: dict | None = None,
+    **options: Any,
+) -> Solution:
+    """Solve a PDDLStream problem; the plan holds Python values. No plan: `plan is None` and `reason` says why.
+
+    `planner` is any TaskPlanner (default: Fast Downward). `event_log` is a path for the JSONL event log.
+    `stream_overrides` replaces stream callables by name (e.g. an LLM sampler). `options` go to the algorithm
+    (adaptive: search_sample_ratio, initial_complexity, max_complexity; bilevel: max_step_calls).
+    `seed` is recorded; domains seed their samplers themselves (the engine draws no random numbers).
+    """
+    from llmtamp.algorithms.adaptive import solve_adaptive
+    from llmtamp.algorithms.bilevel import solve_bilevel
+    from llmtamp.algorithms.focused import solve_focused
+    from llmtamp.algorithms.incremental import solve_incremental
+    from llmtamp.algorithms.run_state import Deadline, RunState
+    from llmtamp.algorithms.store import EventLog
+    from llmtamp.errors import ConfigError
+    from llmtamp.planners.fast_downward import FastDownwardPlanner
+
+    algorithm = algorithm.lower()
+    runners = {
+        "adaptive": solve_adaptive,
+        "bilevel": solve_bilevel,
+        "focused": solve_focused,
+        "incremental": solve_incremental,
+    }
+    if algorithm not in runners:
+        raise ConfigError(f"unknown algorithm {algorithm!r}; choose from {', '.join(ALGORITHMS)}")
+    own_planner = planner is None
+    planner = planner or FastDownwardPlanner()
+    events = event_log if isinstance(event_log, EventLog) else EventLog(event_log)
+    state = RunState(
+        problem, planner=planner, stream_info=stream_info, max_time=max_time, unit_costs=unit_costs,
+        events=events, stream_overrides=stream_overrides,
+    )
+    events.emit("start", algorithm=algorithm, seed=seed, negated_tests=sorted(state.negated))
+    reason = "gave_up"
+    cand = None
+    try:
+        cand = runners[algorithm](state, success_cost=success_cost, **options)
+    except Deadline:
+        reason = "timeout"
+    finally:
+        if own_planner:
+            planner.close()
+    stats = state.stats.as_dict()
+    stats["run_time_s"] = state.elapsed()
+    stats["algorithm"] = algorithm
+    stats["seed"] = seed
+    if cand is None:
+        if state.remaining() <= 0:
+            reason = "timeout"
+        events.emit("end", reason=reason, **{k: v for k, v in stats.items() if not isinstance(v, dict)})
+        if not isinstance(event_log, EventLog):
+            events.close()
+        return Solution(None, math.inf, [], stats, reason)
+    plan = state.to_values(cand.plan)
+    certificate = [tuple(state.table.value(a) if i else a for i, a in enumerate(f)) for f in sorted(state.evaluations)]
+    events.emit("end", reason="solved", cost=cand.cost, length=len(plan))
+    if not isinstance(event_log, EventLog):
+        events.close()
+    return Solution(plan, cand.cost, certificate, stats, "solved")

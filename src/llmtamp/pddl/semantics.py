@@ -376,34 +376,44 @@ class Evaluator:
         b = self.why[g]
         return all(b.get(p.name) == v for p, v in zip(ax.params, g[1:]))
 
+    def _flatten_conjunction(self, f: Formula, parts: list, params: list) -> None:
+        """Collect conjuncts, dropping double negations and pulling existentials (renamed apart) up."""
+        while isinstance(f, Not) and isinstance(f.arg, Not):
+            f = f.arg.arg
+        if isinstance(f, And):
+            for q in f.parts:
+                self._flatten_conjunction(q, parts, params)
+        elif isinstance(f, Exists):
+            ps, body = self._rename_apart(f)
+            params.extend(ps)
+            self._flatten_conjunction(body, parts, params)
+        else:
+            parts.append(f)
+
     def _explain_false_body(self, body: Formula, b: Binding, out: list, seen: set, params: tuple[Param, ...] = ()) -> None:
         """Explain that `body` is false for every extension of `b` over its free variables (and `params`)."""
-        body_parts = list(body.parts) if isinstance(body, And) else [body]
-        # flatten a top-level Exists so its variables are enumerated too
+        flat: list[Formula] = []
         extra: list[Param] = list(params)
-        flat = []
-        for p in body_parts:
-            if isinstance(p, Exists):
-                params_p, body_p = self._rename_apart(p)
-                extra += list(params_p)
-                flat += list(body_p.parts) if isinstance(body_p, And) else [body_p]
-            else:
-                flat.append(p)
+        self._flatten_conjunction(body, flat, extra)
+        types = {p.name: p.type for p in extra}
         # a binding must make the "anchor" positive atoms true before any other part can be blamed
         anchors = [p for p in flat if isinstance(p, Atom) and p.pred != "=" and not self._is_blocked_pred(p.pred)]
-        others = [p for p in flat if p not in anchors]
-        unbound = [v for v in (set().union(*(free_vars(p) for p in flat)) if flat else set()) if v not in b]
-        types = {p.name: p.type for p in extra}
-        for nb in self._join(anchors, b, set(unbound) & set().union(*(free_vars(a) for a in anchors)) if anchors else set(), types):
-            # everything in `others` must not all hold; blame the first false one, preferring non-blocked parts
-            for p in sorted(others, key=lambda q: self._mentions_blocked(q)):
-                if not (free_vars(p) - set(nb)) and not self.holds(p, nb):
-                    self._explain(p, nb, False, out, seen)
-                    break
-                if free_vars(p) - set(nb):
-                    if not self.holds(Exists(tuple(Param(v, types.get(v, "object")) for v in sorted(free_vars(p) - set(nb))), p), nb):
-                        self._explain(Exists(tuple(Param(v, types.get(v, "object")) for v in sorted(free_vars(p) - set(nb))), p), nb, False, out, seen)
+        others = sorted((p for p in flat if p not in anchors), key=self._mentions_blocked)
+        anchor_vars = set().union(*(free_vars(a) for a in anchors)) if anchors else set()
+        for nb in self._join(anchors, b, anchor_vars - set(b), types):
+            for p in others:
+                unbound = sorted(free_vars(p) - set(nb))
+                if not unbound:
+                    if not self.holds(p, nb):
+                        self._explain(p, nb, False, out, seen)
                         break
+                    continue
+                # p has variables no anchor binds: it is false for every value of them
+                scoped = tuple(Param(v, types.get(v, "object")) for v in unbound)
+                if all(not self.holds(p, eb) for eb in self._enumerate(scoped, nb)):
+                    for eb in self._enumerate(scoped, nb):
+                        self._explain(p, eb, False, out, seen)
+                    break
 
     def _is_blocked_pred(self, pred: str) -> bool:
         return pred in self.blocked_predicates

@@ -1,0 +1,165 @@
+"""ADAPTIVE: keep every skeleton (stream plan) in a queue and split time between planning and sampling.
+
+Each planning call may add a skeleton; bindings of all skeletons are sampled in priority order (fresh and
+deep first, heavily visited last), with sampling time kept near `search_sample_ratio` times planning time.
+Every called instance stops offering optimistic outputs, so later plans must use real samples or new
+instances; when planning fails, the complexity limit rises. Probabilistically complete: every binding is
+revisited as its priority ages, and the limit grows without bound.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import math
+import time
+
+from llmtamp.algorithms.bindings import Binding, Skeleton, finish
+from llmtamp.algorithms.feedback import refinement_failure, tell_planner
+from llmtamp.algorithms.run_state import Candidate, RunState
+from llmtamp.algorithms.stream_plan import PlanNotSupported, extract_stream_plan, order_stream_plan
+from llmtamp.errors import PlanningError
+
+
+class SkeletonQueue:
+    def __init__(self, state: RunState):
+        self.state = state
+        self.heap: list = []
+        self.tie = itertools.count()
+        self.skeletons: list[Skeleton] = []
+
+    def __len__(self) -> int:
+        return len(self.heap)
+
+    def push(self, b: Binding) -> None:
+        priority = (b.visits + b.attempts, -b.depth, b.skeleton.index)
+        heapq.heappush(self.heap, (priority, next(self.tie), b))
+
+    def add(self, skeleton: Skeleton) -> Candidate | None:
+        self.skeletons.append(skeleton)
+        self.state.stats.skeletons += 1
+        root = Binding(skeleton, 0)
+        if root.done:
+            return finish(self.state, skeleton.plan, {})
+        self.push(root)
+        return self.greedy(skeleton)
+
+    def greedy(self, skeleton: Skeleton) -> Candidate | None:
+        """Dive down a new skeleton one sample per step until the first failure."""
+        deepest = 0
+        while self.heap:
+            b = self.heap[0][2]
+            if b.skeleton is not skeleton or b.visits > 0:
+                break
+            heapq.heappop(self.heap)
+            deepest = max(deepest, b.depth)
+            cand = self.process(b)
+            if cand is not None:
+                return cand
+        if skeleton.plan.steps and deepest < len(skeleton.plan.steps):
+            tell_planner(self.state, refinement_failure(self.state, skeleton.plan, deepest))
+        return None
+
+    def process(self, b: Binding) -> Candidate | None:
+        state = self.state
+        if b.done:
+            return finish(state, b.skeleton.plan, b.mapping)
+        step = b.step()
+        inputs = b.inputs()
+        if any(not state.is_real(a) for a in inputs):
+            return None  # cannot happen in dependency order; drop defensively
+        inst = state.instance(step.stream, inputs)
+        b.visits += 1
+        results = inst.all_results()
+        if b.calls >= len(results) and not inst.enumerated:
+            state.call(inst, disable=True)
+            results = inst.all_results()
+        new = results[b.calls:]
+        b.calls = len(results)
+        for r in new:
+            mapping = dict(b.mapping)
+            mapping.update(zip(step.outputs, r.outputs))
+            child = Binding(b.skeleton, b.depth + 1, mapping, attempts=b.attempts + r.call_index)
+            if child.done:
+                cand = finish(state, child.skeleton.plan, child.mapping)
+                if cand is not None:
+                    return cand
+                continue
+            self.push(child)
+        if not inst.enumerated:
+            self.push(b)
+        elif not results:
+            state.stats.backtrack_failures += 1
+        return None
+
+    def run_for(self, budget: float) -> Candidate | None:
+        end = time.perf_counter() + budget
+        while self.heap and time.perf_counter() < end:
+            self.state.check_time()
+            _, _, b = heapq.heappop(self.heap)
+            cand = self.process(b)
+            if cand is not None:
+                return cand
+        return None
+
+
+def solve_adaptive(
+    state: RunState,
+    search_sample_ratio: float = 1.0,
+    initial_complexity: int = 0,
+    max_complexity: float = math.inf,
+    success_cost: float = math.inf,
+) -> Candidate | None:
+    queue = SkeletonQueue(state)
+    limit = initial_complexity
+    best: Candidate | None = None
+    stale_key = None  # (limit, #facts) at which planning last failed: replanning then is pointless
+    while limit <= max_complexity:
+        state.check_time()
+        state.stats.iterations += 1
+        state.stats.complexity = limit
+        state.expand(limit)
+        key = (limit, len(state.evaluations), len(state.failed), len(state.opt_results), _disabled(state))
+        cand = None
+        if key != stale_key:
+            active = state.active(limit)
+            result = state.plan(state.build_problem(active.complexity))
+            state.events.emit("iteration", iteration=state.stats.iterations, complexity=limit, skeletons=len(queue.skeletons), queue=len(queue))
+            if result.outcome == "error":
+                raise PlanningError(f"task planner failed: {result.message}")
+            if result.solved:
+                try:
+                    sp = extract_stream_plan(state, result.plan, active)
+                except PlanNotSupported as exc:
+                    state.events.emit("unsupported_plan", reason=str(exc))
+                    tell_planner(state, f"The plan is not executable: {exc}")
+                    sp = None
+                if sp is not None:
+                    sp.steps = order_stream_plan(sp.steps, state.info)
+                    cand = queue.add(Skeleton(sp, len(queue.skeletons), result.cost or 0.0))
+            else:
+                stale_key = key
+                if not state.pending_beyond(limit) and not len(queue):
+                    return best  # the optimistic space is exhausted: nothing can be found
+                limit += 1
+        else:
+            if not len(queue) and not state.pending_beyond(limit):
+                return best
+            if state.pending_beyond(limit):
+                limit += 1
+        if cand is None:
+            budget = search_sample_ratio * state.stats.search_time_s - state.stats.sampling_time_s
+            if key == stale_key:
+                budget = max(budget, 0.2)  # nothing new to plan with: sample
+            cand = queue.run_for(max(budget, 0.0))
+        if cand is not None:
+            if best is None or cand.cost < best.cost:
+                best = cand
+                state.events.emit("solution", cost=cand.cost, length=len(cand.plan))
+            if best.cost <= success_cost:
+                return best
+    return best
+
+
+def _disabled(state: RunState) -> int:
+    return sum(1 for r in state.opt_results if r.instance.disabled or r.instance.enumerated)

@@ -1,0 +1,108 @@
+"""BILEVEL: plan, then a depth-first backtracking search over the stream plan's bindings.
+
+Unlike the reference (which made every instance of any depth optimistic and every real sample visible, so
+the optimistic task exploded as samples accumulated), planning uses complexity levels as ADAPTIVE does: the
+limit rises only when no plan exists, so samples deep in a generator enter the task only when needed. Each step gets at
+most `max_step_calls` calls per assignment of the earlier steps; revisiting a step with the same inputs reuses
+earlier samples before drawing new ones. When the search is exhausted, the deepest failing step is diagnosed:
+if objects in the initial state caused it, the failed action must wait until they are moved
+(failure_constraints); otherwise that step's optimistic instance is retired. Then it re-plans, keeping every
+sample and cache.
+"""
+
+from __future__ import annotations
+
+import math
+
+from llmtamp.algorithms.bindings import finish
+from llmtamp.algorithms.failure_constraints import add_failure_constraint
+from llmtamp.algorithms.feedback import refinement_failure, tell_planner
+from llmtamp.algorithms.run_state import Candidate, RunState
+from llmtamp.algorithms.stream_plan import PlanNotSupported, StreamPlan, extract_stream_plan, order_stream_plan
+from llmtamp.errors import PlanningError
+
+MAX_OPTIMISTIC_RESULTS = 200_000  # guards against stream graphs with generator cycles
+
+
+def backtrack(state: RunState, sp: StreamPlan, max_step_calls: int) -> tuple[Candidate | None, int, dict[str, str]]:
+    """Returns (candidate, deepest failing step, mapping reached there)."""
+    steps = sp.steps
+    n = len(steps)
+    mappings: list[dict[str, str] | None] = [{}] + [None] * n
+    used = [0] * n
+    calls = [0] * n
+    i, deepest, deepest_mapping = 0, 0, {}
+    while 0 <= i < n:
+        state.check_time()
+        step, mapping = steps[i], mappings[i]
+        inst = state.instance(step.stream, tuple(mapping.get(a, a) for a in step.inputs))
+        results = inst.all_results()
+        if used[i] >= len(results):
+            if calls[i] >= max_step_calls or inst.enumerated:
+                used[i] = calls[i] = 0
+                state.stats.backtrack_failures += 1
+                i -= 1
+                continue
+            calls[i] += 1
+            state.call(inst)
+            continue
+        r = results[used[i]]
+        used[i] += 1
+        nxt = dict(mapping)
+        nxt.update(zip(step.outputs, r.outputs))
+        mappings[i + 1] = nxt
+        i += 1
+        if i > deepest or (i == deepest and not deepest_mapping):
+            deepest, deepest_mapping = i, nxt
+        if i < n:
+            used[i] = calls[i] = 0
+    if i == n:
+        cand = finish(state, sp, mappings[n])
+        if cand is not None:
+            return cand, n, mappings[n]
+        return None, n - 1, mappings[n]
+    failed = min(deepest, n - 1)
+    return None, failed, mappings[failed] or deepest_mapping
+
+
+def solve_bilevel(
+    state: RunState, max_step_calls: int = 10, initial_complexity: int = 0, success_cost: float = math.inf
+) -> Candidate | None:
+    best: Candidate | None = None
+    limit = initial_complexity
+    while True:
+        state.check_time()
+        state.stats.iterations += 1
+        state.stats.complexity = limit
+        state.expand(limit)
+        if len(state.opt_results) > MAX_OPTIMISTIC_RESULTS:
+            raise PlanningError("optimistic instantiation does not terminate (generator cycle?); use adaptive")
+        active = state.active(limit)
+        result = state.plan(state.build_problem(active.complexity))
+        if result.outcome == "error":
+            raise PlanningError(f"task planner failed: {result.message}")
+        if not result.solved:
+            if not state.pending_beyond(limit):
+                return best  # raising the limit cannot change the task any more
+            limit += 1
+            continue
+        try:
+            sp = extract_stream_plan(state, result.plan, active)
+        except PlanNotSupported as exc:
+            tell_planner(state, f"The plan is not executable: {exc}")
+            continue
+        sp.steps = order_stream_plan(sp.steps, state.info)
+        state.stats.skeletons += 1
+        cand, failed, mapping = backtrack(state, sp, max_step_calls)
+        if cand is not None:
+            if best is None or cand.cost < best.cost:
+                best = cand
+            if best.cost <= success_cost:
+                return best
+            continue
+        if not sp.steps:
+            continue
+        tell_planner(state, refinement_failure(state, sp, failed))
+        if not add_failure_constraint(state, sp, failed, mapping):
+            step = sp.steps[failed]
+            state.instance(step.stream, step.inputs).disabled = True

@@ -1,0 +1,52 @@
+"""Binding a stream plan: mapping its optimistic objects to real ones, one stream call at a time."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from llmtamp.algorithms.run_state import Candidate, RunState
+from llmtamp.algorithms.stream_plan import Step, StreamPlan
+
+
+@dataclass
+class Skeleton:
+    plan: StreamPlan
+    index: int  # creation order
+    cost: float
+
+
+@dataclass
+class Binding:
+    skeleton: Skeleton
+    depth: int  # number of steps already bound
+    mapping: dict[str, str] = field(default_factory=dict)
+    calls: int = 0  # results of the current step's instance already turned into children
+    visits: int = 0
+    attempts: int = 0  # sum of call indices used so far: how far down the generators this binding went
+
+    @property
+    def done(self) -> bool:
+        return self.depth >= len(self.skeleton.plan.steps)
+
+    def step(self) -> Step:
+        return self.skeleton.plan.steps[self.depth]
+
+    def inputs(self) -> tuple[str, ...]:
+        return tuple(self.mapping.get(a, a) for a in self.step().inputs)
+
+
+def bind_action_plan(plan: StreamPlan, mapping: dict[str, str]) -> list[tuple[str, tuple[str, ...]]]:
+    return [(name, tuple(mapping.get(a, a) for a in args)) for name, args in plan.action_plan]
+
+
+def finish(state: RunState, plan: StreamPlan, mapping: dict[str, str]) -> Candidate | None:
+    """Validate the fully bound plan against the real facts; None (and an event) if it does not hold."""
+    real_plan = bind_action_plan(plan, mapping)
+    if any(not state.is_real(a) for _, args in real_plan for a in args):
+        state.events.emit("unbound_plan", plan=[f"({n} {' '.join(a)})" for n, a in real_plan])
+        return None
+    result = state.validate(real_plan)
+    if not result.valid:
+        state.events.emit("invalid_bound_plan", reason=result.message)
+        return None
+    return Candidate(real_plan, result.cost if result.cost is not None else float(len(real_plan)), result)

@@ -1,0 +1,71 @@
+"""FOCUSED: plan optimistically, bind the stream plan in one pass, re-plan.
+
+Unlike the reference (which stored real samples at infinite complexity, so later plans never saw them), real
+facts keep their true complexity, so samples drawn in earlier iterations are reused. Called instances stop
+offering optimistic outputs until the complexity limit rises, when they are re-enabled.
+"""
+
+from __future__ import annotations
+
+import math
+
+from llmtamp.algorithms.bindings import finish
+from llmtamp.algorithms.feedback import refinement_failure, tell_planner
+from llmtamp.algorithms.run_state import Candidate, RunState
+from llmtamp.algorithms.stream_plan import PlanNotSupported, extract_stream_plan, order_stream_plan
+from llmtamp.errors import PlanningError
+
+
+def solve_focused(state: RunState, max_complexity: float = math.inf, success_cost: float = math.inf) -> Candidate | None:
+    limit = 0
+    disabled = []
+    best: Candidate | None = None
+    while limit <= max_complexity:
+        state.check_time()
+        state.stats.iterations += 1
+        state.stats.complexity = limit
+        state.expand(limit)
+        active = state.active(limit)
+        result = state.plan(state.build_problem(active.complexity))
+        if result.outcome == "error":
+            raise PlanningError(f"task planner failed: {result.message}")
+        if not result.solved:
+            if not state.pending_beyond(limit) and not disabled:
+                return best
+            limit += 1
+            for inst in disabled:
+                inst.disabled = False
+            disabled.clear()
+            continue
+        try:
+            sp = extract_stream_plan(state, result.plan, active)
+        except PlanNotSupported as exc:
+            tell_planner(state, f"The plan is not executable: {exc}")
+            limit += 1
+            continue
+        sp.steps = order_stream_plan(sp.steps, state.info)
+        mapping: dict[str, str] = {}
+        failed = None
+        for i, step in enumerate(sp.steps):
+            inputs = tuple(mapping.get(a, a) for a in step.inputs)
+            inst = state.instance(step.stream, inputs)
+            previous = inst.all_results()
+            new = state.call(inst) if not inst.enumerated else []
+            if inst not in disabled:
+                inst.disabled = True
+                disabled.append(inst)
+            results = new or previous
+            if not results:
+                failed = i
+                break
+            mapping.update(zip(step.outputs, results[-1].outputs))
+        if failed is None:
+            cand = finish(state, sp, mapping)
+            if cand is not None:
+                if best is None or cand.cost < best.cost:
+                    best = cand
+                if best.cost <= success_cost:
+                    return best
+        else:
+            tell_planner(state, refinement_failure(state, sp, failed))
+    return best

@@ -1,0 +1,51 @@
+"""INCREMENTAL: evaluate streams for real, breadth-first by complexity, and plan over the real facts only."""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import math
+
+from llmtamp.algorithms.bindings import finish
+from llmtamp.algorithms.run_state import Candidate, RunState
+from llmtamp.algorithms.stream_plan import StreamPlan
+from llmtamp.errors import PlanningError
+
+
+def solve_incremental(state: RunState, max_complexity: float = math.inf, success_cost: float = math.inf) -> Candidate | None:
+    queue: list = []
+    tie = itertools.count()
+    limit = 0
+    best: Candidate | None = None
+
+    def take_new() -> None:
+        for inst in state.instantiator.pop_pending(math.inf):
+            if inst.stream.kind in ("function", "rule"):
+                continue
+            heapq.heappush(queue, (inst.creation_complexity, next(tie), inst))
+
+    while limit <= max_complexity:
+        state.check_time()
+        state.stats.iterations += 1
+        state.stats.complexity = limit
+        take_new()
+        while queue and queue[0][0] <= limit:
+            c, _, inst = heapq.heappop(queue)
+            state.call(inst)
+            take_new()
+            if not inst.enumerated:
+                heapq.heappush(queue, (c + 1, next(tie), inst))
+        result = state.plan(state.real_problem())
+        if result.outcome == "error":
+            raise PlanningError(f"task planner failed: {result.message}")
+        if result.solved:
+            cand = finish(state, StreamPlan([], result.plan, {}), {})
+            if cand is not None:
+                if best is None or cand.cost < best.cost:
+                    best = cand
+                if best.cost <= success_cost:
+                    return best
+        if not queue:
+            return best  # every instance enumerated: the real facts are all there will be
+        limit = max(limit + 1, queue[0][0])
+    return best

@@ -1,0 +1,502 @@
+"""Everything one solver run owns: parsed problem, object table, real and optimistic facts, instances, stats.
+
+The algorithms (adaptive, bilevel, focused, incremental) drive this state; none of it is global, so runs can
+execute in parallel in one process or many.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+import time
+from typing import Any
+
+from llmtamp.algorithms.compile import compile_negated, failed_predicate, find_negated_tests
+from llmtamp.algorithms.instances import Fact, Instantiator, StreamInstance, StreamResult
+from llmtamp.algorithms.objects import ObjectTable
+from llmtamp.algorithms.store import EventLog, Stats
+from llmtamp.errors import ConfigError, ValidationError
+from llmtamp.pddl.model import (
+    AndEffect,
+    And,
+    Atom,
+    Domain,
+    Exists,
+    Forall,
+    ForallEffect,
+    Formula,
+    FuncTerm,
+    Imply,
+    Increase,
+    Not,
+    NumericFact,
+    Or,
+    Param,
+    Problem,
+    When,
+    AddEffect,
+    DelEffect,
+)
+from llmtamp.pddl.parser import parse_domain
+from llmtamp.pddl.validate import ValidationResult, validate_plan
+from llmtamp.planners.base import PlanResult, TaskPlanner
+from llmtamp.streams.adapters import StreamFn, from_test
+from llmtamp.streams.definitions import StreamDef
+from llmtamp.streams.info import StreamInfo
+from llmtamp.streams.parser import parse_streams
+
+log = logging.getLogger(__name__)
+TOTAL_COST = FuncTerm("total-cost", ())
+
+
+class Deadline(Exception):
+    """Raised inside the run when its time is up."""
+
+
+def _effect_atoms(e, adds: set[str], dels: set[str], costs: list) -> None:
+    if isinstance(e, AddEffect):
+        adds.add(e.atom.pred)
+    elif isinstance(e, DelEffect):
+        dels.add(e.atom.pred)
+    elif isinstance(e, AndEffect):
+        for p in e.parts:
+            _effect_atoms(p, adds, dels, costs)
+    elif isinstance(e, (When, ForallEffect)):
+        _effect_atoms(e.effect, adds, dels, costs)
+    elif isinstance(e, Increase):
+        costs.append(e)
+
+
+def _strip_costs(e):
+    if isinstance(e, Increase):
+        return AndEffect(())
+    if isinstance(e, AndEffect):
+        return AndEffect(tuple(_strip_costs(p) for p in e.parts))
+    if isinstance(e, When):
+        return When(e.cond, _strip_costs(e.effect))
+    if isinstance(e, ForallEffect):
+        return ForallEffect(e.params, _strip_costs(e.effect))
+    return e
+
+
+@dataclasses.dataclass
+class ActiveSet:
+    """The facts the next optimistic task may use, with their complexity and optimistic achiever."""
+
+    limit: float
+    complexity: dict[Fact, int]
+    achiever: dict[Fact, StreamResult]
+
+
+@dataclasses.dataclass
+class Candidate:
+    """A plan over real objects that passed validation."""
+
+    plan: list[tuple[str, tuple[str, ...]]]
+    cost: float
+    validation: ValidationResult
+
+
+class RunState:
+    def __init__(
+        self,
+        problem,
+        *,
+        planner: TaskPlanner,
+        stream_info: dict[str, StreamInfo] | None = None,
+        max_time: float = math.inf,
+        unit_costs: bool = False,
+        events: EventLog | None = None,
+        stream_overrides: dict[str, Any] | None = None,
+    ):
+        self.start = time.perf_counter()
+        self.max_time = max_time
+        self.planner = planner
+        self.events = events or EventLog()
+        self.stats = Stats()
+        domain = parse_domain(problem.domain_pddl, "domain.pddl")
+        self.stream_file = parse_streams(problem.stream_pddl, domain, "stream.pddl")
+        streams = list(self.stream_file.streams)
+        if unit_costs:
+            domain = dataclasses.replace(
+                domain, actions=tuple(dataclasses.replace(a, effect=_strip_costs(a.effect)) for a in domain.actions)
+            )
+            streams = [s for s in streams if s.kind != "function"]
+        self.streams = {s.name: s for s in streams}
+        self.info = {k.lower(): v for k, v in (stream_info or {}).items()}
+        unknown = set(self.info) - set(self.streams)
+        if unknown:
+            raise ConfigError(f"stream_info names unknown streams: {', '.join(sorted(unknown))}")
+        self.fns = self._bind_callables({**{k.lower(): v for k, v in problem.stream_map.items()}, **{k.lower(): v for k, v in (stream_overrides or {}).items()}})
+        self.table = ObjectTable(problem.constant_map, tuple(c.name for c in domain.constants))
+        self.goal = self._goal_formula(problem.goal, domain)
+        self.negated = {s.name for s in find_negated_tests(domain, streams, self.goal)}
+        self.source_domain = domain
+        self.constraint_facts: set[Fact] = set()  # initial facts of learned failure constraints (bilevel)
+        self.set_domain(compile_negated(domain, [self.streams[n] for n in sorted(self.negated)]))
+        # facts
+        self.evaluations: dict[Fact, int] = {}  # real facts -> complexity
+        self.real_achiever: dict[Fact, StreamResult | None] = {}
+        self.failed: set[Fact] = set()
+        self.numeric: dict[tuple, float] = {}
+        self.numeric_real: set[tuple] = set()
+        self.opt_results: list[StreamResult] = []
+        self.opt_complexity: dict[Fact, int] = {}
+        self.instantiator = Instantiator([s for s in streams])
+        self.init_facts: list[Fact] = []
+        self._add_initial(problem.init, domain)
+        for inst in self.instantiator.start(None):
+            self._on_new_instance(inst)
+
+    # ---- set-up -------------------------------------------------------------------------------------------
+    def set_domain(self, domain: Domain) -> None:
+        """Install the (compiled, possibly constrained) domain and re-derive which predicates are fluent."""
+        self.domain = domain
+        adds: set[str] = set()
+        dels: set[str] = set()
+        costs: list = []
+        for a in domain.actions:
+            _effect_atoms(a.effect, adds, dels, costs)
+        self.fluent_preds = adds | dels
+        self.uses_costs = bool(costs)
+        self.static_preds = {p.name for p in domain.predicates} - self.fluent_preds - domain.derived_names
+
+    def _bind_callables(self, stream_map: dict[str, Any]) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for name, s in self.streams.items():
+            if s.kind == "rule":
+                continue
+            fn = stream_map.get(name)
+            if fn is None:
+                raise ConfigError(f"stream_map has no callable for {s.kind} {name!r}")
+            if s.kind in ("function", "predicate"):
+                if not callable(fn):
+                    raise ConfigError(f"{s.kind} {name!r} must map to a plain callable")
+                out[name] = fn
+            elif isinstance(fn, StreamFn):
+                out[name] = fn
+            elif s.kind == "test" and callable(fn):
+                out[name] = from_test(fn)
+            else:
+                raise ConfigError(f"stream {name!r} must be wrapped with an adapter (from_gen_fn, from_fn, ...)")
+        return out
+
+    def _term(self, v: Any) -> str:
+        if isinstance(v, str) and v.startswith("?"):
+            return v.lower()
+        return self.table.name(v)
+
+    def _goal_formula(self, g, domain: Domain) -> Formula:
+        if not isinstance(g, (tuple, list)) or not g:
+            raise ValidationError(f"goal must be a non-empty tuple formula, got {g!r}")
+        head = str(g[0]).lower()
+        if head == "and":
+            return And(tuple(self._goal_formula(p, domain) for p in g[1:]))
+        if head == "or":
+            return Or(tuple(self._goal_formula(p, domain) for p in g[1:]))
+        if head == "not":
+            return Not(self._goal_formula(g[1], domain))
+        if head == "imply":
+            return Imply(self._goal_formula(g[1], domain), self._goal_formula(g[2], domain))
+        if head in ("exists", "forall"):
+            params = tuple(Param(str(v).lower()) for v in g[1])
+            if not all(p.name.startswith("?") for p in params):
+                raise ValidationError(f"{head} variables must start with '?': {g[1]!r}")
+            return (Exists if head == "exists" else Forall)(params, self._goal_formula(g[2], domain))
+        args = tuple(self._term(a) for a in g[1:])
+        if head != "=":
+            decl = domain.predicate(head)
+            if decl is None:
+                raise ValidationError(f"goal uses undeclared predicate {head!r}")
+            if len(decl.params) != len(args):
+                raise ValidationError(f"goal atom {head!r} takes {len(decl.params)} arguments")
+        return Atom(head, args)
+
+    def _add_initial(self, init: list[tuple], domain: Domain) -> None:
+        functions = {f.name: len(f.params) for f in domain.functions}
+        for fact in init:
+            if not isinstance(fact, (tuple, list)) or not fact:
+                raise ValidationError(f"init fact must be a tuple, got {fact!r}")
+            head = str(fact[0]).lower()
+            if head == "=":
+                term, value = fact[1], fact[2]
+                name = str(term[0]).lower()
+                if name not in functions:
+                    raise ValidationError(f"init sets undeclared function {name!r}")
+                key = (name,) + tuple(self._term(a) for a in term[1:])
+                self.numeric[key] = float(value)
+                self.numeric_real.add(key)
+                continue
+            decl = domain.predicate(head)
+            if decl is None:
+                raise ValidationError(f"init fact uses undeclared predicate {head!r}: {fact!r}")
+            if len(decl.params) != len(fact) - 1:
+                raise ValidationError(f"init fact {fact!r}: {head} takes {len(decl.params)} arguments")
+            f = (head,) + tuple(self.table.name(a) for a in fact[1:])
+            if f[0] in domain.derived_names:
+                raise ValidationError(f"init fact {fact!r} sets a derived predicate")
+            self.init_facts.append(f)
+            self.add_real_fact(f, 0, None)
+
+    # ---- time ---------------------------------------------------------------------------------------------
+    def elapsed(self) -> float:
+        return time.perf_counter() - self.start
+
+    def remaining(self) -> float:
+        return self.max_time - self.elapsed()
+
+    def check_time(self) -> None:
+        if self.remaining() <= 0:
+            raise Deadline()
+
+    # ---- facts and instances --------------------------------------------------------------------------------
+    def complexity_of(self, fact: Fact) -> int:
+        c = self.evaluations.get(fact)
+        if c is not None:
+            return c
+        return self.opt_complexity.get(fact, 0)
+
+    def add_real_fact(self, fact: Fact, complexity: int, result: StreamResult | None) -> None:
+        old = self.evaluations.get(fact)
+        if old is not None and old <= complexity:
+            return
+        self.evaluations[fact] = complexity
+        self.real_achiever[fact] = result
+        for inst in self.instantiator.add_fact(fact, self.complexity_of):
+            self._on_new_instance(inst)
+
+    def _on_new_instance(self, inst: StreamInstance) -> None:
+        s = inst.stream
+        real = not any(self.table.is_optimistic(n) for n in inst.inputs)
+        if s.kind == "function":
+            key = (s.name,) + inst.inputs
+            if key in self.numeric:
+                return
+            if real:
+                self._evaluate_function(inst, key)
+            else:
+                self.numeric[key] = self.info.get(s.name, StreamInfo()).opt_value
+        elif s.kind == "rule":
+            c = max((self.complexity_of(f) for f in inst.domain_facts()), default=0)
+            result = StreamResult(inst, (), not real, 0, c)
+            if real:
+                for f in result.certified():
+                    self.add_real_fact(f, c, result)
+            else:
+                self._add_optimistic(result, c)
+
+    def _evaluate_function(self, inst: StreamInstance, key: tuple) -> None:
+        values = [self.table.value(n) for n in inst.inputs]
+        t0 = time.perf_counter()
+        try:
+            value = float(self.fns[inst.stream.name](*values))
+        except Exception as exc:  # a user function failing must not crash the run
+            self.stats.stream_errors += 1
+            self.events.emit("function_error", function=inst.stream.name, error=f"{type(exc).__name__}: {exc}")
+            value = math.inf
+        self.stats.sampling_time_s += time.perf_counter() - t0
+        if not value >= 0:
+            raise ValidationError(f"function {inst.stream.name} returned {value}; costs must be >= 0")
+        self.numeric[key] = value
+        self.numeric_real.add(key)
+
+    def instance(self, stream: StreamDef, inputs: tuple[str, ...]) -> StreamInstance:
+        return self.instantiator.get(stream, inputs)
+
+    def is_negated(self, stream: StreamDef) -> bool:
+        return stream.name in self.negated
+
+    def expand(self, limit: float) -> int:
+        """Give every pending instance up to `limit` its optimistic result; returns how many were expanded."""
+        n = 0
+        for inst in self.instantiator.pop_pending(limit):
+            s = inst.stream
+            if s.kind in ("function", "rule") or self.is_negated(s) or inst.disabled or inst.enumerated:
+                continue
+            if inst.optimistic_result is None:
+                outs = tuple(self.table.new_optimistic(s.name, p) for p in s.outputs)
+                r = StreamResult(inst, outs, True)
+                inst.optimistic_result = r
+                c = max((self.complexity_of(f) for f in inst.domain_facts()), default=0) + 1
+                self._add_optimistic(r, c)
+                n += 1
+        return n
+
+    def _add_optimistic(self, r: StreamResult, c: int) -> None:
+        self.opt_results.append(r)
+        for f in r.certified():
+            if f not in self.evaluations and f not in self.opt_complexity:
+                self.opt_complexity[f] = c
+                for inst in self.instantiator.add_fact(f, self.complexity_of):
+                    self._on_new_instance(inst)
+
+    def call(self, inst: StreamInstance, disable: bool = False) -> list[StreamResult]:
+        """One real call of a stream instance (inputs must be real); returns its new results."""
+        s = inst.stream
+        if disable:
+            inst.disabled = True
+        if inst.enumerated:
+            return []
+        self.check_time()
+        values = [self.table.value(n) for n in inst.inputs]
+        fn = self.fns.get(s.name)
+        call_index = inst.num_calls
+        t0 = time.perf_counter()
+        error = None
+        batch: list[tuple] = []
+        try:
+            if s.kind == "predicate":
+                batch = [()] if fn(*values) else []
+                inst.enumerated = True
+            else:
+                if inst.generator is None:
+                    inst.generator = fn.make(*values)
+                batch = next(inst.generator)
+                if fn.kind in ("fn", "list_fn", "test"):
+                    inst.enumerated = True
+        except StopIteration:
+            inst.enumerated = True
+        except Exception as exc:  # user stream code failing is a failed call, reported, not a crash
+            error = f"{type(exc).__name__}: {exc}"
+            inst.enumerated = True
+            self.stats.stream_errors += 1
+        dt = time.perf_counter() - t0
+        self.stats.sampling_time_s += dt
+        self.stats.stream_evaluations += 1
+        self.stats.evaluations_by_stream[s.name] += 1
+        inst.num_calls += 1
+        info = self.info.get(s.name)
+        if info is not None and info.max_calls is not None and inst.num_calls >= info.max_calls:
+            inst.enumerated = True
+        results: list[StreamResult] = []
+        seen = {r.outputs for r in inst.all_results()}
+        domain_c = max((self.evaluations.get(f, 0) for f in inst.domain_facts()), default=0)
+        complexity = domain_c + (0 if inst.stream.is_test else call_index + 1)
+        for tup in batch:
+            if not isinstance(tup, tuple) or len(tup) != len(s.outputs):
+                error = f"returned {tup!r}; expected a tuple of {len(s.outputs)} values"
+                self.stats.stream_errors += 1
+                continue
+            names = tuple(self.table.name(v) for v in tup)
+            if names in seen:
+                continue
+            seen.add(names)
+            r = StreamResult(inst, names, False, call_index, complexity)
+            results.append(r)
+        inst.results.append(results)
+        if results:
+            inst.successes += 1
+            self.stats.successes_by_stream[s.name] += 1
+            if s.outputs:
+                self.stats.samples_used += len(results)
+        if self.is_negated(s):
+            if not results:
+                self.failed.add((failed_predicate(s),) + inst.inputs)
+        else:
+            for r in results:
+                for f in r.certified():
+                    self.add_real_fact(f, complexity, r)
+        self.events.emit(
+            "stream", stream=s.name, inputs=list(inst.inputs), call=call_index,
+            results=[list(r.outputs) for r in results], time_s=round(dt, 6), **({"error": error} if error else {}),
+        )
+        return results
+
+    # ---- the optimistic task -----------------------------------------------------------------------------
+    def active(self, limit: float) -> ActiveSet:
+        comp = {f: c for f, c in self.evaluations.items() if c <= limit}
+        achiever: dict[Fact, StreamResult] = {}
+        for r in self.opt_results:
+            inst = r.instance
+            if inst.disabled or inst.enumerated:
+                continue
+            dc = 0
+            ok = True
+            for f in inst.domain_facts():
+                c = comp.get(f)
+                if c is None:
+                    ok = False
+                    break
+                if c > dc:
+                    dc = c
+            if not ok:
+                continue
+            c = dc + (0 if inst.stream.is_test else inst.num_calls + 1)
+            if c > limit:
+                continue
+            for f in r.certified():
+                if f not in comp:
+                    comp[f] = c
+                    achiever[f] = r
+        return ActiveSet(limit, comp, achiever)
+
+    def build_problem(self, facts, real_only: bool = False) -> Problem:
+        atoms = sorted(set(facts) | self.failed | self.constraint_facts)
+        names: set[str] = set()
+        for f in atoms:
+            names.update(f[1:])
+        constants = {c.name for c in self.domain.constants}
+        objects = tuple(Param(n) for n in sorted(names - constants))
+        init: list = [Atom(f[0], f[1:]) for f in atoms]
+        metric = None
+        if self.uses_costs:
+            metric = ("minimize", TOTAL_COST)
+            init.append(NumericFact(TOTAL_COST, 0.0))
+            known = names | constants
+            for key in sorted(self.numeric):
+                if real_only and key not in self.numeric_real:
+                    continue
+                if all(a in known for a in key[1:]) and math.isfinite(self.numeric[key]):
+                    init.append(NumericFact(FuncTerm(key[0], key[1:]), self.numeric[key]))
+        return Problem("optimistic", self.domain.name, objects, tuple(init), self.goal, metric)
+
+    def plan(self, problem: Problem, domain: Domain | None = None) -> PlanResult:
+        self.check_time()
+        t0 = time.perf_counter()
+        result = self.planner.solve(domain or self.domain, problem, time_limit=max(self.remaining(), 0.01))
+        self.stats.planner_calls += 1
+        self.stats.planner_outcomes[result.outcome] += 1
+        self.stats.search_time_s += time.perf_counter() - t0
+        self.events.emit(
+            "planner", outcome=result.outcome, objects=len(problem.objects), facts=len(problem.init),
+            length=len(result.plan or []), cost=result.cost, time_s=round(result.time_s, 4),
+            **({"message": result.message[:500]} if result.message else {}),
+        )
+        if result.outcome == "error":
+            log.warning("task planner error: %s", result.message[:500])
+        return result
+
+    # ---- solutions ------------------------------------------------------------------------------------------
+    def real_problem(self) -> Problem:
+        return self.build_problem(self.evaluations.keys(), real_only=True)
+
+    def validate(self, plan: list[tuple[str, tuple[str, ...]]], domain: Domain | None = None) -> ValidationResult:
+        return validate_plan(domain or self.domain, self.real_problem(), plan)
+
+    def to_values(self, plan: list[tuple[str, tuple[str, ...]]]) -> list[tuple[str, tuple]]:
+        out = []
+        for name, args in plan:
+            action = self.source_domain.action(name)
+            out.append((action.name if action else name, tuple(self.table.value(a) for a in args)))
+        return out
+
+    def is_real(self, name: str) -> bool:
+        return not self.table.is_optimistic(name)
+
+    def pending_beyond(self, limit: float) -> bool:
+        """Whether raising the complexity limit could still change the optimistic task."""
+        if self.instantiator.min_pending < math.inf:
+            return True
+        if any(c > limit for c in self.evaluations.values()):
+            return True
+        for r in self.opt_results:
+            inst = r.instance
+            if not inst.disabled and not inst.enumerated:
+                dc = max((self.complexity_of(f) for f in inst.domain_facts()), default=0)
+                if dc + inst.num_calls + 1 > limit:
+                    return True
+        return False
+
+
+__all__ = ["RunState", "ActiveSet", "Candidate", "Deadline"]

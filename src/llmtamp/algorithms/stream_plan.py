@@ -1,0 +1,161 @@
+"""From an optimistic plan to the stream plan it relies on, and the order in which to evaluate it.
+
+The plan is replayed over the optimistic task; the explanation of every precondition and of the goal names
+the static facts it needs (which optimistic results must become real, back-chained through their domains) and
+the failed-test facts that must stay false (negated tests to run on the values the plan uses).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from llmtamp.algorithms.compile import FAILED_PREFIX
+from llmtamp.algorithms.instances import Fact
+from llmtamp.algorithms.run_state import ActiveSet, RunState
+from llmtamp.errors import ValidationError
+from llmtamp.pddl.model import Param
+from llmtamp.pddl.semantics import Evaluator, StateIndex, Universe, apply_action
+from llmtamp.streams.definitions import StreamDef
+from llmtamp.streams.info import StreamInfo
+
+
+@dataclass(frozen=True)
+class Step:
+    """One stream evaluation the plan needs: `stream(inputs) -> outputs` (outputs are optimistic names)."""
+
+    stream: StreamDef
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...] = ()
+
+    def __repr__(self) -> str:
+        outs = f"->({' '.join(self.outputs)})" if self.outputs else ""
+        return f"{self.stream.name}({' '.join(self.inputs)}){outs}"
+
+
+@dataclass
+class StreamPlan:
+    steps: list[Step]
+    action_plan: list[tuple[str, tuple[str, ...]]]
+    first_use: dict[str, int]  # optimistic object -> index of the first action using it
+
+    def __len__(self) -> int:
+        return len(self.steps)
+
+
+class PlanNotSupported(Exception):
+    """The optimistic plan does not hold in our semantics of the optimistic task (e.g. a planner bug)."""
+
+
+def extract_stream_plan(state: RunState, plan: list[tuple[str, tuple[str, ...]]], active: ActiveSet) -> StreamPlan:
+    domain = state.domain
+    facts = sorted(active.complexity) + sorted(state.failed) + sorted(state.constraint_facts)
+    names = {a for f in facts for a in f[1:]} | {a for _, args in plan for a in args}
+    universe = Universe(domain, [Param(n) for n in sorted(names)])
+    static = StateIndex([f for f in facts if f[0] not in state.fluent_preds])
+    fluents = {f for f in facts if f[0] in state.fluent_preds}
+    blocked = frozenset(FAILED_PREFIX + n for n in state.negated)
+    targets: list[Fact] = []
+    tests: list[tuple[int, Fact]] = []
+
+    def collect(literals, step_index: int) -> None:
+        for atom, truth in literals:
+            if truth and atom[0] in state.static_preds:
+                targets.append(atom)
+            elif not truth and atom[0].startswith(FAILED_PREFIX):
+                tests.append((step_index, atom))
+
+    for i, (name, args) in enumerate(plan):
+        action = domain.action(name)
+        if action is None or len(action.params) != len(args):
+            raise PlanNotSupported(f"step {i + 1}: unknown action ({name} {' '.join(args)})")
+        ev = Evaluator(domain, universe, sorted(fluents), shared=static, blocked_predicates=blocked)
+        binding = dict(zip([p.name for p in action.params], args))
+        if not ev.holds(action.precondition, binding):
+            raise PlanNotSupported(f"step {i + 1}: precondition of ({name} {' '.join(args)}) does not hold")
+        try:
+            collect(ev.explain(action.precondition, binding), i)
+        except ValidationError as exc:
+            raise PlanNotSupported(str(exc)) from exc
+        new_state, _ = apply_action(ev, action, args, fluents)
+        fluents = new_state
+    ev = Evaluator(domain, universe, sorted(fluents), shared=static, blocked_predicates=blocked)
+    if not ev.holds(state.goal, {}):
+        raise PlanNotSupported("the goal does not hold at the end of the plan")
+    collect(ev.explain(state.goal, {}), len(plan))
+
+    # back-chain the optimistic results that certify the targets (post-order = dependency order)
+    steps: list[Step] = []
+    done: set[int] = set()
+
+    def need(fact: Fact) -> None:
+        if fact in state.evaluations and state.evaluations[fact] <= active.limit:
+            return
+        r = active.achiever.get(fact)
+        if r is None:
+            if fact in state.evaluations:
+                return
+            raise PlanNotSupported(f"no achiever for {fact}")
+        if id(r) in done:
+            return
+        done.add(id(r))
+        for d in r.domain_facts():
+            need(d)
+        steps.append(Step(r.stream, r.instance.inputs, r.outputs))
+
+    for t in targets:
+        need(t)
+    seen_tests: set[Fact] = set()
+    by_failed = {FAILED_PREFIX + n: state.streams[n] for n in state.negated}
+    for _, atom in tests:
+        if atom in seen_tests:
+            continue
+        seen_tests.add(atom)
+        stream = by_failed[atom[0]]
+        inputs = atom[1:]
+        inst = state.instantiator.instances.get((stream.name, inputs))
+        if inst is not None and inst.num_calls and inst.successes:
+            continue  # already evaluated and passed
+        for f in _domain_of(stream, inputs):
+            need(f)
+        steps.append(Step(stream, inputs))
+    first_use: dict[str, int] = {}
+    for i, (_, args) in enumerate(plan):
+        for a in args:
+            if state.table.is_optimistic(a):
+                first_use.setdefault(a, i)
+    return StreamPlan(steps, list(plan), first_use)
+
+
+def _domain_of(stream: StreamDef, inputs: tuple[str, ...]) -> list[Fact]:
+    m = dict(zip(stream.inputs, inputs))
+    return [(a.pred,) + tuple(m.get(t, t) for t in a.args) for a in stream.domain]
+
+
+def order_stream_plan(steps: list[Step], info: dict[str, StreamInfo]) -> list[Step]:
+    """Dependency order, choosing among ready steps the one with the lowest overhead / P(failure).
+
+    That ratio rule is the optimal order for independent tests with fixed costs, so cheap and likely-to-fail
+    steps (collision tests) run first and expensive ones (motion planning) last.
+    """
+    produced_by: dict[str, int] = {}
+    for i, s in enumerate(steps):
+        for o in s.outputs:
+            produced_by[o] = i
+    preds = [{produced_by[a] for a in s.inputs if a in produced_by} for s in steps]
+    remaining = set(range(len(steps)))
+    done: set[int] = set()
+    order: list[Step] = []
+
+    def key(i: int) -> tuple:
+        st = info.get(steps[i].stream.name, StreamInfo())
+        p = st.p_success * (1e-6 if not steps[i].stream.outputs else 1.0)  # tests: assume they may well fail
+        fail = max(1.0 - p, 1e-9)
+        return (st.overhead / fail, i)
+
+    while remaining:
+        ready = [i for i in remaining if preds[i] <= done]
+        best = min(ready, key=key)
+        order.append(steps[best])
+        done.add(best)
+        remaining.remove(best)
+    return order

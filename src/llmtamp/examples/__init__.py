@@ -1,0 +1,1 @@
+"""Small PDDLStream problems written for tests, benchmarks and the MODEL-design worked example."""
