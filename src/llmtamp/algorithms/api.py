@@ -53,6 +53,7 @@ def solve(
     success_cost: float = math.inf,
     event_log=None,
     stream_overrides: dict | None = None,
+    progress=None,
     **options: Any,
 ) -> Solution:
     """Solve a PDDLStream problem; the plan holds Python values. No plan: `plan is None` and `reason` says why.
@@ -60,7 +61,8 @@ def solve(
     `planner` is any TaskPlanner (default: Fast Downward). `event_log` is a path for the JSONL event log.
     `stream_overrides` replaces stream callables by name (e.g. an LLM sampler). `options` go to the algorithm
     (adaptive: search_sample_ratio, initial_complexity, max_complexity; bilevel: max_step_calls).
-    `seed` is recorded; domains seed their samplers themselves (the engine draws no random numbers).
+    `progress(stats)` is called now and then during the run. `seed` is recorded; domains seed their samplers
+    themselves (the engine draws no random numbers).
     """
     from llmtamp.algorithms.adaptive import solve_adaptive
     from llmtamp.algorithms.bilevel import solve_bilevel
@@ -85,7 +87,7 @@ def solve(
     events = event_log if isinstance(event_log, EventLog) else EventLog(event_log)
     state = RunState(
         problem, planner=planner, stream_info=stream_info, max_time=max_time, unit_costs=unit_costs,
-        events=events, stream_overrides=stream_overrides,
+        events=events, stream_overrides=stream_overrides, progress=progress,
     )
     events.emit("start", algorithm=algorithm, seed=seed, negated_tests=sorted(state.negated))
     reason = "gave_up"

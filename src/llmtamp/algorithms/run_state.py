@@ -109,8 +109,10 @@ class RunState:
         unit_costs: bool = False,
         events: EventLog | None = None,
         stream_overrides: dict[str, Any] | None = None,
+        progress=None,
     ):
         self.start = time.perf_counter()
+        self.progress = progress  # called with the Stats now and then (e.g. the harness heartbeat)
         self.max_time = max_time
         self.planner = planner
         self.events = events or EventLog()
@@ -365,6 +367,8 @@ class RunState:
         self.stats.sampling_time_s += dt
         self.stats.stream_evaluations += 1
         self.stats.evaluations_by_stream[s.name] += 1
+        if self.progress is not None and self.stats.stream_evaluations % 50 == 0:
+            self.progress(self.stats)
         inst.num_calls += 1
         info = self.info.get(s.name)
         if info is not None and info.max_calls is not None and inst.num_calls >= info.max_calls:
@@ -458,6 +462,8 @@ class RunState:
         self.stats.planner_calls += 1
         self.stats.planner_outcomes[result.outcome] += 1
         self.stats.search_time_s += time.perf_counter() - t0
+        if self.progress is not None:
+            self.progress(self.stats)
         self.events.emit(
             "planner", outcome=result.outcome, objects=len(problem.objects), facts=len(problem.init),
             length=len(result.plan or []), cost=result.cost, time_s=round(result.time_s, 4),

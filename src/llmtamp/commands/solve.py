@@ -1,0 +1,100 @@
+"""`llmtamp solve`, `llmtamp show` and `llmtamp planners`: one run on a benchmark domain, its pictures, the names.
+
+`solve --json` prints one object: outcome, run_time_s, plan (action strings with values), cost, valid, and
+every counter of the run record. Exit code 0 when solved, 1 otherwise, 2 on bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from llmtamp.errors import ConfigError
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("solve", help="solve a benchmark domain instance with a planner")
+    p.add_argument("domain", help="blocked, packing-K or rovers-K")
+    p.add_argument("--planner", default="adaptive", help="e.g. adaptive, bilevel, adaptive-direct-pddl (see `llmtamp planners`)")
+    p.add_argument("--model", default="none", help="LLM for LLM planners, e.g. local:smollm2-135m, gemini:gemini-2.5-flash")
+    p.add_argument("--seed", type=int, default=0, help="fixes the layout and all sampling (default 0)")
+    p.add_argument("--time-limit", type=float, default=300.0, metavar="T", help="seconds (default 300)")
+    p.add_argument("--out", default=None, metavar="DIR", help="write the event log, transcripts, plan and pictures here")
+    p.add_argument("--cache", default=None, metavar="FILE", help="LLM record/replay cache (SQLite)")
+    p.add_argument("--cache-mode", default="off", choices=["off", "record", "replay", "auto"], help="LLM cache mode")
+    p.add_argument("--token-protocol", default="paper", choices=["paper", "patient"],
+                   help="paper: a provider token limit ends the run as token_limit; patient: wait it out")
+    p.add_argument("--json", action="store_true", help="print the run as one JSON object")
+    p.set_defaults(handler=_solve)
+
+    p = subparsers.add_parser("show", help="draw a benchmark scene as a top-down PNG")
+    p.add_argument("domain", help="blocked, packing-K or rovers-K")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.set_defaults(handler=_show)
+
+    p = subparsers.add_parser("planners", help="list every planner name with its parts")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(handler=_planners)
+
+
+def _solve(args: argparse.Namespace) -> int:
+    from llmtamp.identity import DomainId, PlannerId
+    from llmtamp.records import RunSpec
+    from llmtamp.runs import execute
+
+    pid = PlannerId.parse(args.planner)
+    DomainId.parse(args.domain)
+    if not args.time_limit > 0:
+        raise ConfigError(f"--time-limit must be positive, got {args.time_limit}")
+    if pid.uses_llm and args.model in ("", "none"):
+        raise ConfigError(f"planner {pid.name} needs --model (e.g. local:smollm2-135m)")
+    out = Path(args.out) if args.out else None
+    if out:
+        out.mkdir(parents=True, exist_ok=True)
+    spec = RunSpec(
+        planner=pid.name, domain=args.domain, seed=args.seed, time_limit_s=args.time_limit, model=args.model,
+        run_id=f"{pid.name}-{args.domain}-{args.seed}", token_protocol=args.token_protocol, cache_path=args.cache,
+        cache_mode=args.cache_mode, artifacts_dir=str(out) if out else None, pictures=bool(out),
+    )
+    record = execute(spec)
+    if out:
+        from llmtamp.domains import make_domain
+
+        make_domain(args.domain, args.seed, pid.base).render(out / "scene.png")
+        (out / "plan.json").write_text(record.plan_json)
+    row = record.to_row()
+    row["plan"] = json.loads(row.pop("plan_json"))
+    row["cost"] = row["plan_cost"]
+    if args.json:
+        print(json.dumps(row, default=str))
+    else:
+        print(f"{record.planner} on {record.domain} (seed {record.seed}): {record.outcome} in {record.run_time_s:.2f} s"
+              + (f", cost {record.plan_cost:.2f}, {record.plan_length} steps, ground-truth valid: {record.valid}" if record.plan_length else "")
+              + (f" — {record.error}" if record.error else ""))
+        for step in row["plan"]:
+            print("  " + step)
+    return 0 if record.outcome == "solved" else 1
+
+
+def _show(args: argparse.Namespace) -> int:
+    from llmtamp.domains import make_domain
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    path = make_domain(args.domain, args.seed).render(out / f"{args.domain}-seed{args.seed}.png")
+    print(path)
+    return 0
+
+
+def _planners(args: argparse.Namespace) -> int:
+    from llmtamp.identity import all_planners
+
+    rows = [{"name": p.name, "base": p.base, "llm": p.llm, "mode": p.mode if p.uses_llm else None} for p in all_planners()]
+    if args.json:
+        print(json.dumps(rows))
+    else:
+        for r in rows:
+            print(r["name"])
+    return 0
