@@ -92,18 +92,18 @@ def _status(args: argparse.Namespace) -> int:
 
     with ResultsStore(args.db, readonly=True) as store:
         status = store.status()
-    if args.json:
-        print(json.dumps(status))
-        return 0
+        if args.json:
+            print(json.dumps(status))
+            return 0
+        records = store.records()
     from rich.console import Console
-    from rich.table import Table
 
-    table = Table(title=f"{args.db}: {status['done']}/{status['total']} runs done")
-    table.add_column("outcome")
-    table.add_column("runs", justify="right")
-    for outcome, n in status["by_outcome"].items():
-        table.add_row(outcome, str(n))
-    Console().print(table)
+    from llmtamp.experiments.display import summary_table
+
+    outcomes = ", ".join(f"{o} {n}" for o, n in status["by_outcome"].items()) or "none yet"
+    console = Console()
+    console.print(summary_table(records, f"{args.db}"))
+    console.print(f"{status['done']}/{status['total']} runs done ({outcomes})")
     return 0
 
 

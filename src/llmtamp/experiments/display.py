@@ -29,7 +29,7 @@ class _Tally:
 
     def __rich__(self) -> Table:
         table = Table(box=None, pad_edge=False)
-        table.add_column("planner")
+        table.add_column("planner", overflow="fold")
         table.add_column("done", justify="right")
         table.add_column("solved", justify="right", style="green")
         for outcome in OUTCOMES[1:]:
@@ -78,11 +78,11 @@ def summary_table(records: list[RunRecord], title: str = "sweep summary") -> Tab
         groups[(r.planner, r.model, r.domain)].append(r)
     table = Table(title=title)
     for name in ("planner", "model", "domain"):
-        table.add_column(name)
+        table.add_column(name, overflow="fold")
     table.add_column("runs", justify="right")
     table.add_column("success", justify="right")
-    table.add_column("outcomes")
-    table.add_column("median solved s", justify="right")
+    table.add_column("outcomes", overflow="fold")
+    table.add_column("median s (solved)", justify="right")
     for (planner, model, domain), rs in sorted(groups.items()):
         solved = [r.run_time_s for r in rs if r.outcome == "solved"]
         outcomes = defaultdict(int)

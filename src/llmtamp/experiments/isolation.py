@@ -8,7 +8,10 @@ A crash, a kill by the kernel or an exception becomes outcome `error` with its m
 
 Children come from a forkserver (a clean, single-threaded server process that has preloaded the
 harness and the run function), so each run still gets its own address space while starting in a
-few milliseconds instead of the ~100 ms of a fresh interpreter.
+few milliseconds instead of the ~100 ms of a fresh interpreter. As with every multiprocessing start
+method but fork, each run process re-executes the top level of the main script, so scripts that
+drive sweeps should import heavy modules inside functions (the `llmtamp` CLI does). The run
+function's module should not start threads at import: the forkserver imports it once and forks.
 """
 
 from __future__ import annotations
@@ -71,8 +74,7 @@ class Supervisor:
         self.grace_s = grace_s
         self.ctx = multiprocessing.get_context(start_method)
         if start_method == "forkserver":
-            # '__main__' too: children then inherit the imported main module instead of re-running it
-            self.ctx.set_forkserver_preload(["__main__", __name__, run_fn.partition(":")[0]])
+            self.ctx.set_forkserver_preload([__name__, run_fn.partition(":")[0]])
 
     def run(self, specs: Iterable[RunSpec]) -> Iterator[RunRecord]:
         """Yield one finished record per spec, in completion order; closing the iterator kills live runs."""
