@@ -58,7 +58,8 @@ def solve(
 ) -> Solution:
     """Solve a PDDLStream problem; the plan holds Python values. No plan: `plan is None` and `reason` says why.
 
-    `planner` is any TaskPlanner (default: Fast Downward). `event_log` is a path for the JSONL event log.
+    `planner` is any TaskPlanner (default: Fast Downward); if it has `attach(state)`, it is given the RunState
+    (object table, optimistic origins, stream instances) before the first call. `event_log` is a path for the JSONL event log.
     `stream_overrides` replaces stream callables by name (e.g. an LLM sampler). `options` go to the algorithm
     (adaptive: search_sample_ratio, initial_complexity, max_complexity; bilevel: max_step_calls).
     `progress(stats)` is called now and then during the run. `seed` is recorded; domains seed their samplers
@@ -89,6 +90,9 @@ def solve(
         problem, planner=planner, stream_info=stream_info, max_time=max_time, unit_costs=unit_costs,
         events=events, stream_overrides=stream_overrides, progress=progress,
     )
+    attach = getattr(planner, "attach", None)
+    if callable(attach):
+        attach(state)  # planners that need the run's objects and values (LLM planners)
     events.emit("start", algorithm=algorithm, seed=seed, negated_tests=sorted(state.negated))
     reason = "gave_up"
     cand = None

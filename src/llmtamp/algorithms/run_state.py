@@ -144,6 +144,7 @@ class RunState:
         self.numeric: dict[tuple, float] = {}
         self.numeric_real: set[tuple] = set()
         self.opt_results: list[StreamResult] = []
+        self.opt_origin: dict[str, StreamResult] = {}  # optimistic object -> the result that introduced it
         self.opt_complexity: dict[Fact, int] = {}
         self.instantiator = Instantiator([s for s in streams])
         self.init_facts: list[Fact] = []
@@ -320,6 +321,8 @@ class RunState:
                 outs = tuple(self.table.new_optimistic(s.name, p) for p in s.outputs)
                 r = StreamResult(inst, outs, True)
                 inst.optimistic_result = r
+                for o in outs:
+                    self.opt_origin[o] = r
                 c = max((self.complexity_of(f) for f in inst.domain_facts()), default=0) + 1
                 self._add_optimistic(r, c)
                 n += 1
