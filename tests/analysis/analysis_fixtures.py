@@ -17,7 +17,8 @@ def write_store(path: Path, records: list[RunRecord]) -> Path:
     cols = columns()
     con = sqlite3.connect(path)
     with con:
-        con.execute(f"CREATE TABLE runs ({', '.join(c + (' TEXT PRIMARY KEY' if c == 'run_id' else '') for c in cols)})")
+        decl = ", ".join(c + (" TEXT PRIMARY KEY" if c == "run_id" else "") for c in cols)
+        con.execute(f"CREATE TABLE runs ({decl})")
         con.executemany(f"INSERT INTO runs VALUES ({', '.join('?' for _ in cols)})",
                         [tuple(r.to_row()[c] for c in cols) for r in records])
     con.close()

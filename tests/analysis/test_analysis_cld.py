@@ -8,7 +8,7 @@ from itertools import combinations
 import pytest
 from analysis_fixtures import check_cld
 
-from llmtamp.analysis.cld import compact_letters, letter_name, letters_text
+from llmtamp.analysis.cld import compact_letters, letters_text
 
 
 def test_hand_examples():
@@ -34,7 +34,7 @@ def test_known_hard_case_needs_overlapping_letters():
 
 def test_random_relations_brute_force():
     rng = random.Random(1234)
-    for case in range(1500):
+    for _ in range(1500):
         n = rng.randrange(1, 10)
         items = [f"p{i}" for i in range(n)]
         density = rng.choice((0.1, 0.3, 0.5, 0.7, 0.9))

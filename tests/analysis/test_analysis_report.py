@@ -15,7 +15,7 @@ from analysis_fixtures import check_cld, run, synthetic_study, write_csv, write_
 from llmtamp.analysis import analyze, load_runs, write_report
 from llmtamp.analysis.analyze import planner_sort_key
 from llmtamp.analysis.compare import compare_text
-from llmtamp.cli import main
+from llmtamp.cli import build_parser, main
 from llmtamp.errors import ConfigError
 
 SUCCESS_KEYS = {"domain", "model", "planner", "n", "solved", "rate", "ci", "letters"}
@@ -186,22 +186,22 @@ def test_hand_built_study(tmp_path):
         compare_text(a, "adaptive", "adaptive-direct-poses", ["packing-3"])
 
 
-def test_minimal_csv_report_skips_figures_with_a_note(tmp_path):
+def test_cli_report_of_a_minimal_csv_skips_figures_with_a_note(tmp_path, capsys):
     store, _ = _tiny(tmp_path)
     recs = load_runs(store).records
     csv = write_csv(tmp_path / "minimal.csv", recs, ["planner", "domain", "model", "seed", "outcome", "run_time_s"])
-    md = write_report(csv, tmp_path / "out", write_json=False)
-    text = md.read_text()
+    assert main(["report", str(csv), "--out", str(tmp_path / "out")]) == 0
+    assert "report.md" in capsys.readouterr().out
+    text = (tmp_path / "out" / "report.md").read_text()
     assert "figures skipped for lack of data columns" in text and "Tokens used" in text
     assert not (tmp_path / "out" / "stats.json").exists()
     assert not list((tmp_path / "out" / "figures").glob("heatmap_*"))
     assert (tmp_path / "out" / "figures" / "success_blocked.png").stat().st_size > 0
+    assert build_parser().parse_args(["report", str(csv), "--out", "x", "--json"]).json is True
 
 
-def test_cli(tmp_path, capsys):
+def test_cli_compare_and_errors(tmp_path, capsys):
     store, _ = _tiny(tmp_path)
-    assert main(["report", str(store), "--out", str(tmp_path / "r"), "--json"]) == 0
-    assert json.loads((tmp_path / "r" / "stats.json").read_text())["success"]
     assert main(["compare", str(store), "adaptive", "adaptive-direct-poses"]) == 0
     out = capsys.readouterr().out
     assert re.search(r"McNemar exact on 10 paired seeds: only adaptive solved 8", out)

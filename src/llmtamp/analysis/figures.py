@@ -124,9 +124,9 @@ def _style_axis(ax, bars: list[_Bar]) -> None:
 
 def _draw_bars(ax, bars: list[_Bar], heights: list[float], alphas: list[float] | None = None) -> None:
     for i, (b, h) in enumerate(zip(bars, heights)):
-        ax.bar(b.x, h, width=0.8, color=COMPONENT_COLOURS[b.component], alpha=alphas[i] if alphas else 1.0,
-               hatch="////" if b.thinking else None, edgecolor="white" if b.thinking else COMPONENT_COLOURS[b.component],
-               linewidth=0.0)
+        colour = COMPONENT_COLOURS[b.component]
+        ax.bar(b.x, h, width=0.8, color=colour, alpha=alphas[i] if alphas else 1.0,
+               hatch="////" if b.thinking else None, edgecolor="white" if b.thinking else colour, linewidth=0.0)
 
 
 def _component_legend(fig: Figure, bars_by_axis: list[list[_Bar]]) -> None:
@@ -143,6 +143,7 @@ def _component_legend(fig: Figure, bars_by_axis: list[list[_Bar]]) -> None:
 def _save(fig: Figure, out_dir: Path, name: str, kind: str, key: str, title: str) -> FigureFile:
     png, pdf = out_dir / f"{name}.png", out_dir / f"{name}.pdf"
     fig.savefig(png, dpi=130)
+    fig.set_layout_engine("none")  # keep the layout just computed: the PDF needs no second pass
     fig.savefig(pdf)
     log.debug("wrote %s and %s", png, pdf)
     return FigureFile(kind, key, title, png, pdf)

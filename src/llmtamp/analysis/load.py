@@ -65,7 +65,7 @@ def load_runs(source: str | Path) -> RunTable:
 def _read_sqlite(path: Path) -> tuple[list[str], list[tuple[str, dict[str, Any]]]]:
     uri = path.resolve().as_uri() + "?mode=ro"
     try:
-        con = sqlite3.connect(uri, uri=True)
+        con = sqlite3.connect(uri, uri=True, timeout=30)  # a sweep may be writing (WAL): wait, never block it
     except sqlite3.Error as exc:
         raise ParseError(f"cannot open results store: {exc}", file=str(path)) from exc
     try:
