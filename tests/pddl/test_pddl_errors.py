@@ -56,7 +56,11 @@ def test_domain_semantic_errors_are_located(pre, col, message):
 
 def test_unbalanced_parentheses_are_located():
     exc = _domain_error("(clear ?x")  # the missing ')' leaves the outer (define ...) open
-    assert (exc.line, exc.col, exc.message) == (1, 1, "unclosed '(' (missing ')')")
+    assert (exc.line, exc.col) == (1, 1)
+    assert exc.message == "unclosed '(' (missing ')'); judging by the indentation, the '(' at 7:19 lacks its ')'"
+    text = DOMAIN.format(pre="(clear ?x)").replace("(:predicates", "(:predicates\n   ").replace("(clear ?x))\n", "(clear ?x)\n  )\n")
+    exc = _error(parse_domain, text[: text.rindex(")")], "d.pddl")  # a closing paren on its own line is no hint
+    assert exc.message == "unclosed '(' (missing ')')"
     exc = _domain_error("(clear ?x))")
     assert (exc.line, exc.col, exc.message) == (8, 24, "unexpected ')'")
 

@@ -36,12 +36,17 @@ def read_sexprs(text: str, file: str | None = None) -> list:
     top: list = []
     line, col = 1, 1
     i, n = 0, len(text)
+    # For the error message only: the first list that is still open when a later line starts at or left of its
+    # column; in indented PDDL that is where a ')' went missing.
+    suspect: SList | None = None
+    line_start = True
     while i < n:
         ch = text[i]
         if ch == "\n":
             line += 1
             col = 1
             i += 1
+            line_start = True
             continue
         if ch in " \t\r\f\v":
             i += 1
@@ -51,6 +56,10 @@ def read_sexprs(text: str, file: str | None = None) -> list:
             while i < n and text[i] != "\n":
                 i += 1
             continue
+        if line_start:
+            line_start = False
+            if suspect is None and ch != ")":
+                suspect = next((s for s in reversed(stack) if s.line < line and s.col >= col), None)
         if ch == "(":
             if len(stack) >= MAX_DEPTH:
                 raise ParseError(f"parentheses nested deeper than {MAX_DEPTH} levels", file, line, col)
@@ -76,7 +85,10 @@ def read_sexprs(text: str, file: str | None = None) -> list:
         (stack[-1] if stack else top).append(Sym(token, line, start_col))
     if stack:
         unclosed = stack[-1]
-        raise ParseError("unclosed '(' (missing ')')", file, unclosed.line, unclosed.col)
+        hint = ""
+        if suspect is not None and suspect is not unclosed:
+            hint = f"; judging by the indentation, the '(' at {suspect.line}:{suspect.col} lacks its ')'"
+        raise ParseError(f"unclosed '(' (missing ')'){hint}", file, unclosed.line, unclosed.col)
     return top
 
 

@@ -34,8 +34,11 @@ DEFAULT_SEARCH = (
     "let(hff, ff(axioms=approximate_negative), "
     "lazy_wastar([hff], preferred=[hff], w=3, boost=100, reopen_closed=true, cost_type=plusone, bound={bound}))"
 )
-# Exit codes of the search binary (FD's driver/returncodes.py).
-_SEARCH_CODES = {11: "unsolvable", 12: "unsolvable", 22: "out_of_memory", 23: "timeout", 24: "out_of_memory"}
+# Exit codes of the search binary (FD's driver/returncodes.py). 12 is an incomplete search that gave up and 13
+# "no plan within the cost bound"; both mean no plan for this call. 1-3: a plan was found before a limit hit.
+_SEARCH_CODES = {11: "unsolvable", 12: "unsolvable", 13: "unsolvable", 22: "out_of_memory", 23: "timeout",
+                 24: "out_of_memory"}
+_PLAN_FOUND_CODES = (0, 1, 2, 3)
 
 
 def fd_bin_dir() -> Path:
@@ -171,6 +174,8 @@ class FastDownwardPlanner:
         max_cost: float = math.inf,
         want_ground_actions: bool = False,
     ) -> PlanResult:
+        """Plan within `time_limit` seconds (translation included); only plans cheaper than `max_cost` count
+        (exclusive, like FD's bound). Planning failures are outcomes, never exceptions."""
         with self._lock:
             return self._solve(domain, problem, time_limit, max_cost, want_ground_actions)
 
@@ -202,7 +207,7 @@ class FastDownwardPlanner:
             if code is None:
                 return PlanResult("timeout", time_s=total, translate_s=translate_s, search_s=search_s, ground_actions=ground)
             plan_file = _last_plan_file(tmp)
-            if code == 0 and plan_file is not None:
+            if code in _PLAN_FOUND_CODES and plan_file is not None:
                 plan, cost = _read_plan(plan_file.read_text())
                 if uses_costs:
                     cost = cost / COST_SCALE

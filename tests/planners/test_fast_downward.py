@@ -1,0 +1,201 @@
+"""Fast Downward end to end: real planner runs, every plan re-checked by our validator, classified outcomes."""
+
+from __future__ import annotations
+
+import json
+import random
+import threading
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
+from pathlib import Path
+
+import pytest
+
+from llmtamp.pddl import parse_problem
+from llmtamp.pddl.files import load_domain, load_problem
+from llmtamp.pddl.validate import validate_plan
+from llmtamp.planners import FastDownwardPlanner
+
+CORPUS = Path(__file__).parents[1] / "pddl" / "corpus"
+ENTRIES = json.loads((CORPUS / "index.json").read_text())["problems"]
+
+
+def _load(entry: dict):
+    domain = load_domain(CORPUS / entry["domain"])
+    return domain, load_problem(CORPUS / entry["problem"], domain)
+
+
+@pytest.fixture(scope="module")
+def planner():
+    fd = FastDownwardPlanner()
+    yield fd
+    fd.close()
+
+
+@pytest.mark.parametrize("entry", ENTRIES, ids=lambda e: e["problem"])
+def test_corpus_plans_validate_with_the_reported_cost(planner, entry):
+    domain, problem = _load(entry)
+    result = planner.solve(domain, problem, time_limit=30)
+    if not entry["solvable"]:
+        assert (result.outcome, result.plan, result.cost) == ("unsolvable", None, None)
+        return
+    assert result.outcome == "solved", result.message
+    check = validate_plan(domain, problem, result.plan)
+    assert check.valid, check.message
+    assert check.cost == pytest.approx(result.cost)
+    assert result.time_s >= result.translate_s > 0 and result.search_s > 0
+
+
+def _blocks_problem(domain, n: int, rng: random.Random):
+    """Random blocksworld: initial and goal states are random sets of towers over n blocks."""
+    blocks = [f"b{i}" for i in range(n)]
+
+    def towers():
+        order = rng.sample(blocks, n)
+        cuts = sorted(rng.sample(range(1, n), rng.randint(0, n - 1)))
+        return [order[a:b] for a, b in zip([0] + cuts, cuts + [n])]
+
+    init = ["(handempty)"] + [f"(block {b})" for b in blocks]
+    for tower in towers():
+        init.append(f"(ontable {tower[0]})")
+        init += [f"(on {top} {below})" for below, top in zip(tower, tower[1:])]
+    goal = [f"(on {top} {below})" for tower in towers() for below, top in zip(tower, tower[1:])]
+    goal.append(f"(above {blocks[-1]} {blocks[0]})" if rng.random() < 0.5 else f"(clear {blocks[0]})")
+    text = (f"(define (problem random) (:domain blocks-derived) (:objects {' '.join(blocks)})"
+            f" (:init {' '.join(init)}) (:goal (and {' '.join(goal)})))")
+    return parse_problem(text, domain)
+
+
+def test_random_blocksworld_cross_check(planner):
+    """FD and our validator agree on random instances: FD's plan is valid and costs what FD says."""
+    domain = load_domain(CORPUS / "blocks_axioms_domain.pddl")
+    rng = random.Random(7)
+    for n in (3, 3, 4, 4, 5, 5, 6, 7):
+        problem = _blocks_problem(domain, n, rng)
+        result = planner.solve(domain, problem, time_limit=30)
+        assert result.outcome == "solved", result.message
+        check = validate_plan(domain, problem, result.plan)
+        assert check.valid, (check.message, result.plan)
+        assert check.cost == result.cost == len(result.plan)
+
+
+def test_random_road_networks_cost_cross_check(planner):
+    """Costs from numeric facts: FD's reported cost equals the validator's sum, fractional lengths included."""
+    domain = load_domain(CORPUS / "roads_costs_domain.pddl")
+    rng = random.Random(3)
+    for _ in range(4):
+        places = [f"l{i}" for i in range(6)]
+        chain = list(zip(places, places[1:]))
+        roads = set(chain) | {(b, a) for a, b in chain} | {
+            (rng.choice(places), rng.choice(places)) for _ in range(6)}
+        roads = {(a, b) for a, b in roads if a != b}
+        facts = [f"(at {places[0]})", f"(fuel-station {rng.choice(places)})", "(= (total-cost) 0)"]
+        for a, b in sorted(roads):
+            facts += [f"(road {a} {b})", f"(= (road-length {a} {b}) {rng.choice([0.5, 1, 1.25, 3, 7])})"]
+        text = (f"(define (problem r) (:domain roads-costs) (:objects {' '.join(places)}) (:init {' '.join(facts)})"
+                f" (:goal (and (at {places[-1]}) (visited {places[2]}))) (:metric minimize (total-cost)))")
+        problem = parse_problem(text, domain)
+        result = planner.solve(domain, problem, time_limit=30)
+        assert result.outcome == "solved", result.message
+        check = validate_plan(domain, problem, result.plan)
+        assert check.valid and check.cost == pytest.approx(result.cost)
+
+
+def test_optimal_search_and_cost_bound():
+    domain, problem = _load(ENTRIES[2])  # roads p1: the cheapest plan (8) is longer than the shortest (50)
+    optimal = FastDownwardPlanner(search="astar(lmcut(), bound={bound})")
+    try:
+        result = optimal.solve(domain, problem, time_limit=30)
+        assert (result.outcome, result.cost) == ("solved", ENTRIES[2]["optimal_cost"])
+        assert optimal.solve(domain, problem, time_limit=30, max_cost=7.5).outcome == "unsolvable"
+        assert optimal.solve(domain, problem, time_limit=30, max_cost=8.5).cost == 8
+    finally:
+        optimal.close()
+
+
+def test_tiny_time_limit_on_a_hard_problem_times_out_and_the_planner_recovers():
+    domain = load_domain(CORPUS / "blocks_axioms_domain.pddl")
+    hard = _blocks_problem(domain, 12, random.Random(1))
+    blind = FastDownwardPlanner(search="astar(blind())")
+    try:
+        assert blind.solve(domain, hard, time_limit=0.001).outcome == "timeout"  # during translation
+        result = blind.solve(domain, hard, time_limit=1.0)  # during search (or translation on a slow machine)
+        assert result.outcome == "timeout" and result.plan is None
+        easy = load_problem(CORPUS / "blocks_axioms_p3.pddl", domain)
+        assert blind.solve(domain, easy, time_limit=30).outcome == "solved"
+    finally:
+        blind.close()
+
+
+def test_broken_search_string_is_an_error_with_fds_message():
+    domain, problem = _load(ENTRIES[0])
+    broken = FastDownwardPlanner(search="lazy_greedy([ff(]), bound={bound})")
+    unknown = FastDownwardPlanner(search="astar(no_such_heuristic())")
+    try:
+        result = broken.solve(domain, problem, time_limit=30)
+        assert result.outcome == "error" and "Unexpected token" in result.message
+        result = unknown.solve(domain, problem, time_limit=30)
+        assert result.outcome == "error" and "no_such_heuristic" in result.message
+    finally:
+        broken.close()
+        unknown.close()
+
+
+def test_anytime_search_returns_the_last_plan():
+    domain, problem = _load(ENTRIES[1])
+    anytime = FastDownwardPlanner(search="iterated([lazy_greedy([ff()]), lazy_wastar([ff()], w=2)], bound={bound})")
+    try:
+        result = anytime.solve(domain, problem, time_limit=30)
+        assert result.outcome == "solved"
+        assert validate_plan(domain, problem, result.plan).cost == result.cost
+    finally:
+        anytime.close()
+
+
+def test_ground_actions_are_reported_on_request(planner):
+    domain, problem = _load(ENTRIES[0])
+    result = planner.solve(domain, problem, time_limit=30, want_ground_actions=True)
+    assert "pickup b" in result.ground_actions and "unstack c a" in result.ground_actions
+    assert not planner.solve(domain, problem, time_limit=30).ground_actions
+
+
+def _solve_corpus_in_child(index: int) -> list[tuple[str, bool]]:
+    fd = FastDownwardPlanner()
+    out = []
+    try:
+        for entry in ENTRIES[index % 2 :: 2]:
+            domain, problem = _load(entry)
+            result = fd.solve(domain, problem, time_limit=60)
+            valid = result.solved and validate_plan(domain, problem, result.plan).valid
+            out.append((result.outcome, valid))
+    finally:
+        fd.close()
+    return out
+
+
+def test_safe_from_many_processes_at_once():
+    with ProcessPoolExecutor(4, mp_context=get_context("spawn")) as pool:
+        results = list(pool.map(_solve_corpus_in_child, range(4)))
+    for index, outcomes in enumerate(results):
+        expected = [("solved", True) if e["solvable"] else ("unsolvable", False) for e in ENTRIES[index % 2 :: 2]]
+        assert outcomes == expected
+
+
+def test_safe_from_many_threads_at_once():
+    domain, problem = _load(ENTRIES[1])
+    results = []
+
+    def work():
+        fd = FastDownwardPlanner()
+        try:
+            results.extend(fd.solve(domain, problem, time_limit=60) for _ in range(2))
+        finally:
+            fd.close()
+
+    threads = [threading.Thread(target=work) for _ in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert len(results) == 8
+    assert all(r.solved and validate_plan(domain, problem, r.plan).valid for r in results)
