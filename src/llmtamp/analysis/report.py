@@ -44,7 +44,14 @@ def write_report(source: str | Path, out_dir: str | Path, *, write_json: bool = 
 
 
 def stats_json(analysis: Analysis) -> dict[str, list[dict[str, Any]]]:
-    """The stable stats.json contract: success rows, time rows, and every pairwise test (raw and Holm p)."""
+    """The stable stats.json contract: success rows, time rows, and every pairwise test (raw and Holm p).
+
+    `model` is the comparison group's model, so a no-LLM baseline appears once per LLM model of its domain.
+    success: `ci` is the Wilson 95% interval. time: `mean_s`/`median_s` over successes (null if none);
+    `letters` is "" for planners left out of the test (`in_test` false). pairs: `statistic` is
+    min(n10, n01) for the exact McNemar test ("success") and the Wilcoxon W = min(W+, W-) ("time");
+    `p_holm` is Holm-adjusted over all pairs of that (domain, model, metric); `significant` is p_holm <= 0.05.
+    """
     return {
         "success": [
             {"domain": r.domain, "model": r.model, "planner": r.planner, "n": r.n, "solved": r.solved,
