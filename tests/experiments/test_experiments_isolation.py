@@ -32,6 +32,12 @@ def test_run_that_ignores_its_limit_is_killed_within_2s_with_its_counters(tmp_pa
     assert (rec.planner, rec.base, rec.domain, rec.k, rec.time_limit_s) == ("bilevel", "bilevel", "packing-3", 3, 1.0)
 
 
+def test_solved_inside_the_grace_only_counts_as_timeout(tmp_path):
+    s = spec(tmp_path, time_limit_s=0.3, options={"sleep_s": 0.5})
+    rec = run_one(s, f"{FIXTURES}:sleeper", grace_s=2.0)
+    assert rec.outcome == "timeout" and "solved after the time limit" in rec.error
+
+
 def test_kill_reaches_helper_processes_of_the_run(tmp_path):
     s = spec(tmp_path, time_limit_s=0.5)
     rec = run_one(s, f"{FIXTURES}:spawner", grace_s=0.2)

@@ -86,7 +86,11 @@ class Supervisor:
                     spec = next(pending, None)
                     if spec is None:
                         break
-                    running.append(self._launch(spec))
+                    try:
+                        running.append(self._launch(spec))
+                    except OSError as exc:  # no fork, no disk: this run fails, the sweep goes on
+                        LOG.error("could not start run %s: %s", spec.run_id, exc)
+                        yield _finalize(RunRecord(outcome="error", error=f"could not start the run: {exc}"), spec)
                 if not running:
                     return
                 for child in self._wait(running):
@@ -213,6 +217,9 @@ def _finalize(record: RunRecord, spec: RunSpec) -> RunRecord:
     record.planner, record.model, record.domain, record.seed = spec.planner, spec.model, spec.domain, spec.seed
     record.time_limit_s = spec.time_limit_s
     record.code_version = code_version()
+    if record.outcome == "solved" and record.run_time_s > spec.time_limit_s:  # finished inside the grace only
+        record.outcome = "timeout"
+        record.error = f"solved after the time limit ({record.run_time_s:.2f} s > {spec.time_limit_s:g} s)"
     try:
         pid, did = PlannerId.parse(spec.planner), DomainId.parse(spec.domain)
         record.base, record.llm, record.mode, record.k = pid.base, pid.llm, pid.mode, did.k
@@ -223,8 +230,12 @@ def _finalize(record: RunRecord, spec: RunSpec) -> RunRecord:
     record.flops_estimate = metrics.flops_estimate(record)
     record.cost_usd = metrics.cost_usd(record)
     if spec.artifacts_dir:
-        Path(spec.artifacts_dir, "plan.json").write_text(record.plan_json or "[]")
-        _event(spec, "harness.end", outcome=record.outcome, run_time_s=record.run_time_s, error=record.error)
+        try:
+            Path(spec.artifacts_dir).mkdir(parents=True, exist_ok=True)
+            Path(spec.artifacts_dir, "plan.json").write_text(record.plan_json or "[]")
+            _event(spec, "harness.end", outcome=record.outcome, run_time_s=record.run_time_s, error=record.error)
+        except OSError as exc:  # artifacts are a convenience; the record is what counts
+            LOG.warning("run %s: could not write artifacts: %s", spec.run_id, exc)
     return record
 
 
