@@ -214,6 +214,7 @@ def _death_message(exitcode: int | None, memory_limit_mb: int | None) -> str:
 def _finalize(record: RunRecord, spec: RunSpec) -> RunRecord:
     """Stamp identity from the spec (never trusted to the run function) and compute the metrics."""
     record.run_id, record.sweep_id = spec.run_id, spec.sweep_id
+    # the store resumes by RunSpec.key(), so the record's key fields are the spec's, verbatim
     record.planner, record.model, record.domain, record.seed = spec.planner, spec.model, spec.domain, spec.seed
     record.time_limit_s = spec.time_limit_s
     record.code_version = code_version()
@@ -225,8 +226,6 @@ def _finalize(record: RunRecord, spec: RunSpec) -> RunRecord:
         record.base, record.llm, record.mode, record.k = pid.base, pid.llm, pid.mode, did.k
     except ConfigError as exc:
         record.outcome, record.error = "error", str(exc)
-    if not record.llm or record.llm == "none":
-        record.model = "none" if spec.model in ("", "none") else spec.model
     record.flops_estimate = metrics.flops_estimate(record)
     record.cost_usd = metrics.cost_usd(record)
     if spec.artifacts_dir:

@@ -9,13 +9,7 @@ planners run scalar Python and C++ search far below peak, so the estimate never 
 
 from __future__ import annotations
 
-import importlib
-import logging
-from typing import Callable
-
-from llmtamp.records import COUNTER_FIELDS, RunRecord
-
-LOG = logging.getLogger(__name__)
+from llmtamp.records import COUNTER_FIELDS, TOKEN_KINDS, RunRecord
 
 LLM_ACTIVE_PARAMETERS = 1e10
 CPU_FLOPS_PER_SECOND = 5e10
@@ -33,32 +27,22 @@ def flops_estimate(record: RunRecord) -> float:
     return record.cpu_time_s * CPU_FLOPS_PER_SECOND
 
 
-def cost_usd(record: RunRecord, price_fn: Callable[[str, dict[str, int]], float | None] | None = None) -> float | None:
-    """Dollar cost of the run's tokens; 0 without an LLM, None when the model's price is unknown.
-
-    `price_fn(model, tokens)` gets the summed tokens per kind ({"input": n, "thinking": n, "output": n});
-    by default it is the LLM package's price table when that is installed.
+def cost_usd(record: RunRecord) -> float | None:
+    """Dollar cost of the run's tokens: 0 without an LLM; the run's own figure when it computed one (its
+    ledger prices each model it used); else the record's tokens at the model's list price (the LLM
+    package's price table); None when that price is unknown, never 0.
     """
     if record.llm == "none":
         return 0.0
-    price_fn = price_fn or _price_table()
-    if price_fn is None:
+    if record.cost_usd is not None:
+        return record.cost_usd
+    from llmtamp.llm.accounting import price_for
+    from llmtamp.llm.types import Usage
+
+    price = price_for(record.model)
+    if price is None:
         return None
-    tokens = {kind: 0 for kind in ("input", "thinking", "output")}
+    tokens = {kind: 0 for kind in TOKEN_KINDS}
     for f in TOKEN_FIELDS:
         tokens[f.rsplit("_", 1)[1]] += int(record.counters.get(f, 0))
-    try:
-        return price_fn(record.model, tokens)
-    except (KeyError, ValueError):
-        return None
-
-
-def _price_table() -> Callable[[str, dict[str, int]], float | None] | None:
-    try:
-        module = importlib.import_module("llmtamp.llm.prices")
-    except ImportError:
-        return None
-    fn = getattr(module, "cost_usd", None)
-    if fn is None:
-        LOG.warning("llmtamp.llm.prices has no cost_usd(model, tokens); costs are left unknown")
-    return fn
+    return price.cost(Usage(**tokens))
