@@ -213,24 +213,38 @@ class TurnDriveTurnPlanner:
             label += 1
         return comp
 
-    def _attach(self, q: np.ndarray, limit: int = 3, to_node: bool = True) -> list[tuple[int, np.ndarray]]:
-        """Up to `limit` (node, waypoints) links between q and its nearest nodes: turn at q, drive to the node
-        (`to_node`), or drive from the node and turn at q. All options are checked in one batch."""
+    def _attach(
+        self, q: np.ndarray, limit: int = 3, to_node: bool = True, components: set[int] | None = None
+    ) -> list[tuple[int, np.ndarray]]:
+        """Up to `limit` (node, waypoints) links between q and its nearest nodes (of `components` only, if
+        given): turn at q, drive to the node (`to_node`), or drive from the node and turn at q. All options
+        are checked in one batch."""
         nodes = self._map.nodes
         if len(nodes) == 0:
             return []
         dist = np.hypot(*(nodes - q[:2]).T)
-        near = np.argsort(dist)[: self.neighbours]
+        near = np.argsort(dist)
         near = near[dist[near] <= self.connect_radius]
+        if components is not None:
+            near = near[np.isin(self._map.component[near], list(components))]
+        near = near[: self.neighbours]
         if len(near) == 0:
             return []
-        links = self._attach_options(q, near, to_node, ((False, 0), (True, 0)), limit)
+        spin = _SpinTable(q, self._headings, self.collides)
+        links = self._attach_options(q, near, to_node, ((False, 0), (True, 0)), limit, spin)
         if not links:  # turning the long way round is rarely needed: try it only when the short way fails
-            links = self._attach_options(q, near, to_node, ((False, 1), (False, -1), (True, 1), (True, -1)), limit)
+            options = ((False, 1), (False, -1), (True, 1), (True, -1))
+            links = self._attach_options(q, near, to_node, options, limit, spin)
         return links
 
     def _attach_options(
-        self, q: np.ndarray, near: np.ndarray, to_node: bool, options: tuple[tuple[bool, int], ...], limit: int
+        self,
+        q: np.ndarray,
+        near: np.ndarray,
+        to_node: bool,
+        options: tuple[tuple[bool, int], ...],
+        limit: int,
+        spin: "_SpinTable",
     ) -> list[tuple[int, np.ndarray]]:
         """Links to the `near` nodes using the (drive backwards, turn direction) options, first free option each."""
         nodes = self._map.nodes
@@ -239,16 +253,12 @@ class TurnDriveTurnPlanner:
         headings = np.stack([wrap(travel + math.pi) if b else travel for b, _ in options])  # (O, K)
         turns = np.stack([_turn_delta(q[2], h, d) if to_node else _turn_delta(h, q[2], d) for (_, d), h in zip(options, headings)])
         k = len(near)
-        turn_start = np.column_stack([np.full(turns.size, q[0]), np.full(turns.size, q[1]),
-                                      (np.full(turns.shape, q[2]) if to_node else headings).ravel()])
-        turn_delta = np.column_stack([np.zeros((turns.size, 2)), turns.ravel()])
+        turn_ok = spin.arc_free(np.full(turns.shape, q[2]) if to_node else headings, turns)
         drive_from = np.repeat(q[None, :2], k, 0) if to_node else nodes[near]
         drive_to = nodes[near] if to_node else np.repeat(q[None, :2], k, 0)
         drive_start = np.vstack([np.column_stack([drive_from, wrap(travel + math.pi * b)]) for b in (0, 1)])
         drive_delta = np.column_stack([np.tile(drive_to - drive_from, (2, 1)), np.zeros(2 * k)])
-        free = self._legs_free(np.vstack([turn_start, drive_start]), np.vstack([turn_delta, drive_delta]))
-        turn_ok = free[: turns.size].reshape(len(options), k)
-        drive_ok = free[turns.size :].reshape(2, k)
+        drive_ok = self._legs_free(drive_start, drive_delta).reshape(2, k)
         links: list[tuple[int, np.ndarray]] = []
         for col in range(k):
             for o, (backwards, d) in enumerate(options):
@@ -342,7 +352,25 @@ class TurnDriveTurnPlanner:
             self._start_components[key] = comps
         if not comps or bool(self.collides(q2[None])[0]):
             return False
-        return any(int(self._map.component[i]) in comps for i, _ in self._attach(q2, limit=3, to_node=False))
+        return bool(self._attach(q2, limit=1, to_node=False, components=comps))
+
+
+class _SpinTable:
+    """Which headings are free at one place (sampled every angle step), to check many turns there at once."""
+
+    def __init__(self, q: np.ndarray, headings: np.ndarray, collides: CollisionFn):
+        self.step = float(headings[1] - headings[0])
+        blocked = collides(np.column_stack([np.full(len(headings), q[0]), np.full(len(headings), q[1]), headings]))
+        self.n = len(headings)
+        self.cum = np.concatenate([[0], np.cumsum(np.tile(blocked, 3))])
+
+    def arc_free(self, start: np.ndarray, delta: np.ndarray) -> np.ndarray:
+        """bool: no sampled heading between start and start + delta (either sign) is blocked."""
+        lo = np.mod(np.where(delta >= 0, start, start + delta), TWO_PI)
+        i0 = np.ceil(lo / self.step - 1e-9).astype(int)
+        i1 = np.floor((lo + np.abs(delta)) / self.step + 1e-9).astype(int)
+        i1 = np.minimum(i1, 3 * self.n - 1)
+        return (i1 < i0) | (self.cum[np.maximum(i1 + 1, i0)] - self.cum[i0] == 0)
 
 
 def _drop_repeats(waypoints: np.ndarray) -> np.ndarray:

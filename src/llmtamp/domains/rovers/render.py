@@ -14,11 +14,12 @@ from llmtamp.geometry.shapes import Box, Disc
 from llmtamp.geometry.turn_drive_turn import densify
 
 ROVER_COLORS = {"v0": "crimson", "v1": "forestgreen"}
+GIF_WIDTH_PX = 560  # GIF frames are quantized one by one; smaller frames keep writing a long plan quick
 _BOUNDS = (-S.LIMIT - 0.1, -S.LIMIT - 0.1, S.LIMIT + 0.1, S.LIMIT + 0.1)
 
 
-def _scene_canvas(scene: S.RoverScene, title: str) -> Canvas:
-    canvas = Canvas(_BOUNDS, width_px=820, title=title)
+def _scene_canvas(scene: S.RoverScene, title: str, width_px: int = 820) -> Canvas:
+    canvas = Canvas(_BOUNDS, width_px=width_px, title=title)
     for box, name in zip(scene.fixed, scene.fixed.names):
         if name.startswith("wall") or name == "divider":
             canvas.box(box, "silver", outline="gray")
@@ -99,7 +100,7 @@ def render_plan_gif(scene: S.RoverScene, path: str | Path, plan: list[tuple[str,
     frames = []
 
     def frame(title: str, step: tuple[str, tuple] | None) -> None:
-        canvas = _scene_canvas(scene, title)
+        canvas = _scene_canvas(scene, title, GIF_WIDTH_PX)
         if step is not None:
             canvas.caption(_step_text(step)[:110])
             for a in step[1]:
