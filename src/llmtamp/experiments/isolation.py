@@ -240,7 +240,8 @@ def _finalize(record: RunRecord, spec: RunSpec) -> RunRecord:
 
 def _event(spec: RunSpec, event: str, **fields) -> None:
     with open(Path(spec.artifacts_dir, "events.jsonl"), "a") as fh:
-        fh.write(json.dumps({"t": time.time(), "event": event, "run_id": spec.run_id, **fields}) + "\n")
+        # "unix_time", not the engine's "t" (seconds since the solver started): both share this log
+        fh.write(json.dumps({"event": event, "unix_time": time.time(), "run_id": spec.run_id, **fields}) + "\n")
 
 
 def _child_main(conn: Connection, spec: RunSpec, run_fn: str, tmpdir: str) -> None:

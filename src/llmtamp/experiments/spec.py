@@ -4,6 +4,15 @@ A sweep is the union of `[[grid]]` blocks; each block is planners x domains x se
 Planners without an LLM component ignore `models` and run once with model "none", so a grid can
 list baselines and LLM planners together without duplicating the baselines per model. Every error
 names the file, the key and the bad value, so a typo in a 15,000-run spec fails before any run.
+
+Top-level keys (all optional but `grid`): name (sweep_id; default the file stem), run_fn
+("module:function", default llmtamp.runs:execute), time_limit_s (300), grace_s (1: the hard kill
+comes at limit + grace), token_protocol (paper | patient), cache_mode (off | record | replay | auto)
+with cache_path (relative to the spec file), workers (1), memory_limit_mb (8192; 0 = none),
+pictures (false), options (a table passed to every run in RunSpec.options), rate_limits
+(quota -> {tokens_per_minute, requests_per_minute}; a quota is a provider or a provider:model).
+Each [[grid]]: planners, domains, seeds (N for 0..N-1, or a list), models (needed by LLM
+planners), and per-grid time_limit_s, memory_limit_mb, options.
 """
 
 from __future__ import annotations
