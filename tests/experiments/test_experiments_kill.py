@@ -116,3 +116,16 @@ def test_sigkill_mid_sweep_then_resume_gives_one_row_per_run(tmp_path, capsys):
         after = {r["run_id"]: r for r in store.rows()}
         assert store.status() == {"total": 17, "done": 17, "by_outcome": {"solved": 16, "timeout": 1}}
     assert all(after[i] == row for i, row in before.items())  # completed runs were not redone
+
+
+def test_sigterm_stops_the_sweep_and_its_runs(tmp_path):
+    spec_path = tmp_path / "killme.toml"
+    spec_path.write_text(SPEC)
+    db = tmp_path / "results.sqlite"
+    proc = start_sweep(spec_path, db)
+    kill_when(proc, db, rows=2, kill=False)
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=30) == 130
+    assert_no_live_runs(db)
+    with ResultsStore(db, readonly=True) as store:
+        assert 2 <= store.status()["done"] < 17
