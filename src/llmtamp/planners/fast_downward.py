@@ -51,6 +51,15 @@ def fd_bin_dir() -> Path:
     return path
 
 
+def default_work_dir() -> Path:
+    """Where per-call temp dirs go: /dev/shm (RAM) when writable, since creating and removing a directory with
+    three small files costs ~4 ms on a journaling disk and ~0.3 ms there; otherwise the system temp dir."""
+    shm = Path("/dev/shm")
+    if shm.is_dir() and os.access(shm, os.W_OK | os.X_OK):
+        return shm
+    return Path(tempfile.gettempdir())
+
+
 def scale_costs(domain: Domain, problem: Problem) -> tuple[Domain, Problem]:
     """Integer costs for FD: constants in increase effects and numeric init values times COST_SCALE, rounded up."""
 
@@ -149,10 +158,17 @@ class FastDownwardPlanner:
     use their own instance (a lock guards accidental sharing).
     """
 
-    def __init__(self, search: str = DEFAULT_SEARCH, memory_limit_mb: int | None = 4096, keep_files: bool = False):
+    def __init__(
+        self,
+        search: str = DEFAULT_SEARCH,
+        memory_limit_mb: int | None = 4096,
+        keep_files: bool = False,
+        work_dir: str | Path | None = None,
+    ):
         self.search = search
         self.memory_limit_mb = memory_limit_mb
         self.keep_files = keep_files
+        self.work_dir = Path(work_dir) if work_dir is not None else default_work_dir()
         self._worker = _TranslatorWorker(memory_limit_mb)
         self._lock = threading.Lock()
         self._bin = fd_bin_dir() / "downward"
@@ -184,10 +200,16 @@ class FastDownwardPlanner:
         uses_costs = problem.metric is not None
         if uses_costs:
             domain, problem = scale_costs(domain, problem)
-        tmp = Path(tempfile.mkdtemp(prefix="llmtamp-fd-"))
+        bound = "infinity" if math.isinf(max_cost) else str(int(math.ceil(max_cost * (COST_SCALE if uses_costs else 1))))
+        # plain replacement, not str.format: a search string may contain other braces
+        config = self.search.replace("{bound}", bound)
+        tmp = Path(tempfile.mkdtemp(prefix="llmtamp-fd-", dir=self.work_dir))
+        search = None
         try:
             (tmp / "domain.pddl").write_text(write_domain(domain))
             (tmp / "problem.pddl").write_text(write_problem(problem))
+            # start the search binary now: its start-up overlaps the translation; it waits for the task on stdin
+            search = self._start_search(config, tmp)
             status, msg = self._worker.translate(tmp / "domain.pddl", tmp / "problem.pddl", tmp / "output.sas", time_limit)
             translate_s = time.perf_counter() - start
             if status != "ok":
@@ -197,11 +219,9 @@ class FastDownwardPlanner:
             remaining = time_limit - translate_s
             if remaining <= 0:
                 return PlanResult("timeout", time_s=translate_s, translate_s=translate_s, ground_actions=ground)
-            bound = "infinity" if math.isinf(max_cost) else str(int(math.ceil(max_cost * (COST_SCALE if uses_costs else 1))))
-            # plain replacement, not str.format: a search string may contain other braces
-            config = self.search.replace("{bound}", bound)
             s0 = time.perf_counter()
-            code, log = self._run_search(config, sas, tmp, remaining + 0.5)
+            code, log = _finish_search(search, sas, remaining + 0.5)
+            search = None
             search_s = time.perf_counter() - s0
             total = time.perf_counter() - start
             if code is None:
@@ -221,11 +241,13 @@ class FastDownwardPlanner:
                                       translate_s=translate_s, search_s=search_s, ground_actions=ground)
             return PlanResult(outcome, time_s=total, translate_s=translate_s, search_s=search_s, ground_actions=ground)
         finally:
+            if search is not None:  # translation failed: the waiting search process is not needed
+                search.kill()
+                search.communicate()
             if not self.keep_files:
                 shutil.rmtree(tmp, ignore_errors=True)
 
-    def _run_search(self, config: str, sas: str, tmp: Path, timeout: float) -> tuple[int | None, str]:
-        """Exit code of the search binary (None on timeout) and the tail of its output."""
+    def _start_search(self, config: str, tmp: Path) -> subprocess.Popen:
         proc = subprocess.Popen(
             [str(self._bin), "--search", config, "--internal-plan-file", str(tmp / "sas_plan")],
             stdin=subprocess.PIPE,
@@ -235,13 +257,18 @@ class FastDownwardPlanner:
             cwd=tmp,
         )
         _limit_memory(proc, self.memory_limit_mb)  # before the task arrives on stdin
-        try:
-            out, _ = proc.communicate(sas, timeout=timeout)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.communicate()
-            return None, ""
-        return proc.returncode, _log_tail(out)
+        return proc
+
+
+def _finish_search(proc: subprocess.Popen, sas: str, timeout: float) -> tuple[int | None, str]:
+    """Feed the task to a started search process: its exit code (None on timeout) and the tail of its output."""
+    try:
+        out, _ = proc.communicate(sas, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        return None, ""
+    return proc.returncode, _log_tail(out)
 
 
 _LOG_PREFIX = re.compile(r"^\[t=[^\]]*\]\s?")
