@@ -253,12 +253,14 @@ class TurnDriveTurnPlanner:
         headings = np.stack([wrap(travel + math.pi) if b else travel for b, _ in options])  # (O, K)
         turns = np.stack([_turn_delta(q[2], h, d) if to_node else _turn_delta(h, q[2], d) for (_, d), h in zip(options, headings)])
         k = len(near)
-        turn_ok = spin.arc_free(np.full(turns.shape, q[2]) if to_node else headings, turns)
         drive_from = np.repeat(q[None, :2], k, 0) if to_node else nodes[near]
         drive_to = nodes[near] if to_node else np.repeat(q[None, :2], k, 0)
         drive_start = np.vstack([np.column_stack([drive_from, wrap(travel + math.pi * b)]) for b in (0, 1)])
         drive_delta = np.column_stack([np.tile(drive_to - drive_from, (2, 1)), np.zeros(2 * k)])
         drive_ok = self._legs_free(drive_start, drive_delta).reshape(2, k)
+        if not drive_ok.any():
+            return []
+        turn_ok = spin.arc_free(np.full(turns.shape, q[2]) if to_node else headings, turns)
         links: list[tuple[int, np.ndarray]] = []
         for col in range(k):
             for o, (backwards, d) in enumerate(options):
@@ -359,13 +361,17 @@ class _SpinTable:
     """Which headings are free at one place (sampled every angle step), to check many turns there at once."""
 
     def __init__(self, q: np.ndarray, headings: np.ndarray, collides: CollisionFn):
+        self.q, self.headings, self.collides = q, headings, collides
         self.step = float(headings[1] - headings[0])
-        blocked = collides(np.column_stack([np.full(len(headings), q[0]), np.full(len(headings), q[1]), headings]))
         self.n = len(headings)
-        self.cum = np.concatenate([[0], np.cumsum(np.tile(blocked, 3))])
+        self.cum: np.ndarray | None = None  # filled on first use
 
     def arc_free(self, start: np.ndarray, delta: np.ndarray) -> np.ndarray:
         """bool: no sampled heading between start and start + delta (either sign) is blocked."""
+        if self.cum is None:
+            n, q = self.n, self.q
+            blocked = self.collides(np.column_stack([np.full(n, q[0]), np.full(n, q[1]), self.headings]))
+            self.cum = np.concatenate([[0], np.cumsum(np.tile(blocked, 3))])
         lo = np.mod(np.where(delta >= 0, start, start + delta), TWO_PI)
         i0 = np.ceil(lo / self.step - 1e-9).astype(int)
         i1 = np.floor((lo + np.abs(delta)) / self.step + 1e-9).astype(int)
