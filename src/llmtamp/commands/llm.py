@@ -1,0 +1,67 @@
+"""`llmtamp llm ask`: one question to any backend, for checking keys, servers, caches and models.
+
+Exit codes: 0 answered, 2 bad arguments, 3 provider error (one classified line on stderr).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    llm = subparsers.add_parser("llm", help="talk to LLM backends")
+    llm_sub = llm.add_subparsers(dest="llm_command", metavar="ACTION")
+    llm.set_defaults(handler=lambda args: (llm.print_help(), 2)[1])
+    ask = llm_sub.add_parser("ask", help="send one prompt and print the answer")
+    ask.add_argument("prompt", metavar="PROMPT", help="the user message")
+    ask.add_argument("--model", required=True, help="provider:model, e.g. gemini:gemini-2.5-flash, openai:gpt-5-mini, local:smollm2-135m, scripted:answers.json")
+    ask.add_argument("--mode", choices=("direct", "thinking"), default="direct")
+    ask.add_argument("--system", default="", help="system prompt")
+    ask.add_argument("--cache", metavar="FILE", help="SQLite record/replay cache")
+    ask.add_argument("--cache-mode", choices=("off", "record", "replay", "auto"), default=None, help="default: auto when --cache is given")
+    ask.add_argument("--base-url", help="OpenAI-compatible or Gemini endpoint (default: OPENAI_BASE_URL / GEMINI_BASE_URL or the provider's)")
+    ask.add_argument("--seed", type=int)
+    ask.add_argument("--max-output-tokens", type=int)
+    ask.add_argument("--protocol", choices=("paper", "patient"), default="paper", help="what an emulated token limit does")
+    ask.add_argument("--timeout", type=float, help="seconds per HTTP request (hosted backends)")
+    ask.add_argument("--json", action="store_true", help="print text, thoughts, usage, latency and model as JSON")
+    ask.set_defaults(handler=_ask)
+
+
+def _ask(args: argparse.Namespace) -> int:
+    from llmtamp.errors import ConfigError, ProviderError, TokenLimitError
+    from llmtamp.llm import ResponseCache, open_model
+    from llmtamp.llm.secrets import redact
+
+    if args.cache_mode not in (None, "off") and not args.cache:
+        raise ConfigError(f"--cache-mode {args.cache_mode} needs --cache FILE")
+    if args.max_output_tokens is not None and args.max_output_tokens < 1:
+        raise ConfigError("--max-output-tokens must be positive")
+    cache = ResponseCache(args.cache, args.cache_mode or "auto") if args.cache else None
+    options = {"timeout_s": args.timeout} if args.timeout is not None else {}
+    try:
+        model = open_model(args.model, base_url=args.base_url, cache=cache, protocol=args.protocol, **options)
+        chat = model.start_chat(args.system, mode=args.mode, seed=args.seed, max_output_tokens=args.max_output_tokens, role="pddl")
+        reply = chat.send(args.prompt)
+    except (ProviderError, TokenLimitError) as exc:
+        detail = str(exc) if isinstance(exc, ProviderError) else f"token_limit: {exc}"
+        print(redact(f"provider error: {detail}").replace("\n", " "), file=sys.stderr)
+        return 3
+    finally:
+        if cache is not None:
+            cache.close()
+    if args.json:
+        out = {
+            "text": reply.text,
+            "thoughts": reply.thoughts,
+            "usage": reply.usage.to_dict(),
+            "latency_s": reply.latency_s,
+            "model": model.spec,
+        }
+        print(json.dumps(out, ensure_ascii=False))
+    else:
+        print(reply.text)
+    model.close()
+    return 0

@@ -1,0 +1,117 @@
+"""Token, time and dollar accounting of one run's LLM use.
+
+`TokenLedger` sums usage per planner role (pddl, sampling, integrated, model) and kind (input,
+thinking, output), plus calls, LLM time and quota wait; `counters()` gives the RunRecord
+`tokens_{role}_{kind}` fields. Prices are list prices in USD per million tokens; thinking tokens
+are billed as output (as both providers do). A model without a known price costs None, never 0.
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass
+
+from llmtamp.llm.types import ROLES, Usage
+from llmtamp.records import TOKEN_KINDS
+
+
+@dataclass(frozen=True)
+class Price:
+    input_per_m: float
+    output_per_m: float  # also charged for thinking tokens
+
+    def cost(self, usage: Usage) -> float:
+        return (usage.input * self.input_per_m + (usage.thinking + usage.output) * self.output_per_m) / 1e6
+
+
+# provider:model -> price; a model name matches its own entry or the longest listed prefix
+PRICES: dict[str, Price] = {
+    "gemini:gemini-2.5-flash": Price(0.30, 2.50),
+    "gemini:gemini-2.5-flash-lite": Price(0.10, 0.40),
+    "gemini:gemini-2.5-pro": Price(1.25, 10.00),
+    "gemini:gemini-3-flash": Price(0.50, 3.00),
+    "openai:gpt-5-mini": Price(0.25, 2.00),
+    "openai:gpt-5-nano": Price(0.05, 0.40),
+    "openai:gpt-5": Price(1.25, 10.00),
+    "local:": Price(0.0, 0.0),  # runs in process: no bill
+}
+
+
+def price_for(spec: str, prices: dict[str, Price] | None = None) -> Price | None:
+    """The price of `provider:model`, by exact name or longest matching prefix; None if unknown."""
+    table = PRICES if prices is None else prices
+    if spec in table:
+        return table[spec]
+    matches = [k for k in table if spec.startswith(k)]
+    return table[max(matches, key=len)] if matches else None
+
+
+class TokenLedger:
+    """Thread-safe running totals; one per run, shared by all chats of the run's models."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._usage: dict[str, Usage] = {r: Usage() for r in ROLES}
+        self._by_model: dict[str, Usage] = {}
+        self.llm_calls = 0
+        self.llm_time_s = 0.0  # original latency (replayed calls count what they took when recorded)
+        self.llm_wall_s = 0.0  # time actually spent in LLM calls in this process
+        self.quota_wait_s = 0.0
+        self.cached_calls = 0
+
+    def add(self, spec: str, role: str, usage: Usage, latency_s: float, wall_s: float, cached: bool) -> None:
+        with self._lock:
+            self._usage[role] = self._usage.get(role, Usage()) + usage
+            self._by_model[spec] = self._by_model.get(spec, Usage()) + usage
+            self.llm_calls += 1
+            self.llm_time_s += latency_s
+            self.llm_wall_s += wall_s
+            self.cached_calls += int(cached)
+
+    def add_quota_wait(self, seconds: float) -> None:
+        with self._lock:
+            self.quota_wait_s += seconds
+
+    def usage(self, role: str | None = None) -> Usage:
+        """Usage of one role, or of all roles together."""
+        with self._lock:
+            if role is not None:
+                return self._usage.get(role, Usage())
+            total = Usage()
+            for u in self._usage.values():
+                total = total + u
+            return total
+
+    def counters(self) -> dict[str, int]:
+        """RunRecord counter fields tokens_{role}_{kind} for every role and kind."""
+        with self._lock:
+            return {
+                f"tokens_{role}_{kind}": getattr(self._usage.get(role, Usage()), kind)
+                for role in ROLES
+                for kind in TOKEN_KINDS
+            }
+
+    def cost_usd(self, prices: dict[str, Price] | None = None) -> float | None:
+        """Dollar cost over all models used; None if any model with tokens has no known price."""
+        with self._lock:
+            items = list(self._by_model.items())
+        total = 0.0
+        for spec, usage in items:
+            if usage.total == 0:
+                continue
+            price = price_for(spec, prices)
+            if price is None:
+                return None
+            total += price.cost(usage)
+        return total
+
+    def summary(self) -> dict[str, object]:
+        return {
+            **self.counters(),
+            "llm_calls": self.llm_calls,
+            "llm_time_s": self.llm_time_s,
+            "llm_wall_s": self.llm_wall_s,
+            "quota_wait_s": self.quota_wait_s,
+            "cached_calls": self.cached_calls,
+            "cost_usd": self.cost_usd(),
+        }

@@ -1,0 +1,99 @@
+"""Retrying provider calls: 429 with exponential backoff and jitter that honours Retry-After; 5xx,
+network, timeout and garbled answers a bounded number of times; then a classified ProviderError.
+
+Backends turn SDK exceptions into `TransientError` (worth another try) or `ProviderError` (not);
+the SDKs' own retry loops are switched off so every provider follows this one policy.
+"""
+
+from __future__ import annotations
+
+import email.utils
+import logging
+import random
+import time
+from dataclasses import dataclass, field
+from typing import Callable, TypeVar
+
+from llmtamp.errors import ProviderError
+from llmtamp.llm.secrets import redact
+
+log = logging.getLogger(__name__)
+T = TypeVar("T")
+
+
+class TransientError(Exception):
+    """A failure that another attempt may cure: kind is rate_limit, server, network, timeout or bad_response."""
+
+    def __init__(self, kind: str, message: str, status: int | None = None, retry_after: float | None = None):
+        self.kind = kind
+        self.status = status
+        self.retry_after = retry_after
+        super().__init__(message)
+
+
+def parse_retry_after(value: str | None, now: float | None = None) -> float | None:
+    """Seconds to wait from a Retry-After header (delta-seconds or HTTP date, RFC 9110), or None."""
+    if not value:
+        return None
+    value = value.strip()
+    try:
+        return max(0.0, float(value))
+    except ValueError:
+        pass
+    try:
+        when = email.utils.parsedate_to_datetime(value)
+    except (TypeError, ValueError):
+        return None
+    return max(0.0, when.timestamp() - (time.time() if now is None else now))
+
+
+@dataclass
+class RetryOutcome:
+    attempts: int = 0
+    quota_wait_s: float = 0.0  # backoff spent on rate limits (reported apart from LLM time)
+    backoff_s: float = 0.0  # backoff spent on other transient failures (part of LLM time)
+
+
+@dataclass
+class RetryPolicy:
+    """How often and how long to retry. `sleep` and `rng` are injectable so tests need not wait."""
+
+    rate_limit_retries: int = 6
+    transient_retries: int = 3
+    base_delay_s: float = 1.0
+    max_delay_s: float = 60.0
+    jitter: float = 0.25  # each delay is stretched by a random factor in [1, 1 + jitter]
+    sleep: Callable[[float], None] = time.sleep
+    rng: random.Random = field(default_factory=random.Random)
+
+    def delay(self, attempt: int, retry_after: float | None) -> float:
+        """Backoff before retry number `attempt` (0-based); never shorter than the server asked."""
+        backoff = min(self.max_delay_s, self.base_delay_s * (2**attempt)) * (1.0 + self.jitter * self.rng.random())
+        if retry_after is not None:
+            return max(retry_after, min(backoff, retry_after * (1.0 + self.jitter)))
+        return backoff
+
+    def run(self, call: Callable[[], T], outcome: RetryOutcome) -> T:
+        """Call until success or the budget for the failure's kind is spent; fills `outcome`."""
+        rate_failures = other_failures = 0
+        while True:
+            outcome.attempts += 1
+            try:
+                return call()
+            except TransientError as exc:
+                limited = exc.kind == "rate_limit"
+                tries = rate_failures if limited else other_failures
+                budget = self.rate_limit_retries if limited else self.transient_retries
+                if tries >= budget:
+                    raise ProviderError(
+                        exc.kind, redact(f"{exc} (gave up after {outcome.attempts} attempts)"), exc.status
+                    ) from None
+                wait = self.delay(tries, exc.retry_after)
+                log.warning("provider %s (attempt %d), retrying in %.2fs: %s", exc.kind, outcome.attempts, wait, redact(str(exc)))
+                self.sleep(wait)
+                if limited:
+                    rate_failures += 1
+                    outcome.quota_wait_s += wait
+                else:
+                    other_failures += 1
+                    outcome.backoff_s += wait
