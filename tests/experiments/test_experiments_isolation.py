@@ -98,3 +98,18 @@ def test_concurrent_slots_finish_stuck_and_quick_runs(tmp_path):
     specs = [spec(tmp_path, seed=s, time_limit_s=0.6, options={"solve_seeds": [1, 2, 3]}) for s in range(4)]
     outcomes = {r.seed: r.outcome for r in sup.run(specs)}
     assert outcomes == {0: "timeout", 1: "solved", 2: "solved", 3: "solved"}
+
+
+def test_runs_hash_strings_alike_across_sweeps(tmp_path):
+    """Two drivers (two forkservers) give their runs the same string-hash seed, so runs repeat."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    code = ("from llmtamp.experiments.isolation import run_one\nfrom llmtamp.records import RunSpec\n"
+            "print(run_one(RunSpec('adaptive', 'blocked', 0), 'llmtamp.experiments.trivial:hasher').plan_json)\n")
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONHASHSEED"}
+    env["PYTHONPATH"] = str(Path(__file__).resolve().parents[2] / "src")
+    out = {subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stdout
+           for _ in range(2)}
+    assert len(out) == 1

@@ -75,6 +75,9 @@ class Supervisor:
         self.ctx = multiprocessing.get_context(start_method)
         if start_method == "forkserver":
             self.ctx.set_forkserver_preload([__name__, run_fn.partition(":")[0]])
+            # Run processes inherit the forkserver's string-hash seed; fix it (unless the user chose one)
+            # so set and dict orders, and with them the runs, repeat from one sweep to the next.
+            os.environ.setdefault("PYTHONHASHSEED", "0")
 
     def run(self, specs: Iterable[RunSpec]) -> Iterator[RunRecord]:
         """Yield one finished record per spec, in completion order; closing the iterator kills live runs."""

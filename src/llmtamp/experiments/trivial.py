@@ -2,7 +2,7 @@
 
 They live in the package, not in tests/, because run processes must import them by
 "module:function" path. `trivial` measures pure harness overhead; the others misbehave on purpose
-so tests can check that the harness contains them: `sleeper` ignores its time limit, `failing`
+so tests can check that the harness contains them (`hasher` shows the hash seed): `sleeper` ignores its time limit, `failing`
 raises, `crashing` dies from a signal, `spawner` leaves a helper process behind, `hog` allocates
 until the memory limit stops it.
 """
@@ -25,6 +25,11 @@ def trivial(spec: RunSpec) -> RunRecord:
     """Solve nothing, instantly: a one-step 'plan' drawn from `random`, which the harness seeds per run."""
     return RunRecord(outcome="solved", plan_json=json.dumps([f"noop-{random.randrange(10**9)}"]), plan_length=1,
                      valid=True, planner_calls=1)
+
+
+def hasher(spec: RunSpec) -> RunRecord:
+    """Report the string-hash seed in effect: the 'plan' is hash() of a fixed string."""
+    return RunRecord(outcome="solved", plan_json=json.dumps([str(hash("llmtamp"))]))
 
 
 def sleeper(spec: RunSpec) -> RunRecord:
