@@ -86,9 +86,7 @@ class SweepSpec:
                     for domain in grid.domains:
                         for seed in grid.seeds:
                             key = (planner.name, domain.name, model, seed)
-                            if key in seen:
-                                if seen[key] == gi:
-                                    continue
+                            if key in seen:  # lists hold no repeats, so only another grid can repeat a run
                                 raise ConfigError(
                                     f"{self.source}: grid[{gi}] repeats run {key} of grid[{seen[key]}]"
                                 )
