@@ -32,8 +32,15 @@ def backtrack(state: RunState, sp: StreamPlan, max_step_calls: int) -> tuple[Can
     used = [0] * n
     calls = [0] * n
     i, deepest, deepest_mapping = 0, 0, {}
-    while 0 <= i < n:
+    while i >= 0:
         state.check_time()
+        if i == n:  # fully bound: a leaf that fails validation is one more failure to back up from
+            cand = finish(state, sp, mappings[n])
+            if cand is not None or n == 0:
+                return cand, n, mappings[n]
+            state.stats.backtrack_failures += 1
+            i = n - 1
+            continue
         step, mapping = steps[i], mappings[i]
         inst = state.instance(step.stream, tuple(mapping.get(a, a) for a in step.inputs))
         results = inst.all_results()
@@ -56,11 +63,6 @@ def backtrack(state: RunState, sp: StreamPlan, max_step_calls: int) -> tuple[Can
             deepest, deepest_mapping = i, nxt
         if i < n:
             used[i] = calls[i] = 0
-    if i == n:
-        cand = finish(state, sp, mappings[n])
-        if cand is not None:
-            return cand, n, mappings[n]
-        return None, n - 1, mappings[n]
     failed = min(deepest, n - 1)
     return None, failed, mappings[failed] or deepest_mapping
 
