@@ -20,6 +20,10 @@ CORPUS = Path(__file__).parents[1] / "pddl" / "corpus"
 ENTRIES = json.loads((CORPUS / "index.json").read_text())["problems"]
 
 
+def _entry(problem_file: str) -> dict:
+    return next(e for e in ENTRIES if e["problem"] == problem_file)
+
+
 def _load(entry: dict):
     domain = load_domain(CORPUS / entry["domain"])
     return domain, load_problem(CORPUS / entry["problem"], domain)
@@ -102,11 +106,13 @@ def test_random_road_networks_cost_cross_check(planner):
 
 
 def test_optimal_search_and_cost_bound():
-    domain, problem = _load(ENTRIES[2])  # roads p1: the cheapest plan (8) is longer than the shortest (50)
+    roads = _entry("roads_costs_p1.pddl")
+    domain, problem = _load(roads)  # roads p1: the cheapest plan (8) is longer than the shortest (50)
     optimal = FastDownwardPlanner(search="astar(lmcut(), bound={bound})")
     try:
-        result = optimal.solve(domain, problem, time_limit=30)
-        assert (result.outcome, result.cost) == ("solved", ENTRIES[2]["optimal_cost"])
+        for entry in (e for e in ENTRIES if "optimal_cost" in e):
+            result = optimal.solve(*_load(entry), time_limit=30)
+            assert (result.outcome, result.cost) == ("solved", entry["optimal_cost"]), entry["problem"]
         assert optimal.solve(domain, problem, time_limit=30, max_cost=7.5).outcome == "unsolvable"
         assert optimal.solve(domain, problem, time_limit=30, max_cost=8.5).cost == 8
     finally:
@@ -128,7 +134,7 @@ def test_tiny_time_limit_on_a_hard_problem_times_out_and_the_planner_recovers():
 
 
 def test_broken_search_string_is_an_error_with_fds_message():
-    domain, problem = _load(ENTRIES[0])
+    domain, problem = _load(_entry("blocks_axioms_p3.pddl"))
     broken = FastDownwardPlanner(search="lazy_greedy([ff(]), bound={bound})")
     unknown = FastDownwardPlanner(search="astar(no_such_heuristic())")
     try:
@@ -142,7 +148,7 @@ def test_broken_search_string_is_an_error_with_fds_message():
 
 
 def test_anytime_search_returns_the_last_plan():
-    domain, problem = _load(ENTRIES[1])
+    domain, problem = _load(_entry("blocks_axioms_p6.pddl"))
     anytime = FastDownwardPlanner(search="iterated([lazy_greedy([ff()]), lazy_wastar([ff()], w=2)], bound={bound})")
     try:
         result = anytime.solve(domain, problem, time_limit=30)
@@ -153,7 +159,7 @@ def test_anytime_search_returns_the_last_plan():
 
 
 def test_ground_actions_are_reported_on_request(planner):
-    domain, problem = _load(ENTRIES[0])
+    domain, problem = _load(_entry("blocks_axioms_p3.pddl"))
     result = planner.solve(domain, problem, time_limit=30, want_ground_actions=True)
     assert "pickup b" in result.ground_actions and "unstack c a" in result.ground_actions
     assert not planner.solve(domain, problem, time_limit=30).ground_actions
@@ -182,7 +188,7 @@ def test_safe_from_many_processes_at_once():
 
 
 def test_safe_from_many_threads_at_once():
-    domain, problem = _load(ENTRIES[1])
+    domain, problem = _load(_entry("blocks_axioms_p6.pddl"))
     results = []
 
     def work():
@@ -199,3 +205,22 @@ def test_safe_from_many_threads_at_once():
         t.join()
     assert len(results) == 8
     assert all(r.solved and validate_plan(domain, problem, r.plan).valid for r in results)
+
+
+def test_per_call_directories_are_removed_unless_kept(tmp_path):
+    domain, problem = _load(_entry("blocks_axioms_p3.pddl"))
+    for keep in (False, True):
+        work = tmp_path / str(keep)
+        work.mkdir()
+        fd = FastDownwardPlanner(work_dir=work, keep_files=keep)
+        try:
+            assert fd.solve(domain, problem, time_limit=30).solved
+            assert fd.solve(domain, problem, time_limit=0.001).outcome == "timeout"
+        finally:
+            fd.close()
+        dirs = list(work.iterdir())
+        if keep:
+            assert len(dirs) == 2 and any({"domain.pddl", "problem.pddl", "output.sas", "sas_plan"} <= {
+                p.name for p in d.iterdir()} for d in dirs)
+        else:
+            assert dirs == []

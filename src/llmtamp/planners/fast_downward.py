@@ -51,12 +51,21 @@ def fd_bin_dir() -> Path:
     return path
 
 
+_SHM_MIN_FREE = 1 << 30  # a large task's SAS file can be hundreds of MB; containers often give /dev/shm 64 MB
+
+
 def default_work_dir() -> Path:
-    """Where per-call temp dirs go: /dev/shm (RAM) when writable, since creating and removing a directory with
-    three small files costs ~4 ms on a journaling disk and ~0.3 ms there; otherwise the system temp dir."""
+    """Where per-call temp dirs go: /dev/shm (RAM) when writable with at least 1 GiB free, since creating and
+    removing a directory with three small files costs ~4 ms on a journaling disk and ~0.3 ms there; otherwise the
+    system temp dir."""
     shm = Path("/dev/shm")
-    if shm.is_dir() and os.access(shm, os.W_OK | os.X_OK):
-        return shm
+    try:
+        if os.access(shm, os.W_OK | os.X_OK):
+            st = os.statvfs(shm)
+            if st.f_bavail * st.f_frsize >= _SHM_MIN_FREE:
+                return shm
+    except OSError:
+        pass
     return Path(tempfile.gettempdir())
 
 
@@ -175,6 +184,12 @@ class FastDownwardPlanner:
 
     def close(self) -> None:
         self._worker.close()
+
+    @property
+    def translator_pid(self) -> int | None:
+        """Process id of the warm translator (None before the first call), for resource accounting."""
+        proc = self._worker.proc
+        return proc.pid if proc is not None and proc.poll() is None else None
 
     def __del__(self):  # best effort: do not leave translator processes behind
         try:
