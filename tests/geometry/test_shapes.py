@@ -99,3 +99,13 @@ def test_boxset_transform_and_subset():
         BoxSet(np.zeros((2, 2)), np.zeros((2, 2)), np.zeros(2), np.zeros((2, 2)), names=["x"])
     with pytest.raises(ValueError):
         Polygon(np.zeros((2, 2)), 0, 1)
+
+
+def test_any_pairwise_prefilter_agrees_with_full_test():
+    rng = np.random.default_rng(3)
+    for _ in range(30):
+        s = BoxSet.from_boxes([_random_box(rng).moved(dx=rng.uniform(-3, 3)) for _ in range(8)])
+        t = BoxSet.from_boxes([_random_box(rng).moved(dx=rng.uniform(-3, 3), dz=rng.uniform(-1, 1)) for _ in range(5)])
+        assert s.any_pairwise(t) == bool(np.any(s.pairwise(t)))
+        b = s.bounds()
+        assert np.all(s.near(b)) and b[0] <= b[3]

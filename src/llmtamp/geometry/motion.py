@@ -5,13 +5,14 @@ every query: it is sampled once from the planner's own ``numpy.random.Generator`
 edges are checked lazily (only those on a candidate shortest path) and cached. A query first tries the straight
 edge; otherwise it links both ends to their nearest roadmap nodes and runs Dijkstra, repairing the path until
 every edge on it is verified; when the ends stay disconnected the roadmap grows (doubling) up to `max_nodes`.
-The result is shortcut-smoothed. This is probabilistically complete: a solvable query fails only when the free
+The result is shortcut-smoothed. Edges are collision-checked at (`step`, `yaw_step`) resolution; a replay that
+re-interpolates the waypoints with ``interpolate_path`` at the same resolution checks exactly the same confs. This is probabilistically complete: a solvable query fails only when the free
 space has passages too narrow for `max_nodes` samples.
 
 API:
 
 - ``FootprintPlanner(footprint: BoxSet, obstacles: BoxSet, limits=(xmin, ymin, xmax, ymax), rng,
-  step=0.05, yaw_step=0.1, yaw_weight=0.3, neighbours=12, initial_nodes=300, max_nodes=4800)``;
+  step=EDGE_STEP, yaw_step=EDGE_YAW_STEP, yaw_weight=0.3, neighbours=12, initial_nodes=300, max_nodes=4800)``;
   `footprint` is given in the robot frame (z-intervals included; boxes are tested with their heights).
 - ``planner.free(confs (M, 3)) -> bool (M,)``: inside the limits and clear of every obstacle (the same as
   ``footprint_free(footprint, obstacles, limits, confs)``, which needs no planner).
@@ -29,6 +30,10 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from llmtamp.geometry.shapes import BoxSet, box_box_overlap, obb_overlap, z_overlap
+
+
+EDGE_STEP = 0.02  # edges are checked at this resolution (m, rad); replays must use the same to agree
+EDGE_YAW_STEP = 0.05
 
 
 def _wrap(angle):
@@ -94,8 +99,8 @@ class FootprintPlanner:
         obstacles: BoxSet,
         limits: tuple[float, float, float, float],
         rng: np.random.Generator,
-        step: float = 0.05,
-        yaw_step: float = 0.1,
+        step: float = EDGE_STEP,
+        yaw_step: float = EDGE_YAW_STEP,
         yaw_weight: float = 0.3,
         neighbours: int = 12,
         initial_nodes: int = 300,

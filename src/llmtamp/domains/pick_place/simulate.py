@@ -16,7 +16,7 @@ from llmtamp.domains.base import SimResult
 from llmtamp.domains.pick_place import robot
 from llmtamp.domains.pick_place.checks import SceneChecks
 from llmtamp.domains.pick_place.model import ArmTraj, BaseConf, BaseTraj, Grasp, Pose, Scene, wrap
-from llmtamp.geometry.motion import footprint_free, interpolate_path
+from llmtamp.geometry.motion import EDGE_STEP, EDGE_YAW_STEP, footprint_free, interpolate_path
 
 _TOL = 1e-6
 
@@ -107,7 +107,7 @@ class Simulator:
             raise PlanViolation("invalid_action", "the base trajectory has no waypoints")
         if not (_same_conf(BaseConf(*path[0]), q1) and _same_conf(BaseConf(*path[-1]), q2)):
             raise PlanViolation("invalid_action", f"the base trajectory does not run from {q1!r} to {q2!r}")
-        dense = interpolate_path(path, step=0.02, yaw_step=0.05)
+        dense = interpolate_path(path, step=EDGE_STEP, yaw_step=EDGE_YAW_STEP)
         free = footprint_free(robot.FOOTPRINT, self.scene.fixed, self.scene.limits, dense)
         if not np.all(free):
             bad = BaseConf(*dense[int(np.argmin(free))])

@@ -17,7 +17,7 @@ from llmtamp.domains.pick_place.checks import SceneChecks
 from llmtamp.domains.pick_place.model import POSE_LIFT, BaseConf, BaseTraj, Grasp, Pose, Scene
 from llmtamp.errors import ConfigError
 from llmtamp.geometry.motion import FootprintPlanner
-from llmtamp.geometry.shapes import collide, obb_overlap, rotated_half_extent, z_overlap
+from llmtamp.geometry.shapes import Box, collide, obb_overlap, rotated_half_extent, z_overlap
 from llmtamp.identity import BASES
 from llmtamp.streams import StreamInfo, from_fn, from_gen_fn, from_list_fn, from_test
 
@@ -25,6 +25,7 @@ log = logging.getLogger(__name__)
 
 POSE_TRIES = 50  # placement tries per sample-pose call
 IK_ATTEMPTS = {"adaptive": 1, "bilevel": 25, "focused": 1, "incremental": 1}
+BASE_DRAWS = 8  # base draws per IK attempt (the first clear one is used)
 DISTANCE_SCALE = 0.25
 
 STREAM_INFO = {
@@ -39,6 +40,20 @@ STREAM_INFO = {
 def distance(q1: BaseConf, q2: BaseConf) -> float:
     """Base-move cost: 1 + planar distance / 0.25 (its optimistic value is 1)."""
     return 1.0 + math.hypot(q2.x - q1.x, q2.y - q1.y) / DISTANCE_SCALE
+
+
+def placement_candidates(
+    size: tuple[float, float, float], surface: Box, rng: np.random.Generator, n: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The placement law: yaw uniform in [-pi, pi), centre uniform over the (axis-aligned) surface rectangle
+    shrunk by half the rotated block's extent. Returns x, y, yaw and whether the block fits at that yaw."""
+    yaw = rng.uniform(-math.pi, math.pi, n)
+    ex, ey = rotated_half_extent(size[0] / 2, size[1] / 2, yaw)
+    lo_x, hi_x = surface.x - surface.hx + ex, surface.x + surface.hx - ex
+    lo_y, hi_y = surface.y - surface.hy + ey, surface.y + surface.hy - ey
+    x = rng.uniform(np.minimum(lo_x, hi_x), np.maximum(lo_x, hi_x))
+    y = rng.uniform(np.minimum(lo_y, hi_y), np.maximum(lo_y, hi_y))
+    return x, y, yaw, (lo_x <= hi_x) & (lo_y <= hi_y)
 
 
 @dataclass
@@ -63,21 +78,13 @@ class PickPlaceStreams:
         """Infinite: each call makes up to 50 placement tries (vectorized) and yields one pose or nothing."""
         block = self.scene.blocks[body]
         surf = self.scene.surfaces[surface]
-        s = surf.box
         sx, sy, sz = block.size
         z = surf.top + sz / 2 + POSE_LIFT
         obstacles = self.checks.fixed_except(surface)
         obstacles = obstacles.subset(z_overlap(obstacles.zs[:, 0], obstacles.zs[:, 1], z - sz / 2, z + sz / 2))
         half = np.array([sx / 2, sy / 2])
         while True:
-            yaw = self.rng.uniform(-math.pi, math.pi, POSE_TRIES)
-            ex, ey = rotated_half_extent(sx / 2, sy / 2, yaw)
-            # Surfaces are axis-aligned rectangles; shrink them by the rotated block's half extent.
-            lo_x, hi_x = s.x - s.hx + ex, s.x + s.hx - ex
-            lo_y, hi_y = s.y - s.hy + ey, s.y + s.hy - ey
-            ok = (lo_x <= hi_x) & (lo_y <= hi_y)
-            x = self.rng.uniform(np.minimum(lo_x, hi_x), np.maximum(lo_x, hi_x))
-            y = self.rng.uniform(np.minimum(lo_y, hi_y), np.maximum(lo_y, hi_y))
+            x, y, yaw, ok = placement_candidates(block.size, surf.box, self.rng, POSE_TRIES)
             if len(obstacles):
                 centers = np.column_stack([x, y])[:, None]
                 ok &= ~np.any(
@@ -95,21 +102,30 @@ class PickPlaceStreams:
         yield from self.grasp_list(body)
 
     def inverse_kinematics(self, arm: str, body: str, pose: Pose, grasp: Grasp):
-        """Infinite per (o, p, g) unless the approach hits a fixed body (then it ends at once)."""
+        """Infinite per (o, p, g) unless the approach hits a fixed body (then it ends at once).
+
+        Each attempt draws base confs from the reach annulus until one stands clear of the fixed bodies (at most
+        BASE_DRAWS, one vectorized test; the stand-in for the reference's inverse-reachability database), then
+        checks the arm sweep. A call makes IK_ATTEMPTS[algorithm] attempts and yields nothing if all fail.
+        """
         block = self.scene.blocks[body]
-        if self.checks.approach_sweep(pose, grasp).any_pairwise(self.checks.fixed_except(pose.surface)):
+        fixed = self.checks.fixed_except(pose.surface)
+        if self.checks.approach_sweep(pose, grasp).any_pairwise(fixed):
             return
         tool = robot.tool_frame(pose, grasp)
         attempts = IK_ATTEMPTS[self.algorithm]
         while True:
             found = None
-            cands = robot.sample_bases(pose, grasp, self.rng, attempts)
-            for cand in cands[self.planner.free(cands)]:
-                base = BaseConf(float(cand[0]), float(cand[1]), float(cand[2]))
+            cands = robot.sample_bases(pose, grasp, self.rng, attempts * BASE_DRAWS)
+            free = self.planner.free(cands).reshape(attempts, BASE_DRAWS)
+            for row in range(attempts):
+                if not free[row].any():
+                    continue
+                x, y, yaw = cands[row * BASE_DRAWS + int(np.argmax(free[row]))].tolist()
+                base = BaseConf(x, y, yaw)
                 if robot.reachable(base, tool):
                     continue
                 traj = robot.arm_trajectory(block, pose, grasp, base)
-                fixed = self.checks.fixed_except(pose.surface)
                 if traj.robot.any_pairwise(self.scene.fixed) or traj.held.any_pairwise(fixed):
                     continue
                 found = (base, traj)
