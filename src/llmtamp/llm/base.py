@@ -123,8 +123,16 @@ class EngineModel:
     def _attempt(self, request: Request) -> Completion:
         try:
             return self.complete(request)
-        except (TransientError, ProviderError, TokenLimitError, ConfigError):
-            raise
+        except TransientError:
+            raise  # RetryPolicy redacts what it reports
+        except ProviderError as exc:
+            prefix = f"{exc.kind}: "
+            text = str(exc)[len(prefix):] if str(exc).startswith(prefix) else str(exc)
+            raise ProviderError(exc.kind, redact(text), exc.status) from None
+        except TokenLimitError as exc:
+            raise TokenLimitError(redact(str(exc))) from None
+        except ConfigError as exc:
+            raise ConfigError(redact(str(exc))) from None
         except Exception as exc:  # nothing a provider returns may crash a sweep
             raise ProviderError("unexpected", redact(f"{type(exc).__name__}: {exc}")) from None
 

@@ -80,8 +80,8 @@ class OpenAIModel(EngineModel):
         if s["reasoning_effort"] is not None:
             kwargs["reasoning_effort"] = s["reasoning_effort"]
         if s["max_output_tokens"] is not None:
-            # OpenAI's reasoning models accept only max_completion_tokens; compatible servers know max_tokens
-            kwargs["max_tokens" if self.base_url else "max_completion_tokens"] = s["max_output_tokens"]
+            # reasoning models accept only max_completion_tokens; every compatible server knows max_tokens
+            kwargs["max_completion_tokens" if self._reasoning else "max_tokens"] = s["max_output_tokens"]
         if s["json_schema"] is not None:
             kwargs["response_format"] = {
                 "type": "json_schema",

@@ -10,6 +10,7 @@ API::
 
     bucket = SharedTokenBucket("/path/sweep/limits.sqlite", "gemini:gemini-2.5-flash", 1_000_000)
     waited_s = bucket.acquire(estimated_input_tokens)   # blocks until the tokens are available
+    ok = bucket.try_acquire(tokens)                     # or: take them only if there now
     ...  # make the call
     bucket.settle(actual_input_tokens - estimated_input_tokens)  # correct the reservation
     bucket.available()  # tokens in the bucket now (negative while in debt)
@@ -91,6 +92,10 @@ class SharedTokenBucket:
                 return 0.0
             c.execute("UPDATE buckets SET level = ?, updated = ? WHERE name = ?", (level, now, self.name))
             return (need - level) / self.rate_per_s
+
+    def try_acquire(self, tokens: int) -> bool:
+        """Take `tokens` if they are there now; never waits."""
+        return self._take(max(0, tokens)) <= 0.0
 
     def acquire(self, tokens: int, timeout_s: float | None = None) -> float:
         """Block until `tokens` are taken; returns the seconds waited. TimeoutError past timeout_s."""
