@@ -1,0 +1,115 @@
+"""`build(planner_id, domain, spec, artifacts) -> LlmSetup`: the components a planner name asks for, wired.
+
+One model per run, opened from `spec.model` with the spec's record/replay cache and token protocol; every
+component shares its ledger (tokens per role) and the run's FailureCounters. DIRECT or THINKING comes from
+the planner name. Components: pddl (LlmTaskPlanner), poses (the sampler module's LLM samplers as stream
+overrides), pddl+poses (both, separate chats), integrated (IntegratedPlanner plus its proposal-fed stream
+overrides), model (the MODEL designer's own PDDLStream problem).
+
+Tests and embedders may pass a ready ChatModel as `spec.options["llm_model"]` instead of a model string.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from pathlib import Path
+from typing import Any
+
+from llmtamp.domains.base import DomainInstance
+from llmtamp.errors import ConfigError, LlmTampError, TokenLimitError
+from llmtamp.identity import PlannerId
+from llmtamp.llm_planners.setup import FailureCounters, LlmSetup
+from llmtamp.records import RunRecord, RunSpec
+
+log = logging.getLogger(__name__)
+
+MAX_ROUNDS = 4  # answers per planning call (the first plus three repairs)
+
+
+def open_run_model(spec: RunSpec):
+    """(model, owned): the injected ChatModel, or one opened from spec.model with the spec's cache/protocol."""
+    injected = spec.options.get("llm_model")
+    if injected is not None:
+        if not hasattr(injected, "start_chat"):
+            raise ConfigError("options['llm_model'] must be a ChatModel")
+        return injected, False
+    if not spec.model or spec.model == "none":
+        raise ConfigError("an LLM planner needs --model provider:model (e.g. local:smollm2-135m)")
+    from llmtamp.llm import ResponseCache, TokenLedger, open_model
+
+    cache = ResponseCache(spec.cache_path, spec.cache_mode) if spec.cache_path and spec.cache_mode != "off" else None
+    return open_model(spec.model, cache=cache, protocol=spec.token_protocol, ledger=TokenLedger()), True
+
+
+def _samplers(domain: DomainInstance, model, counters: FailureCounters, pid: PlannerId, spec: RunSpec,
+              deadline: float, errors: list) -> dict:
+    try:
+        from llmtamp.llm_planners.sampler import build_samplers
+    except ImportError as exc:
+        raise ConfigError(f"the POSES component is not available: {exc}") from None
+    if not domain.llm_samplers:
+        raise ConfigError(f"domain {domain.name} has no streams the POSES component can replace")
+    return build_samplers(domain, model, counters, pid.mode, spec.seed, deadline=deadline, errors=errors)
+
+
+def build(pid: PlannerId, domain: DomainInstance, spec: RunSpec, artifacts: Path | None) -> LlmSetup:
+    """The LlmSetup for `pid` on `domain` (contract in setup.py)."""
+    if not pid.uses_llm:
+        raise ConfigError(f"planner {pid.name} uses no LLM")
+    start = time.monotonic()
+    deadline = start + spec.time_limit_s
+    model, owned = open_run_model(spec)
+    counters = FailureCounters()
+    errors: list[LlmTampError] = []  # provider failures inside streams (the engine treats them as failed samples)
+    setup = LlmSetup(artifacts=artifacts)
+    planners: list[Any] = []
+    max_rounds = int(spec.options.get("llm_max_rounds", MAX_ROUNDS))
+    if pid.llm in ("pddl", "pddl+poses"):
+        from llmtamp.llm_planners.pddl_planner import LlmTaskPlanner
+
+        planners.append(LlmTaskPlanner(model, counters, mode=pid.mode, seed=spec.seed, max_rounds=max_rounds))
+    if pid.llm in ("poses", "pddl+poses"):
+        setup.stream_overrides = _samplers(domain, model, counters, pid, spec, deadline, errors)
+    if pid.llm == "integrated":
+        from llmtamp.llm_planners.integrated import IntegratedPlanner
+
+        planner = IntegratedPlanner(model, counters, domain, mode=pid.mode, seed=spec.seed, max_rounds=max_rounds)
+        planners.append(planner)
+        setup.stream_overrides = planner.stream_overrides()
+    if pid.llm == "model":
+        try:
+            from llmtamp.llm_planners.model_design import design
+        except ImportError as exc:
+            raise ConfigError(f"the MODEL component is not available: {exc}") from None
+        setup.problem, setup.stream_info = design(domain, model, counters, pid.mode, spec.seed, deadline)
+    setup.task_planner = planners[0] if planners else None
+
+    def fill(record: RunRecord) -> None:
+        counters.fill(record)
+        ledger = model.ledger
+        record.counters.update(ledger.counters())
+        record.llm_calls = ledger.llm_calls
+        record.llm_time_s = ledger.llm_time_s
+        record.quota_wait_s = ledger.quota_wait_s
+        record.cost_usd = ledger.cost_usd()
+        if errors and record.outcome in ("gave_up", "timeout"):
+            # a sampler's provider failure ended its requests: the run did not fail on its own merits
+            exc = errors[0]
+            record.outcome = "token_limit" if isinstance(exc, TokenLimitError) else "error"
+            record.error = f"{type(exc).__name__}: {exc}"[:2000]
+
+    def close() -> None:
+        for p in planners:
+            p.close()
+        if artifacts is not None and hasattr(model, "save_transcripts"):
+            try:
+                model.save_transcripts(artifacts / "transcripts")
+            except OSError as exc:
+                log.warning("could not save transcripts: %s", exc)
+        if owned:
+            model.close()
+
+    setup.fill = fill
+    setup.close = close
+    return setup

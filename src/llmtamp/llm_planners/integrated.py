@@ -1,0 +1,269 @@
+"""INTEGRATED: one LLM gives the plan and the continuous values the plan needs, in one answer.
+
+The dialog is the PDDL component's (new chat per planning call, PDDL failures fed back in the same chat),
+with more in the prompts: the scene geometry, a compact description of every continuous value the task
+already has (`DomainInstance.describe_value`; trajectories by their endpoints and length, never point by
+point), the action costs, and the '#' objects of the sampler streams (`DomainInstance.llm_samplers`) with
+the numbers each needs. Every value of an accepted plan is checked with the stream's own local checks
+(`LlmSamplerSpec.check`); rejected values are fed back with their reasons and counted by reason. Values that
+pass wait in a `ProposalQueue` until the engine evaluates their stream instance: `proposal_streams` wraps
+the engineered streams so that they yield queued proposals first (newest first) and fall back to the
+engineered sampler otherwise, so the engine binds the plan's '#' objects to the LLM's values.
+
+Answer format (prompts/integrated_system.txt): `--Plan--:` with one ground action per line, then
+`--Values--:` with lines `(#OBJ INPUT ...): (NUMBERS)`; the inputs after the object are optional but must
+match the value's stream inputs when given.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections import deque
+from collections.abc import Iterator
+
+from llmtamp.domains.base import DomainInstance, LlmSamplerSpec
+from llmtamp.llm.types import ChatModel, Reply
+from llmtamp.llm_planners import task_text
+from llmtamp.llm_planners.grounding import Grounder
+from llmtamp.llm_planners.parsing import MissingSection, parse_keyed_tuples
+from llmtamp.llm_planners.pddl_planner import LlmTaskPlanner, PlanCheck, check_plan_answer
+from llmtamp.llm_planners.setup import FailureCounters
+from llmtamp.llm_planners.templates import render
+from llmtamp.pddl.model import AndEffect, Domain, ForallEffect, Increase, Problem, When
+from llmtamp.records import SAMPLING_FAILURES
+from llmtamp.streams.adapters import StreamFn, from_list_gen_fn
+
+log = logging.getLogger(__name__)
+
+VALUES_HEADER = "--Values--:"
+OPTIONAL_FIELDS = ("theta",)  # a trailing field the spec may derive itself (rovers face their target)
+
+
+class ProposalQueue:
+    """Checked LLM values waiting for their stream instance: (stream, input names) -> output tuples."""
+
+    def __init__(self) -> None:
+        self._items: dict[tuple[str, tuple[str, ...]], deque] = {}
+
+    def put(self, stream: str, inputs: tuple[str, ...], outputs: tuple) -> None:
+        self._items.setdefault((stream, inputs), deque()).appendleft(outputs)
+
+    def pop(self, stream: str, inputs: tuple[str, ...]) -> tuple | None:
+        queue = self._items.get((stream, inputs))
+        return queue.popleft() if queue else None
+
+    def __len__(self) -> int:
+        return sum(len(q) for q in self._items.values())
+
+
+def proposal_streams(domain: DomainInstance, queue: ProposalQueue, planner: "IntegratedPlanner") -> dict[str, StreamFn]:
+    """Stream overrides for the sampler streams: queued proposals first, then the engineered sampler."""
+    out: dict[str, StreamFn] = {}
+    engineered_map = {k.lower(): v for k, v in domain.problem.stream_map.items()}
+    for stream in domain.llm_samplers:
+        engineered = engineered_map[stream]
+
+        def gen(*values, _stream=stream, _engineered=engineered) -> Iterator[list[tuple]]:
+            names = planner.names(values)
+            fallback = None
+            while True:
+                item = queue.pop(_stream, names)
+                if item is not None:
+                    planner.proposals_used += 1
+                    yield [item]
+                    continue
+                if fallback is None:
+                    fallback = _engineered.make(*values)
+                try:
+                    yield next(fallback)
+                except StopIteration:
+                    yield []  # engineered sampler exhausted: only new proposals can still come
+
+        out[stream] = from_list_gen_fn(gen)
+    return out
+
+
+def _cost_terms(effect, out: list[str]) -> None:
+    if isinstance(effect, Increase):
+        out.append(str(effect.value))
+    elif isinstance(effect, AndEffect):
+        for p in effect.parts:
+            _cost_terms(p, out)
+    elif isinstance(effect, (When, ForallEffect)):
+        _cost_terms(effect.effect, out)
+
+
+def cost_text(domain: Domain) -> str:
+    """One line per action: what it adds to the total cost."""
+    lines = []
+    for a in domain.actions:
+        terms: list[str] = []
+        _cost_terms(a.effect, terms)
+        params = " ".join(p.name for p in a.params)
+        lines.append(f"({a.name} {params}): {' + '.join(terms) if terms else '0'}")
+    lines.append("Functions of continuous values are computed from the geometry (e.g. a distance between two configurations is the straight-line distance between their positions).")
+    return "\n".join(lines)
+
+
+class IntegratedPlanner(LlmTaskPlanner):
+    """TaskPlanner (role `integrated`) that also proposes the sampler streams' values; see the module docstring."""
+
+    role = "integrated"
+
+    def __init__(
+        self,
+        model: ChatModel,
+        counters: FailureCounters,
+        domain: DomainInstance,
+        *,
+        mode: str = "direct",
+        seed: int | None = None,
+        max_rounds: int = 4,
+        grounder: Grounder | None = None,
+    ):
+        super().__init__(model, counters, mode=mode, seed=seed, max_rounds=max_rounds, grounder=grounder)
+        self.instance = domain
+        self.specs: dict[str, LlmSamplerSpec] = dict(domain.llm_samplers)
+        self.queue = ProposalQueue()
+        self.proposals_used = 0
+        self._pending: list[tuple[str, tuple[str, ...], tuple]] = []
+
+    def stream_overrides(self) -> dict[str, StreamFn]:
+        return proposal_streams(self.instance, self.queue, self)
+
+    def names(self, values: tuple) -> tuple[str, ...]:
+        if self.state is None:
+            return tuple(str(v).lower() for v in values)
+        return tuple(self.state.table.name(v) for v in values)
+
+    # --- prompts -------------------------------------------------------------------------------------------
+    def _origin(self, name: str):
+        if self.state is None or not name.startswith("#"):
+            return None
+        r = self.state.opt_origin.get(name)
+        if r is None or r.instance.stream.name not in self.specs:
+            return None
+        return r
+
+    def _values(self, inputs: tuple[str, ...]) -> tuple:
+        return tuple(self.state.table.value(n) for n in inputs)
+
+    def system_prompt(self, domain: Domain) -> str:
+        kinds = []
+        for stream, spec in self.specs.items():
+            fields = " ".join(spec.answer_fields)
+            kinds.append(f"  * outputs of {stream}: give ({fields})")
+        fields = task_text.domain_fields(domain)
+        return render("integrated_system", costs=cost_text(domain), value_kinds="\n".join(kinds), **fields)
+
+    def _real_values_text(self, problem: Problem) -> str:
+        lines = []
+        for p in problem.objects:
+            if p.name.startswith("#") or self.state is None:
+                continue
+            value = self.state.table.value(p.name)
+            if isinstance(value, str):
+                if value.lower() != p.name:  # the object table renamed a scene name that looks like its own
+                    lines.append(f"{p.name}: the scene's {value}")
+                continue
+            lines.append(f"{p.name}: {self.instance.describe_value(value)}")
+        return "\n".join(lines) or "(none)"
+
+    def _open_values_text(self, problem: Problem) -> str:
+        lines, examples = [], {}
+        for p in problem.objects:
+            r = self._origin(p.name)
+            if r is None or p.name != r.outputs[0]:
+                continue
+            stream = r.instance.stream.name
+            spec = self.specs[stream]
+            lines.append(f"{p.name} = {stream}({' '.join(r.instance.inputs)}): ({' '.join(spec.answer_fields)})")
+            if stream not in examples:
+                try:
+                    examples[stream] = spec.describe_request(self._values(r.instance.inputs))
+                except Exception as exc:  # a description must not stop planning
+                    log.warning("describe_request of %s failed: %s", stream, exc)
+        if not lines:
+            return "(none)"
+        for stream, text in examples.items():
+            lines.append(f"What a value of {stream} means, e.g.: {text}")
+        return "\n".join(lines)
+
+    def initial_prompt(self, domain: Domain, problem: Problem, ground: list[str]) -> str:
+        return render(
+            "integrated_problem", previous=self.previous_failures(), geometry=self.instance.geometry_text(),
+            values=self._real_values_text(problem), open_values=self._open_values_text(problem),
+            **task_text.problem_fields(problem, ground),
+        )
+
+    # --- checking ----------------------------------------------------------------------------------------------
+    def check(self, reply: Reply, ground: set[str], domain: Domain, problem: Problem) -> PlanCheck:
+        verdict = check_plan_answer(reply.text, ground, domain, problem)
+        if verdict.kind != "ok":
+            return verdict
+        needed = {}
+        for _, args in verdict.plan:
+            for a in args:
+                r = self._origin(a)
+                if r is not None:
+                    needed[r.outputs] = r
+        failures: list[tuple[str, str]] = []  # (reason, message)
+        accepted: dict[tuple, tuple] = {}
+        try:
+            items, format_errors = parse_keyed_tuples(reply.text, VALUES_HEADER)
+            has_section = True
+        except MissingSection:
+            if needed:
+                failures.append(("no_samples", f"the answer has no {VALUES_HEADER} section, but the plan uses "
+                                 f"{', '.join(r.outputs[0] for r in needed.values())}"))
+            items, format_errors, has_section = [], [], False
+        failures += [("format", e) for e in format_errors]
+        for names, nums in items:
+            self._check_value(names, nums, accepted, failures)
+        if has_section:
+            for outs, r in needed.items():
+                if outs not in accepted:
+                    failures.append(("no_samples", f"no acceptable value for {outs[0]} = {r.instance.stream.name}({' '.join(r.instance.inputs)})"))
+        if failures:
+            for reason, _ in failures:
+                self.counters.sampling_failure(reason)
+            text = "\n".join(f"- {m}" for _, m in failures)
+            return PlanCheck("values", verdict.plan, feedback=render("integrated_feedback_values", failures=text))
+        self._pending = [(needed[o].instance.stream.name, needed[o].instance.inputs, accepted[o]) for o in needed]
+        return verdict
+
+    def _check_value(self, names: tuple[str, ...], nums: tuple[float, ...], accepted: dict, failures: list) -> None:
+        label = f"({' '.join(names)}): ({' '.join(f'{x:g}' for x in nums)})"
+        r = self._origin(names[0])
+        if r is None:
+            failures.append(("not_optimistic", f"{label}: {names[0]} is not a '#' value that needs a value from you"))
+            return
+        if len(names) > 1 and names[1:] != r.instance.inputs:
+            failures.append(("not_optimistic", f"{label}: {names[0]} belongs to {r.instance.stream.name}({' '.join(r.instance.inputs)})"))
+            return
+        if r.outputs in accepted:
+            return  # a repeated value for the same object: the first one counts
+        spec = self.specs[r.instance.stream.name]
+        fields = spec.answer_fields
+        if len(nums) == len(fields) - 1 and fields[-1] in OPTIONAL_FIELDS:
+            fields = fields[:-1]
+        if len(nums) != len(fields):
+            failures.append(("format", f"{label}: expected {len(spec.answer_fields)} numbers ({' '.join(spec.answer_fields)})"))
+            return
+        inputs = self._values(r.instance.inputs)
+        try:
+            outputs = spec.make_value(inputs, dict(zip(fields, nums)))
+            verdict = spec.check(inputs, outputs)
+        except Exception as exc:  # a domain hook failing on odd numbers is a format failure, not a crash
+            failures.append(("format", f"{label}: cannot be used ({type(exc).__name__}: {exc})"))
+            return
+        if verdict.ok:
+            accepted[r.outputs] = outputs
+            return
+        reason = verdict.reason if verdict.reason in SAMPLING_FAILURES else "format"
+        failures.append((reason, f"{label}: {verdict.reason.replace('_', ' ')}: {verdict.message}"))
+
+    def accepted(self, check: PlanCheck) -> None:
+        for stream, inputs, outputs in self._pending:
+            self.queue.put(stream, inputs, outputs)
+        self._pending = []

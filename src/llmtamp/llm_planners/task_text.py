@@ -1,0 +1,66 @@
+"""PDDL domains and tasks as prompt text: the compiled domain's parts, objects, facts, goal literals, actions.
+
+The PDDL and INTEGRATED components show the model the domain the engine plans with (negated tests compiled
+to `failed--TEST` facts, BILEVEL's `blocks--ACTION` constraints), so every rule it is told about is one the
+checker applies. Numeric facts are left out: costs are not the PDDL component's business.
+"""
+
+from __future__ import annotations
+
+from llmtamp.algorithms.compile import FAILED_PREFIX
+from llmtamp.algorithms.failure_constraints import BLOCKS_PREFIX
+from llmtamp.pddl.model import And, Atom, Domain, Formula, Problem
+from llmtamp.pddl.writer import write_action, write_axiom, write_formula, write_params
+
+
+def _head(name: str, params) -> str:
+    return f"({' '.join([name] + ([write_params(params)] if params else []))})"
+
+
+def domain_fields(domain: Domain) -> dict[str, str]:
+    """Fields of the *_system templates: domain_name, predicates, axioms, actions, notes."""
+    preds = [_head(p.name, p.params) for p in domain.predicates]
+    notes = []
+    if any(p.name.startswith(FAILED_PREFIX) for p in domain.predicates):
+        notes.append(
+            f"A fact ({FAILED_PREFIX}TEST args) records that the geometric test TEST was computed for those "
+            "arguments and failed (for example, two placements collide); such facts can only appear in the "
+            "initial state."
+        )
+    if any(p.name.startswith(BLOCKS_PREFIX) for p in domain.predicates):
+        notes.append(
+            f"A fact ({BLOCKS_PREFIX}ACTION ...) records that an object is in the way of that action; it is removed "
+            "when the object is moved, so move the blocking object first."
+        )
+    return {
+        "domain_name": domain.name,
+        "predicates": "\n".join(preds) or "(none)",
+        "axioms": "\n".join(write_axiom(ax).strip() for ax in domain.axioms) or "(none)",
+        "actions": "\n".join(write_action(a).strip() for a in domain.actions),
+        "notes": ("\n" + "\n".join(notes) + "\n") if notes else "",
+    }
+
+
+def goal_literals(goal: Formula) -> list[str]:
+    """The goal's top-level conjuncts as text (the goal formula itself, never a compiled axiom atom)."""
+    parts = goal.parts if isinstance(goal, And) else (goal,)
+    return [write_formula(p) for p in parts]
+
+
+def atoms(problem: Problem) -> list[str]:
+    return sorted(str(f) for f in problem.init if isinstance(f, Atom))
+
+
+def action_text(name: str, args: tuple[str, ...]) -> str:
+    return "(" + " ".join((name,) + tuple(args)) + ")"
+
+
+def problem_fields(problem: Problem, ground_actions: list[str]) -> dict[str, str]:
+    """Fields of pddl_problem: objects, init, goal, n_actions, actions."""
+    return {
+        "objects": " ".join(p.name for p in problem.objects) or "(none)",
+        "init": "\n".join(atoms(problem)) or "(none)",
+        "goal": "\n".join(goal_literals(problem.goal)),
+        "n_actions": str(len(ground_actions)),
+        "actions": "\n".join(ground_actions) or "(none)",
+    }

@@ -1,0 +1,98 @@
+"""Scripted "models" for the LLM planner tests: they read the prompt they are sent and answer from it.
+
+`FdResponder` rebuilds the PDDL task from the system prompt (predicates, axioms, actions) and the problem
+message (objects, initial state, goal), solves it with Fast Downward and answers in the required format; so a
+test passes only if the prompts carry everything a planner needs. For INTEGRATED it also gives a value for
+every '#' value the plan needs, drawn from a fresh copy of the domain's engineered sampler.
+"""
+
+from __future__ import annotations
+
+import re
+
+from llmtamp.pddl.parser import parse_domain, parse_problem
+from llmtamp.planners.fast_downward import FastDownwardPlanner
+
+_COST = re.compile(r"\(increase \(total-cost\) (?:\([^()]*\)|[-0-9.e]+)\)")
+_REQ = ":strips :typing :equality :negative-preconditions :disjunctive-preconditions :existential-preconditions :derived-predicates :conditional-effects"
+
+
+def section(text: str, title: str, until: str) -> str:
+    m = re.search(re.escape(title) + r"[^\n]*\n(.*?)\n" + until, text, re.DOTALL)
+    assert m, f"prompt lacks {title!r}"
+    return m.group(1).strip()
+
+
+def rebuild_task(system: str, prompt: str):
+    """(domain, problem) from the prompts, action costs dropped (FD plans with unit costs)."""
+    preds = section(system, "Predicates:", r"\nDerived predicates")
+    axioms = section(system, "Derived predicates", r"\nActions:")
+    actions = section(system, "Actions:", r"\n(?:Each problem|Action costs|A fact)")
+    axioms = "" if axioms == "(none)" else axioms
+    name = re.search(r"Domain: (\S+)", system).group(1)
+    domain_text = f"(define (domain {name}) (:requirements {_REQ}) (:predicates {preds}) {axioms} {_COST.sub('', actions)})"
+    domain = parse_domain(domain_text, "prompt-domain")
+    objects = section(prompt, "Objects:", r"\nInitial state:")
+    init = section(prompt, "Initial state:", r"\nGoal")
+    goal = section(prompt, "Goal", r"\nValid ground action")
+    problem_text = (
+        f"(define (problem p) (:domain {name}) (:objects {'' if objects == '(none)' else objects}) "
+        f"(:init {'' if init == '(none)' else init}) (:goal (and {goal})))"
+    )
+    return domain, parse_problem(problem_text, domain, "prompt-problem")
+
+
+class FdResponder:
+    """Callable responder `(role, system, messages) -> str` answering every planning request with FD's plan."""
+
+    def __init__(self, domain_instance=None, bad_first: list[str] | None = None):
+        self.fd = FastDownwardPlanner()
+        self.instance = domain_instance
+        self.bad_first = list(bad_first or [])  # wrong answers to give first, one per request, to exercise repair
+        self.calls = 0
+        self.samplers: dict = {}
+
+    def __call__(self, role: str, system: str, messages: list[dict]) -> str:
+        self.calls += 1
+        if self.bad_first:
+            return self.bad_first.pop(0)
+        first = messages[0]["content"]
+        domain, problem = rebuild_task(system, first)
+        result = self.fd.solve(domain, problem, time_limit=30)
+        if not result.solved:
+            return "I do not see any plan that reaches the goal with these action instances."
+        lines = ["Here is my plan.", "--Plan--:"] + [f"({' '.join((n,) + a)})" for n, a in result.plan]
+        if role == "integrated":
+            lines += ["--Values--:"] + self.values(first, result.plan)
+        return "\n".join(lines)
+
+    def values(self, prompt: str, plan) -> list[str]:
+        used = {a for _, args in plan for a in args if a.startswith("#")}
+        alias = dict(re.findall(r"^(\S+): the scene's (\S+)$", prompt, re.MULTILINE))
+        out = []
+        for m in re.finditer(r"^(#\S+) = ([\w-]+)\(([^)]*)\): \(([^)]*)\)$", prompt, re.MULTILINE):
+            name, stream, inputs, fields = m.group(1), m.group(2), tuple(m.group(3).split()), m.group(4).split()
+            if name not in used:
+                continue
+            key = (stream, inputs)
+            if key not in self.samplers:
+                fn = {k.lower(): v for k, v in self.instance.problem.stream_map.items()}[stream]
+                self.samplers[key] = fn.make(*(alias.get(n, n) for n in inputs))
+            batch = []
+            while not batch:
+                batch = next(self.samplers[key])
+            value = batch[0]
+            nums = numbers_of(value, fields)
+            out.append(f"({name} {' '.join(inputs)}): ({' '.join(f'{x:.6f}' for x in nums)})")
+        return out
+
+    def close(self) -> None:
+        self.fd.close()
+
+
+def numbers_of(value: tuple, fields: list[str]) -> list[float]:
+    """The answer numbers of an engineered stream output (a pose: x y yaw; a rover conf: x y theta)."""
+    first = value[0]
+    if hasattr(first, "q"):
+        return list(first.q)[: len(fields)]
+    return [float(getattr(first, f)) for f in fields]
