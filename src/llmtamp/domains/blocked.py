@@ -61,6 +61,7 @@ def make_scene(k: int, rng: np.random.Generator) -> Scene:
         grasp_kind="side",
         stackable=[(b, s) for b in blocks for s in surfaces],
         view=(-5.2, -1.3, 5.2, 1.3),
+        zoom=(3.9, -0.7, 5.1, 0.7),
         goal_text="goal: some green block on the plate",
     )
 

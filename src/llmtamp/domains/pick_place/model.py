@@ -160,6 +160,7 @@ class Scene:
     grasp_kind: str  # "top" | "side"
     stackable: list[tuple[str, str]]  # (block, surface) pairs blocks may be placed on
     view: tuple[float, float, float, float]  # drawing bounds
+    zoom: tuple[float, float, float, float] | None = None  # a detail drawn under the main picture
     goal_text: str = ""
     notes: list[str] = field(default_factory=list)
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from PIL import Image
 
 from llmtamp.domains.drawing import Canvas, write_gif
 from llmtamp.domains.pick_place import robot
@@ -46,23 +47,49 @@ def _draw_world(canvas: Canvas, scene: Scene, poses: dict[str, Pose | None], bas
         canvas.box(scene.block_box(held[0], held_pose), fill=block.color, outline="gold", width=3, label=held[0])
 
 
+def _stack(images: list[Image.Image]) -> Image.Image:
+    out = Image.new("RGB", (max(i.width for i in images), sum(i.height for i in images)), "white")
+    y = 0
+    for img in images:
+        out.paste(img, (0, y))
+        y += img.height
+    return out
+
+
+def _picture(scene: Scene, bounds, title: str, draw) -> Image.Image:
+    """The main view, plus the scene's detail view under it; `draw(canvas)` paints one view."""
+    canvas = Canvas(bounds, width_px=_WIDTH_PX, title=title)
+    draw(canvas, True)
+    images = [canvas.image()]
+    if scene.zoom is not None:
+        detail = Canvas(scene.zoom, width_px=_WIDTH_PX // 2, title="detail")
+        draw(detail, False)
+        images.append(detail.image())
+    return _stack(images)
+
+
 def render_scene(scene: Scene, path: str | Path, plan: list[tuple[str, tuple]] | None = None,
                  title: str | None = None) -> Path:
     """The initial scene; with a plan, its base paths, base confs and the target poses drawn on top."""
-    canvas = Canvas(_bounds(scene, plan), width_px=_WIDTH_PX, title=title or scene.name)
-    sim = Simulator(scene, goal=lambda state, checks: "")
-    state = sim.initial_state()
-    _draw_world(canvas, scene, state.poses, state.base)
-    canvas.caption(scene.goal_text)
-    for i, (name, args) in enumerate(plan or []):
-        if name == "move_base" and isinstance(args[2], BaseTraj):
-            canvas.polyline(args[2].path[:, :2], "royalblue", width=2, arrow=True)
-            canvas.point(args[1].x, args[1].y, "navy", radius_px=3, label=str(i))
-        elif name == "place" and isinstance(args[2], Pose):
-            canvas.box(scene.block_box(args[1], args[2]), fill=None, outline="darkorange", width=2)
-    if plan is not None:
-        canvas.caption(f"{len(plan)} steps")
-    return canvas.save(path)
+    state = Simulator(scene, goal=lambda state, checks: "").initial_state()
+
+    def draw(canvas: Canvas, main: bool) -> None:
+        _draw_world(canvas, scene, state.poses, state.base)
+        if main:
+            canvas.caption(scene.goal_text)
+            if plan is not None:
+                canvas.caption(f"{len(plan)} steps")
+        for i, (name, args) in enumerate(plan or []):
+            if name == "move_base" and isinstance(args[2], BaseTraj):
+                canvas.polyline(args[2].path[:, :2], "royalblue", width=2, arrow=True)
+                canvas.point(args[1].x, args[1].y, "navy", radius_px=3, label=str(i))
+            elif name == "place" and isinstance(args[2], Pose):
+                canvas.box(scene.block_box(args[1], args[2]), fill=None, outline="darkorange", width=2)
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    _picture(scene, _bounds(scene, plan), title or scene.name, draw).save(path, format="PNG")
+    return path
 
 
 def render_plan_gif(scene: Scene, path: str | Path, plan: list[tuple[str, tuple]], frames_per_move: int = 6,
@@ -74,13 +101,12 @@ def render_plan_gif(scene: Scene, path: str | Path, plan: list[tuple[str, tuple]
     frames = []
 
     def frame(label: str, base: BaseConf) -> None:
-        canvas = Canvas(bounds, width_px=_WIDTH_PX, title=f"{scene.name}: {label}")
         held_pose = None
         if state.held is not None:
             cx, cy, cz, cyaw = robot.carry_frame(base)
             held_pose = Pose(state.held[0], cx, cy, cz, cyaw)
-        _draw_world(canvas, scene, state.poses, base, state.held, held_pose)
-        frames.append(canvas.image())
+        frames.append(_picture(scene, bounds, f"{scene.name}: {label}",
+                               lambda canvas, main: _draw_world(canvas, scene, state.poses, base, state.held, held_pose)))
 
     frame("start", state.base)
     for i, (name, args) in enumerate(plan):
