@@ -10,7 +10,9 @@ Top-level keys (all optional but `grid`): name (sweep_id; default the file stem)
 comes at limit + grace), token_protocol (paper | patient), cache_mode (off | record | replay | auto)
 with cache_path (relative to the spec file), workers (1), memory_limit_mb (8192; 0 = none),
 pictures (false), options (a table passed to every run in RunSpec.options), rate_limits
-(quota -> {tokens_per_minute, requests_per_minute}; a quota is a provider or a provider:model).
+(quota -> {tokens_per_minute = N}; a quota is a provider or a provider:model). Each LLM run under
+a quota gets RunSpec.options["rate_limit"] = {"quota", "tokens_per_minute", "state_path"}: the
+arguments of one llmtamp.llm.ratelimit.SharedTokenBucket shared by all runs of that quota.
 Each [[grid]]: planners, domains, seeds (N for 0..N-1, or a list), models (needed by LLM
 planners), and per-grid time_limit_s, memory_limit_mb, options.
 """
@@ -229,7 +231,7 @@ class _Validator:
             raise self.fail(key, f"expected true or false, got {val!r}")
         return val
 
-    def positive_int(self, t: dict, key: str, default: int, prefix: str = "") -> int:
+    def positive_int(self, t: dict, key: str, default: int | None, prefix: str = "") -> int:
         val = t.get(key, default)
         if isinstance(val, bool) or not isinstance(val, int) or val < 1:
             raise self.fail(prefix + key, f"expected a positive integer, got {val!r}")
@@ -266,8 +268,8 @@ class _Validator:
                 raise self.fail(key, f"expected a provider (gemini) or provider:model, got {quota!r}")
             if not isinstance(limit, dict):
                 raise self.fail(key, f"expected a table like {{tokens_per_minute = 1000000}}, got {limit!r}")
-            self.known(limit, ("tokens_per_minute", "requests_per_minute"), key + ".")
-            out[quota] = {k: self.positive_int(limit, k, 1, key + ".") for k in limit}
+            self.known(limit, ("tokens_per_minute",), key + ".")
+            out[quota] = {"tokens_per_minute": self.positive_int(limit, "tokens_per_minute", None, key + ".")}
         return out
 
     def grid(self, g: dict, prefix: str, time_limit: float, memory: int | None) -> GridSpec:

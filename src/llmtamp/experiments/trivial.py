@@ -1,10 +1,11 @@
 """Run functions for tests and benchmarks of the harness (fixtures, not planners).
 
 They live in the package, not in tests/, because run processes must import them by
-"module:function" path. `trivial` measures pure harness overhead; the others misbehave on purpose
-so tests can check that the harness contains them (`hasher` shows the hash seed): `sleeper` ignores its time limit, `failing`
-raises, `crashing` dies from a signal, `spawner` leaves a helper process behind, `hog` allocates
-until the memory limit stops it.
+"module:function" path. `trivial` measures pure harness overhead. `hasher` shows the string-hash
+seed and `quota_taker` draws on the shared token quota. The rest misbehave on purpose, so tests
+can check that the harness contains them: `sleeper` ignores its time limit, `failing` raises,
+`crashing` dies from a signal, `spawner` leaves a helper process behind, `hog` allocates until the
+memory limit stops it.
 """
 
 from __future__ import annotations
@@ -30,6 +31,15 @@ def trivial(spec: RunSpec) -> RunRecord:
 def hasher(spec: RunSpec) -> RunRecord:
     """Report the string-hash seed in effect: the 'plan' is hash() of a fixed string."""
     return RunRecord(outcome="solved", plan_json=json.dumps([str(hash("llmtamp"))]))
+
+
+def quota_taker(spec: RunSpec) -> RunRecord:
+    """Take options['take'] tokens from the run's shared quota bucket, without waiting; solved if they were there."""
+    from llmtamp.llm.ratelimit import SharedTokenBucket
+
+    limit = spec.options["rate_limit"]
+    bucket = SharedTokenBucket(limit["state_path"], limit["quota"], limit["tokens_per_minute"])
+    return RunRecord(outcome="solved" if bucket.try_acquire(int(spec.options["take"])) else "gave_up")
 
 
 def sleeper(spec: RunSpec) -> RunRecord:
