@@ -109,3 +109,13 @@ def test_any_pairwise_prefilter_agrees_with_full_test():
         assert s.any_pairwise(t) == bool(np.any(s.pairwise(t)))
         b = s.bounds()
         assert np.all(s.near(b)) and b[0] <= b[3]
+
+
+def test_any_hit_fast_paths_agree_with_the_vectorized_test():
+    rng = np.random.default_rng(4)
+    for n in (3, 12, 40):  # below and above the plain-float threshold
+        s = BoxSet.from_boxes([_random_box(rng).moved(dz=rng.uniform(-1, 1)) for _ in range(n)])
+        for _ in range(40):
+            shape = _random_box(rng).moved(dx=rng.uniform(-1.5, 1.5), dz=rng.uniform(-1.2, 1.2))
+            for margin in (0.0, 0.05):
+                assert s.any_hit(shape, margin) == bool(np.any(s.hits(shape, margin)))

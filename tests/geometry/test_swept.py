@@ -47,3 +47,21 @@ def test_link_is_a_staircase_following_the_segment():
     assert not boxes.any_hit(Box.from_size(0.1, 0, 0.05, 0.05, 0.7, 0.8))
     assert boxes.any_hit(Box.from_size(0.95, 0, 0.05, 0.05, 0.55, 0.65))
     assert collide(boxes[0], Box.from_size(0.0, 0.0, 0.01, 0.01, 0.99, 1.01))
+
+
+def test_vectorized_links_equal_single_links_and_lift_is_exact():
+    from llmtamp.geometry.swept import lift
+
+    a = np.array([0.0, 0.0, 1.0])
+    b = np.array([[1.0, 0.0, 0.6], [0.0, 1.0, 1.2]])
+    both = link(a, b, width=0.08, pieces=3)
+    for m in range(2):
+        one = link(a, b[m], width=0.08, pieces=3)
+        assert np.allclose(both.centers[3 * m:3 * m + 3], one.centers)
+        assert np.allclose(both.zs[3 * m:3 * m + 3], one.zs)
+        assert np.allclose(both.yaws[3 * m:3 * m + 3], one.yaws)
+    local = BoxSet.from_boxes([Box.from_size(0.1, 0, 0.02, 0.02, 0, 0.05)])
+    lifted = lift(local, (1.0, 0.0, 0.5, math.pi / 2), 0.13)
+    dense = sweep(local, interpolate(np.array([[1.0, 0, 0.5, math.pi / 2], [1.0, 0, 0.63, math.pi / 2]]), step=0.001))
+    assert lifted.zs[0] == pytest.approx([dense.zs[:, 0].min(), dense.zs[:, 1].max()])
+    assert (lifted[0].x, lifted[0].y) == pytest.approx((1.0, 0.1))
