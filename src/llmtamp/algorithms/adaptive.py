@@ -25,6 +25,7 @@ class SkeletonQueue:
     def __init__(self, state: RunState):
         self.state = state
         self.heap: list = []
+        self.standby: list[Binding] = []  # not worth resampling until something downstream fails
         self.tie = itertools.count()
         self.skeletons: list[Skeleton] = []
 
@@ -69,6 +70,9 @@ class SkeletonQueue:
         if any(not state.is_real(a) for a in inputs):
             return None  # cannot happen in dependency order; drop defensively
         inst = state.instance(step.stream, inputs)
+        if b.visits and not b.worth_resampling():
+            self.standby.append(b)
+            return None
         b.visits += 1
         results = inst.all_results()
         if b.calls >= len(results) and not inst.enumerated:
@@ -80,6 +84,7 @@ class SkeletonQueue:
             mapping = dict(b.mapping)
             mapping.update(zip(step.outputs, r.outputs))
             child = Binding(b.skeleton, b.depth + 1, mapping, attempts=b.attempts + r.call_index)
+            b.children.append(child)
             if child.done:
                 cand = finish(state, child.skeleton.plan, child.mapping)
                 if cand is not None:
@@ -89,10 +94,14 @@ class SkeletonQueue:
         if not inst.enumerated:
             self.push(b)
         elif not results:
+            b.stuck = True
             state.stats.backtrack_failures += 1
         return None
 
     def run_for(self, budget: float) -> Candidate | None:
+        for b in self.standby:  # downstream failures since last time may make them worth sampling again
+            self.push(b)
+        self.standby.clear()
         end = time.perf_counter() + budget
         while self.heap and time.perf_counter() < end:
             self.state.check_time()

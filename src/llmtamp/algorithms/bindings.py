@@ -13,6 +13,22 @@ class Skeleton:
     plan: StreamPlan
     index: int  # creation order
     cost: float
+    affected: list[set[int]] = field(default_factory=list)  # step -> later steps that use its outputs
+
+    def __post_init__(self) -> None:
+        steps = self.plan.steps
+        producer = {o: i for i, s in enumerate(steps) for o in s.outputs}
+        users: list[set[int]] = [set() for _ in steps]
+        for j, s in enumerate(steps):
+            for a in s.inputs:
+                if a in producer:
+                    users[producer[a]].add(j)
+        self.affected = [set() for _ in steps]
+        for i in reversed(range(len(steps))):
+            acc = {i}
+            for j in users[i]:
+                acc |= self.affected[j]
+            self.affected[i] = acc
 
 
 @dataclass
@@ -23,6 +39,27 @@ class Binding:
     calls: int = 0  # results of the current step's instance already turned into children
     visits: int = 0
     attempts: int = 0  # sum of call indices used so far: how far down the generators this binding went
+    children: list["Binding"] = field(default_factory=list)
+    stuck: bool = False  # its step's instance is exhausted without giving it any result
+
+    def worth_resampling(self) -> bool:
+        """Only if something below it failed at a step that depends on this step's outputs.
+
+        Resampling a step whose outputs the failure does not depend on would only multiply the bindings of
+        independent steps (the reference's check_downstream).
+        """
+        affected = self.skeleton.affected[self.depth]
+        stack = list(self.children)
+        if not stack:
+            return True
+        while stack:
+            b = stack.pop()
+            if b.done:
+                continue
+            if (b.stuck or (b.visits and not b.children)) and b.depth in affected:
+                return True
+            stack.extend(b.children)
+        return False
 
     @property
     def done(self) -> bool:

@@ -8,6 +8,7 @@ uses to name unsatisfied literals and the engine uses to find the stream facts a
 from __future__ import annotations
 
 import itertools
+import math
 from collections import defaultdict
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
@@ -183,15 +184,45 @@ class Evaluator:
         self._axioms_by_head = defaultdict(list)
         for ax in domain.axioms:
             self._axioms_by_head[ax.name].append(ax)
-        self._compute_derived()
+        # Derived atoms are computed on demand: a ground query is answered top-down (memoised), and a
+        # predicate is materialised bottom-up only when a join needs all of its atoms. Recursive predicates
+        # are always materialised together, by a stratified fixpoint.
+        self._recursive = recursive_predicates(domain)
+        self._materialized: set[str] = set()
+        self._memo: dict[GroundAtom, bool] = {}
 
-    # ---- derived predicates (stratified fixpoint) -----------------------------------------------------------
-    def _compute_derived(self) -> None:
+    # ---- derived predicates -----------------------------------------------------------------------------
+    def _derived_holds(self, g: GroundAtom) -> bool:
+        pred = g[0]
+        if pred in self._materialized:
+            return g in self.index
+        if pred in self._recursive:
+            self._materialize(pred)
+            return g in self.index
+        known = self._memo.get(g)
+        if known is not None:
+            return known
+        self._memo[g] = False
+        for ax in self._axioms_by_head[pred]:
+            hb = dict(zip([p.name for p in ax.params], g[1:]))
+            for nb in self.solutions(ax.body, hb, needed=[], params=ax.params):
+                self.why[g] = nb
+                self._memo[g] = True
+                return True
+        return False
+
+    def _materialize(self, pred: str) -> None:
+        if pred in self._materialized:
+            return
+        group = [pred] if pred not in self._recursive else sorted(self._recursive)
+        self._materialized.update(group)
+        axioms = [ax for name in group for ax in self._axioms_by_head[name]]
         for stratum in stratify(self.domain):
-            changed = True
+            todo = [ax for ax in stratum if ax in axioms]
+            changed = bool(todo)
             while changed:
                 changed = False
-                for ax in stratum:
+                for ax in todo:
                     head_vars = [p.name for p in ax.params]
                     for b in list(self.solutions(ax.body, {}, needed=head_vars, params=ax.params)):
                         atom = (ax.name,) + tuple(b[v] for v in head_vars)
@@ -206,6 +237,8 @@ class Evaluator:
             g = ground(f, b)
             if f.pred == "=":
                 return g[1] == g[2]
+            if f.pred in self.derived:
+                return self._derived_holds(g)
             return g in self.index
         if isinstance(f, Not):
             return not self.holds(f.arg, b)
@@ -251,7 +284,8 @@ class Evaluator:
         for i, p in enumerate(parts):
             if isinstance(p, Atom) and p.pred != "=":
                 unbound = sum(1 for t in p.args if is_var(t) and t not in b)
-                score = (unbound, self.index.count(p.pred))
+                lazy = unbound and p.pred in self.derived and p.pred not in self._materialized
+                score = (unbound, math.inf if lazy else self.index.count(p.pred))
                 if best is None or score < best:
                     pick, best = i, score
         if pick is None:
@@ -279,6 +313,8 @@ class Evaluator:
                 yield from self._join(rest, b, needed, types)
             return
         if isinstance(p, Atom):
+            if p.pred in self.derived:
+                self._materialize(p.pred)
             pattern = tuple(None if (is_var(t) and t not in b) else b.get(t, t) for t in p.args)
             for args in self.index.matches(p.pred, pattern):
                 nb = dict(b)
@@ -328,6 +364,7 @@ class Evaluator:
             if f.pred == "=":
                 return
             if f.pred in self.derived:
+                self._derived_holds(g)  # make sure its proof (self.why) is known
                 key = (g, truth)
                 if key in seen:
                     return
@@ -430,6 +467,42 @@ class Evaluator:
         if isinstance(f, (Exists, Forall)):
             return self._mentions_blocked(f.body)
         return False
+
+
+def recursive_predicates(domain: Domain) -> frozenset[str]:
+    """Derived predicates that depend on themselves, directly or through other derived predicates."""
+    derived = domain.derived_names
+    deps: dict[str, set[str]] = defaultdict(set)
+
+    def collect(f: Formula, acc: set[str]) -> None:
+        if isinstance(f, Atom):
+            if f.pred in derived:
+                acc.add(f.pred)
+        elif isinstance(f, Not):
+            collect(f.arg, acc)
+        elif isinstance(f, (And, Or)):
+            for q in f.parts:
+                collect(q, acc)
+        elif isinstance(f, Imply):
+            collect(f.cond, acc)
+            collect(f.then, acc)
+        elif isinstance(f, (Exists, Forall)):
+            collect(f.body, acc)
+
+    for ax in domain.axioms:
+        collect(ax.body, deps[ax.name])
+    out = set()
+    for start in derived:
+        seen, stack = set(), list(deps[start])
+        while stack:
+            d = stack.pop()
+            if d == start:
+                out.add(start)
+                break
+            if d not in seen:
+                seen.add(d)
+                stack.extend(deps[d])
+    return frozenset(out)
 
 
 def stratify(domain: Domain) -> list[list]:
