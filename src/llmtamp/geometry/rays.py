@@ -53,7 +53,7 @@ def segments_hit_boxes(p0: np.ndarray, p1: np.ndarray, boxes: BoxSet, radius: fl
     return enter < leave
 
 
-def _box_vertices_axes(boxes: BoxSet) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _box_frames(boxes: BoxSet) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Centres (N, 3), unit axes (N, 3, 3) and half extents (N, 3) of the boxes as 3D oriented boxes."""
     c, s = np.cos(boxes.yaws), np.sin(boxes.yaws)
     zero, one = np.zeros_like(c), np.ones_like(c)
@@ -93,7 +93,7 @@ def _bounds_overlap(vertices: np.ndarray, boxes: BoxSet) -> np.ndarray:
 
 
 def _sat(vertices: np.ndarray, edge_dirs: np.ndarray, face_normals: np.ndarray, boxes: BoxSet) -> np.ndarray:
-    centres, box_axes, halves = _box_vertices_axes(boxes)
+    centres, box_axes, halves = _box_frames(boxes)
     n = len(boxes)
     cross = np.cross(np.asarray(edge_dirs, dtype=float)[None, :, None, :], box_axes[:, None, :, :])  # (N, E, 3, 3)
     axes = np.concatenate(

@@ -127,6 +127,7 @@ class TurnDriveTurnPlanner:
         self._map = _Roadmap()
         self._headings = np.arange(0.0, TWO_PI, angle_step)
         self._start_components: dict[tuple, set[int]] = {}
+        self._no_drive: set[tuple] = set()  # (to_node, x, y, components) with no free drive to the roadmap
 
     # ------------------------------------------------------------------------------------------ checks
     def path_free(self, waypoints: np.ndarray) -> bool:
@@ -193,6 +194,7 @@ class TurnDriveTurnPlanner:
                 self._map.adjacency[j][i] = d
         self._map.component = self._components()
         self._start_components.clear()
+        self._no_drive.clear()
         return True
 
     def _components(self) -> np.ndarray:
@@ -220,7 +222,7 @@ class TurnDriveTurnPlanner:
         given): turn at q, drive to the node (`to_node`), or drive from the node and turn at q. All options
         are checked in one batch."""
         nodes = self._map.nodes
-        if len(nodes) == 0:
+        if len(nodes) == 0 or (to_node, q[0], q[1], frozenset(components or ())) in self._no_drive:
             return []
         dist = np.hypot(*(nodes - q[:2]).T)
         near = np.argsort(dist)
@@ -232,10 +234,12 @@ class TurnDriveTurnPlanner:
             return []
         spin = _SpinTable(q, self._headings, self.collides)
         links = self._attach_options(q, near, to_node, ((False, 0), (True, 0)), limit, spin)
-        if not links:  # turning the long way round is rarely needed: try it only when the short way fails
+        if links == []:  # turning the long way round is rarely needed: try it only when the short way fails
             options = ((False, 1), (False, -1), (True, 1), (True, -1))
             links = self._attach_options(q, near, to_node, options, limit, spin)
-        return links
+        if links is None:
+            self._no_drive.add((to_node, q[0], q[1], frozenset(components or ())))
+        return links or []
 
     def _attach_options(
         self,
@@ -245,8 +249,9 @@ class TurnDriveTurnPlanner:
         options: tuple[tuple[bool, int], ...],
         limit: int,
         spin: "_SpinTable",
-    ) -> list[tuple[int, np.ndarray]]:
-        """Links to the `near` nodes using the (drive backwards, turn direction) options, first free option each."""
+    ) -> list[tuple[int, np.ndarray]] | None:
+        """Links to the `near` nodes using the (drive backwards, turn direction) options, first free option each;
+        None when no straight drive between q and those nodes is free (whatever q's heading)."""
         nodes = self._map.nodes
         away = np.arctan2(nodes[near, 1] - q[1], nodes[near, 0] - q[0])  # heading from q towards each node
         travel = away if to_node else wrap(away + math.pi)
@@ -259,7 +264,7 @@ class TurnDriveTurnPlanner:
         drive_delta = np.column_stack([np.tile(drive_to - drive_from, (2, 1)), np.zeros(2 * k)])
         drive_ok = self._legs_free(drive_start, drive_delta).reshape(2, k)
         if not drive_ok.any():
-            return []
+            return None
         turn_ok = spin.arc_free(np.full(turns.shape, q[2]) if to_node else headings, turns)
         links: list[tuple[int, np.ndarray]] = []
         for col in range(k):

@@ -108,7 +108,7 @@ def generate(k: int, seed: int, rng: np.random.Generator) -> RoverScene:
         x, y = rng.uniform(-inner, inner, size=2)
         post = Box.from_size(x, y, POST_SIZE, POST_SIZE, 0.0, POST_HEIGHT)
         placed = BoxSet.from_boxes(boxes)
-        far_from_starts = all(not placed_disc_hit(post, d, POST_CLEARANCE) for d in spin)
+        far_from_starts = all(not _planar_disc_hit(post, d, POST_CLEARANCE) for d in spin)
         if far_from_starts and not placed.any_hit(post, POST_CLEARANCE):
             posts[f"post{len(posts)}"] = post
             boxes.append(post)
@@ -130,24 +130,32 @@ def generate(k: int, seed: int, rng: np.random.Generator) -> RoverScene:
 
     rocks, rock_type = {}, {}
     rover_discs = _start_discs(ROVER_RADIUS)
+    # Clearance is planar: rocks sit on the floor and every obstacle reaches above them.
+    taken = [_column(b) for b in fixed]
     for kind, side, height in ROCK_KINDS:
         for j in range(ROCKS_PER_KIND):
             while True:
                 x, y = rng.uniform(-inner, inner, size=2)
                 rock = Box.from_size(x, y, side, side, 0.0, height, yaw=float(rng.uniform(-math.pi, math.pi)))
-                # Clearance is planar: rocks sit on the floor, every obstacle reaches above them.
-                flat = Box(rock.x, rock.y, rock.yaw, rock.hx, rock.hy, 0.0, 1.0)
-                others = BoxSet.from_boxes([Box(b.x, b.y, b.yaw, b.hx, b.hy, 0.0, 1.0) for b in list(fixed) + list(rocks.values())])
-                if others.any_hit(flat, ROCK_CLEARANCE) or any(placed_disc_hit(flat, d, ROCK_CLEARANCE) for d in rover_discs):
+                column = _column(rock)
+                if BoxSet.from_boxes(taken).any_hit(column, ROCK_CLEARANCE):
+                    continue
+                if any(_planar_disc_hit(column, d, ROCK_CLEARANCE) for d in rover_discs):
                     continue
                 rocks[f"{kind}{j}"] = rock
                 rock_type[f"{kind}{j}"] = kind
+                taken.append(column)
                 break
     starts = {v: np.array(q, dtype=float) for v, q in ROVER_STARTS.items()}
     return RoverScene(k, seed, fixed, mounds, objectives, objective_mound, lander, posts, rocks, rock_type, starts)
 
 
-def placed_disc_hit(box: Box, disc: Disc, margin: float) -> bool:
+def _column(box: Box) -> Box:
+    """The box's footprint as a tall column, for planar clearance tests."""
+    return Box(box.x, box.y, box.yaw, box.hx, box.hy, 0.0, 1.0)
+
+
+def _planar_disc_hit(box: Box, disc: Disc, margin: float) -> bool:
     """Planar test of a box against a disc, ignoring heights."""
     return bool(disc_obb_overlap((disc.x, disc.y), disc.r, (box.x, box.y), (box.hx, box.hy), box.yaw, margin))
 
