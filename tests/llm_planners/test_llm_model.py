@@ -62,10 +62,11 @@ def test_faithful_designer_solves_in_its_abstraction_and_in_reality(name):
     domain = make_domain(name, 0)
     model = ScriptedModel(designer(domain))
     counters = FailureCounters()
-    problem, info = M.design(domain, model, counters, "direct", 0, deadline=time.monotonic() + 60, probe_s=0.0)
-    assert info["accepted"] and info["rounds"] == 1
+    r = M.run_design(domain, model, counters, "direct", 0, deadline=time.monotonic() + 60, probe_s=0.0)
+    assert r.accepted and r.rounds == 1
+    problem = r.problem
     assert problem is not domain.problem and problem.stream_map["sample-pose"] is domain.problem.stream_map["sample-pose"]
-    solution = solve(problem, max_time=60, stream_info=info["stream_info"])
+    solution = solve(problem, max_time=60, stream_info=r.stream_info)
     assert solution.plan is not None, solution.reason
     assert domain.simulate(solution.plan).valid
     assert sum(counters.sampling.values()) == sum(counters.pddl.values()) == 0
@@ -93,8 +94,8 @@ def test_bad_answers_are_fed_back_and_counted_until_a_good_one():
     ]
     model = ScriptedModel(answers)
     counters = FailureCounters()
-    problem, info = M.design(domain, model, counters, "direct", 0, deadline=time.monotonic() + 60, probe_s=5.0)
-    assert info["accepted"] and info["rounds"] == 7
+    r = M.run_design(domain, model, counters, "direct", 0, deadline=time.monotonic() + 60, probe_s=5.0)
+    assert r.accepted and r.rounds == 7
     assert counters.pddl["no_plan"] == 1
     assert counters.sampling["format"] == 4  # missing sections, PDDL syntax, code in the mapping, wrong arity
     (chat,) = model.chats
@@ -104,7 +105,7 @@ def test_bad_answers_are_fed_back_and_counted_until_a_good_one():
     assert "no such function" in prompts[4]
     assert "1 inputs, but the function takes 2" in prompts[5]
     assert "levitating" in prompts[6].lower()  # the probe's planner rejected the undeclared goal predicate
-    solution = solve(problem, max_time=60, stream_info=info["stream_info"])
+    solution = solve(r.problem, max_time=60, stream_info=r.stream_info)
     assert solution.plan is not None and domain.simulate(solution.plan).valid
 
 
@@ -112,10 +113,10 @@ def test_no_usable_answer_before_the_deadline_gives_an_unsolvable_problem():
     domain = make_domain("blocked", 0)
     model = ScriptedModel(lambda role, system, messages: "I would rather not.")
     counters = FailureCounters()
-    problem, info = M.design(domain, model, counters, "direct", 0, deadline=time.monotonic() + 0.5)
-    assert problem is M.NO_ABSTRACTION and not info["accepted"] and info["rounds"] >= 1
-    assert counters.sampling["format"] == info["rounds"]
-    assert solve(problem, max_time=5).plan is None
+    r = M.run_design(domain, model, counters, "direct", 0, deadline=time.monotonic() + 0.5)
+    assert r.problem is M.NO_ABSTRACTION and not r.accepted and r.rounds >= 1
+    assert counters.sampling["format"] == r.rounds == len(r.failures)
+    assert solve(r.problem, max_time=5).plan is None
 
 
 def test_abstraction_that_plans_but_fails_in_reality_is_caught_by_the_simulator():
@@ -126,10 +127,10 @@ def test_abstraction_that_plans_but_fails_in_reality_is_caught_by_the_simulator(
     sloppy = good.replace("(not (UnsafeApproach ?o ?p ?g)) (not (UnsafeATraj ?t))", "").replace(
         "(not (UnsafePose ?o ?p)) (not (UnsafeApproach ?o ?p ?g)) (not (UnsafeATraj ?t))", "")
     assert sloppy != good
-    problem, info = M.design(domain, ScriptedModel([sloppy]), FailureCounters(), "direct", 0,
+    r = M.run_design(domain, ScriptedModel([sloppy]), FailureCounters(), "direct", 0,
                              deadline=time.monotonic() + 60, probe_s=0.0)
-    assert info["accepted"]
-    solution = solve(problem, max_time=60, stream_info=info["stream_info"])
+    assert r.accepted
+    solution = solve(r.problem, max_time=60, stream_info=r.stream_info)
     assert solution.plan is not None
     assert not domain.simulate(solution.plan).valid  # green1 cannot be reached through red
 
@@ -153,3 +154,31 @@ def test_the_worked_example_answer_is_itself_a_valid_design():
     d = M.parse_design(example, cat)
     solution = solve(d.problem, max_time=30, stream_info=pick_place_1d.STREAM_INFO)
     assert solution.plan is not None and [a for a, _ in solution.plan].count("place") == 2
+
+
+@pytest.mark.parametrize("name", ["packing-3", "blocked"])
+def test_adaptive_direct_model_run_through_the_harness(name):
+    from llmtamp.records import RunSpec
+    from llmtamp.runs import execute
+
+    domain = make_domain(name, 0)
+    model = ScriptedModel(designer(domain))
+    spec = RunSpec(planner="adaptive-direct-model", domain=name, seed=0, time_limit_s=60, model="scripted:designer",
+                   options={"llm_model": model})
+    record = execute(spec)
+    assert record.outcome == "solved", record.error
+    assert record.valid and record.llm == "model"
+    assert record.llm_calls == 1 and record.counters["tokens_model_input"] > 0
+
+
+def test_a_model_run_with_a_sloppy_abstraction_is_an_invalid_plan():
+    from llmtamp.records import RunSpec
+    from llmtamp.runs import execute
+
+    domain = make_domain("blocked", 0)
+    good = faithful_answer(domain, M.problem_prompt(domain, M.catalog(domain)))
+    sloppy = good.replace("(not (UnsafeApproach ?o ?p ?g)) (not (UnsafeATraj ?t))", "")
+    spec = RunSpec(planner="adaptive-direct-model", domain="blocked", seed=0, time_limit_s=60, model="scripted:s",
+                   options={"llm_model": ScriptedModel([sloppy])})
+    record = execute(spec)
+    assert record.outcome == "invalid_plan" and not record.valid and record.error

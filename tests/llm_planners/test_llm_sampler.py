@@ -179,3 +179,31 @@ def test_no_request_after_the_deadline():
     gen = sampler.generate("b1", "plate")
     assert [next(gen) for _ in range(3)] == [None, None, None]
     assert model.chats == []
+
+
+@pytest.mark.parametrize("name", ["packing-3", "blocked", "rovers-2"])
+def test_adaptive_direct_poses_run_is_solved_and_counted(name, tmp_path):
+    from llmtamp.records import RunSpec
+    from llmtamp.runs import execute
+
+    model = ScriptedModel(careful)
+    spec = RunSpec(planner="adaptive-direct-poses", domain=name, seed=0, time_limit_s=60, model="scripted:careful",
+                   artifacts_dir=str(tmp_path), options={"llm_model": model})
+    record = execute(spec)
+    assert record.outcome == "solved", record.error
+    assert record.valid and record.llm == "poses"
+    assert record.llm_calls == sum(len(c.turns) for c in model.chats) > 0
+    assert record.counters["tokens_sampling_input"] > 0 and record.counters["tokens_pddl_input"] == 0
+    assert record.samples_used > 0
+    assert list((tmp_path / "transcripts").glob("chat_*_sampling.json"))
+
+
+def test_a_poses_run_whose_model_dies_is_an_error_not_a_give_up():
+    from llmtamp.records import RunSpec
+    from llmtamp.runs import execute
+
+    spec = RunSpec(planner="adaptive-direct-poses", domain="packing-3", seed=0, time_limit_s=20,
+                   model="scripted:two", options={"llm_model": ScriptedModel([f"{HEADER}\n(0.0, 0.0, 0.0)"] * 2)})
+    record = execute(spec)
+    assert record.outcome == "error" and "script_exhausted" in record.error
+    assert record.llm_calls == 2

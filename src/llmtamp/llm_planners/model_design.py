@@ -1,7 +1,8 @@
 """MODEL design: the LLM writes the PDDLStream abstraction (domain, streams, stream->function mapping,
 init and goal) and ADAPTIVE plans in it; the domain's ground-truth simulator judges the plan afterwards.
 
-`design(domain, model, counters, mode, seed, deadline)` holds one chat (role "model"). The system prompt
+`design(domain, model, counters, mode, seed, deadline) -> (problem, stream_info)` (and `run_design`, which also
+reports rounds and failures) holds one chat (role "model"). The system prompt
 explains PDDLStream and shows one worked example (the 1D pick-and-place toy of `llmtamp.examples`, not a
 benchmark domain); the first user prompt gives the goal in words, the scene geometry, the symbols, named
 initial values (`p0`, `q0`, ...: every continuous value of the initial state), the available functions (the
@@ -371,7 +372,20 @@ def probe(design_: Design, max_time: float) -> str:
     return ""
 
 
-def design(
+@dataclass
+class DesignResult:
+    """The outcome of a design dialog: the problem to plan in and what happened on the way."""
+
+    problem: PDDLStreamProblem
+    stream_info: dict = field(default_factory=dict)
+    accepted: bool = False
+    rounds: int = 0
+    failures: list[list[str]] = field(default_factory=list)
+    mapping: dict[str, str] = field(default_factory=dict)
+    names: dict[str, str] = field(default_factory=dict)
+
+
+def run_design(
     domain: DomainInstance,
     model: ChatModel,
     counters: FailureCounters,
@@ -379,19 +393,18 @@ def design(
     seed: int,
     deadline: float,
     probe_s: float = PROBE_S,
-) -> tuple[PDDLStreamProblem, dict]:
+) -> DesignResult:
     """Ask for an abstraction until one parses, maps and survives a short planning probe, or `deadline`
-    (a `time.monotonic()` instant) passes. Returns (problem, info); without an accepted answer the problem is
-    NO_ABSTRACTION and info["accepted"] is False. ProviderError and TokenLimitError propagate.
+    (a `time.monotonic()` instant) passes; without an accepted answer the problem is NO_ABSTRACTION.
+    ProviderError and TokenLimitError propagate (the run is then an error or token_limit).
     """
     cat = catalog(domain)
     chat = model.start_chat(system_prompt(), mode=mode, seed=seed, role="model")
     text = problem_prompt(domain, cat)
-    info: dict[str, Any] = {"accepted": False, "rounds": 0, "failures": [], "stream_info": {}, "mapping": {}}
-    info["names"] = {n: domain.describe_value(v) for n, v in cat.values.items()}
+    result = DesignResult(NO_ABSTRACTION, names={n: domain.describe_value(v) for n, v in cat.values.items()})
     while time.monotonic() < deadline:
         reply = chat.send(text)
-        info["rounds"] += 1
+        result.rounds += 1
         try:
             d = parse_design(reply.text, cat, domain.stream_info)
         except DesignRejected as exc:
@@ -400,19 +413,33 @@ def design(
             else:
                 counters.sampling_failure("format")
             problems = exc.problems if not exc.refused else exc.problems + ["the given functions are enough: try again"]
-            info["failures"].append(problems)
+            result.failures.append(problems)
             text = render("model_feedback", problems="\n".join(f"- {p}" for p in problems[:MAX_PROBLEMS]))
             continue
         left = deadline - time.monotonic()
-        failure = probe(d, min(probe_s, left / 4)) if math.isfinite(left) else probe(d, probe_s)
+        failure = probe(d, min(probe_s, left / 4) if math.isfinite(left) else probe_s)
         if failure:
-            info["failures"].append([failure])
+            result.failures.append([failure])
             text = render("model_feedback", problems=f"- {failure}")
             continue
-        info.update(accepted=True, stream_info=d.stream_info, mapping=d.mapping)
-        return d.problem, info
-    return NO_ABSTRACTION, info
+        result.problem, result.stream_info, result.mapping, result.accepted = d.problem, d.stream_info, d.mapping, True
+        break
+    log.info("MODEL design: accepted=%s after %d round(s)", result.accepted, result.rounds)
+    return result
 
 
-__all__ = ["CANNOT", "NO_ABSTRACTION", "SECTIONS", "Catalog", "Design", "DesignRejected", "catalog", "design",
-           "parse_design", "problem_prompt", "system_prompt"]
+def design(
+    domain: DomainInstance,
+    model: ChatModel,
+    counters: FailureCounters,
+    mode: str,
+    seed: int,
+    deadline: float,
+) -> tuple[PDDLStreamProblem, dict]:
+    """(problem, stream_info) for the run: the LLM's abstraction and the priors of the functions it maps to."""
+    result = run_design(domain, model, counters, mode, seed, deadline)
+    return result.problem, result.stream_info
+
+
+__all__ = ["CANNOT", "NO_ABSTRACTION", "SECTIONS", "Catalog", "Design", "DesignRejected", "DesignResult", "catalog",
+           "design", "parse_design", "problem_prompt", "run_design", "system_prompt"]
