@@ -7,8 +7,8 @@ import itertools
 import math
 
 from llmtamp.algorithms.bindings import finish
-from llmtamp.algorithms.run_state import Candidate, RunState
-from llmtamp.algorithms.stream_plan import StreamPlan
+from llmtamp.algorithms.run_state import ActiveSet, Candidate, RunState
+from llmtamp.algorithms.stream_plan import PlanNotSupported, StreamPlan, extract_stream_plan
 from llmtamp.errors import PlanningError
 
 
@@ -38,6 +38,8 @@ def solve_incremental(state: RunState, max_complexity: float = math.inf, success
         result = state.plan(state.real_problem())
         if result.outcome == "error":
             raise PlanningError(f"task planner failed: {result.message}")
+        if result.solved and _negated_tests_fail(state, result.plan):
+            continue  # their failures are facts now: re-plan on the same facts
         if result.solved:
             cand = finish(state, StreamPlan([], result.plan, {}), {})
             if cand is not None:
@@ -49,3 +51,19 @@ def solve_incremental(state: RunState, max_complexity: float = math.inf, success
             return best  # every instance enumerated: the real facts are all there will be
         limit = max(limit + 1, queue[0][0])
     return best
+
+
+def _negated_tests_fail(state: RunState, plan) -> bool:
+    """Run the negated tests the plan assumes to pass (the planner treats an untested one as passed)."""
+    active = ActiveSet(math.inf, dict(state.evaluations), {})
+    try:
+        steps = extract_stream_plan(state, plan, active).steps
+    except PlanNotSupported:
+        return False  # validation in `finish` reports it
+    failed = False
+    for step in steps:
+        inst = state.instance(step.stream, step.inputs)
+        if not inst.num_calls:
+            state.call(inst)
+        failed = failed or not inst.successes
+    return failed

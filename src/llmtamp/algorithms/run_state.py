@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
+import numbers
 import time
 from typing import Any
 
@@ -130,6 +131,12 @@ class RunState:
         unknown = set(self.info) - set(self.streams)
         if unknown:
             raise ConfigError(f"stream_info names unknown streams: {', '.join(sorted(unknown))}")
+        for label, m in (("stream_map", problem.stream_map), ("stream_overrides", stream_overrides or {})):
+            if not isinstance(m, dict):
+                raise ConfigError(f"{label} must be a dict of stream name -> callable, got {type(m).__name__}")
+            unknown_fns = {str(k).lower() for k in m} - {d.name for d in self.stream_file.streams}
+            if unknown_fns:
+                raise ConfigError(f"{label} names streams the stream file does not declare: {', '.join(sorted(unknown_fns))}")
         self.fns = self._bind_callables({**{k.lower(): v for k, v in problem.stream_map.items()}, **{k.lower(): v for k, v in (stream_overrides or {}).items()}})
         self.table = ObjectTable(problem.constant_map, tuple(c.name for c in domain.constants))
         self.goal = self._goal_formula(problem.goal, domain)
@@ -194,6 +201,11 @@ class RunState:
         if not isinstance(g, (tuple, list)) or not g:
             raise ValidationError(f"goal must be a non-empty tuple formula, got {g!r}")
         head = str(g[0]).lower()
+        arity = {"not": 1, "imply": 2, "exists": 2, "forall": 2}.get(head)
+        if arity is not None and len(g) != arity + 1:
+            raise ValidationError(f"goal '{head}' takes {arity} argument(s), got {g!r}")
+        if head in ("exists", "forall") and (not isinstance(g[1], (list, tuple)) or not all(isinstance(v, str) for v in g[1])):
+            raise ValidationError(f"{head} takes a list of '?variables', got {g[1]!r}")
         if head == "and":
             return And(tuple(self._goal_formula(p, domain) for p in g[1:]))
         if head == "or":
@@ -218,15 +230,22 @@ class RunState:
 
     def _add_initial(self, init: list[tuple], domain: Domain) -> None:
         functions = {f.name: len(f.params) for f in domain.functions}
+        if not isinstance(init, (list, tuple)):
+            raise ValidationError(f"init must be a list of fact tuples, got {type(init).__name__}")
         for fact in init:
             if not isinstance(fact, (tuple, list)) or not fact:
                 raise ValidationError(f"init fact must be a tuple, got {fact!r}")
             head = str(fact[0]).lower()
             if head == "=":
+                if len(fact) != 3 or not isinstance(fact[1], (tuple, list)) or not fact[1] or isinstance(fact[2], bool) \
+                        or not isinstance(fact[2], numbers.Real):
+                    raise ValidationError(f"numeric init fact must be ('=', (function, args...), number), got {fact!r}")
                 term, value = fact[1], fact[2]
                 name = str(term[0]).lower()
                 if name not in functions:
                     raise ValidationError(f"init sets undeclared function {name!r}")
+                if len(term) - 1 != functions[name]:
+                    raise ValidationError(f"init fact {fact!r}: {name} takes {functions[name]} arguments")
                 key = (name,) + tuple(self._term(a) for a in term[1:])
                 self.numeric[key] = float(value)
                 self.numeric_real.add(key)

@@ -1,0 +1,126 @@
+"""Bad input gives a clear, classified error before the run, or a classified failure during it; never a crash."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import pytest
+
+from llmtamp import solve
+from llmtamp.algorithms.api import ALGORITHMS
+from llmtamp.errors import ConfigError, LlmTampError, ParseError, ValidationError
+from llmtamp.examples import blocksworld, pick_place_1d
+from llmtamp.streams import StreamInfo, from_fn, from_gen_fn
+
+BASE = pick_place_1d.make_problem(2)
+
+
+def _solve(problem, **kw):
+    return solve(problem, max_time=30, stream_info=kw.pop("stream_info", pick_place_1d.STREAM_INFO), **kw)
+
+
+@pytest.mark.parametrize(
+    "changes, error, message",
+    [
+        ({"stream_map": {**BASE.stream_map, "sample-grasp": from_fn(lambda b: (b,))}}, ConfigError, "does not declare: sample-grasp"),
+        ({"stream_map": {k: v for k, v in BASE.stream_map.items() if k != "inverse-kinematics"}}, ConfigError, "no callable for stream 'inverse-kinematics'"),
+        ({"stream_map": {**BASE.stream_map, "sample-region": lambda b, r: iter([(0.0,)])}}, ConfigError, "must be wrapped with an adapter"),
+        ({"stream_map": {**BASE.stream_map, "distance": from_fn(lambda a, b: (1.0,))}}, ConfigError, "must map to a plain callable"),
+        ({"stream_map": None}, ConfigError, "stream_map must be a dict"),
+        ({"goal": ()}, ValidationError, "non-empty tuple formula"),
+        ({"goal": "In b0 goal"}, ValidationError, "non-empty tuple formula"),
+        ({"goal": ("not",)}, ValidationError, "'not' takes 1 argument"),
+        ({"goal": ("exists", ["?p"])}, ValidationError, "'exists' takes 2 argument"),
+        ({"goal": ("exists", "?p", ("AtPose", "b0", "?p"))}, ValidationError, "list of '?variables'"),
+        ({"goal": ("forall", ["p"], ("AtPose", "b0", "p"))}, ValidationError, "must start with '?'"),
+        ({"goal": ("In", "b0")}, ValidationError, "takes 2 arguments"),
+        ({"goal": ("Inside", "b0", "goal")}, ValidationError, "undeclared predicate 'inside'"),
+        ({"goal": ("and", ("In", "b0", "goal"), 5)}, ValidationError, "got 5"),
+        ({"init": None}, ValidationError, "init must be a list"),
+        ({"init": BASE.init + ["HandEmpty"]}, ValidationError, "must be a tuple"),
+        ({"init": BASE.init + [()]}, ValidationError, "must be a tuple"),
+        ({"init": BASE.init + [("AtPose", "b0")]}, ValidationError, "takes 2 arguments"),
+        ({"init": BASE.init + [("Glued", "b0")]}, ValidationError, "undeclared predicate 'glued'"),
+        ({"init": BASE.init + [("In", "b0", "goal")]}, ValidationError, "sets a derived predicate"),
+        ({"init": BASE.init + [("=",)]}, ValidationError, "numeric init fact must be"),
+        ({"init": BASE.init + [("=", "distance", 3.0)]}, ValidationError, "numeric init fact must be"),
+        ({"init": BASE.init + [("=", ("Distance", 0.0, 0.0), "far")]}, ValidationError, "numeric init fact must be"),
+        ({"init": BASE.init + [("=", ("Distance", 0.0), 1.0)]}, ValidationError, "takes 2 arguments"),
+        ({"init": BASE.init + [("=", ("Speed", 0.0), 1.0)]}, ValidationError, "undeclared function 'speed'"),
+        ({"domain_pddl": "(define (domain x)"}, ParseError, "domain.pddl:1:"),
+        ({"stream_pddl": "(define (stream x) (:stream))"}, ParseError, "stream.pddl:1:"),
+    ],
+)
+def test_bad_problems_are_rejected_with_a_clear_error(changes, error, message):
+    with pytest.raises(error) as info:
+        _solve(dataclasses.replace(BASE, **changes))
+    assert message in str(info.value)
+    assert isinstance(info.value, LlmTampError)
+
+
+def test_bad_options_are_config_errors():
+    with pytest.raises(ConfigError, match="unknown algorithm 'astar'"):
+        _solve(BASE, algorithm="astar")
+    with pytest.raises(ConfigError, match="unknown streams: sample-grasp"):
+        _solve(BASE, stream_info={"sample-grasp": StreamInfo()})
+    with pytest.raises(ConfigError, match="stream_overrides names streams"):
+        _solve(BASE, stream_overrides={"nope": from_fn(lambda: ())})
+
+
+def _bw_with(**fns):
+    p = blocksworld.make_problem(2)
+    return dataclasses.replace(p, stream_map={**p.stream_map, **fns})
+
+
+def _boom(*args):
+    raise RuntimeError("sensor offline")
+
+
+@pytest.mark.parametrize("algorithm", ALGORITHMS)
+@pytest.mark.parametrize(
+    "fns, error",
+    [
+        ({"find-spot": from_gen_fn(_boom)}, "RuntimeError: sensor offline"),
+        ({"find-spot": from_gen_fn(lambda b: iter([("s1", "extra")]))}, "expected a tuple of 1 values"),
+        ({"find-spot": from_gen_fn(lambda b: iter(["s1"]))}, "TypeError"),  # not a tuple at all
+        ({"test-stackable": _boom}, "RuntimeError: sensor offline"),
+    ],
+)
+def test_failing_streams_are_classified_failures(algorithm, fns, error, tmp_path):
+    log = tmp_path / "events.jsonl"
+    s = solve(_bw_with(**fns), algorithm=algorithm, max_time=30, event_log=log)
+    assert s.plan is None and s.reason == "gave_up"  # the finite space ends; the stream's failure is no crash
+    assert s.stats["stream_errors"] >= 1
+    events = [json.loads(line) for line in log.read_text().splitlines()]
+    assert any(error in e.get("error", "") for e in events if e["event"] == "stream"), [e for e in events if e["event"] == "stream"]
+    assert events[-1]["event"] == "end" and events[-1]["reason"] == "gave_up"
+
+
+def test_a_stream_failing_once_does_not_stop_the_others():
+    """IK raises on the first sampled pose; other sampled poses still work, so the run still solves."""
+    initial = {f[2] for f in BASE.init if f[0] == "AtPose"}
+    calls = []
+
+    def ik(block, pose):
+        if pose not in initial:
+            calls.append(pose)
+            if len(calls) == 1:
+                raise ValueError("singular")
+        return (pose,)
+
+    p = dataclasses.replace(BASE, stream_map={**BASE.stream_map, "inverse-kinematics": from_fn(ik)})
+    s = _solve(p, algorithm="incremental")
+    assert s.solved and s.stats["stream_errors"] == 1
+
+
+def test_a_negative_cost_function_is_a_validation_error():
+    p = dataclasses.replace(BASE, stream_map={**BASE.stream_map, "distance": lambda a, b: -1.0})
+    with pytest.raises(ValidationError, match="costs must be >= 0"):
+        _solve(p, algorithm="adaptive")
+
+
+def test_a_stream_that_never_succeeds_on_an_infinite_space_ends_by_timeout():
+    p = dataclasses.replace(BASE, stream_map={**BASE.stream_map, "test-cfree": lambda *a: False})
+    s = solve(p, algorithm="focused", max_time=2.0, stream_info=pick_place_1d.STREAM_INFO)
+    assert s.plan is None and s.reason == "timeout"
