@@ -53,7 +53,7 @@ def execute(spec: RunSpec) -> RunRecord:
     from llmtamp.domains import make_domain
     from llmtamp.experiments.heartbeat import Heartbeat
 
-    t0 = time.perf_counter()
+    t_start = t0 = time.perf_counter()
     cpu0 = _cpu_seconds()
     pid = PlannerId.parse(spec.planner)
     did = DomainId.parse(spec.domain)
@@ -77,6 +77,8 @@ def execute(spec: RunSpec) -> RunRecord:
 
     try:
         domain = make_domain(did.name, spec.seed, pid.base)
+        # the clock measures planning, as the paper's run time does: scene generation is not part of it
+        t0 = time.perf_counter()
         problem, planner, overrides = domain.problem, None, None
         if pid.uses_llm:
             from llmtamp.llm_planners import setup_llm_planner
@@ -84,7 +86,7 @@ def execute(spec: RunSpec) -> RunRecord:
             setup = setup_llm_planner(pid, domain, spec, artifacts)
             problem = setup.problem or problem
             planner, overrides = setup.task_planner, setup.stream_overrides
-        remaining = spec.time_limit_s - (time.perf_counter() - t0)
+        remaining = spec.time_limit_s - (time.perf_counter() - t_start)  # the harness's clock starts earlier
         solution = solve(
             problem, algorithm=pid.base, max_time=max(remaining, 0.01), seed=spec.seed, planner=planner,
             stream_info=(setup.stream_info if setup is not None and setup.stream_info is not None else domain.stream_info),
