@@ -99,7 +99,11 @@ class _Roadmap:
 class TurnDriveTurnPlanner:
     """Turn-drive-turn paths against fixed obstacles, with a growing roadmap of turn-safe places.
 
-    `bounds` = (xmin, xmax, ymin, ymax) for node samples; `rng` drives all sampling.
+    `bounds` = (xmin, xmax, ymin, ymax) for node samples; `rng` drives all sampling. Paths are checked every
+    `step` metres / `angle_step` radians, so a collision function with a clearance margin at least as large as the
+    motion between two samples makes them free in between too. `spin_free(xy)` (optional) says where the base
+    can turn on the spot; without it that is checked at every `angle_step`. The roadmap starts with
+    `first_batch` samples and grows by `batch_nodes` up to `max_nodes` when a query fails.
     """
 
     def __init__(
@@ -130,9 +134,6 @@ class TurnDriveTurnPlanner:
         self._no_drive: set[tuple] = set()  # (to_node, x, y, components) with no free drive to the roadmap
 
     # ------------------------------------------------------------------------------------------ checks
-    def path_free(self, waypoints: np.ndarray) -> bool:
-        return not bool(np.any(self.collides(densify(waypoints, self.step, self.angle_step))))
-
     def _paths_free(self, paths: list[np.ndarray]) -> np.ndarray:
         """bool per path, with one collision call for all of them."""
         if not paths:

@@ -58,9 +58,6 @@ class RoverScene:
     def rovers(self) -> list[str]:
         return sorted(self.starts)
 
-    def index(self, name: str) -> int:
-        return self.fixed.names.index(name)
-
     def obstacles_except(self, *names: str) -> BoxSet:
         """The fixed bodies without the named ones (a sight line's own target and its support)."""
         keep = np.array([n not in names for n in self.fixed.names], dtype=bool)
