@@ -49,7 +49,7 @@ class FakeProvider:
                 raw = self.rfile.read(length)
                 body = json.loads(raw or b"{}")
                 with provider._lock:
-                    provider.requests.append({"path": self.path, "headers": dict(self.headers), "body": body})
+                    provider.requests.append({"path": self.path, "headers": {k.lower(): v for k, v in self.headers.items()}, "body": body})
                     step = provider.script.popleft() if provider.script else {"kind": "ok"}
                 provider._respond(self, body, step)
 

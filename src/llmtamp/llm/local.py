@@ -59,14 +59,14 @@ class LocalModel(EngineModel):
         self.path = resolve_model(model)
         super().__init__(model, **engine)
         self.n_ctx = n_ctx
-        self.n_threads = n_threads or max(1, min(2, os.cpu_count() or 1))
+        self.n_threads = n_threads or max(1, min(4, (os.cpu_count() or 2) // 2))  # leave cores to the planner
         self.temperature = temperature
         self._llama: Any = None
         self._lock = threading.Lock()
 
     def settings(self, options: ChatOptions) -> dict[str, Any]:
         if options.grammar is not None:
-            self._grammar(options.grammar)  # reject a bad grammar when the chat starts
+            self._check_grammar(options.grammar)  # reject a bad grammar when the chat starts
         return {
             "max_output_tokens": options.max_output_tokens,
             "temperature": self.temperature,
@@ -74,14 +74,16 @@ class LocalModel(EngineModel):
             "grammar": options.grammar,
         }
 
-    @staticmethod
-    def _grammar(text: str) -> Any:
-        from llama_cpp import LlamaGrammar
+    def _check_grammar(self, text: str) -> None:
+        """llama.cpp would dereference the NULL sampler of an unparsable grammar; parse it first."""
+        import llama_cpp
 
-        try:
-            return LlamaGrammar.from_string(text, verbose=False)
-        except (ValueError, RuntimeError) as exc:
-            raise ConfigError(f"invalid GBNF grammar: {exc}") from None
+        with self._lock:
+            vocab = self._load()._model.vocab
+            sampler = llama_cpp.llama_sampler_init_grammar(vocab, text.encode("utf-8"), b"root")
+            if not sampler:
+                raise ConfigError("invalid GBNF grammar (llama.cpp's parser message is on stderr)")
+            llama_cpp.llama_sampler_free(sampler)
 
     def _load(self) -> Any:
         if self._llama is None:
@@ -106,7 +108,9 @@ class LocalModel(EngineModel):
         if s["json_schema"] is not None:
             kwargs["response_format"] = {"type": "json_object", "schema": s["json_schema"]}
         if s["grammar"] is not None:
-            kwargs["grammar"] = self._grammar(s["grammar"])
+            from llama_cpp import LlamaGrammar
+
+            kwargs["grammar"] = LlamaGrammar.from_string(s["grammar"], verbose=False)
         with self._lock:
             llama = self._load()
             try:
