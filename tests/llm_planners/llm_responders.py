@@ -45,17 +45,18 @@ def rebuild_task(system: str, prompt: str):
 class FdResponder:
     """Callable responder `(role, system, messages) -> str` answering every planning request with FD's plan."""
 
-    def __init__(self, domain_instance=None, bad_first: list[str] | None = None):
+    def __init__(self, domain_instance=None, *, fixed: dict | None = None, mangles: list | None = None):
         self.fd = FastDownwardPlanner()
         self.instance = domain_instance
-        self.bad_first = list(bad_first or [])  # wrong answers to give first, one per request, to exercise repair
+        self.fixed = dict(fixed or {})  # (stream, input names) -> numbers to give instead of a sampled value
+        self.mangles = list(mangles or [])  # answer -> wrong answer, applied to the first answers with a plan
         self.calls = 0
         self.samplers: dict = {}
 
     def __call__(self, role: str, system: str, messages: list[dict]) -> str:
         self.calls += 1
-        if self.bad_first:
-            return self.bad_first.pop(0)
+        if role == "sampling":
+            return placements(messages[-1]["content"])
         first = messages[0]["content"]
         domain, problem = rebuild_task(system, first)
         result = self.fd.solve(domain, problem, time_limit=30)
@@ -64,7 +65,8 @@ class FdResponder:
         lines = ["Here is my plan.", "--Plan--:"] + [f"({' '.join((n,) + a)})" for n, a in result.plan]
         if role == "integrated":
             lines += ["--Values--:"] + self.values(first, result.plan)
-        return "\n".join(lines)
+        answer = "\n".join(lines)
+        return self.mangles.pop(0)(answer) if self.mangles else answer
 
     def values(self, prompt: str, plan) -> list[str]:
         used = {a for _, args in plan for a in args if a.startswith("#")}
@@ -75,6 +77,9 @@ class FdResponder:
             if name not in used:
                 continue
             key = (stream, inputs)
+            if key in self.fixed:
+                out.append(f"({name} {' '.join(inputs)}): ({' '.join(map(str, self.fixed[key]))})")
+                continue
             if key not in self.samplers:
                 fn = {k.lower(): v for k, v in self.instance.problem.stream_map.items()}[stream]
                 self.samplers[key] = fn.make(*(alias.get(n, n) for n in inputs))
@@ -96,3 +101,14 @@ def numbers_of(value: tuple, fields: list[str]) -> list[float]:
     if hasattr(first, "q"):
         return list(first.q)[: len(fields)]
     return [float(getattr(first, f)) for f in fields]
+
+
+def placements(request: str) -> str:
+    """Answer a POSES placement request from the surface rectangle it names: three mutually clear slots
+    (as for three blocks on the plate), then two more."""
+    m = re.search(r"resting on \S+ \(centre \(([-0-9.]+), ([-0-9.]+)\), size ([0-9.]+) x ([0-9.]+)\)", request)
+    assert m, f"not a placement request: {request[:200]!r}"
+    cx, cy, w, h = map(float, m.groups())
+    a, b = 0.26 * w, 0.26 * h
+    slots = [(-a, -b), (a, -b), (0.0, b), (-a, b), (a, b)]
+    return "\n".join(["Candidates:"] + [f"({cx + x:.4f}, {cy + y:.4f}, 0.0)" for x, y in slots])

@@ -209,6 +209,7 @@ class IntegratedPlanner(LlmTaskPlanner):
                     needed[r.outputs] = r
         failures: list[tuple[str, str]] = []  # (reason, message)
         accepted: dict[tuple, tuple] = {}
+        answered: set[tuple] = set()  # value lines given (accepted or not) per stream result
         try:
             items, format_errors = parse_keyed_tuples(reply.text, VALUES_HEADER)
             has_section = True
@@ -219,10 +220,10 @@ class IntegratedPlanner(LlmTaskPlanner):
             items, format_errors, has_section = [], [], False
         failures += [("format", e) for e in format_errors]
         for names, nums in items:
-            self._check_value(names, nums, accepted, failures)
+            self._check_value(names, nums, accepted, answered, failures)
         if has_section:
             for outs, r in needed.items():
-                if outs not in accepted:
+                if outs not in answered:
                     failures.append(("no_samples", f"no acceptable value for {outs[0]} = {r.instance.stream.name}({' '.join(r.instance.inputs)})"))
         if failures:
             for reason, _ in failures:
@@ -232,7 +233,9 @@ class IntegratedPlanner(LlmTaskPlanner):
         self._pending = [(needed[o].instance.stream.name, needed[o].instance.inputs, accepted[o]) for o in needed]
         return verdict
 
-    def _check_value(self, names: tuple[str, ...], nums: tuple[float, ...], accepted: dict, failures: list) -> None:
+    def _check_value(
+        self, names: tuple[str, ...], nums: tuple[float, ...], accepted: dict, answered: set, failures: list
+    ) -> None:
         label = f"({' '.join(names)}): ({' '.join(f'{x:g}' for x in nums)})"
         r = self._origin(names[0])
         if r is None:
@@ -241,8 +244,9 @@ class IntegratedPlanner(LlmTaskPlanner):
         if len(names) > 1 and names[1:] != r.instance.inputs:
             failures.append(("not_optimistic", f"{label}: {names[0]} belongs to {r.instance.stream.name}({' '.join(r.instance.inputs)})"))
             return
-        if r.outputs in accepted:
+        if r.outputs in answered:
             return  # a repeated value for the same object: the first one counts
+        answered.add(r.outputs)
         spec = self.specs[r.instance.stream.name]
         fields = spec.answer_fields
         if len(nums) == len(fields) - 1 and fields[-1] in OPTIONAL_FIELDS:

@@ -97,7 +97,6 @@ class LlmTaskPlanner:
         self.grounder = grounder or Grounder()
         self.state = None
         self.pending_failures: list[str] = []
-        self.last_initial_prompt = ""  # for prompt-size measurements
 
     # --- engine hooks ------------------------------------------------------------------------------------
     def attach(self, state) -> None:
@@ -143,7 +142,6 @@ class LlmTaskPlanner:
                               message="; ".join(ground))
         chat = self.model.start_chat(self.system_prompt(domain), mode=self.mode, seed=self.seed, role=self.role)
         text = self.initial_prompt(domain, problem, ground)
-        self.last_initial_prompt = text
         self.pending_failures = []
         ground_set = set(ground)
         for _ in range(self.max_rounds):
