@@ -2,8 +2,8 @@
 call) against Fast Downward's own driver script run as a subprocess, side by side in one run.
 
 The two routes alternate call by call, so a change in machine load hits both alike. CPU per call is reported too
-(own process + translator + search binaries, or the driver and its children), because on a shared machine the
-wall time mostly measures the other tenants.
+(own process + translator + search binaries, or the driver and its children) and the fastest call, because on a
+loaded shared machine the median wall time mostly measures the other tenants.
 
     PYTHONPATH=src python benchmarks/planner_overhead.py [--calls 30] [--no-record]
 """
@@ -85,6 +85,7 @@ def _measure(name: str, domain_file: str, problem_file: str, calls: int) -> list
         out.append({
             "task": name,
             "route": "FastDownwardPlanner (warm translator)" if route == "ours" else "fast-downward.py driver",
+            "min_ms": 1000 * wall[0],
             "median_ms": 1000 * statistics.median(wall),
             "p90_ms": 1000 * wall[int(0.9 * (len(wall) - 1))],
             "cpu_ms": 1000 * row["cpu"] / calls,
@@ -100,10 +101,11 @@ def _machine() -> str:
 
 
 def _table(rows: list[dict]) -> str:
-    lines = ["| task | route | median wall ms | p90 wall ms | CPU ms/call | plans valid |",
-             "|---|---|---:|---:|---:|---|"]
+    lines = ["| task | route | median wall ms | min wall ms | p90 wall ms | CPU ms/call | plans valid |",
+             "|---|---|---:|---:|---:|---:|---|"]
     for r in rows:
-        lines.append(f"| {r['task']} | {r['route']} | {r['median_ms']:.1f} | {r['p90_ms']:.1f} | {r['cpu_ms']:.1f} | "
+        lines.append(f"| {r['task']} | {r['route']} | {r['median_ms']:.1f} | {r['min_ms']:.1f} | {r['p90_ms']:.1f} | "
+                     f"{r['cpu_ms']:.1f} | "
                      f"{'yes' if r['valid'] else 'NO'} |")
     return "\n".join(lines)
 

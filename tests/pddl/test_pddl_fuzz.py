@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -23,7 +24,11 @@ FRAGMENTS = [
     "- number", "(- ", "minimize", "define", "(domain", "(problem", "(:domain", "\"", "#", "0",
 ]
 
-SETTINGS = settings(max_examples=50, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
+# LLMTAMP_FUZZ_EXAMPLES=2000 fuzzes deeper than the default, which keeps the suite fast.
+SETTINGS = settings(max_examples=int(os.environ.get("LLMTAMP_FUZZ_EXAMPLES", "50")), deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+PIECES = st.one_of(st.sampled_from(FRAGMENTS), st.text(max_size=4))
 
 
 def _mutate(text: str, data: st.DataObject) -> str:
@@ -32,11 +37,11 @@ def _mutate(text: str, data: st.DataObject) -> str:
         kind = data.draw(st.sampled_from(["insert", "delete", "replace", "swap"]), label="kind")
         j = min(len(text), i + data.draw(st.integers(1, 12), label="width"))
         if kind == "insert":
-            text = text[:i] + data.draw(st.sampled_from(FRAGMENTS)) + text[i:]
+            text = text[:i] + data.draw(PIECES) + text[i:]
         elif kind == "delete":
             text = text[:i] + text[j:]
         elif kind == "replace":
-            text = text[:i] + data.draw(st.sampled_from(FRAGMENTS)) + text[j:]
+            text = text[:i] + data.draw(PIECES) + text[j:]
         else:
             k = data.draw(st.integers(0, len(text)), label="other")
             a, b = sorted((i, k))

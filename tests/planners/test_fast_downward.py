@@ -224,3 +224,25 @@ def test_per_call_directories_are_removed_unless_kept(tmp_path):
                 p.name for p in d.iterdir()} for d in dirs)
         else:
             assert dirs == []
+
+
+def test_random_briefcase_cross_check(planner):
+    """Conditional effects, quantified and disjunctive conditions: FD's plans on random instances are valid."""
+    domain = load_domain(CORPUS / "briefcase_adl_domain.pddl")
+    rng = random.Random(11)
+    for _ in range(5):
+        places = [f"p{i}" for i in range(4)]
+        items = [f"o{i}" for i in range(rng.randint(2, 4))]
+        # the key starts with the briefcase and is never part of the goal, so every instance is solvable
+        facts = [f"(place {p})" for p in places] + [f"(at-b {places[0]})", "(key k)", "(item k)", f"(at k {places[0]})"]
+        facts += [f"(road {a} {b})" for a, b in zip(places, places[1:])] + [f"(locked {rng.choice(places[1:])})"]
+        for o in items:
+            facts += [f"(item {o})", f"(at {o} {rng.choice(places)})"] + ([f"(heavy {o})"] if rng.random() < 0.4 else [])
+        goal = [f"(at {o} {rng.choice(places)})" for o in rng.sample(items, 2)] + [f"(at-b {rng.choice(places)})"]
+        text = (f"(define (problem b) (:domain briefcase-adl) (:objects k {' '.join(places + items)})"
+                f" (:init {' '.join(facts)}) (:goal (and {' '.join(goal)} (forall (?o) (not (in ?o))))))")
+        problem = parse_problem(text, domain)
+        result = planner.solve(domain, problem, time_limit=30)
+        assert result.outcome == "solved", result.message
+        check = validate_plan(domain, problem, result.plan)
+        assert check.valid and check.cost == result.cost, (check.message, result.plan)
