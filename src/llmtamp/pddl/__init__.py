@@ -25,12 +25,13 @@ from llmtamp.pddl.model import (
     Problem,
     When,
 )
+from llmtamp.pddl.files import load_domain, load_problem, read_source
 from llmtamp.pddl.parser import parse_domain, parse_problem
 from llmtamp.pddl.writer import write_domain, write_formula, write_problem
 
 __all__ = [
     "TRUE", "Action", "AddEffect", "And", "AndEffect", "Atom", "Axiom", "DelEffect", "Domain", "Exists",
     "Forall", "ForallEffect", "FuncTerm", "FunctionDef", "Imply", "Increase", "Not", "NumericFact", "Or",
-    "Param", "PredicateDef", "Problem", "When", "parse_domain", "parse_problem", "write_domain",
-    "write_formula", "write_problem",
+    "Param", "PredicateDef", "Problem", "When", "load_domain", "load_problem", "parse_domain", "parse_problem",
+    "read_source", "write_domain", "write_formula", "write_problem",
 ]
