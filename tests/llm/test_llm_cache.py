@@ -92,3 +92,15 @@ def test_cache_rows_hold_no_key(fake_provider, keys, no_wait_retry, tmp_path):
     model.start_chat("s").send("q")
     rows = sqlite3.connect(path).execute("SELECT * FROM responses").fetchall()
     assert rows and keys["openai"] not in repr(rows)
+
+
+def test_replay_reports_the_recorded_quota_wait(fake_provider, keys, no_wait_retry, tmp_path):
+    path = tmp_path / "q.sqlite"
+    fake_provider.then({"kind": "status", "code": 429, "headers": {"Retry-After": "2"}})
+    spec, url = "openai:gpt-5-mini", fake_provider.url + "/v1"
+    recorder = open_model(spec, base_url=url, retry=no_wait_retry, cache=ResponseCache(path, "record"))
+    live = recorder.start_chat("s").send("q")
+    replayer = open_model(spec, base_url=url, retry=no_wait_retry, cache=ResponseCache(path, "replay"))
+    again = replayer.start_chat("s").send("q")
+    assert live.quota_wait_s >= 2.0 and again.quota_wait_s == live.quota_wait_s
+    assert replayer.ledger.quota_wait_s == recorder.ledger.quota_wait_s

@@ -147,9 +147,9 @@ class EngineModel:
         quota_wait = 0.0
         attempts = 0
         if hit is not None:
-            completion, latency = hit
+            completion, latency, quota_wait = hit
             wall = time.perf_counter() - start
-            self.window.advance(latency - wall)  # emulated time passes as it did when recorded
+            self.window.advance(latency + quota_wait - wall)  # emulated time passes as it did when recorded
         else:
             reserved = estimate_tokens(request.text_chars())
             if self.rate_limiter is not None:
@@ -165,11 +165,11 @@ class EngineModel:
             attempts = outcome.attempts
             quota_wait += outcome.quota_wait_s
             wall = time.perf_counter() - start
-            latency = max(0.0, wall - quota_wait)
+            latency = outcome.latency_s
             if self.rate_limiter is not None:
                 self.rate_limiter.settle(completion.usage.input - reserved)
             if cache is not None and cache.writes:
-                cache.put(request, completion, latency)
+                cache.put(request, completion, latency, quota_wait)
         self.ledger.add_quota_wait(quota_wait)
         emulated_wait = self.window.admit(completion.usage.input, sent_at)  # may raise TokenLimitError
         self.ledger.add_quota_wait(emulated_wait)

@@ -1,8 +1,8 @@
 """Record/replay cache of LLM answers in one SQLite file.
 
 Key: SHA-256 of the canonical request (see `Request.canonical`). Value: the completion (text,
-thoughts, usage, finish reason, response id) and the original latency, so a replayed study reports
-the original LLM time and tokens. Only successful answers are stored; errors never are.
+thoughts, usage, finish reason, response id), the original latency and the quota wait the call met
+(429 backoff, shared rate limiter), so a replayed study reports the original time and tokens. Only successful answers are stored; errors never are.
 
 Modes: `off` (never read or write), `record` (always call the provider, store the answer),
 `replay` (answer only from the cache; a miss is ProviderError kind `cache_miss`), `auto` (read if
@@ -29,6 +29,7 @@ CREATE TABLE IF NOT EXISTS responses (
     request TEXT NOT NULL,
     completion TEXT NOT NULL,
     latency_s REAL NOT NULL,
+    quota_wait_s REAL NOT NULL DEFAULT 0,
     created REAL NOT NULL
 )
 """
@@ -64,26 +65,27 @@ class ResponseCache:
     def writes(self) -> bool:
         return self.mode in ("record", "auto")
 
-    def get(self, request: Request) -> tuple[Completion, float] | None:
-        """The stored completion and its original latency, or None."""
+    def get(self, request: Request) -> tuple[Completion, float, float] | None:
+        """The stored completion, its original latency and quota wait, or None."""
         if self._conn is None or not self.reads:
             return None
         with self._lock:
             row = self._conn.execute(
-                "SELECT completion, latency_s FROM responses WHERE key = ?", (request.key(),)
+                "SELECT completion, latency_s, quota_wait_s FROM responses WHERE key = ?", (request.key(),)
             ).fetchone()
         if row is None:
             return None
-        return Completion.from_dict(json.loads(row[0])), float(row[1])
+        return Completion.from_dict(json.loads(row[0])), float(row[1]), float(row[2])
 
-    def put(self, request: Request, completion: Completion, latency_s: float) -> None:
+    def put(self, request: Request, completion: Completion, latency_s: float, quota_wait_s: float = 0.0) -> None:
         if self._conn is None or not self.writes:
             return
         payload = redact(json.dumps(completion.to_dict(), ensure_ascii=False, sort_keys=True))
         with self._lock:
             self._conn.execute(
-                "INSERT OR REPLACE INTO responses (key, request, completion, latency_s, created) VALUES (?, ?, ?, ?, ?)",
-                (request.key(), redact(request.canonical()), payload, float(latency_s), time.time()),
+                "INSERT OR REPLACE INTO responses (key, request, completion, latency_s, quota_wait_s, created)"
+                " VALUES (?, ?, ?, ?, ?, ?)",
+                (request.key(), redact(request.canonical()), payload, float(latency_s), float(quota_wait_s), time.time()),
             )
             self._conn.commit()
 

@@ -51,6 +51,11 @@ def _retry_delay(details: Any) -> float | None:
     return None
 
 
+def _name(value: Any) -> str:
+    """An SDK enum member's name in lower case; unknown values arrive as plain strings."""
+    return str(getattr(value, "name", value)).lower()
+
+
 class GeminiModel(EngineModel):
     provider = "gemini"
 
@@ -131,13 +136,13 @@ class GeminiModel(EngineModel):
         )
         if not resp.candidates:
             feedback = resp.prompt_feedback
-            reason = feedback.block_reason.name.lower() if feedback is not None and feedback.block_reason else "empty"
+            reason = _name(feedback.block_reason) if feedback is not None and feedback.block_reason else "empty"
             return Completion(text="", usage=usage, finish_reason=f"blocked:{reason}", response_id=resp.response_id or "")
         candidate = resp.candidates[0]
         parts = candidate.content.parts if candidate.content is not None and candidate.content.parts else []
         text = "".join(p.text for p in parts if p.text and not p.thought)
         thoughts = "".join(p.text for p in parts if p.text and p.thought)
-        finish = candidate.finish_reason.name.lower() if candidate.finish_reason is not None else "stop"
+        finish = _name(candidate.finish_reason) if candidate.finish_reason is not None else "stop"
         return Completion(text=text, thoughts=thoughts, usage=usage, finish_reason=_FINISH.get(finish, finish), response_id=resp.response_id or "")
 
     def close(self) -> None:

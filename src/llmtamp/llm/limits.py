@@ -17,6 +17,7 @@ when a reply comes from the cache (by its original latency) and when a patient w
 
 from __future__ import annotations
 
+import threading
 import time
 from collections import deque
 from dataclasses import dataclass
@@ -59,13 +60,15 @@ class TokenWindow:
         self._clock = clock
         self._offset = 0.0
         self._sent: deque[tuple[float, int]] = deque()
+        self._lock = threading.Lock()
 
     def now(self) -> float:
         return self._clock() + self._offset
 
     def advance(self, seconds: float) -> None:
         """Move the emulated clock forward (cached replies stand for their original latency)."""
-        self._offset += max(0.0, seconds)
+        with self._lock:
+            self._offset += max(0.0, seconds)
 
     def _used(self, at: float) -> int:
         horizon = at - self.limits.window_s
@@ -84,6 +87,10 @@ class TokenWindow:
             return 0.0
         if input_tokens > per_minute:
             raise TokenLimitError(f"prompt of {input_tokens} input tokens exceeds the {per_minute} per-minute limit")
+        with self._lock:
+            return self._admit_per_minute(input_tokens, sent_at, per_minute)
+
+    def _admit_per_minute(self, input_tokens: int, sent_at: float, per_minute: int) -> float:
         used = self._used(sent_at)
         wait = 0.0
         if used + input_tokens > per_minute:
@@ -98,7 +105,7 @@ class TokenWindow:
                 if need <= 0:
                     wait = t + self.limits.window_s - sent_at
                     break
-            self.advance(wait)
+            self._offset += wait
             self._used(sent_at + wait)
         self._sent.append((sent_at + wait, input_tokens))
         return wait

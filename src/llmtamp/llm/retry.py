@@ -50,8 +50,14 @@ def parse_retry_after(value: str | None, now: float | None = None) -> float | No
 @dataclass
 class RetryOutcome:
     attempts: int = 0
+    call_s: float = 0.0  # time inside the attempts themselves
     quota_wait_s: float = 0.0  # backoff spent on rate limits (reported apart from LLM time)
     backoff_s: float = 0.0  # backoff spent on other transient failures (part of LLM time)
+
+    @property
+    def latency_s(self) -> float:
+        """LLM time of the call: the attempts plus non-quota backoff."""
+        return self.call_s + self.backoff_s
 
 
 @dataclass
@@ -78,22 +84,29 @@ class RetryPolicy:
         rate_failures = other_failures = 0
         while True:
             outcome.attempts += 1
+            failure: TransientError | None = None
+            started = time.perf_counter()
             try:
-                return call()
+                result = call()
             except TransientError as exc:
-                limited = exc.kind == "rate_limit"
-                tries = rate_failures if limited else other_failures
-                budget = self.rate_limit_retries if limited else self.transient_retries
-                if tries >= budget:
-                    raise ProviderError(
-                        exc.kind, redact(f"{exc} (gave up after {outcome.attempts} attempts)"), exc.status
-                    ) from None
-                wait = self.delay(tries, exc.retry_after)
-                log.warning("provider %s (attempt %d), retrying in %.2fs: %s", exc.kind, outcome.attempts, wait, redact(str(exc)))
-                self.sleep(wait)
-                if limited:
-                    rate_failures += 1
-                    outcome.quota_wait_s += wait
-                else:
-                    other_failures += 1
-                    outcome.backoff_s += wait
+                failure = exc
+            finally:
+                outcome.call_s += time.perf_counter() - started
+            if failure is None:
+                return result
+            limited = failure.kind == "rate_limit"
+            tries = rate_failures if limited else other_failures
+            budget = self.rate_limit_retries if limited else self.transient_retries
+            if tries >= budget:
+                raise ProviderError(
+                    failure.kind, redact(f"{failure} (gave up after {outcome.attempts} attempts)"), failure.status
+                ) from None
+            wait = self.delay(tries, failure.retry_after)
+            log.warning("provider %s (attempt %d), retrying in %.2fs: %s", failure.kind, outcome.attempts, wait, redact(str(failure)))
+            self.sleep(wait)
+            if limited:
+                rate_failures += 1
+                outcome.quota_wait_s += wait
+            else:
+                other_failures += 1
+                outcome.backoff_s += wait

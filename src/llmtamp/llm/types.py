@@ -10,7 +10,11 @@ from __future__ import annotations
 import hashlib
 import json
 from dataclasses import asdict, dataclass, field
-from typing import Any, Protocol, runtime_checkable
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
+
+if TYPE_CHECKING:
+    from llmtamp.llm.accounting import TokenLedger
 
 MODES = ("direct", "thinking")
 ROLES = ("pddl", "sampling", "integrated", "model")
@@ -141,12 +145,15 @@ class Chat(Protocol):
 
     def transcript(self) -> dict[str, Any]: ...
 
+    def save(self, directory: str | Path, name: str) -> tuple[Path, Path]: ...
+
 
 @runtime_checkable
 class ChatModel(Protocol):
     """A model behind one provider; every chat it starts shares its ledger, cache and limits."""
 
     spec: str
+    ledger: "TokenLedger"
 
     def start_chat(
         self,
@@ -159,3 +166,5 @@ class ChatModel(Protocol):
         grammar: str | None = None,
         role: str = "pddl",
     ) -> Chat: ...
+
+    def save_transcripts(self, directory: str | Path) -> list[Path]: ...
