@@ -54,3 +54,13 @@ def test_same_seed_same_path():
         planner = FootprintPlanner(FOOT, _wall_with_gap(0.9), (-2.5, -2.5, 2.5, 2.5), np.random.default_rng(7))
         paths.append(planner.plan(np.array([-1.5, -1.5, 0.0]), np.array([1.5, -1.5, 0.0])))
     assert np.array_equal(paths[0], paths[1])
+
+
+def test_single_conf_fast_path_agrees_with_the_batch_test():
+    from llmtamp.geometry.motion import footprint_free
+
+    obstacles = _wall_with_gap(0.9)
+    confs = np.random.default_rng(3).uniform(-2.5, 2.5, (200, 3))
+    batch = footprint_free(FOOT, obstacles, (-2.4, -2.4, 2.4, 2.4), confs)
+    single = [footprint_free(FOOT, obstacles, (-2.4, -2.4, 2.4, 2.4), c)[0] for c in confs]
+    assert np.array_equal(batch, single) and 0 < batch.sum() < len(confs)

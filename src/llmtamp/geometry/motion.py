@@ -3,7 +3,7 @@
 The obstacles never move during a run (base motion ignores movable objects), so one roadmap per scene serves
 every query: it is sampled once from the planner's own ``numpy.random.Generator``, nodes are collision-free,
 edges are checked lazily (only those on a candidate shortest path) and cached. A query first tries the straight
-edge; otherwise it links both ends to their nearest roadmap nodes and runs Dijkstra, repairing the path until
+edge; otherwise it links both ends to their nearest roadmap nodes and runs A*, repairing the path until
 every edge on it is verified; when the ends stay disconnected the roadmap grows (doubling) up to `max_nodes`.
 The result is shortcut-smoothed. Edges are collision-checked at (`step`, `yaw_step`) resolution; a replay that
 re-interpolates the waypoints with ``interpolate_path`` at the same resolution checks exactly the same confs. This is probabilistically complete: a solvable query fails only when the free
@@ -29,7 +29,7 @@ import math
 import numpy as np
 from scipy.spatial import cKDTree
 
-from llmtamp.geometry.shapes import BoxSet, box_box_overlap, obb_overlap, z_overlap
+from llmtamp.geometry.shapes import Box, BoxSet, box_box_overlap, obb_overlap, z_overlap
 
 
 EDGE_STEP = 0.02  # edges are checked at this resolution (m, rad); replays must use the same to agree
@@ -69,14 +69,15 @@ def footprint_free(
     if not len(obstacles) or not np.any(ok):
         return ok
     fp = footprint
-    if len(confs) * len(fp) * len(obstacles) <= 64:  # plain floats beat numpy's per-call overhead here
-        obs = list(obstacles)
-        for i, (x, y, yaw) in enumerate(confs.tolist()):
-            if ok[i]:
-                parts = list(fp.transformed(x, y, yaw))
-                ok[i] = not any(
-                    a.z0 < b.z1 and b.z0 < a.z1 and box_box_overlap(a, b) for a in parts for b in obs
-                )
+    if len(confs) == 1 and len(fp) * len(obstacles) <= 32:  # plain floats beat numpy's per-call overhead
+        x, y, yaw = confs[0].tolist()
+        c, s = math.cos(yaw), math.sin(yaw)
+        obs = obstacles.rows()
+        for a in fp.rows():
+            moved = Box(x + c * a.x - s * a.y, y + s * a.x + c * a.y, a.yaw + yaw, a.hx, a.hy, a.z0, a.z1)
+            if any(moved.z0 < b.z1 and b.z0 < moved.z1 and box_box_overlap(moved, b) for b in obs):
+                ok[0] = False
+                break
         return ok
     c, s = np.cos(confs[:, 2]), np.sin(confs[:, 2])
     lx, ly = fp.centers[:, 0], fp.centers[:, 1]
@@ -185,14 +186,18 @@ class FootprintPlanner:
         return adj
 
     def _shortest(self, adj, src: int, dst: int, confs: np.ndarray) -> list[int] | None:
-        """Dijkstra with lazy edge checks: verify the found path, drop bad edges, search again."""
+        """A* (straight-line heuristic in the embedding, admissible for these edge weights) with lazy edge
+        checks: verify the found path, drop its bad edges, search again."""
+        emb = self._embed(confs)
+        goal = emb[dst]
+        h = np.linalg.norm(emb - goal, axis=1).tolist()
         while True:
             best = {src: 0.0}
             parent = {src: -1}
-            heap = [(0.0, src)]
+            heap = [(h[src], 0.0, src)]
             done = set()
             while heap:
-                d, u = heapq.heappop(heap)
+                _, d, u = heapq.heappop(heap)
                 if u in done:
                     continue
                 done.add(u)
@@ -206,7 +211,7 @@ class FootprintPlanner:
                     if nd < best.get(v, math.inf):
                         best[v] = nd
                         parent[v] = u
-                        heapq.heappush(heap, (nd, v))
+                        heapq.heappush(heap, (nd + h[v], nd, v))
             if dst not in done:
                 return None
             path = [dst]

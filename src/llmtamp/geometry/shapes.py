@@ -323,6 +323,12 @@ class BoxSet:
     def __iter__(self):
         return (self[i] for i in range(len(self)))
 
+    def rows(self) -> list[Box]:
+        """The boxes as scalar `Box` objects (cached), for plain-float loops over small sets."""
+        if self._rows is None:
+            self._rows = list(self)
+        return self._rows
+
     def subset(self, index) -> "BoxSet":
         """Boxes selected by a boolean mask or an index array."""
         idx = np.arange(len(self))[index]
@@ -383,11 +389,9 @@ class BoxSet:
                 or shape.z0 >= bz1 + margin or bz0 >= shape.z1 + margin):
             return False
         if isinstance(shape, Box) and len(self) <= 16:
-            if self._rows is None:
-                self._rows = list(self)
             return any(
                 r.z0 < shape.z1 + margin and shape.z0 < r.z1 + margin and box_box_overlap(r, shape, margin)
-                for r in self._rows
+                for r in self.rows()
             )
         return bool(np.any(self.hits(shape, margin)))
 
