@@ -127,6 +127,9 @@ def test_quantifiers_and_axiom_parameters_range_over_their_type_only():
     ball = parse_problem(text.format(goal="(has-ball-on b1) (not (has-ball-on b2))").replace(
         "(painted b2)", "(painted b2) (painted r)"), domain)
     assert validate_plan(domain, ball, [("finish", ())]).valid  # unpainted untyped o is not a box
+    not_a_box = parse_problem(text.format(goal="(not (has-ball-on o))").replace("(painted b2)", "(painted b2) (painted r)"),
+                              domain)
+    assert validate_plan(domain, not_a_box, [("finish", ())]).valid  # (on r o), but o is not a box
     bad_goal = parse_problem(text.format(goal="(has-ball-on b2)").replace("(painted b2)", "(painted b2) (painted r)"),
                              domain)
     assert validate_plan(domain, bad_goal, [("finish", ())]).unsatisfied == ["(has-ball-on b2)"]

@@ -204,6 +204,8 @@ class Evaluator:
             return known
         self._memo[g] = False
         for ax in self._axioms_by_head[pred]:
+            if not all(self.universe.is_a(v, p.type) for p, v in zip(ax.params, g[1:])):
+                continue  # a typed head only derives atoms over objects of its types
             hb = dict(zip([p.name for p in ax.params], g[1:]))
             for nb in self.solutions(ax.body, hb, needed=[], params=ax.params):
                 self.why[g] = nb
