@@ -7,11 +7,11 @@ import pytest
 from llmtamp.domains.blocked import make
 from llmtamp.domains.pick_place import robot
 from llmtamp.domains.pick_place.model import Pose
+from llmtamp.domains.pick_place.instance import streams_of
 from llmtamp.domains.pick_place.scripted import plan_moves
 
 
-def _streams(inst):
-    return inst.problem.stream_map["sample-pose"].fn.__self__
+_streams = streams_of
 
 
 @pytest.fixture(scope="module")

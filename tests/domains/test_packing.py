@@ -6,14 +6,14 @@ import numpy as np
 import pytest
 
 from llmtamp.domains.packing import make
+from llmtamp.domains.pick_place.instance import streams_of
 from llmtamp.domains.pick_place.scripted import plan_moves
 from llmtamp.domains.pick_place.streams import placement_candidates
 from llmtamp.errors import ConfigError
 from llmtamp.geometry.shapes import box_box_overlap, obb_overlap
 
 
-def _streams(inst):
-    return inst.problem.stream_map["sample-pose"].fn.__self__
+_streams = streams_of
 
 
 @pytest.mark.parametrize("k,expected,tol", [(3, 0.157, 0.015), (4, 0.019, 0.006), (5, 0.001, 0.0008)])

@@ -184,6 +184,14 @@ def build_instance(
     )
 
 
+def streams_of(instance: DomainInstance) -> PickPlaceStreams:
+    """The stream object behind a pick-and-place instance (for scripted plans, tests and measurements)."""
+    streams = getattr(instance.problem.stream_map["sample-pose"].fn, "__self__", None)
+    if not isinstance(streams, PickPlaceStreams):
+        raise TypeError(f"{instance.name} is not a pick-and-place instance")
+    return streams
+
+
 def sample_initial_poses(
     scene_blocks: list, surface, obstacles: list, rng: np.random.Generator, clearance: float, tries: int = 2000
 ) -> list[Pose]:
