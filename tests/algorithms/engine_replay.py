@@ -26,6 +26,12 @@ def _goal(g, table: ObjectTable):
     return Atom(head, tuple(table.name(a) for a in g[1:]))
 
 
+def _flatten(g) -> list:
+    if not isinstance(g, (tuple, list)):
+        return [g]
+    return [v for part in g[1:] for v in _flatten(part)]
+
+
 def _bindings(domain_atoms, facts_by_pred, inputs):
     """All bindings of `inputs` under which every domain atom is a fact (nested-loop join, fine for tests)."""
     choices = [facts_by_pred.get(a.pred, []) for a in domain_atoms]
@@ -44,7 +50,14 @@ def replay(problem: PDDLStreamProblem, solution: Solution) -> ValidationResult:
     domain = parse_domain(problem.domain_pddl)
     streams = parse_streams(problem.stream_pddl, domain)
     table = ObjectTable(problem.constant_map, tuple(c.name for c in domain.constants))
+    # Only facts over objects that the plan, the initial state or the goal mention: the plan must not rely
+    # on any other sample (and re-checking tests over every pair of samples would be quadratic).
+    plan = [(name, tuple(table.name(v) for v in args)) for name, args in solution.plan]
+    mentioned = {a for _, args in plan for a in args} | {table.name(v) for f in problem.init for v in f[1:]
+                                                        if not isinstance(v, tuple)}
+    mentioned |= {table.name(v) for v in _flatten(problem.goal)} | {c.name for c in domain.constants}
     facts = {(f[0].lower(),) + tuple(table.name(v) for v in f[1:]) for f in solution.certificate}
+    facts = {f for f in facts if set(f[1:]) <= mentioned}
     fns = {k.lower(): v for k, v in problem.stream_map.items()}
     by_pred: dict[str, list[tuple]] = {}
     for f in sorted(facts):
@@ -67,7 +80,6 @@ def replay(problem: PDDLStreamProblem, solution: Solution) -> ValidationResult:
     claimed = {f for f in facts if f[0] in test_preds}
     assert claimed <= derived, f"certificate claims test facts that do not hold: {sorted(claimed - derived)[:5]}"
     names = {a for f in facts | derived for a in f[1:]}
-    plan = [(name, tuple(table.name(v) for v in args)) for name, args in solution.plan]
     names |= {a for _, args in plan for a in args}
     constants = {c.name for c in domain.constants}
     uses_costs = any(f.name == "total-cost" for f in domain.functions)

@@ -55,7 +55,7 @@ class Binding:
         while stack:
             b = stack.pop()
             if b.done:
-                continue
+                return True  # a fully bound plan that failed validation: any step's outputs may be to blame
             if (b.stuck or (b.visits and not b.children)) and b.depth in affected:
                 return True
             stack.extend(b.children)
