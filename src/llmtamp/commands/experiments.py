@@ -62,7 +62,7 @@ def _run(args: argparse.Namespace, db: Path) -> int:
     signal.signal(signal.SIGTERM, signal.default_int_handler)
     console = Console(stderr=True)
     result = run_sweep(spec, db, args.executor, args.workers, args.scheduler, not args.no_progress, console)
-    with ResultsStore(db, readonly=True) as store:
+    with ResultsStore(db) as store:  # not read-only: its close checkpoints the WAL and tidies the -wal/-shm files
         keys = {r.key() for r in spec.runs()}
         records = [r for r in store.records() if (r.planner, r.domain, r.model, r.seed) in keys]
     console.print(summary_table(records, f"{spec.name}: {result.ran} run now, {result.skipped} resumed"))

@@ -50,7 +50,7 @@ def plan_runs(spec: SweepSpec, db: str | Path) -> list[RunSpec]:
     for run in runs:
         limit = run.options.get("rate_limit")
         if limit is not None:
-            # one limiter state per provider, shared by every run process of every sweep on this store
+            # one limiter state per quota, shared by every run process of every sweep on this store
             slug = re.sub(r"[^A-Za-z0-9.+-]+", "_", limit["quota"])
             limit.setdefault("state_path", str(db.with_name(f"{db.stem}.ratelimit-{slug}.sqlite")))
     return runs
