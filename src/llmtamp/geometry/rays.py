@@ -81,6 +81,21 @@ def convex_hits_boxes(
     return out
 
 
+_NEXT = np.array([1, 2, 3, 0])
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product over the last axis, broadcasting (cheaper than np.cross on small arrays)."""
+    return np.stack(
+        [
+            a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+            a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+            a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0],
+        ],
+        axis=-1,
+    )
+
+
 def _bounds_overlap(vertices: np.ndarray, boxes: BoxSet) -> np.ndarray:
     """Broad phase: the axis-aligned bounds of the vertices overlap each box's bounds."""
     lo, hi = vertices.min(axis=0), vertices.max(axis=0)
@@ -95,7 +110,7 @@ def _bounds_overlap(vertices: np.ndarray, boxes: BoxSet) -> np.ndarray:
 def _sat(vertices: np.ndarray, edge_dirs: np.ndarray, face_normals: np.ndarray, boxes: BoxSet) -> np.ndarray:
     centres, box_axes, halves = _box_frames(boxes)
     n = len(boxes)
-    cross = np.cross(np.asarray(edge_dirs, dtype=float)[None, :, None, :], box_axes[:, None, :, :])  # (N, E, 3, 3)
+    cross = _cross(np.asarray(edge_dirs, dtype=float)[None, :, None, :], box_axes[:, None, :, :])  # (N, E, 3, 3)
     axes = np.concatenate(
         [np.broadcast_to(np.asarray(face_normals, dtype=float), (n,) + np.shape(face_normals)), box_axes,
          cross.reshape(n, -1, 3)],
@@ -124,12 +139,19 @@ class Pyramid:
 
     def hits(self, boxes: BoxSet) -> np.ndarray:
         """bool (N,): which boxes the pyramid overlaps."""
+        out = np.zeros(len(boxes), dtype=bool)
+        vertices = self.vertices
+        near = _bounds_overlap(vertices, boxes)
+        if not near.any():
+            return out
         base = self.base
-        base_edges = np.roll(base, -1, axis=0) - base
+        base_edges = base[_NEXT] - base
         side_edges = base - self.apex
         edges = np.vstack([side_edges, base_edges])
-        normals = np.vstack([np.cross(side_edges, np.roll(side_edges, -1, axis=0)), np.cross(base_edges[0], base_edges[1])])
-        return convex_hits_boxes(self.vertices, edges, normals, boxes)
+        normals = np.vstack([_cross(side_edges, side_edges[_NEXT]), _cross(base_edges[:1], base_edges[1:2])])
+        idx = np.flatnonzero(near)
+        out[idx] = _sat(vertices, edges, normals, boxes.subset(idx))
+        return out
 
     def footprint(self) -> np.ndarray:
         """Planar outline (5, 2): apex and base corners, for drawing."""
@@ -164,8 +186,8 @@ def view_of_box(
     if dmin <= 1e-6:
         return View(False, "behind", dmin, None)
     lmin, lmax = float(lat.min()), float(lat.max())
-    corners = [(lmin, lo_h), (lmax, lo_h), (lmax, hi_h), (lmin, hi_h)]
-    base = np.array([[*(camera[:2] + dmin * fwd + lv * left), camera[2] + hv] for lv, hv in corners])
+    lv, hv = np.array([lmin, lmax, lmax, lmin]), np.array([lo_h, lo_h, hi_h, hi_h])
+    base = np.column_stack([camera[:2] + dmin * fwd + lv[:, None] * left, camera[2] + hv])
     pyramid = Pyramid(camera.copy(), base)
     if dmin > depth:
         return View(False, "too_far", dmin, pyramid)

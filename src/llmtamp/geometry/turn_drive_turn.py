@@ -220,27 +220,35 @@ class TurnDriveTurnPlanner:
         self, q: np.ndarray, limit: int = 3, to_node: bool = True, components: set[int] | None = None
     ) -> list[tuple[int, np.ndarray]]:
         """Up to `limit` (node, waypoints) links between q and its nearest nodes (of `components` only, if
-        given): turn at q, drive to the node (`to_node`), or drive from the node and turn at q. All options
-        are checked in one batch."""
+        given): turn at q, drive to the node (`to_node`), or drive from the node and turn at q.
+
+        The nearest few nodes go first, and cheap options before costly ones: driving forwards, then backwards,
+        then turning the long way round."""
+        key = (to_node, q[0], q[1], frozenset(components or ()))
         nodes = self._map.nodes
-        if len(nodes) == 0 or (to_node, q[0], q[1], frozenset(components or ())) in self._no_drive:
+        if len(nodes) == 0 or key in self._no_drive:
             return []
         dist = np.hypot(*(nodes - q[:2]).T)
         near = np.argsort(dist)
         near = near[dist[near] <= self.connect_radius]
         if components is not None:
-            near = near[np.isin(self._map.component[near], list(components))]
+            allowed = np.zeros(int(self._map.component.max()) + 1, dtype=bool)
+            allowed[list(components)] = True
+            near = near[allowed[self._map.component[near]]]
         near = near[: self.neighbours]
-        if len(near) == 0:
-            return []
         spin = _SpinTable(q, self._headings, self.collides)
-        links = self._attach_options(q, near, to_node, ((False, 0), (True, 0)), limit, spin)
-        if links == []:  # turning the long way round is rarely needed: try it only when the short way fails
-            options = ((False, 1), (False, -1), (True, 1), (True, -1))
-            links = self._attach_options(q, near, to_node, options, limit, spin)
-        if links is None:
-            self._no_drive.add((to_node, q[0], q[1], frozenset(components or ())))
-        return links or []
+        # The common case first: drive forwards to one of the nearest few, turning the short way.
+        links = self._attach_options(q, near[:4], to_node, ((False, 0),), limit, spin, {})
+        if links:
+            return links
+        drives: dict[bool, np.ndarray] = {}
+        for options in (((False, 0), (True, 0)), ((False, 1), (False, -1), (True, 1), (True, -1))):
+            links = self._attach_options(q, near, to_node, options, limit, spin, drives)
+            if links:
+                return links
+        if not any(d.any() for d in drives.values()):
+            self._no_drive.add(key)
+        return []
 
     def _attach_options(
         self,
@@ -250,27 +258,30 @@ class TurnDriveTurnPlanner:
         options: tuple[tuple[bool, int], ...],
         limit: int,
         spin: "_SpinTable",
-    ) -> list[tuple[int, np.ndarray]] | None:
-        """Links to the `near` nodes using the (drive backwards, turn direction) options, first free option each;
-        None when no straight drive between q and those nodes is free (whatever q's heading)."""
+        drives: dict[bool, np.ndarray],
+    ) -> list[tuple[int, np.ndarray]]:
+        """Links to the `near` nodes using the (drive backwards, turn direction) options, first free option each.
+        `drives` caches, per direction, which straight drives between q and the nodes are free."""
         nodes = self._map.nodes
         away = np.arctan2(nodes[near, 1] - q[1], nodes[near, 0] - q[0])  # heading from q towards each node
         travel = away if to_node else wrap(away + math.pi)
+        k = len(near)
+        todo = sorted({b for b, _ in options} - set(drives))
+        if todo:  # one batch for every direction still unknown
+            origin = q[None, :2].repeat(k, 0) if to_node else nodes[near]
+            start = np.vstack([np.column_stack([origin, wrap(travel + math.pi * b)]) for b in todo])
+            delta = np.tile((nodes[near] - q[:2]) * (1.0 if to_node else -1.0), (len(todo), 1))
+            free = self._legs_free(start, np.column_stack([delta, np.zeros(len(delta))])).reshape(len(todo), k)
+            drives.update(zip(todo, free))
+        if not any(drives[b].any() for b, _ in options):
+            return []
         headings = np.stack([wrap(travel + math.pi) if b else travel for b, _ in options])  # (O, K)
         turns = np.stack([_turn_delta(q[2], h, d) if to_node else _turn_delta(h, q[2], d) for (_, d), h in zip(options, headings)])
-        k = len(near)
-        drive_from = np.repeat(q[None, :2], k, 0) if to_node else nodes[near]
-        drive_to = nodes[near] if to_node else np.repeat(q[None, :2], k, 0)
-        drive_start = np.vstack([np.column_stack([drive_from, wrap(travel + math.pi * b)]) for b in (0, 1)])
-        drive_delta = np.column_stack([np.tile(drive_to - drive_from, (2, 1)), np.zeros(2 * k)])
-        drive_ok = self._legs_free(drive_start, drive_delta).reshape(2, k)
-        if not drive_ok.any():
-            return None
         turn_ok = spin.arc_free(np.full(turns.shape, q[2]) if to_node else headings, turns)
         links: list[tuple[int, np.ndarray]] = []
         for col in range(k):
             for o, (backwards, d) in enumerate(options):
-                if turn_ok[o, col] and drive_ok[int(backwards), col]:
+                if turn_ok[o, col] and drives[backwards][col]:
                     node, h = nodes[near[col]], float(headings[o, col])
                     if to_node:
                         turn = turn_in_place(q, h, d)
