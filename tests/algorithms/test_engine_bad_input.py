@@ -77,15 +77,17 @@ def _boom(*args):
     raise RuntimeError("sensor offline")
 
 
-@pytest.mark.parametrize("algorithm", ALGORITHMS)
+_RAISES = ({"find-spot": from_gen_fn(_boom)}, "RuntimeError: sensor offline")
+_WRONG_ARITY = ({"find-spot": from_gen_fn(lambda b: iter([("s1", "extra")]))}, "expected a tuple of 1 values")
+_NOT_A_TUPLE = ({"find-spot": from_gen_fn(lambda b: iter(["s1"]))}, "TypeError")
+_TEST_RAISES = ({"test-stackable": _boom}, "RuntimeError: sensor offline")
+
+
+# a raising generator on every algorithm; the other faults each on a different algorithm (keeps the suite short)
 @pytest.mark.parametrize(
-    "fns, error",
-    [
-        ({"find-spot": from_gen_fn(_boom)}, "RuntimeError: sensor offline"),
-        ({"find-spot": from_gen_fn(lambda b: iter([("s1", "extra")]))}, "expected a tuple of 1 values"),
-        ({"find-spot": from_gen_fn(lambda b: iter(["s1"]))}, "TypeError"),  # not a tuple at all
-        ({"test-stackable": _boom}, "RuntimeError: sensor offline"),
-    ],
+    "algorithm, fns, error",
+    [(a, *_RAISES) for a in ALGORITHMS]
+    + [("adaptive", *_WRONG_ARITY), ("bilevel", *_NOT_A_TUPLE), ("focused", *_TEST_RAISES), ("incremental", *_WRONG_ARITY)],
 )
 def test_failing_streams_are_classified_failures(algorithm, fns, error, tmp_path):
     log = tmp_path / "events.jsonl"

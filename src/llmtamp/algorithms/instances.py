@@ -63,8 +63,26 @@ class StreamInstance:
     def domain_facts(self) -> list[Fact]:
         return substitute(self.stream.domain, dict(zip(self.stream.inputs, self.inputs)))
 
+    _flat: list[StreamResult] = field(default_factory=list, repr=False)  # all_results() cache
+    _outputs: set[tuple[str, ...]] = field(default_factory=set, repr=False)
+    _batches_seen: int = field(default=0, repr=False)
+
+    def _sync(self) -> None:
+        # extended lazily from `results`, so a sampler with thousands of calls is not re-flattened per visit
+        for batch in self.results[self._batches_seen:]:
+            self._flat.extend(batch)
+            self._outputs.update(r.outputs for r in batch)
+        self._batches_seen = len(self.results)
+
     def all_results(self) -> list[StreamResult]:
-        return [r for batch in self.results for r in batch]
+        """Every real result so far, in call order (a shared list: do not modify)."""
+        self._sync()
+        return self._flat
+
+    def output_tuples(self) -> set[tuple[str, ...]]:
+        """The output tuples of all results so far (a shared set: do not modify)."""
+        self._sync()
+        return self._outputs
 
     def __repr__(self) -> str:
         return f"{self.stream.name}({' '.join(self.inputs)})"

@@ -396,7 +396,7 @@ class RunState:
         if info is not None and info.max_calls is not None and inst.num_calls >= info.max_calls:
             inst.enumerated = True
         results: list[StreamResult] = []
-        seen = {r.outputs for r in inst.all_results()}
+        known, fresh = inst.output_tuples(), set()  # duplicates of earlier calls or within this batch are dropped
         domain_c = max((self.evaluations.get(f, 0) for f in inst.domain_facts()), default=0)
         complexity = domain_c + (0 if inst.stream.is_test else call_index + 1)
         for tup in batch:
@@ -405,9 +405,9 @@ class RunState:
                 self.stats.stream_errors += 1
                 continue
             names = tuple(self.table.name(v) for v in tup)
-            if names in seen:
+            if names in known or names in fresh:
                 continue
-            seen.add(names)
+            fresh.add(names)
             r = StreamResult(inst, names, False, call_index, complexity)
             results.append(r)
         inst.results.append(results)
