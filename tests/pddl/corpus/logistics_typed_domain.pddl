@@ -1,12 +1,13 @@
-; Typed logistics: a type hierarchy, typed constants, typed quantifiers.
+; Typed logistics: a type hierarchy, typed constants, typed quantifiers, a derived predicate with a typed head.
 (define (domain logistics-typed)
-  (:requirements :strips :typing :equality :universal-preconditions)
+  (:requirements :strips :typing :equality :universal-preconditions :existential-preconditions :derived-predicates)
   (:types truck package - locatable
           locatable place - object
           city-place depot - place)
   (:constants hub - depot)
   (:predicates (at ?x - locatable ?p - place) (in ?pkg - package ?t - truck) (link ?a ?b - place)
-               (fragile ?pkg - package))
+               (fragile ?pkg - package) (delivered ?x - package))
+  (:derived (delivered ?x - package) (exists (?p - city-place) (at ?x ?p)))
   (:action drive
     :parameters (?t - truck ?from ?to - place)
     :precondition (and (at ?t ?from) (link ?from ?to) (not (= ?from ?to)))

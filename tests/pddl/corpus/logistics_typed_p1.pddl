@@ -3,4 +3,4 @@
   (:objects t1 t2 - truck p1 p2 p3 - package x y z - city-place)
   (:init (at t1 x) (at t2 z) (at p1 x) (at p2 y) (at p3 z)
     (link x hub) (link hub x) (link y hub) (link hub y) (link z hub) (link hub z))
-  (:goal (and (at p1 y) (at p2 z) (at p3 x))))
+  (:goal (and (at p1 y) (at p2 z) (at p3 x) (forall (?t - truck) (not (delivered ?t))) (delivered p1))))
