@@ -26,7 +26,7 @@ def test_record_then_replay_is_byte_identical(fake_provider, keys, no_wait_retry
     fake_provider.close()  # the replay must not need the provider at all
     replayer = open_model("gemini:gemini-2.5-flash", base_url=url, retry=no_wait_retry, cache=ResponseCache(path, "replay"))
     replayed, chat = _conversation(replayer)
-    for a, b in zip(recorded, replayed):
+    for a, b in zip(recorded, replayed, strict=True):
         assert a.text.encode() == b.text.encode() and a.thoughts == b.thoughts
         assert (a.usage, a.latency_s, a.response_id, a.finish_reason) == (b.usage, b.latency_s, b.response_id, b.finish_reason)
         assert b.cached and not a.cached

@@ -52,6 +52,7 @@ class ResponseCache:
             try:
                 self._conn = sqlite3.connect(self.path, timeout=30.0, check_same_thread=False)
                 self._conn.execute("PRAGMA journal_mode=WAL")
+                self._conn.execute("PRAGMA synchronous=NORMAL")  # WAL stays consistent; no fsync per answer
                 self._conn.execute(_SCHEMA)
                 self._conn.commit()
             except sqlite3.DatabaseError as exc:

@@ -65,6 +65,9 @@ class SharedTokenBucket:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._lock = threading.Lock()
         self._conn = sqlite3.connect(self.path, timeout=60.0, isolation_level=None, check_same_thread=False)
+        # WAL without fsync per commit: a bucket's state is worth milliseconds, not durability
+        self._conn.execute("PRAGMA journal_mode=WAL")
+        self._conn.execute("PRAGMA synchronous=OFF")
         self._conn.execute(_SCHEMA)
         with self._transaction() as c:
             c.execute(
