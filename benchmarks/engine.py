@@ -21,6 +21,7 @@ import statistics
 import sys
 import tempfile
 import time
+from functools import partial
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -85,6 +86,14 @@ def run_one(n: int, algorithm: str, max_time: float, options: dict) -> dict:
     return {"solution": s, "iters": iters}
 
 
+def _total(iters: list[dict], key: str) -> float:
+    return sum(i[key] for i in iters)
+
+
+def _median(iters: list[dict], key: str) -> float:
+    return statistics.median(i[key] for i in iters) if iters else float("nan")
+
+
 def _ms(x: float) -> str:
     return f"{1000 * x:.1f}"
 
@@ -113,8 +122,8 @@ def main() -> int:
             r = run_one(n, algorithm, args.max_time, options)
             s, iters = r["solution"], r["iters"]
             st = s.stats
-            total = lambda key: sum(i[key] for i in iters)  # noqa: E731
-            med = lambda key: statistics.median(i[key] for i in iters) if iters else float("nan")  # noqa: E731
+            total = partial(_total, iters)
+            med = partial(_median, iters)
             over = [i["overhead"] for i in iters]
             row = (f"| {label} | {n} | {s.reason} | {len(iters)} | {st['run_time_s']:.2f} | "
                    f"{total('planner'):.2f} ({total('translate'):.2f} / {total('search'):.2f}) | "
@@ -136,7 +145,7 @@ def main() -> int:
     print(verdict)
     if not args.no_record:
         command = "PYTHONPATH=src python benchmarks/" + " ".join([Path(sys.argv[0]).name, *sys.argv[1:]])
-        stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+        stamp = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
         if not RESULTS.exists():
             RESULTS.write_text("# Benchmark results\n\nEach section: what was measured, on which machine, when, "
                                "with which command.\n")

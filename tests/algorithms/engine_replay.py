@@ -12,7 +12,16 @@ import itertools
 
 from llmtamp.algorithms.api import PDDLStreamProblem, Solution
 from llmtamp.algorithms.objects import ObjectTable
-from llmtamp.pddl import And, Atom, FuncTerm, Not, NumericFact, Param, Problem, parse_domain
+from llmtamp.pddl import (
+    And,
+    Atom,
+    FuncTerm,
+    Not,
+    NumericFact,
+    Param,
+    Problem,
+    parse_domain,
+)
 from llmtamp.pddl.validate import ValidationResult, validate_plan
 from llmtamp.streams.parser import parse_streams
 

@@ -84,8 +84,8 @@ def test_constants_are_allowed_in_conjunctions():
         ("(:rule :inputs (?a) :domain (Block ?a) :outputs (?b) :certified (Block ?b))", "unexpected ':outputs'"),
         ("(:rule :inputs (?a) :domain (Block ?a))", "rule certifies nothing"),
         ("(:optimizer o)", "unknown stream-file entry ':optimizer'"),
-        ("(:stream g :inputs (?a) :domain (Block ?a) :outputs (?p) :certified (Pose ?a ?p))\n"
-         "(:stream g :inputs (?a) :domain (Block ?a) :outputs (?p) :certified (Pose ?a ?p))", "duplicate external 'g'"),
+        (("(:stream g :inputs (?a) :domain (Block ?a) :outputs (?p) :certified (Pose ?a ?p))\n"
+          "(:stream g :inputs (?a) :domain (Block ?a) :outputs (?p) :certified (Pose ?a ?p))"), "duplicate external 'g'"),
     ],
 )
 def test_rule_violations_are_located_parse_errors(entry, message):

@@ -8,7 +8,11 @@ import math
 
 from llmtamp.algorithms.bindings import finish
 from llmtamp.algorithms.run_state import ActiveSet, Candidate, RunState
-from llmtamp.algorithms.stream_plan import PlanNotSupported, StreamPlan, extract_stream_plan
+from llmtamp.algorithms.stream_plan import (
+    PlanNotSupported,
+    StreamPlan,
+    extract_stream_plan,
+)
 from llmtamp.errors import PlanningError
 
 

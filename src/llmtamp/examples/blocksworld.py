@@ -8,6 +8,8 @@ one-shot tests), so INCREMENTAL can enumerate it and an unreachable goal must en
 
 from __future__ import annotations
 
+import itertools
+
 from llmtamp.algorithms.api import PDDLStreamProblem
 from llmtamp.streams import from_gen_fn, from_test
 
@@ -62,7 +64,7 @@ def _problem(sizes: dict[str, int], tower: list[str], goal: tuple, spots: int) -
         init.append(("Block", b))
     if tower:
         init.append(("OnSpot", tower[0], names[0]))
-        init += [("On", upper, lower) for lower, upper in zip(tower, tower[1:])]
+        init += [("On", upper, lower) for lower, upper in itertools.pairwise(tower)]
         init.append(("Clear", tower[-1]))
     for i, b in enumerate(loose, start=1 if tower else 0):
         init += [("OnSpot", b, names[i]), ("Clear", b)]
