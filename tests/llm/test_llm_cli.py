@@ -54,6 +54,7 @@ def test_provider_error_exits_3_with_one_line(fake_provider, keys, capsys):
         ["--model", "nope:model", "hi"],
         ["--model", "local", "--cache-mode", "replay", "hi"],
         ["--model", "local", "--max-output-tokens", "0", "hi"],
+        ["--model", "local", "--timeout", "5", "hi"],
     ],
 )
 def test_bad_arguments_exit_2(argv, capsys):

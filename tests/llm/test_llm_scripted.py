@@ -95,6 +95,18 @@ def test_ledger_fills_run_record_counters_and_prices():
     assert price_for("openai:llama3") is None
 
 
+def test_ledger_applies_to_a_run_record():
+    model = ScriptedModel({"pddl": ["abcd" * 10], "sampling": ["ok"]})
+    model.start_chat("x" * 40, role="pddl").send("y" * 40)
+    model.start_chat("", role="sampling").send("z")
+    record = RunRecord(llm_calls=1, flops_estimate=5.0)
+    model.ledger.apply_to(record)
+    row = record.to_row()
+    assert (row["tokens_pddl_input"], row["tokens_pddl_output"], row["tokens_sampling_input"]) == (20, 10, 1)
+    assert row["llm_calls"] == 3 and row["cost_usd"] is None
+    assert row["flops_estimate"] == 5.0 + 2e10 * (20 + 10 + 1 + 1)
+
+
 def test_transcripts_keep_thoughts_apart(tmp_path):
     model = ScriptedModel([{"text": "--Plan--:\n(move a b)", "thoughts": "I should move."}])
     chat = model.start_chat("System prompt here.", mode="thinking", seed=4, role="pddl")

@@ -40,6 +40,9 @@ def _ask(args: argparse.Namespace) -> int:
     if args.max_output_tokens is not None and args.max_output_tokens < 1:
         raise ConfigError("--max-output-tokens must be positive")
     cache = ResponseCache(args.cache, args.cache_mode or "auto") if args.cache else None
+    hosted = args.model.split(":", 1)[0] in ("openai", "gemini")
+    if args.timeout is not None and not hosted:
+        raise ConfigError("--timeout applies to openai: and gemini: models")
     options = {"timeout_s": args.timeout} if args.timeout is not None else {}
     try:
         model = open_model(args.model, base_url=args.base_url, cache=cache, protocol=args.protocol, **options)

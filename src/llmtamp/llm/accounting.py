@@ -12,7 +12,10 @@ import threading
 from dataclasses import dataclass
 
 from llmtamp.llm.types import ROLES, Usage
-from llmtamp.records import TOKEN_KINDS
+from llmtamp.records import TOKEN_KINDS, RunRecord
+
+# The paper's FLOPs approximation for LLM calls: 2 * tokens * active parameters, at 1e10 parameters
+LLM_FLOPS_PER_TOKEN = 2 * 1e10
 
 
 @dataclass(frozen=True)
@@ -104,6 +107,22 @@ class TokenLedger:
                 return None
             total += price.cost(usage)
         return total
+
+    def flops_estimate(self) -> float:
+        """LLM FLOPs as the paper approximates them: 2 * tokens * 1e10 (input, thinking and output)."""
+        return LLM_FLOPS_PER_TOKEN * self.usage().total
+
+    def apply_to(self, record: RunRecord) -> None:
+        """Add this ledger's totals to a run record: token counters, llm_calls, llm_time_s,
+        quota_wait_s and the LLM share of flops_estimate; set cost_usd (None when a price is unknown)."""
+        for name, value in self.counters().items():
+            record.counters[name] = record.counters.get(name, 0) + value
+        with self._lock:
+            record.llm_calls += self.llm_calls
+            record.llm_time_s += self.llm_time_s
+            record.quota_wait_s += self.quota_wait_s
+        record.flops_estimate += self.flops_estimate()
+        record.cost_usd = self.cost_usd()
 
     def summary(self) -> dict[str, object]:
         return {
