@@ -322,3 +322,29 @@ def test_pictures_are_written(rovers4, plan4, tmp_path):
     gif = rovers4.render_gif(tmp_path / "plan.gif", plan4[:6])
     with Image.open(gif) as im:
         assert im.n_frames == 7
+
+
+def test_disc_regions_split_the_rooms_and_contain_planned_paths(rovers4):
+    from scipy import ndimage
+
+    from llmtamp.domains.rovers.regions import DiscRegions, _label_regions
+    from llmtamp.geometry.turn_drive_turn import densify
+
+    rng = np.random.default_rng(12)
+    for _ in range(10):
+        grid = rng.random((30, 41)) < 0.55
+        ours, n = _label_regions(grid)
+        ref, n_ref = ndimage.label(grid, structure=np.ones((3, 3)))
+        assert n == n_ref and len(set(zip(ours.ravel().tolist(), ref.ravel().tolist()))) == n + 1
+
+    regions = DiscRegions(rovers4.scene.fixed)
+    starts = rovers4.scene.starts
+    assert regions.separated(starts["v0"], starts["v1"])
+    geo = RoverGeometry(rovers4.scene, np.random.default_rng(13))
+    for v in ("v0", "v1"):
+        for _ in range(5):
+            q, _ = _draw(rovers4, "com-inv-visible", v, "lander")
+            path = geo.planner.plan(starts[v], q.q)
+            assert path is not None
+            labels = {regions.label(p) for p in densify(path, 0.005, 0.05)}
+            assert labels == {regions.label(starts[v])}

@@ -10,6 +10,7 @@ import numpy as np
 
 from llmtamp.domains.base import SamplerCheck
 from llmtamp.domains.rovers import scene as S
+from llmtamp.domains.rovers.regions import DiscRegions
 from llmtamp.domains.rovers.values import Conf, Ray
 from llmtamp.geometry.rays import segments_hit_boxes, view_of_box
 from llmtamp.geometry.shapes import BoxSet
@@ -30,6 +31,14 @@ class RoverGeometry:
             self.body.collides, (-bound, bound, -bound, bound), rng, spin_free=self.body.spin_free
         )
         self._blockers: dict[str, BoxSet] = {}
+        self._regions: DiscRegions | None = None
+
+    @property
+    def regions(self) -> DiscRegions:
+        """Free-space regions of the base disc (built on first use)."""
+        if self._regions is None:
+            self._regions = DiscRegions(self.scene.fixed)
+        return self._regions
 
     def blockers(self, target: str) -> BoxSet:
         """Fixed bodies that may occlude a sight line to `target` (all but the target and its support)."""
@@ -94,7 +103,8 @@ class RoverGeometry:
             ray, check = self.sight_line(rover, target, conf)
             if not check.ok:
                 return ray, check
-        if not self.planner.reachable(self.scene.starts[rover], conf.q):
+        start = self.scene.starts[rover]
+        if self.regions.separated(start, conf.q) or not self.planner.reachable(start, conf.q):
             return ray, SamplerCheck(False, "not_reachable", f"{rover} cannot drive from its start to ({x:.2f}, {y:.2f})")
         return ray, OK
 
