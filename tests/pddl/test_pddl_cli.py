@@ -24,7 +24,7 @@ def _run(capsys, *argv: str) -> tuple[int, str, str]:
 
 
 def test_plan_json_then_validate_it(capsys, tmp_path):
-    code, out, _ = _run(capsys, "plan", BLOCKS, P3, "--json")
+    code, out, _ = _run(capsys, "plan", BLOCKS, P3, "--json", "--time-limit", "inf")
     result = json.loads(out)
     assert code == 0 and set(result) >= {"outcome", "plan", "cost", "time_s"}
     assert result["outcome"] == "solved" and result["cost"] == len(result["plan"]) == 6

@@ -39,6 +39,8 @@ DEFAULT_SEARCH = (
 _SEARCH_CODES = {11: "unsolvable", 12: "unsolvable", 13: "unsolvable", 22: "out_of_memory", 23: "timeout",
                  24: "out_of_memory"}
 _PLAN_FOUND_CODES = (0, 1, 2, 3)
+# Longer limits (inf included) are clamped: poll() takes its timeout as a 32-bit count of milliseconds.
+MAX_TIME_LIMIT = 1e6
 
 
 def fd_bin_dir() -> Path:
@@ -98,6 +100,8 @@ def _limit_memory(proc: subprocess.Popen, mb: int | None) -> None:
     if mb is None:
         return
     limit = mb * 1024 * 1024
+    if limit >= 2**63 - 1:  # more than the kernel can represent: no limit
+        limit = resource.RLIM_INFINITY
     try:
         resource.prlimit(proc.pid, resource.RLIMIT_AS, (limit, limit))
     except ProcessLookupError:  # already gone; its exit status tells the rest
@@ -139,10 +143,14 @@ class _TranslatorWorker:
             self.close()
             return "timeout", "translation timed out"
         line = self.proc.stdout.readline()
-        if not line:
-            code = self.proc.poll()
+        if not line:  # it closed its output: it died, so wait for its exit status
+            try:
+                code = self.proc.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                code = None
             self.close()
-            return ("out_of_memory" if code in (-9, 137) or code is None else "error"), f"translator died ({code})"
+            outcome = "out_of_memory" if code in (-9, 137) else "error"
+            return outcome, f"translator process died (exit {code}, memory limit {self.memory_limit_mb} MB)"
         reply = json.loads(line)
         if reply["ok"]:
             return "ok", ""
@@ -212,6 +220,7 @@ class FastDownwardPlanner:
 
     def _solve(self, domain, problem, time_limit, max_cost, want_ground_actions) -> PlanResult:
         start = time.perf_counter()
+        time_limit = min(time_limit, MAX_TIME_LIMIT)
         uses_costs = problem.metric is not None
         if uses_costs:
             domain, problem = scale_costs(domain, problem)
