@@ -6,8 +6,8 @@ from __future__ import annotations
 import json
 
 import pytest
-
 from llm_responders import FdResponder
+
 from llmtamp.domains import make_domain
 from llmtamp.identity import PlannerId
 from llmtamp.llm import ScriptedModel
@@ -72,8 +72,8 @@ def test_wrong_answers_are_repaired_and_counted(tmp_path):
     assert record.outcome == "solved", record.error
     c = record.counters
     assert (c["pddl_fail_invalid_action"], c["pddl_fail_precondition"], c["pddl_fail_goal"]) == (1, 1, 1)
-    assert c["pddl_fail_no_plan"] >= 1  # the low complexity levels have no plan, and the responder says so
-    last = json.loads(sorted((tmp_path / "transcripts").glob("chat_*.json"))[-1].read_text())
+    assert c["pddl_fail_no_plan"] == 0  # levels without a reachable action instance are never asked
+    last = json.loads(max((tmp_path / "transcripts").glob("chat_*.json")).read_text())
     feedback = [t["user"] for t in last["turns"][1:]]
     assert "(jump left b1)" in feedback[0] and "(atbconf" in feedback[1] and "(on b" in feedback[2]
 
@@ -95,7 +95,7 @@ def test_missing_model_is_a_classified_error(tmp_path):
 
 def test_exhausted_script_is_a_provider_error(tmp_path):
     script = tmp_path / "answers.json"
-    script.write_text(json.dumps(["no plan here"]))
+    script.write_text(json.dumps(["--Plan--:\n(fly b1)"]))  # needs a repair answer
     record = execute(RunSpec(planner="adaptive-direct-integrated", domain="packing-3", seed=0, time_limit_s=30,
                              model=f"scripted:{script}"))
     assert record.outcome == "error" and "script_exhausted" in record.error

@@ -6,8 +6,8 @@ import json
 import re
 
 import pytest
-
 from llm_responders import FdResponder
+
 from llmtamp.domains import make_domain
 from llmtamp.llm import ScriptedModel
 from llmtamp.llm_planners.integrated import ProposalQueue, cost_text
@@ -76,7 +76,7 @@ def test_rover_configurations_are_proposed_and_used(tmp_path):
     responder = FdResponder(make_domain("rovers-2", 0, "adaptive"))
     record = _run("adaptive-direct-integrated", "rovers-2", responder, time_limit=90, tmp_path=tmp_path)
     assert record.outcome == "solved", record.error
-    first = json.loads(sorted((tmp_path / "transcripts").glob("chat_*.json"))[-1].read_text())["turns"][0]["user"]
+    first = json.loads(max((tmp_path / "transcripts").glob("chat_*.json")).read_text())["turns"][0]["user"]
     assert "obj-inv-visible(" in first and "(x y theta)" in first
     assert "Imaging range" in first  # the scene geometry
     assert "base path" not in first or "waypoints" in first  # trajectories summarised, never listed point by point

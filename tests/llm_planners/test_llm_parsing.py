@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from llmtamp.llm_planners.parsing import (
     MissingSection,
@@ -80,4 +83,4 @@ def test_fuzz_parsers_fail_only_in_classified_ways(text, n):
         except MissingSection:
             pass
     nums = parse_numbers(text)
-    assert nums is None or all(x == x and abs(x) != float("inf") for x in nums)
+    assert nums is None or all(math.isfinite(x) for x in nums)

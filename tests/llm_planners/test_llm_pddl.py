@@ -113,3 +113,16 @@ def test_no_call_once_time_is_up(task):
     assert planner.solve(*task, time_limit=0.0).outcome == "timeout"
     planner.close()
     assert model.ledger.llm_calls == 0
+
+
+def test_tasks_without_reachable_actions_are_not_asked(task):
+    domain, problem = task
+    stuck = parse_problem("(define (problem q) (:domain rooms) (:objects r1 r2) (:init (at r1)) (:goal (at r2)))", domain)
+    done = parse_problem("(define (problem q) (:domain rooms) (:objects r1 r2) (:init (at r1)) (:goal (at r1)))", domain)
+    model = ScriptedModel({"pddl": []})
+    planner = LlmTaskPlanner(model, FailureCounters())
+    assert planner.solve(domain, stuck, time_limit=30).outcome == "unsolvable"
+    result = planner.solve(domain, done, time_limit=30)
+    planner.close()
+    assert result.outcome == "solved" and result.plan == []
+    assert model.ledger.llm_calls == 0

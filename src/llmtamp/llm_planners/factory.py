@@ -25,6 +25,9 @@ from llmtamp.records import RunRecord, RunSpec
 log = logging.getLogger(__name__)
 
 MAX_ROUNDS = 4  # answers per planning call (the first plus three repairs)
+# An in-process model's call cannot be interrupted at the time limit, so its answers are bounded by default;
+# hosted models answer fast and get no bound (as in the reference). Override: options["llm_max_output_tokens"].
+LOCAL_MAX_OUTPUT_TOKENS = 512
 
 
 def open_run_model(spec: RunSpec):
@@ -65,16 +68,20 @@ def build(pid: PlannerId, domain: DomainInstance, spec: RunSpec, artifacts: Path
     setup = LlmSetup(artifacts=artifacts)
     planners: list[Any] = []
     max_rounds = int(spec.options.get("llm_max_rounds", MAX_ROUNDS))
+    default_tokens = LOCAL_MAX_OUTPUT_TOKENS if getattr(model, "provider", "") == "local" else None
+    max_tokens = spec.options.get("llm_max_output_tokens", default_tokens)
     if pid.llm in ("pddl", "pddl+poses"):
         from llmtamp.llm_planners.pddl_planner import LlmTaskPlanner
 
-        planners.append(LlmTaskPlanner(model, counters, mode=pid.mode, seed=spec.seed, max_rounds=max_rounds))
+        planners.append(LlmTaskPlanner(model, counters, mode=pid.mode, seed=spec.seed, max_rounds=max_rounds,
+                                       max_output_tokens=max_tokens))
     if pid.llm in ("poses", "pddl+poses"):
         setup.stream_overrides = _samplers(domain, model, counters, pid, spec, deadline, errors)
     if pid.llm == "integrated":
         from llmtamp.llm_planners.integrated import IntegratedPlanner
 
-        planner = IntegratedPlanner(model, counters, domain, mode=pid.mode, seed=spec.seed, max_rounds=max_rounds)
+        planner = IntegratedPlanner(model, counters, domain, mode=pid.mode, seed=spec.seed, max_rounds=max_rounds,
+                                    max_output_tokens=max_tokens)
         planners.append(planner)
         setup.stream_overrides = planner.stream_overrides()
     if pid.llm == "model":

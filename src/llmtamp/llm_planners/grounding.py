@@ -12,7 +12,12 @@ from pathlib import Path
 
 from llmtamp.pddl.model import Domain, Problem
 from llmtamp.pddl.writer import write_domain, write_problem
-from llmtamp.planners.fast_downward import _TranslatorWorker, _ground_operators, default_work_dir, scale_costs
+from llmtamp.planners.fast_downward import (
+    _ground_operators,
+    _TranslatorWorker,
+    default_work_dir,
+    scale_costs,
+)
 
 
 class Grounder:

@@ -26,7 +26,11 @@ from llmtamp.llm.types import ChatModel, Reply
 from llmtamp.llm_planners import task_text
 from llmtamp.llm_planners.grounding import Grounder
 from llmtamp.llm_planners.parsing import MissingSection, parse_keyed_tuples
-from llmtamp.llm_planners.pddl_planner import LlmTaskPlanner, PlanCheck, check_plan_answer
+from llmtamp.llm_planners.pddl_planner import (
+    LlmTaskPlanner,
+    PlanCheck,
+    check_plan_answer,
+)
 from llmtamp.llm_planners.setup import FailureCounters
 from llmtamp.llm_planners.templates import render
 from llmtamp.pddl.model import AndEffect, Domain, ForallEffect, Increase, Problem, When
@@ -56,7 +60,7 @@ class ProposalQueue:
         return sum(len(q) for q in self._items.values())
 
 
-def proposal_streams(domain: DomainInstance, queue: ProposalQueue, planner: "IntegratedPlanner") -> dict[str, StreamFn]:
+def proposal_streams(domain: DomainInstance, queue: ProposalQueue, planner: IntegratedPlanner) -> dict[str, StreamFn]:
     """Stream overrides for the sampler streams: queued proposals first, then the engineered sampler."""
     out: dict[str, StreamFn] = {}
     engineered_map = {k.lower(): v for k, v in domain.problem.stream_map.items()}
@@ -120,8 +124,10 @@ class IntegratedPlanner(LlmTaskPlanner):
         seed: int | None = None,
         max_rounds: int = 4,
         grounder: Grounder | None = None,
+        max_output_tokens: int | None = None,
     ):
-        super().__init__(model, counters, mode=mode, seed=seed, max_rounds=max_rounds, grounder=grounder)
+        super().__init__(model, counters, mode=mode, seed=seed, max_rounds=max_rounds, grounder=grounder,
+                         max_output_tokens=max_output_tokens)
         self.instance = domain
         self.specs: dict[str, LlmSamplerSpec] = dict(domain.llm_samplers)
         self.queue = ProposalQueue()
@@ -181,7 +187,7 @@ class IntegratedPlanner(LlmTaskPlanner):
             if stream not in examples:
                 try:
                     examples[stream] = spec.describe_request(self._values(r.instance.inputs))
-                except Exception as exc:  # a description must not stop planning
+                except Exception as exc:  # noqa: BLE001 - a domain's description must not stop planning
                     log.warning("describe_request of %s failed: %s", stream, exc)
         if not lines:
             return "(none)"
@@ -215,8 +221,8 @@ class IntegratedPlanner(LlmTaskPlanner):
             has_section = True
         except MissingSection:
             if needed:
-                failures.append(("no_samples", f"the answer has no {VALUES_HEADER} section, but the plan uses "
-                                 f"{', '.join(r.outputs[0] for r in needed.values())}"))
+                used = ", ".join(r.outputs[0] for r in needed.values())
+                failures.append(("no_samples", f"the answer has no {VALUES_HEADER} section, but the plan uses {used}"))
             items, format_errors, has_section = [], [], False
         failures += [("format", e) for e in format_errors]
         for names, nums in items:
@@ -258,7 +264,7 @@ class IntegratedPlanner(LlmTaskPlanner):
         try:
             outputs = spec.make_value(inputs, dict(zip(fields, nums)))
             verdict = spec.check(inputs, outputs)
-        except Exception as exc:  # a domain hook failing on odd numbers is a format failure, not a crash
+        except Exception as exc:  # noqa: BLE001 - a domain hook failing on odd numbers is a format failure
             failures.append(("format", f"{label}: cannot be used ({type(exc).__name__}: {exc})"))
             return
         if verdict.ok:

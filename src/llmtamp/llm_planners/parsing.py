@@ -121,9 +121,7 @@ def parse_action(line: str) -> tuple[str, tuple[str, ...]] | None:
 def parse_numbers(text: str) -> tuple[float, ...] | None:
     """`(0.1, -2, 3e-2)` or `0.1 -2 0.03` -> floats; None if any token is not a finite number."""
     s = text.strip().strip(_MARKUP).strip()
-    if s.startswith("(") and s.endswith(")"):
-        s = s[1:-1]
-    elif s.startswith("[") and s.endswith("]"):
+    if s.startswith("(") and s.endswith(")") or s.startswith("[") and s.endswith("]"):
         s = s[1:-1]
     tokens = s.replace(",", " ").split()
     if not tokens:

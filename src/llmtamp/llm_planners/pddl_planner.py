@@ -2,7 +2,8 @@
 
 Each planning call opens a new chat (system prompt: the compiled domain and the rules; first message: objects,
 initial state, goal literals and the translator's ground actions, plus any refinement failures the algorithm
-reported since the last call). Every answer is checked (invalid action, then `validate_plan` on the optimistic
+reported since the last call). When the translator finds no reachable action instance the call ends
+without asking the model (the reference asked, and the model could only say "no plan"). Every answer is checked (invalid action, then `validate_plan` on the optimistic
 task) and the failure is fed back in the same chat, up to `max_rounds` answers per call; an answer without a
 plan ends the call as `unsolvable`. Failures are counted in the run's FailureCounters.
 """
@@ -17,7 +18,12 @@ from dataclasses import dataclass
 from llmtamp.llm.types import ChatModel, Reply
 from llmtamp.llm_planners import task_text
 from llmtamp.llm_planners.grounding import Grounder
-from llmtamp.llm_planners.parsing import MissingSection, parse_action, parse_plan_section, quote
+from llmtamp.llm_planners.parsing import (
+    MissingSection,
+    parse_action,
+    parse_plan_section,
+    quote,
+)
 from llmtamp.llm_planners.setup import FailureCounters
 from llmtamp.llm_planners.templates import render
 from llmtamp.pddl.model import Domain, Problem
@@ -88,8 +94,10 @@ class LlmTaskPlanner:
         seed: int | None = None,
         max_rounds: int = 4,
         grounder: Grounder | None = None,
+        max_output_tokens: int | None = None,
     ):
         self.model = model
+        self.max_output_tokens = max_output_tokens
         self.counters = counters
         self.mode = mode
         self.seed = seed
@@ -140,7 +148,15 @@ class LlmTaskPlanner:
         if status != "ok":
             return PlanResult(status if status == "out_of_memory" else "error", time_s=time.perf_counter() - start,
                               message="; ".join(ground))
-        chat = self.model.start_chat(self.system_prompt(domain), mode=self.mode, seed=self.seed, role=self.role)
+        if not ground:  # the translator proved no action reachable: nothing to ask the model
+            trivial = validate_plan(domain, problem, [])
+            if trivial.valid:
+                return PlanResult("solved", [], trivial.cost, time.perf_counter() - start)
+            return PlanResult("unsolvable", time_s=time.perf_counter() - start, message="no reachable action instance")
+        chat = self.model.start_chat(
+            self.system_prompt(domain), mode=self.mode, seed=self.seed, role=self.role,
+            max_output_tokens=self.max_output_tokens,
+        )
         text = self.initial_prompt(domain, problem, ground)
         self.pending_failures = []
         ground_set = set(ground)

@@ -6,7 +6,7 @@ ConfigError naming the template, never a half-filled prompt.
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 from string import Template
 
@@ -15,7 +15,7 @@ from llmtamp.errors import ConfigError
 PROMPT_DIR = Path(__file__).resolve().parent / "prompts"
 
 
-@lru_cache(maxsize=None)
+@cache
 def _template(name: str) -> Template:
     path = PROMPT_DIR / f"{name}.txt"
     try:
