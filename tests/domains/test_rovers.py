@@ -245,13 +245,18 @@ def test_stream_outputs_satisfy_their_certificates(rovers4):
     assert "trajectory of v0" in rovers4.describe_value(t) and "x=" in rovers4.describe_value(q)
 
 
-def test_samplers_give_up_per_call_and_go_on(rovers4):
-    # The right-room rover can never image an objective on the left outer mound: every call yields nothing.
+def test_samplers_give_up_per_call_and_go_on_or_stop_when_impossible(rovers4):
     sc = rovers4.scene
-    outer_left = next((o for o, m in sc.objective_mound.items() if sc.mounds[m].x < -1), None)
-    assert outer_left is not None
-    it = rovers4.problem.stream_map["obj-inv-visible"].make("v0", outer_left)
-    assert all(next(it) == [] for _ in range(20))
+    # The right-room rover can never image an objective on the left outer mound: the instance is dead at once.
+    outer_left = next(o for o, m in sc.objective_mound.items() if sc.mounds[m].x < -1)
+    assert list(rovers4.problem.stream_map["obj-inv-visible"].make("v0", outer_left)) == []
+    left_rock = next(r for r, b in sc.rocks.items() if b.x < -0.3)
+    assert list(rovers4.problem.stream_map["sample-above"].make("v0", left_rock)) == []
+    # A possible one: some calls yield nothing (3 tries failed), later calls still yield.
+    inner_right = next(o for o, m in sc.objective_mound.items() if 0 < sc.mounds[m].x < 1)
+    it = rovers4.problem.stream_map["obj-inv-visible"].make("v0", inner_right)
+    outcomes = [bool(next(it)) for _ in range(30)]
+    assert any(outcomes) and not all(outcomes)
 
 
 # ------------------------------------------------------------------------------------------- simulator

@@ -48,6 +48,19 @@ class DiscRegions:
             return 0
         return int(self.labels[i, j])
 
+    def reaches_within(self, start: np.ndarray, xy: tuple[float, float], radius: float) -> bool:
+        """Whether start's region has a cell closer than `radius` (plus the cell's half-diagonal) to xy; when it
+        has none, no configuration reachable from start is within `radius` of xy."""
+        label = self.label(start)
+        if label == 0:
+            return True  # no claim about an unlabelled start
+        centres = _cell_centres(self)
+        reach = radius + self.cell * math.sqrt(2.0) / 2.0
+        i0, i1 = np.searchsorted(centres, [xy[0] - reach, xy[0] + reach])
+        j0, j1 = np.searchsorted(centres, [xy[1] - reach, xy[1] + reach])
+        xs, ys = np.meshgrid(centres[i0:i1] - xy[0], centres[j0:j1] - xy[1], indexing="ij")
+        return bool(np.any((self.labels[i0:i1, j0:j1] == label) & (np.hypot(xs, ys) <= reach)))
+
     def separated(self, a: np.ndarray, b: np.ndarray) -> bool:
         """True when no motion can join a and b (different disc regions); False means "maybe"."""
         la, lb = self.label(a), self.label(b)
@@ -86,3 +99,7 @@ def _label_regions(free: np.ndarray) -> tuple[np.ndarray, int]:
         for start, end, run in runs:
             labels[i, start:end] = roots.setdefault(find(run), len(roots) + 1)
     return labels, len(roots)
+
+
+def _cell_centres(regions: "DiscRegions") -> np.ndarray:
+    return regions.origin + (np.arange(regions.n) + 0.5) * regions.cell

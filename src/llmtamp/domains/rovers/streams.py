@@ -2,7 +2,8 @@
 
 Samplers draw base configurations around a target and keep the first that passes every local check
 (`RoverGeometry.check_conf`); after their attempt budget they yield nothing for that call, and the next call
-starts afresh (the reference's "3 tries, then reset").
+starts afresh (the reference's "3 tries, then reset"). An instance whose target is provably out of the rover's
+reach (for example an outer-mound objective from the other room) is exhausted at once instead.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import numpy as np
 from llmtamp.domains.rovers import scene as S
 from llmtamp.domains.rovers.checks import RoverGeometry
 from llmtamp.domains.rovers.values import Conf, Ray, Trajectory
-from llmtamp.streams import StreamFn, StreamInfo, from_fn, from_sampler, from_test
+from llmtamp.streams import StreamFn, StreamInfo, from_fn, from_gen_fn, from_test
 
 IMAGE_TRIES, COM_TRIES, ABOVE_TRIES = 3, 25, 1
 IMAGE_RANGE = S.CAMERA_DEPTH
@@ -66,11 +67,25 @@ class RoverStreams:
         """True when rover at conf leaves the ray clear (always for the ray's own rover)."""
         return rover == ray.rover or not self.geometry.ray_hits_rover(ray, conf.q)
 
+    def _repeat(self, sample, max_range: float):
+        """A generator function: `sample(rover, target)` on every request, or nothing at all when no place the
+        rover can reach lies within `max_range` of the target (exact, from the base disc's free space), so the
+        engine learns at once that the instance is dead."""
+
+        def gen(rover: str, target: str):
+            box = self.scene.rocks[target] if target in self.scene.rocks else self.scene.target_box(target)
+            if not self.geometry.regions.reaches_within(self.scene.starts[rover], (box.x, box.y), max_range):
+                return
+            while True:
+                yield sample(rover, target)
+
+        return gen
+
     def stream_map(self) -> dict[str, StreamFn]:
         return {
-            "obj-inv-visible": from_sampler(self.obj_inv_visible),
-            "com-inv-visible": from_sampler(self.com_inv_visible),
-            "sample-above": from_sampler(self.sample_above),
+            "obj-inv-visible": from_gen_fn(self._repeat(self.obj_inv_visible, IMAGE_RANGE)),
+            "com-inv-visible": from_gen_fn(self._repeat(self.com_inv_visible, S.COM_RANGE)),
+            "sample-above": from_gen_fn(self._repeat(self.sample_above, 0.0)),
             "sample-motion": from_fn(self.sample_motion),
             "test-cfree-ray-conf": from_test(self.test_cfree_ray_conf),
         }
