@@ -127,3 +127,14 @@ def test_plan_file_errors():
                         ("(pickup a\n", (1, 1)), ("(pickup a))\n", (1, 11))]:
         exc = _error(parse_plan, text, "plan.txt")
         assert (exc.file, exc.line, exc.col) == ("plan.txt", *where), text
+
+
+def test_problem_errors_fast_downward_would_reject_are_caught_here():
+    domain = load_domain(CORPUS / "logistics_typed_domain.pddl")
+    text = (CORPUS / "logistics_typed_p1.pddl").read_text()
+    exc = _error(parse_problem, text.replace("z - city-place)", "z hub - city-place)"), domain, "p.pddl")
+    assert (exc.line, exc.col, exc.message) == (3, 52, "object 'hub' is already a constant of the domain")
+    roads = load_domain(CORPUS / "roads_costs_domain.pddl")
+    text = (CORPUS / "roads_costs_p1.pddl").read_text().replace("(road-length a b) 1)", "(road-length a b) -1)")
+    exc = _error(parse_problem, text, roads, "p.pddl")
+    assert (exc.line, exc.col, exc.message) == (7, 26, "action costs must be non-negative, got -1")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import random
 import threading
@@ -11,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from llmtamp.pddl import parse_problem
+from llmtamp.pddl import Param, parse_problem
 from llmtamp.pddl.files import load_domain, load_problem
 from llmtamp.pddl.validate import validate_plan
 from llmtamp.planners import FastDownwardPlanner
@@ -246,3 +247,12 @@ def test_random_briefcase_cross_check(planner):
         assert result.outcome == "solved", result.message
         check = validate_plan(domain, problem, result.plan)
         assert check.valid and check.cost == result.cost, (check.message, result.plan)
+
+
+def test_translator_rejection_is_an_error_with_its_message_not_a_traceback(planner):
+    domain, problem = _load(_entry("logistics_typed_p1.pddl"))
+    clash = dataclasses.replace(problem, objects=problem.objects + (Param("hub", "depot"),))  # the parser refuses this
+    result = planner.solve(domain, clash, time_limit=30)
+    assert result.outcome == "error" and "duplicate objects: hub" in result.message
+    assert "Traceback" not in result.message
+    assert planner.solve(domain, problem, time_limit=30).solved  # the warm translator survives

@@ -250,7 +250,14 @@ class _Reader:
     def numeric_value(self, node, scope: set[str]) -> float | FuncTerm:
         if isinstance(node, SList):
             return self.func_term(node, scope)
-        return self.number(node)
+        return self.cost(node)
+
+    def cost(self, node) -> float:
+        """A number used as an action cost (the only numeric fluents supported): PDDL requires it >= 0."""
+        value = self.number(node)
+        if value < 0:
+            raise self.error(f"action costs must be non-negative, got {node}", node)
+        return value
 
     # ---- domain ----------------------------------------------------------------------------------------------
     def domain(self, text: str) -> Domain:
@@ -457,6 +464,9 @@ class _Reader:
         if ":objects" in sections:  # read first: init and goal may only name declared objects
             sec = sections[":objects"]
             objects = self.typed_list(SList(sec[1:], *where(sec)), variables=False)
+            for tok in sec[1:]:
+                if isinstance(tok, Sym) and tok.lower() in self.constants:
+                    raise self.error(f"object {tok.lower()!r} is already a constant of the domain", tok)
         if domain is not None:
             self.objects = {o.name for o in objects} | set(self.constants)
         init = self._init(sections[":init"][1:]) if ":init" in sections else ()
@@ -481,7 +491,7 @@ class _Reader:
             if item and isinstance(item[0], Sym) and item[0] == "=":
                 if len(item) != 3:
                     raise self.error("expected (= (f args) number)", item)
-                out.append(NumericFact(self.func_term(item[1], set()), self.number(item[2])))
+                out.append(NumericFact(self.func_term(item[1], set()), self.cost(item[2])))
                 continue
             atom = self.atom(item, set())
             out.append(atom)

@@ -11,7 +11,6 @@ import contextlib
 import io
 import json
 import sys
-import traceback
 
 
 def main() -> None:
@@ -34,8 +33,9 @@ def main() -> None:
                 reply = {"ok": False, "error": f"translator exited with {exc.code}: {log.getvalue()[-2000:]}"}
         except MemoryError:
             reply = {"ok": False, "error": "out_of_memory"}
-        except Exception as exc:  # the translator's own errors (bad PDDL it rejects) become a reply
-            reply = {"ok": False, "error": f"{type(exc).__name__}: {exc}\n{log.getvalue()[-1500:]}{traceback.format_exc(limit=3)}"}
+        except Exception as exc:  # the translator's own errors (bad PDDL it rejects) become a reply: its message,
+            # not a traceback into FD's internals
+            reply = {"ok": False, "error": f"{type(exc).__name__}: {exc}".strip()}
         protocol.write(json.dumps(reply) + "\n")
         protocol.flush()
 
