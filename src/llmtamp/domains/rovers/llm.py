@@ -27,7 +27,7 @@ def geometry_text(scene: S.RoverScene) -> str:
     """The fixed scene for prompts: every box, the rocks, the rovers' starts, camera and ranges."""
     lines = [
         f"Floor: x and y in [-{S.LIMIT}, {S.LIMIT}] m. Boxes are oriented rectangles with a height range (z, m).",
-        f"Obstacles for the rovers (rovers drive over rocks):",
+        "Obstacles for the rovers (rovers drive over rocks):",
     ]
     lines += ["  " + _box_text(n, b) for n, b in zip(scene.fixed.names, scene.fixed)]
     lines.append("Rocks (type):")
@@ -50,6 +50,7 @@ def _request(geometry: RoverGeometry, stream: str):
         rover, target = inputs
         start = scene.starts[rover]
         box = scene.target_box(target)
+        blockers = "posts, the lander or other objectives" if stream == "obj-inv-visible" else "posts or objectives"
         if stream == "obj-inv-visible":
             what = (
                 f"image objective {target} at ({box.x:.3f}, {box.y:.3f}) (a {2 * box.hx:.2f} m box, z "
@@ -65,8 +66,7 @@ def _request(geometry: RoverGeometry, stream: str):
             f"Give a base configuration (x, y, theta) for rover {rover}, which starts at ({start[0]:.2f}, "
             f"{start[1]:.2f}, {start[2]:.2f}), from which it can {what}. theta is the heading in radians; omit it to "
             f"face the target. The base must be inside the floor, clear of every obstacle by {S.PLAN_MARGIN} m, "
-            f"reachable by driving from the start, and the sight line must not pass through posts, the lander or "
-            f"other objectives."
+            f"reachable by driving from the start, and the sight line must not pass through {blockers}."
         )
 
     return describe
