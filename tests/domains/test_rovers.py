@@ -7,7 +7,8 @@ import pytest
 from PIL import Image
 
 from llmtamp.domains import make_domain
-from llmtamp.domains.rovers import make, scene as S
+from llmtamp.domains.rovers import make
+from llmtamp.domains.rovers import scene as S
 from llmtamp.domains.rovers.checks import RoverGeometry
 from llmtamp.domains.rovers.values import Conf, Ray, Trajectory
 from llmtamp.geometry.shapes import BoxSet
@@ -70,11 +71,11 @@ def build_plan(inst):
         cur[v] = _current(plan, v, starts[v])
         for o in sorted(todo):
 
-            def image(q, y, o=o):
+            def image(q, y, o=o, v=v):
                 return [("calibrate", (v, q, y, o, cams[v])), ("take_image", (v, q, y, o, cams[v], "color"))]
 
             if sight(v, "obj-inv-visible", o, image):
-                ok = sight(v, "com-inv-visible", "lander", lambda q, y, o=o: [("send_image", (v, q, y, "lander", o, "color"))])
+                ok = sight(v, "com-inv-visible", "lander", lambda q, y, o=o, v=v: [("send_image", (v, q, y, "lander", o, "color"))])
                 assert ok
                 todo.discard(o)
         for r in sorted(scene.rocks):
@@ -86,7 +87,7 @@ def build_plan(inst):
                 continue
             move(v, above[0])
             plan.append(("sample_rock", (v, above[0], r, "store0")))
-            ok = sight(v, "com-inv-visible", "lander", lambda q, y, r=r: [("send_analysis", (v, q, y, "lander", r))])
+            ok = sight(v, "com-inv-visible", "lander", lambda q, y, r=r, v=v: [("send_analysis", (v, q, y, "lander", r))])
             assert ok
             plan.append(("drop_rock", (v, "store0")))
             rocks_needed.discard(kind)
@@ -234,7 +235,7 @@ def test_stream_outputs_satisfy_their_certificates(rovers4):
     q, y = _draw(rovers4, "obj-inv-visible", "v0", "o0")
     assert isinstance(q, Conf) and isinstance(y, Ray) and q.rover == "v0" and y.kind == "image"
     assert geo.check_conf("v0", q, "o0")[1].ok
-    q2, y2 = _draw(rovers4, "com-inv-visible", "v1", "lander")
+    _, y2 = _draw(rovers4, "com-inv-visible", "v1", "lander")
     assert y2.kind == "com" and math.dist(y2.start[:2], y2.end[:2]) <= S.COM_RANGE
     rock = next(r for r in rovers4.scene.rocks if rovers4.scene.rocks[r].x > 0.3)
     (qa,) = _draw(rovers4, "sample-above", "v0", rock)

@@ -12,6 +12,7 @@ The collision function is the caller's: `collides(confs (N, 3)) -> bool (N,)`, v
 from __future__ import annotations
 
 import heapq
+import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -32,7 +33,7 @@ def densify(waypoints: np.ndarray, step: float, angle_step: float) -> np.ndarray
     """Configurations along the path (M, 3), at most `step` metres / `angle_step` radians apart, endpoints kept."""
     waypoints = np.asarray(waypoints, dtype=float)
     parts = [waypoints[:1]]
-    for a, b in zip(waypoints[:-1], waypoints[1:]):
+    for a, b in itertools.pairwise(waypoints):
         dtheta = float(wrap(b[2] - a[2]))
         dist = math.hypot(b[0] - a[0], b[1] - a[1])
         n = max(1, math.ceil(max(dist / step, abs(dtheta) / angle_step)))
@@ -257,7 +258,7 @@ class TurnDriveTurnPlanner:
         to_node: bool,
         options: tuple[tuple[bool, int], ...],
         limit: int,
-        spin: "_SpinTable",
+        spin: _SpinTable,
         drives: dict[bool, np.ndarray],
     ) -> list[tuple[int, np.ndarray]]:
         """Links to the `near` nodes using the (drive backwards, turn direction) options, first free option each.
@@ -351,7 +352,7 @@ class TurnDriveTurnPlanner:
             return None
         nodes = self._map.nodes
         parts = [heads[seq[0]]]
-        for a, b in zip(seq[:-1], seq[1:]):
+        for a, b in itertools.pairwise(seq):
             h = drive_heading(nodes[a], nodes[b], False)
             parts.append(np.array([[*nodes[a], parts[-1][-1, 2]], [*nodes[a], h], [*nodes[b], h]]))
         tail = tails[seq[-1]]

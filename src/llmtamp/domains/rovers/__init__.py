@@ -12,7 +12,8 @@ import numpy as np
 
 from llmtamp.algorithms.api import PDDLStreamProblem
 from llmtamp.domains.base import DomainInstance
-from llmtamp.domains.rovers import llm, render, scene as S
+from llmtamp.domains.rovers import llm, render
+from llmtamp.domains.rovers import scene as S
 from llmtamp.domains.rovers.checks import RoverGeometry
 from llmtamp.domains.rovers.simulate import MODES, RoverSimulator
 from llmtamp.domains.rovers.streams import RoverStreams, stream_info

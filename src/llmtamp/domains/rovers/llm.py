@@ -32,7 +32,10 @@ def geometry_text(scene: S.RoverScene) -> str:
     lines += ["  " + _box_text(n, b) for n, b in zip(scene.fixed.names, scene.fixed)]
     lines.append("Rocks (type):")
     lines += [f"  {_box_text(n, b)} ({scene.rock_type[n]})" for n, b in scene.rocks.items()]
-    lines.append("Rovers: base disc radius %.3f m (z up to %.3f), body up to %.2f m high." % (S.ROVER_RADIUS, S.ROVER_DISC_Z[1], S.ROVER_PLATE_Z[1]))
+    lines.append(
+        f"Rovers: base disc radius {S.ROVER_RADIUS:.3f} m (z up to {S.ROVER_DISC_Z[1]:.3f}), body up to "
+        f"{S.ROVER_PLATE_Z[1]:.2f} m high."
+    )
     lines += [f"  {v} starts at ({q[0]:.2f}, {q[1]:.2f}, theta {q[2]:.2f})" for v, q in scene.starts.items()]
     lines.append(
         f"Camera: {S.CAMERA_HEIGHT:.2f} m above the floor, looking along theta, field of view "

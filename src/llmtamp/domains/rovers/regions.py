@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
 from llmtamp.domains.rovers import scene as S
 from llmtamp.geometry.shapes import BoxSet, disc_obb_overlap, rotated_half_extent, z_overlap
 
@@ -23,7 +24,7 @@ class DiscRegions:
         self.cell = cell
         radius = S.ROVER_RADIUS - cell * math.sqrt(2.0) / 2.0
         low = obstacles.subset(z_overlap(obstacles.zs[:, 0], obstacles.zs[:, 1], *S.ROVER_DISC_Z))
-        n = int(math.ceil(2 * S.LIMIT / cell))
+        n = math.ceil(2 * S.LIMIT / cell)
         self.origin = -S.LIMIT
         centres = self.origin + (np.arange(n) + 0.5) * cell
         blocked = np.zeros((n, n), dtype=bool)
@@ -101,5 +102,5 @@ def _label_regions(free: np.ndarray) -> tuple[np.ndarray, int]:
     return labels, len(roots)
 
 
-def _cell_centres(regions: "DiscRegions") -> np.ndarray:
+def _cell_centres(regions: DiscRegions) -> np.ndarray:
     return regions.origin + (np.arange(regions.n) + 0.5) * regions.cell

@@ -12,7 +12,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from llmtamp.domains.base import SimResult
-from llmtamp.domains.rovers import scene as S
 from llmtamp.domains.rovers.checks import RoverGeometry
 from llmtamp.domains.rovers.values import Conf, Ray, Trajectory
 from llmtamp.geometry.turn_drive_turn import densify, wrap
