@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 import random
+import resource
 import threading
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
@@ -256,3 +258,22 @@ def test_translator_rejection_is_an_error_with_its_message_not_a_traceback(plann
     assert result.outcome == "error" and "duplicate objects: hub" in result.message
     assert "Traceback" not in result.message
     assert planner.solve(domain, problem, time_limit=30).solved  # the warm translator survives
+
+
+def test_works_in_a_process_with_many_open_files():
+    """Descriptors above 1023 (a busy worker process) must not break waiting on the translator."""
+    soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
+    if hard != resource.RLIM_INFINITY and hard < 1200:
+        pytest.skip("cannot open enough files here")
+    resource.setrlimit(resource.RLIMIT_NOFILE, (max(soft, 1200), hard))
+    held = [os.open(os.devnull, os.O_RDONLY) for _ in range(1100)]
+    fd = FastDownwardPlanner()
+    try:
+        domain, problem = _load(_entry("blocks_axioms_p3.pddl"))
+        assert fd.solve(domain, problem, time_limit=30).solved
+        assert fd.solve(domain, problem, time_limit=0.001).outcome == "timeout"
+    finally:
+        fd.close()
+        for h in held:
+            os.close(h)
+        resource.setrlimit(resource.RLIMIT_NOFILE, (soft, hard))

@@ -138,8 +138,10 @@ class _TranslatorWorker:
         except BrokenPipeError:
             self.close()
             return "error", "translator process died"
-        ready, _, _ = select.select([self.proc.stdout], [], [], max(timeout, 0.0))
-        if not ready:
+        # poll, not select: select() fails on descriptors above 1023, which busy processes reach
+        waiter = select.poll()
+        waiter.register(self.proc.stdout, select.POLLIN)
+        if not waiter.poll(max(int(timeout * 1000), 0)):
             self.close()
             return "timeout", "translation timed out"
         line = self.proc.stdout.readline()
