@@ -74,6 +74,7 @@ class SkeletonQueue:
             self.standby.append(b)
             return None
         b.visits += 1
+        b.flagged = False
         results = inst.all_results()
         if b.calls >= len(results) and not inst.enumerated:
             state.call(inst, disable=True)
@@ -83,14 +84,17 @@ class SkeletonQueue:
         for r in new:
             mapping = dict(b.mapping)
             mapping.update(zip(step.outputs, r.outputs))
-            child = Binding(b.skeleton, b.depth + 1, mapping, attempts=b.attempts + r.call_index)
+            child = Binding(b.skeleton, b.depth + 1, mapping, attempts=b.attempts + r.call_index, parent=b)
             b.children.append(child)
             if child.done:
                 cand = finish(state, child.skeleton.plan, child.mapping)
                 if cand is not None:
                     return cand
+                child.report_failure(any_step=True)
                 continue
             self.push(child)
+        if not new:
+            b.report_failure()  # this step gave nothing (this time): the steps it depends on may be to blame
         if not inst.enumerated:
             self.push(b)
         elif not results:

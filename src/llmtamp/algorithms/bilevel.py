@@ -25,21 +25,41 @@ MAX_OPTIMISTIC_RESULTS = 200_000  # guards against stream graphs with generator 
 
 
 def backtrack(state: RunState, sp: StreamPlan, max_step_calls: int) -> tuple[Candidate | None, int, dict[str, str]]:
-    """Returns (candidate, deepest failing step, mapping reached there)."""
+    """Depth-first search over the stream plan's bindings with conflict-directed backjumping.
+
+    A step's results depend only on its inputs, so when a step runs out of values the search jumps back to
+    the latest step that produced one of its inputs (or that a later failure was traced to), not merely to
+    the previous step: re-sampling independent steps in between cannot help. Returns (candidate, deepest
+    failing step, mapping reached there).
+    """
     steps = sp.steps
     n = len(steps)
+    producer = {o: k for k, s in enumerate(steps) for o in s.outputs}
+    producers = [{producer[a] for a in s.inputs if a in producer} for s in steps]
+    conflicts = [set(p) for p in producers]
     mappings: list[dict[str, str] | None] = [{}] + [None] * n
     used = [0] * n
     calls = [0] * n
     i, deepest, deepest_mapping = 0, 0, {}
+    ticks = 0
+
+    def jump_back(k: int, conflict: set[int]) -> int:
+        if not conflict:
+            return -1  # nothing earlier can change this step's inputs
+        h = max(conflict)
+        conflicts[h] |= conflict - {h}
+        return h
+
     while i >= 0:
-        state.check_time()
-        if i == n:  # fully bound: a leaf that fails validation is one more failure to back up from
+        ticks += 1
+        if ticks % 64 == 0:
+            state.check_time()
+        if i == n:  # fully bound: a leaf that fails validation may be due to any step
             cand = finish(state, sp, mappings[n])
             if cand is not None or n == 0:
                 return cand, n, mappings[n]
             state.stats.backtrack_failures += 1
-            i = n - 1
+            i = jump_back(n, set(range(n)))
             continue
         step, mapping = steps[i], mappings[i]
         inst = state.instance(step.stream, tuple(mapping.get(a, a) for a in step.inputs))
@@ -48,7 +68,7 @@ def backtrack(state: RunState, sp: StreamPlan, max_step_calls: int) -> tuple[Can
             if calls[i] >= max_step_calls or inst.enumerated:
                 used[i] = calls[i] = 0
                 state.stats.backtrack_failures += 1
-                i -= 1
+                i = jump_back(i, conflicts[i])
                 continue
             calls[i] += 1
             state.call(inst)
@@ -63,6 +83,7 @@ def backtrack(state: RunState, sp: StreamPlan, max_step_calls: int) -> tuple[Can
             deepest, deepest_mapping = i, nxt
         if i < n:
             used[i] = calls[i] = 0
+            conflicts[i] = set(producers[i])
     failed = min(deepest, n - 1)
     return None, failed, mappings[failed] or deepest_mapping
 

@@ -40,26 +40,28 @@ class Binding:
     visits: int = 0
     attempts: int = 0  # sum of call indices used so far: how far down the generators this binding went
     children: list["Binding"] = field(default_factory=list)
+    parent: "Binding | None" = None
+    flagged: bool = False  # a failure below, at a step that depends on this step's outputs, since last visit
     stuck: bool = False  # its step's instance is exhausted without giving it any result
 
     def worth_resampling(self) -> bool:
         """Only if something below it failed at a step that depends on this step's outputs.
 
         Resampling a step whose outputs the failure does not depend on would only multiply the bindings of
-        independent steps (the reference's check_downstream).
+        independent steps (the reference's check_downstream). Failures mark their ancestors as they happen
+        (`report_failure`), so this check is O(1).
         """
-        affected = self.skeleton.affected[self.depth]
-        stack = list(self.children)
-        if not stack:
-            return True
-        while stack:
-            b = stack.pop()
-            if b.done:
-                return True  # a fully bound plan that failed validation: any step's outputs may be to blame
-            if (b.stuck or (b.visits and not b.children)) and b.depth in affected:
-                return True
-            stack.extend(b.children)
-        return False
+        return not self.children or self.flagged
+
+    def report_failure(self, any_step: bool = False) -> None:
+        """Flag the ancestors whose outputs this binding's step depends on (all of them with `any_step`,
+        e.g. for a fully bound plan that failed validation)."""
+        depth = self.depth
+        a = self.parent
+        while a is not None:
+            if any_step or depth in self.skeleton.affected[a.depth]:
+                a.flagged = True
+            a = a.parent
 
     @property
     def done(self) -> bool:

@@ -61,8 +61,11 @@ class StreamInstance:
     creation_complexity: int = 0
 
     def domain_facts(self) -> list[Fact]:
-        return substitute(self.stream.domain, dict(zip(self.stream.inputs, self.inputs)))
+        if self._domain is None:
+            self._domain = substitute(self.stream.domain, dict(zip(self.stream.inputs, self.inputs)))
+        return self._domain
 
+    _domain: list[Fact] | None = field(default=None, repr=False)
     _flat: list[StreamResult] = field(default_factory=list, repr=False)  # all_results() cache
     _outputs: set[tuple[str, ...]] = field(default_factory=set, repr=False)
     _batches_seen: int = field(default=0, repr=False)
@@ -127,6 +130,8 @@ class Instantiator:
             self.seen[(stream.name, index)].append(binding)
             for full in self._join(stream, index, binding):
                 inputs = tuple(full[v] for v in stream.inputs)
+                if (stream.name, inputs) in self.instances:
+                    continue
                 c = max((complexity_of(f) for f in substitute(stream.domain, full)), default=0)
                 inst = self._instance(stream, inputs, c)
                 if inst is not None:

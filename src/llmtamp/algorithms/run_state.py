@@ -153,7 +153,7 @@ class RunState:
         self.opt_results: list[StreamResult] = []
         self.opt_origin: dict[str, StreamResult] = {}  # optimistic object -> the result that introduced it
         self.opt_complexity: dict[Fact, int] = {}
-        self.instantiator = Instantiator([s for s in streams])
+        self.instantiator = Instantiator([s for s in streams if s.name not in self.negated])  # negated tests run on demand
         self.init_facts: list[Fact] = []
         self._add_initial(problem.init, domain)
         for inst in self.instantiator.start(None):
@@ -330,11 +330,18 @@ class RunState:
         return stream.name in self.negated
 
     def expand(self, limit: float) -> int:
-        """Give every pending instance up to `limit` its optimistic result; returns how many were expanded."""
+        """Give every pending instance up to `limit` its optimistic result; returns how many were expanded.
+
+        Instances of `eager` streams whose inputs are all real are evaluated for real instead.
+        """
         n = 0
         for inst in self.instantiator.pop_pending(limit):
             s = inst.stream
             if s.kind in ("function", "rule") or self.is_negated(s) or inst.disabled or inst.enumerated:
+                continue
+            info = self.info.get(s.name)
+            if info is not None and info.eager and all(self.is_real(a) for a in inst.inputs):
+                self.call(inst)
                 continue
             if inst.optimistic_result is None:
                 outs = tuple(self.table.new_optimistic(s.name, p) for p in s.outputs)
