@@ -116,7 +116,7 @@ def test_no_call_once_time_is_up(task):
 
 
 def test_tasks_without_reachable_actions_are_not_asked(task):
-    domain, problem = task
+    domain = task[0]
     stuck = parse_problem("(define (problem q) (:domain rooms) (:objects r1 r2) (:init (at r1)) (:goal (at r2)))", domain)
     done = parse_problem("(define (problem q) (:domain rooms) (:objects r1 r2) (:init (at r1)) (:goal (at r1)))", domain)
     model = ScriptedModel({"pddl": []})
