@@ -7,6 +7,8 @@ import json
 import os
 import random
 import resource
+import subprocess
+import sys
 import threading
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
@@ -18,6 +20,7 @@ from llmtamp.pddl import Param, parse_problem
 from llmtamp.pddl.files import load_domain, load_problem
 from llmtamp.pddl.validate import validate_plan
 from llmtamp.planners import FastDownwardPlanner
+from llmtamp.planners.fast_downward import fd_bin_dir
 
 CORPUS = Path(__file__).parents[1] / "pddl" / "corpus"
 ENTRIES = json.loads((CORPUS / "index.json").read_text())["problems"]
@@ -277,3 +280,26 @@ def test_works_in_a_process_with_many_open_files():
         for h in held:
             os.close(h)
         resource.setrlimit(resource.RLIMIT_NOFILE, (soft, hard))
+
+
+def test_warm_translator_output_equals_a_fresh_translator(tmp_path):
+    """The warm process keeps no state between tasks: its SAS files match a cold translator run byte for byte."""
+    names = ["blocks_axioms_p6.pddl", "roads_costs_p2.pddl", "briefcase_adl_p1.pddl"]
+    work = tmp_path / "work"
+    work.mkdir()
+    fd = FastDownwardPlanner(work_dir=work, keep_files=True)
+    try:
+        for name in names * 2:
+            assert fd.solve(*_load(_entry(name)), time_limit=30).solved
+    finally:
+        fd.close()
+    by_task: dict[str, list[Path]] = {}
+    for run in work.iterdir():
+        by_task.setdefault((run / "problem.pddl").read_text(), []).append(run)
+    assert sorted(len(v) for v in by_task.values()) == [2, 2, 2]
+    env = dict(os.environ, PYTHONPATH=str(fd_bin_dir()))
+    cold = tmp_path / "cold.sas"
+    for first, second in by_task.values():
+        subprocess.run([sys.executable, "-m", "fast_downward.translate", str(first / "domain.pddl"),
+                        str(first / "problem.pddl"), "--sas-file", str(cold)], env=env, capture_output=True, check=True)
+        assert (first / "output.sas").read_text() == (second / "output.sas").read_text() == cold.read_text()
