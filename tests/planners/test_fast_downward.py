@@ -10,6 +10,7 @@ import resource
 import subprocess
 import sys
 import threading
+import time
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 from pathlib import Path
@@ -303,3 +304,18 @@ def test_warm_translator_output_equals_a_fresh_translator(tmp_path):
         subprocess.run([sys.executable, "-m", "fast_downward.translate", str(first / "domain.pddl"),
                         str(first / "problem.pddl"), "--sas-file", str(cold)], env=env, capture_output=True, check=True)
         assert (first / "output.sas").read_text() == (second / "output.sas").read_text() == cold.read_text()
+
+
+def test_call_dirs_of_killed_processes_are_swept(tmp_path):
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    old = time.time() - 3600
+    stale, fresh, alive = (tmp_path / f"llmtamp-fd-{dead.pid}-a", tmp_path / f"llmtamp-fd-{dead.pid}-b",
+                           tmp_path / f"llmtamp-fd-{os.getpid()}-c")
+    for path in (stale, fresh, alive):
+        path.mkdir()
+        (path / "output.sas").write_text("begin_version\n")
+    for path in (stale, alive):
+        os.utime(path, (old, old))
+    FastDownwardPlanner(work_dir=tmp_path).close()
+    assert not stale.exists() and fresh.exists() and alive.exists()

@@ -71,6 +71,37 @@ def default_work_dir() -> Path:
     return Path(tempfile.gettempdir())
 
 
+_CALL_DIR_PREFIX = "llmtamp-fd-"
+_STALE_AFTER_S = 600.0
+
+
+def remove_stale_call_dirs(work_dir: Path) -> None:
+    """Delete call dirs left by processes that were killed mid-call (a harness enforcing hard limits does that),
+    which would otherwise pile up, in RAM when under /dev/shm. A dir counts as stale when the pid in its name is
+    gone and it is older than ten minutes (the age guards against a pid namespace that shares the directory)."""
+    now = time.time()
+    try:
+        entries = list(work_dir.glob(f"{_CALL_DIR_PREFIX}*-*"))
+    except OSError:
+        return
+    for path in entries:
+        pid_text = path.name[len(_CALL_DIR_PREFIX):].split("-", 1)[0]
+        if not pid_text.isdigit():
+            continue
+        try:
+            os.kill(int(pid_text), 0)
+            continue  # still running
+        except ProcessLookupError:
+            pass
+        except (PermissionError, OverflowError):
+            continue  # someone else's live process, or not a pid
+        try:
+            if now - path.stat().st_mtime > _STALE_AFTER_S:
+                shutil.rmtree(path, ignore_errors=True)
+        except OSError:
+            pass
+
+
 def scale_costs(domain: Domain, problem: Problem) -> tuple[Domain, Problem]:
     """Integer costs for FD: constants in increase effects and numeric init values times COST_SCALE, rounded up."""
 
@@ -188,6 +219,7 @@ class FastDownwardPlanner:
         self.memory_limit_mb = memory_limit_mb
         self.keep_files = keep_files
         self.work_dir = Path(work_dir) if work_dir is not None else default_work_dir()
+        remove_stale_call_dirs(self.work_dir)
         self._worker = _TranslatorWorker(memory_limit_mb)
         self._lock = threading.Lock()
         self._bin = fd_bin_dir() / "downward"
@@ -229,7 +261,7 @@ class FastDownwardPlanner:
         bound = "infinity" if math.isinf(max_cost) else str(int(math.ceil(max_cost * (COST_SCALE if uses_costs else 1))))
         # plain replacement, not str.format: a search string may contain other braces
         config = self.search.replace("{bound}", bound)
-        tmp = Path(tempfile.mkdtemp(prefix="llmtamp-fd-", dir=self.work_dir))
+        tmp = Path(tempfile.mkdtemp(prefix=f"{_CALL_DIR_PREFIX}{os.getpid()}-", dir=self.work_dir))
         search = None
         try:
             (tmp / "domain.pddl").write_text(write_domain(domain))
