@@ -1,4 +1,4 @@
-"""Every PDDL, PDDL+POSES and INTEGRATED planner solves through runs.execute with a prompt-reading scripted
+"""Every PDDL, POSES, PDDL+POSES and INTEGRATED planner solves through runs.execute with a prompt-reading scripted
 model; counters, tokens, modes and transcripts reach the run record; bad set-ups are classified errors."""
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from llmtamp.records import RunSpec
 from llmtamp.runs import execute
 
 BASES = ("adaptive", "bilevel")
-COMPONENTS = ("pddl", "pddl+poses", "integrated")
+COMPONENTS = ("pddl", "poses", "pddl+poses", "integrated")
 
 
 def run(planner: str, domain: str, tmp_path, responder=None, time_limit: float = 60, **spec):
@@ -44,12 +44,12 @@ def test_planner_solves(planner, domain, tmp_path):
     record = run(planner, domain, tmp_path)
     assert record.outcome == "solved", record.error
     pid = PlannerId.parse(planner)
-    roles = {"pddl": ["pddl"], "pddl+poses": ["pddl", "sampling"], "integrated": ["integrated"]}[pid.llm]
+    roles = {"pddl": ["pddl"], "poses": ["sampling"], "pddl+poses": ["pddl", "sampling"], "integrated": ["integrated"]}[pid.llm]
     assert record.llm_calls > 0 and record.llm_time_s >= 0
-    assert record.counters["tokens_pddl_input"] > 0 or pid.llm == "integrated"
+    assert (record.counters["tokens_pddl_input"] > 0) == ("pddl" in roles)
     chats = [json.loads(p.read_text()) for p in sorted((tmp_path / "transcripts").glob("chat_*.json"))]
     assert chats and {c["role"] for c in chats} <= set(roles) and all(c["mode"] == pid.mode for c in chats)
-    if pid.llm == "pddl+poses":
+    if "poses" in pid.llm:
         assert record.counters["tokens_sampling_input"] > 0  # the placements came from the sampler chat
 
 

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from llmtamp.llm import ScriptedModel
 from llmtamp.llm_planners.grounding import Grounder
@@ -126,3 +128,17 @@ def test_tasks_without_reachable_actions_are_not_asked(task):
     planner.close()
     assert result.outcome == "solved" and result.plan == []
     assert model.ledger.llm_calls == 0
+
+
+_lines = st.sampled_from(
+    ["(go r1 r2)", "(take #k0 r2)", "(unlock #k0 r2 r3)", "(go r2 r3)", "((go r1 r2))", "(go r1)", "(fly)", "go r1 r2",
+     "1. (go r1 r2)", "--Plan--:", "**--Plan--:**", "--Values--:", "()", "(", ")", "", "Note: thinking", "```"]
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.one_of(_lines, st.text(max_size=12)), max_size=12))
+def test_fuzz_answers_are_always_classified(task, ground, lines):
+    verdict = check_plan_answer("\n".join(lines), set(ground), *task)
+    assert verdict.kind in ("ok", "invalid_action", "precondition", "goal", "no_plan")
+    assert verdict.kind in ("ok", "no_plan") or verdict.feedback
