@@ -11,6 +11,7 @@ from llmtamp.domains.rovers import make
 from llmtamp.domains.rovers import scene as S
 from llmtamp.domains.rovers.checks import RoverGeometry
 from llmtamp.domains.rovers.values import Conf, Ray, Trajectory
+from llmtamp.errors import ConfigError
 from llmtamp.geometry.shapes import BoxSet
 
 LOW = ("wall", "divider", "mound")
@@ -128,7 +129,7 @@ def test_layout_follows_the_specification():
     for rock in sc.rocks.values():
         flat = BoxSet(fixed.centers, fixed.halves, fixed.yaws, np.tile([0.0, 1.0], (len(fixed), 1)))
         assert not flat.hits(type(rock)(rock.x, rock.y, rock.yaw, rock.hx, rock.hy, 0.0, 1.0), margin=0.199).any()
-    with pytest.raises(ValueError):
+    with pytest.raises(ConfigError, match="k=5"):
         make(5, seed=0)
 
 

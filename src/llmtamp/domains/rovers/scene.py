@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from llmtamp.errors import ConfigError
 from llmtamp.geometry.shapes import Box, BoxSet, Disc, disc_obb_overlap, obb_overlap, rotated_half_extent, z_overlap
 
 # Floor and structure (metres).
@@ -88,7 +89,7 @@ def _start_discs(radius: float) -> list[Disc]:
 def generate(k: int, seed: int, rng: np.random.Generator) -> RoverScene:
     """Build the layout for `k` objectives from `rng` (which the streams go on using afterwards)."""
     if not 1 <= k <= len(MOUND_CENTRES):
-        raise ValueError(f"rovers needs 1 <= k <= {len(MOUND_CENTRES)} objectives, got {k}")
+        raise ConfigError(f"rovers needs 1 <= k <= {len(MOUND_CENTRES)} objectives (one per mound), got k={k}")
     boxes, names = _structure()
     lander = boxes[-1]
     order = rng.permutation(len(MOUND_CENTRES))
