@@ -160,11 +160,12 @@ class LlmTaskPlanner:
         text = self.initial_prompt(domain, problem, ground)
         self.pending_failures = []
         ground_set = set(ground)
-        for _ in range(self.max_rounds):
+        for answer in range(1, self.max_rounds + 1):
             if left() <= 0:
                 return PlanResult("timeout", time_s=time.perf_counter() - start)
             reply = chat.send(text)
             check = self.check(reply, ground_set, domain, problem)
+            log.debug("%s answer %d of a planning call: %s", self.role, answer, check.kind)
             if check.kind == "ok":
                 if check.cost is not None and check.cost >= max_cost:
                     return PlanResult("unsolvable", time_s=time.perf_counter() - start, message="plan not under the cost bound")
