@@ -1,7 +1,8 @@
 """ADAPTIVE: keep every skeleton (stream plan) in a queue and split time between planning and sampling.
 
 Each planning call may add a skeleton; bindings of all skeletons are sampled in priority order (fresh and
-deep first, heavily visited last), with sampling time kept near `search_sample_ratio` times planning time.
+deep first, heavily visited last), with sampling effort kept near `search_sample_ratio` times planning effort
+(both in deterministic work units, see WORK_UNITS).
 Every called instance stops offering optimistic outputs, so later plans must use real samples or new
 instances; when planning fails, the complexity limit rises. Probabilistically complete: every binding is
 revisited as its priority ages, and the limit grows without bound.
@@ -12,13 +13,23 @@ from __future__ import annotations
 import heapq
 import itertools
 import math
-import time
 
 from llmtamp.algorithms.bindings import Binding, Skeleton, finish
 from llmtamp.algorithms.feedback import refinement_failure, tell_planner
 from llmtamp.algorithms.run_state import Candidate, RunState
 from llmtamp.algorithms.stream_plan import PlanNotSupported, extract_stream_plan, order_stream_plan
 from llmtamp.errors import PlanningError
+
+# WORK_UNITS: the search/sample balance is kept in deterministic work units (roughly milliseconds of this
+# machine) instead of wall-clock seconds, so the same seed gives the same samples, plans and counters however
+# loaded the machine is. A planner call costs PLAN_UNITS plus one unit per FACTS_PER_UNIT facts of its task
+# (Fast Downward's translation is about linear in the task); a stream call costs CALL_UNITS; popping a binding
+# without a call costs BOOKKEEPING_UNITS.
+PLAN_UNITS = 20.0
+FACTS_PER_UNIT = 10.0
+CALL_UNITS = 1.0
+BOOKKEEPING_UNITS = 0.05
+IDLE_SAMPLING_UNITS = 200.0  # sampling granted when there is nothing new to plan with
 
 
 class SkeletonQueue:
@@ -28,6 +39,7 @@ class SkeletonQueue:
         self.standby: list[Binding] = []  # not worth resampling until something downstream fails
         self.tie = itertools.count()
         self.skeletons: list[Skeleton] = []
+        self.sample_units = 0.0
 
     def __len__(self) -> int:
         return len(self.heap)
@@ -103,14 +115,17 @@ class SkeletonQueue:
         return None
 
     def run_for(self, budget: float) -> Candidate | None:
+        """Process bindings until `budget` work units of sampling are spent (see WORK_UNITS)."""
         for b in self.standby:  # downstream failures since last time may make them worth sampling again
             self.push(b)
         self.standby.clear()
-        end = time.perf_counter() + budget
-        while self.heap and time.perf_counter() < end:
+        end = self.sample_units + budget
+        while self.heap and self.sample_units < end:
             self.state.check_time()
             _, _, b = heapq.heappop(self.heap)
+            calls = self.state.stats.stream_evaluations
             cand = self.process(b)
+            self.sample_units += BOOKKEEPING_UNITS + CALL_UNITS * (self.state.stats.stream_evaluations - calls)
             if cand is not None:
                 return cand
         return None
@@ -127,6 +142,7 @@ def solve_adaptive(
     limit = initial_complexity
     best: Candidate | None = None
     stale_key = None  # (limit, #facts) at which planning last failed: replanning then is pointless
+    search_units = 0.0
     while limit <= max_complexity:
         state.check_time()
         state.stats.iterations += 1
@@ -136,7 +152,9 @@ def solve_adaptive(
         cand = None
         if key != stale_key:
             active = state.active(limit)
-            result = state.plan(state.build_problem(active.complexity))
+            problem = state.build_problem(active.complexity)
+            result = state.plan(problem)
+            search_units += PLAN_UNITS + len(problem.init) / FACTS_PER_UNIT
             state.events.emit("iteration", iteration=state.stats.iterations, complexity=limit, skeletons=len(queue.skeletons), queue=len(queue))
             if result.outcome == "error":
                 raise PlanningError(f"task planner failed: {result.message}")
@@ -161,9 +179,9 @@ def solve_adaptive(
             if state.pending_beyond(limit):
                 limit += 1
         if cand is None:
-            budget = search_sample_ratio * state.stats.search_time_s - state.stats.sampling_time_s
+            budget = search_sample_ratio * search_units - queue.sample_units
             if key == stale_key:
-                budget = max(budget, 0.2)  # nothing new to plan with: sample
+                budget = max(budget, IDLE_SAMPLING_UNITS)  # nothing new to plan with: sample
             cand = queue.run_for(max(budget, 0.0))
         if cand is not None:
             if best is None or cand.cost < best.cost:
