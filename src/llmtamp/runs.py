@@ -106,6 +106,7 @@ def execute(spec: RunSpec) -> RunRecord:
             record.outcome = "solved" if sim.valid else "invalid_plan"
             if not sim.valid:
                 record.error = sim.message[:2000]
+            record.run_time_s = time.perf_counter() - t0  # pictures below are not planning time
             if artifacts and spec.pictures:
                 domain.render(artifacts / "plan.png", solution.plan)
                 domain.render_gif(artifacts / "plan.gif", solution.plan)
@@ -117,7 +118,8 @@ def execute(spec: RunSpec) -> RunRecord:
         if setup is not None:
             setup.fill(record)
             setup.close()
-    record.run_time_s = time.perf_counter() - t0
+    if not record.run_time_s or record.outcome not in ("solved", "invalid_plan"):
+        record.run_time_s = time.perf_counter() - t0
     record.cpu_time_s = _cpu_seconds() - cpu0
     if record.outcome == "error" and not record.error:
         record.error = "unknown error"

@@ -21,9 +21,9 @@ from llmtamp.examples import blocksworld, pick_place_1d
 
 runs = {}
 for alg in ("adaptive", "bilevel", "focused", "incremental"):
-    # adaptive's default budget splits *wall-clock* time between search and sampling, so its counters
-    # depend on machine speed; with ratio 0 it samples only greedy dives and must be deterministic
-    opts = {"search_sample_ratio": 0} if alg == "adaptive" else {}
+    # adaptive's search/sample balance is counted in deterministic work units, so even its default
+    # time-sharing must repeat exactly
+    opts = {}
     for name, problem, info in (("1d-3", pick_place_1d.make_problem(3, seed=7), pick_place_1d.STREAM_INFO),
                                 ("bw-3", blocksworld.make_problem(3), None),
                                 ("infeasible", blocksworld.make_infeasible(3), None)):
