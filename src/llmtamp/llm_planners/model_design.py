@@ -128,21 +128,25 @@ def catalog(domain: DomainInstance) -> Catalog:
         kind = "stream" if s.outputs else ("function" if s.kind == "function" else "test")
         text = notes.get(name) or notes.get(s.name) or f"{kind}; the benchmark's {name}"
         fns[name] = Function(name, kind, s.inputs, s.outputs, fn, text)
-    values: dict[str, Any] = {}
+    facts = [(f[0], f[1][1:] if f[0] == "=" else f[1:]) for f in real.init]
     symbols: dict[str, list[str]] = {}
-    seen: dict[int, str] = {}
-    for fact in real.init:
-        args = fact[1:] if fact[0] != "=" else fact[1][1:]
+    for pred, args in facts:
         for a in args:
             if isinstance(a, str):
                 tags = symbols.setdefault(a, [])
-                if len(fact) == 2 and fact[0] not in tags:
-                    tags.append(str(fact[0]))
-            elif id(a) not in seen:
+                if len(args) == 1 and pred not in tags:
+                    tags.append(str(pred))
+    values: dict[str, Any] = {}
+    seen: set[int] = set()
+    for _, args in facts:
+        for a in args:
+            if not isinstance(a, str) and id(a) not in seen:
+                seen.add(id(a))
                 prefix = VALUE_PREFIX.get(type(a).__name__, "v")
-                n = sum(1 for k in values if k.rstrip("0123456789") == prefix)
-                seen[id(a)] = f"{prefix}{n}"
-                values[seen[id(a)]] = a
+                n = 0
+                while f"{prefix}{n}" in values or f"{prefix}{n}" in symbols:  # a value name never shadows a symbol
+                    n += 1
+                values[f"{prefix}{n}"] = a
     actions = []
     for a in pddl.actions:
         note = notes.get(f"action {a.name}")
@@ -203,8 +207,6 @@ def _check_mapping(lines: str, streams: StreamFile, cat: Catalog, problems: list
     names = {n.lower(): n for n in cat.functions}
     for line in lines.splitlines():
         left, sep, right = line.replace("=>", "->").partition("->")
-        if not sep:
-            left, sep, right = line.partition(":")
         left, right = left.strip().strip("`*").lower(), right.strip().strip("`*").rstrip(";,.")
         if not sep or not left or not right:
             problems.append(f"mapping line {quote(line)!r} is not YOUR_NAME -> FUNCTION_NAME")
@@ -393,13 +395,16 @@ def run_design(
     seed: int,
     deadline: float,
     probe_s: float = PROBE_S,
+    max_output_tokens: int | None = None,
 ) -> DesignResult:
     """Ask for an abstraction until one parses, maps and survives a short planning probe, or `deadline`
     (a `time.monotonic()` instant) passes; without an accepted answer the problem is NO_ABSTRACTION.
-    ProviderError and TokenLimitError propagate (the run is then an error or token_limit).
+    ProviderError and TokenLimitError propagate (the run is then an error or token_limit). A request in
+    flight is not interrupted at the deadline; `max_output_tokens` bounds each answer where that matters
+    (a small local model may otherwise write until its context is full).
     """
     cat = catalog(domain)
-    chat = model.start_chat(system_prompt(), mode=mode, seed=seed, role="model")
+    chat = model.start_chat(system_prompt(), mode=mode, seed=seed, role="model", max_output_tokens=max_output_tokens)
     text = problem_prompt(domain, cat)
     result = DesignResult(NO_ABSTRACTION, names={n: domain.describe_value(v) for n, v in cat.values.items()})
     while time.monotonic() < deadline:

@@ -161,7 +161,7 @@ class LlmSampler:
         if len(lines) == 1 and lines[0].strip().strip(".*` ").lower() in ("none", "no candidates", "no values"):
             self.counters.pddl_failure("no_plan")
             verdict.refused = True
-            verdict.feedback.append(f"for {label}: you answered that no value exists; valid values do exist")
+            verdict.feedback.append(f"for {label}: you answered that no value exists; the planner still needs one, try other regions")
             return verdict
         values, errors = parse_number_tuples(text, HEADER, len(self.fields))
         if not values and not errors:
