@@ -101,7 +101,7 @@ class LlmSampler:
         return render(
             "sampler_system",
             what=WHAT.get(task, f"outputs of the stream {self.spec.stream}"),
-            task=render(f"sampler_{task}") if task else f"The values are outputs of the stream {self.spec.stream}.",
+            task=render(f"sampler_{task}").strip() if task else f"The values are outputs of the stream {self.spec.stream}.",
             geometry=self.domain.geometry_text(),
             header=HEADER,
             n=len(self.fields),
