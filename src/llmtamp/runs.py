@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from llmtamp.errors import LlmTampError, TokenLimitError
+from llmtamp.errors import LlmTampError, ProviderError, TokenLimitError
 from llmtamp.identity import DomainId, PlannerId
 from llmtamp.records import RunRecord, RunSpec
 
@@ -112,6 +112,11 @@ def execute(spec: RunSpec) -> RunRecord:
                 domain.render_gif(artifacts / "plan.gif", solution.plan)
     except TokenLimitError as exc:
         record.outcome, record.error = "token_limit", str(exc)[:2000]
+    except ProviderError as exc:
+        # an LLM call cut off by the run's own deadline is a timeout, any other provider failure an error
+        late = time.perf_counter() - t_start >= 0.99 * spec.time_limit_s
+        record.outcome = "timeout" if exc.kind == "timeout" and late else "error"
+        record.error = f"ProviderError: {exc}"[:2000]
     except LlmTampError as exc:
         record.outcome, record.error = "error", f"{type(exc).__name__}: {exc}"[:2000]
     finally:

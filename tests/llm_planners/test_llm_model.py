@@ -196,11 +196,13 @@ def test_local_model_design_dialog_reaches_a_classified_outcome():
     model = open_model("local:smollm2-135m")
     counters = FailureCounters()
     try:
-        r = M.run_design(domain, model, counters, "direct", 0, deadline=time.monotonic() + 20, probe_s=2.0,
+        r = M.run_design(domain, model, counters, "direct", 0, deadline=time.monotonic() + 60, probe_s=2.0,
                          max_output_tokens=256)
     finally:
         model.close()
-    assert r.rounds >= 1 and model.ledger.llm_calls == r.rounds
+    # on a slow machine the first answer may be cut off by the deadline: then nothing was accepted
+    assert model.ledger.llm_calls == r.rounds
+    assert r.accepted or r.problem is M.NO_ABSTRACTION
     if r.accepted:
         assert solve(r.problem, max_time=10, stream_info=r.stream_info) is not None
     else:

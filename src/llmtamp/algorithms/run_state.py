@@ -17,7 +17,7 @@ from llmtamp.algorithms.compile import compile_negated, failed_predicate, find_n
 from llmtamp.algorithms.instances import Fact, Instantiator, StreamInstance, StreamResult
 from llmtamp.algorithms.objects import ObjectTable
 from llmtamp.algorithms.store import EventLog, Stats
-from llmtamp.errors import ConfigError, ValidationError
+from llmtamp.errors import ConfigError, TokenLimitError, ValidationError
 from llmtamp.pddl.model import (
     AndEffect,
     And,
@@ -313,6 +313,8 @@ class RunState:
         t0 = time.perf_counter()
         try:
             value = float(self.fns[inst.stream.name](*values))
+        except TokenLimitError:
+            raise  # a provider limit ends the run (paper protocol), wherever the LLM was called from
         except Exception as exc:  # a user function failing must not crash the run
             self.stats.stream_errors += 1
             self.events.emit("function_error", function=inst.stream.name, error=f"{type(exc).__name__}: {exc}")
@@ -388,6 +390,8 @@ class RunState:
                     inst.enumerated = True
         except StopIteration:
             inst.enumerated = True
+        except TokenLimitError:
+            raise  # a provider limit inside an LLM sampler ends the run as token_limit
         except Exception as exc:  # user stream code failing is a failed call, reported, not a crash
             error = f"{type(exc).__name__}: {exc}"
             inst.enumerated = True

@@ -42,7 +42,14 @@ def open_run_model(spec: RunSpec):
     from llmtamp.llm import ResponseCache, TokenLedger, open_model
 
     cache = ResponseCache(spec.cache_path, spec.cache_mode) if spec.cache_path and spec.cache_mode != "off" else None
-    return open_model(spec.model, cache=cache, protocol=spec.token_protocol, ledger=TokenLedger()), True
+    limit = spec.options.get("rate_limit")  # set by the harness for runs that share a provider quota
+    limiter = None
+    if limit:
+        from llmtamp.llm.ratelimit import SharedTokenBucket
+
+        limiter = SharedTokenBucket(limit["state_path"], limit["quota"], limit["tokens_per_minute"])
+    model = open_model(spec.model, cache=cache, protocol=spec.token_protocol, ledger=TokenLedger(), rate_limiter=limiter)
+    return model, True
 
 
 def _samplers(domain: DomainInstance, model, counters: FailureCounters, pid: PlannerId, spec: RunSpec,
@@ -63,6 +70,8 @@ def build(pid: PlannerId, domain: DomainInstance, spec: RunSpec, artifacts: Path
     start = time.monotonic()
     deadline = start + spec.time_limit_s
     model, owned = open_run_model(spec)
+    if hasattr(model, "deadline"):
+        model.deadline = deadline  # in-process models stop generating when the run's time is up
     counters = FailureCounters()
     errors: list[LlmTampError] = []  # provider failures inside streams (the engine treats them as failed samples)
     setup = LlmSetup(artifacts=artifacts)

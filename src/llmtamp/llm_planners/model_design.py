@@ -23,7 +23,7 @@ from typing import Any
 
 from llmtamp.algorithms.api import PDDLStreamProblem, solve
 from llmtamp.domains.base import DomainInstance
-from llmtamp.errors import LlmTampError, ParseError
+from llmtamp.errors import ProviderError, LlmTampError, ParseError
 from llmtamp.examples import pick_place_1d
 from llmtamp.llm.types import ChatModel
 from llmtamp.llm_planners.parsing import MissingSection, parse_action, quote, section_lines
@@ -404,11 +404,18 @@ def run_design(
     (a small local model may otherwise write until its context is full).
     """
     cat = catalog(domain)
+    if hasattr(model, "deadline"):  # in-process models stop generating at the deadline
+        model.deadline = deadline if model.deadline is None else min(model.deadline, deadline)
     chat = model.start_chat(system_prompt(), mode=mode, seed=seed, role="model", max_output_tokens=max_output_tokens)
     text = problem_prompt(domain, cat)
     result = DesignResult(NO_ABSTRACTION, names={n: domain.describe_value(v) for n, v in cat.values.items()})
     while time.monotonic() < deadline:
-        reply = chat.send(text)
+        try:
+            reply = chat.send(text)
+        except ProviderError as exc:
+            if exc.kind == "timeout" and time.monotonic() >= deadline:
+                break  # the answer was cut off by the deadline: no abstraction in time
+            raise
         result.rounds += 1
         try:
             d = parse_design(reply.text, cat, domain.stream_info)
