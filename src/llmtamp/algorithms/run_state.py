@@ -38,6 +38,7 @@ from llmtamp.pddl.model import (
     When,
     AddEffect,
     DelEffect,
+    map_increases,
 )
 from llmtamp.pddl.parser import parse_domain
 from llmtamp.pddl.validate import ValidationResult, validate_plan
@@ -67,18 +68,6 @@ def _effect_atoms(e, adds: set[str], dels: set[str], costs: list) -> None:
         _effect_atoms(e.effect, adds, dels, costs)
     elif isinstance(e, Increase):
         costs.append(e)
-
-
-def _strip_costs(e):
-    if isinstance(e, Increase):
-        return AndEffect(())
-    if isinstance(e, AndEffect):
-        return AndEffect(tuple(_strip_costs(p) for p in e.parts))
-    if isinstance(e, When):
-        return When(e.cond, _strip_costs(e.effect))
-    if isinstance(e, ForallEffect):
-        return ForallEffect(e.params, _strip_costs(e.effect))
-    return e
 
 
 @dataclasses.dataclass
@@ -123,7 +112,7 @@ class RunState:
         streams = list(self.stream_file.streams)
         if unit_costs:
             domain = dataclasses.replace(
-                domain, actions=tuple(dataclasses.replace(a, effect=_strip_costs(a.effect)) for a in domain.actions)
+                domain, actions=tuple(dataclasses.replace(a, effect=map_increases(a.effect, lambda e: AndEffect(()))) for a in domain.actions)
             )
             streams = [s for s in streams if s.kind != "function"]
         self.streams = {s.name: s for s in streams}

@@ -23,7 +23,7 @@ import time
 from pathlib import Path
 
 from llmtamp.errors import PlanningError
-from llmtamp.pddl.model import AndEffect, Domain, ForallEffect, Increase, NumericFact, Problem, When
+from llmtamp.pddl.model import Domain, Increase, NumericFact, Problem, map_increases
 from llmtamp.pddl.writer import write_domain, write_problem
 from llmtamp.planners.base import PlanResult
 
@@ -105,18 +105,12 @@ def remove_stale_call_dirs(work_dir: Path) -> None:
 def scale_costs(domain: Domain, problem: Problem) -> tuple[Domain, Problem]:
     """Integer costs for FD: constants in increase effects and numeric init values times COST_SCALE, rounded up."""
 
-    def eff(e):
-        if isinstance(e, Increase) and not hasattr(e.value, "name"):
-            return Increase(e.target, float(math.ceil(COST_SCALE * e.value - 1e-9)))
-        if isinstance(e, AndEffect):
-            return AndEffect(tuple(eff(p) for p in e.parts))
-        if isinstance(e, When):
-            return When(e.cond, eff(e.effect))
-        if isinstance(e, ForallEffect):
-            return ForallEffect(e.params, eff(e.effect))
-        return e
+    def scale(e: Increase) -> Increase:
+        if hasattr(e.value, "name"):  # a function term: its values are scaled in the init
+            return e
+        return Increase(e.target, float(math.ceil(COST_SCALE * e.value - 1e-9)))
 
-    actions = tuple(dataclasses.replace(a, effect=eff(a.effect)) for a in domain.actions)
+    actions = tuple(dataclasses.replace(a, effect=map_increases(a.effect, scale)) for a in domain.actions)
     init = tuple(
         NumericFact(f.term, float(math.ceil(COST_SCALE * f.value - 1e-9))) if isinstance(f, NumericFact) else f
         for f in problem.init
