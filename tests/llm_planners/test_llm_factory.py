@@ -73,8 +73,10 @@ def test_wrong_answers_are_repaired_and_counted(tmp_path):
     c = record.counters
     assert (c["pddl_fail_invalid_action"], c["pddl_fail_precondition"], c["pddl_fail_goal"]) == (1, 1, 1)
     assert c["pddl_fail_no_plan"] == 0  # levels without a reachable action instance are never asked
-    last = json.loads(max((tmp_path / "transcripts").glob("chat_*.json")).read_text())
-    feedback = [t["user"] for t in last["turns"][1:]]
+    chats = [json.loads(p.read_text()) for p in sorted((tmp_path / "transcripts").glob("chat_*.json"))]
+    repaired = [c for c in chats if len(c["turns"]) >= 4]  # the planning call whose answers were mangled
+    assert len(repaired) == 1
+    feedback = [t["user"] for t in repaired[0]["turns"][1:]]
     assert "(jump left b1)" in feedback[0] and "(atbconf" in feedback[1] and "(on b" in feedback[2]
 
 

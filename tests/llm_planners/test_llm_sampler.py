@@ -217,7 +217,8 @@ def test_local_model_poses_run_reaches_a_classified_outcome(tmp_path):
     from llmtamp.records import RunSpec
     from llmtamp.runs import execute
 
-    spec = RunSpec(planner="adaptive-direct-poses", domain="packing-3", seed=0, time_limit_s=30,
+    # the in-process model reads its ~3k-token system prompt at ~100 tokens/s here: leave room for one answer
+    spec = RunSpec(planner="adaptive-direct-poses", domain="packing-3", seed=0, time_limit_s=90,
                    model="local:smollm2-135m", artifacts_dir=str(tmp_path))
     record = execute(spec)
     assert record.outcome in ("solved", "timeout", "gave_up", "token_limit", "invalid_plan"), record.error

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from llmtamp.domains.base import DomainInstance
-from llmtamp.errors import ConfigError, LlmTampError, TokenLimitError
+from llmtamp.errors import ProviderError, ConfigError, LlmTampError, TokenLimitError
 from llmtamp.identity import PlannerId
 from llmtamp.llm_planners.setup import FailureCounters, LlmSetup
 from llmtamp.records import RunRecord, RunSpec
@@ -53,14 +53,15 @@ def open_run_model(spec: RunSpec):
 
 
 def _samplers(domain: DomainInstance, model, counters: FailureCounters, pid: PlannerId, spec: RunSpec,
-              deadline: float, errors: list) -> dict:
+              deadline: float, errors: list, max_tokens: int | None) -> dict:
     try:
         from llmtamp.llm_planners.sampler import build_samplers
     except ImportError as exc:
         raise ConfigError(f"the POSES component is not available: {exc}") from None
     if not domain.llm_samplers:
         raise ConfigError(f"domain {domain.name} has no streams the POSES component can replace")
-    return build_samplers(domain, model, counters, pid.mode, spec.seed, deadline=deadline, errors=errors)
+    return build_samplers(domain, model, counters, pid.mode, spec.seed, deadline=deadline, errors=errors,
+                          max_output_tokens=max_tokens)
 
 
 def build(pid: PlannerId, domain: DomainInstance, spec: RunSpec, artifacts: Path | None) -> LlmSetup:
@@ -85,7 +86,7 @@ def build(pid: PlannerId, domain: DomainInstance, spec: RunSpec, artifacts: Path
         planners.append(LlmTaskPlanner(model, counters, mode=pid.mode, seed=spec.seed, max_rounds=max_rounds,
                                        max_output_tokens=max_tokens))
     if pid.llm in ("poses", "pddl+poses"):
-        setup.stream_overrides = _samplers(domain, model, counters, pid, spec, deadline, errors)
+        setup.stream_overrides = _samplers(domain, model, counters, pid, spec, deadline, errors, max_tokens)
     if pid.llm == "integrated":
         from llmtamp.llm_planners.integrated import IntegratedPlanner
 
@@ -109,9 +110,10 @@ def build(pid: PlannerId, domain: DomainInstance, spec: RunSpec, artifacts: Path
         record.llm_time_s = ledger.llm_time_s
         record.quota_wait_s = ledger.quota_wait_s
         record.cost_usd = ledger.cost_usd()
-        if errors and record.outcome in ("gave_up", "timeout"):
+        real_errors = [e for e in errors if not (isinstance(e, ProviderError) and e.kind == "timeout")]
+        if real_errors and record.outcome in ("gave_up", "timeout"):
             # a sampler's provider failure ended its requests: the run did not fail on its own merits
-            exc = errors[0]
+            exc = real_errors[0]
             record.outcome = "token_limit" if isinstance(exc, TokenLimitError) else "error"
             record.error = f"{type(exc).__name__}: {exc}"[:2000]
 

@@ -77,7 +77,9 @@ class LlmSampler:
         deadline: float | None = None,
         errors: list[LlmTampError] | None = None,
         candidates: int = CANDIDATES,
+        max_output_tokens: int | None = None,
     ):
+        self.max_output_tokens = max_output_tokens
         self.spec = spec
         self.domain = domain
         self.model = model
@@ -201,7 +203,8 @@ class LlmSampler:
     def ask(self, inputs: tuple) -> list[tuple]:
         """One request for `inputs`; the locally valid outputs of the answer (possibly none)."""
         if self.chat is None:
-            self.chat = self.model.start_chat(self.system_prompt(), mode=self.mode, seed=self.seed, role="sampling")
+            self.chat = self.model.start_chat(self.system_prompt(), mode=self.mode, seed=self.seed, role="sampling",
+                                              max_output_tokens=self.max_output_tokens)
         text = self.request_text(inputs)
         try:
             reply = self.chat.send(text)
@@ -241,15 +244,18 @@ def build_samplers(
     deadline: float | None = None,
     errors: list[LlmTampError] | None = None,
     candidates: int = CANDIDATES,
+    max_output_tokens: int | None = None,
 ) -> dict[str, StreamFn]:
     """Stream overrides replacing every stream of `domain.llm_samplers` by an LLM sampler (one chat each).
 
     `deadline` is a `time.monotonic()` instant after which no request is sent. Provider failures
     (ProviderError, TokenLimitError) end that sampler's requests and are appended to `errors`, so the
     caller can classify the run (the engine treats a failing stream call as a failed sample).
+    `max_output_tokens` bounds each answer (small local models may otherwise write until the context is full).
     """
     return {
-        name: LlmSampler(spec, domain, model, counters, mode, seed, deadline, errors, candidates).stream_fn()
+        name: LlmSampler(spec, domain, model, counters, mode, seed, deadline, errors, candidates,
+                         max_output_tokens).stream_fn()
         for name, spec in domain.llm_samplers.items()
     }
 
