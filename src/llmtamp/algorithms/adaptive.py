@@ -25,8 +25,8 @@ from llmtamp.errors import PlanningError
 # loaded the machine is. A planner call costs PLAN_UNITS plus one unit per FACTS_PER_UNIT facts of its task
 # (Fast Downward's translation is about linear in the task); a stream call costs CALL_UNITS; popping a binding
 # without a call costs BOOKKEEPING_UNITS.
-PLAN_UNITS = 20.0
-FACTS_PER_UNIT = 10.0
+PLAN_UNITS = 50.0  # a warm Fast Downward call on a tiny task: ~45 ms here
+FACTS_PER_UNIT = 5.0  # ~0.2 ms of translation and search per fact of the task (measured on packing-5 tasks)
 CALL_UNITS = 1.0
 BOOKKEEPING_UNITS = 0.05
 IDLE_SAMPLING_UNITS = 200.0  # sampling granted when there is nothing new to plan with
@@ -133,7 +133,7 @@ class SkeletonQueue:
 
 def solve_adaptive(
     state: RunState,
-    search_sample_ratio: float = 1.0,
+    search_sample_ratio: float = 4.0,  # packing-5, 8 seeds: ratio 1 -> 20 s mean, 2 -> 9.3 s, 4 -> 6.5 s
     initial_complexity: int = 0,
     max_complexity: float = math.inf,
     success_cost: float = math.inf,
