@@ -62,6 +62,9 @@ def execute(spec: RunSpec) -> RunRecord:
         model=spec.model if pid.uses_llm else "none", domain=did.name, k=did.k, seed=spec.seed,
         time_limit_s=spec.time_limit_s,
     )
+    # the run's own deadline on the monotonic clock: LLM components stop calling (and local models stop
+    # generating) before the harness's hard kill at the limit
+    spec.options.setdefault("deadline_monotonic", time.monotonic() + spec.time_limit_s)
     artifacts = Path(spec.artifacts_dir) if spec.artifacts_dir else None
     if artifacts:
         artifacts.mkdir(parents=True, exist_ok=True)

@@ -389,8 +389,8 @@ class RunState:
         self.stats.sampling_time_s += dt
         self.stats.stream_evaluations += 1
         self.stats.evaluations_by_stream[s.name] += 1
-        if self.progress is not None and self.stats.stream_evaluations % 50 == 0:
-            self.progress(self.stats)
+        if self.progress is not None and (self.stats.stream_evaluations % 50 == 0 or dt > 0.5):
+            self.progress(self.stats)  # and after every slow call (an LLM sampler), so a kill loses little
         inst.num_calls += 1
         info = self.info.get(s.name)
         if info is not None and info.max_calls is not None and inst.num_calls >= info.max_calls:

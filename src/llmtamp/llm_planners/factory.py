@@ -68,8 +68,7 @@ def build(pid: PlannerId, domain: DomainInstance, spec: RunSpec, artifacts: Path
     """The LlmSetup for `pid` on `domain` (contract in setup.py)."""
     if not pid.uses_llm:
         raise ConfigError(f"planner {pid.name} uses no LLM")
-    start = time.monotonic()
-    deadline = start + spec.time_limit_s
+    deadline = spec.options.get("deadline_monotonic", time.monotonic() + spec.time_limit_s)
     model, owned = open_run_model(spec)
     if hasattr(model, "deadline"):
         model.deadline = deadline  # in-process models stop generating when the run's time is up
@@ -110,7 +109,10 @@ def build(pid: PlannerId, domain: DomainInstance, spec: RunSpec, artifacts: Path
         record.llm_time_s = ledger.llm_time_s
         record.quota_wait_s = ledger.quota_wait_s
         record.cost_usd = ledger.cost_usd()
-        real_errors = [e for e in errors if not (isinstance(e, ProviderError) and e.kind == "timeout")]
+        cut = [e for e in errors if isinstance(e, ProviderError) and e.kind == "timeout"]
+        real_errors = [e for e in errors if e not in cut]
+        if cut and not real_errors and record.outcome == "gave_up":
+            record.outcome = "timeout"  # the sampler stopped asking because the run's time was up
         if real_errors and record.outcome in ("gave_up", "timeout"):
             # a sampler's provider failure ended its requests: the run did not fail on its own merits
             exc = real_errors[0]
