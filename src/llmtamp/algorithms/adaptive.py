@@ -42,7 +42,7 @@ class SkeletonQueue:
         self.sample_units = 0.0
 
     def __len__(self) -> int:
-        return len(self.heap)
+        return len(self.heap) + len(self.standby)  # standby bindings can still be resampled later
 
     def push(self, b: Binding) -> None:
         priority = (b.visits + b.attempts, -b.depth, b.skeleton.index)
