@@ -34,7 +34,7 @@ from llmtamp.pddl.model import (
     is_var,
 )
 from llmtamp.pddl.semantics import stratify
-from llmtamp.pddl.sexpr import SList, Sym, read_sexprs, where
+from llmtamp.pddl.sexpr import SList, Sym, keyword_values, read_sexprs, where
 
 SUPPORTED_REQUIREMENTS = {
     ":strips",
@@ -389,26 +389,11 @@ class _Reader:
             i += 1
         return tuple(out)
 
-    def _keyword_args(self, sec: SList, allowed: tuple[str, ...]) -> dict[str, object]:
-        out: dict[str, object] = {}
-        i = 2
-        while i < len(sec):
-            key = self.sym(sec[i], "a keyword")
-            if key not in allowed:
-                raise self.error(f"unexpected {key!r} (expected one of {', '.join(allowed)})", sec[i])
-            if key in out:
-                raise self.error(f"duplicate {key}", sec[i])
-            if i + 1 >= len(sec):
-                raise self.error(f"missing value after {key}", sec[i])
-            out[key] = sec[i + 1]
-            i += 2
-        return out
-
     def _action(self, sec: SList, derived: frozenset[str]) -> Action:
         if len(sec) < 2:
             raise self.error("action needs a name", sec)
         name = self.name(sec[1], "an action name")
-        kw = self._keyword_args(sec, (":parameters", ":precondition", ":effect"))
+        kw = keyword_values(sec, 2, (":parameters", ":precondition", ":effect"), self.file)
         params = self.typed_list(kw[":parameters"], variables=True) if ":parameters" in kw else ()
         scope = {p.name for p in params}
         pre = self.formula(kw[":precondition"], scope) if ":precondition" in kw else TRUE

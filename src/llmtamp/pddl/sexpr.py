@@ -94,3 +94,23 @@ def read_sexprs(text: str, file: str | None = None) -> list:
 
 def where(node) -> tuple[int | None, int | None]:
     return getattr(node, "line", None), getattr(node, "col", None)
+
+
+def keyword_values(node: SList, start: int, allowed: tuple[str, ...], file: str | None) -> dict[str, object]:
+    """The `:key value` pairs of node[start:], each key one of `allowed` and given once (lower-cased keys)."""
+    out: dict[str, object] = {}
+    i = start
+    while i < len(node):
+        tok = node[i]
+        if not isinstance(tok, Sym):
+            raise ParseError("expected a keyword, got a list", file, *where(tok))
+        key = tok.lower()
+        if key not in allowed:
+            raise ParseError(f"unexpected {key!r} (expected one of {', '.join(allowed)})", file, tok.line, tok.col)
+        if key in out:
+            raise ParseError(f"duplicate {key}", file, tok.line, tok.col)
+        if i + 1 >= len(node):
+            raise ParseError(f"missing value after {key}", file, tok.line, tok.col)
+        out[key] = node[i + 1]
+        i += 2
+    return out

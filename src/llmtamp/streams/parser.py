@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from llmtamp.errors import ParseError
 from llmtamp.pddl.model import Atom, Domain, FuncTerm
-from llmtamp.pddl.sexpr import SList, Sym, read_sexprs, where
+from llmtamp.pddl.sexpr import SList, Sym, keyword_values, read_sexprs, where
 from llmtamp.streams.definitions import StreamDef, StreamFile
 
 
@@ -67,26 +67,11 @@ class _StreamReader:
             atoms.append(Atom(pred, tuple(args)))
         return tuple(atoms)
 
-    def keywords(self, node: SList, start: int, allowed: tuple[str, ...]) -> dict:
-        out = {}
-        i = start
-        while i < len(node):
-            key = self.sym(node[i], "a keyword")
-            if key not in allowed:
-                raise self.error(f"unexpected {key!r} (expected one of {', '.join(allowed)})", node[i])
-            if key in out:
-                raise self.error(f"duplicate {key}", node[i])
-            if i + 1 >= len(node):
-                raise self.error(f"missing value after {key}", node[i])
-            out[key] = node[i + 1]
-            i += 2
-        return out
-
     def stream(self, node: SList) -> StreamDef:
         if len(node) < 2:
             raise self.error("(:stream NAME ...) needs a name", node)
         name = self.sym(node[1], "a stream name")
-        kw = self.keywords(node, 2, (":inputs", ":domain", ":outputs", ":certified", ":fluents"))
+        kw = keyword_values(node, 2, (":inputs", ":domain", ":outputs", ":certified", ":fluents"), self.file)
         inputs = self.params(kw[":inputs"], ":inputs") if ":inputs" in kw else ()
         outputs = self.params(kw[":outputs"], ":outputs") if ":outputs" in kw else ()
         both = set(inputs) & set(outputs)
@@ -117,7 +102,7 @@ class _StreamReader:
         return StreamDef(name, "predicate", inputs, domain, (), (atom,), head=atom)
 
     def rule(self, node: SList, index: int) -> StreamDef:
-        kw = self.keywords(node, 1, (":inputs", ":domain", ":certified"))
+        kw = keyword_values(node, 1, (":inputs", ":domain", ":certified"), self.file)
         inputs = self.params(kw[":inputs"], ":inputs") if ":inputs" in kw else ()
         domain = self.conjunction(kw[":domain"], set(inputs), ":domain") if ":domain" in kw else ()
         certified = self.conjunction(kw[":certified"], set(inputs), ":certified") if ":certified" in kw else ()
