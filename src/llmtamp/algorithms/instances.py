@@ -110,11 +110,9 @@ class Instantiator:
         self.pending: list[tuple[int, int, StreamInstance]] = []  # heap by creation complexity
         self._tie = itertools.count()
 
-    def start(self, complexity_of) -> list[StreamInstance]:
-        out = []
-        for s in self.streams:
-            if not s.domain:
-                out.append(self._instance(s, (), 0))
+    def start(self) -> list[StreamInstance]:
+        """Instances of streams with an empty domain (they need no fact to exist)."""
+        out = [self._instance(s, (), 0) for s in self.streams if not s.domain]
         return [i for i in out if i is not None]
 
     def add_fact(self, fact: Fact, complexity_of) -> list[StreamInstance]:

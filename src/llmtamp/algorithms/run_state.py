@@ -145,7 +145,7 @@ class RunState:
         self.instantiator = Instantiator([s for s in streams if s.name not in self.negated])  # negated tests run on demand
         self.init_facts: list[Fact] = []
         self._add_initial(problem.init, domain)
-        for inst in self.instantiator.start(None):
+        for inst in self.instantiator.start():
             self._on_new_instance(inst)
 
     # ---- set-up -------------------------------------------------------------------------------------------

@@ -9,6 +9,7 @@ happens here, identically for all providers.
 
 from __future__ import annotations
 
+import abc
 import logging
 import re
 import time
@@ -45,8 +46,8 @@ class RateLimiter(Protocol):
     def settle(self, delta_tokens: int) -> None: ...
 
 
-class EngineModel:
-    """Base of all backends; implements the ChatModel protocol."""
+class EngineModel(abc.ABC):
+    """Base of all backends; implements the ChatModel protocol (backends supply the two abstract hooks)."""
 
     provider = ""
 
@@ -74,13 +75,13 @@ class EngineModel:
         install_log_filter()
 
     # --- backend hooks -------------------------------------------------------------------------
+    @abc.abstractmethod
     def settings(self, options: ChatOptions) -> dict[str, Any]:
         """Provider-level generation settings for a chat's options (part of the cache key)."""
-        raise NotImplementedError
 
+    @abc.abstractmethod
     def complete(self, request: Request) -> Completion:
         """One attempt; raise TransientError to be retried, ProviderError/TokenLimitError to stop."""
-        raise NotImplementedError
 
     # --- ChatModel protocol --------------------------------------------------------------------
     def start_chat(
