@@ -10,7 +10,12 @@ import json
 from dataclasses import dataclass, field
 from typing import Any
 
-OUTCOMES = ("solved", "timeout", "gave_up", "token_limit", "invalid_plan", "error")
+# 1: the first release. 2: the paper's counter definitions (docs/PROTOCOL.md): sampler refusals are sampling
+# failures (`sample_fail_refused`), MODEL has counters of its own, INTEGRATED counts the LLM values used and
+# rejected, refinement feedback to the LLM is counted, and `samples_used` counts pose and configuration samples
+# only (the reference's num_samples_used); outcome `invalid_abstraction` exists.
+SCHEMA_VERSION = 2
+OUTCOMES = ("solved", "timeout", "gave_up", "token_limit", "invalid_plan", "invalid_abstraction", "error")
 TOKEN_ROLES = ("pddl", "sampling", "integrated", "model")
 TOKEN_KINDS = ("input", "thinking", "output")
 PDDL_FAILURES = ("invalid_action", "precondition", "goal", "no_plan")
@@ -24,12 +29,19 @@ SAMPLING_FAILURES = (
     "not_optimistic",
     "format",
     "no_samples",
+    "refused",
 )
+MODEL_FAILURES = ("refused", "format", "probe", "conditional_effects")
+# LLM events that are not failures of an answer: refinement-failure texts given to the planner (the reference's
+# num_backtracking_failures) and INTEGRATED values that bound a '#' object / were rejected by the local checks
+LLM_EVENTS = ("backtracking_feedback", "integrated_values_used", "integrated_values_rejected")
 
 
 def _counter_fields() -> list[str]:
     names = [f"pddl_fail_{k}" for k in PDDL_FAILURES]
     names += [f"sample_fail_{k}" for k in SAMPLING_FAILURES]
+    names += [f"model_fail_{k}" for k in MODEL_FAILURES]
+    names += [f"llm_{k}" for k in LLM_EVENTS]
     names += [f"tokens_{r}_{k}" for r in TOKEN_ROLES for k in TOKEN_KINDS]
     return names
 
@@ -52,6 +64,7 @@ class RunRecord:
     seed: int = 0
     time_limit_s: float = 0.0
     code_version: str = ""
+    schema_version: int = SCHEMA_VERSION  # of the counter definitions (see SCHEMA_VERSION); old stores read as 1
     # outcome
     outcome: str = "error"
     error: str = ""
@@ -71,8 +84,8 @@ class RunRecord:
     planner_calls: int = 0
     iterations: int = 0
     stream_evaluations: int = 0
-    samples_used: int = 0
-    backtrack_failures: int = 0
+    samples_used: int = 0  # pose and configuration samples produced (LLM or engineered), as the reference counts
+    backtrack_failures: int = 0  # the engine's own backtracking, apart from the LLM's sampling failures
     llm_calls: int = 0
     # failure and token counters (see COUNTER_FIELDS), stored flat for SQL/CSV friendliness
     counters: dict[str, int] = field(default_factory=dict)

@@ -17,6 +17,7 @@ from typing import Any
 from llmtamp.errors import LlmTampError, ProviderError, TokenLimitError
 from llmtamp.identity import DomainId, PlannerId
 from llmtamp.records import RunRecord, RunSpec
+from llmtamp.settings.profiles import protocol_of
 
 log = logging.getLogger(__name__)
 
@@ -29,14 +30,18 @@ def _short(value: Any) -> str:
     return value if isinstance(value, str) else repr(value)
 
 
-def _fill_stats(record: RunRecord, stats: Any) -> RunRecord:
+def _fill_stats(record: RunRecord, stats: Any, sample_streams: tuple[str, ...] = ()) -> RunRecord:
+    """Copy engine stats into the record; `samples_used` counts the outputs of `sample_streams` (the pose and
+    configuration streams, as the reference's num_samples_used) when given, else every stream output."""
     s = stats if isinstance(stats, dict) else stats.as_dict()
     record.search_time_s = float(s.get("search_time_s", 0.0))
     record.sampling_time_s = float(s.get("sampling_time_s", 0.0))
     record.planner_calls = int(s.get("planner_calls", 0))
     record.iterations = int(s.get("iterations", 0))
     record.stream_evaluations = int(s.get("stream_evaluations", 0))
-    record.samples_used = int(s.get("samples_used", 0))
+    by_stream = s.get("outputs_by_stream") or {}
+    record.samples_used = (int(sum(by_stream.get(n, 0) for n in sample_streams)) if sample_streams
+                           else int(s.get("samples_used", 0)))
     record.backtrack_failures = int(s.get("backtrack_failures", 0))
     return record
 
@@ -70,9 +75,11 @@ def execute(spec: RunSpec) -> RunRecord:
         artifacts.mkdir(parents=True, exist_ok=True)
     heartbeat = Heartbeat.for_spec(spec)
     setup = None
+    protocol = protocol_of(spec.options)
+    sample_streams: tuple[str, ...] = ()
 
     def progress(stats) -> None:
-        _fill_stats(record, stats)
+        _fill_stats(record, stats, sample_streams)
         if setup is not None:
             setup.fill(record)
         record.run_time_s = time.perf_counter() - t0
@@ -80,6 +87,7 @@ def execute(spec: RunSpec) -> RunRecord:
 
     try:
         domain = make_domain(did.name, spec.seed, pid.base)
+        sample_streams = tuple(domain.llm_samplers)
         # the clock measures planning, as the paper's run time does: scene generation is not part of it
         t0 = time.perf_counter()
         problem, planner, overrides = domain.problem, None, None
@@ -94,9 +102,9 @@ def execute(spec: RunSpec) -> RunRecord:
             problem, algorithm=pid.base, max_time=max(remaining, 0.01), seed=spec.seed, planner=planner,
             stream_info=(setup.stream_info if setup is not None and setup.stream_info is not None else domain.stream_info),
             stream_overrides=overrides, event_log=(artifacts / "events.jsonl") if artifacts else None,
-            progress=progress,
+            progress=progress, **({"balance": protocol.adaptive_balance} if pid.base == "adaptive" else {}),
         )
-        _fill_stats(record, solution.stats)
+        _fill_stats(record, solution.stats, sample_streams)
         if solution.plan is None:
             record.outcome = "timeout" if solution.reason == "timeout" else "gave_up"
         else:
@@ -116,9 +124,13 @@ def execute(spec: RunSpec) -> RunRecord:
     except TokenLimitError as exc:
         record.outcome, record.error = "token_limit", str(exc)[:2000]
     except ProviderError as exc:
-        # an LLM call cut off by the run's own deadline is a timeout, any other provider failure an error
+        # an LLM call cut off by the run's own deadline is a timeout; a quota error after the retries is a token
+        # limit under protocol.quota_error = token_limit (as the paper counted them); anything else an error
         late = time.perf_counter() - t_start >= 0.99 * spec.time_limit_s
-        record.outcome = "timeout" if exc.kind == "timeout" and late else "error"
+        if exc.kind == "timeout" and late:
+            record.outcome = "timeout"
+        else:
+            record.outcome = "token_limit" if protocol.is_token_limit(exc) else "error"
         record.error = f"ProviderError: {exc}"[:2000]
     except LlmTampError as exc:
         record.outcome, record.error = "error", f"{type(exc).__name__}: {exc}"[:2000]

@@ -96,8 +96,10 @@ def test_bad_answers_are_fed_back_and_counted_until_a_good_one():
     counters = FailureCounters()
     r = M.run_design(domain, model, counters, "direct", 0, deadline=time.monotonic() + 60, probe_s=5.0)
     assert r.accepted and r.rounds == 7
-    assert counters.pddl["no_plan"] == 1
-    assert counters.sampling["format"] == 4  # missing sections, PDDL syntax, code in the mapping, wrong arity
+    assert counters.model["refused"] == 1  # MODEL counters of their own, never PDDL or sampling failures
+    assert counters.model["format"] + counters.model["probe"] == 5  # sections, syntax, code mapping, arity, predicate
+    assert counters.model["format"] >= 4
+    assert not any(counters.pddl.values()) and not any(counters.sampling.values())
     (chat,) = model.chats
     prompts = [t["user"] for t in chat.turns]
     assert "no --Streams--: section" in prompts[2]
@@ -115,7 +117,7 @@ def test_no_usable_answer_before_the_deadline_gives_an_unsolvable_problem():
     counters = FailureCounters()
     r = M.run_design(domain, model, counters, "direct", 0, deadline=time.monotonic() + 0.5)
     assert r.problem is M.NO_ABSTRACTION and not r.accepted and r.rounds >= 1
-    assert counters.sampling["format"] == r.rounds == len(r.failures)
+    assert counters.model["format"] == r.rounds == len(r.failures)
     assert solve(r.problem, max_time=5).plan is None
 
 
@@ -207,5 +209,4 @@ def test_local_model_design_dialog_reaches_a_classified_outcome():
         assert solve(r.problem, max_time=10, stream_info=r.stream_info) is not None
     else:
         assert r.problem is M.NO_ABSTRACTION
-        assert counters.sampling["format"] + counters.pddl["no_plan"] + sum(
-            1 for f in r.failures if f[0].startswith("the planner")) == r.rounds
+        assert sum(counters.model.values()) == r.rounds

@@ -7,6 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from llmtamp.llm import ScriptedModel
+from llmtamp.settings.protocol import ProtocolSettings
 from llmtamp.llm_planners.grounding import Grounder
 from llmtamp.llm_planners.pddl_planner import LlmTaskPlanner, check_plan_answer
 from llmtamp.llm_planners.setup import FailureCounters
@@ -89,7 +90,7 @@ def test_dialog_repairs_in_the_same_chat_and_counts(task):
 def test_no_plan_and_exhausted_rounds_are_unsolvable(task):
     counters = FailureCounters()
     model = ScriptedModel({"pddl": ["The goal cannot be reached."] + ["--Plan--:\n(go r1 r2)"] * 2})
-    planner = LlmTaskPlanner(model, counters, max_rounds=2)
+    planner = LlmTaskPlanner(model, counters, protocol=ProtocolSettings(max_rounds=2))
     assert planner.solve(*task, time_limit=60).outcome == "unsolvable"
     assert counters.pddl["no_plan"] == 1
     assert planner.solve(*task, time_limit=60).outcome == "unsolvable"

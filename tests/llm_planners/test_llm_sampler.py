@@ -13,6 +13,7 @@ import pytest
 from llmtamp.algorithms.api import solve
 from llmtamp.domains import make_domain
 from llmtamp.llm.scripted import ScriptedModel
+from llmtamp.settings.protocol import ProtocolSettings
 from llmtamp.llm_planners.sampler import HEADER, LlmSampler, build_samplers
 from llmtamp.llm_planners.setup import FailureCounters
 
@@ -106,7 +107,8 @@ def test_keeps_asking_for_the_same_input_and_marks_repeats():
     domain = make_domain("packing-3", 0)
     model = ScriptedModel(careful)
     counters = FailureCounters()
-    sampler = LlmSampler(domain.llm_samplers["sample-pose"], domain, model, counters, "direct", 0, candidates=2)
+    sampler = LlmSampler(domain.llm_samplers["sample-pose"], domain, model, counters, "direct", 0,
+                         protocol=ProtocolSettings(placements_per_request=2))
     gen = sampler.generate("b1", "plate")
     values = [next(gen) for _ in range(9)]  # far more than one batch: the generator does not run dry
     assert all(v is not None for v in values)
@@ -133,7 +135,7 @@ def test_wrong_and_malformed_answers_are_counted_by_reason():
     pose = next(gen)
     assert pose is not None and abs(pose[0].x) < 1e-9
     assert counters.sampling["no_samples"] == 2
-    assert counters.pddl["no_plan"] == 1
+    assert counters.sampling["refused"] == 1 and counters.pddl["no_plan"] == 0  # a refusal is a sampling failure
     assert counters.sampling["format"] == 2  # two numbers; words
     assert counters.sampling["out_of_bounds"] == 1  # off the plate
     assert counters.sampling["not_stable"] == 1  # over its edge
@@ -224,6 +226,6 @@ def test_local_model_poses_run_reaches_a_classified_outcome(tmp_path):
     assert record.outcome in ("solved", "timeout", "gave_up", "token_limit", "invalid_plan"), record.error
     assert record.llm_calls >= 1 and record.counters["tokens_sampling_output"] > 0
     answered = sum(record.counters[f"sample_fail_{k}"] for k in ("format", "no_samples", "not_stable", "out_of_bounds",
-                                                               "collision")) + record.counters["pddl_fail_no_plan"]
+                                                               "collision", "refused"))
     assert answered + record.samples_used > 0
     assert list((tmp_path / "transcripts").glob("chat_*_sampling.txt"))

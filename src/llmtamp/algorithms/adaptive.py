@@ -2,7 +2,8 @@
 
 Each planning call may add a skeleton; bindings of all skeletons are sampled in priority order (fresh and
 deep first, heavily visited last), with sampling effort kept near `search_sample_ratio` times planning effort
-(both in deterministic work units, see WORK_UNITS).
+(both in deterministic work units, see WORK_UNITS; or, with `balance="wall_clock"`, in seconds as the
+reference measured them, an LLM planner's latency counting as search time).
 Every called instance stops offering optimistic outputs, so later plans must use real samples or new
 instances; when planning fails, the complexity limit rises. Probabilistically complete: every binding is
 revisited as its priority ages, and the limit grows without bound.
@@ -13,12 +14,13 @@ from __future__ import annotations
 import heapq
 import itertools
 import math
+import time
 
 from llmtamp.algorithms.bindings import Binding, Skeleton, finish
 from llmtamp.algorithms.feedback import refinement_failure, tell_planner
 from llmtamp.algorithms.run_state import Candidate, RunState
 from llmtamp.algorithms.stream_plan import PlanNotSupported, extract_stream_plan, order_stream_plan
-from llmtamp.errors import PlanningError
+from llmtamp.errors import ConfigError, PlanningError
 
 # WORK_UNITS: the search/sample balance is kept in deterministic work units (roughly milliseconds of this
 # machine) instead of wall-clock seconds, so the same seed gives the same samples, plans and counters however
@@ -30,11 +32,14 @@ FACTS_PER_UNIT = 5.0  # ~0.2 ms of translation and search per fact of the task (
 CALL_UNITS = 1.0
 BOOKKEEPING_UNITS = 0.05
 IDLE_SAMPLING_UNITS = 200.0  # sampling granted when there is nothing new to plan with
+UNITS_PER_SECOND = 1000.0  # a work unit is about a millisecond: converts the idle grant for wall-clock balance
+BALANCES = ("work_units", "wall_clock")
 
 
 class SkeletonQueue:
-    def __init__(self, state: RunState):
+    def __init__(self, state: RunState, wall_clock: bool = False):
         self.state = state
+        self.wall_clock = wall_clock  # sample_units are then seconds spent sampling
         self.heap: list = []
         self.standby: list[Binding] = []  # not worth resampling until something downstream fails
         self.tie = itertools.count()
@@ -124,8 +129,12 @@ class SkeletonQueue:
             self.state.check_time()
             _, _, b = heapq.heappop(self.heap)
             calls = self.state.stats.stream_evaluations
+            t0 = time.perf_counter()
             cand = self.process(b)
-            self.sample_units += BOOKKEEPING_UNITS + CALL_UNITS * (self.state.stats.stream_evaluations - calls)
+            if self.wall_clock:
+                self.sample_units += time.perf_counter() - t0
+            else:
+                self.sample_units += BOOKKEEPING_UNITS + CALL_UNITS * (self.state.stats.stream_evaluations - calls)
             if cand is not None:
                 return cand
         return None
@@ -137,8 +146,12 @@ def solve_adaptive(
     initial_complexity: int = 0,
     max_complexity: float = math.inf,
     success_cost: float = math.inf,
+    balance: str = "work_units",
 ) -> Candidate | None:
-    queue = SkeletonQueue(state)
+    if balance not in BALANCES:
+        raise ConfigError(f"adaptive: unknown balance {balance!r} (expected one of {', '.join(BALANCES)})")
+    wall_clock = balance == "wall_clock"
+    queue = SkeletonQueue(state, wall_clock)
     limit = initial_complexity
     best: Candidate | None = None
     stale_key = None  # (limit, #facts) at which planning last failed: replanning then is pointless
@@ -154,7 +167,7 @@ def solve_adaptive(
             active = state.active(limit)
             problem = state.build_problem(active.complexity)
             result = state.plan(problem)
-            search_units += PLAN_UNITS + len(problem.init) / FACTS_PER_UNIT
+            search_units = state.stats.search_time_s if wall_clock else search_units + PLAN_UNITS + len(problem.init) / FACTS_PER_UNIT
             state.events.emit("iteration", iteration=state.stats.iterations, complexity=limit, skeletons=len(queue.skeletons), queue=len(queue))
             if result.outcome == "error":
                 raise PlanningError(f"task planner failed: {result.message}")
@@ -170,7 +183,7 @@ def solve_adaptive(
                     cand = queue.add(Skeleton(sp, len(queue.skeletons), result.cost or 0.0))
             else:
                 stale_key = key
-                if not state.pending_beyond(limit) and not len(queue):
+                if not state.pending_beyond(limit) and not len(queue) and result.proves_unsolvable:
                     return best  # the optimistic space is exhausted: nothing can be found
                 limit += 1
         else:
@@ -181,7 +194,8 @@ def solve_adaptive(
         if cand is None:
             budget = search_sample_ratio * search_units - queue.sample_units
             if key == stale_key:
-                budget = max(budget, IDLE_SAMPLING_UNITS)  # nothing new to plan with: sample
+                idle = IDLE_SAMPLING_UNITS / UNITS_PER_SECOND if wall_clock else IDLE_SAMPLING_UNITS
+                budget = max(budget, idle)  # nothing new to plan with: sample
             cand = queue.run_for(max(budget, 0.0))
         if cand is not None:
             if best is None or cand.cost < best.cost:

@@ -105,7 +105,7 @@ def solve_bilevel(
         if result.outcome == "error":
             raise PlanningError(f"task planner failed: {result.message}")
         if not result.solved:
-            if not state.pending_beyond(limit):
+            if not state.pending_beyond(limit) and result.proves_unsolvable:
                 return best  # raising the limit cannot change the task any more
             limit += 1
             continue

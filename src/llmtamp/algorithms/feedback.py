@@ -19,8 +19,7 @@ def refinement_failure(state: RunState, plan: StreamPlan, failed_index: int) -> 
     kind = "test" if not step.stream.outputs else "stream"
     return (
         f"The plan could not be refined: {kind} {step.stream.name}({' '.join(step.inputs)}) found no valid "
-        f"values{where}. Try a different plan (e.g. other objects, grasps or placements, or first moving "
-        f"objects that are in the way)."
+        f"values{where}."
     )
 
 

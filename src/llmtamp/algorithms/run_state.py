@@ -416,6 +416,7 @@ class RunState:
             self.stats.successes_by_stream[s.name] += 1
             if s.outputs:
                 self.stats.samples_used += len(results)
+                self.stats.outputs_by_stream[s.name] += len(results)
         if self.is_negated(s):
             if not results:
                 self.failed.add((failed_predicate(s),) + inst.inputs)

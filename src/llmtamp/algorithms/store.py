@@ -24,12 +24,14 @@ class Stats:
     stream_errors: int = 0
     evaluations_by_stream: Counter = field(default_factory=Counter)
     successes_by_stream: Counter = field(default_factory=Counter)
+    outputs_by_stream: Counter = field(default_factory=Counter)  # new output tuples per stream
     planner_outcomes: Counter = field(default_factory=Counter)
 
     def as_dict(self) -> dict[str, Any]:
         out = {k: v for k, v in self.__dict__.items() if not isinstance(v, Counter)}
         out["evaluations_by_stream"] = dict(self.evaluations_by_stream)
         out["successes_by_stream"] = dict(self.successes_by_stream)
+        out["outputs_by_stream"] = dict(self.outputs_by_stream)
         out["planner_outcomes"] = dict(self.planner_outcomes)
         return out
 

@@ -42,6 +42,11 @@ class LlmSamplerSpec:
     answer_fields: tuple[str, ...]  # e.g. ("x", "y", "yaw")
     make_value: Callable[[tuple, dict[str, float]], tuple]
     check: Callable[[tuple, tuple], SamplerCheck]
+    # The reference's information only (protocol.prompt_hints = false): the request as the reference's sampler
+    # worded its facts (surfaces and the body's extents; base limits, target point and range), and the scene
+    # part of its system prompt (the fixed obstacles' AABBs on Rovers, nothing for placements).
+    reference_request: Callable[[tuple], str] | None = None
+    reference_scene: str = ""
 
 
 @dataclass

@@ -18,9 +18,8 @@ from pathlib import Path
 from typing import Any, Iterable
 
 from llmtamp.errors import ConfigError
-from llmtamp.records import RunRecord, RunSpec, columns
+from llmtamp.records import SCHEMA_VERSION, RunRecord, RunSpec, columns
 
-SCHEMA_VERSION = 1
 _SQL_TYPES = {"str": "TEXT", "int": "INTEGER", "float": "REAL", "bool": "INTEGER", "float | None": "REAL"}
 
 

@@ -21,10 +21,10 @@ from llmtamp.errors import ProviderError, ConfigError, LlmTampError, TokenLimitE
 from llmtamp.identity import PlannerId
 from llmtamp.llm_planners.setup import FailureCounters, LlmSetup
 from llmtamp.records import RunRecord, RunSpec
+from llmtamp.settings.profiles import protocol_of
 
 log = logging.getLogger(__name__)
 
-MAX_ROUNDS = 4  # answers per planning call (the first plus three repairs)
 # An in-process model's call cannot be interrupted at the time limit, so its answers are bounded by default;
 # hosted models answer fast and get no bound (as in the reference). Override: options["llm_max_output_tokens"].
 LOCAL_MAX_OUTPUT_TOKENS = 512
@@ -53,7 +53,7 @@ def open_run_model(spec: RunSpec):
 
 
 def _samplers(domain: DomainInstance, model, counters: FailureCounters, pid: PlannerId, spec: RunSpec,
-              deadline: float, errors: list, max_tokens: int | None) -> dict:
+              deadline: float, errors: list, max_tokens: int | None, protocol) -> dict:
     try:
         from llmtamp.llm_planners.sampler import build_samplers
     except ImportError as exc:
@@ -61,7 +61,7 @@ def _samplers(domain: DomainInstance, model, counters: FailureCounters, pid: Pla
     if not domain.llm_samplers:
         raise ConfigError(f"domain {domain.name} has no streams the POSES component can replace")
     return build_samplers(domain, model, counters, pid.mode, spec.seed, deadline=deadline, errors=errors,
-                          max_output_tokens=max_tokens)
+                          protocol=protocol, max_output_tokens=max_tokens)
 
 
 def build(pid: PlannerId, domain: DomainInstance, spec: RunSpec, artifacts: Path | None) -> LlmSetup:
@@ -76,21 +76,21 @@ def build(pid: PlannerId, domain: DomainInstance, spec: RunSpec, artifacts: Path
     errors: list[LlmTampError] = []  # provider failures inside streams (the engine treats them as failed samples)
     setup = LlmSetup(artifacts=artifacts)
     planners: list[Any] = []
-    max_rounds = int(spec.options.get("llm_max_rounds", MAX_ROUNDS))
+    protocol = protocol_of(spec.options)
     default_tokens = LOCAL_MAX_OUTPUT_TOKENS if getattr(model, "provider", "") == "local" else None
     max_tokens = spec.options.get("llm_max_output_tokens", default_tokens)
     if pid.llm in ("pddl", "pddl+poses"):
         from llmtamp.llm_planners.pddl_planner import LlmTaskPlanner
 
-        planners.append(LlmTaskPlanner(model, counters, mode=pid.mode, seed=spec.seed, max_rounds=max_rounds,
-                                       max_output_tokens=max_tokens))
+        planners.append(LlmTaskPlanner(model, counters, mode=pid.mode, seed=spec.seed, protocol=protocol,
+                                       base=pid.base, max_output_tokens=max_tokens))
     if pid.llm in ("poses", "pddl+poses"):
-        setup.stream_overrides = _samplers(domain, model, counters, pid, spec, deadline, errors, max_tokens)
+        setup.stream_overrides = _samplers(domain, model, counters, pid, spec, deadline, errors, max_tokens, protocol)
     if pid.llm == "integrated":
         from llmtamp.llm_planners.integrated import IntegratedPlanner
 
-        planner = IntegratedPlanner(model, counters, domain, mode=pid.mode, seed=spec.seed, max_rounds=max_rounds,
-                                    max_output_tokens=max_tokens)
+        planner = IntegratedPlanner(model, counters, domain, mode=pid.mode, seed=spec.seed, protocol=protocol,
+                                    base=pid.base, max_output_tokens=max_tokens)
         planners.append(planner)
         setup.stream_overrides = planner.stream_overrides()
     if pid.llm == "model":
@@ -98,11 +98,16 @@ def build(pid: PlannerId, domain: DomainInstance, spec: RunSpec, artifacts: Path
             from llmtamp.llm_planners.model_design import design
         except ImportError as exc:
             raise ConfigError(f"the MODEL component is not available: {exc}") from None
-        setup.problem, setup.stream_info = design(domain, model, counters, pid.mode, spec.seed, deadline)
+        setup.problem, setup.stream_info = design(domain, model, counters, pid.mode, spec.seed, deadline, protocol)
     setup.task_planner = planners[0] if planners else None
 
     def fill(record: RunRecord) -> None:
         counters.fill(record)
+        if pid.llm == "model" and protocol.model_invalid == "invalid_abstraction" and record.outcome in ("timeout", "gave_up"):
+            from llmtamp.llm_planners.model_design import NO_ABSTRACTION
+
+            if setup.problem is NO_ABSTRACTION:
+                record.outcome = "invalid_abstraction"  # the LLM never wrote an abstraction the planner could use
         ledger = model.ledger
         record.counters.update(ledger.counters())
         record.llm_calls = ledger.llm_calls
@@ -116,7 +121,7 @@ def build(pid: PlannerId, domain: DomainInstance, spec: RunSpec, artifacts: Path
         if real_errors and record.outcome in ("gave_up", "timeout"):
             # a sampler's provider failure ended its requests: the run did not fail on its own merits
             exc = real_errors[0]
-            record.outcome = "token_limit" if isinstance(exc, TokenLimitError) else "error"
+            record.outcome = "token_limit" if protocol.is_token_limit(exc) else "error"
             record.error = f"{type(exc).__name__}: {exc}"[:2000]
 
     def close() -> None:

@@ -7,12 +7,18 @@ point), the action costs, and the '#' objects of the sampler streams (`DomainIns
 the numbers each needs. Every value of an accepted plan is checked with the stream's own local checks
 (`LlmSamplerSpec.check`); rejected values are fed back with their reasons and counted by reason. Values that
 pass wait in a `ProposalQueue` until the engine evaluates their stream instance: `proposal_streams` wraps
-the engineered streams so that they yield queued proposals first (newest first) and fall back to the
-engineered sampler otherwise, so the engine binds the plan's '#' objects to the LLM's values.
+the engineered streams so that they yield queued proposals first (newest first), so the engine binds the plan's
+'#' objects to the LLM's values; under `protocol.integrated_values = llm_then_engineered` they fall back to the
+engineered sampler when no proposal is queued, under `llm_only` (the reference, which substituted the LLM's
+values into the task) they never do. Values used and rejected are counted (`llm_integrated_values_*`).
 
-Answer format (prompts/integrated_system.txt): `--Plan--:` with one ground action per line, then
-`--Values--:` with lines `(#OBJ INPUT ...): (NUMBERS)`; the inputs after the object are optional but must
-match the value's stream inputs when given.
+Answer formats (`protocol.answer_format`; each is read whichever was asked for), after `--Plan--:` with one
+ground action per line:
+- `llmtamp`: `--Values--:` with lines `(#OBJ INPUT ...): (NUMBERS)` in the spec's fields (x y yaw; x y [theta]);
+  the inputs after the object are optional but must match the value's stream inputs when given;
+- `reference`: `--Poses--:` with `(#POSE OBJECT SURFACE): (x y z theta)` (z is ignored: the surface fixes it;
+  three numbers read as x y theta), and `--Configurations--:` with `(#CONF ROVER #RAY TARGET): (x y)` (a third
+  number is ignored; the heading faces the target).
 """
 
 from __future__ import annotations
@@ -30,17 +36,22 @@ from llmtamp.llm_planners.pddl_planner import (
     LlmTaskPlanner,
     PlanCheck,
     check_plan_answer,
+    give_up_text,
 )
 from llmtamp.llm_planners.setup import FailureCounters
 from llmtamp.llm_planners.templates import render
 from llmtamp.pddl.model import AndEffect, Domain, ForallEffect, Increase, Problem, When
 from llmtamp.records import SAMPLING_FAILURES
+from llmtamp.settings.protocol import ProtocolSettings
 from llmtamp.streams.adapters import StreamFn, from_list_gen_fn
 
 log = logging.getLogger(__name__)
 
 VALUES_HEADER = "--Values--:"
+POSES_HEADER = "--Poses--:"
+CONFIGURATIONS_HEADER = "--Configurations--:"
 OPTIONAL_FIELDS = ("theta",)  # a trailing field the spec may derive itself (rovers face their target)
+PLACEMENT_STREAMS = ("sample-pose",)  # streams whose values the reference format lists under --Poses--:
 
 
 class ProposalQueue:
@@ -61,7 +72,9 @@ class ProposalQueue:
 
 
 def proposal_streams(domain: DomainInstance, queue: ProposalQueue, planner: IntegratedPlanner) -> dict[str, StreamFn]:
-    """Stream overrides for the sampler streams: queued proposals first, then the engineered sampler."""
+    """Stream overrides for the sampler streams: queued proposals first, then (llm_then_engineered only) the
+    engineered sampler."""
+    fallback_allowed = planner.protocol.integrated_values == "llm_then_engineered"
     out: dict[str, StreamFn] = {}
     engineered_map = {k.lower(): v for k, v in domain.problem.stream_map.items()}
     for stream in domain.llm_samplers:
@@ -73,8 +86,11 @@ def proposal_streams(domain: DomainInstance, queue: ProposalQueue, planner: Inte
             while True:
                 item = queue.pop(_stream, names)
                 if item is not None:
-                    planner.proposals_used += 1
+                    planner.counters.llm_count("integrated_values_used")
                     yield [item]
+                    continue
+                if not fallback_allowed:
+                    yield []  # only the LLM gives these values: wait for its next proposal
                     continue
                 if fallback is None:
                     fallback = _engineered.make(*values)
@@ -122,16 +138,16 @@ class IntegratedPlanner(LlmTaskPlanner):
         *,
         mode: str = "direct",
         seed: int | None = None,
-        max_rounds: int = 4,
+        protocol: ProtocolSettings | None = None,
+        base: str = "adaptive",
         grounder: Grounder | None = None,
         max_output_tokens: int | None = None,
     ):
-        super().__init__(model, counters, mode=mode, seed=seed, max_rounds=max_rounds, grounder=grounder,
+        super().__init__(model, counters, mode=mode, seed=seed, protocol=protocol, base=base, grounder=grounder,
                          max_output_tokens=max_output_tokens)
         self.instance = domain
         self.specs: dict[str, LlmSamplerSpec] = dict(domain.llm_samplers)
         self.queue = ProposalQueue()
-        self.proposals_used = 0
         self._pending: list[tuple[str, tuple[str, ...], tuple]] = []
 
     def stream_overrides(self) -> dict[str, StreamFn]:
@@ -155,12 +171,26 @@ class IntegratedPlanner(LlmTaskPlanner):
         return tuple(self.state.table.value(n) for n in inputs)
 
     def system_prompt(self, domain: Domain) -> str:
-        kinds = []
+        reference = self.protocol.answer_format == "reference"
+        kinds, formats = [], []
         for stream, spec in self.specs.items():
-            fields = " ".join(spec.answer_fields)
-            kinds.append(f"  * outputs of {stream}: give ({fields})")
-        fields = task_text.domain_fields(domain)
-        return render("integrated_system", costs=cost_text(domain), value_kinds="\n".join(kinds), **fields)
+            if reference and stream in PLACEMENT_STREAMS:
+                kinds.append(f"  * outputs of {stream}: give (x y z theta) under {POSES_HEADER}")
+            elif reference:
+                kinds.append(f"  * outputs of {stream}: give (x y) under {CONFIGURATIONS_HEADER}; the heading faces the target")
+            else:
+                kinds.append(f"  * outputs of {stream}: give ({' '.join(spec.answer_fields)})")
+        if reference:
+            if any(s in PLACEMENT_STREAMS for s in self.specs):
+                formats.append(render("integrated_format_poses").strip())
+            if any(s not in PLACEMENT_STREAMS for s in self.specs):
+                formats.append(render("integrated_format_configurations").strip())
+        else:
+            formats.append(render("integrated_format_values").strip())
+        give_up = give_up_text(self.protocol) if self.protocol.never_give_up else render("give_up_integrated").strip()
+        fields = task_text.domain_fields(domain, notes=self.protocol.prompt_hints)
+        return render("integrated_system", costs=cost_text(domain), value_kinds="\n".join(kinds),
+                      format="\n".join(formats), give_up=give_up, **fields)
 
     def _real_values_text(self, problem: Problem) -> str:
         lines = []
@@ -203,8 +233,8 @@ class IntegratedPlanner(LlmTaskPlanner):
         )
 
     # --- checking ----------------------------------------------------------------------------------------------
-    def check(self, reply: Reply, ground: set[str], domain: Domain, problem: Problem) -> PlanCheck:
-        verdict = check_plan_answer(reply.text, ground, domain, problem)
+    def check(self, reply: Reply, ground: list[str], domain: Domain, problem: Problem) -> PlanCheck:
+        verdict = check_plan_answer(reply.text, set(ground), domain, problem, self.relist(ground))
         if verdict.kind != "ok":
             return verdict
         needed = {}
@@ -216,14 +246,10 @@ class IntegratedPlanner(LlmTaskPlanner):
         failures: list[tuple[str, str]] = []  # (reason, message)
         accepted: dict[tuple, tuple] = {}
         answered: set[tuple] = set()  # value lines given (accepted or not) per stream result
-        try:
-            items, format_errors = parse_keyed_tuples(reply.text, VALUES_HEADER)
-            has_section = True
-        except MissingSection:
-            if needed:
-                used = ", ".join(r.outputs[0] for r in needed.values())
-                failures.append(("no_samples", f"the answer has no {VALUES_HEADER} section, but the plan uses {used}"))
-            items, format_errors, has_section = [], [], False
+        items, format_errors, has_section = read_values(reply.text)
+        if not has_section and needed:
+            used = ", ".join(r.outputs[0] for r in needed.values())
+            failures.append(("no_samples", f"the answer has no {self.values_header()} section, but the plan uses {used}"))
         failures += [("format", e) for e in format_errors]
         for names, nums in items:
             self._check_value(names, nums, accepted, answered, failures)
@@ -234,19 +260,28 @@ class IntegratedPlanner(LlmTaskPlanner):
         if failures:
             for reason, _ in failures:
                 self.counters.sampling_failure(reason)
+            self.counters.llm_count("integrated_values_rejected", len(failures))
             text = "\n".join(f"- {m}" for _, m in failures)
             return PlanCheck("values", verdict.plan, feedback=render("integrated_feedback_values", failures=text))
         self._pending = [(needed[o].instance.stream.name, needed[o].instance.inputs, accepted[o]) for o in needed]
         return verdict
 
+    def values_header(self) -> str:
+        if self.protocol.answer_format == "llmtamp":
+            return VALUES_HEADER
+        return " / ".join(h for h, streams in ((POSES_HEADER, True), (CONFIGURATIONS_HEADER, False))
+                          if any((s in PLACEMENT_STREAMS) == streams for s in self.specs))
+
     def _check_value(
         self, names: tuple[str, ...], nums: tuple[float, ...], accepted: dict, answered: set, failures: list
     ) -> None:
-        label = f"({' '.join(names)}): ({' '.join(f'{x:g}' for x in nums)})"
+        marked = names[-1] in (POSES_HEADER, CONFIGURATIONS_HEADER)
+        label = f"({' '.join(names[:-1] if marked else names)}): ({' '.join(f'{x:g}' for x in nums)})"
         r = self._origin(names[0])
         if r is None:
             failures.append(("not_optimistic", f"{label}: {names[0]} is not a '#' value that needs a value from you"))
             return
+        names, nums = _reference_layout(r, names, nums)
         if len(names) > 1 and names[1:] != r.instance.inputs:
             failures.append(("not_optimistic", f"{label}: {names[0]} belongs to {r.instance.stream.name}({' '.join(r.instance.inputs)})"))
             return
@@ -277,3 +312,36 @@ class IntegratedPlanner(LlmTaskPlanner):
         for stream, inputs, outputs in self._pending:
             self.queue.put(stream, inputs, outputs)
         self._pending = []
+
+
+def read_values(text: str) -> tuple[list[tuple[tuple[str, ...], tuple[float, ...]]], list[str], bool]:
+    """(items, format errors, any section present) from the `--Values--:`, `--Poses--:` and
+    `--Configurations--:` sections of an answer (either format is read; see the module docstring)."""
+    items: list = []
+    errors: list[str] = []
+    present = False
+    for header in (VALUES_HEADER, POSES_HEADER, CONFIGURATIONS_HEADER):
+        try:
+            got, bad = parse_keyed_tuples(text, header)
+        except MissingSection:
+            continue
+        present = True
+        items += [(names, nums, header) for names, nums in got]
+        errors += bad
+    return [(names + ((header,) if header != VALUES_HEADER else ()), nums) for names, nums, header in items], errors, present
+
+
+def _reference_layout(r, names: tuple[str, ...], nums: tuple[float, ...]) -> tuple[tuple[str, ...], tuple[float, ...]]:
+    """Names and numbers of a reference-format line in our layout: (#OBJ INPUTS...) and the spec's fields.
+
+    `--Poses--:` (x y z theta) drops z; `--Configurations--:` (#conf rover #ray target) becomes
+    (#conf rover target) when #ray is the same instance's second output, and a third number is dropped."""
+    if names[-1] == POSES_HEADER:
+        names = names[:-1]
+        return names, ((nums[0], nums[1], nums[3]) if len(nums) == 4 else nums)
+    if names[-1] == CONFIGURATIONS_HEADER:
+        names = names[:-1]
+        if len(names) == 4 and len(r.outputs) > 1 and names[2] == r.outputs[1]:
+            names = (names[0], names[1], names[3])
+        return names, (nums[:2] if len(nums) == 3 else nums)
+    return names, nums

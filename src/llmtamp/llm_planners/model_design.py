@@ -8,9 +8,12 @@ benchmark domain); the first user prompt gives the goal in words, the scene geom
 initial values (`p0`, `q0`, ...: every continuous value of the initial state), the available functions (the
 domain's own stream callables, by name, with their argument order) and the actions the simulator executes.
 The answer (prompts/model_system.txt) has the sections `--Domain--:`, `--Streams--:`, `--Mapping--:`,
-`--Init--:` and `--Goal--:`, or `--Cannot--:` (counted `no_plan`). Parse errors (with line:col), mapping
-errors, init/goal errors and planning failures of a short probe go back in the next prompt until the
-deadline; each unusable answer is counted as a `format` failure.
+`--Init--:` and `--Goal--:`, or `--Cannot--:` (counted as MODEL failure `refused`). Parse errors (with
+line:col), mapping errors, init/goal errors and planning failures of a short probe go back in the next prompt
+until the deadline; each unusable answer is counted as a MODEL failure (`format`, `probe`, or, under
+`protocol.model_conditional_effects = false` where the paper says they are unsupported, `conditional_effects`).
+Under `protocol.model_action_notes = false` the simulator's actions are listed by signature only, without our
+notes on what each requires.
 """
 
 from __future__ import annotations
@@ -29,7 +32,8 @@ from llmtamp.llm.types import ChatModel
 from llmtamp.llm_planners.parsing import MissingSection, parse_action, quote, section_lines
 from llmtamp.llm_planners.setup import FailureCounters
 from llmtamp.llm_planners.templates import PROMPT_DIR, render
-from llmtamp.pddl.model import Domain
+from llmtamp.pddl.model import AndEffect, Domain, ForallEffect, When
+from llmtamp.settings.protocol import ProtocolSettings
 from llmtamp.pddl.parser import parse_domain
 from llmtamp.pddl.sexpr import SList, read_sexprs
 from llmtamp.streams.adapters import StreamFn
@@ -58,9 +62,10 @@ NO_ABSTRACTION = PDDLStreamProblem(
 class DesignRejected(LlmTampError):
     """An answer that cannot become a PDDLStreamProblem; `problems` are the lines fed back to the model."""
 
-    def __init__(self, problems: list[str], refused: bool = False):
+    def __init__(self, problems: list[str], refused: bool = False, kind: str = "format"):
         self.problems = problems
         self.refused = refused
+        self.kind = "refused" if refused else kind  # the MODEL failure counter it increments
         super().__init__("; ".join(problems))
 
 
@@ -113,8 +118,9 @@ def _descriptions() -> dict[str, str]:
     return out
 
 
-def catalog(domain: DomainInstance) -> Catalog:
-    """Functions, named values, symbols and simulator actions of `domain`, in the terms of the prompt."""
+def catalog(domain: DomainInstance, action_notes: bool = True) -> Catalog:
+    """Functions, named values, symbols and simulator actions of `domain`, in the terms of the prompt
+    (`action_notes`: say what each action requires)."""
     real = domain.problem
     pddl = parse_domain(real.domain_pddl, "domain.pddl")
     streams = parse_streams(real.stream_pddl, pddl, "stream.pddl")
@@ -149,7 +155,7 @@ def catalog(domain: DomainInstance) -> Catalog:
                 values[f"{prefix}{n}"] = a
     actions = []
     for a in pddl.actions:
-        note = notes.get(f"action {a.name}")
+        note = notes.get(f"action {a.name}") if action_notes else None
         actions.append(f"({a.name} {' '.join(p.name for p in a.params)})" + (f": {note}" if note else ""))
     return Catalog(fns, values, {s: ", ".join(t) for s, t in symbols.items()}, actions)
 
@@ -187,6 +193,16 @@ def problem_prompt(domain: DomainInstance, cat: Catalog) -> str:
 
 
 # ---- answers --------------------------------------------------------------------------------------------------
+def _has_when(effect) -> bool:
+    if isinstance(effect, When):
+        return True
+    if isinstance(effect, AndEffect):
+        return any(_has_when(p) for p in effect.parts)
+    if isinstance(effect, ForallEffect):
+        return _has_when(effect.effect)
+    return False
+
+
 def _section(text: str, header: str, problems: list[str]) -> str | None:
     try:
         return "\n".join(section_lines(text, header))
@@ -299,12 +315,13 @@ def _goal(lines: str, cat: Catalog, problems: list[str]) -> tuple | None:
     return parts[0] if len(parts) == 1 else ("and", *parts)
 
 
-def parse_design(text: str, cat: Catalog, stream_info: dict | None = None) -> Design:
-    """An answer -> a Design; raises DesignRejected with every problem found (never anything else)."""
+def parse_design(text: str, cat: Catalog, stream_info: dict | None = None, conditional_effects: bool = True) -> Design:
+    """An answer -> a Design; raises DesignRejected with every problem found (never anything else).
+    `conditional_effects = False` rejects a domain with `when` effects (the paper: not supported)."""
     if not isinstance(text, str) or not text.strip():
         raise DesignRejected(["the answer is empty"])
     try:
-        return _parse_design(text, cat, stream_info)
+        return _parse_design(text, cat, stream_info, conditional_effects)
     except DesignRejected:
         raise
     except RecursionError:
@@ -314,7 +331,7 @@ def parse_design(text: str, cat: Catalog, stream_info: dict | None = None) -> De
         raise DesignRejected([f"could not read the answer: {type(exc).__name__}: {exc}"]) from None
 
 
-def _parse_design(text: str, cat: Catalog, stream_info: dict | None) -> Design:
+def _parse_design(text: str, cat: Catalog, stream_info: dict | None, conditional_effects: bool = True) -> Design:
     if _has(text, CANNOT) and not any(_has(text, h) for h in SECTIONS):
         reason = quote(" ".join(section_lines(text, CANNOT))) or "no reason given"
         raise DesignRejected([f"you answered that it cannot be modelled ({reason})"], refused=True)
@@ -331,6 +348,10 @@ def _parse_design(text: str, cat: Catalog, stream_info: dict | None) -> Design:
         raise DesignRejected([_located(exc, source)]) from None
     except LlmTampError as exc:
         raise DesignRejected([f"{type(exc).__name__}: {exc}"]) from None
+    conditional = [a.name for a in pddl.actions if _has_when(a.effect)]
+    if conditional and not conditional_effects:
+        raise DesignRejected([f"action {name}: conditional effects (when ...) are not supported; write the cases as "
+                              "separate actions" for name in conditional], kind="conditional_effects")
     mapping = _check_mapping(parts["--Mapping--:"], streams, cat, problems)
     init = _init(parts["--Init--:"], cat, problems)
     goal = _goal(parts["--Goal--:"], cat, problems)
@@ -396,6 +417,7 @@ def run_design(
     deadline: float,
     probe_s: float = PROBE_S,
     max_output_tokens: int | None = None,
+    protocol: ProtocolSettings | None = None,
 ) -> DesignResult:
     """Ask for an abstraction until one parses, maps and survives a short planning probe, or `deadline`
     (a `time.monotonic()` instant) passes; without an accepted answer the problem is NO_ABSTRACTION.
@@ -403,7 +425,8 @@ def run_design(
     flight is not interrupted at the deadline; `max_output_tokens` bounds each answer where that matters
     (a small local model may otherwise write until its context is full).
     """
-    cat = catalog(domain)
+    protocol = protocol or ProtocolSettings()
+    cat = catalog(domain, protocol.model_action_notes)
     if hasattr(model, "deadline"):  # in-process models stop generating at the deadline
         model.deadline = deadline if model.deadline is None else min(model.deadline, deadline)
     chat = model.start_chat(system_prompt(), mode=mode, seed=seed, role="model", max_output_tokens=max_output_tokens)
@@ -418,12 +441,9 @@ def run_design(
             raise
         result.rounds += 1
         try:
-            d = parse_design(reply.text, cat, domain.stream_info)
+            d = parse_design(reply.text, cat, domain.stream_info, protocol.model_conditional_effects)
         except DesignRejected as exc:
-            if exc.refused:
-                counters.pddl_failure("no_plan")
-            else:
-                counters.sampling_failure("format")
+            counters.model_failure(exc.kind)
             problems = exc.problems if not exc.refused else exc.problems + ["the given functions are enough: try again"]
             result.failures.append(problems)
             text = render("model_feedback", problems="\n".join(f"- {p}" for p in problems[:MAX_PROBLEMS]))
@@ -431,6 +451,7 @@ def run_design(
         left = deadline - time.monotonic()
         failure = probe(d, min(probe_s, left / 4) if math.isfinite(left) else probe_s)
         if failure:
+            counters.model_failure("probe")
             result.failures.append([failure])
             text = render("model_feedback", problems=f"- {failure}")
             continue
@@ -447,9 +468,11 @@ def design(
     mode: str,
     seed: int,
     deadline: float,
+    protocol: ProtocolSettings | None = None,
 ) -> tuple[PDDLStreamProblem, dict]:
-    """(problem, stream_info) for the run: the LLM's abstraction and the priors of the functions it maps to."""
-    result = run_design(domain, model, counters, mode, seed, deadline)
+    """(problem, stream_info) for the run: the LLM's abstraction (NO_ABSTRACTION when none was accepted) and
+    the priors of the functions it maps to."""
+    result = run_design(domain, model, counters, mode, seed, deadline, protocol=protocol)
     return result.problem, result.stream_info
 
 

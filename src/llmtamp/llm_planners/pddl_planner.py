@@ -1,11 +1,18 @@
 """The PDDL component: an LLM in place of Fast Downward inside ADAPTIVE and BILEVEL.
 
 Each planning call opens a new chat (system prompt: the compiled domain and the rules; first message: objects,
-initial state, goal literals and the translator's ground actions, plus any refinement failures the algorithm
-reported since the last call). When the translator finds no reachable action instance the call ends
-without asking the model (the reference asked, and the model could only say "no plan"). Every answer is checked (invalid action, then `validate_plan` on the optimistic
-task) and the failure is fed back in the same chat, up to `max_rounds` answers per call; an answer without a
-plan ends the call as `unsolvable`. Failures are counted in the run's FailureCounters.
+initial state, goal literals and the translator's ground actions, plus the refinement failures the algorithm
+reported since the last call, if the protocol passes them on). When the translator finds no reachable action
+instance the call ends without asking the model (a relaxed-reachability proof, as the reference's
+`instantiate_task` returning None). Every answer is checked (invalid action, then `validate_plan` on the
+optimistic task) and the failure is fed back in the same chat, for up to `protocol.max_rounds` answers (0: until
+the deadline, as the reference); an answer without a `--Plan--:` section ends the call. A call that ends
+without a valid plan is `unsolvable` (a proof, like Fast Downward's) under `protocol.llm_failure = infeasible`,
+or `failed` (the algorithm raises its complexity limit and asks again) under `raise_limit`. Failures are counted
+in the run's FailureCounters.
+
+Answer format (both profiles): free reasoning, then the header line `--Plan--:` and one ground action per line,
+`(name arg ...)`; doubled parentheses, list markers and markdown are tolerated (parsing.py).
 """
 
 from __future__ import annotations
@@ -29,10 +36,12 @@ from llmtamp.llm_planners.templates import render
 from llmtamp.pddl.model import Domain, Problem
 from llmtamp.pddl.validate import validate_plan
 from llmtamp.planners.base import PlanResult
+from llmtamp.settings.protocol import ProtocolSettings
 
 log = logging.getLogger(__name__)
 
 MAX_CARRIED_FAILURES = 5  # refinement failures carried into one prompt (newest kept)
+CULPRIT_HINT = "Try a different plan (e.g. other objects, grasps or placements, or first moving objects that are in the way)."
 
 
 @dataclass
@@ -45,9 +54,10 @@ class PlanCheck:
     feedback: str = ""
 
 
-def check_plan_answer(text: str, ground: set[str], domain: Domain, problem: Problem) -> PlanCheck:
+def check_plan_answer(text: str, ground: set[str], domain: Domain, problem: Problem, relist: list[str] | None = None) -> PlanCheck:
     """Read the `--Plan--:` section of `text` and check it: every line a listed ground action, then every
-    precondition in order, then the goal literals."""
+    precondition in order, then the goal literals. `relist`: the valid instances, repeated in the
+    invalid-action feedback (the reference's wording) when given."""
     try:
         lines = parse_plan_section(text)
     except MissingSection:
@@ -61,7 +71,7 @@ def check_plan_answer(text: str, ground: set[str], domain: Domain, problem: Prob
         else:
             plan.append(action)
     if invalid:
-        return PlanCheck("invalid_action", feedback=render("pddl_feedback_invalid", lines="\n".join(invalid)))
+        return PlanCheck("invalid_action", feedback=invalid_feedback("\n".join(invalid), relist))
     result = validate_plan(domain, problem, plan)
     if result.valid:
         return PlanCheck("ok", plan, result.cost)
@@ -77,7 +87,12 @@ def check_plan_answer(text: str, ground: set[str], domain: Domain, problem: Prob
             ),
         )
     # bad arguments or an undefined cost: the instance is not one the task allows
-    return PlanCheck("invalid_action", plan, feedback=render("pddl_feedback_invalid", lines=result.message))
+    return PlanCheck("invalid_action", plan, feedback=invalid_feedback(result.message, relist))
+
+
+def invalid_feedback(lines: str, relist: list[str] | None) -> str:
+    again = render("pddl_feedback_relist", actions="\n".join(relist)) if relist else ""
+    return render("pddl_feedback_invalid", lines=lines, relist=again)
 
 
 class LlmTaskPlanner:
@@ -92,7 +107,8 @@ class LlmTaskPlanner:
         *,
         mode: str = "direct",
         seed: int | None = None,
-        max_rounds: int = 4,
+        protocol: ProtocolSettings | None = None,
+        base: str = "adaptive",
         grounder: Grounder | None = None,
         max_output_tokens: int | None = None,
     ):
@@ -101,17 +117,28 @@ class LlmTaskPlanner:
         self.counters = counters
         self.mode = mode
         self.seed = seed
-        self.max_rounds = max_rounds
+        self.protocol = protocol or ProtocolSettings()
+        self.base = base
         self.grounder = grounder or Grounder()
         self.state = None
         self.pending_failures: list[str] = []
+        self.last_plan: list[tuple[str, tuple[str, ...]]] | None = None
 
     # --- engine hooks ------------------------------------------------------------------------------------
     def attach(self, state) -> None:
         self.state = state
 
     def feedback(self, text: str) -> None:
-        """A refinement failure reported by the algorithm: told to the model at the next planning call."""
+        """A refinement failure reported by the algorithm: told to the model at the next planning call, if
+        `protocol.refinement_feedback` passes it on for this base (with the plan that failed and, under
+        `protocol.culprit_hint`, the advice to move what is in the way)."""
+        wanted = self.protocol.refinement_feedback
+        if wanted == "none" or (wanted == "bilevel" and self.base != "bilevel"):
+            return
+        if self.last_plan:
+            text += "\nThe plan that failed:\n" + "\n".join(task_text.action_text(*a) for a in self.last_plan)
+        if self.protocol.culprit_hint:
+            text += "\n" + CULPRIT_HINT
         self.pending_failures = (self.pending_failures + [text])[-MAX_CARRIED_FAILURES:]
 
     def close(self) -> None:
@@ -119,18 +146,23 @@ class LlmTaskPlanner:
 
     # --- prompts -----------------------------------------------------------------------------------------
     def system_prompt(self, domain: Domain) -> str:
-        return render("pddl_system", **task_text.domain_fields(domain))
+        return render("pddl_system", give_up=give_up_text(self.protocol),
+                      **task_text.domain_fields(domain, notes=self.protocol.prompt_hints))
 
     def previous_failures(self) -> str:
         if not self.pending_failures:
             return ""
+        self.counters.llm_count("backtracking_feedback")
         return render("pddl_previous_failure", failures="\n".join(f"- {t}" for t in self.pending_failures))
 
     def initial_prompt(self, domain: Domain, problem: Problem, ground: list[str]) -> str:
         return render("pddl_problem", previous=self.previous_failures(), **task_text.problem_fields(problem, ground))
 
-    def check(self, reply: Reply, ground: set[str], domain: Domain, problem: Problem) -> PlanCheck:
-        return check_plan_answer(reply.text, ground, domain, problem)
+    def relist(self, ground: list[str]) -> list[str] | None:
+        return ground if self.protocol.relist_actions else None
+
+    def check(self, reply: Reply, ground: list[str], domain: Domain, problem: Problem) -> PlanCheck:
+        return check_plan_answer(reply.text, set(ground), domain, problem, self.relist(ground))
 
     def accepted(self, check: PlanCheck) -> None:
         """Hook for components that act on an accepted answer (INTEGRATED queues its values)."""
@@ -159,22 +191,34 @@ class LlmTaskPlanner:
         )
         text = self.initial_prompt(domain, problem, ground)
         self.pending_failures = []
-        ground_set = set(ground)
-        for answer in range(1, self.max_rounds + 1):
+        answers = 0
+        while True:
             if left() <= 0:
                 return PlanResult("timeout", time_s=time.perf_counter() - start)
             reply = chat.send(text)
-            check = self.check(reply, ground_set, domain, problem)
-            log.debug("%s answer %d of a planning call: %s", self.role, answer, check.kind)
+            answers += 1
+            check = self.check(reply, ground, domain, problem)
+            log.debug("%s answer %d of a planning call: %s", self.role, answers, check.kind)
             if check.kind == "ok":
                 if check.cost is not None and check.cost >= max_cost:
-                    return PlanResult("unsolvable", time_s=time.perf_counter() - start, message="plan not under the cost bound")
+                    return self.no_plan(start, "plan not under the cost bound")
                 self.accepted(check)
+                self.last_plan = check.plan
                 return PlanResult("solved", check.plan, check.cost, time.perf_counter() - start)
             if check.kind in self.counters.pddl:
                 self.counters.pddl_failure(check.kind)  # value failures were counted by reason while checking
             if check.kind == "no_plan":
-                return PlanResult("unsolvable", time_s=time.perf_counter() - start, message="the model gave no plan")
+                return self.no_plan(start, "the model gave no plan")
+            if not self.protocol.rounds_left(answers):
+                return self.no_plan(start, f"no valid plan in {answers} answers")
             text = check.feedback
-        return PlanResult("unsolvable", time_s=time.perf_counter() - start,
-                          message=f"no valid plan in {self.max_rounds} answers")
+
+    def no_plan(self, start: float, message: str) -> PlanResult:
+        """The end of a call without a plan: a proof under `llm_failure = infeasible`, else a plain failure."""
+        outcome = "unsolvable" if self.protocol.llm_failure == "infeasible" else "failed"
+        return PlanResult(outcome, time_s=time.perf_counter() - start, message=message)
+
+
+def give_up_text(protocol: ProtocolSettings) -> str:
+    """The system prompt's last paragraph: when not to answer a plan (and, under never_give_up, to keep trying)."""
+    return render("give_up_reference" if protocol.never_give_up else "give_up_llmtamp").strip()

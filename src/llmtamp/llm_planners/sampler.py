@@ -3,17 +3,24 @@
 `build_samplers(domain, model, counters, mode, seed)` returns one StreamFn per stream in
 `domain.llm_samplers`, each backed by one chat (role "sampling") for the whole run. Every engine call of a
 stream instance's generator yields one locally valid value; when none is queued it sends one request naming
-the inputs (the spec's own description: object or target with its position, the surface), together with the
-values accepted and rejected since the previous request, and asks for a handful of candidates. Every
+the inputs (the spec's own description: object or target with its position, the surface; under
+`protocol.prompt_hints = false` only the reference's facts: the surfaces and the body's extents, or the base
+limits, target point and range), together with the values accepted and rejected since the previous request,
+and asks for `protocol.placements_per_request` (imaging_/communication_per_request on Rovers) candidates. Every
 candidate passes the engineered sampler's local checks (`LlmSamplerSpec.check`); each failure is counted by
 its reason. The generator never ends by itself (the reference stopped after one batch, see
 background/llm_planners.md §9.2): it keeps asking while the engine keeps calling, and stops asking once the
 run's deadline has passed or the provider failed for good.
 
-Answer format (prompts/sampler_system.txt): free reasoning, then the header line `Candidates:` and one
-tuple of numbers per line, in the order of the asked fields; `none` alone under the header means "no
-value exists" (counted `no_plan`). No header or an empty section is `no_samples`; an unreadable line is
-`format`.
+Answer formats (`protocol.answer_format`; an answer in either format is read, whichever was asked for):
+
+- `llmtamp`: free reasoning, then the header line `Candidates:` and one tuple of numbers per line in the order
+  of the asked fields: `(x, y, yaw)` for placements, `(x, y)` for rover positions (the heading faces the target);
+- `reference`: placements under `Placements:` as `(surface_index, yaw, x, y)`, the index into the request's
+  numbered surface list (always 0: one surface per request); rover positions under `Positions:` as `(x y)`.
+
+`none` alone under the header means "no value exists" (counted as sampling failure `refused`). No header
+or an empty section is `no_samples`; an unreadable line is `format`.
 """
 
 from __future__ import annotations
@@ -32,18 +39,45 @@ from llmtamp.llm_planners.parsing import MissingSection, parse_number_tuples, qu
 from llmtamp.llm_planners.setup import FailureCounters
 from llmtamp.llm_planners.templates import render
 from llmtamp.records import SAMPLING_FAILURES
+from llmtamp.settings.protocol import ProtocolSettings
 from llmtamp.streams.adapters import StreamFn, from_gen_fn
 
 log = logging.getLogger(__name__)
 
 HEADER = "Candidates:"
-CANDIDATES = 5  # asked per request: enough to survive a few local failures, short enough to answer fast
+REFERENCE_HEADERS = {"placement": "Placements:", "sight": "Positions:"}
+REFERENCE_FIELDS = {"placement": ("surface_index", "yaw", "x", "y"), "sight": ("x", "y")}
 MAX_FEEDBACK = 24  # feedback lines per request (the newest are kept)
 # Fields the domain's make_value fills itself when absent; the sampler does not ask for them (rovers: the
 # heading faces the target, as the reference's sampler did).
 SELF_FILLED = ("theta",)
 TASKS = {"sample-pose": "placement", "obj-inv-visible": "sight", "com-inv-visible": "sight"}
 WHAT = {"placement": "block placements", "sight": "rover base positions"}
+
+
+def request_size(protocol: ProtocolSettings, stream: str) -> int:
+    """How many candidates one request asks for (the reference: 50 placements, 3 imaging, 25 communication)."""
+    if stream == "obj-inv-visible":
+        return protocol.imaging_per_request
+    if stream == "com-inv-visible":
+        return protocol.communication_per_request
+    return protocol.placements_per_request
+
+
+@dataclass(frozen=True)
+class Layout:
+    """One answer format: its header and the numbers of a line, and how they become the spec's answer fields."""
+
+    header: str
+    fields: tuple[str, ...]
+
+    def answer(self, nums: tuple[float, ...]) -> dict[str, float] | str:
+        """The spec's answer fields, or a format-error message."""
+        values = dict(zip(self.fields, nums))
+        index = values.pop("surface_index", None)
+        if index is not None and index != 0:
+            return f"surface index {index:g} is not a listed surface (the only one is 0)"
+        return values
 
 
 def _fmt(values: tuple[float, ...]) -> str:
@@ -76,7 +110,7 @@ class LlmSampler:
         seed: int,
         deadline: float | None = None,
         errors: list[LlmTampError] | None = None,
-        candidates: int = CANDIDATES,
+        protocol: ProtocolSettings | None = None,
         max_output_tokens: int | None = None,
     ):
         self.max_output_tokens = max_output_tokens
@@ -88,8 +122,19 @@ class LlmSampler:
         self.seed = seed
         self.deadline = deadline
         self.errors = errors if errors is not None else []
-        self.candidates = candidates
-        self.fields = tuple(f for f in spec.answer_fields if f not in SELF_FILLED) or tuple(spec.answer_fields)
+        self.protocol = protocol or ProtocolSettings()
+        self.candidates = request_size(self.protocol, spec.stream)
+        self.task = TASKS.get(spec.stream)
+        ours = Layout(HEADER, tuple(f for f in spec.answer_fields if f not in SELF_FILLED) or tuple(spec.answer_fields))
+        layouts = [ours]
+        if self.task is not None:
+            layouts.append(Layout(REFERENCE_HEADERS[self.task], REFERENCE_FIELDS[self.task]))
+        if self.protocol.answer_format == "reference":
+            layouts.reverse()
+        self.layouts = layouts  # the one asked for first; the other is still read
+        self.layout = layouts[0]
+        self.fields = self.layout.fields
+        self.reference_prompts = not self.protocol.prompt_hints and spec.reference_request is not None
         self.chat = None
         self.feedback: list[str] = []
         self.requests = 0
@@ -98,18 +143,18 @@ class LlmSampler:
 
     # ---- prompts ----------------------------------------------------------------------------------------
     def system_prompt(self) -> str:
-        task = TASKS.get(self.spec.stream)
-        example = _fmt(tuple(0.1 * (i + 1) for i in range(len(self.fields))))
+        example = _fmt(tuple(0.0 if f == "surface_index" else 0.1 * (i + 1) for i, f in enumerate(self.fields)))
+        common = dict(header=self.layout.header, n=len(self.fields), fields=", ".join(self.fields), example=example,
+                      count=self.candidates)
+        if self.reference_prompts:
+            return render(f"sampler_system_reference_{self.task}", scene=self.spec.reference_scene, **common)
+        task = self.task
         return render(
             "sampler_system",
             what=WHAT.get(task, f"outputs of the stream {self.spec.stream}"),
             task=render(f"sampler_{task}").strip() if task else f"The values are outputs of the stream {self.spec.stream}.",
             geometry=self.domain.geometry_text(),
-            header=HEADER,
-            n=len(self.fields),
-            fields=", ".join(self.fields),
-            example=example,
-            count=self.candidates,
+            **common,
         )
 
     def request_text(self, inputs: tuple) -> str:
@@ -127,19 +172,20 @@ class LlmSampler:
         repeat = (
             f"This input was requested {earlier} time(s) before: the values accepted for it then failed later "
             "in planning, so propose different ones.\n"
-            if earlier
+            if earlier and not self.reference_prompts  # the reference's system prompt says it once, in general
             else ""
         )
         self.feedback = []
+        describe = self.spec.reference_request if self.reference_prompts else self.spec.describe_request
         return render(
             "sampler_request",
             feedback=block,
             number=self.requests,
-            request=self.spec.describe_request(inputs),
+            request=describe(inputs),
             repeat=repeat,
             count=self.candidates,
             fields=", ".join(self.fields),
-            header=HEADER,
+            header=self.layout.header,
         ).replace("\n\n\n", "\n\n").lstrip("\n")
 
     # ---- answers ----------------------------------------------------------------------------------------
@@ -148,41 +194,49 @@ class LlmSampler:
         verdict.feedback.append(line)
 
     def evaluate(self, inputs: tuple, text: str) -> Verdict:
-        """Parse one answer and check every candidate; counts failures and records feedback lines.
-
-        Never raises for any answer text: every problem is a counted, classified failure.
-        """
+        """Parse one answer (in the format asked for, else the other one) and check every candidate; counts
+        failures and records feedback lines. Never raises for any answer text: every problem is a counted,
+        classified failure."""
         verdict = Verdict()
         label = _label(inputs)
-        try:
-            lines = section_lines(text, HEADER)
-        except MissingSection:
+        header = self.layout.header
+        for layout in self.layouts:
+            try:
+                lines = section_lines(text, layout.header)
+                break
+            except MissingSection:
+                continue
+        else:
             self.counters.sampling_failure("no_samples")
-            verdict.feedback.append(f"for {label}: your answer had no '{HEADER}' section")
+            verdict.feedback.append(f"for {label}: your answer had no '{header}' section")
             return verdict
         if len(lines) == 1 and lines[0].strip().strip(".*` ").lower() in ("none", "no candidates", "no values"):
-            self.counters.pddl_failure("no_plan")
+            self.counters.sampling_failure("refused")
             verdict.refused = True
             verdict.feedback.append(f"for {label}: you answered that no value exists; the planner still needs one, try other regions")
             return verdict
-        values, errors = parse_number_tuples(text, HEADER, len(self.fields))
+        values, errors = parse_number_tuples(text, layout.header, len(layout.fields))
         if not values and not errors:
             self.counters.sampling_failure("no_samples")
-            verdict.feedback.append(f"for {label}: your '{HEADER}' section was empty")
+            verdict.feedback.append(f"for {label}: your '{header}' section was empty")
             return verdict
         for message in errors:
             self._fail(verdict, "format", f"for {label}: {message}")
         for nums in values:
-            self._check(inputs, label, nums, verdict)
+            answer = layout.answer(nums)
+            if isinstance(answer, str):
+                self._fail(verdict, "format", f"for {label}: {_fmt(nums)} rejected: format: {answer}")
+            else:
+                self._check(inputs, label, nums, answer, verdict)
         return verdict
 
-    def _check(self, inputs: tuple, label: str, nums: tuple[float, ...], verdict: Verdict) -> None:
+    def _check(self, inputs: tuple, label: str, nums: tuple[float, ...], answer: dict[str, float], verdict: Verdict) -> None:
         shown = _fmt(nums)
         if not all(math.isfinite(v) for v in nums):
             self._fail(verdict, "format", f"for {label}: {shown} rejected: format: numbers must be finite")
             return
         try:
-            outputs = self.spec.make_value(inputs, dict(zip(self.fields, nums)))
+            outputs = self.spec.make_value(inputs, answer)
             result = self.spec.check(inputs, outputs)
         except Exception as exc:  # a domain helper choking on odd numbers is a format failure of this value
             log.debug("value %s for %s could not be evaluated: %s", shown, label, exc)
@@ -243,7 +297,7 @@ def build_samplers(
     *,
     deadline: float | None = None,
     errors: list[LlmTampError] | None = None,
-    candidates: int = CANDIDATES,
+    protocol: ProtocolSettings | None = None,
     max_output_tokens: int | None = None,
 ) -> dict[str, StreamFn]:
     """Stream overrides replacing every stream of `domain.llm_samplers` by an LLM sampler (one chat each).
@@ -254,10 +308,10 @@ def build_samplers(
     `max_output_tokens` bounds each answer (small local models may otherwise write until the context is full).
     """
     return {
-        name: LlmSampler(spec, domain, model, counters, mode, seed, deadline, errors, candidates,
+        name: LlmSampler(spec, domain, model, counters, mode, seed, deadline, errors, protocol,
                          max_output_tokens).stream_fn()
         for name, spec in domain.llm_samplers.items()
     }
 
 
-__all__ = ["HEADER", "LlmSampler", "Verdict", "build_samplers"]
+__all__ = ["HEADER", "REFERENCE_HEADERS", "LlmSampler", "Verdict", "build_samplers", "request_size"]

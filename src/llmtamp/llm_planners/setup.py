@@ -20,15 +20,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
-from llmtamp.records import PDDL_FAILURES, SAMPLING_FAILURES, RunRecord
+from llmtamp.records import LLM_EVENTS, MODEL_FAILURES, PDDL_FAILURES, SAMPLING_FAILURES, RunRecord
 
 
 class FailureCounters:
-    """The run record's PDDL and sampling failure counters, shared by all components of a run."""
+    """The run record's PDDL, sampling and MODEL failure counters and LLM event counts, shared by all
+    components of a run."""
 
     def __init__(self) -> None:
         self.pddl = {k: 0 for k in PDDL_FAILURES}
         self.sampling = {k: 0 for k in SAMPLING_FAILURES}
+        self.model = {k: 0 for k in MODEL_FAILURES}
+        self.events = {k: 0 for k in LLM_EVENTS}
 
     def pddl_failure(self, kind: str, n: int = 1) -> None:
         if kind not in self.pddl:
@@ -40,11 +43,21 @@ class FailureCounters:
             raise ValueError(f"unknown sampling failure kind {kind!r}")
         self.sampling[kind] += n
 
+    def model_failure(self, kind: str, n: int = 1) -> None:
+        if kind not in self.model:
+            raise ValueError(f"unknown MODEL failure kind {kind!r}")
+        self.model[kind] += n
+
+    def llm_count(self, kind: str, n: int = 1) -> None:
+        if kind not in self.events:
+            raise ValueError(f"unknown LLM event {kind!r}")
+        self.events[kind] += n
+
     def fill(self, record: RunRecord) -> None:
-        for k, v in self.pddl.items():
-            record.counters[f"pddl_fail_{k}"] = v
-        for k, v in self.sampling.items():
-            record.counters[f"sample_fail_{k}"] = v
+        for prefix, table in (("pddl_fail_", self.pddl), ("sample_fail_", self.sampling),
+                              ("model_fail_", self.model), ("llm_", self.events)):
+            for k, v in table.items():
+                record.counters[prefix + k] = v
 
 
 @dataclass

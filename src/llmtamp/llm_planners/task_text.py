@@ -17,9 +17,22 @@ def _head(name: str, params) -> str:
     return f"({' '.join([name] + ([write_params(params)] if params else []))})"
 
 
-def domain_fields(domain: Domain) -> dict[str, str]:
-    """Fields of the *_system templates: domain_name, predicates, axioms, actions, notes."""
+def domain_fields(domain: Domain, notes: bool = True) -> dict[str, str]:
+    """Fields of the *_system templates: domain_name, predicates, axioms, actions, notes (what the engine's
+    `failed--` and `blocks--` facts mean; left out under `protocol.prompt_hints = false`, as the reference
+    explained neither)."""
     preds = [_head(p.name, p.params) for p in domain.predicates]
+    lines = notes_for(domain) if notes else []
+    return {
+        "domain_name": domain.name,
+        "predicates": "\n".join(preds) or "(none)",
+        "axioms": "\n".join(write_axiom(ax).strip() for ax in domain.axioms) or "(none)",
+        "actions": "\n".join(write_action(a).strip() for a in domain.actions),
+        "notes": ("\n" + "\n".join(lines) + "\n") if lines else "",
+    }
+
+
+def notes_for(domain: Domain) -> list[str]:
     notes = []
     if any(p.name.startswith(FAILED_PREFIX) for p in domain.predicates):
         notes.append(
@@ -32,13 +45,7 @@ def domain_fields(domain: Domain) -> dict[str, str]:
             f"A fact ({BLOCKS_PREFIX}ACTION ...) records that an object is in the way of that action; it is removed "
             "when the object is moved, so move the blocking object first."
         )
-    return {
-        "domain_name": domain.name,
-        "predicates": "\n".join(preds) or "(none)",
-        "axioms": "\n".join(write_axiom(ax).strip() for ax in domain.axioms) or "(none)",
-        "actions": "\n".join(write_action(a).strip() for a in domain.actions),
-        "notes": ("\n" + "\n".join(notes) + "\n") if notes else "",
-    }
+    return notes
 
 
 def goal_literals(goal: Formula) -> list[str]:

@@ -8,7 +8,9 @@ from typing import Protocol
 
 from llmtamp.pddl.model import Domain, Problem
 
-PLANNER_OUTCOMES = ("solved", "unsolvable", "timeout", "out_of_memory", "error")
+# "unsolvable" is a proof (no plan exists); "failed" only says this call found none (an LLM planner under the
+# paper's protocol), so an algorithm raises its complexity limit and plans again instead of giving up.
+PLANNER_OUTCOMES = ("solved", "unsolvable", "failed", "timeout", "out_of_memory", "error")
 
 
 @dataclass
@@ -25,6 +27,11 @@ class PlanResult:
     @property
     def solved(self) -> bool:
         return self.outcome == "solved"
+
+    @property
+    def proves_unsolvable(self) -> bool:
+        """False for a "failed" call: it proves nothing, so it must never end a run by itself."""
+        return self.outcome != "failed"
 
 
 class TaskPlanner(Protocol):

@@ -137,7 +137,18 @@ def pose_sampler_spec(scene: Scene, checks: SceneChecks) -> LlmSamplerSpec:
             return SamplerCheck(False, "format", f"expected a pose of {body}, got {pose!r}")
         return checks.check_pose(body, surface, pose)
 
-    return LlmSamplerSpec("sample-pose", describe, ("x", "y", "yaw"), make_value, check)
+    def reference_request(inputs: tuple) -> str:
+        body, surface = inputs
+        x0, y0, x1, y1 = scene.surfaces[surface].box.aabb()
+        sx, sy = scene.blocks[body].size[:2]
+        return (
+            "Surfaces ((lower_x, lower_y), (upper_x, upper_y)):\n"
+            f"0: {surface} (({x0:.3f}, {y0:.3f}), ({x1:.3f}, {y1:.3f}))\n"
+            f"Object {body} extents (size_x, size_y): ({sx:.3f}, {sy:.3f})"
+        )
+
+    return LlmSamplerSpec("sample-pose", describe, ("x", "y", "yaw"), make_value, check,
+                          reference_request=reference_request)
 
 
 def build_instance(

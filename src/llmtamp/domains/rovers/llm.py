@@ -103,8 +103,36 @@ def _check(geometry: RoverGeometry):
     return check
 
 
+def _aabb_text(name: str, box) -> str:
+    x0, y0, x1, y1 = box.aabb()
+    return f"{name}: (({x0:.3f}, {y0:.3f}), ({x1:.3f}, {y1:.3f}))"
+
+
+def reference_scene(scene: S.RoverScene, max_range: float) -> str:
+    """What the reference's rover sampler put in its system prompt: the range and the fixed obstacles' AABBs."""
+    lines = [f"Maximum distance from the rover to the target: {max_range:g}.",
+             "Fixed obstacles ((lower_x, lower_y), (upper_x, upper_y)):"]
+    lines += ["  " + _aabb_text(n, b) for n, b in zip(scene.fixed.names, scene.fixed)]
+    return "\n".join(lines)
+
+
+def _reference_request(scene: S.RoverScene, max_range: float):
+    def describe(inputs: tuple) -> str:
+        rover, target = inputs
+        box = scene.target_box(target)
+        return (
+            f"The base of rover {rover} can only be placed within x in [-{S.LIMIT}, {S.LIMIT}], y in "
+            f"[-{S.LIMIT}, {S.LIMIT}], theta in [-pi, pi].\n"
+            f"Target point: ({box.x:.3f}, {box.y:.3f}, {(box.z0 + box.z1) / 2:.3f}) ({target}); the base must be "
+            f"within {max_range:g} of it"
+        )
+
+    return describe
+
+
 def llm_samplers(geometry: RoverGeometry) -> dict[str, LlmSamplerSpec]:
     """Specs for the two streams the POSES component may replace."""
+    scene = geometry.scene
     return {
         stream: LlmSamplerSpec(
             stream=stream,
@@ -112,6 +140,8 @@ def llm_samplers(geometry: RoverGeometry) -> dict[str, LlmSamplerSpec]:
             answer_fields=("x", "y", "theta"),
             make_value=_make_value(geometry, kind),
             check=_check(geometry),
+            reference_request=_reference_request(scene, reach),
+            reference_scene=reference_scene(scene, reach),
         )
-        for stream, kind in (("obj-inv-visible", "image"), ("com-inv-visible", "com"))
+        for stream, kind, reach in (("obj-inv-visible", "image", IMAGE_RANGE), ("com-inv-visible", "com", S.COM_RANGE))
     }
