@@ -55,7 +55,7 @@ def scripted_run(planner: str, domain: str, seed: int, responder, time_limit: fl
     model = ScriptedModel(responder)
     try:
         record = execute(RunSpec(planner=planner, domain=domain, seed=seed, time_limit_s=time_limit,
-                                 options={"llm_model": model}))
+                                 llm_model=model))
     finally:
         closer = getattr(responder, "close", None)
         if closer:

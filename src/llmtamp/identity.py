@@ -6,10 +6,11 @@ import re
 from dataclasses import dataclass
 
 from llmtamp.errors import ConfigError
+from llmtamp.vocabulary import Base, Component, Mode, names
 
-BASES = ("adaptive", "bilevel", "focused", "incremental")
-LLM_COMPONENTS = ("none", "pddl", "poses", "pddl+poses", "integrated", "model")
-MODES = ("direct", "thinking")
+BASES = names(Base)
+LLM_COMPONENTS = names(Component)
+MODES = names(Mode)
 DOMAIN_FAMILIES = ("blocked", "packing", "rovers")
 
 

@@ -10,8 +10,11 @@ import json
 from dataclasses import dataclass, field
 from typing import Any
 
-OUTCOMES = ("solved", "timeout", "gave_up", "token_limit", "invalid_plan", "error")
-TOKEN_ROLES = ("pddl", "sampling", "integrated", "model")
+from llmtamp.settings import RunSettings
+from llmtamp.vocabulary import Outcome, Role, names
+
+OUTCOMES = names(Outcome)
+TOKEN_ROLES = names(Role)
 TOKEN_KINDS = ("input", "thinking", "output")
 PDDL_FAILURES = ("invalid_action", "precondition", "goal", "no_plan")
 SAMPLING_FAILURES = (
@@ -52,6 +55,9 @@ class RunRecord:
     seed: int = 0
     time_limit_s: float = 0.0
     code_version: str = ""
+    # settings: the profile and every setting as JSON (RunSettings.as_flat_dict)
+    profile: str = "llmtamp"
+    settings_json: str = "{}"
     # outcome
     outcome: str = "error"
     error: str = ""
@@ -101,15 +107,33 @@ class RunRecord:
     def plan(self) -> list[str]:
         return json.loads(self.plan_json or "[]")
 
+    def settings(self) -> RunSettings:
+        """The run's settings, read back from the record."""
+        return RunSettings.from_flat_dict(json.loads(self.settings_json or "{}"), self.profile)
+
 
 def columns() -> list[str]:
     """Column order of the store and of exports."""
     return list(RunRecord().to_row().keys())
 
 
-@dataclass
+@dataclass(frozen=True)
+class QuotaShare:
+    """The arguments of one llmtamp.llm.ratelimit.SharedTokenBucket, shared by every run under a provider quota."""
+
+    quota: str
+    tokens_per_minute: int
+    state_path: str = ""  # set by the sweep driver: next to the results store
+
+
+@dataclass(frozen=True)
 class RunSpec:
-    """Everything one run needs; the harness builds these from a sweep spec, `llmtamp solve` from its flags."""
+    """Everything one run needs; the harness builds these from a sweep spec, `llmtamp solve` from its flags.
+
+    `settings` hold every engine and LLM parameter. `options` is free-form input for custom run functions
+    (`run_fn` in a sweep); the built-in run reads none of it. `heartbeat_path` and `rate_limit` are the
+    harness's own wiring, `llm_model` a ready ChatModel that tests and embedders may inject instead of `model`.
+    """
 
     planner: str
     domain: str
@@ -118,14 +142,24 @@ class RunSpec:
     model: str = "none"  # provider:model for LLM planners
     run_id: str = ""
     sweep_id: str = ""
-    token_protocol: str = "paper"  # "paper": a provider limit ends the run as token_limit; "patient": wait
-    cache_path: str | None = None  # LLM record/replay cache (SQLite)
-    cache_mode: str = "off"  # off | record | replay | auto
+    settings: RunSettings = field(default_factory=RunSettings)
+    cache_path: str | None = None  # LLM record/replay cache (SQLite); its mode is settings.llm.cache_mode
     artifacts_dir: str | None = None  # event log, transcripts, plan.json (and pictures when requested)
     memory_limit_mb: int | None = None
     pictures: bool = False
     options: dict[str, Any] = field(default_factory=dict)
+    heartbeat_path: str | None = None
+    rate_limit: QuotaShare | None = None
+    llm_model: Any = None
 
     def key(self) -> tuple:
         """Identity used to resume a sweep: one row per (planner, domain, model, seed)."""
         return (self.planner, self.domain, self.model, self.seed)
+
+    def to_json(self) -> str:
+        """The spec as JSON (settings flat, no injected model), as the store's `planned` table keeps it."""
+        data = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name not in ("settings", "llm_model")}
+        data["rate_limit"] = dataclasses.asdict(self.rate_limit) if self.rate_limit else None
+        data["profile"] = self.settings.profile
+        data["settings"] = self.settings.as_flat_dict()
+        return json.dumps(data, default=str)

@@ -60,11 +60,12 @@ def execute(spec: RunSpec) -> RunRecord:
     record = RunRecord(
         run_id=spec.run_id, sweep_id=spec.sweep_id, planner=pid.name, base=pid.base, llm=pid.llm, mode=pid.mode,
         model=spec.model if pid.uses_llm else "none", domain=did.name, k=did.k, seed=spec.seed,
-        time_limit_s=spec.time_limit_s,
+        time_limit_s=spec.time_limit_s, profile=spec.settings.profile,
+        settings_json=json.dumps(spec.settings.as_flat_dict()),
     )
     # the run's own deadline on the monotonic clock: LLM components stop calling (and local models stop
     # generating) before the harness's hard kill at the limit
-    spec.options.setdefault("deadline_monotonic", time.monotonic() + spec.time_limit_s)
+    deadline = time.monotonic() + spec.time_limit_s
     artifacts = Path(spec.artifacts_dir) if spec.artifacts_dir else None
     if artifacts:
         artifacts.mkdir(parents=True, exist_ok=True)
@@ -86,7 +87,7 @@ def execute(spec: RunSpec) -> RunRecord:
         if pid.uses_llm:
             from llmtamp.llm_planners import setup_llm_planner
 
-            setup = setup_llm_planner(pid, domain, spec, artifacts)
+            setup = setup_llm_planner(pid, domain, spec, artifacts, deadline)
             problem = setup.problem or problem
             planner, overrides = setup.task_planner, setup.stream_overrides
         remaining = spec.time_limit_s - (time.perf_counter() - t_start)  # the harness's clock starts earlier
@@ -94,7 +95,7 @@ def execute(spec: RunSpec) -> RunRecord:
             problem, algorithm=pid.base, max_time=max(remaining, 0.01), seed=spec.seed, planner=planner,
             stream_info=(setup.stream_info if setup is not None and setup.stream_info is not None else domain.stream_info),
             stream_overrides=overrides, event_log=(artifacts / "events.jsonl") if artifacts else None,
-            progress=progress,
+            progress=progress, settings=spec.settings.engine,
         )
         _fill_stats(record, solution.stats)
         if solution.plan is None:

@@ -1,5 +1,6 @@
 """Isolated runs: hard limits, crashes and exceptions become records, seeds and identity are the spec's."""
 
+import dataclasses
 import json
 import os
 import time
@@ -80,7 +81,7 @@ def test_failures_become_error_records(tmp_path, fn, message):
 def test_seed_fixes_the_run_and_artifacts_are_written(tmp_path):
     sup = Supervisor(f"{FIXTURES}:trivial", slots=2)
     specs = [spec(tmp_path, seed=s) for s in (0, 1, 0)]
-    specs[2].artifacts_dir = str(tmp_path / "again")
+    specs[2] = dataclasses.replace(specs[2], artifacts_dir=str(tmp_path / "again"))
     recs = list(sup.run(specs))
     plans = sorted(r.plan_json for r in recs)
     assert len(set(plans)) == 2  # seed 0 twice gives the same draw, seed 1 another

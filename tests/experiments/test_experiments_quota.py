@@ -17,10 +17,10 @@ def quota_spec(**extra):
 
 def test_runs_of_a_quota_share_one_limiter_state(tmp_path):
     runs = plan_runs(quota_spec(), tmp_path / "r.sqlite")
-    limits = {r.model: r.options["rate_limit"] for r in runs}
+    limits = {r.model: r.rate_limit for r in runs}
     assert limits["gemini:gemini-2.5-flash"] == limits["gemini:gemini-3-flash-preview"]
-    assert limits["gemini:gemini-2.5-flash"]["state_path"].startswith(str(tmp_path))
-    assert limits["openai:gpt-5-mini"]["state_path"] != limits["gemini:gemini-2.5-flash"]["state_path"]
+    assert limits["gemini:gemini-2.5-flash"].state_path.startswith(str(tmp_path))
+    assert limits["openai:gpt-5-mini"].state_path != limits["gemini:gemini-2.5-flash"].state_path
 
 
 def test_quota_is_shared_across_run_processes(tmp_path):

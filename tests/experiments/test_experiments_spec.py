@@ -7,6 +7,7 @@ import pytest
 from llmtamp.errors import ConfigError
 from llmtamp.experiments.spec import load_spec, parse_spec, resolve_run_fn, run_id_for
 from llmtamp.identity import all_planners
+from llmtamp.records import QuotaShare
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 
@@ -41,10 +42,10 @@ def test_rate_limit_quota_per_model_beats_provider():
                                        "gemini:gemini-2.5-flash": {"tokens_per_minute": 99}},
                        "grid": [grid(planners=["adaptive", "bilevel-direct-poses"],
                                      models=["gemini:gemini-2.5-flash", "gemini:other"])]})
-    limits = {r.model: r.options.get("rate_limit") for r in spec.runs()}
+    limits = {r.model: r.rate_limit for r in spec.runs()}
     assert limits["none"] is None
-    assert limits["gemini:gemini-2.5-flash"] == {"quota": "gemini:gemini-2.5-flash", "tokens_per_minute": 99}
-    assert limits["gemini:other"] == {"quota": "gemini", "tokens_per_minute": 10}
+    assert limits["gemini:gemini-2.5-flash"] == QuotaShare("gemini:gemini-2.5-flash", 99)
+    assert limits["gemini:other"] == QuotaShare("gemini", 10)
 
 
 def test_run_id_is_a_function_of_the_key():
@@ -59,8 +60,12 @@ def test_run_id_is_a_function_of_the_key():
         ({"workers": "two", "grid": [grid()]}, "'workers'"),
         ({"workers": 0, "grid": [grid()]}, "'workers'"),
         ({"time_limit_s": -1, "grid": [grid()]}, "'time_limit_s'"),
-        ({"token_protocol": "greedy", "grid": [grid()]}, "'greedy'"),
-        ({"cache_mode": "replay", "grid": [grid()]}, "cache_path"),
+        ({"settings": {"llm": {"token_protocol": "greedy"}}, "grid": [grid()]}, "'greedy'"),
+        ({"settings": {"llm.cache_mode": "replay"}, "grid": [grid()]}, "cache_path"),
+        ({"settings": {"max_rounds": 0}, "grid": [grid()]}, "'llm.max_rounds'"),
+        ({"settings": {"engine.ratio": 2}, "grid": [grid()]}, "'engine.ratio'"),
+        ({"profile": "papper", "grid": [grid()]}, "'papper'"),
+        ({"grid": [grid(settings={"max_step_calls": "many"})]}, "'grid[0].settings'"),
         ({"run_fn": "no_colon", "grid": [grid()]}, "'run_fn'"),
         ({"pictures": "yes", "grid": [grid()]}, "'pictures'"),
         ({"rate_limits": {"gemini": {"tpm": 5}}, "grid": [grid()]}, "'rate_limits.gemini.tpm'"),

@@ -23,7 +23,7 @@ def run(planner: str, domain: str, tmp_path, responder=None, time_limit: float =
     responder = responder or FdResponder(make_domain(domain, 0, pid.base))
     try:
         return execute(RunSpec(planner=planner, domain=domain, seed=0, time_limit_s=time_limit,
-                               options={"llm_model": ScriptedModel(responder)}, artifacts_dir=str(tmp_path), **spec))
+                               llm_model=ScriptedModel(responder), artifacts_dir=str(tmp_path), **spec))
     finally:
         responder.close()
 

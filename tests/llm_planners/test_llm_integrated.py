@@ -38,7 +38,7 @@ def _no_values(answer: str) -> str:
 
 def _run(planner: str, domain: str, responder, time_limit: float = 60, tmp_path=None):
     spec = RunSpec(planner=planner, domain=domain, seed=0, time_limit_s=time_limit,
-                   options={"llm_model": ScriptedModel(responder)},
+                   llm_model=ScriptedModel(responder),
                    artifacts_dir=str(tmp_path) if tmp_path else None)
     try:
         return execute(spec)

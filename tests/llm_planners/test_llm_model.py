@@ -164,7 +164,7 @@ def test_adaptive_direct_model_run_through_the_harness(name):
     domain = make_domain(name, 0)
     model = ScriptedModel(designer(domain))
     spec = RunSpec(planner="adaptive-direct-model", domain=name, seed=0, time_limit_s=60, model="scripted:designer",
-                   options={"llm_model": model})
+                   llm_model=model)
     record = execute(spec)
     assert record.outcome == "solved", record.error
     assert record.valid and record.llm == "model"
@@ -179,7 +179,7 @@ def test_a_model_run_with_a_sloppy_abstraction_is_an_invalid_plan():
     good = faithful_answer(domain, M.problem_prompt(domain, M.catalog(domain)))
     sloppy = good.replace("(not (UnsafeApproach ?o ?p ?g)) (not (UnsafeATraj ?t))", "")
     spec = RunSpec(planner="adaptive-direct-model", domain="blocked", seed=0, time_limit_s=60, model="scripted:s",
-                   options={"llm_model": ScriptedModel([sloppy])})
+                   llm_model=ScriptedModel([sloppy]))
     record = execute(spec)
     assert record.outcome == "invalid_plan" and not record.valid and record.error
 

@@ -188,7 +188,7 @@ def test_adaptive_direct_poses_run_is_solved_and_counted(name, tmp_path):
 
     model = ScriptedModel(careful)
     spec = RunSpec(planner="adaptive-direct-poses", domain=name, seed=0, time_limit_s=60, model="scripted:careful",
-                   artifacts_dir=str(tmp_path), options={"llm_model": model})
+                   artifacts_dir=str(tmp_path), llm_model=model)
     record = execute(spec)
     assert record.outcome == "solved", record.error
     assert record.valid and record.llm == "poses"
@@ -203,7 +203,7 @@ def test_a_poses_run_whose_model_dies_is_an_error_not_a_give_up():
     from llmtamp.runs import execute
 
     spec = RunSpec(planner="adaptive-direct-poses", domain="packing-3", seed=0, time_limit_s=20,
-                   model="scripted:two", options={"llm_model": ScriptedModel([f"{HEADER}\n(0.0, 0.0, 0.0)"] * 2)})
+                   model="scripted:two", llm_model=ScriptedModel([f"{HEADER}\n(0.0, 0.0, 0.0)"] * 2))
     record = execute(spec)
     assert record.outcome == "error" and "script_exhausted" in record.error
     assert record.llm_calls == 2

@@ -6,7 +6,10 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from llmtamp.settings import RunSettings
+from llmtamp.settings.engine import EngineSettings
 from llmtamp.streams.adapters import StreamFn
+from llmtamp.vocabulary import Base, names
 
 
 @dataclass
@@ -39,7 +42,7 @@ class Solution:
         return self.plan is not None
 
 
-ALGORITHMS = ("adaptive", "bilevel", "focused", "incremental")
+ALGORITHMS = names(Base)
 
 
 def solve(
@@ -49,21 +52,21 @@ def solve(
     seed: int | None = None,
     planner=None,
     stream_info: dict | None = None,
-    unit_costs: bool = False,
-    success_cost: float = math.inf,
     event_log=None,
     stream_overrides: dict | None = None,
     progress=None,
-    **options: Any,
+    settings: EngineSettings | None = None,
+    **overrides: Any,
 ) -> Solution:
     """Solve a PDDLStream problem; the plan holds Python values. No plan: `plan is None` and `reason` says why.
 
     `planner` is any TaskPlanner (default: Fast Downward); if it has `attach(state)`, it is given the RunState
     (object table, optimistic origins, stream instances) before the first call. `event_log` is a path for the JSONL event log.
-    `stream_overrides` replaces stream callables by name (e.g. an LLM sampler). `options` go to the algorithm
-    (adaptive: search_sample_ratio, initial_complexity, max_complexity; bilevel: max_step_calls).
-    `progress(stats)` is called now and then during the run. `seed` is recorded; domains seed their samplers
-    themselves (the engine draws no random numbers).
+    `stream_overrides` replaces stream callables by name (e.g. an LLM sampler). `settings` (default:
+    EngineSettings()) are the algorithm's parameters; keyword `overrides` name EngineSettings fields
+    (`search_sample_ratio=2`, `max_step_calls=20`, `unit_costs=True` ...) and replace them; an unknown one or a
+    bad value is a ConfigError naming it. `progress(stats)` is called now and then during the run. `seed` is
+    recorded; domains seed their samplers themselves (the engine draws no random numbers).
     """
     from llmtamp.algorithms.adaptive import solve_adaptive
     from llmtamp.algorithms.bilevel import solve_bilevel
@@ -83,11 +86,12 @@ def solve(
     }
     if algorithm not in runners:
         raise ConfigError(f"unknown algorithm {algorithm!r}; choose from {', '.join(ALGORITHMS)}")
+    engine = _engine_settings(settings, overrides)
     own_planner = planner is None
     planner = planner or FastDownwardPlanner()
     events = event_log if isinstance(event_log, EventLog) else EventLog(event_log)
     state = RunState(
-        problem, planner=planner, stream_info=stream_info, max_time=max_time, unit_costs=unit_costs,
+        problem, planner=planner, stream_info=stream_info, max_time=max_time, unit_costs=engine.unit_costs,
         events=events, stream_overrides=stream_overrides, progress=progress,
     )
     attach = getattr(planner, "attach", None)
@@ -97,7 +101,7 @@ def solve(
     reason = "gave_up"
     cand = None
     try:
-        cand = runners[algorithm](state, success_cost=success_cost, **options)
+        cand = runners[algorithm](state, **_algorithm_arguments(algorithm, engine))
     except Deadline:
         reason = "timeout"
     finally:
@@ -120,3 +124,23 @@ def solve(
     if not isinstance(event_log, EventLog):
         events.close()
     return Solution(plan, cand.cost, certificate, stats, "solved")
+
+
+# the EngineSettings fields each algorithm takes (all of them also honour unit_costs, through the RunState)
+_ALGORITHM_FIELDS = {
+    "adaptive": ("search_sample_ratio", "initial_complexity", "max_complexity", "success_cost"),
+    "bilevel": ("max_step_calls", "initial_complexity", "success_cost"),
+    "focused": ("max_complexity", "success_cost"),
+    "incremental": ("max_complexity", "success_cost"),
+}
+
+
+def _engine_settings(settings: EngineSettings | None, overrides: dict[str, Any]) -> EngineSettings:
+    base = RunSettings(engine=settings or EngineSettings())
+    if not overrides:
+        return base.engine
+    return base.replace({f"engine.{key}": value for key, value in overrides.items()}).engine
+
+
+def _algorithm_arguments(algorithm: str, engine: EngineSettings) -> dict[str, Any]:
+    return {name: getattr(engine, name) for name in _ALGORITHM_FIELDS[algorithm]}

@@ -9,6 +9,8 @@ import argparse
 import json
 import sys
 
+from llmtamp.vocabulary import CacheMode, Mode, TokenProtocol, names
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     llm = subparsers.add_parser("llm", help="talk to LLM backends")
@@ -17,14 +19,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     ask = llm_sub.add_parser("ask", help="send one prompt and print the answer")
     ask.add_argument("prompt", metavar="PROMPT", help="the user message")
     ask.add_argument("--model", required=True, help="provider:model, e.g. gemini:gemini-2.5-flash, openai:gpt-5-mini, local:smollm2-135m, scripted:answers.json")
-    ask.add_argument("--mode", choices=("direct", "thinking"), default="direct")
+    ask.add_argument("--mode", choices=names(Mode), default="direct")
     ask.add_argument("--system", default="", help="system prompt")
     ask.add_argument("--cache", metavar="FILE", help="SQLite record/replay cache")
-    ask.add_argument("--cache-mode", choices=("off", "record", "replay", "auto"), default=None, help="default: auto when --cache is given")
+    ask.add_argument("--cache-mode", choices=names(CacheMode), default=None, help="default: auto when --cache is given")
     ask.add_argument("--base-url", help="OpenAI-compatible or Gemini endpoint (default: OPENAI_BASE_URL / GEMINI_BASE_URL or the provider's)")
     ask.add_argument("--seed", type=int)
     ask.add_argument("--max-output-tokens", type=int)
-    ask.add_argument("--protocol", choices=("paper", "patient"), default="paper", help="what an emulated token limit does")
+    ask.add_argument("--token-protocol", choices=names(TokenProtocol), default="paper", help="what an emulated token limit does")
     ask.add_argument("--timeout", type=float, help="seconds per HTTP request (hosted backends)")
     ask.add_argument("--json", action="store_true", help="print text, thoughts, usage, latency and model as JSON")
     ask.set_defaults(handler=_ask)
@@ -45,7 +47,7 @@ def _ask(args: argparse.Namespace) -> int:
         raise ConfigError("--timeout applies to openai: and gemini: models")
     options = {"timeout_s": args.timeout} if args.timeout is not None else {}
     try:
-        model = open_model(args.model, base_url=args.base_url, cache=cache, protocol=args.protocol, **options)
+        model = open_model(args.model, base_url=args.base_url, cache=cache, protocol=args.token_protocol, **options)
         chat = model.start_chat(args.system, mode=args.mode, seed=args.seed, max_output_tokens=args.max_output_tokens, role="pddl")
         reply = chat.send(args.prompt)
     except (ProviderError, TokenLimitError) as exc:

@@ -11,10 +11,17 @@ import json
 from pathlib import Path
 
 from llmtamp.errors import ConfigError
+from llmtamp.settings import RunSettings, known_keys, make_settings
+from llmtamp.settings.profiles import DEFAULT_PROFILE, PROFILES
+from llmtamp.vocabulary import CacheMode, TokenProtocol, names
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("solve", help="solve a benchmark domain instance with a planner")
+    p = subparsers.add_parser(
+        "solve", help="solve a benchmark domain instance with a planner",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="settings (--set KEY=VALUE; a bare field name works where it is unique):\n  " + "\n  ".join(known_keys()),
+    )
     p.add_argument("domain", help="blocked, packing-K or rovers-K")
     p.add_argument("--planner", default="adaptive", help="e.g. adaptive, bilevel, adaptive-direct-pddl (see `llmtamp planners`)")
     p.add_argument("--model", default="none", help="LLM for LLM planners, e.g. local:smollm2-135m, gemini:gemini-2.5-flash")
@@ -22,9 +29,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--time-limit", type=float, default=300.0, metavar="T", help="seconds (default 300)")
     p.add_argument("--out", default=None, metavar="DIR", help="write the event log, transcripts, plan and pictures here")
     p.add_argument("--cache", default=None, metavar="FILE", help="LLM record/replay cache (SQLite)")
-    p.add_argument("--cache-mode", default="off", choices=["off", "record", "replay", "auto"], help="LLM cache mode")
-    p.add_argument("--token-protocol", default="paper", choices=["paper", "patient"],
-                   help="paper: a provider token limit ends the run as token_limit; patient: wait it out")
+    p.add_argument("--cache-mode", default=None, choices=names(CacheMode),
+                   help="LLM cache mode (the same as --set llm.cache_mode=MODE; default off)")
+    p.add_argument("--token-protocol", default=None, choices=names(TokenProtocol),
+                   help="paper: a provider token limit ends the run as token_limit; patient: wait it out "
+                        "(the same as --set llm.token_protocol=P; default paper)")
+    p.add_argument("--profile", default=DEFAULT_PROFILE, choices=tuple(PROFILES),
+                   help=f"settings profile (default {DEFAULT_PROFILE}: this project's behaviour; paper: the paper's protocol)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="settings",
+                   help="override one setting, e.g. --set engine.search_sample_ratio=2 --set llm.max_rounds=3 "
+                        "(repeatable; every key is listed below)")
     p.add_argument("--json", action="store_true", help="print the run as one JSON object")
     p.set_defaults(handler=_solve)
 
@@ -50,13 +64,16 @@ def _solve(args: argparse.Namespace) -> int:
         raise ConfigError(f"--time-limit must be positive, got {args.time_limit}")
     if pid.uses_llm and args.model in ("", "none"):
         raise ConfigError(f"planner {pid.name} needs --model (e.g. local:smollm2-135m)")
+    settings = _settings(args)
+    if settings.llm.cache_mode != "off" and not args.cache:
+        raise ConfigError(f"setting 'llm.cache_mode' = {settings.llm.cache_mode.value!r} needs a cache file (--cache FILE)")
     out = Path(args.out) if args.out else None
     if out:
         out.mkdir(parents=True, exist_ok=True)
     spec = RunSpec(
         planner=pid.name, domain=args.domain, seed=args.seed, time_limit_s=args.time_limit, model=args.model,
-        run_id=f"{pid.name}-{args.domain}-{args.seed}", token_protocol=args.token_protocol, cache_path=args.cache,
-        cache_mode=args.cache_mode, artifacts_dir=str(out) if out else None, pictures=bool(out),
+        run_id=f"{pid.name}-{args.domain}-{args.seed}", settings=settings, cache_path=args.cache,
+        artifacts_dir=str(out) if out else None, pictures=bool(out),
     )
     record = execute(spec)
     if out:
@@ -76,6 +93,21 @@ def _solve(args: argparse.Namespace) -> int:
         for step in row["plan"]:
             print("  " + step)
     return 0 if record.outcome == "solved" else 1
+
+
+def _settings(args: argparse.Namespace) -> RunSettings:
+    """The profile, then --set KEY=VALUE in order, then the --cache-mode/--token-protocol shorthands."""
+    overrides: dict[str, str] = {}
+    for item in args.settings:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ConfigError(f"--set {item!r}: expected KEY=VALUE, e.g. llm.max_rounds=3")
+        overrides[key.strip()] = value.strip()
+    if args.cache_mode is not None:
+        overrides["llm.cache_mode"] = args.cache_mode
+    if args.token_protocol is not None:
+        overrides["llm.token_protocol"] = args.token_protocol
+    return make_settings(args.profile, overrides)
 
 
 def _show(args: argparse.Namespace) -> int:

@@ -4,7 +4,7 @@ A run that hits its hard limit is killed, so it cannot return its record. To sti
 `timeout` with the counters it had reached (planner calls, tokens, failures ...), the run function
 calls `Heartbeat.for_spec(spec).beat(record)` now and then; each beat atomically replaces a small
 JSON file that the supervising process reads after the kill. Beats are throttled, so calling it on
-every iteration is cheap. Outside the harness (no `heartbeat_path` option) it does nothing.
+every iteration is cheap. Outside the harness (no `RunSpec.heartbeat_path`) it does nothing.
 """
 
 from __future__ import annotations
@@ -17,9 +17,6 @@ from pathlib import Path
 
 from llmtamp.records import RunRecord, RunSpec
 
-HEARTBEAT_OPTION = "heartbeat_path"
-
-
 class Heartbeat:
     """Throttled writer of a run's partial record (one per run, owned by the run function)."""
 
@@ -30,7 +27,7 @@ class Heartbeat:
 
     @classmethod
     def for_spec(cls, spec: RunSpec, min_interval_s: float = 0.25) -> "Heartbeat":
-        return cls(spec.options.get(HEARTBEAT_OPTION), min_interval_s)
+        return cls(spec.heartbeat_path, min_interval_s)
 
     def beat(self, record: RunRecord, force: bool = False) -> None:
         """Publish the counters of `record` (skipped if the last beat was under min_interval_s ago)."""

@@ -40,7 +40,7 @@ from typing import Iterable, Iterator
 import llmtamp
 from llmtamp.errors import ConfigError
 from llmtamp.experiments import metrics
-from llmtamp.experiments.heartbeat import HEARTBEAT_OPTION, read_heartbeat
+from llmtamp.experiments.heartbeat import read_heartbeat
 from llmtamp.experiments.spec import resolve_run_fn
 from llmtamp.identity import DomainId, PlannerId
 from llmtamp.records import RunRecord, RunSpec
@@ -106,7 +106,7 @@ class Supervisor:
 
     def _launch(self, spec: RunSpec) -> _Child:
         tmpdir = tempfile.mkdtemp(prefix="llmtamp-run-")
-        spec = replace(spec, options={**spec.options, HEARTBEAT_OPTION: os.path.join(tmpdir, "heartbeat.json")})
+        spec = replace(spec, heartbeat_path=os.path.join(tmpdir, "heartbeat.json"))
         if spec.artifacts_dir:
             shutil.rmtree(spec.artifacts_dir, ignore_errors=True)  # leftovers of an interrupted attempt
             Path(spec.artifacts_dir).mkdir(parents=True)
@@ -153,14 +153,14 @@ class Supervisor:
             record = _record_from_message(child.message)
         elif elapsed >= child.deadline - child.started:
             self._kill(child)
-            record = read_heartbeat(spec.options[HEARTBEAT_OPTION]) or RunRecord()
+            record = read_heartbeat(spec.heartbeat_path or "") or RunRecord()
             record.outcome = "timeout"
             record.run_time_s = elapsed
             record.error = f"hard limit: killed after {elapsed:.2f} s (limit {spec.time_limit_s:g} s + grace {self.grace_s:g} s)"
         else:
             child.process.join()
             self._kill(child)
-            record = read_heartbeat(spec.options[HEARTBEAT_OPTION]) or RunRecord()
+            record = read_heartbeat(spec.heartbeat_path or "") or RunRecord()
             record.outcome = "error"
             record.run_time_s = record.run_time_s or elapsed
             record.error = _death_message(child.process.exitcode, spec.memory_limit_mb)
@@ -220,6 +220,7 @@ def _finalize(record: RunRecord, spec: RunSpec) -> RunRecord:
     # the store resumes by RunSpec.key(), so the record's key fields are the spec's, verbatim
     record.planner, record.model, record.domain, record.seed = spec.planner, spec.model, spec.domain, spec.seed
     record.time_limit_s = spec.time_limit_s
+    record.profile, record.settings_json = spec.settings.profile, json.dumps(spec.settings.as_flat_dict())
     record.code_version = code_version()
     if record.outcome == "solved" and record.run_time_s > spec.time_limit_s:  # finished inside the grace only
         record.outcome = "timeout"

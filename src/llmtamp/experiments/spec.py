@@ -7,14 +7,15 @@ names the file, the key and the bad value, so a typo in a 15,000-run spec fails 
 
 Top-level keys (all optional but `grid`): name (sweep_id; default the file stem), run_fn
 ("module:function", default llmtamp.runs:execute), time_limit_s (300), grace_s (1: the hard kill
-comes at limit + grace), token_protocol (paper | patient), cache_mode (off | record | replay | auto)
-with cache_path (relative to the spec file), workers (1), memory_limit_mb (8192; 0 = none),
-pictures (false), options (a table passed to every run in RunSpec.options), rate_limits
-(quota -> {tokens_per_minute = N}; a quota is a provider or a provider:model). Each LLM run under
-a quota gets RunSpec.options["rate_limit"] = {"quota", "tokens_per_minute", "state_path"}: the
-arguments of one llmtamp.llm.ratelimit.SharedTokenBucket shared by all runs of that quota.
-Each [[grid]]: planners, domains, seeds (N for 0..N-1, or a list), models (needed by LLM
-planners), and per-grid time_limit_s, memory_limit_mb, options.
+comes at limit + grace), profile (llmtamp | paper: see llmtamp.settings) and a [settings] table of
+overrides (dotted keys as `llmtamp solve --set`, e.g. `llm.cache_mode = "record"`, `engine.max_step_calls
+= 20`), cache_path (the LLM cache file, relative to the spec file), workers (1), memory_limit_mb (8192;
+0 = none), pictures (false), options (a free-form table for custom run functions, RunSpec.options),
+rate_limits (quota -> {tokens_per_minute = N}; a quota is a provider or a provider:model). Each LLM run
+under a quota gets RunSpec.rate_limit: the arguments of one llmtamp.llm.ratelimit.SharedTokenBucket
+shared by all runs of that quota. Each [[grid]]: planners, domains, seeds (N for 0..N-1, or a list),
+models (needed by LLM planners), and per-grid time_limit_s, memory_limit_mb, profile, settings (applied
+over the top-level ones), options.
 """
 
 from __future__ import annotations
@@ -30,18 +31,20 @@ from typing import Any, Callable
 
 from llmtamp.errors import ConfigError
 from llmtamp.identity import DomainId, PlannerId
-from llmtamp.records import RunRecord, RunSpec
+from llmtamp.records import QuotaShare, RunRecord, RunSpec
+from llmtamp.settings import RunSettings, make_settings, resolve_keys
+from llmtamp.settings.profiles import DEFAULT_PROFILE
 
 DEFAULT_RUN_FN = "llmtamp.runs:execute"
-TOKEN_PROTOCOLS = ("paper", "patient")
-CACHE_MODES = ("off", "record", "replay", "auto")
 MODEL_RE = re.compile(r"[a-z][a-z0-9_.-]*:\S+")
 
 _TOP_KEYS = (
-    "name", "run_fn", "time_limit_s", "grace_s", "token_protocol", "cache_mode", "cache_path", "workers",
+    "name", "run_fn", "time_limit_s", "grace_s", "profile", "settings", "cache_path", "workers",
     "memory_limit_mb", "pictures", "options", "rate_limits", "grid",
 )
-_GRID_KEYS = ("planners", "domains", "seeds", "models", "time_limit_s", "memory_limit_mb", "options")
+_GRID_KEYS = (
+    "planners", "domains", "seeds", "models", "time_limit_s", "memory_limit_mb", "profile", "settings", "options",
+)
 
 
 @dataclass
@@ -54,6 +57,7 @@ class GridSpec:
     models: list[str]
     time_limit_s: float
     memory_limit_mb: int | None
+    settings: RunSettings = field(default_factory=RunSettings)
     options: dict[str, Any] = field(default_factory=dict)
 
 
@@ -66,8 +70,6 @@ class SweepSpec:
     run_fn: str = DEFAULT_RUN_FN
     time_limit_s: float = 300.0
     grace_s: float = 1.0
-    token_protocol: str = "paper"
-    cache_mode: str = "off"
     cache_path: str | None = None
     workers: int = 1
     memory_limit_mb: int | None = 8192
@@ -106,10 +108,8 @@ class SweepSpec:
     def _run(self, grid: GridSpec, planner: PlannerId, domain: DomainId, model: str, seed: int,
              artifacts_root: str | Path | None) -> RunSpec:
         run_id = run_id_for(planner.name, domain.name, model, seed)
-        options = {**self.options, **grid.options}
         quota = self.quota_of(model) if planner.uses_llm else None
-        if quota is not None:
-            options["rate_limit"] = {"quota": quota, **self.rate_limits[quota]}
+        share = QuotaShare(quota, **self.rate_limits[quota]) if quota is not None else None
         return RunSpec(
             planner=planner.name,
             domain=domain.name,
@@ -118,13 +118,13 @@ class SweepSpec:
             model=model,
             run_id=run_id,
             sweep_id=self.name,
-            token_protocol=self.token_protocol,
+            settings=grid.settings,
             cache_path=self.cache_path,
-            cache_mode=self.cache_mode,
             artifacts_dir=str(Path(artifacts_root) / run_id) if artifacts_root is not None else None,
             memory_limit_mb=grid.memory_limit_mb,
             pictures=self.pictures,
-            options=options,
+            options={**self.options, **grid.options},
+            rate_limit=share,
         )
 
 
@@ -179,8 +179,6 @@ def parse_spec(data: dict[str, Any], source: str = "<spec>", default_name: str =
         run_fn=v.run_fn(data, "run_fn"),
         time_limit_s=time_limit,
         grace_s=v.positive_float(data, "grace_s", 1.0),
-        token_protocol=v.choice(data, "token_protocol", TOKEN_PROTOCOLS, "paper"),
-        cache_mode=v.choice(data, "cache_mode", CACHE_MODES, "off"),
         cache_path=v.string(data, "cache_path", None),
         workers=v.positive_int(data, "workers", 1),
         memory_limit_mb=memory,
@@ -189,13 +187,18 @@ def parse_spec(data: dict[str, Any], source: str = "<spec>", default_name: str =
         rate_limits=v.rate_limits(data),
         source=source,
     )
-    if spec.cache_mode != "off" and not spec.cache_path:
-        raise ConfigError(f"{source}: cache_mode = {spec.cache_mode!r} needs a cache_path")
+    profile = v.string(data, "profile", DEFAULT_PROFILE)
+    overrides = v.table(data, "settings")
+    v.settings(profile, overrides, "")  # a bad top-level setting is reported once, under its own key
     grids = data.get("grid")
     if not isinstance(grids, list) or not grids or not all(isinstance(g, dict) for g in grids):
         raise ConfigError(f"{source}: key 'grid' must be one or more [[grid]] tables")
     for i, g in enumerate(grids):
-        spec.grids.append(v.grid(g, f"grid[{i}].", time_limit, memory))
+        grid = v.grid(g, f"grid[{i}].", time_limit, memory, profile, overrides)
+        if grid.settings.llm.cache_mode != "off" and not spec.cache_path:
+            raise ConfigError(f"{source}: settings llm.cache_mode = {grid.settings.llm.cache_mode.value!r} "
+                              "needs a cache_path")
+        spec.grids.append(grid)
     return spec
 
 
@@ -219,11 +222,17 @@ class _Validator:
             raise self.fail(prefix + key, f"expected a non-empty string, got {val!r}")
         return val
 
-    def choice(self, t: dict, key: str, choices: tuple[str, ...], default: str) -> str:
-        val = t.get(key, default)
-        if val not in choices:
-            raise self.fail(key, f"expected one of {', '.join(choices)}, got {val!r}")
-        return val
+    def merged(self, base: dict[str, Any], extra: dict[str, Any], prefix: str) -> dict[str, Any]:
+        try:
+            return {**resolve_keys(base), **resolve_keys(extra)}
+        except ConfigError as exc:
+            raise self.fail(prefix + "settings", str(exc)) from None
+
+    def settings(self, profile: str | None, overrides: dict[str, Any], prefix: str) -> RunSettings:
+        try:
+            return make_settings(profile or DEFAULT_PROFILE, overrides)
+        except ConfigError as exc:
+            raise self.fail(prefix + ("settings" if overrides else "profile"), str(exc)) from None
 
     def boolean(self, t: dict, key: str, default: bool) -> bool:
         val = t.get(key, default)
@@ -272,7 +281,8 @@ class _Validator:
             out[quota] = {"tokens_per_minute": self.positive_int(limit, "tokens_per_minute", None, key + ".")}
         return out
 
-    def grid(self, g: dict, prefix: str, time_limit: float, memory: int | None) -> GridSpec:
+    def grid(self, g: dict, prefix: str, time_limit: float, memory: int | None, profile: str | None,
+             overrides: dict[str, Any]) -> GridSpec:
         self.known(g, _GRID_KEYS, prefix)
         planners = [self._parse(PlannerId.parse, p, prefix + "planners") for p in self._names(g, "planners", prefix)]
         domains = [self._parse(DomainId.parse, d, prefix + "domains") for d in self._names(g, "domains", prefix)]
@@ -290,6 +300,8 @@ class _Validator:
             models=models,
             time_limit_s=self.positive_float(g, "time_limit_s", time_limit, prefix),
             memory_limit_mb=self.memory(g, "memory_limit_mb", memory, prefix),
+            settings=self.settings(self.string(g, "profile", profile, prefix),
+                                   self.merged(overrides, self.table(g, "settings", prefix), prefix), prefix),
             options=self.table(g, "options", prefix),
         )
 

@@ -20,7 +20,7 @@ from typing import Any, Iterable
 from llmtamp.errors import ConfigError
 from llmtamp.records import RunRecord, RunSpec, columns
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 _SQL_TYPES = {"str": "TEXT", "int": "INTEGER", "float": "REAL", "bool": "INTEGER", "float | None": "REAL"}
 
 
@@ -97,7 +97,7 @@ class ResultsStore:
 
     def plan(self, specs: Iterable[RunSpec]) -> None:
         """Record the runs a sweep intends (idempotent), so status can show a total."""
-        rows = [(s.run_id, s.sweep_id, s.planner, s.domain, s.model, s.seed, json.dumps(dataclasses.asdict(s)))
+        rows = [(s.run_id, s.sweep_id, s.planner, s.domain, s.model, s.seed, s.to_json())
                 for s in specs]
         with self._transaction():
             self.conn.executemany("INSERT OR IGNORE INTO planned VALUES (?, ?, ?, ?, ?, ?, ?)", rows)

@@ -12,7 +12,7 @@ import fcntl
 import logging
 import os
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Iterator
 
@@ -45,15 +45,17 @@ def artifacts_root(db: str | Path) -> Path:
 
 def plan_runs(spec: SweepSpec, db: str | Path) -> list[RunSpec]:
     """The sweep's runs with their artifact dirs and, for rate-limited providers, the shared limiter state."""
-    runs = spec.runs(artifacts_root(db))
     db = Path(db)
-    for run in runs:
-        limit = run.options.get("rate_limit")
-        if limit is not None:
-            # one limiter state per quota, shared by every run process of every sweep on this store
-            slug = re.sub(r"[^A-Za-z0-9.+-]+", "_", limit["quota"])
-            limit.setdefault("state_path", str(db.with_name(f"{db.stem}.ratelimit-{slug}.sqlite")))
-    return runs
+    return [_with_limiter_state(run, db) for run in spec.runs(artifacts_root(db))]
+
+
+def _with_limiter_state(run: RunSpec, db: Path) -> RunSpec:
+    """One limiter state per quota, shared by every run process of every sweep on this store."""
+    if run.rate_limit is None or run.rate_limit.state_path:
+        return run
+    slug = re.sub(r"[^A-Za-z0-9.+-]+", "_", run.rate_limit.quota)
+    state = str(db.with_name(f"{db.stem}.ratelimit-{slug}.sqlite"))
+    return replace(run, rate_limit=replace(run.rate_limit, state_path=state))
 
 
 def run_sweep(

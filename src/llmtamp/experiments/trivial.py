@@ -18,6 +18,7 @@ import subprocess
 import time
 from pathlib import Path
 
+from llmtamp.errors import ConfigError
 from llmtamp.experiments.heartbeat import Heartbeat
 from llmtamp.records import RunRecord, RunSpec
 
@@ -37,8 +38,10 @@ def quota_taker(spec: RunSpec) -> RunRecord:
     """Take options['take'] tokens from the run's shared quota bucket, without waiting; solved if they were there."""
     from llmtamp.llm.ratelimit import SharedTokenBucket
 
-    limit = spec.options["rate_limit"]
-    bucket = SharedTokenBucket(limit["state_path"], limit["quota"], limit["tokens_per_minute"])
+    limit = spec.rate_limit
+    if limit is None:
+        raise ConfigError(f"run {spec.run_id}: quota_taker needs a model under a rate_limits quota")
+    bucket = SharedTokenBucket(limit.state_path, limit.quota, limit.tokens_per_minute)
     return RunRecord(outcome="solved" if bucket.try_acquire(int(spec.options["take"])) else "gave_up")
 
 

@@ -20,8 +20,9 @@ from pathlib import Path
 from llmtamp.errors import ConfigError
 from llmtamp.llm.secrets import redact
 from llmtamp.llm.types import Completion, Request
+from llmtamp.vocabulary import CacheMode, names
 
-CACHE_MODES = ("off", "record", "replay", "auto")
+CACHE_MODES = names(CacheMode)
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS responses (

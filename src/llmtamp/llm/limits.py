@@ -24,8 +24,9 @@ from dataclasses import dataclass
 from typing import Callable
 
 from llmtamp.errors import ConfigError, TokenLimitError
+from llmtamp.vocabulary import TokenProtocol, names
 
-PROTOCOLS = ("paper", "patient")
+PROTOCOLS = names(TokenProtocol)
 
 
 @dataclass(frozen=True)

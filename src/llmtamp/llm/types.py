@@ -13,11 +13,13 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
+from llmtamp.vocabulary import Mode, Role, names
+
 if TYPE_CHECKING:
     from llmtamp.llm.accounting import TokenLedger
 
-MODES = ("direct", "thinking")
-ROLES = ("pddl", "sampling", "integrated", "model")
+MODES = names(Mode)
+ROLES = names(Role)
 
 
 @dataclass(frozen=True)

@@ -1,54 +1,56 @@
-"""`build(planner_id, domain, spec, artifacts) -> LlmSetup`: the components a planner name asks for, wired.
+"""`build(planner_id, domain, spec, artifacts, deadline) -> LlmSetup`: the components a planner name asks for, wired.
 
-One model per run, opened from `spec.model` with the spec's record/replay cache and token protocol; every
+One model per run, opened from `spec.model` with the spec's record/replay cache, token protocol and retry
+policy (`spec.settings.llm`); every
 component shares its ledger (tokens per role) and the run's FailureCounters. DIRECT or THINKING comes from
 the planner name. Components: pddl (LlmTaskPlanner), poses (the sampler module's LLM samplers as stream
 overrides), pddl+poses (both, separate chats), integrated (IntegratedPlanner plus its proposal-fed stream
 overrides), model (the MODEL designer's own PDDLStream problem).
 
-Tests and embedders may pass a ready ChatModel as `spec.options["llm_model"]` instead of a model string.
+Tests and embedders may pass a ready ChatModel as `spec.llm_model` instead of a model string.
 """
 
 from __future__ import annotations
 
 import logging
-import time
 from pathlib import Path
 from typing import Any
 
 from llmtamp.domains.base import DomainInstance
 from llmtamp.errors import ProviderError, ConfigError, LlmTampError, TokenLimitError
 from llmtamp.identity import PlannerId
+from llmtamp.llm.types import ChatModel
 from llmtamp.llm_planners.setup import FailureCounters, LlmSetup
 from llmtamp.records import RunRecord, RunSpec
 
 log = logging.getLogger(__name__)
 
-MAX_ROUNDS = 4  # answers per planning call (the first plus three repairs)
-# An in-process model's call cannot be interrupted at the time limit, so its answers are bounded by default;
-# hosted models answer fast and get no bound (as in the reference). Override: options["llm_max_output_tokens"].
-LOCAL_MAX_OUTPUT_TOKENS = 512
-
-
 def open_run_model(spec: RunSpec):
     """(model, owned): the injected ChatModel, or one opened from spec.model with the spec's cache/protocol."""
-    injected = spec.options.get("llm_model")
+    injected = spec.llm_model
     if injected is not None:
-        if not hasattr(injected, "start_chat"):
-            raise ConfigError("options['llm_model'] must be a ChatModel")
+        if not isinstance(injected, ChatModel):
+            raise ConfigError("RunSpec.llm_model must be a ChatModel")
         return injected, False
     if not spec.model or spec.model == "none":
         raise ConfigError("an LLM planner needs --model provider:model (e.g. local:smollm2-135m)")
     from llmtamp.llm import ResponseCache, TokenLedger, open_model
+    from llmtamp.llm.retry import RetryPolicy
 
-    cache = ResponseCache(spec.cache_path, spec.cache_mode) if spec.cache_path and spec.cache_mode != "off" else None
-    limit = spec.options.get("rate_limit")  # set by the harness for runs that share a provider quota
+    llm = spec.settings.llm
+    if llm.cache_mode != "off" and not spec.cache_path:
+        raise ConfigError(f"setting 'llm.cache_mode' = {llm.cache_mode.value!r} needs a cache file (--cache FILE)")
+    cache = ResponseCache(spec.cache_path, llm.cache_mode) if spec.cache_path and llm.cache_mode != "off" else None
+    limit = spec.rate_limit  # set by the harness for runs that share a provider quota
     limiter = None
     if limit:
         from llmtamp.llm.ratelimit import SharedTokenBucket
 
-        limiter = SharedTokenBucket(limit["state_path"], limit["quota"], limit["tokens_per_minute"])
-    model = open_model(spec.model, cache=cache, protocol=spec.token_protocol, ledger=TokenLedger(), rate_limiter=limiter)
+        limiter = SharedTokenBucket(limit.state_path, limit.quota, limit.tokens_per_minute)
+    retry = RetryPolicy(rate_limit_retries=llm.rate_limit_retries, transient_retries=llm.transient_retries,
+                        base_delay_s=llm.retry_base_delay_s, max_delay_s=llm.retry_max_delay_s)
+    model = open_model(spec.model, cache=cache, protocol=llm.token_protocol, ledger=TokenLedger(),
+                       rate_limiter=limiter, retry=retry)
     return model, True
 
 
@@ -64,11 +66,10 @@ def _samplers(domain: DomainInstance, model, counters: FailureCounters, pid: Pla
                           max_output_tokens=max_tokens)
 
 
-def build(pid: PlannerId, domain: DomainInstance, spec: RunSpec, artifacts: Path | None) -> LlmSetup:
-    """The LlmSetup for `pid` on `domain` (contract in setup.py)."""
+def build(pid: PlannerId, domain: DomainInstance, spec: RunSpec, artifacts: Path | None, deadline: float) -> LlmSetup:
+    """The LlmSetup for `pid` on `domain` (contract in setup.py); `deadline` is the run's end on time.monotonic()."""
     if not pid.uses_llm:
         raise ConfigError(f"planner {pid.name} uses no LLM")
-    deadline = spec.options.get("deadline_monotonic", time.monotonic() + spec.time_limit_s)
     model, owned = open_run_model(spec)
     if hasattr(model, "deadline"):
         model.deadline = deadline  # in-process models stop generating when the run's time is up
@@ -76,9 +77,8 @@ def build(pid: PlannerId, domain: DomainInstance, spec: RunSpec, artifacts: Path
     errors: list[LlmTampError] = []  # provider failures inside streams (the engine treats them as failed samples)
     setup = LlmSetup(artifacts=artifacts)
     planners: list[Any] = []
-    max_rounds = int(spec.options.get("llm_max_rounds", MAX_ROUNDS))
-    default_tokens = LOCAL_MAX_OUTPUT_TOKENS if getattr(model, "provider", "") == "local" else None
-    max_tokens = spec.options.get("llm_max_output_tokens", default_tokens)
+    max_rounds = spec.settings.llm.max_rounds
+    max_tokens = spec.settings.llm.output_tokens_for(getattr(model, "provider", ""))
     if pid.llm in ("pddl", "pddl+poses"):
         from llmtamp.llm_planners.pddl_planner import LlmTaskPlanner
 

@@ -1,0 +1,116 @@
+"""Typed run settings: one frozen RunSettings per run, built from a named profile plus overrides.
+
+Keys are dotted, `section.field` (`engine.search_sample_ratio`, `llm.max_rounds`, `protocol.<switch>`); a bare
+field name is accepted where it names one field only. Values may be strings (`--set llm.max_rounds=3`) and
+are converted to the field's type; an unknown key, a bad value or an unknown profile is a ConfigError that
+names it and the allowed values. The record stores `profile` and `as_flat_dict()`; `from_flat_dict` reads
+them back.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from llmtamp.errors import ConfigError
+from llmtamp.settings.convert import convert, describe, to_json
+from llmtamp.settings.engine import EngineSettings
+from llmtamp.settings.llm import LlmSettings
+from llmtamp.settings.profiles import DEFAULT_PROFILE, PROFILES
+from llmtamp.settings.protocol import ProtocolSettings
+
+SECTIONS: dict[str, type] = {"engine": EngineSettings, "llm": LlmSettings, "protocol": ProtocolSettings}
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    profile: str = DEFAULT_PROFILE
+    engine: EngineSettings = field(default_factory=EngineSettings)
+    llm: LlmSettings = field(default_factory=LlmSettings)
+    protocol: ProtocolSettings = field(default_factory=ProtocolSettings)
+
+    def as_flat_dict(self) -> dict[str, Any]:
+        """Dotted key -> JSON-able value, for every field of every section (the profile is stored apart)."""
+        return {
+            f"{name}.{f.name}": to_json(getattr(getattr(self, name), f.name))
+            for name in SECTIONS
+            for f in dataclasses.fields(getattr(self, name))
+        }
+
+    @classmethod
+    def from_flat_dict(cls, flat: Mapping[str, Any], profile: str = DEFAULT_PROFILE) -> "RunSettings":
+        """The settings `as_flat_dict` wrote (keys it lacks take their defaults, not the profile's)."""
+        return _build(profile, dict(flat))
+
+    def replace(self, overrides: Mapping[str, Any]) -> "RunSettings":
+        """These settings with `overrides` (dotted keys, as make_settings) applied on top."""
+        return _build(self.profile, {**self.as_flat_dict(), **resolve_keys(overrides)})
+
+
+def make_settings(profile: str = DEFAULT_PROFILE, overrides: Mapping[str, Any] | None = None) -> RunSettings:
+    """The profile's values, then `overrides` (dotted or unique bare keys, or nested tables as TOML gives them)."""
+    if profile not in PROFILES:
+        raise ConfigError(f"unknown profile {profile!r} (profiles: {', '.join(PROFILES)})")
+    values = resolve_keys(PROFILES[profile])
+    values.update(resolve_keys(overrides or {}))
+    return _build(profile, values)
+
+
+def known_keys() -> list[str]:
+    """Every dotted setting key, with its allowed values (for --help and error messages)."""
+    return [f"{key} ({describe(hint)})" for key, hint in _hints().items()]
+
+
+def _hints() -> dict[str, Any]:
+    return {
+        f"{name}.{fname}": hint
+        for name, section in SECTIONS.items()
+        for fname, hint in typing.get_type_hints(section).items()
+    }
+
+
+def resolve_keys(values: Mapping[str, Any]) -> dict[str, Any]:
+    """Overrides with dotted keys only (for merging two sets of them): flatten nested tables ({'llm': {'max_rounds': 3}}) and resolve bare names to dotted keys."""
+    hints = _hints()
+    out: dict[str, Any] = {}
+    for key, value in _flatten(values):
+        if key not in hints:
+            matches = [k for k in hints if k.split(".", 1)[1] == key]
+            if len(matches) != 1:
+                known = ", ".join(hints)
+                reason = f"ambiguous (one of {', '.join(matches)})" if matches else f"known: {known}"
+                raise ConfigError(f"unknown setting {key!r} ({reason})")
+            key = matches[0]
+        out[key] = value
+    return out
+
+
+def _flatten(values: Mapping[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
+    items: list[tuple[str, Any]] = []
+    for key, value in values.items():
+        if not isinstance(key, str):
+            raise ConfigError(f"setting keys must be strings, got {key!r}")
+        if isinstance(value, Mapping):
+            items += _flatten(value, f"{prefix}{key}.")
+        else:
+            items.append((prefix + key, value))
+    return items
+
+
+def _build(profile: str, values: dict[str, Any]) -> RunSettings:
+    hints = _hints()
+    unknown = sorted(set(values) - set(hints))
+    if unknown:
+        raise ConfigError(f"unknown setting {unknown[0]!r} (known: {', '.join(hints)})")
+    sections = {}
+    for name, section in SECTIONS.items():
+        kwargs = {
+            key.split(".", 1)[1]: convert(key, value, hints[key])
+            for key, value in values.items()
+            if key.split(".", 1)[0] == name
+        }
+        sections[name] = section(**kwargs)
+    return RunSettings(profile=profile, **sections)

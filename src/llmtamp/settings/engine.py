@@ -1,0 +1,32 @@
+"""Engine settings: the parameters of the PDDLStream algorithms (`solve()` reads them, nothing else does)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from llmtamp.settings.convert import require
+
+
+@dataclass(frozen=True)
+class EngineSettings:
+    """Which field an algorithm reads: adaptive (search_sample_ratio, initial_complexity, max_complexity),
+    bilevel (max_step_calls, initial_complexity), focused and incremental (max_complexity); all of them
+    (unit_costs, success_cost)."""
+
+    # ADAPTIVE: search time granted per unit of sampling time (packing-5, 8 seeds: 1 -> 20 s mean, 2 -> 9.3 s,
+    # 4 -> 6.5 s; benchmarks/RESULTS.md)
+    search_sample_ratio: float = 4.0
+    initial_complexity: int = 0  # the first complexity limit of the optimistic expansion
+    max_complexity: float = math.inf  # give up once the limit passes this (inf: until the time limit)
+    max_step_calls: int = 10  # BILEVEL: sampler calls per plan step before backtracking
+    unit_costs: bool = False  # plan with every action costing 1 (the domain's costs dropped)
+    success_cost: float = math.inf  # stop at the first plan cheaper than this (inf: the first plan)
+
+    def __post_init__(self) -> None:
+        require(self.search_sample_ratio > 0, "engine.search_sample_ratio", "must be > 0")
+        require(self.initial_complexity >= 0, "engine.initial_complexity", "must be >= 0")
+        require(self.max_complexity >= self.initial_complexity, "engine.max_complexity",
+                "must be >= engine.initial_complexity")
+        require(self.max_step_calls >= 1, "engine.max_step_calls", "must be >= 1")
+        require(self.success_cost > 0, "engine.success_cost", "must be > 0")

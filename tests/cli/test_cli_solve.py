@@ -1,0 +1,77 @@
+"""`llmtamp solve`, `show` and `planners`: exit codes, JSON shapes, settings from --profile/--set, bad input."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from llmtamp.cli import main
+from llmtamp.identity import all_planners
+
+
+def _run(capsys, *argv: str) -> tuple[int, str, str]:
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_solve_json_is_the_run_record_with_its_settings(capsys, tmp_path):
+    code, out, _ = _run(capsys, "solve", "blocked", "--planner", "bilevel", "--seed", "1", "--time-limit", "60",
+                        "--set", "engine.max_step_calls=3", "--json", "--out", str(tmp_path / "o"))
+    row = json.loads(out)
+    assert code == 0 and row["outcome"] == "solved" and row["valid"] is True
+    assert row["planner"] == "bilevel" and row["domain"] == "blocked" and row["seed"] == 1
+    assert row["plan"] and row["plan_length"] == len(row["plan"])
+    assert row["profile"] == "llmtamp" and json.loads(row["settings_json"])["engine.max_step_calls"] == 3
+    assert all(name in row for name in ("pddl_fail_goal", "tokens_pddl_input", "sample_fail_collision"))
+    assert {p.name for p in (tmp_path / "o").iterdir()} >= {"scene.png", "plan.json", "plan.png", "events.jsonl"}
+    assert json.loads((tmp_path / "o" / "plan.json").read_text()) == row["plan"]
+
+
+@pytest.mark.parametrize(
+    "argv, named",
+    [
+        (["--set", "engine.ratio=2"], "unknown setting 'engine.ratio'"),
+        (["--set", "max_step_calls=many"], "'engine.max_step_calls': expected an integer"),
+        (["--set", "noequals"], "expected KEY=VALUE"),
+        (["--planner", "adaptiv"], "unknown planner 'adaptiv'"),
+        (["--planner", "adaptive-direct-pddl"], "needs --model"),
+        (["--time-limit", "0"], "--time-limit must be positive"),
+        (["--planner", "adaptive-direct-pddl", "--model", "local:smollm2-135m", "--cache-mode", "replay"],
+         "needs a cache file"),
+    ],
+)
+def test_solve_bad_input_is_one_line_and_exit_2(capsys, argv, named):
+    code, out, err = _run(capsys, "solve", "blocked", *argv)
+    assert code == 2 and named in err and len(err.strip().splitlines()) == 1 and not out
+
+
+def test_solve_unknown_domain_and_profile(capsys):
+    assert _run(capsys, "solve", "blockd")[0] == 2
+    with pytest.raises(SystemExit):  # argparse: not one of the profiles
+        main(["solve", "blocked", "--profile", "papper"])
+
+
+def test_solve_without_a_plan_exits_1(capsys):
+    code, out, _ = _run(capsys, "solve", "packing-3", "--planner", "adaptive", "--set", "engine.max_complexity=0",
+                        "--json")
+    row = json.loads(out)
+    assert code == 1 and row["outcome"] == "gave_up" and row["plan"] == []
+
+
+def test_show_writes_the_scene(capsys, tmp_path):
+    code, out, _ = _run(capsys, "show", "rovers-2", "--seed", "3", "--out", str(tmp_path))
+    path = tmp_path / "rovers-2-seed3.png"
+    assert code == 0 and out.strip() == str(path) and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert _run(capsys, "show", "rovers-9", "--out", str(tmp_path))[0] == 2
+
+
+def test_planners_lists_every_planner(capsys):
+    code, out, _ = _run(capsys, "planners", "--json")
+    rows = json.loads(out)
+    assert code == 0 and [r["name"] for r in rows] == [p.name for p in all_planners()]
+    assert {"name": "adaptive-thinking-model", "base": "adaptive", "llm": "model", "mode": "thinking"} in rows
+    assert {"name": "bilevel", "base": "bilevel", "llm": "none", "mode": None} in rows
+    code, out, _ = _run(capsys, "planners")
+    assert code == 0 and out.split() == [p.name for p in all_planners()]
