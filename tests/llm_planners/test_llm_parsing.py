@@ -84,3 +84,25 @@ def test_fuzz_parsers_fail_only_in_classified_ways(text, n):
             pass
     nums = parse_numbers(text)
     assert nums is None or all(math.isfinite(x) for x in nums)
+
+
+@pytest.mark.timeout(30)
+@pytest.mark.parametrize("tail", ["x", "-x", ":", " -- x"])
+def test_hostile_long_lines_parse_in_linear_time(tail):
+    # a word, 100k spaces and a character: the old header pattern backtracked for minutes on 6,000
+    hostile = "Plan" + " " * 100_000 + tail
+    text = f"reasoning\n{hostile}\n--Plan--:\n(move a b)\n{hostile}\nPlacements:\n(1, 2, 3)\n{hostile}\n"
+    # "Plan<spaces>:" is itself a plan header (the last one wins); the others are plan lines
+    assert parse_plan_section(text) == ([] if tail == ":" else ["(move a b)", hostile.strip()])
+    values, errors = parse_number_tuples(text, "Placements:", 3)
+    assert values == [(1.0, 2.0, 3.0)]
+    parse_keyed_tuples(text, "Placements:")
+    with pytest.raises(MissingSection):
+        parse_plan_section(("Plan" + " " * 100_000 + "x\n") * 3)
+
+
+def test_header_names_keep_their_decoration_rules():
+    assert parse_plan_section("-- Plan --:\n(a)") == ["(a)"]
+    assert parse_plan_section("**--Plan--:** (b)\n(c)") == ["(b)", "(c)"]
+    with pytest.raises(MissingSection):
+        parse_plan_section("--(Plan)--:\n(a)")

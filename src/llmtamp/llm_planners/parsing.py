@@ -19,7 +19,8 @@ import re
 from llmtamp.errors import ParseError
 
 _MARKUP = " \t*#`>_"
-_HEADER = re.compile(r"^-*\s*([A-Za-z][A-Za-z0-9 _+/-]*?)\s*-*\s*:(.*)$")
+# a header name: a letter, then letters, digits and " _+/-" (one character class: matching is linear)
+_HEADER_NAME = re.compile(r"[A-Za-z][A-Za-z0-9 _+/-]*")
 _LIST_MARK = re.compile(r"^(?:[-*+•]\s+|\d+\s*[.)]\s+|step\s+\d+\s*[:.)]\s*)", re.IGNORECASE)
 _NUMBER = re.compile(r"^[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?$")
 _MAX_LINE = 400  # longer lines are quoted shortened in error messages
@@ -43,14 +44,15 @@ def _clean(line: str) -> str:
 
 def _header_of(line: str) -> tuple[str, str] | None:
     """(key, rest after the colon) when `line` is a section header line, else None."""
-    stripped = _clean(line)
-    m = _HEADER.match(stripped)
-    if not m:
+    # `-- NAME --: rest`, split with string operations: a single regex with optional dashes and spaces around
+    # the name backtracked quadratically on a line of a word and thousands of spaces
+    head, colon, rest = _clean(line).partition(":")
+    if not colon:
         return None
-    name, rest = m.group(1), m.group(2).strip().strip(_MARKUP).strip()
-    if len(name) > 40 or "(" in name:
+    name = head.lstrip("-").lstrip().rstrip().rstrip("-").rstrip()
+    if len(name) > 40 or not _HEADER_NAME.fullmatch(name):
         return None
-    return _key(name), rest
+    return _key(name), rest.strip().strip(_MARKUP).strip()
 
 
 def quote(line: str) -> str:
