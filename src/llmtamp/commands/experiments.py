@@ -73,11 +73,11 @@ def _run(args: argparse.Namespace, db: Path) -> int:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    return _run(args, Path(args.db))
+    return _run(args, Path(args.db).absolute())
 
 
 def _study(args: argparse.Namespace) -> int:
-    out = Path(args.out)
+    out = Path(args.out).absolute()
     code = _run(args, out / "results.sqlite")
     try:
         from llmtamp.analysis import write_report

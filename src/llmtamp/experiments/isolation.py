@@ -48,6 +48,7 @@ from llmtamp.records import RunRecord, RunSpec
 LOG = logging.getLogger(__name__)
 
 PR_SET_PDEATHSIG = 1
+_TMP_PREFIX = "llmtamp-run-"  # + the supervisor's pid + "-" + random
 
 
 @dataclass
@@ -70,6 +71,7 @@ class Supervisor:
         if slots < 1:
             raise ConfigError(f"workers: expected a positive integer, got {slots!r}")
         self.run_fn = run_fn
+        _remove_stale_tmpdirs()
         self.slots = slots
         self.grace_s = grace_s
         self.ctx = multiprocessing.get_context(start_method)
@@ -105,7 +107,8 @@ class Supervisor:
                 shutil.rmtree(child.tmpdir, ignore_errors=True)
 
     def _launch(self, spec: RunSpec) -> _Child:
-        tmpdir = tempfile.mkdtemp(prefix="llmtamp-run-")
+        tmpdir = tempfile.mkdtemp(prefix=f"{_TMP_PREFIX}{os.getpid()}-")
+        spec = _absolute_paths(spec)  # the run process works in its temp dir: relative paths would point there
         spec = replace(spec, options={**spec.options, HEARTBEAT_OPTION: os.path.join(tmpdir, "heartbeat.json")})
         if spec.artifacts_dir:
             shutil.rmtree(spec.artifacts_dir, ignore_errors=True)  # leftovers of an interrupted attempt
@@ -197,6 +200,42 @@ def code_version() -> str:
     except (OSError, subprocess.SubprocessError):
         rev = ""
     return f"{llmtamp.__version__}+{rev}" if rev else llmtamp.__version__
+
+
+def _absolute_paths(spec: RunSpec) -> RunSpec:
+    """`spec` with its artifact, cache and rate-limit state paths made absolute (relative to this process's cwd)."""
+    options = dict(spec.options)
+    limit = options.get("rate_limit")
+    if isinstance(limit, dict) and limit.get("state_path"):
+        options["rate_limit"] = {**limit, "state_path": os.path.abspath(limit["state_path"])}
+    return replace(
+        spec,
+        artifacts_dir=os.path.abspath(spec.artifacts_dir) if spec.artifacts_dir else None,
+        cache_path=os.path.abspath(spec.cache_path) if spec.cache_path else None,
+        options=options,
+    )
+
+
+def _remove_stale_tmpdirs() -> None:
+    """Delete run temp dirs left by supervisors that died without cleaning up (a SIGKILLed sweep).
+
+    Each dir is named after the pid of the supervisor that made it; one whose supervisor is gone is stale.
+    """
+    root = Path(tempfile.gettempdir())
+    for path in root.glob(f"{_TMP_PREFIX}*-*"):
+        owner = path.name[len(_TMP_PREFIX):].partition("-")[0]
+        if owner.isdigit() and int(owner) != os.getpid() and not _alive(int(owner)):
+            shutil.rmtree(path, ignore_errors=True)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's live process
+        return True
+    return True
 
 
 def _record_from_message(message: tuple) -> RunRecord:

@@ -45,8 +45,9 @@ def artifacts_root(db: str | Path) -> Path:
 
 def plan_runs(spec: SweepSpec, db: str | Path) -> list[RunSpec]:
     """The sweep's runs with their artifact dirs and, for rate-limited providers, the shared limiter state."""
+    # absolute: run processes work in their own temp dir, where a relative path would lose the artifacts
+    db = Path(db).absolute()
     runs = spec.runs(artifacts_root(db))
-    db = Path(db)
     for run in runs:
         limit = run.options.get("rate_limit")
         if limit is not None:
@@ -89,9 +90,11 @@ def _sole_writer(db: Path) -> Iterator[None]:
     """Hold an exclusive lock on `<db>.lock` for the sweep: a second driver on the same store is refused.
 
     The kernel drops the lock when the driver dies, however it dies, so a killed sweep never blocks a resume.
+    The lock sits next to the resolved file, so a second driver reaching the store through a symlink is refused too.
     """
     db.parent.mkdir(parents=True, exist_ok=True)
-    with open(db.with_name(db.name + ".lock"), "a+") as fh:
+    real = db.resolve()
+    with open(real.with_name(real.name + ".lock"), "a+") as fh:
         try:
             fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
