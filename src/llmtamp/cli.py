@@ -16,6 +16,7 @@ COMMAND_MODULES = (
     "llmtamp.commands.llm",
     "llmtamp.commands.experiments",
     "llmtamp.commands.analysis",
+    "llmtamp.commands.sim",
 )
 
 

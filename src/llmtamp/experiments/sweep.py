@@ -66,6 +66,8 @@ def run_sweep(
     console: Console | None = None,
 ) -> SweepResult:
     """Run every run of `spec` not yet in the store `db`; returns counts (the records are in the store)."""
+    from llmtamp.sim.launch import sweep_servers
+
     runs = plan_runs(spec, db)
     ex = make_executor(executor, spec.run_fn, workers or spec.workers, spec.grace_s, scheduler)
     with _sole_writer(Path(db)), ResultsStore(db) as store:
@@ -76,7 +78,7 @@ def run_sweep(
         done = [r for r in store.records() if (r.planner, r.domain, r.model, r.seed) in keys]
         LOG.info("sweep %s: %d runs, %d already stored, %d to run", spec.name, len(runs), len(done), len(pending))
         ran = 0
-        with SweepProgress(len(runs), done, console=console, enabled=progress) as bar:
+        with SweepProgress(len(runs), done, console=console, enabled=progress) as bar, sweep_servers(pending):
             for record in ex.run(pending):
                 if store.add(record):
                     ran += 1

@@ -37,6 +37,7 @@ PRICES: dict[str, Price] = {
     "openai:gpt-5-nano": Price(0.05, 0.40),
     "openai:gpt-5": Price(1.25, 10.00),
     "local:": Price(0.0, 0.0),  # runs in process: no bill
+    "openai:sim:": Price(0.0, 0.0),  # the simulator (llmtamp.sim) behind the openai: backend
 }
 
 

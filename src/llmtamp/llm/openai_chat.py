@@ -3,7 +3,8 @@
 DIRECT and THINKING map to reasoning effort for OpenAI reasoning models (gpt-5*, o*): `minimal` and
 `medium` by default, both configurable. A `base_url` (argument or OPENAI_BASE_URL) points the same
 backend at vLLM, Ollama or the llama.cpp server; such servers need no key, and a grammar constraint
-is sent to them as the `grammar` field (llama.cpp server). Reasoning text that a server returns
+is sent to them as the `grammar` field (llama.cpp server). `reasoning=True` sends the effort to a server whose
+model name does not say it reasons (the simulator, `llmtamp.sim`, reads the mode from it). Reasoning text that a server returns
 (`reasoning_content` or `reasoning`, or a leading <think> block) is kept as thoughts.
 """
 
@@ -45,6 +46,7 @@ class OpenAIModel(EngineModel):
         timeout_s: float = 300.0,
         direct_effort: str | None = "minimal",
         thinking_effort: str | None = "medium",
+        reasoning: bool | None = None,
         **engine: Any,
     ):
         super().__init__(model, **engine)
@@ -54,7 +56,7 @@ class OpenAIModel(EngineModel):
         self.base_url = base_url or os.environ.get("OPENAI_BASE_URL") or None
         key = api_key("openai", required=self.base_url is None) or "no-key"
         self.efforts = {"direct": direct_effort, "thinking": thinking_effort}
-        self._reasoning = bool(_REASONING_MODELS.match(model))
+        self._reasoning = bool(_REASONING_MODELS.match(model)) if reasoning is None else reasoning
         try:
             self._client = openai.OpenAI(api_key=key, base_url=self.base_url, max_retries=0, timeout=timeout_s)
         except openai.OpenAIError as exc:

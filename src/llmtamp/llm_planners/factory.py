@@ -40,6 +40,7 @@ def open_run_model(spec: RunSpec):
     if not spec.model or spec.model == "none":
         raise ConfigError("an LLM planner needs --model provider:model (e.g. local:smollm2-135m)")
     from llmtamp.llm import ResponseCache, TokenLedger, open_model
+    from llmtamp.sim.errormodel import is_sim
 
     cache = ResponseCache(spec.cache_path, spec.cache_mode) if spec.cache_path and spec.cache_mode != "off" else None
     limit = spec.options.get("rate_limit")  # set by the harness for runs that share a provider quota
@@ -48,7 +49,12 @@ def open_run_model(spec: RunSpec):
         from llmtamp.llm.ratelimit import SharedTokenBucket
 
         limiter = SharedTokenBucket(limit["state_path"], limit["quota"], limit["tokens_per_minute"])
-    model = open_model(spec.model, cache=cache, protocol=spec.token_protocol, ledger=TokenLedger(), rate_limiter=limiter)
+    engine = dict(cache=cache, protocol=spec.token_protocol, ledger=TokenLedger(), rate_limiter=limiter)
+    if is_sim(spec.model):  # the simulated LLM: a separate server process behind the openai: backend
+        from llmtamp.sim.launch import URL_OPTION, open_sim_model
+
+        return open_sim_model(spec.model, spec.options.get(URL_OPTION), **engine), True
+    model = open_model(spec.model, **engine)
     return model, True
 
 

@@ -1,0 +1,236 @@
+"""Answer one chat-completions conversation the way the simulated model would, from the prompt text alone.
+
+The component is recognised from the system prompt's answer format: five `--Domain--:`... sections (MODEL),
+`--Plan--:` with a values section (INTEGRATED), `--Plan--:` alone (PDDL), or a candidates header (POSES
+samplers). Headers and value fields are read from the prompt, so the answers follow whichever prompt profile
+asked. Every answer first plays the correct one (Fast Downward's plan, geometrically valid values, the right
+abstraction), then applies the error model with the conversation's own random stream (see errormodel.py).
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+from llmtamp.sim import geometry, pddl_task
+from llmtamp.sim.abstraction import write_abstraction
+from llmtamp.sim.errormodel import ErrorModel, request_rng
+
+PLAN = "--Plan--:"
+VALUE_HEADERS = ("--Values--:", "--Poses--:", "--Configurations--:")
+SAMPLER_HEADERS = ("Candidates:", "Placements:", "Positions:")
+_FIELDS = re.compile(r"\(((?:[A-Za-zθ_]+\s*,?\s+)+[A-Za-zθ_]+)\)")
+_COUNT = re.compile(r"(\d+)\s+(?:different\s+)?(?:candidates|placements|positions|configurations)", re.IGNORECASE)
+_OPEN_VALUE = re.compile(r"^(#\S+) = ([\w-]+)\(([^)]*)\)(?::\s*\(([^)]*)\))?", re.MULTILINE)
+_ALIAS = re.compile(r"^(\S+): the scene's (\S+)$", re.MULTILINE)
+_MARGIN = re.compile(r"clear of every obstacle by ([\d.]+) m")
+_BAND = re.compile(r"about ([\d.]+)-([\d.]+) m")
+_WITHIN = re.compile(r"within ([\d.]+) m")
+_AT = re.compile(r"(?:objective|lander|target)\s*(\S*)\s+at \(([-\d.]+), ([-\d.]+)\)")
+
+
+@dataclass
+class Answer:
+    text: str
+    thoughts: str = ""
+
+
+def component(system: str) -> str:
+    if "--Domain--:" in system and "--Streams--:" in system:
+        return "model"
+    if PLAN in system:
+        return "integrated" if any(h in system for h in VALUE_HEADERS) else "pddl"
+    if any(h in system for h in SAMPLER_HEADERS):
+        return "sampling"
+    return "other"
+
+
+def _header(system: str, choices: tuple[str, ...]) -> str:
+    """The header the prompt asks for: the one its text names last (answer formats come last)."""
+    return max(choices, key=lambda h: system.rfind(h))
+
+
+def respond(model: str, mode: str, seed: int | None, messages: list[dict]) -> Answer:
+    """The answer to the last user turn of `messages` (OpenAI message dicts, system first if any)."""
+    em = ErrorModel.parse(model)
+    rng = request_rng(seed, model, messages)
+    system = "\n".join(m["content"] for m in messages if m["role"] == "system")
+    users = [m["content"] for m in messages if m["role"] == "user"]
+    kind = component(system)
+    rates = em.rates(mode)
+    if kind == "model":
+        return _model_answer(users[0], rates, rng)
+    if kind in ("pddl", "integrated"):
+        return _plan_answer(kind, system, users, rates, rng, em, mode)
+    if kind == "sampling":
+        return _sampler_answer(system, users, rates, rng)
+    return Answer("I can only answer planning, sampling and modelling prompts.")
+
+
+# ---- PDDL and INTEGRATED ------------------------------------------------------------------------------------
+def _thoughts(plan: list, em: ErrorModel, mode: str) -> str:
+    if mode != "thinking":
+        return ""
+    words = max(1, em.thinking_tokens * 3 // 4)  # ~0.75 words a token
+    out = []
+    for i, step in enumerate(plan or [None]):
+        what = pddl_task.action_text(step) if step else "the goal"
+        out.append(f"Step {i + 1}: consider {what}; " + " ".join(["check", "preconditions", "and", "effects"] * (words // 4)))
+    return "\n".join(out)
+
+
+def _plan_answer(kind: str, system: str, users: list[str], rates: dict, rng, em: ErrorModel, mode: str) -> Answer:
+    try:
+        task = pddl_task.read_task(system, users[0])
+    except pddl_task.PromptError as exc:
+        return Answer(f"I cannot read the task: {exc}")
+    plan = pddl_task.plan(task)
+    if plan is None:
+        return Answer("No sequence of the listed actions reaches the goal, so there is no plan.", _thoughts([], em, mode))
+    thoughts = _thoughts(plan, em, mode)
+    if rng.random() < rates["p_refuse"]:
+        return Answer("I could not find a plan that reaches the goal.", thoughts)
+    lines = [pddl_task.action_text(s) for s in plan]
+    if rng.random() < rates["p_precondition"]:
+        broken = pddl_task.breaks_precondition(task, plan)
+        if broken is not None:
+            lines = [pddl_task.action_text(s) for s in broken]
+    if rng.random() < rates["p_invalid"] and lines:
+        i = rng.randrange(len(lines))
+        lines[i] = _invalid(lines[i], set(task.ground))
+    if rng.random() < rates["p_format"]:
+        lines = [f"Step {i + 1}: {line.strip('()')}" for i, line in enumerate(lines)]
+    text = ["Here is the plan.", PLAN, *lines]
+    if kind == "integrated":
+        header = _header(system, VALUE_HEADERS)
+        values = _values(system + "\n" + users[0], plan, rates, rng, attempt=len(users) - 1)
+        text += [header, *values]
+    return Answer("\n".join(text), thoughts)
+
+
+def _invalid(line: str, ground: set[str]) -> str:
+    """An action that is not in the list: the same action with its arguments reversed, or a made-up name."""
+    parts = line.strip("()").split()
+    if len(parts) > 2:
+        reversed_ = "(" + " ".join([parts[0]] + parts[:0:-1]) + ")"
+        if reversed_ not in ground:
+            return reversed_
+    return "(" + " ".join([parts[0] + "-fast"] + parts[1:]) + ")"
+
+
+def _values(prompt: str, plan: list, rates: dict, rng, attempt: int) -> list[str]:
+    """One value line per '#' object of the plan that the prompt lists as still to be given."""
+    used = {a for _, args in plan for a in args}
+    alias = dict(_ALIAS.findall(prompt))
+    scene = geometry.read_scene(prompt)
+    out = []
+    for name, stream, inputs, fields in _OPEN_VALUE.findall(prompt):
+        if name not in used:
+            continue
+        args = inputs.split()
+        real = [alias.get(a, a) for a in args]
+        value = _propose(prompt, scene, stream, real, 1, attempt, rng, rates["p_collide"])
+        if not value:
+            continue
+        names = fields.split() if fields else ["x", "y", "yaw"]
+        out.append(f"({' '.join([name] + args)}): ({' '.join(_fmt(v) for v in _ordered(value[0], names))})")
+    return out
+
+
+def _propose(prompt: str, scene, stream: str, inputs: list[str], count: int, attempt: int, rng, p_collide: float):
+    if len(inputs) >= 2 and inputs[0] in scene.blocks and inputs[1] in scene.surfaces:
+        return geometry.placements(scene, inputs[0], inputs[1], count, attempt, rng, p_collide)
+    if len(inputs) >= 2 and inputs[0] in scene.starts:
+        target = geometry.box_centre(scene, inputs[1])
+        if target is None:
+            return []
+        return geometry.sight_positions(prompt, inputs[0], target, _band(prompt, stream, scene), _margin(prompt),
+                                        count, attempt, rng, p_collide)
+    return []
+
+
+def _band(text: str, stream: str, scene) -> tuple[float, float]:
+    """The distance band a sight request states (imaging 'about A-B m', communication 'within B m')."""
+    about = text.find(f"value of {stream} means")
+    part = text[about:] if about >= 0 else text
+    m = _BAND.search(part.split("\n", 1)[0]) or (None if about >= 0 else _BAND.search(text))
+    if m:
+        return float(m.group(1)), float(m.group(2))
+    m = _WITHIN.search(part.split("\n", 1)[0] if about >= 0 else text)
+    if m:
+        return 0.45, float(m.group(1))
+    imaging, com = scene.ranges
+    return (0.65, imaging) if "obj" in stream else (0.45, com)
+
+
+def _margin(text: str) -> float:
+    m = _MARGIN.search(text)
+    return float(m.group(1)) if m else 0.02
+
+
+def _ordered(value: tuple, names: list[str]) -> list[float]:
+    x, y, angle = value
+    table = {"x": x, "y": y, "yaw": angle, "theta": angle, "θ": angle}
+    return [table.get(n.lower(), 0.0) for n in names]
+
+
+def _fmt(v: float) -> str:
+    return f"{v:.4f}"
+
+
+# ---- POSES --------------------------------------------------------------------------------------------------
+def _request_inputs(request: str, scene) -> tuple[str, list[str], tuple[float, float] | None]:
+    """(stream kind, inputs, target position) of one sampler request, read from its words."""
+    words = re.findall(r"[\w#-]+", request)
+    block = next((w for w in words if w in scene.blocks), None)
+    if block is not None:
+        on = re.search(r"\bon (\w+)", request)
+        surface = on.group(1) if on and on.group(1) in scene.surfaces else next((w for w in words if w in scene.surfaces), None)
+        return "placement", [block, surface or ""], None
+    rover = re.search(r"rover (\w+)", request)
+    target = _AT.search(request)
+    if rover and target:
+        name = target.group(1) if target.group(1) and target.group(1) != "at" else ""
+        return "sight", [rover.group(1), name], (float(target.group(2)), float(target.group(3)))
+    return "unknown", [], None
+
+
+def _sampler_answer(system: str, users: list[str], rates: dict, rng) -> Answer:
+    header = _header(system, SAMPLER_HEADERS)
+    scene = geometry.read_scene(system + "\n" + users[0])
+    request = users[-1]
+    kind, inputs, target = _request_inputs(request, scene)
+    fields = _FIELDS.findall(request) or _FIELDS.findall(system)
+    names = [f.strip() for f in re.split(r"[,\s]+", fields[-1]) if f.strip()] if fields else ["x", "y", "yaw"]
+    counts = _COUNT.findall(request) or _COUNT.findall(system)
+    count = max(1, min(int(counts[-1]), 100)) if counts else 5
+    attempt = sum(1 for u in users[:-1] if _request_inputs(u, scene)[1] == inputs)
+    if rng.random() < rates["p_refuse"]:
+        return Answer(f"I do not think a valid value exists.\n{header}\nnone")
+    if kind == "placement":
+        values = geometry.placements(scene, inputs[0], inputs[1], count, attempt, rng, rates["p_collide"])
+    elif kind == "sight":
+        lower = request.lower()
+        stream = "com" if "lander" in lower or "send data" in lower else "obj"
+        values = geometry.sight_positions(system + "\n" + users[0], inputs[0], target, _band(request, stream, scene),
+                                          _margin(request + system), count, attempt, rng, rates["p_collide"])
+    else:
+        values = []
+    if not values:
+        return Answer(f"I found no value that satisfies the request.\n{header}\nnone")
+    lines = ["(" + ", ".join(_fmt(v) for v in _ordered(value, names)) + ")" for value in values]
+    if rng.random() < rates["p_format"]:
+        lines = [line.replace(", ", " m, ", 1) for line in lines]
+    return Answer("\n".join(["Candidates that satisfy the request:", header, *lines]))
+
+
+# ---- MODEL --------------------------------------------------------------------------------------------------
+def _model_answer(prompt: str, rates: dict, rng) -> Answer:
+    if rng.random() < rates["p_refuse"]:
+        return Answer("--Cannot--:\nThe given functions do not seem enough to model this problem.")
+    text = write_abstraction(prompt)
+    if text is None:
+        return Answer("--Cannot--:\nI know no abstraction for this problem with these functions.")
+    if rng.random() < rates["p_format"]:
+        text = text.replace("--Mapping--:", "Mapping (informal):", 1)
+    return Answer(text)

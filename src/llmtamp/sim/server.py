@@ -1,0 +1,193 @@
+"""`llmtamp sim-server`: the simulated LLM behind the OpenAI chat-completions API.
+
+`POST /v1/chat/completions` answers with `answer.respond` for the request's `model` (a `sim:` name: the error
+model), `seed` and messages; the mode is THINKING when `reasoning_effort` is anything but `minimal`, `low` or
+`none` (the `openai:` backend sends its `direct_effort` / `thinking_effort`). Usage counts the real tokens
+(tokens.py); THINKING answers return their reasoning as `reasoning_content` and count it as reasoning tokens.
+`max_tokens` / `max_completion_tokens` cut the answer (finish reason `length`). Each answer waits the error
+model's latency (less the time the answer took to compute). `GET /health` and `GET /v1/models` help clients.
+
+Malformed requests get a 400 with an OpenAI-style error body, unknown paths a 404, a failure while answering a
+500; none of them stops the server. The server stops on SIGTERM/SIGINT, or when the process named by
+`--parent` is gone (so a crashed harness leaves no server behind).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+import signal
+import sys
+import threading
+import time
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+from typing import Any
+
+from llmtamp.errors import ConfigError
+from llmtamp.sim import tokens
+from llmtamp.sim.answer import respond
+from llmtamp.sim.errormodel import ErrorModel, is_sim
+
+log = logging.getLogger(__name__)
+
+MAX_BODY = 32 * 1024 * 1024
+DIRECT_EFFORTS = (None, "minimal", "low", "none")
+
+
+class BadRequest(Exception):
+    def __init__(self, message: str, status: int = 400):
+        super().__init__(message)
+        self.status = status
+
+
+def _messages(body: dict) -> list[dict]:
+    messages = body.get("messages")
+    if not isinstance(messages, list) or not messages:
+        raise BadRequest("'messages' must be a non-empty list")
+    out = []
+    for i, m in enumerate(messages):
+        if not isinstance(m, dict) or m.get("role") not in ("system", "user", "assistant", "developer"):
+            raise BadRequest(f"messages[{i}] must be an object with role system, user or assistant")
+        content = m.get("content")
+        if isinstance(content, list):  # content parts: keep the text ones
+            content = "".join(p.get("text", "") for p in content if isinstance(p, dict))
+        if not isinstance(content, str):
+            raise BadRequest(f"messages[{i}].content must be a string")
+        out.append({"role": "system" if m["role"] == "developer" else m["role"], "content": content})
+    if out[-1]["role"] != "user":
+        raise BadRequest("the last message must be a user message")
+    return out
+
+
+def complete(body: Any) -> dict:
+    """The chat-completion response for one request body (raises BadRequest for a malformed one)."""
+    if not isinstance(body, dict):
+        raise BadRequest("the request body must be a JSON object")
+    model = body.get("model")
+    if not is_sim(model):
+        raise BadRequest(f"model must be a sim: name (e.g. sim:p_invalid=0.1), not {model!r}", 404)
+    try:
+        em = ErrorModel.parse(model)
+    except ConfigError as exc:
+        raise BadRequest(str(exc)) from None
+    seed = body.get("seed")
+    if seed is not None and (not isinstance(seed, int) or isinstance(seed, bool)):
+        raise BadRequest("'seed' must be an integer")
+    limit = body.get("max_completion_tokens", body.get("max_tokens"))
+    if limit is not None and (not isinstance(limit, int) or isinstance(limit, bool) or limit < 1):
+        raise BadRequest("'max_tokens' must be a positive integer")
+    messages = _messages(body)
+    mode = "direct" if body.get("reasoning_effort") in DIRECT_EFFORTS else "thinking"
+    started = time.perf_counter()
+    answer = respond(model, mode, seed, messages)
+    text, thoughts, finish = answer.text, answer.thoughts, "stop"
+    thinking, output = tokens.count(thoughts), tokens.count(text)
+    if limit is not None and thinking + output > limit:
+        keep = max(0, limit - thinking)
+        text = text[: len(text) * keep // max(output, 1)]
+        output, finish = tokens.count(text), "length"
+    wait = em.delay(mode) - (time.perf_counter() - started)
+    if wait > 0:
+        time.sleep(wait)
+    digest = hashlib.sha256(json.dumps([model, seed, mode, messages], sort_keys=True).encode()).hexdigest()[:24]
+    message: dict[str, Any] = {"role": "assistant", "content": text}
+    if thoughts:
+        message["reasoning_content"] = thoughts
+    prompt = tokens.prompt_tokens(messages)
+    return {
+        "id": f"chatcmpl-sim-{digest}",
+        "object": "chat.completion",
+        "created": int(time.time()),
+        "model": model,
+        "choices": [{"index": 0, "message": message, "finish_reason": finish}],
+        "usage": {
+            "prompt_tokens": prompt,
+            "completion_tokens": thinking + output,
+            "total_tokens": prompt + thinking + output,
+            "completion_tokens_details": {"reasoning_tokens": thinking},
+        },
+    }
+
+
+class Handler(BaseHTTPRequestHandler):
+    protocol_version = "HTTP/1.1"
+
+    def log_message(self, format: str, *args: Any) -> None:  # noqa: A002 - the base class's name
+        log.debug("%s " + format, self.address_string(), *args)
+
+    def _send(self, status: int, payload: dict) -> None:
+        data = json.dumps(payload).encode("utf-8")
+        self.send_response(status)
+        self.send_header("Content-Type", "application/json")
+        self.send_header("Content-Length", str(len(data)))
+        self.end_headers()
+        self.wfile.write(data)
+
+    def _error(self, status: int, message: str) -> None:
+        kind = "invalid_request_error" if status < 500 else "server_error"
+        self._send(status, {"error": {"message": message, "type": kind, "code": None}})
+
+    def do_GET(self) -> None:  # noqa: N802 - http.server's naming
+        if self.path.rstrip("/") in ("/health", "/v1/health"):
+            self._send(200, {"status": "ok", "tokenizer": tokens.tokenizer_name()})
+        elif self.path.rstrip("/") == "/v1/models":
+            self._send(200, {"object": "list", "data": [{"id": "sim:ideal", "object": "model", "owned_by": "llmtamp"}]})
+        else:
+            self._error(404, f"no such path {self.path}")
+
+    def do_POST(self) -> None:  # noqa: N802
+        try:
+            length = int(self.headers.get("Content-Length") or 0)
+        except ValueError:
+            length = -1
+        if length < 0 or length > MAX_BODY:
+            self.close_connection = True
+            self._error(400, "bad or missing Content-Length")
+            return
+        raw = self.rfile.read(length)
+        if self.path.rstrip("/") not in ("/v1/chat/completions", "/chat/completions"):
+            self._error(404, f"no such path {self.path}")
+            return
+        try:
+            body = json.loads(raw.decode("utf-8"))
+            self._send(200, complete(body))
+        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+            self._error(400, f"the request body is not JSON: {exc}")
+        except BadRequest as exc:
+            self._error(exc.status, str(exc))
+        except Exception as exc:  # noqa: BLE001 - one bad answer must not stop the server
+            log.exception("answering failed")
+            self._error(500, f"{type(exc).__name__}: {exc}")
+
+
+def serve(host: str = "127.0.0.1", port: int = 0, parent: int | None = None) -> None:
+    """Serve until SIGTERM/SIGINT or until `parent` exits; prints `listening on URL` once ready."""
+    server = ThreadingHTTPServer((host, port), Handler)
+    server.daemon_threads = True
+    tokens.count("warm up")  # load the vocabulary before the first request
+    print(f"listening on http://{host}:{server.server_address[1]}", flush=True)
+
+    def stop(*_: Any) -> None:
+        threading.Thread(target=server.shutdown, daemon=True).start()
+
+    signal.signal(signal.SIGTERM, stop)
+    signal.signal(signal.SIGINT, stop)
+    if parent:
+        def watch() -> None:
+            while True:
+                time.sleep(1.0)
+                try:
+                    os.kill(parent, 0)
+                except ProcessLookupError:
+                    stop()
+                    return
+                except PermissionError:
+                    pass
+        threading.Thread(target=watch, daemon=True).start()
+    try:
+        server.serve_forever(poll_interval=0.2)
+    finally:
+        server.server_close()
+        sys.stdout.flush()

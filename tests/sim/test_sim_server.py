@@ -1,0 +1,81 @@
+"""The server survives malformed requests, speaks the wire format the openai SDK reads, and waits its latency."""
+
+from __future__ import annotations
+
+import http.client
+import json
+import time
+from urllib.parse import urlparse
+
+import pytest
+
+from llmtamp.errors import ConfigError
+from llmtamp.llm import open_model
+from llmtamp.sim.errormodel import ErrorModel
+
+
+def _post(url, path, body, headers=None):
+    u = urlparse(url)
+    conn = http.client.HTTPConnection(u.hostname, u.port, timeout=30)
+    data = body if isinstance(body, bytes) else json.dumps(body).encode()
+    conn.request("POST", path, data, {"Content-Type": "application/json", **(headers or {})})
+    resp = conn.getresponse()
+    payload = resp.read()
+    conn.close()
+    return resp.status, payload
+
+
+GOOD = {"model": "sim:ideal", "messages": [{"role": "user", "content": "hello"}]}
+
+
+@pytest.mark.parametrize(
+    "body, status",
+    [
+        (b"{not json", 400),
+        (b"\xff\xfe", 400),
+        ([1, 2], 400),
+        ({"model": "sim:ideal"}, 400),
+        ({"model": "sim:ideal", "messages": []}, 400),
+        ({"model": "sim:ideal", "messages": [{"role": "user", "content": 3}]}, 400),
+        ({"model": "sim:ideal", "messages": [{"role": "robot", "content": "x"}]}, 400),
+        ({"model": "sim:ideal", "messages": [{"role": "assistant", "content": "x"}]}, 400),
+        ({**GOOD, "model": "sim:p_invalid=2"}, 400),
+        ({**GOOD, "model": "sim:bogus=1"}, 400),
+        ({**GOOD, "model": "gpt-5"}, 404),
+        ({**GOOD, "seed": "one"}, 400),
+        ({**GOOD, "max_tokens": 0}, 400),
+    ],
+)
+def test_malformed_requests_get_errors_and_the_server_lives(sim_url, body, status):
+    code, payload = _post(sim_url, "/v1/chat/completions", body)
+    assert code == status
+    assert "message" in json.loads(payload)["error"]
+    code, payload = _post(sim_url, "/v1/chat/completions", GOOD)
+    assert code == 200 and json.loads(payload)["choices"][0]["message"]["content"]
+
+
+def test_unknown_path_and_garbage_prompts(sim_url):
+    assert _post(sim_url, "/v2/other", GOOD)[0] == 404
+    odd = {"model": "sim:ideal", "messages": [
+        {"role": "system", "content": "--Plan--: (:action broken (((("}, {"role": "user", "content": "Initial state:\n(("}]}
+    code, payload = _post(sim_url, "/v1/chat/completions", odd)
+    assert code == 200 and "--Plan--:" not in json.loads(payload)["choices"][0]["message"]["content"]
+
+
+def test_openai_backend_reads_usage_mode_and_latency(sim_url):
+    model = open_model("openai:sim:latency=0.3", base_url=sim_url + "/v1", reasoning=True)
+    start = time.perf_counter()
+    reply = model.start_chat("You answer.", mode="direct", seed=1).send("hi")
+    assert time.perf_counter() - start >= 0.3
+    assert reply.usage.input > 0 and reply.usage.output > 0 and reply.response_id.startswith("chatcmpl-sim-")
+    model.close()
+
+
+def test_error_model_names():
+    em = ErrorModel.parse("sim:p_invalid=0.4,latency=1.5")
+    assert em.p_invalid == 0.4 and em.latency == 1.5
+    assert em.rates("thinking")["p_invalid"] == pytest.approx(0.2) and em.rates("direct")["p_invalid"] == 0.4
+    assert ErrorModel.parse("sim:ideal") == ErrorModel()
+    for bad in ("sim:p_invalid", "sim:p_refuse=1.5", "sim:latency=-1", "sim:speed=3", "sim:p_format=x"):
+        with pytest.raises(ConfigError):
+            ErrorModel.parse(bad)
