@@ -23,9 +23,8 @@ def _solve(problem, **kw):
 @pytest.mark.parametrize(
     "changes, error, message",
     [
-        ({"stream_map": {**BASE.stream_map, "sample-grasp": from_fn(lambda b: (b,))}}, ConfigError, "does not declare: sample-grasp"),
         ({"stream_map": {k: v for k, v in BASE.stream_map.items() if k != "inverse-kinematics"}}, ConfigError, "no callable for stream 'inverse-kinematics'"),
-        ({"stream_map": {**BASE.stream_map, "sample-region": lambda b, r: iter([(0.0,)])}}, ConfigError, "must be wrapped with an adapter"),
+        ({"stream_map": {**BASE.stream_map, "sample-region": 3}}, ConfigError, "maps to int, not a callable"),
         ({"stream_map": {**BASE.stream_map, "distance": from_fn(lambda a, b: (1.0,))}}, ConfigError, "must map to a plain callable"),
         ({"stream_map": None}, ConfigError, "stream_map must be a dict"),
         ({"goal": ()}, ValidationError, "non-empty tuple formula"),
@@ -116,10 +115,17 @@ def test_a_stream_failing_once_does_not_stop_the_others():
     assert s.solved and s.stats["stream_errors"] == 1
 
 
-def test_a_negative_cost_function_is_a_validation_error():
-    p = dataclasses.replace(BASE, stream_map={**BASE.stream_map, "distance": lambda a, b: -1.0})
-    with pytest.raises(ValidationError, match="costs must be >= 0"):
-        _solve(p, algorithm="adaptive")
+def test_a_negative_cost_function_fails_its_instance_not_the_run():
+    """Moves whose cost is negative cannot be used; the run goes on and says why (PDDLStream's temporal case)."""
+    initial = {f[2] for f in BASE.init if f[0] == "AtPose"}
+
+    def distance(q1, q2):
+        return -5.0 if q1 in initial and q2 in initial and q1 != q2 else 1.0 + abs(q2 - q1)
+
+    p = dataclasses.replace(BASE, stream_map={**BASE.stream_map, "distance": distance})
+    s = _solve(p, algorithm="adaptive")
+    assert s.solved and s.stats["stream_errors"] >= 1
+    assert "costs must be >= 0" in s.stats["first_errors"]["distance"]
 
 
 def test_a_stream_that_never_succeeds_on_an_infinite_space_ends_by_timeout():

@@ -76,14 +76,18 @@ def test_constants_are_allowed_in_conjunctions():
         ("(:stream g :inputs (?a) :domian (Block ?a) :outputs (?p) :certified (Pose ?a ?p))", "unexpected ':domian'"),
         ("(:stream g :inputs (?a) :domain (Block ?a) :outputs (?p) :certified)", "missing value after :certified"),
         ("(:stream)", "needs a name"),
-        ("(:stream g :inputs (?a) :domain (Blok ?a) :outputs (?p) :certified (Pose ?a ?p))", "'blok' is not declared"),
+        ("(:stream g :inputs (?a) :domain (Blok ?a) :outputs (?p) :certified (Blok ?a ?p))", "'blok' takes 1 arguments"),
         ("(:stream g :inputs (?a) :domain (Block ?a ?a) :outputs (?p) :certified (Pose ?a ?p))", "takes 1 arguments"),
         ("(:function Distance)", "expected (:function (NAME ?args) DOMAIN)"),
         ("(:function (Distance ?q ?q) (Conf ?q))", "duplicate parameter ?q"),
         ("(:function (Distance ?q1 ?q2) (Conf ?q3))", "got ?q3"),
         ("(:rule :inputs (?a) :domain (Block ?a) :outputs (?b) :certified (Block ?b))", "unexpected ':outputs'"),
         ("(:rule :inputs (?a) :domain (Block ?a))", "rule certifies nothing"),
-        ("(:optimizer o)", "unknown stream-file entry ':optimizer'"),
+        ("(:optimizer o)", "':optimizer' is not supported"),
+        ("(:state-stream s :inputs (?a))", "':state-stream' is not supported"),
+        ("(:wonder w)", "unknown stream-file entry ':wonder'"),
+        ("(:stream g :inputs (?a) :domain (Block ?a) :fluents (AtPose) :outputs (?p) :certified (Pose ?a ?p))",
+         ":fluents on a stream with :outputs is not supported"),
         (("(:stream g :inputs (?a) :domain (Block ?a) :outputs (?p) :certified (Pose ?a ?p))\n"
           "(:stream g :inputs (?a) :domain (Block ?a) :outputs (?p) :certified (Pose ?a ?p))"), "duplicate external 'g'"),
     ],
@@ -115,6 +119,11 @@ def test_error_points_at_the_offending_token():
 )
 def test_file_structure_errors(text, message):
     assert message in str(_error(text))
+
+
+def test_predicates_the_domain_does_not_declare_are_listed():
+    sf = parse_streams(_wrap("(:stream g :inputs (?a) :domain (Block ?a) :outputs (?p) :certified (Reach ?a ?p))"), DOMAIN)
+    assert sf.undeclared == (("reach", 2),)
 
 
 def test_without_a_domain_predicates_are_not_checked():

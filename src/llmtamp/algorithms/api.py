@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -84,12 +85,21 @@ def solve(
     if algorithm not in runners:
         raise ConfigError(f"unknown algorithm {algorithm!r}; choose from {', '.join(ALGORITHMS)}")
     own_planner = planner is None
+    t_start = time.perf_counter()
     planner = planner or FastDownwardPlanner()
     events = event_log if isinstance(event_log, EventLog) else EventLog(event_log)
-    state = RunState(
-        problem, planner=planner, stream_info=stream_info, max_time=max_time, unit_costs=unit_costs,
-        events=events, stream_overrides=stream_overrides, progress=progress,
-    )
+    try:
+        state = RunState(
+            problem, planner=planner, stream_info=stream_info, max_time=max_time, unit_costs=unit_costs,
+            events=events, stream_overrides=stream_overrides, progress=progress,
+        )
+    except Deadline:  # instantiating the initial facts used up the time
+        if own_planner:
+            planner.close()
+        events.emit("end", reason="timeout")
+        if not isinstance(event_log, EventLog):
+            events.close()
+        return Solution(None, math.inf, [], {"run_time_s": time.perf_counter() - t_start, "algorithm": algorithm, "seed": seed}, "timeout")
     attach = getattr(planner, "attach", None)
     if callable(attach):
         attach(state)  # planners that need the run's objects and values (LLM planners)

@@ -98,8 +98,12 @@ class Instantiator:
     adding a fact never re-joins everything.
     """
 
-    def __init__(self, streams: list[StreamDef]):
+    TICK_EVERY = 512  # joined bindings between two deadline checks
+
+    def __init__(self, streams: list[StreamDef], tick=None):
         self.streams = streams
+        self.tick = tick  # called now and then while joining (the run's deadline check); may raise
+        self._joined = 0
         self.by_pred: dict[str, list[tuple[StreamDef, int]]] = defaultdict(list)
         for s in streams:
             for i, atom in enumerate(s.domain):
@@ -127,6 +131,9 @@ class Instantiator:
                 continue
             self.seen[(stream.name, index)].append(binding)
             for full in self._join(stream, index, binding):
+                self._joined += 1
+                if self.tick is not None and self._joined % self.TICK_EVERY == 0:
+                    self.tick()
                 inputs = tuple(full[v] for v in stream.inputs)
                 if (stream.name, inputs) in self.instances:
                     continue

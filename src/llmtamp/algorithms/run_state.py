@@ -43,13 +43,22 @@ from llmtamp.pddl.model import (
 from llmtamp.pddl.parser import parse_domain
 from llmtamp.pddl.validate import ValidationResult, validate_plan
 from llmtamp.planners.base import PlanResult, TaskPlanner
-from llmtamp.streams.adapters import StreamFn, from_test
+from llmtamp.streams.adapters import LastBatch, StreamFn, WildOutput, from_callable
 from llmtamp.streams.definitions import StreamDef
 from llmtamp.streams.info import StreamInfo
-from llmtamp.streams.parser import parse_streams
+from llmtamp.streams.parser import parse_stream_files
 
 log = logging.getLogger(__name__)
 TOTAL_COST = FuncTerm("total-cost", ())
+
+
+def _refuse_types(domain: Domain) -> None:
+    """A PDDLStream problem's objects have no types, so a typed parameter could never be bound: say so."""
+    typed = sorted({p.type for a in domain.actions for p in a.params if p.type != "object"}
+                   | {p.type for ax in domain.axioms for p in ax.params if p.type != "object"})
+    if typed:
+        raise ValidationError(f"domain.pddl uses typed parameters ({', '.join(typed)}); the objects of a PDDLStream "
+                              "problem are untyped: use unary predicates such as (Rover ?r) instead")
 
 
 class Deadline(Exception):
@@ -107,8 +116,11 @@ class RunState:
         self.planner = planner
         self.events = events or EventLog()
         self.stats = Stats()
-        domain = parse_domain(problem.domain_pddl, "domain.pddl")
-        self.stream_file = parse_streams(problem.stream_pddl, domain, "stream.pddl")
+        # as PDDLStream reads a program: predicates only the stream files use need no declaration
+        undeclared = dict(parse_stream_files(problem.stream_pddl).undeclared)
+        domain = parse_domain(problem.domain_pddl, "domain.pddl", pddlstream=True, extra_predicates=undeclared)
+        _refuse_types(domain)
+        self.stream_file = parse_stream_files(problem.stream_pddl, domain)
         streams = list(self.stream_file.streams)
         if unit_costs:
             domain = dataclasses.replace(
@@ -124,12 +136,16 @@ class RunState:
             if not isinstance(m, dict):
                 raise ConfigError(f"{label} must be a dict of stream name -> callable, got {type(m).__name__}")
             unknown_fns = {str(k).lower() for k in m} - {d.name for d in self.stream_file.streams}
-            if unknown_fns:
+            if unknown_fns and label == "stream_map":  # PDDLStream ignores them too (one map for several files)
+                log.debug("stream_map keys the stream files do not declare are ignored: %s", ", ".join(sorted(unknown_fns)))
+            elif unknown_fns:
                 raise ConfigError(f"{label} names streams the stream file does not declare: {', '.join(sorted(unknown_fns))}")
         self.fns = self._bind_callables({**{k.lower(): v for k, v in problem.stream_map.items()}, **{k.lower(): v for k, v in (stream_overrides or {}).items()}})
         self.table = ObjectTable(problem.constant_map, tuple(c.name for c in domain.constants))
         self.goal = self._goal_formula(problem.goal, domain)
-        self.negated = {s.name for s in find_negated_tests(domain, streams, self.goal)}
+        self.goal_objects = self._goal_objects(self.goal)
+        never = {n for n, i in self.info.items() if i.p_success == 0}  # never assumed to pass: evaluated for real
+        self.negated = {s.name for s in find_negated_tests(domain, streams, self.goal) if s.name not in never}
         self.source_domain = domain
         self.constraint_facts: set[Fact] = set()  # initial facts of learned failure constraints (bilevel)
         self.set_domain(compile_negated(domain, [self.streams[n] for n in sorted(self.negated)]))
@@ -142,7 +158,9 @@ class RunState:
         self.opt_results: list[StreamResult] = []
         self.opt_origin: dict[str, StreamResult] = {}  # optimistic object -> the result that introduced it
         self.opt_complexity: dict[Fact, int] = {}
-        self.instantiator = Instantiator([s for s in streams if s.name not in self.negated])  # negated tests run on demand
+        # negated tests run on demand; instantiation checks the deadline (joins can grow quadratically)
+        self.instantiator = Instantiator([s for s in streams if s.name not in self.negated], tick=self.check_time)
+        self.waiting: dict[Fact, list[StreamInstance]] = {}  # optimistic fact -> functions/rules to redo when real
         self.init_facts: list[Fact] = []
         self._add_initial(problem.init, domain)
         for inst in self.instantiator.start():
@@ -175,16 +193,28 @@ class RunState:
                 out[name] = fn
             elif isinstance(fn, StreamFn):
                 out[name] = fn
-            elif s.kind == "test" and callable(fn):
-                out[name] = from_test(fn)
+            elif callable(fn):
+                out[name] = from_callable(fn)  # PDDLStream's own adapters return plain callables
             else:
-                raise ConfigError(f"stream {name!r} must be wrapped with an adapter (from_gen_fn, from_fn, ...)")
+                raise ConfigError(f"stream {name!r} maps to {type(fn).__name__}, not a callable or adapter")
         return out
 
     def _term(self, v: Any) -> str:
         if isinstance(v, str) and v.startswith("?"):
             return v.lower()
         return self.table.name(v)
+
+    def _goal_objects(self, f: Formula) -> set[str]:
+        """Objects the goal names (they must be declared even when no fact mentions them)."""
+        if isinstance(f, Atom):
+            return {a for a in f.args if not a.startswith("?")}
+        if isinstance(f, Not):
+            return self._goal_objects(f.arg)
+        if isinstance(f, (And, Or)):
+            return set().union(*(self._goal_objects(p) for p in f.parts))
+        if isinstance(f, Imply):
+            return self._goal_objects(f.cond) | self._goal_objects(f.then)
+        return self._goal_objects(f.body)  # Exists, Forall
 
     def _goal_formula(self, g, domain: Domain) -> Formula:
         if not isinstance(g, (tuple, list)) or not g:
@@ -274,45 +304,75 @@ class RunState:
             return
         self.evaluations[fact] = complexity
         self.real_achiever[fact] = result
+        for inst in self.waiting.pop(fact, ()):  # instances that were optimistic only through this fact
+            self._on_new_instance(inst)
         for inst in self.instantiator.add_fact(fact, self.complexity_of):
             self._on_new_instance(inst)
 
+    def _wait_for_real(self, inst: StreamInstance) -> bool:
+        """Whether some domain fact of `inst` is still only optimistic; if so, `inst` is revisited when it is real.
+
+        A function or rule must not be evaluated on facts whose certifying streams (tests) have not run.
+        """
+        for f in inst.domain_facts():
+            if f not in self.evaluations:
+                self.waiting.setdefault(f, []).append(inst)
+                return True
+        return False
+
     def _on_new_instance(self, inst: StreamInstance) -> None:
         s = inst.stream
-        real = not any(self.table.is_optimistic(n) for n in inst.inputs)
+        if s.kind not in ("function", "rule"):
+            return
+        real = not self._wait_for_real(inst)
         if s.kind == "function":
             key = (s.name,) + inst.inputs
-            if key in self.numeric:
+            if key in self.numeric_real:
                 return
             if real:
                 self._evaluate_function(inst, key)
-            else:
-                self.numeric[key] = self.info.get(s.name, StreamInfo()).opt_value
-        elif s.kind == "rule":
+            elif key not in self.numeric:
+                info = self.info.get(s.name, StreamInfo())
+                self.numeric[key] = info.optimistic_value([self.table.value(n) for n in inst.inputs])
+        else:
             c = max((self.complexity_of(f) for f in inst.domain_facts()), default=0)
             result = StreamResult(inst, (), not real, 0, c)
             if real:
                 for f in result.certified():
                     self.add_real_fact(f, c, result)
-            else:
+            elif inst.optimistic_result is None:
+                inst.optimistic_result = result
                 self._add_optimistic(result, c)
 
     def _evaluate_function(self, inst: StreamInstance, key: tuple) -> None:
+        """A cost function on real inputs; one that fails or is negative makes its instance fail (no action
+        may use it), reported as a stream error, not a dead run."""
         values = [self.table.value(n) for n in inst.inputs]
         t0 = time.perf_counter()
+        error = None
         try:
-            value = float(self.fns[inst.stream.name](*values))
+            raw = self.fns[inst.stream.name](*values)
+            value = math.inf if raw is None or raw is False else float(raw)
+            if not value >= 0:
+                error = f"returned {raw!r}; costs must be >= 0"
         except TokenLimitError:
             raise  # a provider limit ends the run (paper protocol), wherever the LLM was called from
         except Exception as exc:  # a user function failing must not crash the run
-            self.stats.stream_errors += 1
-            self.events.emit("function_error", function=inst.stream.name, error=f"{type(exc).__name__}: {exc}")
-            value = math.inf
+            error = f"{type(exc).__name__}: {exc}"
         self.stats.sampling_time_s += time.perf_counter() - t0
-        if not value >= 0:
-            raise ValidationError(f"function {inst.stream.name} returned {value}; costs must be >= 0")
+        if error is not None:
+            self._stream_error(inst.stream.name, inst.inputs, error, "function_error")
+            value = math.inf
         self.numeric[key] = value
         self.numeric_real.add(key)
+
+    def _stream_error(self, name: str, inputs: tuple, error: str, event: str = "stream_error") -> None:
+        """Count and surface a failing user callable: a warning the first time per stream, an event each time."""
+        self.stats.stream_errors += 1
+        if name not in self.stats.first_errors:
+            self.stats.first_errors[name] = error
+            log.warning("stream %s(%s) failed: %s (counted as a failed call)", name, " ".join(inputs), error)
+        self.events.emit(event, stream=name, inputs=list(inputs), error=error)
 
     def instance(self, stream: StreamDef, inputs: tuple[str, ...]) -> StreamInstance:
         return self.instantiator.get(stream, inputs)
@@ -331,9 +391,12 @@ class RunState:
             if s.kind in ("function", "rule") or self.is_negated(s) or inst.disabled or inst.enumerated:
                 continue
             info = self.info.get(s.name)
-            if info is not None and info.eager and all(self.is_real(a) for a in inst.inputs):
+            real_inputs = all(self.is_real(a) for a in inst.inputs)
+            if info is not None and (info.eager or info.p_success == 0) and real_inputs:
                 self.call(inst)
                 continue
+            if info is not None and info.p_success == 0:
+                continue  # never succeeds optimistically: only a real evaluation can certify its facts
             if inst.optimistic_result is None:
                 outs = tuple(self.table.new_optimistic(s.name, p) for p in s.outputs)
                 r = StreamResult(inst, outs, True)
@@ -361,6 +424,15 @@ class RunState:
         if inst.enumerated:
             return []
         self.check_time()
+        if s.kind == "rule":  # a rule is no callable: its facts hold once its domain does
+            inst.enumerated = True
+            inst.num_calls += 1
+            r = StreamResult(inst, (), False, 0, max((self.evaluations.get(f, 0) for f in inst.domain_facts()), default=0))
+            inst.results.append([r])
+            inst.successes += 1
+            for f in r.certified():
+                self.add_real_fact(f, r.complexity, r)
+            return [r]
         values = [self.table.value(n) for n in inst.inputs]
         fn = self.fns.get(s.name)
         call_index = inst.num_calls
@@ -375,7 +447,7 @@ class RunState:
                 if inst.generator is None:
                     inst.generator = fn.make(*values)
                 batch = next(inst.generator)
-                if fn.kind in ("fn", "list_fn", "test"):
+                if fn.kind in ("fn", "list_fn", "test") or isinstance(batch, LastBatch):
                     inst.enumerated = True
         except StopIteration:
             inst.enumerated = True
@@ -384,8 +456,11 @@ class RunState:
         except Exception as exc:  # user stream code failing is a failed call, reported, not a crash
             error = f"{type(exc).__name__}: {exc}"
             inst.enumerated = True
-            self.stats.stream_errors += 1
+            self._stream_error(s.name, inst.inputs, error)
         dt = time.perf_counter() - t0
+        wild: list = []
+        if isinstance(batch, WildOutput):
+            batch, wild = list(batch.values or []), list(batch.facts or [])
         self.stats.sampling_time_s += dt
         self.stats.stream_evaluations += 1
         self.stats.evaluations_by_stream[s.name] += 1
@@ -402,7 +477,7 @@ class RunState:
         for tup in batch:
             if not isinstance(tup, tuple) or len(tup) != len(s.outputs):
                 error = f"returned {tup!r}; expected a tuple of {len(s.outputs)} values"
-                self.stats.stream_errors += 1
+                self._stream_error(s.name, inst.inputs, error)
                 continue
             names = tuple(self.table.name(v) for v in tup)
             if names in known or names in fresh:
@@ -423,11 +498,21 @@ class RunState:
             for r in results:
                 for f in r.certified():
                     self.add_real_fact(f, complexity, r)
+        for fact in wild:
+            self._add_wild_fact(s.name, inst.inputs, fact, complexity)
         self.events.emit(
             "stream", stream=s.name, inputs=list(inst.inputs), call=call_index,
             results=[list(r.outputs) for r in results], time_s=round(dt, 6), **({"error": error} if error else {}),
         )
         return results
+
+    def _add_wild_fact(self, stream: str, inputs: tuple, fact: Any, complexity: int) -> None:
+        """A fact a wild stream reported beside its outputs: a real fact over a declared predicate."""
+        decl = self.domain.predicate(str(fact[0]).lower()) if isinstance(fact, (tuple, list)) and fact else None
+        if decl is None or len(decl.params) != len(fact) - 1 or decl.name in self.domain.derived_names:
+            self._stream_error(stream, inputs, f"wild fact {fact!r} is not an atom over a declared, non-derived predicate")
+            return
+        self.add_real_fact((decl.name,) + tuple(self.table.name(v) for v in fact[1:]), complexity, None)
 
     # ---- the optimistic task -----------------------------------------------------------------------------
     def active(self, limit: float) -> ActiveSet:
@@ -459,7 +544,7 @@ class RunState:
 
     def build_problem(self, facts, real_only: bool = False) -> Problem:
         atoms = sorted(set(facts) | self.failed | self.constraint_facts)
-        names: set[str] = set()
+        names: set[str] = set(self.goal_objects)
         for f in atoms:
             names.update(f[1:])
         constants = {c.name for c in self.domain.constants}

@@ -22,12 +22,13 @@ class Stats:
     skeletons: int = 0
     complexity: int = 0
     stream_errors: int = 0
+    first_errors: dict = field(default_factory=dict)  # stream -> its first error message
     evaluations_by_stream: Counter = field(default_factory=Counter)
     successes_by_stream: Counter = field(default_factory=Counter)
     planner_outcomes: Counter = field(default_factory=Counter)
 
     def as_dict(self) -> dict[str, Any]:
-        out = {k: v for k, v in self.__dict__.items() if not isinstance(v, Counter)}
+        out = {k: (dict(v) if isinstance(v, dict) else v) for k, v in self.__dict__.items() if not isinstance(v, Counter)}
         out["evaluations_by_stream"] = dict(self.evaluations_by_stream)
         out["successes_by_stream"] = dict(self.successes_by_stream)
         out["planner_outcomes"] = dict(self.planner_outcomes)

@@ -56,8 +56,11 @@ SUPPORTED_REQUIREMENTS = {
 class _Reader:
     """Carries the file name for located errors and the declared symbols for semantic checks."""
 
-    def __init__(self, file: str | None):
+    def __init__(self, file: str | None, pddlstream: bool = False, extra_predicates: dict[str, int] | None = None):
         self.file = file
+        self.pddlstream = pddlstream  # PDDLStream's reader: implicit total-cost, repeated identical predicates
+        self.extra_predicates = dict(extra_predicates or {})  # declared elsewhere (a stream file's certified facts)
+        self.implicit_functions: list[FunctionDef] = []
         self.predicates: dict[str, int] = {}
         self.functions: dict[str, int] = {}
         self.types: set[str] = {"object"}
@@ -231,6 +234,9 @@ class _Reader:
         args = tuple(self.term(a, scope) for a in items[1:])
         if not self.check_symbols:
             return FuncTerm(name, args)
+        if name not in self.functions and self.pddlstream and name == "total-cost" and not args:
+            self.functions[name] = 0
+            self.implicit_functions.append(FunctionDef(name, ()))
         if name not in self.functions:
             raise self.error(f"undeclared function {name!r}", items[0])
         if self.functions[name] != len(args):
@@ -297,6 +303,7 @@ class _Reader:
             if any(a.name == action.name for a in actions):
                 raise self.error(f"duplicate action {action.name!r}", sec)
             actions.append(action)
+        functions = functions + tuple(self.implicit_functions)
         return Domain(name, requirements, types, constants, predicates, functions, tuple(actions), axioms)
 
     def _define(self, text: str, kind: str) -> SList:
@@ -355,10 +362,18 @@ class _Reader:
             if not item:
                 raise self.error("empty predicate declaration", item)
             name = self.name(item[0], "a predicate name")
+            params = self.typed_list(SList(item[1:], *where(item)), variables=True)
+            if self.pddlstream and name in self.predicates and self.predicates[name] == len(params):
+                continue  # PDDLStream's reader keeps the first of repeated declarations
             if name in self.predicates or name == "=":
                 raise self.error(f"duplicate predicate {name!r}", item[0])
-            params = self.typed_list(SList(item[1:], *where(item)), variables=True)
             self.predicates[name] = len(params)
+            out.append(PredicateDef(name, params))
+        for name, arity in sorted(self.extra_predicates.items()):
+            if name in self.predicates:
+                continue
+            params = tuple(Param(f"?x{i}") for i in range(arity))
+            self.predicates[name] = arity
             out.append(PredicateDef(name, params))
         return tuple(out)
 
@@ -483,8 +498,13 @@ class _Reader:
         return tuple(out)
 
 
-def parse_domain(text: str, file: str | None = None) -> Domain:
-    return _Reader(file).domain(text)
+def parse_domain(
+    text: str, file: str | None = None, *, pddlstream: bool = False, extra_predicates: dict[str, int] | None = None
+) -> Domain:
+    """Parse a domain. `pddlstream=True` reads as PDDLStream does: `total-cost` needs no declaration and an
+    identical repeated predicate declaration is kept once; `extra_predicates` (name -> arity) are declared
+    beside the domain's own (predicates a stream file certifies)."""
+    return _Reader(file, pddlstream, extra_predicates).domain(text)
 
 
 def parse_problem(text: str, domain: Domain | None = None, file: str | None = None) -> Problem:

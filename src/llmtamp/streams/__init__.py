@@ -2,6 +2,8 @@
 
 from llmtamp.streams.adapters import (
     StreamFn,
+    WildOutput,
+    from_callable,
     from_fn,
     from_gen_fn,
     from_list_fn,
@@ -9,11 +11,14 @@ from llmtamp.streams.adapters import (
     from_sampler,
     from_test,
 )
-from llmtamp.streams.info import StreamInfo
+from llmtamp.streams.info import FunctionInfo, StreamInfo
 
 __all__ = [
     "StreamFn",
+    "FunctionInfo",
     "StreamInfo",
+    "WildOutput",
+    "from_callable",
     "from_fn",
     "from_gen_fn",
     "from_list_fn",

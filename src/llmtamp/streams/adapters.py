@@ -9,9 +9,24 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 OutputList = list[tuple]
+
+
+class LastBatch(list):
+    """An output list after which the instance is exhausted (a callable that answers once)."""
+
+
+class WildOutput(NamedTuple):
+    """What one call of a stream may return besides its outputs: extra facts (PDDLStream's wild streams).
+
+    `values` is the list of output tuples, `facts` a list of fact tuples over Python values that hold from
+    now on (they need not be among the stream's certified facts).
+    """
+
+    values: list
+    facts: list
 
 
 @dataclass(frozen=True)
@@ -36,7 +51,7 @@ def from_list_gen_fn(fn: Callable[..., Iterable[Iterable[tuple] | None]]) -> Str
 
     def make(*inputs):
         for batch in fn(*inputs):
-            yield [] if batch is None else [_as_tuple(t) for t in batch]
+            yield _as_batch(batch)
 
     return StreamFn(make, "list_gen", fn)
 
@@ -46,7 +61,10 @@ def from_gen_fn(fn: Callable[..., Iterable[tuple | None]]) -> StreamFn:
 
     def make(*inputs):
         for item in fn(*inputs):
-            yield [] if item is None else [_as_tuple(item)]
+            if isinstance(item, WildOutput):
+                yield item
+            else:
+                yield [] if item is None else [_as_tuple(item)]
 
     return StreamFn(make, "gen", fn)
 
@@ -85,6 +103,48 @@ def from_fn(fn: Callable[..., tuple | None]) -> StreamFn:
         yield [] if out is None else [_as_tuple(out)]
 
     return StreamFn(make, "fn", fn)
+
+
+def from_callable(fn: Callable[..., Any]) -> StreamFn:
+    """A plain callable as PDDLStream takes it: `fn(*inputs)` returns an iterator of output lists (PDDLStream's
+    list-generator contract, e.g. what its `from_gen_fn` builds), or, called once, a bool (a test), a list of
+    output tuples, one output tuple, or None (nothing). An iterator with a true `enumerated` attribute (a
+    bounded generator) is exhausted after that call.
+    """
+
+    def make(*inputs):
+        out = fn(*inputs)
+        if isinstance(out, bool):
+            yield LastBatch([()] if out else [])
+        elif out is None:
+            yield LastBatch()
+        elif isinstance(out, WildOutput):
+            yield out
+        elif isinstance(out, tuple):
+            yield LastBatch([out])
+        elif isinstance(out, list):
+            yield LastBatch(_as_tuple(t) for t in out)
+        elif isinstance(out, Iterator):
+            for batch in out:
+                batch = _as_batch(batch)
+                if getattr(out, "enumerated", False) and not isinstance(batch, WildOutput):
+                    batch = LastBatch(batch)
+                yield batch
+        else:
+            raise TypeError(f"a stream callable returned {type(out).__name__}: {out!r}; expected an iterator, "
+                            "a list of tuples, a tuple, a bool or None")
+
+    return StreamFn(make, "callable", fn)
+
+
+def _as_batch(batch: Any) -> Any:
+    if batch is None:
+        return []
+    if isinstance(batch, WildOutput):
+        return batch
+    if isinstance(batch, (list, tuple)):
+        return [_as_tuple(t) for t in batch]
+    raise TypeError(f"a list generator yielded {type(batch).__name__}: {batch!r}; expected a list of output tuples")
 
 
 def from_test(fn: Callable[..., bool]) -> StreamFn:

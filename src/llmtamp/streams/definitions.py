@@ -25,6 +25,7 @@ class StreamDef:
     certified: tuple[Atom, ...] = ()
     fluents: tuple[str, ...] = ()
     head: FuncTerm | Atom | None = None  # functions and predicates
+    wild: bool = False  # a :wild-stream: each call may also return facts beyond :certified
 
     @property
     def is_test(self) -> bool:
@@ -35,6 +36,7 @@ class StreamDef:
 class StreamFile:
     name: str
     streams: tuple[StreamDef, ...]
+    undeclared: tuple[tuple[str, int], ...] = ()  # predicates used here that the domain does not declare -> arity
 
     def get(self, name: str) -> StreamDef | None:
         return next((s for s in self.streams if s.name == name), None)

@@ -8,11 +8,19 @@ from llmtamp.pddl.sexpr import SList, Sym, keyword_values, read_sexprs, where
 from llmtamp.streams.definitions import StreamDef, StreamFile
 
 
+# PDDLStream entries we do not implement: refused by name, never ignored
+UNSUPPORTED = {
+    ":optimizer": "optimizers are not implemented; write its variables as :stream entries",
+    ":state-stream": "write a :stream with :fluents instead",
+}
+
+
 class _StreamReader:
     def __init__(self, file: str | None, domain: Domain | None):
         self.file = file
         self.domain = domain
         self.predicates = {p.name: len(p.params) for p in domain.predicates} if domain else None
+        self.undeclared: dict[str, int] = {}  # predicates the domain does not declare -> arity (PDDLStream allows them)
 
     def error(self, msg: str, node) -> ParseError:
         line, col = where(node)
@@ -59,17 +67,18 @@ class _StreamReader:
                 if arg.startswith("?") and arg not in allowed:
                     raise self.error(f"{what} may only use {', '.join(sorted(allowed)) or 'no variables'}; got {arg}", tok)
                 args.append(arg)
-            if self.predicates is not None and pred != "=":
-                if pred not in self.predicates:
-                    raise self.error(f"predicate {pred!r} is not declared in the domain", item[0])
-                if self.predicates[pred] != len(args):
-                    raise self.error(f"predicate {pred!r} takes {self.predicates[pred]} arguments", item)
+            if pred != "=":
+                declared = self.predicates.get(pred) if self.predicates is not None else None
+                if declared is None:
+                    declared = self.undeclared.setdefault(pred, len(args))
+                if declared != len(args):
+                    raise self.error(f"predicate {pred!r} takes {declared} arguments", item)
             atoms.append(Atom(pred, tuple(args)))
         return tuple(atoms)
 
-    def stream(self, node: SList) -> StreamDef:
+    def stream(self, node: SList, wild: bool = False) -> StreamDef:
         if len(node) < 2:
-            raise self.error("(:stream NAME ...) needs a name", node)
+            raise self.error(f"({node[0]} NAME ...) needs a name", node)
         name = self.sym(node[1], "a stream name")
         kw = keyword_values(node, 2, (":inputs", ":domain", ":outputs", ":certified", ":fluents"), self.file)
         inputs = self.params(kw[":inputs"], ":inputs") if ":inputs" in kw else ()
@@ -87,7 +96,9 @@ class _StreamReader:
             fluents = tuple(self.sym(t, "a predicate name") for t in fl)
         if not certified:
             raise self.error(f"stream {name!r} certifies nothing", node)
-        return StreamDef(name, "stream" if outputs else "test", inputs, domain, outputs, certified, fluents)
+        if fluents and outputs:
+            raise self.error(f"stream {name!r}: :fluents on a stream with :outputs is not supported (only fluent tests)", kw[":fluents"])
+        return StreamDef(name, "stream" if outputs else "test", inputs, domain, outputs, certified, fluents, wild=wild)
 
     def head_external(self, node: SList, kind: str) -> StreamDef:
         if len(node) not in (2, 3) or not isinstance(node[1], SList) or not node[1]:
@@ -126,22 +137,51 @@ class _StreamReader:
             if not isinstance(item, SList) or not item or not isinstance(item[0], Sym):
                 raise self.error("expected (:stream ...), (:function ...), (:predicate ...) or (:rule ...)", item)
             key = item[0].lower()
-            if key == ":stream":
-                s = self.stream(item)
+            if key in (":stream", ":wild-stream"):
+                s = self.stream(item, wild=key == ":wild-stream")
             elif key == ":function":
                 s = self.head_external(item, "function")
             elif key == ":predicate":
                 s = self.head_external(item, "predicate")
             elif key == ":rule":
                 s = self.rule(item, i)
+            elif key in UNSUPPORTED:
+                raise self.error(f"stream-file entry {key!r} is not supported by llmtamp ({UNSUPPORTED[key]})", item[0])
             else:
                 raise self.error(f"unknown stream-file entry {key!r}", item[0])
             if any(t.name == s.name for t in streams):
                 raise self.error(f"duplicate external {s.name!r}", item)
             streams.append(s)
-        return StreamFile(name, tuple(streams))
+        return StreamFile(name, tuple(streams), tuple(sorted(self.undeclared.items())))
 
 
 def parse_streams(text: str, domain: Domain | None = None, file: str | None = None) -> StreamFile:
-    """Parse a stream file; with `domain`, predicates are checked against the domain's declarations."""
+    """Parse a stream file; with `domain`, arities are checked against the domain's declarations.
+
+    Predicates the domain does not declare are allowed, as in PDDLStream (their arity must be consistent
+    within the file); `StreamFile.undeclared` lists them.
+    """
     return _StreamReader(file, domain).read(text)
+
+
+def parse_stream_files(texts, domain: Domain | None = None) -> StreamFile:
+    """One or several stream files (PDDLStream accepts a list, or None for none) read as one."""
+    if texts is None:
+        return StreamFile("none", ())
+    if isinstance(texts, str):
+        return parse_streams(texts, domain, "stream.pddl")
+    if not isinstance(texts, (list, tuple)) or not all(isinstance(t, str) for t in texts):
+        raise ParseError("stream_pddl must be a string, a list of strings, or None", "stream.pddl")
+    files = [parse_streams(t, domain, f"stream{i}.pddl") for i, t in enumerate(texts)]
+    seen: dict[str, str] = {}
+    undeclared: dict[str, int] = {}
+    for f in files:
+        for s in f.streams:
+            if s.name in seen:
+                raise ParseError(f"external {s.name!r} is declared in two stream files", "stream.pddl")
+            seen[s.name] = f.name
+        for pred, arity in f.undeclared:
+            if undeclared.setdefault(pred, arity) != arity:
+                raise ParseError(f"predicate {pred!r} has {undeclared[pred]} and {arity} arguments in two stream files", "stream.pddl")
+    return StreamFile("+".join(f.name for f in files) or "none", tuple(s for f in files for s in f.streams),
+                      tuple(sorted(undeclared.items())))
