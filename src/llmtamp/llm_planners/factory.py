@@ -36,6 +36,7 @@ def open_run_model(spec: RunSpec):
         raise ConfigError("an LLM planner needs --model provider:model (e.g. local:smollm2-135m)")
     from llmtamp.llm import ResponseCache, TokenLedger, open_model
     from llmtamp.llm.retry import RetryPolicy
+    from llmtamp.sim.errormodel import is_sim
 
     llm = spec.settings.llm
     if llm.cache_mode != "off" and not spec.cache_path:
@@ -49,8 +50,12 @@ def open_run_model(spec: RunSpec):
         limiter = SharedTokenBucket(limit.state_path, limit.quota, limit.tokens_per_minute)
     retry = RetryPolicy(rate_limit_retries=llm.rate_limit_retries, transient_retries=llm.transient_retries,
                         base_delay_s=llm.retry_base_delay_s, max_delay_s=llm.retry_max_delay_s)
-    model = open_model(spec.model, cache=cache, protocol=llm.token_protocol, ledger=TokenLedger(),
-                       rate_limiter=limiter, retry=retry)
+    engine = dict(cache=cache, protocol=llm.token_protocol, ledger=TokenLedger(), rate_limiter=limiter, retry=retry)
+    if is_sim(spec.model):  # the simulated LLM: a separate server process behind the openai: backend
+        from llmtamp.sim.launch import URL_OPTION, open_sim_model
+
+        return open_sim_model(spec.model, spec.options.get(URL_OPTION), **engine), True
+    model = open_model(spec.model, **engine)
     return model, True
 
 
