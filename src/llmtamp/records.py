@@ -10,13 +10,17 @@ import json
 from dataclasses import dataclass, field
 from typing import Any
 
-# 1: the first release. 2: the paper's counter definitions (docs/PROTOCOL.md): sampler refusals are sampling
-# failures (`sample_fail_refused`), MODEL has counters of its own, INTEGRATED counts the LLM values used and
-# rejected, refinement feedback to the LLM is counted, and `samples_used` counts pose and configuration samples
-# only (the reference's num_samples_used); outcome `invalid_abstraction` exists.
-SCHEMA_VERSION = 2
-OUTCOMES = ("solved", "timeout", "gave_up", "token_limit", "invalid_plan", "invalid_abstraction", "error")
-TOKEN_ROLES = ("pddl", "sampling", "integrated", "model")
+from llmtamp.settings import RunSettings
+from llmtamp.vocabulary import Outcome, Role, names
+
+# 1: the first release. 2: the run's profile and settings are stored. 3: the paper's counter definitions
+# (docs/PROTOCOL.md): sampler refusals are sampling failures (`sample_fail_refused`), MODEL has counters of its
+# own, INTEGRATED counts the LLM values used and rejected, refinement feedback to the LLM is counted,
+# `samples_used` counts pose and configuration samples only (the reference's num_samples_used), and the outcome
+# `invalid_abstraction` exists. The analysis reads stores of every version (analysis/load.py).
+SCHEMA_VERSION = 3
+OUTCOMES = names(Outcome)
+TOKEN_ROLES = names(Role)
 TOKEN_KINDS = ("input", "thinking", "output")
 PDDL_FAILURES = ("invalid_action", "precondition", "goal", "no_plan")
 SAMPLING_FAILURES = (
@@ -64,7 +68,10 @@ class RunRecord:
     seed: int = 0
     time_limit_s: float = 0.0
     code_version: str = ""
-    schema_version: int = SCHEMA_VERSION  # of the counter definitions (see SCHEMA_VERSION); old stores read as 1
+    schema_version: int = SCHEMA_VERSION  # see SCHEMA_VERSION; a store without the column is read as version 1
+    # settings: the profile and every setting as JSON (RunSettings.as_flat_dict)
+    profile: str = "llmtamp"
+    settings_json: str = "{}"
     # outcome
     outcome: str = "error"
     error: str = ""
@@ -114,15 +121,33 @@ class RunRecord:
     def plan(self) -> list[str]:
         return json.loads(self.plan_json or "[]")
 
+    def settings(self) -> RunSettings:
+        """The run's settings, read back from the record."""
+        return RunSettings.from_flat_dict(json.loads(self.settings_json or "{}"), self.profile)
+
 
 def columns() -> list[str]:
     """Column order of the store and of exports."""
     return list(RunRecord().to_row().keys())
 
 
-@dataclass
+@dataclass(frozen=True)
+class QuotaShare:
+    """The arguments of one llmtamp.llm.ratelimit.SharedTokenBucket, shared by every run under a provider quota."""
+
+    quota: str
+    tokens_per_minute: int
+    state_path: str = ""  # set by the sweep driver: next to the results store
+
+
+@dataclass(frozen=True)
 class RunSpec:
-    """Everything one run needs; the harness builds these from a sweep spec, `llmtamp solve` from its flags."""
+    """Everything one run needs; the harness builds these from a sweep spec, `llmtamp solve` from its flags.
+
+    `settings` hold every engine and LLM parameter. `options` is free-form input for custom run functions
+    (`run_fn` in a sweep); the built-in run reads none of it. `heartbeat_path` and `rate_limit` are the
+    harness's own wiring, `llm_model` a ready ChatModel that tests and embedders may inject instead of `model`.
+    """
 
     planner: str
     domain: str
@@ -131,14 +156,30 @@ class RunSpec:
     model: str = "none"  # provider:model for LLM planners
     run_id: str = ""
     sweep_id: str = ""
-    token_protocol: str = "paper"  # "paper": a provider limit ends the run as token_limit; "patient": wait
-    cache_path: str | None = None  # LLM record/replay cache (SQLite)
-    cache_mode: str = "off"  # off | record | replay | auto
+    settings: RunSettings = field(default_factory=RunSettings)
+    variant: str = ""  # a sweep grid's variant name (see label)
+    cache_path: str | None = None  # LLM record/replay cache (SQLite); its mode is settings.llm.cache_mode
     artifacts_dir: str | None = None  # event log, transcripts, plan.json (and pictures when requested)
     memory_limit_mb: int | None = None
     pictures: bool = False
     options: dict[str, Any] = field(default_factory=dict)
+    heartbeat_path: str | None = None
+    rate_limit: QuotaShare | None = None
+    llm_model: Any = None
+
+    @property
+    def label(self) -> str:
+        """The planner as stored: `PLANNER@VARIANT` for a run of a sweep's variant grid (an ablation)."""
+        return f"{self.planner}@{self.variant}" if self.variant else self.planner
 
     def key(self) -> tuple:
-        """Identity used to resume a sweep: one row per (planner, domain, model, seed)."""
-        return (self.planner, self.domain, self.model, self.seed)
+        """Identity used to resume a sweep: one row per (planner label, domain, model, seed)."""
+        return (self.label, self.domain, self.model, self.seed)
+
+    def to_json(self) -> str:
+        """The spec as JSON (settings flat, no injected model), as the store's `planned` table keeps it."""
+        data = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name not in ("settings", "llm_model")}
+        data["rate_limit"] = dataclasses.asdict(self.rate_limit) if self.rate_limit else None
+        data["profile"] = self.settings.profile
+        data["settings"] = self.settings.as_flat_dict()
+        return json.dumps(data, default=str)

@@ -176,7 +176,7 @@ def test_hand_built_study(tmp_path):
     assert a.planners(a.groups[1]) == ["adaptive", "adaptive-direct-pddl"]
     failures = a.find(a.failures, group, "adaptive-direct-pddl").fractions
     assert failures == {"solved": 0.3, "timeout": 0.0, "gave_up": 0.7, "token_limit": 0.0, "invalid_plan": 0.0,
-                        "error": 0.0}
+                        "invalid_abstraction": 0.0, "error": 0.0}
     text = compare_text(a, "adaptive-direct-pddl", "adaptive")
     assert "only adaptive-direct-pddl solved 0, only adaptive solved 7; p = 0.01562" in text
     assert "other:model" in text and "Wilcoxon signed-rank on 3 joint successes" in text

@@ -17,7 +17,15 @@ from llmtamp.analysis.load import RunTable
 from llmtamp.analysis.stats import holm, mcnemar_exact, wilcoxon_paired, wilson_interval
 from llmtamp.errors import ConfigError
 from llmtamp.identity import BASES, DOMAIN_FAMILIES, LLM_COMPONENTS, MODES, DomainId, PlannerId
-from llmtamp.records import OUTCOMES, PDDL_FAILURES, SAMPLING_FAILURES, TOKEN_KINDS, TOKEN_ROLES, RunRecord
+from llmtamp.records import (
+    MODEL_FAILURES,
+    OUTCOMES,
+    PDDL_FAILURES,
+    SAMPLING_FAILURES,
+    TOKEN_KINDS,
+    TOKEN_ROLES,
+    RunRecord,
+)
 
 log = logging.getLogger(__name__)
 
@@ -85,19 +93,30 @@ class FailureRow:
     fractions: dict[str, float]  # outcome -> share of the planner's runs, for every outcome in OUTCOMES
 
 
-# Heatmap metrics: name -> (title, log colour scale, source columns). Mean per run.
+# Heatmap metrics: name -> (title, log colour scale, source columns). Mean per run. The definitions are the
+# paper's (results_analyzer.py heatmap_plots; docs/PROTOCOL.md "Counters"): PDDL failures are invalid actions,
+# unsatisfied preconditions and unsatisfied goals (no-plan answers apart); sampling failures are the local
+# failures of LLM values (refusals and format errors included) plus the refinement failures told to the LLM
+# (the reference's num_backtracking_failures); the engine's own backtracking is a metric of its own.
 METRICS = {
-    "pddl_failures": ("PDDL failures", False, tuple(f"pddl_fail_{k}" for k in PDDL_FAILURES)),
+    "pddl_failures": ("PDDL failures", False, tuple(f"pddl_fail_{k}" for k in PDDL_FAILURES if k != "no_plan")),
+    "no_plan_answers": ("No-plan answers", False, ("pddl_fail_no_plan",)),
     "sampling_failures": (
         "Sampling failures",
         False,
-        tuple(f"sample_fail_{k}" for k in SAMPLING_FAILURES) + ("backtrack_failures",),
+        tuple(f"sample_fail_{k}" for k in SAMPLING_FAILURES) + ("llm_backtracking_feedback",),
     ),
+    "model_failures": ("MODEL failures", False, tuple(f"model_fail_{k}" for k in MODEL_FAILURES)),
+    "integrated_values_used": ("INTEGRATED values used", False, ("llm_integrated_values_used",)),
+    "engine_backtracking": ("Engine backtracking failures", True, ("backtrack_failures",)),
     "samples_used": ("Samples used", True, ("samples_used",)),
     "tokens": ("Tokens used (runs ended by token limits excluded)", False,
                tuple(f"tokens_{r}_{k}" for r in TOKEN_ROLES for k in TOKEN_KINDS)),
     "flops": ("~FLOPs used", True, ("flops_estimate",)),
 }
+# Metrics an older store (schema_version < 3) cannot give under the paper's definitions: its samples_used
+# counted every stream output, and it has no MODEL / INTEGRATED / refinement-feedback counters.
+NOT_IN_OLD_STORES = ("samples_used", "model_failures", "integrated_values_used")
 
 
 @dataclass
@@ -143,9 +162,10 @@ class Analysis:
 
 
 def planner_sort_key(name: str) -> tuple:
-    """Paper order: base, then no LLM / DIRECT / THINKING, then component; unknown names last."""
+    """Paper order: base, then no LLM / DIRECT / THINKING, then component (a variant `P@V` right after P);
+    unknown names last."""
     try:
-        pid = PlannerId.parse(name)
+        pid = PlannerId.parse(name.split("@", 1)[0])
     except ConfigError:
         return (1, 0, 0, 0, name)
     mode = 0 if not pid.uses_llm else 1 + MODES.index(pid.mode)
@@ -170,6 +190,11 @@ def analyze(table: RunTable, *, alpha: float = ALPHA, min_success: float = MIN_S
     for name in table.missing():
         log.debug("column %s missing from %s: counted as 0", name, table.source)
     skipped = [METRICS[m][0] for m in METRICS if m not in result.available_metrics]
+    old = sorted({r.schema_version for r in table.records if r.schema_version < 3})
+    if old:
+        result.notes.append(f"runs from stores of schema version {', '.join(map(str, old))} are read with the paper's "
+                            f"counter definitions where possible; {', '.join(METRICS[m][0] for m in NOT_IN_OLD_STORES)} "
+                            "are not available for them")
     if table.missing():
         result.notes.append(f"columns missing from the source (counted as 0): {', '.join(table.missing())}")
     if skipped:
@@ -268,13 +293,33 @@ def _failures(result: Analysis, group: Group, by_planner: dict[str, dict[int, Ru
 
 
 def metric_value(run: RunRecord, metric: str) -> float | None:
-    """One run's value of a heatmap metric; None where the run does not count (token-limit runs for tokens)."""
+    """One run's value of a heatmap metric; None where the run does not count (token-limit runs for tokens, old
+    stores for metrics they cannot give under the paper's definitions)."""
     if metric == "tokens" and run.outcome == "token_limit":
         return None
+    if run.schema_version < 3 and metric in NOT_IN_OLD_STORES:
+        return None
+    counters = paper_counters(run)
     total = 0.0
     for col in METRICS[metric][2]:
-        total += run.counters[col] if col in run.counters else getattr(run, col)
+        total += counters[col] if col in counters else getattr(run, col)
     return total
+
+
+def paper_counters(run: RunRecord) -> dict[str, int]:
+    """The run's counters under the current definitions. Stores before schema 3 counted sampler refusals and
+    MODEL refusals as PDDL `no_plan` and MODEL's unusable answers as sampling `format` failures: those are moved
+    where the component makes the origin certain (POSES, MODEL); PDDL+POSES refusals cannot be told apart."""
+    counters = dict(run.counters)
+    if run.schema_version >= 3:
+        return counters
+    no_plan = counters.get("pddl_fail_no_plan", 0)
+    if run.llm == "poses":
+        counters["sample_fail_refused"], counters["pddl_fail_no_plan"] = no_plan, 0
+    elif run.llm == "model":
+        counters["model_fail_refused"], counters["pddl_fail_no_plan"] = no_plan, 0
+        counters["model_fail_format"], counters["sample_fail_format"] = counters.get("sample_fail_format", 0), 0
+    return counters
 
 
 def _metrics(result: Analysis, group: Group, by_planner: dict[str, dict[int, RunRecord]]) -> None:

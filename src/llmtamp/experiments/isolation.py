@@ -40,7 +40,7 @@ from typing import Iterable, Iterator
 import llmtamp
 from llmtamp.errors import ConfigError
 from llmtamp.experiments import metrics
-from llmtamp.experiments.heartbeat import HEARTBEAT_OPTION, read_heartbeat
+from llmtamp.experiments.heartbeat import read_heartbeat
 from llmtamp.experiments.spec import resolve_run_fn
 from llmtamp.identity import DomainId, PlannerId
 from llmtamp.records import RunRecord, RunSpec
@@ -48,6 +48,7 @@ from llmtamp.records import RunRecord, RunSpec
 LOG = logging.getLogger(__name__)
 
 PR_SET_PDEATHSIG = 1
+_TMP_PREFIX = "llmtamp-run-"  # + the supervisor's pid + "-" + random
 
 
 @dataclass
@@ -70,6 +71,7 @@ class Supervisor:
         if slots < 1:
             raise ConfigError(f"workers: expected a positive integer, got {slots!r}")
         self.run_fn = run_fn
+        _remove_stale_tmpdirs()
         self.slots = slots
         self.grace_s = grace_s
         self.ctx = multiprocessing.get_context(start_method)
@@ -105,8 +107,9 @@ class Supervisor:
                 shutil.rmtree(child.tmpdir, ignore_errors=True)
 
     def _launch(self, spec: RunSpec) -> _Child:
-        tmpdir = tempfile.mkdtemp(prefix="llmtamp-run-")
-        spec = replace(spec, options={**spec.options, HEARTBEAT_OPTION: os.path.join(tmpdir, "heartbeat.json")})
+        tmpdir = tempfile.mkdtemp(prefix=f"{_TMP_PREFIX}{os.getpid()}-")
+        spec = _absolute_paths(spec)  # the run process works in its temp dir: relative paths would point there
+        spec = replace(spec, heartbeat_path=os.path.join(tmpdir, "heartbeat.json"))
         if spec.artifacts_dir:
             shutil.rmtree(spec.artifacts_dir, ignore_errors=True)  # leftovers of an interrupted attempt
             Path(spec.artifacts_dir).mkdir(parents=True)
@@ -153,14 +156,14 @@ class Supervisor:
             record = _record_from_message(child.message)
         elif elapsed >= child.deadline - child.started:
             self._kill(child)
-            record = read_heartbeat(spec.options[HEARTBEAT_OPTION]) or RunRecord()
+            record = read_heartbeat(spec.heartbeat_path or "") or RunRecord()
             record.outcome = "timeout"
             record.run_time_s = elapsed
             record.error = f"hard limit: killed after {elapsed:.2f} s (limit {spec.time_limit_s:g} s + grace {self.grace_s:g} s)"
         else:
             child.process.join()
             self._kill(child)
-            record = read_heartbeat(spec.options[HEARTBEAT_OPTION]) or RunRecord()
+            record = read_heartbeat(spec.heartbeat_path or "") or RunRecord()
             record.outcome = "error"
             record.run_time_s = record.run_time_s or elapsed
             record.error = _death_message(child.process.exitcode, spec.memory_limit_mb)
@@ -199,6 +202,41 @@ def code_version() -> str:
     return f"{llmtamp.__version__}+{rev}" if rev else llmtamp.__version__
 
 
+def _absolute_paths(spec: RunSpec) -> RunSpec:
+    """`spec` with its artifact, cache and rate-limit state paths made absolute (relative to this process's cwd)."""
+    limit = spec.rate_limit
+    if limit is not None and limit.state_path:
+        limit = replace(limit, state_path=os.path.abspath(limit.state_path))
+    return replace(
+        spec,
+        artifacts_dir=os.path.abspath(spec.artifacts_dir) if spec.artifacts_dir else None,
+        cache_path=os.path.abspath(spec.cache_path) if spec.cache_path else None,
+        rate_limit=limit,
+    )
+
+
+def _remove_stale_tmpdirs() -> None:
+    """Delete run temp dirs left by supervisors that died without cleaning up (a SIGKILLed sweep).
+
+    Each dir is named after the pid of the supervisor that made it; one whose supervisor is gone is stale.
+    """
+    root = Path(tempfile.gettempdir())
+    for path in root.glob(f"{_TMP_PREFIX}*-*"):
+        owner = path.name[len(_TMP_PREFIX):].partition("-")[0]
+        if owner.isdigit() and int(owner) != os.getpid() and not _alive(int(owner)):
+            shutil.rmtree(path, ignore_errors=True)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's live process
+        return True
+    return True
+
+
 def _record_from_message(message: tuple) -> RunRecord:
     kind, payload = message[0], message[1]
     if kind == "ok":
@@ -218,8 +256,9 @@ def _finalize(record: RunRecord, spec: RunSpec) -> RunRecord:
     """Stamp identity from the spec (never trusted to the run function) and compute the metrics."""
     record.run_id, record.sweep_id = spec.run_id, spec.sweep_id
     # the store resumes by RunSpec.key(), so the record's key fields are the spec's, verbatim
-    record.planner, record.model, record.domain, record.seed = spec.planner, spec.model, spec.domain, spec.seed
+    record.planner, record.model, record.domain, record.seed = spec.label, spec.model, spec.domain, spec.seed
     record.time_limit_s = spec.time_limit_s
+    record.profile, record.settings_json = spec.settings.profile, json.dumps(spec.settings.as_flat_dict())
     record.code_version = code_version()
     if record.outcome == "solved" and record.run_time_s > spec.time_limit_s:  # finished inside the grace only
         record.outcome = "timeout"

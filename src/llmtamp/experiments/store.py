@@ -96,7 +96,7 @@ class ResultsStore:
 
     def plan(self, specs: Iterable[RunSpec]) -> None:
         """Record the runs a sweep intends (idempotent), so status can show a total."""
-        rows = [(s.run_id, s.sweep_id, s.planner, s.domain, s.model, s.seed, json.dumps(dataclasses.asdict(s)))
+        rows = [(s.run_id, s.sweep_id, s.planner, s.domain, s.model, s.seed, s.to_json())
                 for s in specs]
         with self._transaction():
             self.conn.executemany("INSERT OR IGNORE INTO planned VALUES (?, ?, ?, ?, ?, ?, ?)", rows)

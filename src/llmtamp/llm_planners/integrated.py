@@ -85,6 +85,8 @@ def proposal_streams(domain: DomainInstance, queue: ProposalQueue, planner: Inte
             fallback = None
             while True:
                 item = queue.pop(_stream, names)
+                if not fallback_allowed:
+                    planner.keep_optimistic(_stream, names)
                 if item is not None:
                     planner.counters.llm_count("integrated_values_used")
                     yield [item]
@@ -138,12 +140,13 @@ class IntegratedPlanner(LlmTaskPlanner):
         *,
         mode: str = "direct",
         seed: int | None = None,
+        max_rounds: int = 4,
         protocol: ProtocolSettings | None = None,
         base: str = "adaptive",
         grounder: Grounder | None = None,
         max_output_tokens: int | None = None,
     ):
-        super().__init__(model, counters, mode=mode, seed=seed, protocol=protocol, base=base, grounder=grounder,
+        super().__init__(model, counters, mode=mode, seed=seed, max_rounds=max_rounds, protocol=protocol, base=base, grounder=grounder,
                          max_output_tokens=max_output_tokens)
         self.instance = domain
         self.specs: dict[str, LlmSamplerSpec] = dict(domain.llm_samplers)
@@ -152,6 +155,16 @@ class IntegratedPlanner(LlmTaskPlanner):
 
     def stream_overrides(self) -> dict[str, StreamFn]:
         return proposal_streams(self.instance, self.queue, self)
+
+    def keep_optimistic(self, stream: str, inputs: tuple[str, ...]) -> None:
+        """Under llm_only, a called sampler instance keeps its '#' value in the task, so later planning calls can
+        still ask the LLM for a new value (the reference substituted the LLM's values into the task and left the
+        stream's optimistic objects there); ADAPTIVE would otherwise retire it at its first call."""
+        if self.state is None:
+            return
+        for r in self.state.opt_origin.values():
+            if r.instance.stream.name == stream and r.instance.inputs == inputs:
+                r.instance.disabled = False
 
     def names(self, values: tuple) -> tuple[str, ...]:
         if self.state is None:

@@ -172,9 +172,11 @@ def _sexpr(t: Any) -> str:
 
 
 # ---- prompts --------------------------------------------------------------------------------------------------
-def system_prompt() -> str:
+def system_prompt(conditional_effects: bool = True) -> str:
+    """The MODEL system prompt; without `conditional_effects` it says they are not supported (as the paper's)."""
     example = render("model_example", domain=pick_place_1d.DOMAIN.strip(), streams=pick_place_1d.STREAMS.strip())
-    return render("model_system", example=example)
+    note = "" if conditional_effects else "\n- Conditional effects (when ...) are not supported: write separate actions instead."
+    return render("model_system", example=example, conditional=note)
 
 
 def problem_prompt(domain: DomainInstance, cat: Catalog) -> str:
@@ -429,7 +431,7 @@ def run_design(
     cat = catalog(domain, protocol.model_action_notes)
     if hasattr(model, "deadline"):  # in-process models stop generating at the deadline
         model.deadline = deadline if model.deadline is None else min(model.deadline, deadline)
-    chat = model.start_chat(system_prompt(), mode=mode, seed=seed, role="model", max_output_tokens=max_output_tokens)
+    chat = model.start_chat(system_prompt(protocol.model_conditional_effects), mode=mode, seed=seed, role="model", max_output_tokens=max_output_tokens)
     text = problem_prompt(domain, cat)
     result = DesignResult(NO_ABSTRACTION, names={n: domain.describe_value(v) for n, v in cat.values.items()})
     while time.monotonic() < deadline:

@@ -5,8 +5,8 @@ initial state, goal literals and the translator's ground actions, plus the refin
 reported since the last call, if the protocol passes them on). When the translator finds no reachable action
 instance the call ends without asking the model (a relaxed-reachability proof, as the reference's
 `instantiate_task` returning None). Every answer is checked (invalid action, then `validate_plan` on the
-optimistic task) and the failure is fed back in the same chat, for up to `protocol.max_rounds` answers (0: until
-the deadline, as the reference); an answer without a `--Plan--:` section ends the call. A call that ends
+optimistic task) and the failure is fed back in the same chat, for up to `llm.max_rounds` answers (0: until the
+deadline, as the reference); an answer without a `--Plan--:` section ends the call. A call that ends
 without a valid plan is `unsolvable` (a proof, like Fast Downward's) under `protocol.llm_failure = infeasible`,
 or `failed` (the algorithm raises its complexity limit and asks again) under `raise_limit`. Failures are counted
 in the run's FailureCounters.
@@ -107,6 +107,7 @@ class LlmTaskPlanner:
         *,
         mode: str = "direct",
         seed: int | None = None,
+        max_rounds: int = 4,
         protocol: ProtocolSettings | None = None,
         base: str = "adaptive",
         grounder: Grounder | None = None,
@@ -117,6 +118,7 @@ class LlmTaskPlanner:
         self.counters = counters
         self.mode = mode
         self.seed = seed
+        self.max_rounds = max_rounds  # 0: repair until the deadline (llm.max_rounds)
         self.protocol = protocol or ProtocolSettings()
         self.base = base
         self.grounder = grounder or Grounder()
@@ -209,7 +211,7 @@ class LlmTaskPlanner:
                 self.counters.pddl_failure(check.kind)  # value failures were counted by reason while checking
             if check.kind == "no_plan":
                 return self.no_plan(start, "the model gave no plan")
-            if not self.protocol.rounds_left(answers):
+            if self.max_rounds and answers >= self.max_rounds:
                 return self.no_plan(start, f"no valid plan in {answers} answers")
             text = check.feedback
 

@@ -1,134 +1,96 @@
-"""ProtocolSettings: every place where our LLM protocol may differ from the paper's, as one typed switch.
+"""Protocol settings: every place where our LLM protocol may differ from the paper's, as one typed switch.
 
-Each field is one behaviour of the LLM planners (or of the engine around them) that changes a quantity the
-paper reports. The `paper` profile sets every switch to the paper's (or, where the paper is silent, the
-reference code's) behaviour; the `llmtamp` profile sets our improved choices (profiles.py). docs/PROTOCOL.md
-has one row per field: what the paper/reference does and where, what we do, and why.
-
-Values are validated when the settings are built: an unknown field or a value of the wrong type or outside
-the allowed choices raises ConfigError naming the key (`protocol.<field>`).
+Each field is one behaviour of the LLM planners that changes a quantity the paper reports (success rates, the
+failure mix, DIRECT vs THINKING, INTEGRATED and Blocked-PDDL behaviour). The defaults are the `llmtamp` profile
+(our improved choices); the `paper` profile (profiles.py) sets every switch to the paper's behaviour, or the
+reference code's where the paper is silent. Three more switches of the paper protocol live where their concept
+does: `llm.max_rounds` (0: repair until the deadline), `engine.balance` and `engine.search_sample_ratio`.
+docs/PROTOCOL.md has one row per switch: the paper/reference behaviour and its source, ours, both profile values
+and why. Values are converted and validated by the settings package (errors name `protocol.<field>`).
 """
 
 from __future__ import annotations
 
-import dataclasses
-from dataclasses import dataclass, fields
-from typing import Any, Literal, get_args, get_type_hints
+from dataclasses import dataclass
+from enum import StrEnum
 
-from llmtamp.errors import ConfigError, ProviderError, TokenLimitError
+from llmtamp.errors import ProviderError, TokenLimitError
+from llmtamp.settings.convert import require
 
-AnswerFormat = Literal["reference", "llmtamp"]
-LlmFailure = Literal["raise_limit", "infeasible"]
-IntegratedValues = Literal["llm_only", "llm_then_engineered"]
-RefinementFeedback = Literal["none", "bilevel", "all"]
-Balance = Literal["wall_clock", "work_units"]
-QuotaError = Literal["token_limit", "error"]
-ModelInvalid = Literal["invalid_abstraction", "timeout"]
+
+class AnswerFormat(StrEnum):
+    """Headers and fields the LLM is asked to answer in (both are always read)."""
+
+    REFERENCE = "reference"  # Placements: (surf_idx, theta, x, y) / Positions: (x y) / --Poses--: / --Configurations--:
+    LLMTAMP = "llmtamp"  # Candidates: (x, y, yaw) / --Values--: (#obj inputs): (numbers)
+
+
+class LlmFailure(StrEnum):
+    """What a planning call that ends without a valid LLM plan means to the algorithm."""
+
+    RAISE_LIMIT = "raise_limit"  # nothing: the complexity limit rises and the LLM is asked again (reference)
+    INFEASIBLE = "infeasible"  # a proof, as Fast Downward's: the run may give up when nothing else is pending
+
+
+class IntegratedValues(StrEnum):
+    """Who may bind a '#' value INTEGRATED's plan uses."""
+
+    LLM_ONLY = "llm_only"  # only the LLM's checked values (the reference substituted them into the task)
+    LLM_THEN_ENGINEERED = "llm_then_engineered"  # the LLM's values first, then the engineered sampler
+
+
+class RefinementFeedback(StrEnum):
+    """Which bases tell the LLM planner why its plan could not be refined."""
+
+    NONE = "none"
+    BILEVEL = "bilevel"  # the reference: only BILEVEL's global failure, in the next chat's first prompt
+    ALL = "all"  # ADAPTIVE too
+
+
+class QuotaError(StrEnum):
+    """Outcome of a provider quota (rate-limit) error that outlasted the retries."""
+
+    TOKEN_LIMIT = "token_limit"  # as the paper counted them
+    ERROR = "error"
+
+
+class ModelInvalid(StrEnum):
+    """Outcome of a MODEL run whose LLM never wrote a usable abstraction."""
+
+    INVALID_ABSTRACTION = "invalid_abstraction"
+    TIMEOUT = "timeout"
 
 
 @dataclass(frozen=True)
 class ProtocolSettings:
-    """The LLM protocol of one run (defaults: the `llmtamp` profile). See docs/PROTOCOL.md per field."""
+    """The LLM protocol of one run (defaults: the `llmtamp` profile); see docs/PROTOCOL.md per field."""
 
-    # --- PDDL and INTEGRATED dialog ------------------------------------------------------------------------
-    max_rounds: int = 4  # answers per planning call (first + repairs); 0 = repair in the same chat until the deadline
-    llm_failure: LlmFailure = "infeasible"  # a planning call without a valid plan: a proof (FD-like) or raise the limit
-    never_give_up: bool = False  # system prompts tell the model to keep trying (the reference's wording)
+    llm_failure: LlmFailure = LlmFailure.INFEASIBLE  # a planning call without a valid plan
+    never_give_up: bool = False  # PDDL/INTEGRATED system prompts tell the model to keep trying (reference wording)
     prompt_hints: bool = True  # our extra prompt text: failed-test/blocking-fact notes, sampler geometry hints
-    relist_actions: bool = False  # invalid-action feedback repeats the whole list of valid instances (reference)
-    answer_format: AnswerFormat = "llmtamp"  # headers and fields asked for (reference: Placements:, --Poses--: ...)
-    # --- INTEGRATED ------------------------------------------------------------------------------------------
-    integrated_values: IntegratedValues = "llm_then_engineered"  # who may bind a '#' value the LLM was asked for
-    # --- refinement feedback -----------------------------------------------------------------------------------
-    refinement_feedback: RefinementFeedback = "all"  # which bases tell the LLM why a plan could not be refined
-    culprit_hint: bool = True  # add "first move the objects that are in the way" to that feedback
-    # --- POSES -----------------------------------------------------------------------------------------------
-    placements_per_request: int = 5  # Blocked/Packing placements asked per sampler request (reference: 50)
+    relist_actions: bool = False  # invalid-action feedback repeats the list of valid instances (reference)
+    answer_format: AnswerFormat = AnswerFormat.LLMTAMP
+    integrated_values: IntegratedValues = IntegratedValues.LLM_THEN_ENGINEERED
+    refinement_feedback: RefinementFeedback = RefinementFeedback.ALL
+    culprit_hint: bool = True  # refinement feedback adds "first move the objects that are in the way"
+    placements_per_request: int = 5  # Blocked/Packing placements per sampler request (reference: 50)
     imaging_per_request: int = 5  # Rovers imaging configurations per request (reference: 3)
     communication_per_request: int = 5  # Rovers communication configurations per request (reference: 25)
-    # --- ADAPTIVE and providers --------------------------------------------------------------------------------
-    adaptive_balance: Balance = "work_units"  # search/sample balance: deterministic work units or wall-clock time
-    quota_error: QuotaError = "error"  # outcome of a provider quota (429) error that outlasted the retries
-    # --- MODEL ------------------------------------------------------------------------------------------------
-    model_invalid: ModelInvalid = "timeout"  # a run whose LLM never wrote a usable abstraction ends as ...
-    model_conditional_effects: bool = True  # accept `when` effects in the LLM's domain (the paper: unsupported)
-    model_action_notes: bool = True  # the MODEL prompt describes what each simulator action requires
+    quota_error: QuotaError = QuotaError.ERROR
+    model_invalid: ModelInvalid = ModelInvalid.TIMEOUT
+    model_conditional_effects: bool = True  # MODEL may write `when` effects (the paper: unsupported)
+    model_action_notes: bool = True  # the MODEL prompt says what each simulator action requires
 
     def __post_init__(self) -> None:
-        hints = get_type_hints(type(self))
-        for f in fields(self):
-            _check(f.name, getattr(self, f.name), hints[f.name])
         for name in ("placements_per_request", "imaging_per_request", "communication_per_request"):
-            if getattr(self, name) < 1:
-                raise ConfigError(f"protocol.{name}: must be at least 1, got {getattr(self, name)}")
-        if self.max_rounds < 0:
-            raise ConfigError(f"protocol.max_rounds: must be 0 (until the deadline) or more, got {self.max_rounds}")
-
-    def replace(self, **changes: Any) -> "ProtocolSettings":
-        """A copy with `changes` applied (unknown names and bad values raise ConfigError)."""
-        unknown = sorted(set(changes) - {f.name for f in fields(self)})
-        if unknown:
-            raise ConfigError(f"protocol.{unknown[0]}: unknown protocol switch (known: {', '.join(names())})")
-        return dataclasses.replace(self, **{k: coerce(k, v) for k, v in changes.items()})
-
-    def as_dict(self) -> dict[str, Any]:
-        return {f.name: getattr(self, f.name) for f in fields(self)}
+            require(getattr(self, name) >= 1, f"protocol.{name}", "must be >= 1")
 
     def is_token_limit(self, exc: BaseException) -> bool:
-        """An emulated token limit, or (quota_error = token_limit, as the paper counted them) a provider's quota
-        error that outlasted the retries."""
+        """An emulated token limit, or (quota_error = token_limit) a provider quota error after the retries."""
         if isinstance(exc, TokenLimitError):
             return True
-        return isinstance(exc, ProviderError) and exc.kind == "rate_limit" and self.quota_error == "token_limit"
-
-    def rounds_left(self, answers: int) -> bool:
-        """True while a planning call may ask for another answer after `answers` answers."""
-        return self.max_rounds == 0 or answers < self.max_rounds
+        return isinstance(exc, ProviderError) and exc.kind == "rate_limit" and self.quota_error == QuotaError.TOKEN_LIMIT
 
 
-def names() -> list[str]:
-    return [f.name for f in fields(ProtocolSettings)]
-
-
-def choices(name: str) -> tuple | None:
-    """The allowed values of a Literal switch (None for bool/int switches)."""
-    hint = get_type_hints(ProtocolSettings)[name]
-    return get_args(hint) or None
-
-
-def coerce(name: str, value: Any) -> Any:
-    """A value given as text (`--set protocol.max_rounds=0`) turned into the switch's type."""
-    hint = get_type_hints(ProtocolSettings).get(name)
-    if hint is None:
-        raise ConfigError(f"protocol.{name}: unknown protocol switch (known: {', '.join(names())})")
-    if not isinstance(value, str) or get_args(hint):
-        return value
-    if hint is bool:
-        low = value.strip().lower()
-        if low in ("true", "1", "yes", "on"):
-            return True
-        if low in ("false", "0", "no", "off"):
-            return False
-        raise ConfigError(f"protocol.{name}: expected true or false, got {value!r}")
-    if hint is int:
-        try:
-            return int(value.strip())
-        except ValueError:
-            raise ConfigError(f"protocol.{name}: expected an integer, got {value!r}") from None
-    return value
-
-
-def _check(name: str, value: Any, hint: Any) -> None:
-    allowed = get_args(hint)
-    if allowed:
-        if value not in allowed:
-            raise ConfigError(f"protocol.{name}: expected one of {', '.join(map(str, allowed))}, got {value!r}")
-    elif hint is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(f"protocol.{name}: expected true or false, got {value!r}")
-    elif hint is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"protocol.{name}: expected an integer, got {value!r}")
-
-
-__all__ = ["ProtocolSettings", "choices", "coerce", "names"]
+__all__ = ["AnswerFormat", "IntegratedValues", "LlmFailure", "ModelInvalid", "ProtocolSettings", "QuotaError",
+           "RefinementFeedback"]
