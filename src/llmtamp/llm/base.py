@@ -41,7 +41,7 @@ def split_thoughts(text: str) -> tuple[str, str]:
 class RateLimiter(Protocol):
     """What the engine needs from a shared limiter (see llmtamp.llm.ratelimit.SharedTokenBucket)."""
 
-    def acquire(self, tokens: int) -> float: ...
+    def acquire(self, tokens: int, timeout_s: float | None = None) -> float: ...
 
     def settle(self, delta_tokens: int) -> None: ...
 
@@ -50,6 +50,9 @@ class EngineModel(abc.ABC):
     """Base of all backends; implements the ChatModel protocol (backends supply the two abstract hooks)."""
 
     provider = ""
+    # The run's end on time.monotonic(), set by the run: no call starts after it, no retry waits past it,
+    # HTTP timeouts are cut to the time left and in-process models stop evaluating at it. None: no deadline.
+    deadline: float | None = None
 
     def __init__(
         self,
@@ -121,6 +124,15 @@ class EngineModel(abc.ABC):
         """Release provider clients and loaded weights (the ledger and transcripts stay readable)."""
 
     # --- engine ---------------------------------------------------------------------------------
+    def request_timeout(self, timeout_s: float) -> float:
+        """A backend's per-request timeout cut to the run's time left; ProviderError `timeout` when none is left."""
+        if self.deadline is None:
+            return timeout_s
+        left = self.deadline - time.monotonic()
+        if left <= 0:
+            raise ProviderError("timeout", "the run's time is up; no request sent")
+        return min(timeout_s, left)
+
     def _attempt(self, request: Request) -> Completion:
         try:
             return self.complete(request)
@@ -137,6 +149,14 @@ class EngineModel(abc.ABC):
         except Exception as exc:  # nothing a provider returns may crash a sweep
             raise ProviderError("unexpected", redact(f"{type(exc).__name__}: {exc}")) from None
 
+    def _acquire(self, tokens: int) -> float:
+        """Wait for the shared rate limiter, at most until the run's deadline."""
+        left = None if self.deadline is None else max(0.0, self.deadline - time.monotonic())
+        try:
+            return self.rate_limiter.acquire(tokens, timeout_s=left)
+        except TimeoutError as exc:
+            raise ProviderError("timeout", f"the run's time ran out waiting for the rate limit ({exc})") from None
+
     def answer(self, request: Request, role: str) -> Reply:
         """Answer a request through the cache, limiter, retries and emulated limits; account it."""
         cache = self.cache if self.cache is not None and self.cache.mode != "off" else None
@@ -152,12 +172,13 @@ class EngineModel(abc.ABC):
             wall = time.perf_counter() - start
             self.window.advance(latency + quota_wait - wall)  # emulated time passes as it did when recorded
         else:
+            self.request_timeout(0.0)  # raises once the run's time is up
             reserved = estimate_tokens(request.text_chars())
             if self.rate_limiter is not None:
-                quota_wait += self.rate_limiter.acquire(reserved)
+                quota_wait += self._acquire(reserved)
             outcome = RetryOutcome()
             try:
-                completion = self.retry.run(lambda: self._attempt(request), outcome)
+                completion = self.retry.run(lambda: self._attempt(request), outcome, self.deadline)
             except BaseException:
                 if self.rate_limiter is not None:
                     self.rate_limiter.settle(-reserved)

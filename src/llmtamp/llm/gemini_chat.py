@@ -47,7 +47,7 @@ def _retry_delay(details: Any) -> float | None:
         if isinstance(item, dict) and str(item.get("@type", "")).endswith("RetryInfo"):
             m = _DELAY.match(str(item.get("retryDelay", "")))
             if m:
-                return float(m.group(1))
+                return parse_retry_after(m.group(1))
     return None
 
 
@@ -67,6 +67,7 @@ class GeminiModel(EngineModel):
         import httpx2
 
         self._types, self._errors, self._httpx = types, errors, httpx2
+        self.timeout_s = timeout_s
         self.base_url = base_url or os.environ.get("GEMINI_BASE_URL") or None
         key = api_key("gemini", required=self.base_url is None) or "no-key"
         options = types.HttpOptions(base_url=self.base_url, timeout=int(timeout_s * 1000), retry_options=None)
@@ -93,6 +94,8 @@ class GeminiModel(EngineModel):
             max_output_tokens=s["max_output_tokens"],
             response_mime_type="application/json" if s["json_schema"] is not None else None,
             response_json_schema=s["json_schema"],
+            # per request: the run's time left caps the client's timeout
+            http_options=t.HttpOptions(timeout=max(1, int(self.request_timeout(self.timeout_s) * 1000))),
         )
 
     def complete(self, request: Request) -> Completion:

@@ -25,13 +25,10 @@ _FINISH = {"stop": "stop", "length": "length", "content_filter": "safety", "tool
 
 
 def _retry_after(headers: Any) -> float | None:
-    ms = headers.get("retry-after-ms") if headers is not None else None
-    if ms:
-        try:
-            return max(0.0, float(ms) / 1000.0)
-        except ValueError:
-            pass
-    return parse_retry_after(headers.get("retry-after") if headers is not None else None)
+    if headers is None:
+        return None
+    ms = parse_retry_after(headers.get("retry-after-ms"), scale=0.001)
+    return ms if ms is not None else parse_retry_after(headers.get("retry-after"))
 
 
 class OpenAIModel(EngineModel):
@@ -53,6 +50,7 @@ class OpenAIModel(EngineModel):
         self._openai = openai
         self.base_url = base_url or os.environ.get("OPENAI_BASE_URL") or None
         key = api_key("openai", required=self.base_url is None) or "no-key"
+        self.timeout_s = timeout_s
         self.efforts = {"direct": direct_effort, "thinking": thinking_effort}
         self._reasoning = bool(_REASONING_MODELS.match(model))
         try:
@@ -94,7 +92,7 @@ class OpenAIModel(EngineModel):
     def complete(self, request: Request) -> Completion:
         oa = self._openai
         try:
-            resp = self._client.chat.completions.create(**self._call_kwargs(request))
+            resp = self._client.chat.completions.create(**self._call_kwargs(request), timeout=self.request_timeout(self.timeout_s))
         except oa.APITimeoutError:
             raise TransientError("timeout", "request timed out") from None
         except oa.APIConnectionError as exc:

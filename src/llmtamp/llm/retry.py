@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import email.utils
 import logging
+import math
 import random
 import time
 from dataclasses import dataclass, field
@@ -31,18 +32,23 @@ class TransientError(Exception):
         super().__init__(message)
 
 
-def parse_retry_after(value: str | None, now: float | None = None) -> float | None:
-    """Seconds to wait from a Retry-After header (delta-seconds or HTTP date, RFC 9110), or None."""
+def parse_retry_after(value: str | None, now: float | None = None, scale: float = 1.0) -> float | None:
+    """Seconds to wait from a Retry-After header (delta-seconds or HTTP date, RFC 9110), or None for
+    anything unreadable (garbage, inf, nan). `scale` converts other units (retry-after-ms: 0.001)."""
     if not value:
         return None
-    value = value.strip()
+    value = str(value).strip()
     try:
-        return max(0.0, float(value))
+        seconds = float(value) * scale
     except ValueError:
-        pass
+        seconds = None
+    if seconds is not None:
+        return max(0.0, seconds) if math.isfinite(seconds) else None
+    if scale != 1.0:
+        return None
     try:
         when = email.utils.parsedate_to_datetime(value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError, IndexError):
         return None
     return max(0.0, when.timestamp() - (time.time() if now is None else now))
 
@@ -68,6 +74,8 @@ class RetryPolicy:
     transient_retries: int = 3
     base_delay_s: float = 1.0
     max_delay_s: float = 60.0
+    # a server asking for a longer wait than this is not waited for: the call fails at once, classified
+    max_retry_after_s: float = 300.0
     jitter: float = 0.25  # each delay is stretched by a random factor in [1, 1 + jitter]
     sleep: Callable[[float], None] = time.sleep
     rng: random.Random = field(default_factory=random.Random)
@@ -79,8 +87,11 @@ class RetryPolicy:
             return max(retry_after, min(backoff, retry_after * (1.0 + self.jitter)))
         return backoff
 
-    def run(self, call: Callable[[], T], outcome: RetryOutcome) -> T:
-        """Call until success or the budget for the failure's kind is spent; fills `outcome`."""
+    def run(self, call: Callable[[], T], outcome: RetryOutcome, deadline: float | None = None) -> T:
+        """Call until success or the budget for the failure's kind is spent; fills `outcome`.
+
+        `deadline` (time.monotonic()) is the run's end: no wait goes past it; the call then fails as `timeout`.
+        """
         rate_failures = other_failures = 0
         while True:
             outcome.attempts += 1
@@ -101,7 +112,15 @@ class RetryPolicy:
                 raise ProviderError(
                     failure.kind, redact(f"{failure} (gave up after {outcome.attempts} attempts)"), failure.status
                 ) from None
+            if failure.retry_after is not None and failure.retry_after > self.max_retry_after_s:
+                raise ProviderError(failure.kind, redact(
+                    f"{failure} (the server asks to retry after {failure.retry_after:.0f} s, over the "
+                    f"{self.max_retry_after_s:g} s cap)"), failure.status) from None
             wait = self.delay(tries, failure.retry_after)
+            if deadline is not None and time.monotonic() + wait >= deadline:
+                raise ProviderError("timeout", redact(
+                    f"{failure} ({failure.kind}; no time left for a retry in {wait:.1f} s before the run's deadline)"),
+                    failure.status) from None
             log.warning("provider %s (attempt %d), retrying in %.2fs: %s", failure.kind, outcome.attempts, wait, redact(str(failure)))
             self.sleep(wait)
             if limited:
