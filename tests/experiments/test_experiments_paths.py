@@ -63,7 +63,7 @@ def test_rate_limit_state_and_artifacts_are_absolute(tmp_path, monkeypatch):
     monkeypatch.setenv("GEMINI_API_KEY", "test-key-for-validation")
     (run,) = plan_runs(load_spec("q.toml"), "rel/r.sqlite")
     assert Path(run.artifacts_dir).is_absolute()
-    assert Path(run.options["rate_limit"]["state_path"]) == tmp_path / "rel" / "r.ratelimit-gemini.sqlite"
+    assert Path(run.rate_limit.state_path) == tmp_path / "rel" / "r.ratelimit-gemini.sqlite"
 
 
 def test_second_sweep_through_a_symlink_is_refused(tmp_path):

@@ -12,7 +12,7 @@ import fcntl
 import logging
 import os
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Iterator
 
@@ -47,14 +47,16 @@ def plan_runs(spec: SweepSpec, db: str | Path) -> list[RunSpec]:
     """The sweep's runs with their artifact dirs and, for rate-limited providers, the shared limiter state."""
     # absolute: run processes work in their own temp dir, where a relative path would lose the artifacts
     db = Path(db).absolute()
-    runs = spec.runs(artifacts_root(db))
-    for run in runs:
-        limit = run.options.get("rate_limit")
-        if limit is not None:
-            # one limiter state per quota, shared by every run process of every sweep on this store
-            slug = re.sub(r"[^A-Za-z0-9.+-]+", "_", limit["quota"])
-            limit.setdefault("state_path", str(db.with_name(f"{db.stem}.ratelimit-{slug}.sqlite")))
-    return runs
+    return [_with_limiter_state(run, db) for run in spec.runs(artifacts_root(db))]
+
+
+def _with_limiter_state(run: RunSpec, db: Path) -> RunSpec:
+    """One limiter state per quota, shared by every run process of every sweep on this store."""
+    if run.rate_limit is None or run.rate_limit.state_path:
+        return run
+    slug = re.sub(r"[^A-Za-z0-9.+-]+", "_", run.rate_limit.quota)
+    state = str(db.with_name(f"{db.stem}.ratelimit-{slug}.sqlite"))
+    return replace(run, rate_limit=replace(run.rate_limit, state_path=state))
 
 
 def run_sweep(
@@ -67,6 +69,8 @@ def run_sweep(
     console: Console | None = None,
 ) -> SweepResult:
     """Run every run of `spec` not yet in the store `db`; returns counts (the records are in the store)."""
+    from llmtamp.sim.launch import sweep_servers
+
     runs = plan_runs(spec, db)
     ex = make_executor(executor, spec.run_fn, workers or spec.workers, spec.grace_s, scheduler)
     with _sole_writer(Path(db)), ResultsStore(db) as store:
@@ -77,7 +81,7 @@ def run_sweep(
         done = [r for r in store.records() if (r.planner, r.domain, r.model, r.seed) in keys]
         LOG.info("sweep %s: %d runs, %d already stored, %d to run", spec.name, len(runs), len(done), len(pending))
         ran = 0
-        with SweepProgress(len(runs), done, console=console, enabled=progress) as bar:
+        with SweepProgress(len(runs), done, console=console, enabled=progress) as bar, sweep_servers(pending):
             for record in ex.run(pending):
                 if store.add(record):
                     ran += 1
