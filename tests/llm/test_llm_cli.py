@@ -63,3 +63,24 @@ def test_bad_arguments_exit_2(argv, capsys):
     except SystemExit as exc:  # argparse's own usage errors
         code = exc.code
     assert code == 2
+
+
+def test_ask_never_prints_a_key_the_server_reflects(fake_provider, keys, capsys):
+    fake_provider.then({"kind": "ok", "text": f"your key is {keys['openai']}", "thoughts": f"it was {keys['openai']}"})
+    code, out, err = _ask(capsys, "--model", "openai:llama", "--base-url", fake_provider.url + "/v1", "--json", "hi")
+    assert code == 0 and keys["openai"] not in out + err
+    assert json.loads(out)["text"] == "your key is [redacted]"
+
+
+def test_solve_cache_flags(tmp_path, capsys):
+    import sqlite3
+
+    script = tmp_path / "s.json"
+    script.write_text(json.dumps(["--Plan--:\n(move nowhere)"] * 8))
+    base = ["solve", "blocked", "--planner", "adaptive-direct-pddl", "--model", f"scripted:{script}", "--time-limit", "20"]
+    assert cli.main([*base, "--cache-mode", "replay"]) == 2
+    assert "needs a cache file" in capsys.readouterr().err
+    cache = tmp_path / "c.sqlite"
+    cli.main([*base, "--cache", str(cache)])  # --cache alone: auto, so the answers are recorded
+    with sqlite3.connect(cache) as conn:
+        assert conn.execute("SELECT COUNT(*) FROM responses").fetchone()[0] > 0

@@ -107,6 +107,8 @@ def _settings(args: argparse.Namespace) -> RunSettings:
         overrides["llm.cache_mode"] = args.cache_mode
     if args.token_protocol is not None:
         overrides["llm.token_protocol"] = args.token_protocol
+    if args.cache and "llm.cache_mode" not in overrides and "cache_mode" not in overrides:
+        overrides["llm.cache_mode"] = "auto"  # --cache FILE alone reads and records, as in `llm ask`
     return make_settings(args.profile, overrides)
 
 

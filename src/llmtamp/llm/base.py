@@ -196,9 +196,9 @@ class EngineModel(abc.ABC):
         emulated_wait = self.window.admit(completion.usage.input, sent_at)  # may raise TokenLimitError
         self.ledger.add_quota_wait(emulated_wait)
         self.ledger.add(self.spec, role, completion.usage, latency, wall, hit is not None)
-        return Reply(
-            text=completion.text,
-            thoughts=completion.thoughts,
+        return Reply(  # a key a server reflects never reaches planners, results or output (replays match: the cache is redacted)
+            text=redact(completion.text),
+            thoughts=redact(completion.thoughts),
             usage=completion.usage,
             latency_s=latency,
             finish_reason=completion.finish_reason,
