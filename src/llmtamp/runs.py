@@ -14,7 +14,15 @@ import time
 from pathlib import Path
 from typing import Any
 
+# at module level, so the harness's forkserver preloads them and a run's scene costs milliseconds, not the
+# ~1 s of imports (the planning clock and the limit start after the scene, inside the harness's grace)
+import llmtamp.domains.blocked  # noqa: F401
+import llmtamp.domains.packing  # noqa: F401
+import llmtamp.domains.rovers  # noqa: F401
+from llmtamp.algorithms.api import solve
+from llmtamp.domains import make_domain
 from llmtamp.errors import LlmTampError, ProviderError, TokenLimitError
+from llmtamp.experiments.heartbeat import Heartbeat
 from llmtamp.identity import DomainId, PlannerId
 from llmtamp.records import RunRecord, RunSpec
 
@@ -49,11 +57,7 @@ def _cpu_seconds() -> float:
 
 def execute(spec: RunSpec) -> RunRecord:
     """Run `spec` in this process and return its record (exceptions become outcome `error`)."""
-    from llmtamp.algorithms.api import solve
-    from llmtamp.domains import make_domain
-    from llmtamp.experiments.heartbeat import Heartbeat
-
-    t_start = t0 = time.perf_counter()
+    t0 = time.perf_counter()
     cpu0 = _cpu_seconds()
     pid = PlannerId.parse(spec.planner)
     did = DomainId.parse(spec.domain)
@@ -63,9 +67,6 @@ def execute(spec: RunSpec) -> RunRecord:
         time_limit_s=spec.time_limit_s, profile=spec.settings.profile,
         settings_json=json.dumps(spec.settings.as_flat_dict()),
     )
-    # the run's own deadline on the monotonic clock: LLM components stop calling (and local models stop
-    # generating) before the harness's hard kill at the limit
-    deadline = time.monotonic() + spec.time_limit_s
     artifacts = Path(spec.artifacts_dir) if spec.artifacts_dir else None
     if artifacts:
         artifacts.mkdir(parents=True, exist_ok=True)
@@ -81,8 +82,11 @@ def execute(spec: RunSpec) -> RunRecord:
 
     try:
         domain = make_domain(did.name, spec.seed, pid.base)
-        # the clock measures planning, as the paper's run time does: scene generation is not part of it
+        # the clock measures planning, as the paper's run time does: scene generation is not part of it, nor
+        # of the limit. The run's own deadline on the monotonic clock: LLM components stop calling (and local
+        # models stop evaluating) before the harness's hard kill at the limit plus its grace
         t0 = time.perf_counter()
+        deadline = time.monotonic() + spec.time_limit_s
         problem, planner, overrides = domain.problem, None, None
         if pid.uses_llm:
             from llmtamp.llm_planners import setup_llm_planner
@@ -90,7 +94,7 @@ def execute(spec: RunSpec) -> RunRecord:
             setup = setup_llm_planner(pid, domain, spec, artifacts, deadline)
             problem = setup.problem or problem
             planner, overrides = setup.task_planner, setup.stream_overrides
-        remaining = spec.time_limit_s - (time.perf_counter() - t_start)  # the harness's clock starts earlier
+        remaining = spec.time_limit_s - (time.perf_counter() - t0)  # LLM set-up (MODEL design) is planning time
         solution = solve(
             problem, algorithm=pid.base, max_time=max(remaining, 0.01), seed=spec.seed, planner=planner,
             stream_info=(setup.stream_info if setup is not None and setup.stream_info is not None else domain.stream_info),
@@ -118,7 +122,7 @@ def execute(spec: RunSpec) -> RunRecord:
         record.outcome, record.error = "token_limit", str(exc)[:2000]
     except ProviderError as exc:
         # an LLM call cut off by the run's own deadline is a timeout, any other provider failure an error
-        late = time.perf_counter() - t_start >= 0.99 * spec.time_limit_s
+        late = time.perf_counter() - t0 >= 0.99 * spec.time_limit_s
         record.outcome = "timeout" if exc.kind == "timeout" and late else "error"
         record.error = f"ProviderError: {exc}"[:2000]
     except LlmTampError as exc:
