@@ -78,10 +78,9 @@ class SkeletonQueue:
         if b.done:
             return finish(state, b.skeleton.plan, b.mapping)
         step = b.step()
-        inputs = b.inputs()
-        if any(not state.is_real(a) for a in inputs):
+        if any(not state.is_real(b.mapping.get(a, a)) for a in step.needs):
             return None  # cannot happen in dependency order; drop defensively
-        inst = state.instance(step.stream, inputs)
+        inst = state.instance_for(step, b.mapping)
         if b.visits and not b.worth_resampling():
             self.standby.append(b)
             return None

@@ -35,7 +35,7 @@ def backtrack(state: RunState, sp: StreamPlan, max_step_calls: int) -> tuple[Can
     steps = sp.steps
     n = len(steps)
     producer = {o: k for k, s in enumerate(steps) for o in s.outputs}
-    producers = [{producer[a] for a in s.inputs if a in producer} for s in steps]
+    producers = [{producer[a] for a in s.needs if a in producer} for s in steps]
     conflicts = [set(p) for p in producers]
     mappings: list[dict[str, str] | None] = [{}] + [None] * n
     used = [0] * n
@@ -62,7 +62,7 @@ def backtrack(state: RunState, sp: StreamPlan, max_step_calls: int) -> tuple[Can
             i = jump_back(n, set(range(n)))
             continue
         step, mapping = steps[i], mappings[i]
-        inst = state.instance(step.stream, tuple(mapping.get(a, a) for a in step.inputs))
+        inst = state.instance_for(step, mapping)
         results = inst.all_results()
         if used[i] >= len(results):
             if calls[i] >= max_step_calls or inst.enumerated:
@@ -128,4 +128,4 @@ def solve_bilevel(
         tell_planner(state, refinement_failure(state, sp, failed))
         if not add_failure_constraint(state, sp, failed, mapping):
             step = sp.steps[failed]
-            state.instance(step.stream, step.inputs).disabled = True
+            state.instance_for(step, {}).disabled = True

@@ -70,9 +70,6 @@ class Binding:
     def step(self) -> Step:
         return self.skeleton.plan.steps[self.depth]
 
-    def inputs(self) -> tuple[str, ...]:
-        return tuple(self.mapping.get(a, a) for a in self.step().inputs)
-
 
 def bind_action_plan(plan: StreamPlan, mapping: dict[str, str]) -> list[tuple[str, tuple[str, ...]]]:
     return [(name, tuple(mapping.get(a, a) for a in args)) for name, args in plan.action_plan]

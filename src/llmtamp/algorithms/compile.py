@@ -70,6 +70,7 @@ def domain_formulas(domain: Domain) -> list[Formula]:
 
 
 def find_negated_tests(domain: Domain, streams: list[StreamDef], goal: Formula) -> list[StreamDef]:
+    """Tests compiled as negated: those only used negated, and fluent tests (used either way, decided per state)."""
     pol: dict[str, set[bool]] = {}
     for f in domain_formulas(domain) + [goal]:
         _polarities(f, False, pol)
@@ -85,7 +86,7 @@ def find_negated_tests(domain: Domain, streams: list[StreamDef], goal: Formula) 
         preds = {a.pred for a in s.certified}
         if any(p in in_stream_domains or certifiers[p] > 1 for p in preds):
             continue
-        if not all(pol.get(p) == {True} for p in preds):
+        if not s.fluents and not all(pol.get(p) == {True} for p in preds):
             continue
         # every input must be recoverable from each certified atom's arguments
         if not all(set(s.inputs) <= set(a.args) for a in s.certified):

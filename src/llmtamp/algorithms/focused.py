@@ -47,8 +47,7 @@ def solve_focused(state: RunState, max_complexity: float = math.inf, success_cos
         mapping: dict[str, str] = {}
         failed = None
         for i, step in enumerate(sp.steps):
-            inputs = tuple(mapping.get(a, a) for a in step.inputs)
-            inst = state.instance(step.stream, inputs)
+            inst = state.instance_for(step, mapping)
             previous = inst.all_results()
             new = state.call(inst) if not inst.enumerated else []
             if inst not in disabled:

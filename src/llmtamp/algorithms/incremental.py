@@ -66,7 +66,7 @@ def _negated_tests_fail(state: RunState, plan) -> bool:
         return False  # validation in `finish` reports it
     failed = False
     for step in steps:
-        inst = state.instance(step.stream, step.inputs)
+        inst = state.instance_for(step, {})
         if not inst.num_calls:
             state.call(inst)
         failed = failed or not inst.successes

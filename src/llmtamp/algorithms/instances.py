@@ -59,6 +59,7 @@ class StreamInstance:
     optimistic_result: StreamResult | None = None
     successes: int = 0
     creation_complexity: int = 0
+    fluent_facts: tuple = ()  # a fluent test's instance is per state: the facts of its :fluents predicates
 
     def domain_facts(self) -> list[Fact]:
         if self._domain is None:

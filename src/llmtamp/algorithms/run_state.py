@@ -14,6 +14,7 @@ import time
 from typing import Any
 
 from llmtamp.algorithms.compile import compile_negated, failed_predicate, find_negated_tests
+from llmtamp.algorithms.exogenous import compile_exogenous
 from llmtamp.algorithms.instances import Fact, Instantiator, StreamInstance, StreamResult
 from llmtamp.algorithms.objects import ObjectTable
 from llmtamp.algorithms.store import EventLog, Stats
@@ -22,6 +23,8 @@ from llmtamp.pddl.model import (
     AndEffect,
     And,
     Atom,
+    Axiom,
+    PredicateDef,
     Domain,
     Exists,
     Forall,
@@ -127,6 +130,11 @@ class RunState:
                 domain, actions=tuple(dataclasses.replace(a, effect=map_increases(a.effect, lambda e: AndEffect(()))) for a in domain.actions)
             )
             streams = [s for s in streams if s.kind != "function"]
+        adds: set[str] = set()
+        dels: set[str] = set()
+        for a in domain.actions:
+            _effect_atoms(a.effect, adds, dels, [])
+        domain, streams = compile_exogenous(domain, streams, adds | dels)
         self.streams = {s.name: s for s in streams}
         self.info = {k.lower(): v for k, v in (stream_info or {}).items()}
         unknown = set(self.info) - set(self.streams)
@@ -145,7 +153,14 @@ class RunState:
         self.goal = self._goal_formula(problem.goal, domain)
         self.goal_objects = self._goal_objects(self.goal)
         never = {n for n, i in self.info.items() if i.p_success == 0}  # never assumed to pass: evaluated for real
-        self.negated = {s.name for s in find_negated_tests(domain, streams, self.goal) if s.name not in never}
+        self.negated = {s.name for s in find_negated_tests(domain, streams, self.goal) if s.name not in never or s.fluents}
+        self.fluent_tests = {s.name for s in streams if s.fluents}
+        for name in sorted(self.fluent_tests - self.negated):
+            raise ConfigError(f"stream {name!r} has :fluents, but its certified facts are also certified by another "
+                              "stream or used in stream domains; llmtamp supports fluent tests whose facts only "
+                              "actions, axioms and the goal use")
+        self.fluent_instances: dict[tuple, StreamInstance] = {}
+        self.fluent_failures = 0
         self.source_domain = domain
         self.constraint_facts: set[Fact] = set()  # initial facts of learned failure constraints (bilevel)
         self.set_domain(compile_negated(domain, [self.streams[n] for n in sorted(self.negated)]))
@@ -377,6 +392,44 @@ class RunState:
     def instance(self, stream: StreamDef, inputs: tuple[str, ...]) -> StreamInstance:
         return self.instantiator.get(stream, inputs)
 
+    def instance_for(self, step, mapping: dict[str, str]) -> StreamInstance:
+        """The instance a stream-plan step stands for under `mapping` (per state for a fluent test)."""
+        inputs = tuple(mapping.get(a, a) for a in step.inputs)
+        if not step.fluent_facts:
+            return self.instantiator.get(step.stream, inputs)
+        facts = tuple(sorted((f[0],) + tuple(mapping.get(a, a) for a in f[1:]) for f in step.fluent_facts))
+        key = (step.stream.name, inputs, facts)
+        inst = self.fluent_instances.get(key)
+        if inst is None:
+            inst = self.fluent_instances[key] = StreamInstance(step.stream, inputs, fluent_facts=facts)
+        return inst
+
+    def _block_in_state(self, inst: StreamInstance) -> None:
+        """A fluent test failed in a state: from now on it counts as failed in every state holding those facts.
+
+        (As in PDDLStream: a state with more facts of its predicates is assumed to fail too.) Adds the axiom
+        `failed--TEST(inputs) <- record-k(inputs, others) and the facts`, over variables, and its record fact.
+        """
+        s = inst.stream
+        record = f"{failed_predicate(s)}--{self.fluent_failures}"
+        self.fluent_failures += 1
+        others = sorted({a for f in inst.fluent_facts for a in f[1:]} - set(inst.inputs))
+        var = {o: f"?o{j}" for j, o in enumerate(others)}
+        for j, a in reversed(list(enumerate(inst.inputs))):
+            var[a] = f"?i{j}"
+        head = tuple(Param(f"?i{j}") for j in range(len(inst.inputs)))
+        extra = tuple(Param(var[o]) for o in others)
+        body: Formula = And((Atom(record, tuple(p.name for p in head + extra)),)
+                            + tuple(Atom(f[0], tuple(var[a] for a in f[1:])) for f in inst.fluent_facts))
+        if extra:
+            body = Exists(extra, body)
+        d = self.domain
+        self.set_domain(dataclasses.replace(
+            d, predicates=d.predicates + (PredicateDef(record, head + extra),),
+            axioms=d.axioms + (Axiom(failed_predicate(s), head, body),)))
+        self.constraint_facts.add((record,) + inst.inputs + tuple(others))
+        self.events.emit("fluent_failure", stream=s.name, inputs=list(inst.inputs), facts=len(inst.fluent_facts))
+
     def is_negated(self, stream: StreamDef) -> bool:
         return stream.name in self.negated
 
@@ -445,7 +498,8 @@ class RunState:
                 inst.enumerated = True
             else:
                 if inst.generator is None:
-                    inst.generator = fn.make(*values)
+                    fluents = [(f[0],) + tuple(self.table.value(a) for a in f[1:]) for f in inst.fluent_facts]
+                    inst.generator = fn.make(*values, fluents=fluents) if s.fluents else fn.make(*values)
                 batch = next(inst.generator)
                 if fn.kind in ("fn", "list_fn", "test") or isinstance(batch, LastBatch):
                     inst.enumerated = True
@@ -491,7 +545,10 @@ class RunState:
             self.stats.successes_by_stream[s.name] += 1
             if s.outputs:
                 self.stats.samples_used += len(results)
-        if self.is_negated(s):
+        if s.fluents:
+            if not results:
+                self._block_in_state(inst)
+        elif self.is_negated(s):
             if not results:
                 self.failed.add((failed_predicate(s),) + inst.inputs)
         else:

@@ -26,6 +26,12 @@ class Step:
     stream: StreamDef
     inputs: tuple[str, ...]
     outputs: tuple[str, ...] = ()
+    fluent_facts: tuple = ()  # a fluent test: the state's facts of its :fluents predicates where the plan uses it
+
+    @property
+    def needs(self) -> tuple[str, ...]:
+        """Every object the step's evaluation depends on: its inputs and those of its fluent facts."""
+        return self.inputs + tuple(a for f in self.fluent_facts for a in f[1:])
 
     def __repr__(self) -> str:
         outs = f"->({' '.join(self.outputs)})" if self.outputs else ""
@@ -54,34 +60,37 @@ def extract_stream_plan(state: RunState, plan: list[tuple[str, tuple[str, ...]]]
     static = StateIndex([f for f in facts if f[0] not in state.fluent_preds])
     fluents = {f for f in facts if f[0] in state.fluent_preds}
     blocked = frozenset(FAILED_PREFIX + n for n in state.negated)
+    leaves = frozenset(FAILED_PREFIX + n for n in state.fluent_tests)  # decided per state, by evaluation
     targets: list[Fact] = []
-    tests: list[tuple[int, Fact]] = []
+    tests: list[tuple[Fact, tuple]] = []
 
-    def collect(literals, step_index: int) -> None:
+    def collect(literals, state_facts) -> None:
         for atom, truth in literals:
             if truth and atom[0] in state.static_preds:
                 targets.append(atom)
             elif not truth and atom[0].startswith(FAILED_PREFIX):
-                tests.append((step_index, atom))
+                stream = state.streams[atom[0][len(FAILED_PREFIX):]]
+                listed = set(stream.fluents)
+                tests.append((atom, tuple(sorted(f for f in state_facts if f[0] in listed))))
 
     for i, (name, args) in enumerate(plan):
         action = domain.action(name)
         if action is None or len(action.params) != len(args):
             raise PlanNotSupported(f"step {i + 1}: unknown action ({name} {' '.join(args)})")
-        ev = Evaluator(domain, universe, sorted(fluents), shared=static, blocked_predicates=blocked)
+        ev = Evaluator(domain, universe, sorted(fluents), shared=static, blocked_predicates=blocked, leaf_predicates=leaves)
         binding = dict(zip([p.name for p in action.params], args))
         if not ev.holds(action.precondition, binding):
             raise PlanNotSupported(f"step {i + 1}: precondition of ({name} {' '.join(args)}) does not hold")
         try:
-            collect(ev.explain(action.precondition, binding), i)
+            collect(ev.explain(action.precondition, binding), fluents)
         except ValidationError as exc:
             raise PlanNotSupported(str(exc)) from exc
         new_state, _ = apply_action(ev, action, args, fluents)
         fluents = new_state
-    ev = Evaluator(domain, universe, sorted(fluents), shared=static, blocked_predicates=blocked)
+    ev = Evaluator(domain, universe, sorted(fluents), shared=static, blocked_predicates=blocked, leaf_predicates=leaves)
     if not ev.holds(state.goal, {}):
         raise PlanNotSupported("the goal does not hold at the end of the plan")
-    collect(ev.explain(state.goal, {}), len(plan))
+    collect(ev.explain(state.goal, {}), fluents)
 
     # back-chain the optimistic results that certify the targets (post-order = dependency order)
     steps: list[Step] = []
@@ -104,20 +113,21 @@ def extract_stream_plan(state: RunState, plan: list[tuple[str, tuple[str, ...]]]
 
     for t in targets:
         need(t)
-    seen_tests: set[Fact] = set()
+    seen_tests: set = set()
     by_failed = {FAILED_PREFIX + n: state.streams[n] for n in state.negated}
-    for _, atom in tests:
-        if atom in seen_tests:
-            continue
-        seen_tests.add(atom)
+    for atom, state_facts in tests:
         stream = by_failed[atom[0]]
-        inputs = atom[1:]
-        inst = state.instantiator.instances.get((stream.name, inputs))
-        if inst is not None and inst.num_calls and inst.successes:
-            continue  # already evaluated and passed
-        for f in _domain_of(stream, inputs):
+        step = Step(stream, atom[1:], (), state_facts if stream.fluents else ())
+        if (atom, step.fluent_facts) in seen_tests:
+            continue
+        seen_tests.add((atom, step.fluent_facts))
+        if all(state.is_real(a) for a in step.needs):
+            inst = state.instance_for(step, {})
+            if inst.num_calls and inst.successes:
+                continue  # already evaluated and passed
+        for f in _domain_of(stream, step.inputs):
             need(f)
-        steps.append(Step(stream, inputs))
+        steps.append(step)
     first_use: dict[str, int] = {}
     for i, (_, args) in enumerate(plan):
         for a in args:
@@ -141,7 +151,7 @@ def order_stream_plan(steps: list[Step], info: dict[str, StreamInfo]) -> list[St
     for i, s in enumerate(steps):
         for o in s.outputs:
             produced_by[o] = i
-    preds = [{produced_by[a] for a in s.inputs if a in produced_by} for s in steps]
+    preds = [{produced_by[a] for a in s.needs if a in produced_by} for s in steps]
     remaining = set(range(len(steps)))
     done: set[int] = set()
     order: list[Step] = []

@@ -172,8 +172,10 @@ class Evaluator:
         base: Iterable[GroundAtom],
         shared: StateIndex | None = None,
         blocked_predicates: frozenset[str] = frozenset(),
+        leaf_predicates: frozenset[str] = frozenset(),
     ):
         self.domain = domain
+        self.leaf_predicates = leaf_predicates  # derived predicates that `explain` reports as literals
         self.universe = universe
         self.derived = domain.derived_names
         self.blocked_predicates = blocked_predicates
@@ -365,7 +367,7 @@ class Evaluator:
             g = ground(f, b)
             if f.pred == "=":
                 return
-            if f.pred in self.derived:
+            if f.pred in self.derived and f.pred not in self.leaf_predicates:
                 self._derived_holds(g)  # make sure its proof (self.why) is known
                 key = (g, truth)
                 if key in seen:

@@ -2,7 +2,8 @@
 
 Internal contract: ``gen_fn(*input_values)`` returns an iterator; each ``next()`` yields a *list* of output
 tuples (possibly empty: "this call produced nothing"); ``StopIteration`` means the instance is exhausted.
-Tests (streams without outputs) yield ``[()]`` for true and ``[]`` for false.
+Tests (streams without outputs) yield ``[()]`` for true and ``[]`` for false. A stream with `:fluents` is
+called as ``gen_fn(*input_values, fluents=[fact, ...])`` (the state's facts of those predicates, over values).
 """
 
 from __future__ import annotations
@@ -49,8 +50,8 @@ def _as_tuple(value: Any) -> tuple:
 def from_list_gen_fn(fn: Callable[..., Iterable[Iterable[tuple] | None]]) -> StreamFn:
     """`fn(*inputs)` is a generator of lists of output tuples."""
 
-    def make(*inputs):
-        for batch in fn(*inputs):
+    def make(*inputs, **kw):
+        for batch in fn(*inputs, **kw):
             yield _as_batch(batch)
 
     return StreamFn(make, "list_gen", fn)
@@ -59,8 +60,8 @@ def from_list_gen_fn(fn: Callable[..., Iterable[Iterable[tuple] | None]]) -> Str
 def from_gen_fn(fn: Callable[..., Iterable[tuple | None]]) -> StreamFn:
     """`fn(*inputs)` is a generator of output tuples (``None`` = this call produced nothing)."""
 
-    def make(*inputs):
-        for item in fn(*inputs):
+    def make(*inputs, **kw):
+        for item in fn(*inputs, **kw):
             if isinstance(item, WildOutput):
                 yield item
             else:
@@ -75,11 +76,11 @@ def from_sampler(fn: Callable[..., tuple | None], max_attempts: int | None = Non
     With `max_attempts`, the instance is exhausted after that many calls.
     """
 
-    def make(*inputs):
+    def make(*inputs, **kw):
         calls = 0
         while max_attempts is None or calls < max_attempts:
             calls += 1
-            item = fn(*inputs)
+            item = fn(*inputs, **kw)
             yield [] if item is None else [_as_tuple(item)]
 
     return StreamFn(make, "sampler", fn)
@@ -88,8 +89,8 @@ def from_sampler(fn: Callable[..., tuple | None], max_attempts: int | None = Non
 def from_list_fn(fn: Callable[..., Iterable[tuple] | None]) -> StreamFn:
     """`fn(*inputs)` returns the complete list of outputs in one call."""
 
-    def make(*inputs):
-        out = fn(*inputs)
+    def make(*inputs, **kw):
+        out = fn(*inputs, **kw)
         yield [] if out is None else [_as_tuple(t) for t in out]
 
     return StreamFn(make, "list_fn", fn)
@@ -98,8 +99,8 @@ def from_list_fn(fn: Callable[..., Iterable[tuple] | None]) -> StreamFn:
 def from_fn(fn: Callable[..., tuple | None]) -> StreamFn:
     """`fn(*inputs)` returns one output tuple, or ``None`` when there is none; called once per input."""
 
-    def make(*inputs):
-        out = fn(*inputs)
+    def make(*inputs, **kw):
+        out = fn(*inputs, **kw)
         yield [] if out is None else [_as_tuple(out)]
 
     return StreamFn(make, "fn", fn)
@@ -112,8 +113,8 @@ def from_callable(fn: Callable[..., Any]) -> StreamFn:
     bounded generator) is exhausted after that call.
     """
 
-    def make(*inputs):
-        out = fn(*inputs)
+    def make(*inputs, **kw):
+        out = fn(*inputs, **kw)
         if isinstance(out, bool):
             yield LastBatch([()] if out else [])
         elif out is None:
@@ -150,7 +151,7 @@ def _as_batch(batch: Any) -> Any:
 def from_test(fn: Callable[..., bool]) -> StreamFn:
     """`fn(*inputs)` returns a bool; a test is evaluated once per input."""
 
-    def make(*inputs):
-        yield [()] if fn(*inputs) else []
+    def make(*inputs, **kw):
+        yield [()] if fn(*inputs, **kw) else []
 
     return StreamFn(make, "test", fn)

@@ -1,0 +1,129 @@
+"""Streams whose domain names a fluent predicate (PDDLStream's exogenous streams), compiled to axioms.
+
+Such a stream's certified facts hold only in states where its fluent domain conditions hold (e.g. a grasp
+can be computed once the block was scanned, `(Scanned ?b)`, a fact an action adds). The stream is
+instantiated on its static domain alone and certifies a record `exo--STREAM(inputs outputs)`; every use of a
+certified predicate P in the domain reads the derived `exo--P` instead, which holds when P holds or when
+some record of the stream holds together with its fluent conditions in the current state. As in PDDLStream
+(which compiles them the same way), the stream's callable receives only its inputs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from llmtamp.errors import ConfigError
+from llmtamp.pddl.model import (
+    And,
+    AndEffect,
+    Atom,
+    Axiom,
+    Domain,
+    Exists,
+    ForallEffect,
+    Formula,
+    Imply,
+    Not,
+    Or,
+    Param,
+    PredicateDef,
+    When,
+)
+from llmtamp.streams.definitions import StreamDef
+
+EXO_PREFIX = "exo--"
+
+
+def _rename(f: Formula, names: dict[str, str]) -> Formula:
+    if isinstance(f, Atom):
+        return Atom(names[f.pred], f.args) if f.pred in names else f
+    if isinstance(f, Not):
+        return Not(_rename(f.arg, names))
+    if isinstance(f, (And, Or)):
+        return type(f)(tuple(_rename(p, names) for p in f.parts))
+    if isinstance(f, Imply):
+        return Imply(_rename(f.cond, names), _rename(f.then, names))
+    return type(f)(f.params, _rename(f.body, names))  # Exists, Forall
+
+
+def _rename_effect(e, names: dict[str, str]):
+    if isinstance(e, When):
+        return When(_rename(e.cond, names), _rename_effect(e.effect, names))
+    if isinstance(e, AndEffect):
+        return AndEffect(tuple(_rename_effect(p, names) for p in e.parts))
+    if isinstance(e, ForallEffect):
+        return ForallEffect(e.params, _rename_effect(e.effect, names))
+    return e
+
+
+def _use_axiom(stream: StreamDef, atom: Atom, record: Atom, fluent: tuple[Atom, ...]) -> Axiom:
+    """exo--P(?a0..) <- exists(other vars) record(...) and the fluent conditions, with P's arguments bound."""
+    head = tuple(Param(f"?a{j}") for j in range(len(atom.args)))
+    var: dict[str, str] = {}
+    eqs: list[Formula] = []
+    for j, t in enumerate(atom.args):
+        h = f"?a{j}"
+        if t.startswith("?") and t not in var:
+            var[t] = h
+        else:
+            eqs.append(Atom("=", (h, var.get(t, t))))
+    params = stream.inputs + stream.outputs
+    inner = tuple(Param(v) for v in params if v not in var)
+    sub = lambda a: Atom(a.pred, tuple(var.get(t, t) for t in a.args))  # noqa: E731
+    body: Formula = And((sub(record),) + tuple(sub(a) for a in fluent) + tuple(eqs))
+    if inner:
+        body = Exists(inner, body)
+    return Axiom(EXO_PREFIX + atom.pred, head, body)
+
+
+def compile_exogenous(domain: Domain, streams: list[StreamDef], fluent_preds: set[str]) -> tuple[Domain, list[StreamDef]]:
+    """Rewrite `domain` and `streams` so that streams with fluent domain conditions certify per state."""
+    exo = [s for s in streams if any(a.pred in fluent_preds for a in s.domain)]
+    if not exo:
+        return domain, streams
+    certified = {a.pred for s in exo for a in s.certified}
+    in_domains = {a.pred for s in streams for a in s.domain}
+    for s in exo:
+        why = None
+        if s.kind not in ("stream", "test") or s.fluents:
+            why = f"a {s.kind}{' with :fluents' if s.fluents else ''}"
+        elif any(a.pred in fluent_preds for a in s.certified):
+            why = "it certifies a fluent predicate"
+        elif {a.pred for a in s.certified} & in_domains:
+            why = "its certified facts are used in stream domains"
+        elif set(s.inputs) - {t for a in s.domain if a.pred not in fluent_preds for t in a.args}:
+            why = "some input occurs only in fluent conditions"
+        if why:
+            raise ConfigError(f"stream {s.name!r} has fluent domain conditions "
+                              f"({', '.join(sorted({a.pred for a in s.domain if a.pred in fluent_preds}))}), "
+                              f"supported only for streams and tests whose facts actions use; here {why}")
+    names = {p: EXO_PREFIX + p for p in certified}
+    clash = ({EXO_PREFIX + s.name for s in exo} | set(names.values())) & {p.name for p in domain.predicates}
+    if clash:
+        raise ConfigError(f"predicate names {', '.join(sorted(clash))} are reserved for exogenous streams")
+    arity = {p.name: len(p.params) for p in domain.predicates}
+    axioms = [dataclasses.replace(ax, body=_rename(ax.body, names)) for ax in domain.axioms]
+    preds = list(domain.predicates)
+    for p in sorted(certified):
+        # P itself still counts. Its head variables are named apart from the record axioms' (?a..), so an
+        # explanation of an exo--P atom can tell which axiom proved it.
+        head = tuple(Param(f"?p{j}") for j in range(arity[p]))
+        axioms.append(Axiom(names[p], head, Atom(p, tuple(v.name for v in head))))
+        preds.append(PredicateDef(names[p], head))
+    out = []
+    for s in streams:
+        if s not in exo:
+            out.append(s)
+            continue
+        record = Atom(EXO_PREFIX + s.name, s.inputs + s.outputs)
+        preds.append(PredicateDef(record.pred, tuple(Param(v) for v in record.args)))
+        fluent = tuple(a for a in s.domain if a.pred in fluent_preds)
+        axioms.extend(_use_axiom(s, a, record, fluent) for a in s.certified)
+        out.append(dataclasses.replace(s, domain=tuple(a for a in s.domain if a.pred not in fluent_preds),
+                                       certified=(record,)))
+    actions = tuple(dataclasses.replace(a, precondition=_rename(a.precondition, names), effect=_rename_effect(a.effect, names))
+                    for a in domain.actions)
+    return dataclasses.replace(domain, actions=actions, axioms=tuple(axioms), predicates=tuple(preds)), out
+
+
+__all__ = ["EXO_PREFIX", "compile_exogenous"]
