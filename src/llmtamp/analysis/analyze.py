@@ -33,6 +33,8 @@ class Group:
 
     @property
     def label(self) -> str:
+        if self.model.startswith("sim:"):
+            return f"SIMULATED LLM {self.model}"  # llmtamp.sim: never to be read as a real model's result
         return "no LLM" if self.model == NO_MODEL else self.model
 
 

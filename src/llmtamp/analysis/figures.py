@@ -140,7 +140,7 @@ def _component_legend(fig: Figure, bars_by_axis: list[list[_Bar]]) -> None:
     fig.legend(handles=handles, loc="upper center", ncol=min(len(handles), 7), fontsize=7, frameon=False)
 
 
-def _save(fig: Figure, out_dir: Path, name: str, kind: str, key: str, title: str) -> FigureFile:
+def save_figure(fig: Figure, out_dir: Path, name: str, kind: str, key: str, title: str) -> FigureFile:
     png, pdf = out_dir / f"{name}.png", out_dir / f"{name}.pdf"
     fig.savefig(png, dpi=130)
     fig.set_layout_engine("none")  # keep the layout just computed: the PDF needs no second pass
@@ -175,7 +175,7 @@ def success_figure(analysis: Analysis, domain: str, out_dir: Path) -> FigureFile
         all_bars.append(bars)
     _component_legend(fig, all_bars)
     fig.get_layout_engine().set(rect=(0, 0, 1, 0.93))
-    return _save(fig, out_dir, f"success_{slug(domain)}", "success", domain,
+    return save_figure(fig, out_dir, f"success_{slug(domain)}", "success", domain,
                  f"Success rate with Wilson 95% intervals and compact letter display: {domain}")
 
 
@@ -201,7 +201,7 @@ def time_figure(analysis: Analysis, domain: str, out_dir: Path) -> FigureFile:
         all_bars.append(bars)
     _component_legend(fig, all_bars)
     fig.get_layout_engine().set(rect=(0, 0, 1, 0.93))
-    return _save(fig, out_dir, f"time_{slug(domain)}", "time", domain,
+    return save_figure(fig, out_dir, f"time_{slug(domain)}", "time", domain,
                  f"Mean time to solve over successes ({EXCLUDED_MARK}: below {analysis.min_success:.0%} success, "
                  f"not tested; {NONE_SOLVED_MARK}: none solved): {domain}")
 
@@ -225,10 +225,10 @@ def failures_figure(analysis: Analysis, domain: str, out_dir: Path) -> FigureFil
     fig.legend(handles=[Patch(color=OUTCOME_COLOURS[o], label=OUTCOME_LABELS[o]) for o in OUTCOMES],
                loc="upper center", ncol=len(OUTCOMES), fontsize=7, frameon=False)
     fig.get_layout_engine().set(rect=(0, 0, 1, 0.93))
-    return _save(fig, out_dir, f"failures_{slug(domain)}", "failures", domain, f"Outcome of every run: {domain}")
+    return save_figure(fig, out_dir, f"failures_{slug(domain)}", "failures", domain, f"Outcome of every run: {domain}")
 
 
-def _line_style(planner: str) -> tuple[str, str]:
+def line_style(planner: str) -> tuple[str, str]:
     pid = _parse(planner)
     if pid is None:
         return COMPONENT_COLOURS["other"], "-"
@@ -249,7 +249,7 @@ def curves_figure(analysis: Analysis, domain: str, out_dir: Path) -> FigureFile:
             xs = [0.0] + [t for t in times for _ in (0, 1)] + [horizon]
             ys = [0.0] + [v for i in range(len(times)) for v in (i / len(seeds), (i + 1) / len(seeds))]
             ys.append(ys[-1])
-            colour, style = _line_style(planner)
+            colour, style = line_style(planner)
             ax.plot(xs, ys, color=colour, linestyle=style, linewidth=1.2, label=planner)
         ax.set_xlim(0, horizon or 1.0)
         ax.set_ylim(0, 1.02)
@@ -264,7 +264,7 @@ def curves_figure(analysis: Analysis, domain: str, out_dir: Path) -> FigureFile:
                 handles.append(h)
                 labels.append(lab)
     fig.legend(handles, labels, loc="outside right upper", fontsize=6, frameon=False)
-    return _save(fig, out_dir, f"curves_{slug(domain)}", "curves", domain,
+    return save_figure(fig, out_dir, f"curves_{slug(domain)}", "curves", domain,
                  f"Time to solve: fraction of runs solved within t seconds: {domain}")
 
 
@@ -316,7 +316,7 @@ def heatmap_figure(analysis: Analysis, metric: str, out_dir: Path) -> FigureFile
         ax.set_yticklabels(planners, fontsize=6)
         ax.set_title(f"{title} \u00b7 {'no LLM' if model == NO_MODEL else model}", fontsize=8, loc="left")
         fig.colorbar(image, ax=ax, shrink=0.9).ax.tick_params(which="both", labelsize=6)
-    return _save(fig, out_dir, f"heatmap_{metric}", "heatmap", metric,
+    return save_figure(fig, out_dir, f"heatmap_{metric}", "heatmap", metric,
                  f"{title}, mean per run{' (log colour scale)' if log_scale else ''}")
 
 

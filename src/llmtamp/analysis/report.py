@@ -33,7 +33,9 @@ def write_report(source: str | Path, out_dir: str | Path, *, write_json: bool = 
     table = load_runs(source)
     analysis = analyze(table)
     figures = write_figures(analysis, out / FIGURES_DIR)
-    blocks = report_blocks(analysis, figures)
+    from llmtamp.analysis.sensitivity import sensitivity_blocks
+
+    blocks = report_blocks(analysis, figures) + sensitivity_blocks(table.records, out / FIGURES_DIR, FIGURES_DIR)
     md = out / "report.md"
     md.write_text(to_markdown(blocks), encoding="utf-8")
     (out / "report.html").write_text(to_html(blocks, "llmtamp report"), encoding="utf-8")
@@ -172,6 +174,11 @@ def report_blocks(analysis: Analysis, figures: list[FigureFile]) -> list[Block]:
             "Planners that share a letter are not significantly different; 'a' marks the best performer's group. "
             "No-LLM baselines (model 'none') appear in every model's comparison of their domain."),
     ]
+    if any(m.startswith("sim:") for m in analysis.models()):
+        blocks.append(Paragraph(
+            "Models named sim:... are the SIMULATED LLM (llmtamp.sim): a local server that plans with Fast Downward "
+            "and proposes values from the prompt text, with the error rates in its name. Their rows show what the "
+            "planners do with such answers; they are not results of any real language model."))
     if analysis.notes:
         blocks += [Heading(2, "Notes"), Bullets(list(analysis.notes))]
     for domain in analysis.domains():

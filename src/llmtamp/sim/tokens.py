@@ -6,6 +6,8 @@ A chat prompt counts its messages' tokens plus 4 per message (role markers), as 
 
 from __future__ import annotations
 
+import atexit
+import os
 import threading
 from functools import cache
 
@@ -22,7 +24,17 @@ def _vocab():
 
         from llmtamp.llm.local import bundled_path
 
-        return Llama(model_path=str(bundled_path("smollm2-135m")), vocab_only=True, verbose=False)
+        path = str(bundled_path("smollm2-135m"))
+        saved = os.dup(2)
+        try:  # llama.cpp prints a context-size warning on stderr even when not verbose
+            with open(os.devnull, "w") as null:
+                os.dup2(null.fileno(), 2)
+                vocab = Llama(model_path=path, vocab_only=True, verbose=False)
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        atexit.register(vocab.close)  # freed before the interpreter tears llama-cpp down
+        return vocab
     except Exception:  # noqa: BLE001 - no llama-cpp or no bundled model: fall back to the estimate
         return None
 

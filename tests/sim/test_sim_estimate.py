@@ -1,0 +1,48 @@
+"""`llmtamp estimate`: a sample of the grid against the simulator, priced with the price table."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from llmtamp.cli import main
+from llmtamp.llm.accounting import price_for
+
+SPEC = """
+name = "est"
+time_limit_s = 60
+workers = 2
+[[grid]]
+planners = ["adaptive", "adaptive-thinking-pddl"]
+domains = ["packing-3"]
+models = ["gemini:gemini-2.5-flash", "openai:gpt-5-mini"]
+seeds = 10
+"""
+
+
+def test_estimate_prices_a_sample(tmp_path, capsys):
+    spec = tmp_path / "s.toml"
+    spec.write_text(SPEC)
+    assert main(["estimate", str(spec), "--model", "openai:gpt-5-mini", "--seeds", "1", "--latency", "2",
+                 "--sim", "sim:ideal", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    rows = {c["planner"]: c for c in out["configurations"]}
+    llm, base = rows["adaptive-thinking-pddl"], rows["adaptive"]
+    assert llm["runs"] == 10 and llm["sampled"] == 1 and llm["solved"] == 1  # only the gpt-5-mini runs are priced
+    assert llm["calls"] >= 1 and llm["input"] > 1000 and llm["thinking"] > 0 and llm["output"] > 0
+    price = price_for("openai:gpt-5-mini")
+    expected = (llm["input"] * price.input_per_m + (llm["thinking"] + llm["output"]) * price.output_per_m) / 1e6
+    assert llm["dollars"] == pytest.approx(expected, rel=0.01) and llm["total_dollars"] == pytest.approx(10 * llm["dollars"])
+    assert llm["wall_s"] >= 2 * llm["calls"]  # the provider's latency is added per call
+    assert base["calls"] == 0 and base["dollars"] == 0.0 and base["runs"] == 10
+    assert out["total"]["runs"] == 20 and out["total"]["dollars"] == pytest.approx(llm["total_dollars"])
+
+
+def test_estimate_rejects_bad_arguments(tmp_path, capsys):
+    spec = tmp_path / "s.toml"
+    spec.write_text(SPEC)
+    assert main(["estimate", str(spec), "--model", "nonsense"]) == 2
+    assert main(["estimate", str(spec), "--model", "openai:gpt-5-mini", "--sim", "openai:gpt-5"]) == 2
+    assert main(["estimate", str(spec), "--model", "openai:gpt-5-mini", "--seeds", "0"]) == 2
+    assert "--seeds" in capsys.readouterr().err
