@@ -131,7 +131,7 @@ class RunSpec:
     """Everything one run needs; the harness builds these from a sweep spec, `llmtamp solve` from its flags.
 
     `settings` hold every engine and LLM parameter. `options` is free-form input for custom run functions
-    (`run_fn` in a sweep); the built-in run reads none of it. `heartbeat_path` and `rate_limit` are the
+    (`run_fn` in a sweep); the built-in run reads none of it. `heartbeat_path`, `rate_limit` and `sim_url` are the
     harness's own wiring, `llm_model` a ready ChatModel that tests and embedders may inject instead of `model`.
     """
 
@@ -150,6 +150,7 @@ class RunSpec:
     options: dict[str, Any] = field(default_factory=dict)
     heartbeat_path: str | None = None
     rate_limit: QuotaShare | None = None
+    sim_url: str | None = None  # the simulator serving a `sim:` model (llmtamp.sim); None: a private one
     llm_model: Any = None
 
     def key(self) -> tuple:

@@ -18,7 +18,7 @@ COMPONENTS = ("pddl", "poses", "pddl+poses", "integrated")
 
 def run(planner, domain, url, model="sim:ideal", seed=0, time_limit=60.0, artifacts=None):
     spec = RunSpec(planner=planner, domain=domain, seed=seed, time_limit_s=time_limit, model=model,
-                   options={"sim_base_url": url}, artifacts_dir=str(artifacts) if artifacts else None)
+                   sim_url=url, artifacts_dir=str(artifacts) if artifacts else None)
     return execute(spec)
 
 

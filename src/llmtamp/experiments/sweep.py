@@ -81,7 +81,7 @@ def run_sweep(
         done = [r for r in store.records() if (r.planner, r.domain, r.model, r.seed) in keys]
         LOG.info("sweep %s: %d runs, %d already stored, %d to run", spec.name, len(runs), len(done), len(pending))
         ran = 0
-        with SweepProgress(len(runs), done, console=console, enabled=progress) as bar, sweep_servers(pending):
+        with SweepProgress(len(runs), done, console=console, enabled=progress) as bar, sweep_servers(pending) as pending:
             for record in ex.run(pending):
                 if store.add(record):
                     ran += 1

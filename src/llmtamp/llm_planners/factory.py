@@ -52,9 +52,9 @@ def open_run_model(spec: RunSpec):
                         base_delay_s=llm.retry_base_delay_s, max_delay_s=llm.retry_max_delay_s)
     engine = dict(cache=cache, protocol=llm.token_protocol, ledger=TokenLedger(), rate_limiter=limiter, retry=retry)
     if is_sim(spec.model):  # the simulated LLM: a separate server process behind the openai: backend
-        from llmtamp.sim.launch import URL_OPTION, open_sim_model
+        from llmtamp.sim.launch import open_sim_model
 
-        return open_sim_model(spec.model, spec.options.get(URL_OPTION), **engine), True
+        return open_sim_model(spec.model, spec.sim_url, **engine), True
     model = open_model(spec.model, **engine)
     return model, True
 

@@ -80,9 +80,9 @@ def sample_spec(spec: SweepSpec, sim: str, seeds: int) -> SweepSpec:
     grids = []
     for g in spec.grids:
         uses_llm = any(p.uses_llm for p in g.planners)
-        grids.append(replace(g, seeds=g.seeds[:seeds], models=[sim] if uses_llm else []))
-    return replace(spec, name=f"{spec.name}-estimate", grids=grids, cache_mode="off", cache_path=None,
-                   rate_limits={}, pictures=False)
+        grids.append(replace(g, seeds=g.seeds[:seeds], models=[sim] if uses_llm else [],
+                             settings=g.settings.replace({"llm.cache_mode": "off"})))
+    return replace(spec, name=f"{spec.name}-estimate", grids=grids, cache_path=None, rate_limits={}, pictures=False)
 
 
 def _spec_counts(spec: SweepSpec, model: str) -> dict[tuple[str, str], int]:

@@ -2,7 +2,7 @@
 
 A run whose model is `sim:...` talks to a simulator over HTTP like to any OpenAI-compatible server:
 `open_sim_model` opens `openai:<the sim name>` with the server's base URL and `reasoning=True` (so the mode
-travels as `reasoning_effort`). The URL comes from the run's `options["sim_base_url"]`, which a sweep sets for
+travels as `reasoning_effort`). The URL comes from the run's `RunSpec.sim_url`, which a sweep sets for
 all its runs (`sweep_servers`: one server per sweep, stopped when the sweep ends); a run without one (`llmtamp
 solve`, tests, embedders) uses a server private to its process, started on first use and stopped at exit.
 The server is a separate process: it sees the prompts and nothing else of the run.
@@ -18,13 +18,13 @@ import subprocess
 import sys
 import threading
 import time
+from dataclasses import replace
 from typing import Any, Iterator
 
 from llmtamp.errors import ConfigError, ProviderError
 from llmtamp.sim.errormodel import ErrorModel, is_sim
 
 START_TIMEOUT_S = 60.0
-URL_OPTION = "sim_base_url"
 
 
 class SimServer:
@@ -97,11 +97,12 @@ def open_sim_model(name: str, base_url: str | None = None, **engine: Any):
 
 
 @contextlib.contextmanager
-def sweep_servers(runs: list) -> Iterator[None]:
-    """For the duration of a sweep: one simulator for every run that names a `sim:` model (sets its URL option)."""
-    sim_runs = [r for r in runs if is_sim(r.model) and URL_OPTION not in r.options]
+def sweep_servers(runs: list) -> Iterator[list]:
+    """For the duration of a sweep: one simulator for every run that names a `sim:` model; yields the runs with
+    their `sim_url` set (a bad `sim:` name is a ConfigError naming the run before anything starts)."""
+    sim_runs = [r for r in runs if is_sim(r.model) and r.sim_url is None]
     if not sim_runs:
-        yield
+        yield runs
         return
     for r in sim_runs:
         try:
@@ -109,6 +110,4 @@ def sweep_servers(runs: list) -> Iterator[None]:
         except ConfigError as exc:
             raise ConfigError(f"run {r.run_id}: {exc}") from None
     with SimServer() as server:
-        for r in sim_runs:
-            r.options[URL_OPTION] = server.url
-        yield
+        yield [replace(r, sim_url=server.url) if is_sim(r.model) and r.sim_url is None else r for r in runs]
