@@ -70,7 +70,7 @@ def test_incremental_enumerates_the_whole_finite_space_before_giving_up():
 def test_property_every_returned_plan_validates(n, seed, goal_lo):
     problem = pick_place_1d.make_problem(n, seed=seed, goal_lo=goal_lo)
     s = solve(problem, algorithm="adaptive", max_time=60, seed=seed, stream_info=pick_place_1d.STREAM_INFO,
-              search_sample_ratio=0)
+              search_sample_ratio=1e-9)  # (nearly) no time-shared sampling: greedy dives and idle sampling only
     _check_plan(problem, s)
     simulate_1d(problem, s.plan, (goal_lo, goal_lo + 1.5))
 
