@@ -21,6 +21,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--search", default=None, metavar="STR",
                    help="Fast Downward search string; '{bound}' is replaced by the cost bound (default: FF lazy wA* w=3)")
     p.add_argument("--memory-limit", type=int, default=4096, metavar="MB", help="address-space limit per FD process")
+    p.add_argument("--cost-scale", default="exact", metavar="N|exact",
+                   help="multiply costs by N for Fast Downward (1000: PDDLStream's, the engine's default), or 'exact'"
+                        " (default): integer costs unchanged, decimal ones times 1000")
     p.add_argument("--json", action="store_true",
                    help='print {"outcome", "plan": ["(action a b)", ...], "cost", "time_s", "message"}')
     p.set_defaults(handler=_plan)
@@ -50,9 +53,16 @@ def _plan(args: argparse.Namespace) -> int:
         raise ConfigError(f"--time-limit must be positive, got {args.time_limit}")
     if args.memory_limit <= 0:
         raise ConfigError(f"--memory-limit must be positive, got {args.memory_limit}")
+    if args.cost_scale == "exact":
+        cost_scale = None
+    elif args.cost_scale.isdigit() and int(args.cost_scale) >= 1:
+        cost_scale = int(args.cost_scale)
+    else:
+        raise ConfigError(f"--cost-scale must be a positive integer or 'exact', got {args.cost_scale!r}")
     domain = load_domain(args.domain)
     problem = load_problem(args.problem, domain)
-    planner = FastDownwardPlanner(search=args.search or DEFAULT_SEARCH, memory_limit_mb=args.memory_limit)
+    planner = FastDownwardPlanner(search=args.search or DEFAULT_SEARCH, memory_limit_mb=args.memory_limit,
+                                  cost_scale=cost_scale)
     try:
         result = planner.solve(domain, problem, time_limit=args.time_limit)
     finally:
@@ -64,7 +74,7 @@ def _plan(args: argparse.Namespace) -> int:
     else:
         for line in steps:
             print(line)
-        cost = "none" if result.cost is None else f"{result.cost:g}"
+        cost = "none" if result.cost is None else f"{result.cost:.15g}"
         print(f"; outcome = {result.outcome}, cost = {cost}, time = {result.time_s:.3f} s")
     if result.outcome == "error":
         print(f"error: Fast Downward failed: {_one_line(result.message)}", file=sys.stderr)
@@ -74,15 +84,17 @@ def _plan(args: argparse.Namespace) -> int:
 
 def _validate(args: argparse.Namespace) -> int:
     from llmtamp.pddl.files import load_domain, load_problem, read_source
-    from llmtamp.pddl.validate import parse_plan, validate_plan
+    from llmtamp.pddl.validate import iter_plan, validate_plan
 
     domain = load_domain(args.domain)
     problem = load_problem(args.problem, domain)
-    plan = parse_plan(read_source(args.plan_file), args.plan_file)
-    result = validate_plan(domain, problem, plan)
+    steps = iter_plan(read_source(args.plan_file), args.plan_file)
+    result = validate_plan(domain, problem, steps)
+    for _ in steps:  # a plan that failed early is still read to its end: a malformed file is bad input (exit 2)
+        pass
     if args.json:
         print(json.dumps(result.to_json()))
     else:
-        print(f"{result.message} (cost {result.cost:g})" if result.valid else result.message)
+        print(f"{result.message} (cost {result.cost:.15g})" if result.valid else result.message)
     return 0 if result.valid else 1
 

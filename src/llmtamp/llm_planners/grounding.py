@@ -10,13 +10,14 @@ import shutil
 import tempfile
 from pathlib import Path
 
+from llmtamp.errors import PlanningError
 from llmtamp.pddl.model import Domain, Problem
 from llmtamp.pddl.writer import write_domain, write_problem
 from llmtamp.planners.fast_downward import (
     _ground_operators,
     _TranslatorWorker,
     default_work_dir,
-    scale_costs,
+    fd_task,
 )
 
 
@@ -27,8 +28,10 @@ class Grounder:
         self._worker = _TranslatorWorker(memory_limit_mb)
 
     def ground(self, domain: Domain, problem: Problem, timeout: float) -> tuple[str, list[str]]:
-        if problem.metric is not None:
-            domain, problem = scale_costs(domain, problem)
+        try:
+            domain, problem, _ = fd_task(domain, problem)
+        except PlanningError as exc:
+            return "error", [str(exc)]
         tmp = Path(tempfile.mkdtemp(prefix="llmtamp-ground-", dir=default_work_dir()))
         try:
             (tmp / "domain.pddl").write_text(write_domain(domain))

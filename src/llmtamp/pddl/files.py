@@ -3,6 +3,8 @@ located ParseError instead of an OSError or UnicodeDecodeError traceback."""
 
 from __future__ import annotations
 
+import os
+import stat
 from pathlib import Path
 
 from llmtamp.errors import ParseError
@@ -10,13 +12,25 @@ from llmtamp.pddl.model import Domain, Problem
 from llmtamp.pddl.parser import parse_domain, parse_problem
 
 
-def read_source(path: str | Path) -> str:
-    """The file's text (UTF-8); a missing file, a directory or a bad byte is a ParseError naming the file."""
+MAX_SOURCE_BYTES = 512 * 1024 * 1024  # far beyond any real PDDL or plan file; keeps memory bounded
+
+
+def read_source(path: str | Path, max_bytes: int = MAX_SOURCE_BYTES) -> str:
+    """The file's text (UTF-8). A missing file, a directory, a device or pipe (/dev/zero would never end), a file
+    over `max_bytes` or a bad byte is a ParseError naming the file."""
     name = str(path)
     try:
-        data = Path(path).read_bytes()
+        with open(path, "rb") as fh:
+            st = os.fstat(fh.fileno())
+            if not stat.S_ISREG(st.st_mode):
+                raise ParseError("not a regular file", name)
+            if st.st_size > max_bytes:
+                raise ParseError(f"file is {st.st_size} bytes, over the limit of {max_bytes}", name)
+            data = fh.read(max_bytes + 1)
     except OSError as exc:
         raise ParseError(f"cannot read file: {exc.strerror or exc}", name) from None
+    if len(data) > max_bytes:  # grew while being read
+        raise ParseError(f"file is over the limit of {max_bytes} bytes", name)
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as exc:

@@ -182,16 +182,30 @@ class Domain:
         return next((p for p in self.predicates if p.name == name), None)
 
     def supertypes(self, t: str) -> list[str]:
-        """`t` and all its ancestors up to object."""
-        parent = dict(self.types)
-        out, seen = [t], {t}
-        while t in parent and parent[t] not in seen:
-            t = parent[t]
-            seen.add(t)
-            out.append(t)
-        if "object" not in seen:
-            out.append("object")
+        """`t` and all its ancestors, object last. A type declared with two parents (`a - b a - c`) has both, as
+        in Fast Downward's translator."""
+        parents = self._parents()
+        out, seen, i = [t], {t}, 0
+        while i < len(out):
+            for p in parents.get(out[i], ()):
+                if p not in seen:
+                    seen.add(p)
+                    out.append(p)
+            i += 1
+        if "object" in seen:
+            out.remove("object")
+        out.append("object")
         return out
+
+    def _parents(self) -> dict[str, tuple[str, ...]]:
+        cached = self.__dict__.get("_parents_cache")
+        if cached is None:
+            acc: dict[str, list[str]] = {}
+            for t, p in self.types:
+                acc.setdefault(t, []).append(p)
+            cached = {t: tuple(ps) for t, ps in acc.items()}
+            object.__setattr__(self, "_parents_cache", cached)
+        return cached
 
 
 @dataclass(frozen=True)

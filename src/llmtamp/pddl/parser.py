@@ -87,10 +87,15 @@ class _Reader:
             raise self.error(f"expected {what} in parentheses, got {node!r}", node)
         return node
 
-    def typed_list(self, node, variables: bool) -> tuple[Param, ...]:
+    def typed_list(self, node, variables: bool, repeats: bool = False, either: bool = False) -> tuple[Param, ...]:
+        """`a b - t c` as Params. `repeats`: a name may occur twice (Fast Downward allows it where names are only
+        placeholders: predicate and function declarations, and the :types list, where a repeated type gets both
+        parents). `either`: a type may be `(either t1 t2 ...)`, which Fast Downward reads only in predicate
+        declarations (and ignores there); it is kept as the text "(either t1 t2)"."""
         items = self.lst(node, "a typed list")
         out: list[Param] = []
         pending: list[Sym] = []
+        seen: set[str] = set()
         i = 0
         while i < len(items):
             tok = items[i]
@@ -98,24 +103,34 @@ class _Reader:
             if name == "-":
                 if not pending or i + 1 >= len(items):
                     raise self.error("'-' must follow names and precede a type", tok)
-                tnode = items[i + 1]
-                if isinstance(tnode, SList):
-                    raise self.error("'either' types are not supported", tnode)
-                tname = tnode.lower()
-                if self.check_symbols and tname not in self.types:
-                    raise self.error(f"unknown type {tname!r}", tnode)
+                tname = self._type_name(items[i + 1], either)
                 out.extend(Param(p.lower(), tname) for p in pending)
                 pending = []
                 i += 2
                 continue
             if variables != is_var(name):
                 raise self.error(f"expected a {'variable ?x' if variables else 'name'}, got {name!r}", tok)
-            if name in [p.lower() for p in pending] or name in [p.name for p in out]:
+            if name in seen and not repeats:
                 raise self.error(f"duplicate name {name!r}", tok)
+            seen.add(name)
             pending.append(tok)
             i += 1
         out.extend(Param(p.lower(), "object") for p in pending)
         return tuple(out)
+
+    def _type_name(self, tnode, either: bool) -> str:
+        if isinstance(tnode, SList):
+            if not tnode or not isinstance(tnode[0], Sym) or tnode[0].lower() != "either":
+                raise self.error("expected a type name or (either TYPE ...)", tnode)
+            if not either:
+                raise self.error("'either' types are only read in predicate declarations (as Fast Downward does)", tnode)
+            if len(tnode) < 2:
+                raise self.error("(either) needs at least one type", tnode)
+            return "(either " + " ".join(self._type_name(t, False) for t in tnode[1:]) + ")"
+        tname = self.sym(tnode, "a type")
+        if self.check_symbols and tname not in self.types:
+            raise self.error(f"unknown type {tname!r}", tnode)
+        return tname
 
     def term(self, node, scope: set[str]) -> str:
         name = self.sym(node, "a term")
@@ -334,18 +349,33 @@ class _Reader:
         for tok in items:
             if isinstance(tok, Sym) and tok != "-":
                 self.types.add(tok.lower())
-        params = self.typed_list(SList(items, *where(sec)), variables=False)
+        params = self.typed_list(SList(items, *where(sec)), variables=False, repeats=True)
         if any(p.name == "object" and p.type != "object" for p in params):
             raise self.error("the type 'object' cannot have a parent type", sec)
         out = tuple((p.name, p.type) for p in params if p.name != "object")
-        parent = dict(out)
-        for t in parent:  # reject cycles
-            seen, cur = set(), t
-            while cur in parent:
-                if cur in seen:
-                    raise self.error(f"cyclic type hierarchy at {t!r}", sec)
-                seen.add(cur)
-                cur = parent[cur]
+        parents: dict[str, list[str]] = {}
+        for t, p in out:
+            parents.setdefault(t, []).append(p)
+        state: dict[str, int] = {}  # 1 = on the current path, 2 = done; a type reached again on its path is a cycle
+
+        def visit(t: str) -> None:
+            stack = [(t, iter(parents.get(t, ())))]
+            state[t] = 1
+            while stack:
+                cur, todo = stack[-1]
+                nxt = next(todo, None)
+                if nxt is None:
+                    state[cur] = 2
+                    stack.pop()
+                elif state.get(nxt) == 1:
+                    raise self.error(f"cyclic type hierarchy at {nxt!r}", sec)
+                elif nxt not in state:
+                    state[nxt] = 1
+                    stack.append((nxt, iter(parents.get(nxt, ()))))
+
+        for t in parents:
+            if t not in state:
+                visit(t)
         return out
 
     def _predicates(self, sec) -> tuple[PredicateDef, ...]:
@@ -357,7 +387,7 @@ class _Reader:
             name = self.name(item[0], "a predicate name")
             if name in self.predicates or name == "=":
                 raise self.error(f"duplicate predicate {name!r}", item[0])
-            params = self.typed_list(SList(item[1:], *where(item)), variables=True)
+            params = self.typed_list(SList(item[1:], *where(item)), variables=True, repeats=True, either=True)
             self.predicates[name] = len(params)
             out.append(PredicateDef(name, params))
         return tuple(out)
@@ -383,7 +413,7 @@ class _Reader:
             name = self.name(item[0], "a function name")
             if name in self.functions:
                 raise self.error(f"duplicate function {name!r}", item[0])
-            params = self.typed_list(SList(item[1:], *where(item)), variables=True)
+            params = self.typed_list(SList(item[1:], *where(item)), variables=True, repeats=True)
             self.functions[name] = len(params)
             out.append(FunctionDef(name, params))
             i += 1

@@ -6,6 +6,7 @@ from llmtamp.errors import ParseError
 
 # Deeper nesting than any real domain needs; the recursive readers and evaluators stay far from Python's stack limit.
 MAX_DEPTH = 128
+_TOKEN_END = frozenset(" \t\r\n\f\v();?")
 
 
 class Sym(str):
@@ -76,7 +77,9 @@ def read_sexprs(text: str, file: str | None = None) -> list:
             col += 1
             continue
         start, start_col = i, col
-        while i < n and text[i] not in " \t\r\n\f\v();":
+        i += 1  # a token has at least one character; '?' also ends one, as in Fast Downward: (at?x) is (at ?x)
+        col += 1
+        while i < n and text[i] not in _TOKEN_END:
             i += 1
             col += 1
         token = text[start:i]

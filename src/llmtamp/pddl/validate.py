@@ -6,12 +6,13 @@ precondition (or goal) that are false in the state where they were needed.
 
 from __future__ import annotations
 
+import re
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 
 from llmtamp.errors import ParseError
 from llmtamp.pddl.model import And, Atom, Domain, Formula, NumericFact, Problem
 from llmtamp.pddl.semantics import Evaluator, Universe, apply_action, substitute
-from llmtamp.pddl.sexpr import SList, Sym, read_sexprs
 from llmtamp.pddl.writer import write_formula
 
 
@@ -34,15 +35,48 @@ class ValidationResult:
         }
 
 
+_PLAN_TOKEN = re.compile(r"[()]|;[^\n]*|[^\s();]+")
+
+
+def iter_plan(text: str, file: str | None = None) -> Iterator[tuple[str, tuple[str, ...]]]:
+    """The steps of a plan text, one `(action arg ...)` each; `;` comments (e.g. FD's `; cost = 3`) are ignored.
+    A generator over the text, holding one step at a time, so a plan of millions of steps needs no more memory
+    than its text."""
+
+    def error(msg: str, pos: int) -> ParseError:
+        line = text.count("\n", 0, pos) + 1
+        return ParseError(msg, file, line, pos - (text.rfind("\n", 0, pos) + 1) + 1)
+
+    step: list[str] | None = None
+    start = 0
+    for m in _PLAN_TOKEN.finditer(text):
+        tok = m.group()
+        if tok[0] == ";":
+            continue
+        if tok == "(":
+            if step is not None:
+                raise error("expected (action arg ...) with plain names", start)
+            step, start = [], m.start()
+        elif tok == ")":
+            if step is None:
+                raise error("unexpected ')'", m.start())
+            if not step:
+                raise error("expected (action arg ...) with plain names", start)
+            yield step[0], tuple(step[1:])
+            step = None
+        elif step is None:
+            raise error("expected (action arg ...) with plain names", m.start())
+        elif not tok.isprintable():
+            raise error(f"invalid character in token {tok!r}", m.start())
+        else:
+            step.append(tok.lower())
+    if step is not None:
+        raise error("unclosed '(' (missing ')')", start)
+
+
 def parse_plan(text: str, file: str | None = None) -> list[tuple[str, tuple[str, ...]]]:
-    """Read one `(action arg ...)` per line; `;` comments (e.g. FD's `; cost = 3`) are ignored."""
-    plan = []
-    for expr in read_sexprs(text, file):
-        if not isinstance(expr, SList) or not expr or not all(isinstance(t, Sym) for t in expr):
-            line, col = getattr(expr, "line", None), getattr(expr, "col", None)
-            raise ParseError("expected (action arg ...) with plain names", file, line, col)
-        plan.append((expr[0].lower(), tuple(t.lower() for t in expr[1:])))
-    return plan
+    """All steps of a plan text (see iter_plan)."""
+    return list(iter_plan(text, file))
 
 
 def ground_text(f: Formula, binding: dict[str, str]) -> str:
@@ -54,15 +88,19 @@ def unsatisfied_conjuncts(ev: Evaluator, f: Formula, binding: dict[str, str]) ->
     return [ground_text(p, binding) for p in parts if not ev.holds(p, binding)]
 
 
-def validate_plan(domain: Domain, problem: Problem, plan: list[tuple[str, tuple[str, ...]]]) -> ValidationResult:
+def validate_plan(domain: Domain, problem: Problem, plan: Iterable[tuple[str, tuple[str, ...]]]) -> ValidationResult:
+    """Simulate `plan` (any iterable of steps, consumed once) from the initial state."""
     universe = Universe(domain, problem.objects)
     known = set(universe.type_of)
     state = {(a.pred,) + a.args for a in problem.init if isinstance(a, Atom)}
     numeric = {(f.term.name,) + f.term.args: f.value for f in problem.init if isinstance(f, NumericFact)}
     uses_costs = problem.metric is not None
+    actions = {a.name: a for a in domain.actions}
     cost = 0.0
+    steps = 0
     for i, (name, args) in enumerate(plan):
-        action = domain.action(name)
+        steps = i + 1
+        action = actions.get(name)
         if action is None:
             return ValidationResult(False, None, i, "unknown_action", [], f"step {i + 1}: unknown action {name!r}")
         if len(args) != len(action.params):
@@ -73,7 +111,7 @@ def validate_plan(domain: Domain, problem: Problem, plan: list[tuple[str, tuple[
         for p, a in zip(action.params, args):
             if a not in known:
                 return ValidationResult(False, None, i, "bad_arguments", [], f"step {i + 1}: unknown object {a!r}")
-            if p.type not in domain.supertypes(universe.type_of[a]):
+            if not universe.is_a(a, p.type):
                 return ValidationResult(False, None, i, "bad_arguments", [], f"step {i + 1}: {a} is not a {p.type}")
         ev = Evaluator(domain, universe, state)
         binding = dict(zip([p.name for p in action.params], args))
@@ -97,6 +135,6 @@ def validate_plan(domain: Domain, problem: Problem, plan: list[tuple[str, tuple[
     if not ev.holds(problem.goal, {}):
         missing = unsatisfied_conjuncts(ev, problem.goal, {})
         return ValidationResult(False, None, None, "goal", missing, f"goal not reached: unsatisfied {' '.join(missing)}")
-    return ValidationResult(True, cost if uses_costs else float(len(plan)), None, "ok", [], "plan is valid")
+    return ValidationResult(True, cost if uses_costs else float(steps), None, "ok", [], "plan is valid")
 
 

@@ -33,7 +33,19 @@ def _num(x: float) -> str:
 
 
 def write_params(params: tuple[Param, ...]) -> str:
-    return " ".join(p.name if p.type == "object" else f"{p.name} - {p.type}" for p in params)
+    """A typed list. When any name has a type other than object, every name is written with its type: a bare name
+    before `?b - box` would become a box. A list of object-typed names only is written bare, so untyped PDDL stays
+    untyped."""
+    if all(p.type == "object" for p in params):
+        return " ".join(p.name for p in params)
+    groups: list[str] = []
+    run: list[str] = []
+    for i, p in enumerate(params):
+        run.append(p.name)
+        if i + 1 == len(params) or params[i + 1].type != p.type:
+            groups.append(f"{' '.join(run)} - {p.type}")
+            run = []
+    return " ".join(groups)
 
 
 def write_formula(f: Formula) -> str:
@@ -81,7 +93,7 @@ def write_action(a: Action) -> str:
 
 
 def write_axiom(ax: Axiom) -> str:
-    head = " ".join([ax.name] + [write_params((p,)) for p in ax.params])
+    head = " ".join([ax.name] + ([write_params(ax.params)] if ax.params else []))
     return f"  (:derived ({head})\n    {write_formula(ax.body)})"
 
 

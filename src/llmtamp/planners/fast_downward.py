@@ -1,7 +1,16 @@
 """Fast Downward as a task planner: a warm translator process plus the compiled search binary per call.
 
-Fast Downward is GPL, so it only ever runs in separate processes. Costs are scaled by COST_SCALE and rounded up
-to integers (FD needs integer costs); reported costs are scaled back.
+Fast Downward is GPL, so it only ever runs in separate processes.
+
+Costs: FD reads only integer costs, as C++ ints, so costs are multiplied by a scale and rounded up; reported costs
+are recomputed from the task's own costs, so they are exact whatever the scale. Two policies (`cost_scale`):
+- REFERENCE_COST_SCALE (1000, the default, what the engine uses): every cost times 1000, as PDDLStream (the
+  reference) does. The default search's `cost_type=plusone` then adds a thousandth of a unit per action: a
+  tie-breaker towards shorter plans, so the search follows the costs.
+- None, exact (what `llmtamp plan` uses): a task whose costs are all integers is passed as it is (scale 1), so FD
+  searches exactly the task it would read from the file, plusone included; decimal costs are multiplied by 1000.
+Either way the scale is divided by ten while the largest cost would not fit FD's int range, and a cost that does
+not fit even unscaled is an `error` outcome naming it.
 """
 
 from __future__ import annotations
@@ -23,11 +32,20 @@ import time
 from pathlib import Path
 
 from llmtamp.errors import PlanningError
-from llmtamp.pddl.model import Domain, Increase, NumericFact, Problem, map_increases
+from llmtamp.pddl.model import AndEffect, Domain, FuncTerm, Increase, NumericFact, Problem, map_increases
+from llmtamp.pddl.walk import effect_leaves
 from llmtamp.pddl.writer import write_domain, write_problem
 from llmtamp.planners.base import PlanResult
 
-COST_SCALE = 1000
+FD_MAX_COST = 2**31 - 1  # the search binary reads action costs as C++ int
+REFERENCE_COST_SCALE = 1000  # PDDLStream multiplies every cost by 1000
+# The requirement labels FD's translator accepts (its REQUIREMENT_LABELS); it refuses files declaring any other.
+# What llmtamp reads beyond these (:numeric-fluents, used only for total-cost) is dropped from the written files.
+FD_REQUIREMENTS = frozenset({
+    ":strips", ":adl", ":typing", ":negation", ":equality", ":negative-preconditions", ":disjunctive-preconditions",
+    ":existential-preconditions", ":universal-preconditions", ":quantified-preconditions", ":conditional-effects",
+    ":derived-predicates", ":action-costs",
+})
 # Weighted A* (w=3) over FF with preferred operators, lazy: the reference's ff-wastar3 family. FF needs
 # approximate_negative axioms to stay cheap on domains full of negated derived predicates.
 DEFAULT_SEARCH = (
@@ -102,20 +120,76 @@ def remove_stale_call_dirs(work_dir: Path) -> None:
             pass
 
 
-def scale_costs(domain: Domain, problem: Problem) -> tuple[Domain, Problem]:
-    """Integer costs for FD: constants in increase effects and numeric init values times COST_SCALE, rounded up."""
+def _cost_values(domain: Domain, problem: Problem) -> list[float]:
+    """The numbers FD reads as costs: constants in increase effects and numeric init values."""
+    values = [leaf.value for a in domain.actions for leaf, _, _ in effect_leaves(a.effect)
+              if isinstance(leaf, Increase) and not isinstance(leaf.value, FuncTerm)]
+    return values + [f.value for f in problem.init if isinstance(f, NumericFact)]
 
-    def scale(e: Increase) -> Increase:
-        if hasattr(e.value, "name"):  # a function term: its values are scaled in the init
-            return e
-        return Increase(e.target, float(math.ceil(COST_SCALE * e.value - 1e-9)))
 
-    actions = tuple(dataclasses.replace(a, effect=map_increases(a.effect, scale)) for a in domain.actions)
-    init = tuple(
-        NumericFact(f.term, float(math.ceil(COST_SCALE * f.value - 1e-9))) if isinstance(f, NumericFact) else f
-        for f in problem.init
-    )
-    return dataclasses.replace(domain, actions=actions), dataclasses.replace(problem, init=init)
+def choose_cost_scale(values: list[float], scale: int | None = None) -> int:
+    """The factor that makes the costs FD integers: `scale`, or for None 1 when every cost is an integer and
+    REFERENCE_COST_SCALE otherwise; divided by ten while the largest cost would not fit FD_MAX_COST. Raises
+    PlanningError when even 1 does not fit."""
+    if scale is None:
+        scale = 1 if all(float(v).is_integer() for v in values) else REFERENCE_COST_SCALE
+    biggest = max(values, default=0.0)
+    while scale > 1 and _scaled(biggest, scale) > FD_MAX_COST:
+        scale //= 10
+    if _scaled(biggest, scale) > FD_MAX_COST:
+        raise PlanningError(f"cost {biggest:.15g} exceeds Fast Downward's integer range (at most {FD_MAX_COST})")
+    return scale
+
+
+def _scaled(value: float, scale: int) -> float:
+    return float(math.ceil(value * scale - 1e-9))
+
+
+def fd_task(domain: Domain, problem: Problem, cost_scale: int | None = None) -> tuple[Domain, Problem, int]:
+    """The task as FD is given it, with the cost scale used: requirements FD refuses dropped; without a metric FD
+    charges 1 per action, so costs are left out; with one they are made integers (module docstring; `cost_scale`
+    fixes the factor instead)."""
+    domain = dataclasses.replace(domain, requirements=tuple(r for r in domain.requirements if r in FD_REQUIREMENTS))
+    problem = dataclasses.replace(problem, requirements=tuple(r for r in problem.requirements if r in FD_REQUIREMENTS))
+    if problem.metric is None:
+        actions = tuple(dataclasses.replace(a, effect=map_increases(a.effect, lambda e: AndEffect(())))
+                        for a in domain.actions)
+        init = tuple(f for f in problem.init if not isinstance(f, NumericFact))
+        return dataclasses.replace(domain, actions=actions), dataclasses.replace(problem, init=init), 1
+    scale = choose_cost_scale(_cost_values(domain, problem), cost_scale)
+
+    def scale_increase(e: Increase) -> Increase:
+        return e if isinstance(e.value, FuncTerm) else Increase(e.target, _scaled(e.value, scale))
+
+    actions = tuple(dataclasses.replace(a, effect=map_increases(a.effect, scale_increase)) for a in domain.actions)
+    init = tuple(NumericFact(f.term, _scaled(f.value, scale)) if isinstance(f, NumericFact) else f for f in problem.init)
+    return dataclasses.replace(domain, actions=actions), dataclasses.replace(problem, init=init), scale
+
+
+def plan_cost(domain: Domain, problem: Problem, plan: list[tuple[str, tuple[str, ...]]]) -> float | None:
+    """The plan's cost under the task's own costs, or None where a cost sits under a `when` or `forall` (then
+    it depends on the state and only a validator knows it)."""
+    numeric = {(f.term.name,) + f.term.args: f.value for f in problem.init if isinstance(f, NumericFact)}
+    total = 0.0
+    for name, args in plan:
+        action = domain.action(name)
+        if action is None:
+            return None
+        binding = dict(zip((p.name for p in action.params), args))
+        for leaf, conditions, params in effect_leaves(action.effect):
+            if not isinstance(leaf, Increase):
+                continue
+            if conditions or params:
+                return None
+            value = leaf.value
+            if isinstance(value, FuncTerm):
+                key = (value.name,) + tuple(binding.get(t, t) for t in value.args)
+                if key not in numeric:
+                    return None
+                total += numeric[key]
+            else:
+                total += value
+    return total
 
 
 def _limit_memory(proc: subprocess.Popen, mb: int | None) -> None:
@@ -208,8 +282,13 @@ class FastDownwardPlanner:
         memory_limit_mb: int | None = 4096,
         keep_files: bool = False,
         work_dir: str | Path | None = None,
+        cost_scale: int | None = REFERENCE_COST_SCALE,
     ):
+        """`cost_scale`: the factor costs are multiplied by, or None for exact (module docstring)."""
+        if cost_scale is not None and cost_scale < 1:
+            raise PlanningError(f"cost_scale must be a positive integer, got {cost_scale}")
         self.search = search
+        self.cost_scale = cost_scale
         self.memory_limit_mb = memory_limit_mb
         self.keep_files = keep_files
         self.work_dir = Path(work_dir) if work_dir is not None else default_work_dir()
@@ -249,17 +328,19 @@ class FastDownwardPlanner:
     def _solve(self, domain, problem, time_limit, max_cost, want_ground_actions) -> PlanResult:
         start = time.perf_counter()
         time_limit = min(time_limit, MAX_TIME_LIMIT)
-        uses_costs = problem.metric is not None
-        if uses_costs:
-            domain, problem = scale_costs(domain, problem)
-        bound = "infinity" if math.isinf(max_cost) else str(int(math.ceil(max_cost * (COST_SCALE if uses_costs else 1))))
+        try:
+            fd_domain, fd_problem, scale = fd_task(domain, problem, self.cost_scale)
+        except PlanningError as exc:
+            return PlanResult("error", message=str(exc))
+        scaled_bound = max_cost * scale
+        bound = "infinity" if scaled_bound > FD_MAX_COST else str(max(int(math.ceil(scaled_bound)), 0))
         # plain replacement, not str.format: a search string may contain other braces
         config = self.search.replace("{bound}", bound)
         tmp = Path(tempfile.mkdtemp(prefix=f"{_CALL_DIR_PREFIX}{os.getpid()}-", dir=self.work_dir))
         search = None
         try:
-            (tmp / "domain.pddl").write_text(write_domain(domain))
-            (tmp / "problem.pddl").write_text(write_problem(problem))
+            (tmp / "domain.pddl").write_text(write_domain(fd_domain))
+            (tmp / "problem.pddl").write_text(write_problem(fd_problem))
             # start the search binary now: its start-up overlaps the translation; it waits for the task on stdin
             search = self._start_search(config, tmp)
             status, msg = self._worker.translate(tmp / "domain.pddl", tmp / "problem.pddl", tmp / "output.sas", time_limit)
@@ -280,9 +361,10 @@ class FastDownwardPlanner:
                 return PlanResult("timeout", time_s=total, translate_s=translate_s, search_s=search_s, ground_actions=ground)
             plan_file = _last_plan_file(tmp)
             if code in _PLAN_FOUND_CODES and plan_file is not None:
-                plan, cost = _read_plan(plan_file.read_text())
-                if uses_costs:
-                    cost = cost / COST_SCALE
+                plan, fd_cost = _read_plan(plan_file.read_text())
+                cost = float(len(plan)) if problem.metric is None else plan_cost(domain, problem, plan)
+                if cost is None:  # a conditional cost: FD's sum, back in the task's units
+                    cost = fd_cost / scale
                 return PlanResult("solved", plan, cost, total, "", translate_s, search_s, ground)
             outcome = _SEARCH_CODES.get(code)
             if outcome is None:

@@ -1,0 +1,65 @@
+"""One way to visit effects and one way to visit formulas, so code that needs "every leaf" does not hand-roll the
+recursion over And/When/Forall again (and forget a case)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+from llmtamp.pddl.model import (
+    AddEffect,
+    And,
+    AndEffect,
+    Atom,
+    DelEffect,
+    Effect,
+    Exists,
+    Forall,
+    ForallEffect,
+    Formula,
+    Imply,
+    Increase,
+    Not,
+    Or,
+    Param,
+    When,
+)
+
+EffectLeaf = AddEffect | DelEffect | Increase
+
+
+def effect_leaves(
+    effect: Effect, conditions: tuple[Formula, ...] = (), params: tuple[Param, ...] = ()
+) -> Iterator[tuple[EffectLeaf, tuple[Formula, ...], tuple[Param, ...]]]:
+    """Every add, delete and increase leaf with the `when` conditions (outermost first) and the `forall`
+    variables it sits under."""
+    if isinstance(effect, AndEffect):
+        for part in effect.parts:
+            yield from effect_leaves(part, conditions, params)
+    elif isinstance(effect, When):
+        yield from effect_leaves(effect.effect, conditions + (effect.cond,), params)
+    elif isinstance(effect, ForallEffect):
+        yield from effect_leaves(effect.effect, conditions, params + effect.params)
+    elif isinstance(effect, (AddEffect, DelEffect, Increase)):
+        yield effect, conditions, params
+    else:
+        raise TypeError(f"not an effect: {effect!r}")
+
+
+def formula_nodes(f: Formula, negated: bool = False) -> Iterator[tuple[Formula, bool]]:
+    """Every node of `f`, pre-order, with whether it is read negatively (under an odd number of `not`s or in the
+    condition of an `imply`). Quantifier bodies keep the quantifier's polarity."""
+    yield f, negated
+    if isinstance(f, Atom):
+        return
+    if isinstance(f, Not):
+        yield from formula_nodes(f.arg, not negated)
+    elif isinstance(f, (And, Or)):
+        for part in f.parts:
+            yield from formula_nodes(part, negated)
+    elif isinstance(f, Imply):
+        yield from formula_nodes(f.cond, not negated)
+        yield from formula_nodes(f.then, negated)
+    elif isinstance(f, (Exists, Forall)):
+        yield from formula_nodes(f.body, negated)
+    else:
+        raise TypeError(f"not a formula: {f!r}")

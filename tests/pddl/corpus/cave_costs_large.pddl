@@ -1,0 +1,11 @@
+; Costs near 2.2e6, which overflowed Fast Downward's int range when every cost was multiplied by 1000.
+(define (problem cave-costs-large)
+  (:domain cave-costs)
+  (:objects entrance l1 l2 - location d1 - diver)
+  (:init (at d1 entrance) (at-surface entrance)
+         (connected entrance l1) (connected l1 entrance) (connected l1 l2) (connected l2 l1)
+         (= (swim-cost entrance l1) 2200000) (= (swim-cost l1 entrance) 2200000)
+         (= (swim-cost l1 l2) 2150001) (= (swim-cost l2 l1) 2150001)
+         (= (total-cost) 0))
+  (:goal (and (photo l2) (surfaced d1)))
+  (:metric minimize (total-cost)))

@@ -1,0 +1,7 @@
+(define (problem logistics-repeated-p1)
+  (:domain logistics-repeated)
+  (:objects pkg1 pkg2 truck1 depot market airport city1)
+  (:init (obj pkg1) (obj pkg2) (truck truck1) (location depot) (location market) (location airport) (city city1)
+         (in-city depot city1) (in-city market city1) (in-city airport city1)
+         (at truck1 depot) (at pkg1 depot) (at pkg2 market))
+  (:goal (and (at pkg1 airport) (at pkg2 airport))))
