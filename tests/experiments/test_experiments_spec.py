@@ -129,5 +129,9 @@ def test_paper_grid_is_the_papers():
 
 def test_smoke_grid_is_offline_and_small():
     runs = load_spec(CONFIGS / "smoke.toml").runs()
-    assert {r.model for r in runs} <= {"none", "local:smollm2-135m"}
-    assert 0 < len(runs) <= 30
+    models = {r.model for r in runs}
+    assert {"none", "local:smollm2-135m"} <= models  # offline: no model but the local and the simulated ones
+    assert all(m.startswith("sim:") for m in models - {"none", "local:smollm2-135m"})
+    simulated = {r.planner.rsplit("-", 1)[-1] for r in runs if r.model.startswith("sim:")}
+    assert {"pddl", "poses", "pddl+poses", "integrated", "model"} <= simulated  # every LLM component
+    assert 0 < len(runs) <= 45
