@@ -545,15 +545,11 @@ class RunState:
             self.stats.successes_by_stream[s.name] += 1
             if s.outputs:
                 self.stats.samples_used += len(results)
-<<<<<<< HEAD
                 self.stats.outputs_by_stream[s.name] += len(results)
-        if self.is_negated(s):
-=======
         if s.fluents:
             if not results:
                 self._block_in_state(inst)
         elif self.is_negated(s):
->>>>>>> main
             if not results:
                 self.failed.add((failed_predicate(s),) + inst.inputs)
         else:
