@@ -62,7 +62,7 @@ def test_run_id_is_a_function_of_the_key():
         ({"time_limit_s": -1, "grid": [grid()]}, "'time_limit_s'"),
         ({"settings": {"llm": {"token_protocol": "greedy"}}, "grid": [grid()]}, "'greedy'"),
         ({"settings": {"llm.cache_mode": "replay"}, "grid": [grid()]}, "cache_path"),
-        ({"settings": {"max_rounds": 0}, "grid": [grid()]}, "'llm.max_rounds'"),
+        ({"settings": {"max_rounds": -1}, "grid": [grid()]}, "'llm.max_rounds'"),
         ({"settings": {"engine.ratio": 2}, "grid": [grid()]}, "'engine.ratio'"),
         ({"profile": "papper", "grid": [grid()]}, "'papper'"),
         ({"grid": [grid(settings={"max_step_calls": "many"})]}, "'grid[0].settings'"),
@@ -117,14 +117,17 @@ def test_paper_grid_is_the_papers():
     for d in ("blocked", "packing-3", "packing-4", "packing-5"):
         expected |= {(p, d, "none") for p in ("adaptive", "bilevel")}
         expected |= {(p, d, m) for p in llm16 for m in models}
-        expected |= {(p.name, d, m) for p in planners if p.llm == "model" for m in models}
     for d in ("rovers-2", "rovers-3", "rovers-4"):
         expected.add(("adaptive", d, "none"))
         expected |= {(p, d, m) for p in llm16 if p.startswith("adaptive-") for m in models}
-    assert {(r.planner, r.domain, r.model) for r in runs} == expected
+    assert {(r.planner, r.domain, r.model) for r in runs} == expected  # MODEL: configs/paper-model.toml
     assert {r.seed for r in runs} == set(range(50))
-    assert len(runs) == len(expected) * 50
+    assert len(runs) == len(expected) * 50 == 13_750
     assert all(r.time_limit_s == 300 for r in runs)
+    model = load_spec(CONFIGS / "paper-model.toml").runs()
+    assert {(r.planner, r.domain, r.model) for r in model} == {
+        (p.name, d, m) for p in planners if p.llm == "model" for d in ("blocked", "packing-3", "packing-4", "packing-5")
+        for m in models}
 
 
 def test_smoke_grid_is_offline_and_small():
