@@ -20,13 +20,14 @@ PLAN = "--Plan--:"
 VALUE_HEADERS = ("--Values--:", "--Poses--:", "--Configurations--:")
 SAMPLER_HEADERS = ("Candidates:", "Placements:", "Positions:")
 _FIELDS = re.compile(r"\(((?:[A-Za-zθ_]+\s*,?\s+)+[A-Za-zθ_]+)\)")
-_COUNT = re.compile(r"(\d+)\s+(?:different\s+)?(?:candidates|placements|positions|configurations)", re.IGNORECASE)
+_COUNT = re.compile(r"(\d+)\s+(?:[a-z]+\s+)?(?:candidates|placements|positions|configurations)\b", re.IGNORECASE)
 _OPEN_VALUE = re.compile(r"^(#\S+) = ([\w-]+)\(([^)]*)\)(?::\s*\(([^)]*)\))?", re.MULTILINE)
 _ALIAS = re.compile(r"^(\S+): the scene's (\S+)$", re.MULTILINE)
 _MARGIN = re.compile(r"clear of every obstacle by ([\d.]+) m")
 _BAND = re.compile(r"about ([\d.]+)-([\d.]+) m")
-_WITHIN = re.compile(r"within ([\d.]+) m")
+_WITHIN = re.compile(r"within ([\d.]+)(?: m)? of")
 _AT = re.compile(r"(?:objective|lander|target)\s*(\S*)\s+at \(([-\d.]+), ([-\d.]+)\)")
+_TARGET = re.compile(r"Target point: \(([-\d.]+), ([-\d.]+)(?:, [-\d.]+)?\)(?: \((\S+)\))?")
 
 
 @dataclass
@@ -102,9 +103,7 @@ def _plan_answer(kind: str, system: str, users: list[str], rates: dict, rng, em:
         lines = [f"Step {i + 1}: {line.strip('()')}" for i, line in enumerate(lines)]
     text = ["Here is the plan.", PLAN, *lines]
     if kind == "integrated":
-        header = _header(system, VALUE_HEADERS)
-        values = _values(system + "\n" + users[0], plan, rates, rng, attempt=len(users) - 1)
-        text += [header, *values]
+        text += _values(system, system + "\n" + users[0], plan, rates, rng, attempt=len(users) - 1)
     return Answer("\n".join(text), thoughts)
 
 
@@ -118,12 +117,16 @@ def _invalid(line: str, ground: set[str]) -> str:
     return "(" + " ".join([parts[0] + "-fast"] + parts[1:]) + ")"
 
 
-def _values(prompt: str, plan: list, rates: dict, rng, attempt: int) -> list[str]:
-    """One value line per '#' object of the plan that the prompt lists as still to be given."""
+def _values(system: str, prompt: str, plan: list, rates: dict, rng, attempt: int) -> list[str]:
+    """The values section(s): one line per '#' object of the plan that the prompt lists as still to be given.
+
+    Our format puts every value under --Values--: as `(#OBJ INPUTS): (FIELDS)`; the reference's puts placements
+    under --Poses--: as `(#p OBJ SURFACE): (x y z theta)` and rover configurations under --Configurations--: as
+    `(#q ROVER #RAY TARGET): (x y)`; whichever headers the system prompt names are used."""
     used = {a for _, args in plan for a in args}
     alias = dict(_ALIAS.findall(prompt))
     scene = geometry.read_scene(prompt)
-    out = []
+    sections: dict[str, list[str]] = {}
     for name, stream, inputs, fields in _OPEN_VALUE.findall(prompt):
         if name not in used:
             continue
@@ -133,8 +136,19 @@ def _values(prompt: str, plan: list, rates: dict, rng, attempt: int) -> list[str
         if not value:
             continue
         names = fields.split() if fields else ["x", "y", "yaw"]
-        out.append(f"({' '.join([name] + args)}): ({' '.join(_fmt(v) for v in _ordered(value[0], names))})")
-    return out
+        placement = bool(real) and real[0] in scene.blocks
+        if placement and "--Poses--:" in system:
+            header, names = "--Poses--:", ["x", "y", "z", "theta"]
+        elif not placement and "--Configurations--:" in system:
+            ray = next((a for _, step in plan if name in step for a in step[step.index(name) + 1:] if a.startswith("#")), "")
+            header, names, args = "--Configurations--:", ["x", "y"], [args[0], ray, *args[1:]]
+        else:
+            header = "--Values--:"
+        sections.setdefault(header, []).append(
+            f"({' '.join([name] + args)}): ({' '.join(_fmt(v) for v in _ordered(value[0], names))})")
+    if not sections:
+        return [_header(system, VALUE_HEADERS)]
+    return [line for header, lines in sections.items() for line in (header, *lines)]
 
 
 def _propose(prompt: str, scene, stream: str, inputs: list[str], count: int, attempt: int, rng, p_collide: float):
@@ -158,7 +172,8 @@ def _band(text: str, stream: str, scene) -> tuple[float, float]:
         return float(m.group(1)), float(m.group(2))
     m = _WITHIN.search(part.split("\n", 1)[0] if about >= 0 else text)
     if m:
-        return 0.45, float(m.group(1))
+        hi = float(m.group(1))
+        return (0.45, hi) if "lander" in part.lower() or "send data" in part.lower() else (0.35 * hi, hi)
     imaging, com = scene.ranges
     return (0.65, imaging) if "obj" in stream else (0.45, com)
 
@@ -168,9 +183,11 @@ def _margin(text: str) -> float:
     return float(m.group(1)) if m else 0.02
 
 
-def _ordered(value: tuple, names: list[str]) -> list[float]:
+def _ordered(value: tuple, names: list[str], z: float = 0.0) -> list[float]:
+    """The value's numbers in the asked order (surface_index: 0, the one surface listed; z: 0, which the
+    reference's reader ignores and recomputes)."""
     x, y, angle = value
-    table = {"x": x, "y": y, "yaw": angle, "theta": angle, "θ": angle}
+    table = {"x": x, "y": y, "yaw": angle, "theta": angle, "θ": angle, "z": z}
     return [table.get(n.lower(), 0.0) for n in names]
 
 
@@ -192,12 +209,15 @@ def _request_inputs(request: str, scene) -> tuple[str, list[str], tuple[float, f
     if rover and target:
         name = target.group(1) if target.group(1) and target.group(1) != "at" else ""
         return "sight", [rover.group(1), name], (float(target.group(2)), float(target.group(3)))
+    target = _TARGET.search(request)
+    if rover and target:
+        return "sight", [rover.group(1), target.group(3) or ""], (float(target.group(1)), float(target.group(2)))
     return "unknown", [], None
 
 
 def _sampler_answer(system: str, users: list[str], rates: dict, rng) -> Answer:
     header = _header(system, SAMPLER_HEADERS)
-    scene = geometry.read_scene(system + "\n" + users[0])
+    scene = geometry.read_scene(system + "\n" + "\n".join(users))  # objects in the order the chat names them
     request = users[-1]
     kind, inputs, target = _request_inputs(request, scene)
     fields = _FIELDS.findall(request) or _FIELDS.findall(system)
@@ -212,7 +232,7 @@ def _sampler_answer(system: str, users: list[str], rates: dict, rng) -> Answer:
     elif kind == "sight":
         lower = request.lower()
         stream = "com" if "lander" in lower or "send data" in lower else "obj"
-        values = geometry.sight_positions(system + "\n" + users[0], inputs[0], target, _band(request, stream, scene),
+        values = geometry.sight_positions(system + "\n" + "\n".join(users), inputs[0], target, _band(request, stream, scene),
                                           _margin(request + system), count, attempt, rng, rates["p_collide"])
     else:
         values = []

@@ -34,6 +34,11 @@ _RADIUS = re.compile(rf"disc radius {_NUM} m")
 _CAMERA = re.compile(rf"Camera: {_NUM} m above")
 _RANGES = re.compile(rf"[Ii]maging range {_NUM} m, communication range {_NUM} m")
 _START = re.compile(rf"^\s*(\S+) starts at \({_NUM}, {_NUM}", re.MULTILINE)
+# the reference's prompts: axis-aligned boxes "name: ((x0, y0), (x1, y1))" (surfaces numbered), object extents
+_AABB = re.compile(rf"^\s*(?:\d+: )?(\S+):? \(\({_NUM}, {_NUM}\), \({_NUM}, {_NUM}\)\)\s*$", re.MULTILINE)
+_EXTENTS = re.compile(rf"Object (\S+) extents \(size_x, size_y\): \({_NUM}, {_NUM}\)")
+_LIMITS = re.compile(rf"x in \[-?{_NUM}, {_NUM}\]")
+DEFAULT_RADIUS = 0.2  # a rover's size when the prompt does not state it
 
 GRID_STEP = 0.05  # metres per cell of the rover reachability search
 
@@ -101,7 +106,29 @@ def read_scene(text: str) -> Scene:
     if m:
         scene.ranges = (float(m.group(1)), float(m.group(2)))
     scene.starts = {m.group(1): (float(m.group(2)), float(m.group(3))) for m in _START.finditer(text)}
+    _read_reference(text, scene)
     return scene
+
+
+def _read_reference(text: str, scene: Scene) -> None:
+    """What the reference's prompts state: numbered surface AABBs and an object's extents (placements), or the
+    fixed obstacles' AABBs (rovers: heights unknown, so every obstacle is taken to block sight) and base limits."""
+    surfaces_block = "Surfaces ((lower_x" in text
+    for m in _AABB.finditer(text):
+        name, (x0, y0, x1, y1) = m.group(1).rstrip(":"), (float(v) for v in m.groups()[1:])
+        box = ((x0 + x1) / 2, (y0 + y1) / 2, (x1 - x0) / 2, (y1 - y0) / 2)
+        if surfaces_block and re.search(rf"^\s*\d+: {re.escape(name)} ", text, re.MULTILINE):
+            scene.surfaces.setdefault(name, box)
+        elif not any(b.name == name for b in scene.obstacles):
+            scene.obstacles.append(Box(name, box[0], box[1], box[2], box[3], 0.0, 0.0, math.inf))
+    for m in _EXTENTS.finditer(text):
+        scene.blocks.setdefault(m.group(1), (float(m.group(2)), float(m.group(3)), 0.0, math.nan, math.nan))
+    if not scene.floor:
+        m = _LIMITS.search(text)
+        if m and "rover" in text:
+            scene.floor = float(m.group(2))
+    if scene.floor and not scene.radius:
+        scene.radius = DEFAULT_RADIUS
 
 
 # ---- pick and place ---------------------------------------------------------------------------------------
@@ -123,7 +150,19 @@ def _slots(scene: Scene, block: str, surface: str) -> list[tuple[float, float]]:
         for y in axes[1]:
             if all(float(b.distance(np.array(x), np.array(y))) > half + 0.01 for b in scene.obstacles):
                 free.append((float(x), float(y)))
-    return free
+    return _spread(free)
+
+
+def _spread(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """The points in farthest-first order from the first, so the first k slots are as far apart as they can be."""
+    if not points:
+        return points
+    order, rest = [points[0]], points[1:]
+    while rest:
+        best = max(rest, key=lambda p: min(math.hypot(p[0] - q[0], p[1] - q[1]) for q in order))
+        order.append(best)
+        rest.remove(best)
+    return order
 
 
 def placements(scene: Scene, block: str, surface: str, count: int, attempt: int, rng, p_collide: float) -> list[tuple]:
@@ -138,6 +177,9 @@ def placements(scene: Scene, block: str, surface: str, count: int, attempt: int,
         i for i, (x, y) in enumerate(slots)
         for b in others if math.hypot(x - scene.blocks[b][3], y - scene.blocks[b][4]) < max(scene.blocks[b][:2]) + 0.02
     }
+    cx, cy, hx, hy = scene.surfaces[surface]
+    half = max(scene.blocks[block][:2]) / 2
+    room_x, room_y = max(0.0, hx - half - 0.005), max(0.0, hy - half - 0.005)
     order = [(index + attempt + k) % len(slots) for k in range(len(slots))]
     order = [i for i in order if i not in occupied] + [i for i in order if i in occupied]
     out = []
@@ -145,6 +187,7 @@ def placements(scene: Scene, block: str, surface: str, count: int, attempt: int,
         x, y = slots[order[k % len(order)]]
         jitter = 0.004 * (k // len(order) + 1)
         x, y = x + rng.uniform(-jitter, jitter), y + rng.uniform(-jitter, jitter)
+        x, y = min(max(x, cx - room_x), cx + room_x), min(max(y, cy - room_y), cy + room_y)  # stay on the surface
         if rng.random() < p_collide:
             x, y = _collision(scene, block, surface, slots, index, rng)
         out.append((x, y, 0.0))
@@ -197,12 +240,17 @@ def sight_positions(text: str, rover: str, target: tuple[float, float], band: tu
     """`count` (x, y, theta) rover positions seeing `target` from a distance in `band`, reachable from the start."""
     scene = read_scene(text)
     start = scene.starts.get(rover)
-    if start is None or not scene.floor:
+    if not scene.floor:
         return []
-    seen, limit = _reachable(text, start, margin)
+    if start is not None:
+        seen, limit = _reachable(text, start, margin)
+    else:  # the prompt does not say where the rover is: any free cell may be reachable
+        limit = scene.floor
+        n = int(round(2 * limit / GRID_STEP)) + 1
+        seen = np.ones((n, n), dtype=bool)
     tx, ty = target
     radius = scene.radius + margin + 0.01
-    tall = [b for b in scene.obstacles if b.z1 > scene.camera - 1e-6 and b.distance(np.array(tx), np.array(ty)) > 1e-6]
+    tall = [b for b in scene.obstacles if b.z1 > scene.camera - 1e-6 and b.distance(np.array(tx), np.array(ty)) > 0.05]
     others = [xy for v, xy in scene.starts.items() if v != rover]
     lo, hi = band
     found = []
@@ -220,7 +268,7 @@ def sight_positions(text: str, rover: str, target: tuple[float, float], band: tu
                 continue
             if any(_segment_point_distance((x, y), (tx, ty), o) < scene.radius + 0.02 for o in others):
                 continue
-            found.append((math.hypot(x - start[0], y - start[1]), x, y))
+            found.append((math.hypot(x - start[0], y - start[1]) if start else abs(d - (lo + hi) / 2), x, y))
     found.sort()
     out = []
     for k in range(count):
