@@ -17,6 +17,7 @@ from llmtamp.sim.abstraction import write_abstraction
 from llmtamp.sim.errormodel import ErrorModel, request_rng
 
 PLAN = "--Plan--:"
+MAX_REPLANS = 6  # INTEGRATED: plans tried without '#' values that no position satisfies
 VALUE_HEADERS = ("--Values--:", "--Poses--:", "--Configurations--:")
 SAMPLER_HEADERS = ("Candidates:", "Placements:", "Positions:")
 _FIELDS = re.compile(r"\(((?:[A-Za-zθ_]+\s*,?\s+)+[A-Za-zθ_]+)\)")
@@ -86,6 +87,16 @@ def _plan_answer(kind: str, system: str, users: list[str], rates: dict, rng, em:
     except pddl_task.PromptError as exc:
         return Answer(f"I cannot read the task: {exc}")
     plan = pddl_task.plan(task)
+    values: list[str] = []
+    for _ in range(MAX_REPLANS if kind == "integrated" and plan is not None else 0):
+        # a '#' value the plan needs but no position satisfies (e.g. a target in another room): plan without it
+        values, missing = _values(system, system + "\n" + users[0], plan, rates, rng, attempt=len(users) - 1)
+        if not missing:
+            break
+        task = pddl_task.without(task, missing)
+        plan = pddl_task.plan(task)
+        if plan is None:
+            break
     if plan is None:
         return Answer("No sequence of the listed actions reaches the goal, so there is no plan.", _thoughts([], em, mode))
     thoughts = _thoughts(plan, em, mode)
@@ -103,7 +114,7 @@ def _plan_answer(kind: str, system: str, users: list[str], rates: dict, rng, em:
         lines = [f"Step {i + 1}: {line.strip('()')}" for i, line in enumerate(lines)]
     text = ["Here is the plan.", PLAN, *lines]
     if kind == "integrated":
-        text += _values(system, system + "\n" + users[0], plan, rates, rng, attempt=len(users) - 1)
+        text += values
     return Answer("\n".join(text), thoughts)
 
 
@@ -117,8 +128,9 @@ def _invalid(line: str, ground: set[str]) -> str:
     return "(" + " ".join([parts[0] + "-fast"] + parts[1:]) + ")"
 
 
-def _values(system: str, prompt: str, plan: list, rates: dict, rng, attempt: int) -> list[str]:
-    """The values section(s): one line per '#' object of the plan that the prompt lists as still to be given.
+def _values(system: str, prompt: str, plan: list, rates: dict, rng, attempt: int) -> tuple[list[str], set[str]]:
+    """The values section(s): one line per '#' object of the plan that the prompt lists as still to be given,
+    and the '#' objects for which no value satisfies the prompt.
 
     Our format puts every value under --Values--: as `(#OBJ INPUTS): (FIELDS)`; the reference's puts placements
     under --Poses--: as `(#p OBJ SURFACE): (x y z theta)` and rover configurations under --Configurations--: as
@@ -127,6 +139,7 @@ def _values(system: str, prompt: str, plan: list, rates: dict, rng, attempt: int
     alias = dict(_ALIAS.findall(prompt))
     scene = geometry.read_scene(prompt)
     sections: dict[str, list[str]] = {}
+    missing: set[str] = set()
     for name, stream, inputs, fields in _OPEN_VALUE.findall(prompt):
         if name not in used:
             continue
@@ -134,6 +147,7 @@ def _values(system: str, prompt: str, plan: list, rates: dict, rng, attempt: int
         real = [alias.get(a, a) for a in args]
         value = _propose(prompt, scene, stream, real, 1, attempt, rng, rates["p_collide"])
         if not value:
+            missing.add(name)
             continue
         names = fields.split() if fields else ["x", "y", "yaw"]
         placement = bool(real) and real[0] in scene.blocks
@@ -147,8 +161,8 @@ def _values(system: str, prompt: str, plan: list, rates: dict, rng, attempt: int
         sections.setdefault(header, []).append(
             f"({' '.join([name] + args)}): ({' '.join(_fmt(v) for v in _ordered(value[0], names))})")
     if not sections:
-        return [_header(system, VALUE_HEADERS)]
-    return [line for header, lines in sections.items() for line in (header, *lines)]
+        return [_header(system, VALUE_HEADERS)], missing
+    return [line for header, lines in sections.items() for line in (header, *lines)], missing
 
 
 def _propose(prompt: str, scene, stream: str, inputs: list[str], count: int, attempt: int, rng, p_collide: float):

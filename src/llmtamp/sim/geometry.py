@@ -2,8 +2,9 @@
 
 Pick and place: surfaces (centre, size, top), fixed obstacles (oriented boxes with a z range), blocks (size,
 initial pose) and the finger reach. A placement request names a block and a surface; the proposal is a slot
-of a grid laid over the surface, spaced so that neighbouring blocks leave the fingers room; block i of the
-scene (in the order the text lists them) gets slot i first, so blocks proposed separately do not overlap.
+of a lattice laid over the surface (rows spaced so that neighbouring blocks leave the fingers room, plus the
+rows between them), taken in farthest-first order; block i of the scene (in the order the text lists them)
+gets slot i first, so blocks proposed separately do not overlap (4 corners and the centre for five blocks).
 
 Rovers: floor bounds, obstacles (rocks are driven over), the rover disc, camera height, ranges and starts. A
 sight request names a rover and a target (position, distance band); the proposal is a point on rings around
@@ -41,6 +42,8 @@ _LIMITS = re.compile(rf"x in \[-?{_NUM}, {_NUM}\]")
 DEFAULT_RADIUS = 0.2  # a rover's size when the prompt does not state it
 
 GRID_STEP = 0.05  # metres per cell of the rover reachability search
+CLEARANCE = 0.06  # extra room kept from obstacles (the rover body overhangs its disc when it turns)
+SIGHT_CLEARANCE = 0.06  # the camera sees a box, not a point: keep that far from blockers along the sight line
 
 
 @dataclass(frozen=True)
@@ -61,9 +64,9 @@ class Box:
         lx, ly = np.abs(c * dx + s * dy) - self.hx, np.abs(-s * dx + c * dy) - self.hy
         return np.hypot(np.maximum(lx, 0), np.maximum(ly, 0))
 
-    def crossed_by(self, x0: float, y0: float, x1: float, y1: float, steps: int = 60) -> bool:
+    def crossed_by(self, x0: float, y0: float, x1: float, y1: float, clearance: float = 0.0, steps: int = 80) -> bool:
         t = np.linspace(0.0, 1.0, steps)
-        return bool((self.distance(x0 + t * (x1 - x0), y0 + t * (y1 - y0)) <= 0.0).any())
+        return bool((self.distance(x0 + t * (x1 - x0), y0 + t * (y1 - y0)) <= clearance).any())
 
 
 @dataclass
@@ -143,7 +146,7 @@ def _slots(scene: Scene, block: str, surface: str) -> list[tuple[float, float]]:
         lo, hi = c - h + half + margin, c + h - half - margin
         if hi < lo:
             return []
-        n = int((hi - lo) // spacing) + 1
+        n = 2 * int((hi - lo) // spacing) + 1  # the spaced rows plus the rows between them (a quincunx)
         axes.append([c] if n == 1 else list(np.linspace(lo, hi, n)))
     free = []
     for x in axes[0]:
@@ -249,7 +252,7 @@ def sight_positions(text: str, rover: str, target: tuple[float, float], band: tu
         n = int(round(2 * limit / GRID_STEP)) + 1
         seen = np.ones((n, n), dtype=bool)
     tx, ty = target
-    radius = scene.radius + margin + 0.01
+    radius = scene.radius + margin + CLEARANCE
     tall = [b for b in scene.obstacles if b.z1 > scene.camera - 1e-6 and b.distance(np.array(tx), np.array(ty)) > 0.05]
     others = [xy for v, xy in scene.starts.items() if v != rover]
     lo, hi = band
@@ -264,7 +267,7 @@ def sight_positions(text: str, rover: str, target: tuple[float, float], band: tu
                 continue
             if any(math.hypot(x - ox, y - oy) < 2 * scene.radius + 0.05 for ox, oy in others):
                 continue
-            if any(b.crossed_by(x, y, tx, ty) for b in tall):
+            if any(b.crossed_by(x, y, tx, ty, SIGHT_CLEARANCE) for b in tall):
                 continue
             if any(_segment_point_distance((x, y), (tx, ty), o) < scene.radius + 0.02 for o in others):
                 continue

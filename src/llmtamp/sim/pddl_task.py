@@ -13,10 +13,10 @@ from __future__ import annotations
 
 import re
 import threading
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from llmtamp.errors import LlmTampError
-from llmtamp.pddl.model import Domain, Problem
+from llmtamp.pddl.model import Atom, Domain, Problem
 from llmtamp.pddl.parser import parse_domain, parse_problem
 from llmtamp.pddl.sexpr import SList, read_sexprs
 from llmtamp.pddl.validate import validate_plan
@@ -208,6 +208,12 @@ def breaks_precondition(task: Task, plan_: list[tuple[str, tuple[str, ...]]]) ->
         if validate_plan(task.domain, task.problem, candidate).reason == "precondition":
             return candidate
     return None
+
+
+def without(task: Task, objects: set[str]) -> Task:
+    """The task with every initial fact about `objects` removed (so no plan can use them)."""
+    init = tuple(f for f in task.problem.init if not (isinstance(f, Atom) and objects & set(f.args)))
+    return Task(task.domain, replace(task.problem, init=init), task.ground)
 
 
 def action_text(step: tuple[str, tuple[str, ...]]) -> str:
