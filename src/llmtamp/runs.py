@@ -89,9 +89,11 @@ def execute(spec: RunSpec) -> RunRecord:
         deadline = time.monotonic() + spec.time_limit_s
         problem, planner, overrides = domain.problem, None, None
         if pid.uses_llm:
-            from llmtamp.llm_planners import setup_llm_planner
+            from llmtamp.llm_planners import LlmSetup, setup_llm_planner
 
-            setup = setup_llm_planner(pid, domain, spec, artifacts, deadline)
+            # made here, so a set-up that fails part-way (MODEL design) still fills the record in `finally`
+            setup = LlmSetup(artifacts=artifacts)
+            setup_llm_planner(pid, domain, spec, artifacts, deadline, setup)
             problem = setup.problem or problem
             planner, overrides = setup.task_planner, setup.stream_overrides
         remaining = spec.time_limit_s - (time.perf_counter() - t0)  # LLM set-up (MODEL design) is planning time

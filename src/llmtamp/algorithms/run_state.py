@@ -18,7 +18,7 @@ from llmtamp.algorithms.exogenous import compile_exogenous
 from llmtamp.algorithms.instances import Fact, Instantiator, StreamInstance, StreamResult
 from llmtamp.algorithms.objects import ObjectTable
 from llmtamp.algorithms.store import EventLog, Stats
-from llmtamp.errors import ConfigError, TokenLimitError, ValidationError
+from llmtamp.errors import ConfigError, ProviderError, TokenLimitError, ValidationError
 from llmtamp.pddl.model import (
     AndEffect,
     And,
@@ -370,8 +370,8 @@ class RunState:
             value = math.inf if raw is None or raw is False else float(raw)
             if not value >= 0:
                 error = f"returned {raw!r}; costs must be >= 0"
-        except TokenLimitError:
-            raise  # a provider limit ends the run (paper protocol), wherever the LLM was called from
+        except (TokenLimitError, ProviderError):
+            raise  # a provider limit or a provider failed for good ends the run, wherever the LLM was called from
         except Exception as exc:  # a user function failing must not crash the run
             error = f"{type(exc).__name__}: {exc}"
         self.stats.sampling_time_s += time.perf_counter() - t0
@@ -505,8 +505,8 @@ class RunState:
                     inst.enumerated = True
         except StopIteration:
             inst.enumerated = True
-        except TokenLimitError:
-            raise  # a provider limit inside an LLM sampler ends the run as token_limit
+        except (TokenLimitError, ProviderError):
+            raise  # a provider limit (token_limit) or a dead provider (error) inside an LLM sampler ends the run
         except Exception as exc:  # user stream code failing is a failed call, reported, not a crash
             error = f"{type(exc).__name__}: {exc}"
             inst.enumerated = True

@@ -43,6 +43,8 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
                    help="Dask scheduler address (tcp://host:8786); without it a local cluster is started")
     p.add_argument("--run-fn", metavar="MODULE:FUNCTION", help="override the spec's run function")
     p.add_argument("--no-progress", action="store_true", help="no live progress display")
+    p.add_argument("--retry-errors", action="store_true",
+                   help="run again the stored runs whose outcome is error (e.g. after setting a missing key)")
 
 
 def _run(args: argparse.Namespace, db: Path) -> int:
@@ -61,7 +63,8 @@ def _run(args: argparse.Namespace, db: Path) -> int:
     # a polite kill (SIGTERM) stops the runs and leaves the store as consistent as a SIGKILL does
     signal.signal(signal.SIGTERM, signal.default_int_handler)
     console = Console(stderr=True)
-    result = run_sweep(spec, db, args.executor, args.workers, args.scheduler, not args.no_progress, console)
+    result = run_sweep(spec, db, args.executor, args.workers, args.scheduler, not args.no_progress, console,
+                       retry_errors=args.retry_errors)
     with ResultsStore(db) as store:  # not read-only: its close checkpoints the WAL and tidies the -wal/-shm files
         keys = {r.key() for r in spec.runs()}
         records = [r for r in store.records() if (r.planner, r.domain, r.model, r.seed) in keys]

@@ -23,20 +23,30 @@ from __future__ import annotations
 import hashlib
 import importlib
 import json
+import os
 import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
-from llmtamp.errors import ConfigError
+from llmtamp.errors import ConfigError, LlmTampError
 from llmtamp.identity import DomainId, PlannerId
+from llmtamp.llm.models import PROVIDERS
 from llmtamp.records import QuotaShare, RunRecord, RunSpec
 from llmtamp.settings import RunSettings, make_settings, resolve_keys
 from llmtamp.settings.profiles import DEFAULT_PROFILE
+from llmtamp.sim.errormodel import is_sim
 
 DEFAULT_RUN_FN = "llmtamp.runs:execute"
 MODEL_RE = re.compile(r"[a-z][a-z0-9_.-]*:\S+")
+
+# bounds that keep values inside what the harness can use (setrlimit, select timeouts, numpy seeds, SQLite)
+MAX_SEED = 2**32 - 1
+MAX_SEED_COUNT = 1_000_000
+MAX_SECONDS = 30 * 24 * 3600.0
+MAX_MEMORY_MB = 2**24  # 16 TiB
+MAX_INT = 2**31 - 1
 
 _TOP_KEYS = (
     "name", "run_fn", "time_limit_s", "grace_s", "profile", "settings", "cache_path", "workers",
@@ -154,9 +164,11 @@ def load_spec(path: str | Path) -> SweepSpec:
     """Read and validate a sweep TOML file; relative `cache_path` is taken relative to the file."""
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read sweep spec ({exc.strerror})") from exc
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not a UTF-8 text file (byte {exc.start}); TOML must be UTF-8") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -164,7 +176,54 @@ def load_spec(path: str | Path) -> SweepSpec:
     spec = parse_spec(data, source=str(path), default_name=path.stem)
     if spec.cache_path and not Path(spec.cache_path).is_absolute():
         spec.cache_path = str((path.parent / spec.cache_path).resolve())
+    for grid in spec.grids:  # like cache_path: the run processes work elsewhere, so the name must be absolute
+        grid.models = [_absolute_script(m, path.parent) for m in grid.models]
     return spec
+
+
+def _absolute_script(model: str, base: Path) -> str:
+    provider, _, name = model.partition(":")
+    if provider != "scripted" or Path(name).expanduser().is_absolute():
+        return model
+    return f"scripted:{(base / name).resolve()}"
+
+
+def check_runnable(spec: SweepSpec) -> None:
+    """What only the environment can say, checked before any run (a ConfigError naming the key):
+    every model can be opened (scripted files read and valid, API keys set, local models present), and
+    every domain's scene can be built for its grid's first seed (e.g. packing-99 does not fit the table)."""
+    from llmtamp.domains import make_domain
+    from llmtamp.llm.secrets import api_key
+
+    checked: set = set()
+    for gi, grid in enumerate(spec.grids):
+        where = f"{spec.source}: grid[{gi}]."
+        for model in grid.models if any(p.uses_llm for p in grid.planners) else []:
+            if model in checked:
+                continue
+            checked.add(model)
+            provider, _, name = model.partition(":")
+            try:
+                if provider == "scripted":
+                    from llmtamp.llm.scripted import load_script
+
+                    load_script(name)
+                elif provider == "local":
+                    from llmtamp.llm.local import resolve_model
+
+                    resolve_model(name)
+                elif provider in ("openai", "gemini") and not os.environ.get(f"{provider.upper()}_BASE_URL"):
+                    api_key(provider)
+            except LlmTampError as exc:
+                raise ConfigError(f"{where}models: {model!r} cannot be used: {exc}") from None
+        for domain in grid.domains:
+            if (domain.name, grid.seeds[0]) in checked:
+                continue
+            checked.add((domain.name, grid.seeds[0]))
+            try:
+                make_domain(domain.name, grid.seeds[0])
+            except LlmTampError as exc:
+                raise ConfigError(f"{where}domains: {domain.name!r} cannot be built (seed {grid.seeds[0]}): {exc}") from None
 
 
 def parse_spec(data: dict[str, Any], source: str = "<spec>", default_name: str = "sweep") -> SweepSpec:
@@ -240,22 +299,24 @@ class _Validator:
             raise self.fail(key, f"expected true or false, got {val!r}")
         return val
 
-    def positive_int(self, t: dict, key: str, default: int | None, prefix: str = "") -> int:
+    def positive_int(self, t: dict, key: str, default: int | None, prefix: str = "", at_most: int = MAX_INT) -> int:
         val = t.get(key, default)
         if isinstance(val, bool) or not isinstance(val, int) or val < 1:
             raise self.fail(prefix + key, f"expected a positive integer, got {val!r}")
+        if val > at_most:
+            raise self.fail(prefix + key, f"expected at most {at_most}, got {val}")
         return val
 
     def positive_float(self, t: dict, key: str, default: float, prefix: str = "") -> float:
         val = t.get(key, default)
-        if isinstance(val, bool) or not isinstance(val, (int, float)) or not val > 0 or val == float("inf"):
-            raise self.fail(prefix + key, f"expected a positive number of seconds, got {val!r}")
+        if isinstance(val, bool) or not isinstance(val, (int, float)) or not 0 < val <= MAX_SECONDS:
+            raise self.fail(prefix + key, f"expected a positive number of seconds up to {MAX_SECONDS}, got {val!r}")
         return float(val)
 
     def memory(self, t: dict, key: str, default: int | None, prefix: str = "") -> int | None:
         if t.get(key) == 0:  # 0 switches the limit off
             return None
-        return self.positive_int(t, key, default, prefix) if key in t else default
+        return self.positive_int(t, key, default, prefix, MAX_MEMORY_MB) if key in t else default
 
     def table(self, t: dict, key: str, prefix: str = "") -> dict[str, Any]:
         val = t.get(key, {})
@@ -290,6 +351,8 @@ class _Validator:
         for m in models:
             if not MODEL_RE.fullmatch(m):
                 raise self.fail(prefix + "models", f"expected 'provider:model' (e.g. gemini:gemini-2.5-flash), got {m!r}")
+            if m.partition(":")[0] not in PROVIDERS and not is_sim(m):
+                raise self.fail(prefix + "models", f"unknown provider in {m!r} (providers: {', '.join(PROVIDERS)}, sim)")
         if any(p.uses_llm for p in planners) and not models:
             llm = next(p.name for p in planners if p.uses_llm)
             raise self.fail(prefix + "models", f"required: planner {llm!r} uses an LLM")
@@ -324,10 +387,12 @@ class _Validator:
     def _seeds(self, g: dict, prefix: str) -> list[int]:
         key = prefix + "seeds"
         val = g.get("seeds")
-        if isinstance(val, int) and not isinstance(val, bool) and val >= 1:
+        if isinstance(val, int) and not isinstance(val, bool) and 1 <= val <= MAX_SEED_COUNT:
             return list(range(val))
-        if isinstance(val, list) and val and all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in val):
+        if isinstance(val, list) and val and all(isinstance(s, int) and not isinstance(s, bool) and 0 <= s <= MAX_SEED
+                                                 for s in val):
             if len(set(val)) != len(val):
                 raise self.fail(key, f"lists a seed twice: {val!r}")
             return list(val)
-        raise self.fail(key, f"expected a count N (seeds 0..N-1) or a list of non-negative integers, got {val!r}")
+        raise self.fail(key, f"expected a count N (seeds 0..N-1, N <= {MAX_SEED_COUNT}) or a list of integers "
+                             f"0..{MAX_SEED}, got {val!r}")

@@ -120,6 +120,14 @@ class ResultsStore:
             )
         return True
 
+    def drop_errors(self, keys: Iterable[tuple]) -> int:
+        """Delete the stored runs with outcome `error` among `keys` (RunSpec.key()); returns how many."""
+        with self._transaction():
+            cur = self.conn.executemany(
+                "DELETE FROM runs WHERE outcome = 'error' AND planner = ? AND domain = ? AND model = ? AND seed = ?",
+                list(keys))
+        return cur.rowcount
+
     # reading
 
     def completed_keys(self) -> set[tuple]:

@@ -2,7 +2,9 @@
 and write each finished record to the store as it arrives (the driver is the store's only writer).
 
 Resuming is the same call again: runs whose RunSpec.key() is stored are skipped; runs that were in
-flight when a sweep died have no row and run again from scratch (their artifacts are replaced).
+flight when a sweep died have no row and run again from scratch (their artifacts are replaced). Stored
+`error` rows stay unless the sweep is run with `retry_errors` (`--retry-errors`); errors a user can fix
+(unknown provider, missing key, unreadable scripted file, impossible domain) fail the spec before any run.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from rich.console import Console
 from llmtamp.errors import ConfigError
 from llmtamp.experiments.display import SweepProgress
 from llmtamp.experiments.executors import make_executor
-from llmtamp.experiments.spec import SweepSpec
+from llmtamp.experiments.spec import DEFAULT_RUN_FN, SweepSpec, check_runnable
 from llmtamp.experiments.store import ResultsStore
 from llmtamp.records import RunSpec
 
@@ -67,14 +69,24 @@ def run_sweep(
     scheduler: str | None = None,
     progress: bool = True,
     console: Console | None = None,
+    retry_errors: bool = False,
 ) -> SweepResult:
-    """Run every run of `spec` not yet in the store `db`; returns counts (the records are in the store)."""
+    """Run every run of `spec` not yet in the store `db`; returns counts (the records are in the store).
+
+    Before any run, the built-in run function's models and domains are checked (`check_runnable`).
+    `retry_errors` first removes the stored rows of this sweep's runs whose outcome is `error`, so they run again.
+    """
     from llmtamp.sim.launch import sweep_servers
 
+    if spec.run_fn == DEFAULT_RUN_FN:
+        check_runnable(spec)
     runs = plan_runs(spec, db)
     ex = make_executor(executor, spec.run_fn, workers or spec.workers, spec.grace_s, scheduler)
     with _sole_writer(Path(db)), ResultsStore(db) as store:
         store.plan(runs)
+        if retry_errors:
+            dropped = store.drop_errors([r.key() for r in runs])
+            LOG.info("sweep %s: %d error rows removed to run again", spec.name, dropped)
         stored = store.completed_keys()
         pending = [r for r in runs if r.key() not in stored]
         keys = {r.key() for r in runs}

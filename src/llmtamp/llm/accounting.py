@@ -8,11 +8,17 @@ are billed as output (as both providers do). A model without a known price costs
 
 from __future__ import annotations
 
+import json
+import logging
 import threading
+import time
 from dataclasses import dataclass
+from pathlib import Path
 
 from llmtamp.llm.types import ROLES, Usage
 from llmtamp.records import TOKEN_KINDS, RunRecord
+
+log = logging.getLogger(__name__)
 
 # The paper's FLOPs approximation for LLM calls: 2 * tokens * active parameters, at 1e10 parameters
 LLM_FLOPS_PER_TOKEN = 2 * 1e10
@@ -62,9 +68,18 @@ class TokenLedger:
         self.llm_wall_s = 0.0  # time actually spent in LLM calls in this process
         self.quota_wait_s = 0.0
         self.cached_calls = 0
+        self.log_path: Path | None = None  # a JSONL file that gets one line per call (set by the run)
 
     def add(self, spec: str, role: str, usage: Usage, latency_s: float, wall_s: float, cached: bool) -> None:
         with self._lock:
+            if self.log_path is not None:  # one line per call, appended as it happens: a killed run keeps them
+                line = {"unix_time": time.time(), "model": spec, "role": role, **usage.to_dict(),
+                        "latency_s": latency_s, "cached": cached}
+                try:
+                    with open(self.log_path, "a", encoding="utf-8") as fh:
+                        fh.write(json.dumps(line) + "\n")
+                except OSError as exc:
+                    log.warning("could not append to the token ledger %s: %s", self.log_path, exc)
             self._usage[role] = self._usage.get(role, Usage()) + usage
             self._by_model[spec] = self._by_model.get(spec, Usage()) + usage
             self.llm_calls += 1

@@ -53,6 +53,8 @@ class EngineModel(abc.ABC):
     # The run's end on time.monotonic(), set by the run: no call starts after it, no retry waits past it,
     # HTTP timeouts are cut to the time left and in-process models stop evaluating at it. None: no deadline.
     deadline: float | None = None
+    # Where every chat rewrites its transcript after each message (set by the run), so a killed run keeps them.
+    transcript_dir: Path | None = None
 
     def __init__(
         self,
@@ -116,8 +118,8 @@ class EngineModel(abc.ABC):
     def save_transcripts(self, directory: str | Path) -> list[Path]:
         """Write every chat of this model as chat_<n>_<role>.json/.txt; returns the paths."""
         paths: list[Path] = []
-        for i, chat in enumerate(self.chats):
-            paths.extend(chat.save(directory, f"chat_{i:03d}_{chat.options.role}"))
+        for chat in self.chats:
+            paths.extend(chat.save(directory, chat.name()))
         return paths
 
     def close(self) -> None:
@@ -236,13 +238,21 @@ class EngineChat:
         if not isinstance(user_text, str):
             raise ConfigError("user text must be a string")
         request = self.request(user_text)
+        turn: dict[str, Any] = {"user": user_text, "pending": True}  # on disk before the call: a kill keeps the prompt
+        self.turns.append(turn)
+        self._persist()
         try:
             reply = self.model.answer(request, self.options.role)
         except (ProviderError, TokenLimitError) as exc:
-            self.turns.append({"user": user_text, "error": redact(f"{type(exc).__name__}: {exc}")})
+            self.turns[-1] = {"user": user_text, "error": redact(f"{type(exc).__name__}: {exc}")}
+            self._persist()
+            raise
+        except BaseException:
+            self.turns[-1] = {"user": user_text, "error": "interrupted"}
+            self._persist()
             raise
         self.messages = request.messages + (("assistant", reply.text),)
-        self.turns.append(
+        self.turns[-1] = (
             {
                 "user": user_text,
                 "text": reply.text,
@@ -256,7 +266,21 @@ class EngineChat:
                 "attempts": reply.attempts,
             }
         )
+        self._persist()
         return reply
+
+    def name(self) -> str:
+        """File name of this chat's transcript: chat_<n>_<role> (n: its place among the model's chats)."""
+        return f"chat_{self.model.chats.index(self):03d}_{self.options.role}"
+
+    def _persist(self) -> None:
+        directory = self.model.transcript_dir
+        if directory is None:
+            return
+        try:
+            self.save(directory, self.name())
+        except OSError as exc:  # evidence is a convenience; the run goes on
+            log.warning("could not write the transcript of %s: %s", self.name(), exc)
 
     def transcript(self) -> dict[str, Any]:
         o = self.options

@@ -1,12 +1,14 @@
 """Chat transcripts as JSON (for tools) and readable text (for people).
 
-Thoughts and final answers are kept in separate fields and separate text blocks (the reference's
+A chat rewrites its transcript after every message when its model has a `transcript_dir` (a turn whose
+answer has not come yet is marked `pending`), so a killed run keeps what it had. Thoughts and final answers are kept in separate fields and separate text blocks (the reference's
 transcripts lost the answer of thinking turns). Everything written is passed through `redact`.
 """
 
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +23,9 @@ def render_text(data: dict[str, Any]) -> str:
         lines += [f"=== USER [{i}] ===", turn["user"], ""]
         if turn.get("error"):
             lines += [f"=== ERROR [{i}] ===", turn["error"], ""]
+            continue
+        if turn.get("pending"):
+            lines += [f"=== NO ANSWER YET [{i}] ===", ""]
             continue
         if turn.get("thoughts"):
             lines += [f"=== THOUGHTS [{i}] ===", turn["thoughts"], ""]
@@ -38,6 +43,13 @@ def save_transcript(data: dict[str, Any], directory: str | Path, name: str) -> t
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
     json_path, text_path = out / f"{name}.json", out / f"{name}.txt"
-    json_path.write_text(redact(json.dumps(data, indent=2, ensure_ascii=False)), encoding="utf-8")
-    text_path.write_text(redact(render_text(data)), encoding="utf-8")
+    _replace(json_path, redact(json.dumps(data, indent=2, ensure_ascii=False)))
+    _replace(text_path, redact(render_text(data)))
     return json_path, text_path
+
+
+def _replace(path: Path, text: str) -> None:
+    """Write via a temp file and a rename, so a run killed mid-write leaves the previous version, never half."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from llmtamp.domains.base import DomainInstance
-from llmtamp.errors import ProviderError, ConfigError, LlmTampError, TokenLimitError
+from llmtamp.errors import ConfigError
 from llmtamp.identity import PlannerId
 from llmtamp.llm.types import ChatModel
 from llmtamp.llm_planners.setup import FailureCounters, LlmSetup
@@ -60,51 +60,34 @@ def open_run_model(spec: RunSpec):
 
 
 def _samplers(domain: DomainInstance, model, counters: FailureCounters, pid: PlannerId, spec: RunSpec,
-              deadline: float, errors: list, max_tokens: int | None) -> dict:
+              deadline: float, max_tokens: int | None) -> dict:
     try:
         from llmtamp.llm_planners.sampler import build_samplers
     except ImportError as exc:
         raise ConfigError(f"the POSES component is not available: {exc}") from None
     if not domain.llm_samplers:
         raise ConfigError(f"domain {domain.name} has no streams the POSES component can replace")
-    return build_samplers(domain, model, counters, pid.mode, spec.seed, deadline=deadline, errors=errors,
+    return build_samplers(domain, model, counters, pid.mode, spec.seed, deadline=deadline,
                           max_output_tokens=max_tokens)
 
 
-def build(pid: PlannerId, domain: DomainInstance, spec: RunSpec, artifacts: Path | None, deadline: float) -> LlmSetup:
-    """The LlmSetup for `pid` on `domain` (contract in setup.py); `deadline` is the run's end on time.monotonic()."""
+def build(pid: PlannerId, domain: DomainInstance, spec: RunSpec, artifacts: Path | None, deadline: float,
+          setup: LlmSetup | None = None) -> LlmSetup:
+    """The LlmSetup for `pid` on `domain` (contract in setup.py); `deadline` is the run's end on time.monotonic().
+
+    A caller passing its own `setup` gets `fill`/`close` on it as soon as the model is open, so a build that
+    fails part-way (a MODEL design whose provider died) still reports the LLM use it had and saves transcripts.
+    """
     if not pid.uses_llm:
         raise ConfigError(f"planner {pid.name} uses no LLM")
+    setup = setup if setup is not None else LlmSetup(artifacts=artifacts)
     model, owned = open_run_model(spec)
-    if hasattr(model, "deadline"):
-        model.deadline = deadline  # in-process models stop generating when the run's time is up
+    model.deadline = deadline  # no call starts, waits or evaluates past the run's end
+    if artifacts is not None:  # evidence as it happens: a killed run keeps its transcripts and ledger
+        model.transcript_dir = artifacts / "transcripts"
+        model.ledger.log_path = artifacts / "llm_calls.jsonl"
     counters = FailureCounters()
-    errors: list[LlmTampError] = []  # provider failures inside streams (the engine treats them as failed samples)
-    setup = LlmSetup(artifacts=artifacts)
     planners: list[Any] = []
-    max_rounds = spec.settings.llm.max_rounds
-    max_tokens = spec.settings.llm.output_tokens_for(getattr(model, "provider", ""))
-    if pid.llm in ("pddl", "pddl+poses"):
-        from llmtamp.llm_planners.pddl_planner import LlmTaskPlanner
-
-        planners.append(LlmTaskPlanner(model, counters, mode=pid.mode, seed=spec.seed, max_rounds=max_rounds,
-                                       max_output_tokens=max_tokens))
-    if pid.llm in ("poses", "pddl+poses"):
-        setup.stream_overrides = _samplers(domain, model, counters, pid, spec, deadline, errors, max_tokens)
-    if pid.llm == "integrated":
-        from llmtamp.llm_planners.integrated import IntegratedPlanner
-
-        planner = IntegratedPlanner(model, counters, domain, mode=pid.mode, seed=spec.seed, max_rounds=max_rounds,
-                                    max_output_tokens=max_tokens)
-        planners.append(planner)
-        setup.stream_overrides = planner.stream_overrides()
-    if pid.llm == "model":
-        try:
-            from llmtamp.llm_planners.model_design import design
-        except ImportError as exc:
-            raise ConfigError(f"the MODEL component is not available: {exc}") from None
-        setup.problem, setup.stream_info = design(domain, model, counters, pid.mode, spec.seed, deadline)
-    setup.task_planner = planners[0] if planners else None
 
     def fill(record: RunRecord) -> None:
         counters.fill(record)
@@ -114,15 +97,6 @@ def build(pid: PlannerId, domain: DomainInstance, spec: RunSpec, artifacts: Path
         record.llm_time_s = ledger.llm_time_s
         record.quota_wait_s = ledger.quota_wait_s
         record.cost_usd = ledger.cost_usd()
-        cut = [e for e in errors if isinstance(e, ProviderError) and e.kind == "timeout"]
-        real_errors = [e for e in errors if e not in cut]
-        if cut and not real_errors and record.outcome == "gave_up":
-            record.outcome = "timeout"  # the sampler stopped asking because the run's time was up
-        if real_errors and record.outcome in ("gave_up", "timeout"):
-            # a sampler's provider failure ended its requests: the run did not fail on its own merits
-            exc = real_errors[0]
-            record.outcome = "token_limit" if isinstance(exc, TokenLimitError) else "error"
-            record.error = f"{type(exc).__name__}: {exc}"[:2000]
 
     def close() -> None:
         for p in planners:
@@ -137,4 +111,27 @@ def build(pid: PlannerId, domain: DomainInstance, spec: RunSpec, artifacts: Path
 
     setup.fill = fill
     setup.close = close
+    max_rounds = spec.settings.llm.max_rounds
+    max_tokens = spec.settings.llm.output_tokens_for(getattr(model, "provider", ""))
+    if pid.llm in ("pddl", "pddl+poses"):
+        from llmtamp.llm_planners.pddl_planner import LlmTaskPlanner
+
+        planners.append(LlmTaskPlanner(model, counters, mode=pid.mode, seed=spec.seed, max_rounds=max_rounds,
+                                       max_output_tokens=max_tokens))
+    if pid.llm in ("poses", "pddl+poses"):
+        setup.stream_overrides = _samplers(domain, model, counters, pid, spec, deadline, max_tokens)
+    if pid.llm == "integrated":
+        from llmtamp.llm_planners.integrated import IntegratedPlanner
+
+        planner = IntegratedPlanner(model, counters, domain, mode=pid.mode, seed=spec.seed, max_rounds=max_rounds,
+                                    max_output_tokens=max_tokens)
+        planners.append(planner)
+        setup.stream_overrides = planner.stream_overrides()
+    if pid.llm == "model":
+        try:
+            from llmtamp.llm_planners.model_design import design
+        except ImportError as exc:
+            raise ConfigError(f"the MODEL component is not available: {exc}") from None
+        setup.problem, setup.stream_info = design(domain, model, counters, pid.mode, spec.seed, deadline)
+    setup.task_planner = planners[0] if planners else None
     return setup

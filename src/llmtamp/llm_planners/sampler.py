@@ -8,7 +8,8 @@ values accepted and rejected since the previous request, and asks for a handful 
 candidate passes the engineered sampler's local checks (`LlmSamplerSpec.check`); each failure is counted by
 its reason. The generator never ends by itself (the reference stopped after one batch, see
 background/llm_planners.md §9.2): it keeps asking while the engine keeps calling, and stops asking once the
-run's deadline has passed or the provider failed for good.
+run's deadline has passed. A provider that failed for good (ProviderError after the retries, TokenLimitError)
+ends the run at once: the error goes up through the engine, which passes LLM failures on.
 
 Answer format (prompts/sampler_system.txt): free reasoning, then the header line `Candidates:` and one
 tuple of numbers per line, in the order of the asked fields; `none` alone under the header means "no
@@ -26,7 +27,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 from llmtamp.domains.base import DomainInstance, LlmSamplerSpec, SamplerCheck
-from llmtamp.errors import LlmTampError, ProviderError, TokenLimitError
+from llmtamp.errors import ProviderError, TokenLimitError
 from llmtamp.llm.types import ChatModel
 from llmtamp.llm_planners.parsing import MissingSection, parse_number_tuples, quote, section_lines
 from llmtamp.llm_planners.setup import FailureCounters
@@ -75,7 +76,6 @@ class LlmSampler:
         mode: str,
         seed: int,
         deadline: float | None = None,
-        errors: list[LlmTampError] | None = None,
         candidates: int = CANDIDATES,
         max_output_tokens: int | None = None,
     ):
@@ -87,14 +87,12 @@ class LlmSampler:
         self.mode = mode
         self.seed = seed
         self.deadline = deadline
-        self.errors = errors if errors is not None else []
         self.candidates = candidates
         self.fields = tuple(f for f in spec.answer_fields if f not in SELF_FILLED) or tuple(spec.answer_fields)
         self.chat = None
         self.feedback: list[str] = []
         self.requests = 0
         self.per_input: Counter[str] = Counter()
-        self.dead = False
 
     # ---- prompts ----------------------------------------------------------------------------------------
     def system_prompt(self) -> str:
@@ -209,10 +207,8 @@ class LlmSampler:
         try:
             reply = self.chat.send(text)
         except (ProviderError, TokenLimitError) as exc:
-            log.warning("sampler %s stops asking: %s", self.spec.stream, exc)
-            self.dead = True
-            self.errors.append(exc)
-            return []
+            log.warning("sampler %s: the provider failed, the run ends: %s", self.spec.stream, exc)
+            raise
         verdict = self.evaluate(inputs, reply.text)
         self.feedback.extend(verdict.feedback)
         return verdict.outputs
@@ -221,14 +217,9 @@ class LlmSampler:
         """The stream generator: one valid value per call, a new request whenever the queue is empty."""
         queue: deque[tuple] = deque()
         while True:
-            if not queue and not self.dead and not self.out_of_time():
+            if not queue and not self.out_of_time():
                 queue.extend(self.ask(tuple(inputs)))
-            if queue:
-                yield queue.popleft()
-            elif self.dead:
-                return  # the provider failed for good: nothing more can come
-            else:
-                yield None
+            yield queue.popleft() if queue else None
 
     def stream_fn(self) -> StreamFn:
         return from_gen_fn(self.generate)
@@ -242,19 +233,17 @@ def build_samplers(
     seed: int,
     *,
     deadline: float | None = None,
-    errors: list[LlmTampError] | None = None,
     candidates: int = CANDIDATES,
     max_output_tokens: int | None = None,
 ) -> dict[str, StreamFn]:
     """Stream overrides replacing every stream of `domain.llm_samplers` by an LLM sampler (one chat each).
 
     `deadline` is a `time.monotonic()` instant after which no request is sent. Provider failures
-    (ProviderError, TokenLimitError) end that sampler's requests and are appended to `errors`, so the
-    caller can classify the run (the engine treats a failing stream call as a failed sample).
+    (ProviderError, TokenLimitError) propagate and end the run, classified by the run function.
     `max_output_tokens` bounds each answer (small local models may otherwise write until the context is full).
     """
     return {
-        name: LlmSampler(spec, domain, model, counters, mode, seed, deadline, errors, candidates,
+        name: LlmSampler(spec, domain, model, counters, mode, seed, deadline, candidates,
                          max_output_tokens).stream_fn()
         for name, spec in domain.llm_samplers.items()
     }

@@ -1,7 +1,8 @@
 """How one run wires LLM components into the engine (the contract between runs.execute and the planners).
 
-`setup_llm_planner(planner, domain, spec, artifacts)` opens the run's model (with the spec's cache and
-token protocol), builds the components the planner name asks for, and returns an `LlmSetup`:
+`setup_llm_planner(planner, domain, spec, artifacts, deadline, setup=None)` opens the run's model (with the
+spec's cache and token protocol), builds the components the planner name asks for, and returns an `LlmSetup`
+(the caller's own `setup`, when given, which gets `fill`/`close` before any component is built):
 
 - `task_planner`: replaces Fast Downward (components pddl, pddl+poses, integrated); it implements the
   TaskPlanner protocol and may define `attach(state)` (it then sees the RunState: object table, optimistic
@@ -11,7 +12,9 @@ token protocol), builds the components the planner name asks for, and returns an
 - `problem`: a replacement PDDLStreamProblem (MODEL design: the LLM's own abstraction);
 - `stream_info`: replacement priors when `problem` is replaced;
 - `fill(record)`: writes the LLM counters (failures by kind, tokens per role, llm_calls, llm_time_s,
-  quota_wait_s) into the RunRecord; `close()` saves transcripts into the artifacts directory.
+  quota_wait_s) into the RunRecord; `close()` saves transcripts into the artifacts directory (chats also
+  rewrite their transcript after every message, and the ledger appends `llm_calls.jsonl`, so a killed run
+  keeps both).
 """
 
 from __future__ import annotations
