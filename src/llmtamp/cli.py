@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import logging
+import sqlite3
 import sys
 
 from llmtamp.errors import LlmTampError
@@ -50,10 +51,22 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.handler(args) or 0)
     except LlmTampError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+        return _fail(str(exc))
+    except OSError as exc:  # a path that cannot be made, read or written: name it, no traceback
+        where = f"{exc.filename}: " if exc.filename else ""
+        return _fail(f"{where}{exc.strerror or exc}")
+    except UnicodeError as exc:
+        return _fail(f"not UTF-8 text: {exc}")
+    except sqlite3.Error as exc:
+        return _fail(f"database error: {exc}")
     except KeyboardInterrupt:
         return 130
+
+
+def _fail(message: str) -> int:
+    """One line on stderr and exit code 2: every error a user can act on ends a command this way."""
+    print("error: " + " ".join(message.split()), file=sys.stderr)
+    return 2
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -34,6 +34,10 @@ class ConfigError(LlmTampError):
     """A bad sweep spec, option or CLI argument; names the offending key or value."""
 
 
+class StoreError(LlmTampError):
+    """A results store that cannot be read or written (corrupt, full disk, read-only medium); names the file."""
+
+
 class ProviderError(LlmTampError):
     """A classified LLM provider failure (rate_limit, server, network, timeout, auth, bad_response, ...)."""
 

@@ -6,7 +6,7 @@ import sqlite3
 import pyarrow.parquet as pq
 import pytest
 
-from llmtamp.errors import ConfigError
+from llmtamp.errors import ConfigError, StoreError
 from llmtamp.experiments.store import ResultsStore
 from llmtamp.records import RunRecord, RunSpec, columns
 
@@ -72,5 +72,5 @@ def test_foreign_or_missing_files_are_refused(tmp_path):
         ResultsStore(other)
     text = tmp_path / "text.sqlite"
     text.write_text("not a database at all, just text" * 10)
-    with pytest.raises(ConfigError, match="not a results store"):
+    with pytest.raises(StoreError, match="not a results store"):
         ResultsStore(text, readonly=True)

@@ -58,15 +58,22 @@ def _solve(args: argparse.Namespace) -> int:
     from llmtamp.records import RunSpec
     from llmtamp.runs import execute
 
+    from llmtamp.experiments.spec import MAX_SECONDS
+
     pid = PlannerId.parse(args.planner)
     DomainId.parse(args.domain)
-    if not args.time_limit > 0:
-        raise ConfigError(f"--time-limit must be positive, got {args.time_limit}")
+    _check_seed(args.seed)
+    if not 0 < args.time_limit <= MAX_SECONDS:
+        raise ConfigError(f"--time-limit must be positive and at most {MAX_SECONDS:g} s, got {args.time_limit}")
     if pid.uses_llm and args.model in ("", "none"):
         raise ConfigError(f"planner {pid.name} needs --model (e.g. local:smollm2-135m)")
     settings = _settings(args)
     if settings.llm.cache_mode != "off" and not args.cache:
         raise ConfigError(f"setting 'llm.cache_mode' = {settings.llm.cache_mode.value!r} needs a cache file (--cache FILE)")
+    if args.cache and settings.llm.cache_mode != "off":
+        from llmtamp.llm import ResponseCache
+
+        ResponseCache(args.cache, settings.llm.cache_mode).close()  # a bad cache path fails here, not in the run
     out = Path(args.out) if args.out else None
     if out:
         out.mkdir(parents=True, exist_ok=True)
@@ -112,9 +119,17 @@ def _settings(args: argparse.Namespace) -> RunSettings:
     return make_settings(args.profile, overrides)
 
 
+def _check_seed(seed: int) -> None:
+    from llmtamp.experiments.spec import MAX_SEED
+
+    if not 0 <= seed <= MAX_SEED:
+        raise ConfigError(f"--seed must be an integer from 0 to {MAX_SEED}, got {seed}")
+
+
 def _show(args: argparse.Namespace) -> int:
     from llmtamp.domains import make_domain
 
+    _check_seed(args.seed)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     path = make_domain(args.domain, args.seed).render(out / f"{args.domain}-seed{args.seed}.png")

@@ -60,7 +60,12 @@ class DaskExecutor:
         cluster = None
         with dask.config.set({"distributed.worker.daemon": False}):
             if self.scheduler:
-                client = Client(self.scheduler, timeout=30)
+                timeout = dask.config.get("distributed.comm.timeouts.connect")  # 30 s unless configured
+                try:
+                    client = Client(self.scheduler, timeout=timeout)
+                except (OSError, TimeoutError, ValueError, TypeError) as exc:
+                    raise ConfigError(f"--scheduler {self.scheduler}: cannot reach the Dask scheduler "
+                                      f"({type(exc).__name__}: {exc})") from None
             else:
                 # Threads suffice: each task only supervises its own run process.
                 cluster = LocalCluster(n_workers=1, threads_per_worker=self.workers, processes=False,

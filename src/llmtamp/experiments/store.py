@@ -9,15 +9,17 @@ file while a sweep writes.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
 import json
 import sqlite3
+import urllib.parse
 from collections import Counter
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any, Iterable, Iterator
 
-from llmtamp.errors import ConfigError
+from llmtamp.errors import ConfigError, StoreError
 from llmtamp.records import RunRecord, RunSpec, columns
 
 SCHEMA_VERSION = 2
@@ -38,16 +40,61 @@ class ResultsStore:
         if readonly:
             if not self.path.exists():
                 raise ConfigError(f"results store {self.path} does not exist")
-            self.conn = sqlite3.connect(f"file:{self.path}?mode=ro", uri=True, timeout=30)
+            if self.path.is_dir():
+                raise ConfigError(f"results store {self.path} is a directory")
+            self.conn = self._open_readonly()
         else:
+            if self.path.is_dir():
+                raise ConfigError(f"results store {self.path} is a directory")
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self.conn = sqlite3.connect(self.path, timeout=30, isolation_level=None)
+            with self._guard("cannot open"):
+                self.conn = sqlite3.connect(self.path, timeout=30, isolation_level=None)
         exists = self._check_columns(missing_ok=not readonly)
-        if not readonly:
-            self.conn.execute("PRAGMA journal_mode=WAL")
-            self.conn.execute("PRAGMA synchronous=FULL")  # per connection: a committed run survives power loss
-            if not exists:
-                self._create()
+        try:
+            with self._guard("cannot open"):
+                if exists:
+                    self._check_integrity()  # before any write: a corrupt file is refused, never rewritten
+                if not readonly:
+                    self.conn.execute("PRAGMA journal_mode=WAL")
+                    self.conn.execute("PRAGMA synchronous=FULL")  # per connection: a committed run survives power loss
+                    if not exists:
+                        self._create()
+        except BaseException:
+            self.conn.close()
+            raise
+
+    def _open_readonly(self) -> sqlite3.Connection:
+        """A read-only connection; on a read-only medium SQLite cannot make a WAL store's -shm file, so the
+        store is then read as immutable (refused if its -wal file holds rows not yet checkpointed)."""
+        uri = "file:" + urllib.parse.quote(str(self.path.absolute())) + "?mode=ro"
+        with self._guard("cannot open"):
+            conn = sqlite3.connect(uri, uri=True, timeout=30)
+            try:
+                conn.execute("SELECT COUNT(*) FROM sqlite_master").fetchone()
+                return conn
+            except sqlite3.OperationalError as exc:  # no -shm on a read-only medium (anything else: see below)
+                conn.close()
+                wal = self.path.with_name(self.path.name + "-wal")
+                if wal.exists() and wal.stat().st_size > 0:
+                    raise StoreError(f"{self.path}: cannot read its write-ahead log {wal.name} ({exc}); "
+                                     "open it where the directory is writable") from None
+            except sqlite3.DatabaseError:
+                return conn  # not a database at all: _check_columns says so
+            return sqlite3.connect(uri + "&immutable=1", uri=True, timeout=30)
+
+    def _check_integrity(self) -> None:
+        problems = [r[0] for r in self.conn.execute("PRAGMA quick_check(5)")]
+        if problems != ["ok"]:
+            raise StoreError(f"{self.path}: the store is corrupt ({'; '.join(problems)}); it was left untouched: "
+                             "restore a copy or use a new store")
+
+    @contextlib.contextmanager
+    def _guard(self, action: str) -> Iterator[None]:
+        """SQLite failures (corrupt pages, a full disk, a read-only file) as one StoreError naming the file."""
+        try:
+            yield
+        except sqlite3.DatabaseError as exc:
+            raise StoreError(f"{self.path}: {action} the results store: {exc}") from None
 
     def close(self) -> None:
         self.conn.close()
@@ -71,8 +118,10 @@ class ResultsStore:
             self.conn.execute("CREATE INDEX IF NOT EXISTS runs_key ON runs (planner, domain, model, seed)")
             self.conn.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
 
-    def _transaction(self):
-        return _Transaction(self.conn)
+    @contextlib.contextmanager
+    def _transaction(self) -> Iterator[None]:
+        with self._guard("cannot write"), _Transaction(self.conn):
+            yield
 
     def _check_columns(self, missing_ok: bool) -> bool:
         """True if the file already holds a store of this schema; refuses (never touches) anything else."""
@@ -80,7 +129,7 @@ class ResultsStore:
             have = [r[1] for r in self.conn.execute("PRAGMA table_info(runs)")]
         except sqlite3.DatabaseError as exc:
             self.conn.close()
-            raise ConfigError(f"{self.path}: not a results store ({exc})") from exc
+            raise StoreError(f"{self.path}: not a results store, or unreadable ({exc})") from None
         if not have:
             if missing_ok:
                 return False
@@ -132,27 +181,30 @@ class ResultsStore:
 
     def completed_keys(self) -> set[tuple]:
         """RunSpec.key() of every stored run."""
-        return {tuple(r) for r in self.conn.execute("SELECT planner, domain, model, seed FROM runs")}
+        with self._guard("cannot read"):
+            return {tuple(r) for r in self.conn.execute("SELECT planner, domain, model, seed FROM runs")}
 
     def records(self, sweep_id: str | None = None) -> list[RunRecord]:
         return [RunRecord.from_row(r) for r in self.rows(sweep_id)]
 
     def rows(self, sweep_id: str | None = None) -> list[dict[str, Any]]:
         """Stored rows in insertion order, optionally for one sweep."""
-        cur = self.conn.execute(
-            "SELECT * FROM runs" + (" WHERE sweep_id = ?" if sweep_id else "") + " ORDER BY rowid",
-            (sweep_id,) if sweep_id else (),
-        )
-        names = [d[0] for d in cur.description]
-        return [dict(zip(names, r)) for r in cur]
+        with self._guard("cannot read"):
+            cur = self.conn.execute(
+                "SELECT * FROM runs" + (" WHERE sweep_id = ?" if sweep_id else "") + " ORDER BY rowid",
+                (sweep_id,) if sweep_id else (),
+            )
+            names = [d[0] for d in cur.description]
+            return [dict(zip(names, r)) for r in cur]
 
     def status(self) -> dict[str, Any]:
         """`{"total": planned or stored, "done": stored, "by_outcome": {outcome: n}}`."""
-        by_outcome = Counter(dict(self.conn.execute("SELECT outcome, COUNT(*) FROM runs GROUP BY outcome")))
-        done = sum(by_outcome.values())
-        not_planned = self.conn.execute(
-            "SELECT COUNT(*) FROM runs WHERE run_id NOT IN (SELECT run_id FROM planned)").fetchone()[0]
-        planned = self.conn.execute("SELECT COUNT(*) FROM planned").fetchone()[0]
+        with self._guard("cannot read"):
+            by_outcome = Counter(dict(self.conn.execute("SELECT outcome, COUNT(*) FROM runs GROUP BY outcome")))
+            done = sum(by_outcome.values())
+            not_planned = self.conn.execute(
+                "SELECT COUNT(*) FROM runs WHERE run_id NOT IN (SELECT run_id FROM planned)").fetchone()[0]
+            planned = self.conn.execute("SELECT COUNT(*) FROM planned").fetchone()[0]
         return {"total": planned + not_planned, "done": done, "by_outcome": dict(sorted(by_outcome.items()))}
 
     # export

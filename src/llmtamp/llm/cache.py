@@ -49,6 +49,8 @@ class ResponseCache:
         if mode != "off":
             if mode == "replay" and not self.path.exists():
                 raise ConfigError(f"replay cache {self.path} does not exist")
+            if self.path.is_dir():
+                raise ConfigError(f"LLM cache {self.path} is a directory")
             self.path.parent.mkdir(parents=True, exist_ok=True)
             try:
                 self._conn = sqlite3.connect(self.path, timeout=30.0, check_same_thread=False)
