@@ -12,7 +12,6 @@ from __future__ import annotations
 import contextlib
 import csv
 import dataclasses
-import json
 import sqlite3
 import urllib.parse
 from collections import Counter
