@@ -201,6 +201,14 @@ def test_poses_solves_under_paper_with_reference_placements():
 
 
 # --- engine.balance -------------------------------------------------------------------------------------------------
+NEVER_DOMAIN = """(define (domain never) (:requirements :strips)
+  (:predicates (Seed ?s) (Val ?x) (Good ?x) (Done))
+  (:action finish :parameters (?x) :precondition (and (Val ?x) (Good ?x)) :effect (Done)))"""
+NEVER_STREAMS = """(define (stream never)
+  (:stream sample :inputs (?s) :domain (Seed ?s) :outputs (?x) :certified (Val ?x))
+  (:stream check :inputs (?x) :domain (Val ?x) :certified (Good ?x)))"""
+
+
 class Slow:
     """A responder that answers as `inner` after `delay` seconds of (scripted) latency."""
 
@@ -217,19 +225,50 @@ class Slow:
         self.inner.close()
 
 
+def _sampling_per_plan(profile: str, delay: float, tmp_path) -> list[int]:
+    """Stream evaluations between successive planning calls of ADAPTIVE-PDDL on a problem whose every plan
+    fails to refine (the test never holds), with an LLM answering after `delay` seconds."""
+    import itertools
+
+    from llmtamp.algorithms.api import PDDLStreamProblem, solve
+    from llmtamp.llm_planners.pddl_planner import LlmTaskPlanner
+    from llmtamp.streams import from_gen_fn, from_test
+
+    problem = PDDLStreamProblem(NEVER_DOMAIN, NEVER_STREAMS, {
+        "sample": from_gen_fn(lambda s: ((i,) for i in itertools.count())), "check": from_test(lambda x: False),
+    }, [("Seed", "s0")], ("Done",))
+    responder = Slow(FdResponder(), delay)
+    settings = make_settings(profile)
+    planner = LlmTaskPlanner(ScriptedModel(responder), FailureCounters(), protocol=settings.protocol,
+                             max_rounds=settings.llm.max_rounds)
+    log = tmp_path / f"{profile}-{delay}.jsonl"
+    try:
+        solve(problem, algorithm="adaptive", max_time=3.0, planner=planner, settings=settings.engine, event_log=log)
+    finally:
+        planner.close()
+        responder.close()
+    counts, current = [], None
+    for line in log.read_text().splitlines():
+        event = json.loads(line)["event"]
+        if event == "iteration":
+            if current is not None:
+                counts.append(current)
+            current = 0
+        elif event == "stream" and current is not None:
+            current += 1
+    return counts + ([current] if current else [])  # the last planning call's sampling ran until the limit
+
+
 @pytest.mark.slow
-def test_adaptive_balance_follows_wall_clock_under_paper_and_work_units_under_llmtamp():
-    # blocked under ADAPTIVE-PDDL: the first plans fail to refine, so the balance decides how much sampling
-    # each planning call buys. Under work units a slow LLM changes nothing; under wall-clock it buys more.
-    fast = run("adaptive-direct-pddl", "blocked", Slow(fd("blocked"), 0.0), profile="llmtamp")
-    slow = run("adaptive-direct-pddl", "blocked", Slow(fd("blocked"), 0.5), profile="llmtamp")
-    assert fast.outcome == slow.outcome == "solved"
-    assert (fast.llm_calls, fast.stream_evaluations) == (slow.llm_calls, slow.stream_evaluations)
-    paper = run("adaptive-direct-pddl", "blocked", Slow(fd("blocked"), 0.5), **{"engine.search_sample_ratio": 4.0})
-    assert paper.outcome == "solved", paper.error
-    # wall-clock: 0.5 s of LLM latency per call is search time, so sampling is granted ~4 x that per call
-    assert paper.sampling_time_s > slow.sampling_time_s or paper.stream_evaluations / max(paper.llm_calls, 1) > \
-        slow.stream_evaluations / max(slow.llm_calls, 1)
+def test_adaptive_balance_follows_wall_clock_under_paper_and_work_units_under_llmtamp(tmp_path):
+    fast = _sampling_per_plan("llmtamp", 0.0, tmp_path)
+    slow = _sampling_per_plan("llmtamp", 0.2, tmp_path)
+    n = min(len(fast), len(slow))
+    assert n >= 3 and fast[:n - 1] == slow[:n - 1]  # work units: the LLM's latency changes nothing
+    paper = _sampling_per_plan("paper", 0.2, tmp_path)
+    # wall-clock: each planning call (LLM latency included) buys ratio x its seconds of sampling, which at
+    # these cheap streams is many times the work-unit grant
+    assert paper and max(paper) > 3 * max(fast[:n])
 
 
 # --- protocol.quota_error --------------------------------------------------------------------------------------------
