@@ -84,3 +84,17 @@ def test_errors_are_counted_by_kind(sim_url):
     collide = run("adaptive-direct-poses", "packing-3", sim_url, "sim:p_collide=0.5", seed=1)
     assert collide.counters["sample_fail_not_stable"] + collide.counters["sample_fail_collision"] >= 1 or \
         collide.backtrack_failures >= 1, collide.counters
+
+
+def test_run_without_a_url_uses_a_private_server_process():
+    import os
+
+    from llmtamp.sim import launch
+
+    record = execute(RunSpec(planner="adaptive-direct-pddl", domain="packing-3", seed=0, time_limit_s=60,
+                             model="sim:ideal"))
+    assert record.outcome == "solved", record.error
+    server = launch._private
+    assert server is not None and server.proc.pid != os.getpid() and server.proc.poll() is None
+    server.stop()
+    assert server.proc is None
