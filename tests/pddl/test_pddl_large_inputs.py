@@ -46,10 +46,11 @@ def test_validating_a_large_plan_keeps_memory_bounded(tmp_path):
     plan = tmp_path / "plan"
     plan.write_text("(unstack c a)\n(put-down c)\n(pick-up c)\n(stack c a)\n" * 50_000)
     code = (
-        "import resource, sys\n"
+        "import sys\n"
         "from llmtamp.cli import main\n"
         "rc = main(['validate', sys.argv[1], sys.argv[2], sys.argv[3], '--json'])\n"
-        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)\n"
+        "# VmHWM: this process's peak resident memory (ru_maxrss would include the parent's, kept across exec)\n"
+        "print([line.split()[1] for line in open('/proc/self/status') if line.startswith('VmHWM')][0], file=sys.stderr)\n"
         "sys.exit(rc)\n"
     )
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
