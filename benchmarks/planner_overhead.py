@@ -24,7 +24,8 @@ from pathlib import Path
 
 from llmtamp.pddl.files import load_domain, load_problem
 from llmtamp.pddl.validate import parse_plan, validate_plan
-from llmtamp.planners.fast_downward import DEFAULT_SEARCH, FastDownwardPlanner, fd_bin_dir
+from llmtamp.planners.fast_downward import DEFAULT_SEARCH, FastDownwardPlanner
+from llmtamp.planners.translator import fd_bin_dir
 
 ROOT = Path(__file__).resolve().parents[1]
 CORPUS = ROOT / "tests" / "pddl" / "corpus"

@@ -13,7 +13,8 @@ from llmtamp.pddl import write_domain, write_problem
 from llmtamp.pddl.files import load_domain, load_problem
 from llmtamp.pddl.validate import validate_plan
 from llmtamp.planners import FastDownwardPlanner
-from llmtamp.planners.fast_downward import _TranslatorWorker, fd_task
+from llmtamp.planners.fast_downward import fd_task
+from llmtamp.planners.translator import TranslatorWorker
 
 CORPUS = Path(__file__).parents[1] / "pddl" / "corpus"
 ENTRIES = json.loads((CORPUS / "index.json").read_text())["problems"]
@@ -33,7 +34,7 @@ def planner():
 
 @pytest.fixture(scope="module")
 def translator():
-    worker = _TranslatorWorker(4096)
+    worker = TranslatorWorker(4096)
     yield worker
     worker.close()
 

@@ -21,7 +21,7 @@ from llmtamp.pddl import Param, parse_problem
 from llmtamp.pddl.files import load_domain, load_problem
 from llmtamp.pddl.validate import validate_plan
 from llmtamp.planners import FastDownwardPlanner
-from llmtamp.planners.fast_downward import fd_bin_dir
+from llmtamp.planners.translator import fd_bin_dir
 
 CORPUS = Path(__file__).parents[1] / "pddl" / "corpus"
 ENTRIES = json.loads((CORPUS / "index.json").read_text())["problems"]

@@ -14,7 +14,8 @@ from llmtamp.pddl import parse_problem
 from llmtamp.pddl.files import load_domain, load_problem
 from llmtamp.pddl.validate import validate_plan
 from llmtamp.planners import DEFAULT_SEARCH, FastDownwardPlanner
-from llmtamp.planners.fast_downward import FD_MAX_COST, choose_cost_scale, fd_bin_dir, fd_task
+from llmtamp.planners.fast_downward import FD_MAX_COST, choose_cost_scale, fd_task
+from llmtamp.planners.translator import fd_bin_dir
 
 CORPUS = Path(__file__).parents[1] / "pddl" / "corpus"
 

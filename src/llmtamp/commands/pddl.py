@@ -46,8 +46,7 @@ def _one_line(text: str) -> str:
 
 
 def _plan(args: argparse.Namespace) -> int:
-    from llmtamp.pddl.files import load_domain, load_problem
-    from llmtamp.planners.fast_downward import DEFAULT_SEARCH, FastDownwardPlanner
+    from llmtamp.planners.translator import TranslatorWorker
 
     if not args.time_limit > 0:
         raise ConfigError(f"--time-limit must be positive, got {args.time_limit}")
@@ -59,14 +58,19 @@ def _plan(args: argparse.Namespace) -> int:
         cost_scale = int(args.cost_scale)
     else:
         raise ConfigError(f"--cost-scale must be a positive integer or 'exact', got {args.cost_scale!r}")
-    domain = load_domain(args.domain)
-    problem = load_problem(args.problem, domain)
-    planner = FastDownwardPlanner(search=args.search or DEFAULT_SEARCH, memory_limit_mb=args.memory_limit,
-                                  cost_scale=cost_scale)
+    translator = TranslatorWorker(args.memory_limit)
     try:
+        translator.start()  # FD's translator boots while the PDDL code is imported and the files are read
+        from llmtamp.pddl.files import load_domain, load_problem
+        from llmtamp.planners.fast_downward import DEFAULT_SEARCH, FastDownwardPlanner
+
+        planner = FastDownwardPlanner(search=args.search or DEFAULT_SEARCH, memory_limit_mb=args.memory_limit,
+                                      cost_scale=cost_scale, translator=translator)
+        domain = load_domain(args.domain)
+        problem = load_problem(args.problem, domain)
         result = planner.solve(domain, problem, time_limit=args.time_limit)
     finally:
-        planner.close()
+        translator.close()
     steps = [_step(name, a) for name, a in result.plan or []]
     if args.json:
         print(json.dumps({"outcome": result.outcome, "plan": steps, "cost": result.cost,

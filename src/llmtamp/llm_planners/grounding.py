@@ -13,19 +13,15 @@ from pathlib import Path
 from llmtamp.errors import PlanningError
 from llmtamp.pddl.model import Domain, Problem
 from llmtamp.pddl.writer import write_domain, write_problem
-from llmtamp.planners.fast_downward import (
-    _ground_operators,
-    _TranslatorWorker,
-    default_work_dir,
-    fd_task,
-)
+from llmtamp.planners.fast_downward import _ground_operators, default_work_dir, fd_task
+from llmtamp.planners.translator import TranslatorWorker
 
 
 class Grounder:
     """`ground(domain, problem, timeout)` -> ('ok', ['(pick a o1 #p0)', ...]) or (status, []) on failure."""
 
     def __init__(self, memory_limit_mb: int | None = 4096):
-        self._worker = _TranslatorWorker(memory_limit_mb)
+        self._worker = TranslatorWorker(memory_limit_mb)
 
     def ground(self, domain: Domain, problem: Problem, timeout: float) -> tuple[str, list[str]]:
         try:

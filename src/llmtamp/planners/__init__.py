@@ -1,6 +1,16 @@
 """Task planners behind one protocol (`TaskPlanner`): Fast Downward here; the LLM planner in llm_planners."""
 
-from llmtamp.planners.base import PLANNER_OUTCOMES, PlanResult, TaskPlanner
-from llmtamp.planners.fast_downward import DEFAULT_SEARCH, FastDownwardPlanner
-
 __all__ = ["PLANNER_OUTCOMES", "PlanResult", "TaskPlanner", "DEFAULT_SEARCH", "FastDownwardPlanner"]
+
+
+def __getattr__(name):
+    # Lazy, so that importing llmtamp.planners.translator (to start FD's translator first) imports no PDDL code.
+    if name in ("PLANNER_OUTCOMES", "PlanResult", "TaskPlanner"):
+        from llmtamp.planners import base
+
+        return getattr(base, name)
+    if name in ("DEFAULT_SEARCH", "FastDownwardPlanner"):
+        from llmtamp.planners import fast_downward
+
+        return getattr(fast_downward, name)
+    raise AttributeError(name)

@@ -16,16 +16,11 @@ not fit even unscaled is an `error` outcome naming it.
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
-import json
 import math
 import os
 import re
-import resource
-import select
 import shutil
 import subprocess
-import sys
 import tempfile
 import threading
 import time
@@ -36,6 +31,7 @@ from llmtamp.pddl.model import AndEffect, Domain, FuncTerm, Increase, NumericFac
 from llmtamp.pddl.walk import effect_leaves
 from llmtamp.pddl.writer import write_domain, write_problem
 from llmtamp.planners.base import PlanResult
+from llmtamp.planners.translator import TranslatorWorker, fd_bin_dir, limit_memory
 
 FD_MAX_COST = 2**31 - 1  # the search binary reads action costs as C++ int
 REFERENCE_COST_SCALE = 1000  # PDDLStream multiplies every cost by 1000
@@ -59,16 +55,6 @@ _SEARCH_CODES = {11: "unsolvable", 12: "unsolvable", 13: "unsolvable", 22: "out_
 _PLAN_FOUND_CODES = (0, 1, 2, 3)
 # Longer limits (inf included) are clamped: poll() takes its timeout as a 32-bit count of milliseconds.
 MAX_TIME_LIMIT = 1e6
-
-
-def fd_bin_dir() -> Path:
-    spec = importlib.util.find_spec("up_fast_downward")
-    if spec is None or not spec.submodule_search_locations:
-        raise PlanningError("Fast Downward not found: pip install up-fast-downward==1.0.0")
-    path = Path(list(spec.submodule_search_locations)[0]) / "downward" / "builds" / "release" / "bin"
-    if not (path / "downward").exists():
-        raise PlanningError(f"Fast Downward search binary missing under {path}")
-    return path
 
 
 _SHM_MIN_FREE = 1 << 30  # a large task's SAS file can be hundreds of MB; containers often give /dev/shm 64 MB
@@ -192,83 +178,6 @@ def plan_cost(domain: Domain, problem: Problem, plan: list[tuple[str, tuple[str,
     return total
 
 
-def _limit_memory(proc: subprocess.Popen, mb: int | None) -> None:
-    """Cap a started child's address space. Done from the parent (prlimit) rather than in a preexec_fn, which is
-    unsafe when other threads run and forces the slow fork path; callers apply it before the child gets its input,
-    so the child cannot have grown yet."""
-    if mb is None:
-        return
-    limit = mb * 1024 * 1024
-    if limit >= 2**63 - 1:  # more than the kernel can represent: no limit
-        limit = resource.RLIM_INFINITY
-    try:
-        resource.prlimit(proc.pid, resource.RLIMIT_AS, (limit, limit))
-    except ProcessLookupError:  # already gone; its exit status tells the rest
-        pass
-
-
-class _TranslatorWorker:
-    """One warm translator subprocess, restarted after a timeout or crash."""
-
-    def __init__(self, memory_limit_mb: int | None):
-        self.memory_limit_mb = memory_limit_mb
-        self.proc: subprocess.Popen | None = None
-
-    def _start(self) -> None:
-        self.proc = subprocess.Popen(
-            [sys.executable, "-u", "-m", "llmtamp.planners.fd_translate_worker", str(fd_bin_dir())],
-            stdin=subprocess.PIPE,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.DEVNULL,
-            text=True,
-            env=dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path)),
-        )
-        _limit_memory(self.proc, self.memory_limit_mb)
-
-    def translate(self, domain_path: Path, problem_path: Path, sas_path: Path, timeout: float) -> tuple[str, str]:
-        """Returns (status, message): status in ok | timeout | error | out_of_memory."""
-        if self.proc is None or self.proc.poll() is not None:
-            self._start()
-        assert self.proc and self.proc.stdin and self.proc.stdout
-        request = {"domain": str(domain_path), "problem": str(problem_path), "sas": str(sas_path)}
-        try:
-            self.proc.stdin.write(json.dumps(request) + "\n")
-            self.proc.stdin.flush()
-        except BrokenPipeError:
-            self.close()
-            return "error", "translator process died"
-        # poll, not select: select() fails on descriptors above 1023, which busy processes reach
-        waiter = select.poll()
-        waiter.register(self.proc.stdout, select.POLLIN)
-        if not waiter.poll(max(int(timeout * 1000), 0)):
-            self.close()
-            return "timeout", "translation timed out"
-        line = self.proc.stdout.readline()
-        if not line:  # it closed its output: it died, so wait for its exit status
-            try:
-                code = self.proc.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                code = None
-            self.close()
-            outcome = "out_of_memory" if code in (-9, 137) else "error"
-            return outcome, f"translator process died (exit {code}, memory limit {self.memory_limit_mb} MB)"
-        reply = json.loads(line)
-        if reply["ok"]:
-            return "ok", ""
-        if reply["error"] == "out_of_memory":
-            return "out_of_memory", "translator ran out of memory"
-        return "error", reply["error"]
-
-    def close(self) -> None:
-        if self.proc is not None:
-            try:
-                self.proc.kill()
-                self.proc.wait(timeout=5)
-            except (OSError, subprocess.TimeoutExpired):
-                pass
-        self.proc = None
-
-
 class FastDownwardPlanner:
     """`solve(domain, problem, time_limit)`; each call gets its own temp dir, so processes never share files.
 
@@ -283,8 +192,10 @@ class FastDownwardPlanner:
         keep_files: bool = False,
         work_dir: str | Path | None = None,
         cost_scale: int | None = REFERENCE_COST_SCALE,
+        translator: TranslatorWorker | None = None,
     ):
-        """`cost_scale`: the factor costs are multiplied by, or None for exact (module docstring)."""
+        """`cost_scale`: the factor costs are multiplied by, or None for exact (module docstring). `translator`:
+        an already started translator process to use (and close) instead of a new one."""
         if cost_scale is not None and cost_scale < 1:
             raise PlanningError(f"cost_scale must be a positive integer, got {cost_scale}")
         self.search = search
@@ -293,9 +204,13 @@ class FastDownwardPlanner:
         self.keep_files = keep_files
         self.work_dir = Path(work_dir) if work_dir is not None else default_work_dir()
         remove_stale_call_dirs(self.work_dir)
-        self._worker = _TranslatorWorker(memory_limit_mb)
+        self._worker = translator or TranslatorWorker(memory_limit_mb)
         self._lock = threading.Lock()
         self._bin = fd_bin_dir() / "downward"
+
+    def start(self) -> None:
+        """Start the warm translator now instead of at the first call, e.g. while the caller still reads files."""
+        self._worker.start()
 
     def close(self) -> None:
         self._worker.close()
@@ -390,7 +305,7 @@ class FastDownwardPlanner:
             text=True,
             cwd=tmp,
         )
-        _limit_memory(proc, self.memory_limit_mb)  # before the task arrives on stdin
+        limit_memory(proc, self.memory_limit_mb)  # before the task arrives on stdin
         return proc
 
 
