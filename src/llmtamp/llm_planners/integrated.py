@@ -348,13 +348,14 @@ def _reference_layout(r, names: tuple[str, ...], nums: tuple[float, ...]) -> tup
     """Names and numbers of a reference-format line in our layout: (#OBJ INPUTS...) and the spec's fields.
 
     `--Poses--:` (x y z theta) drops z; `--Configurations--:` (#conf rover #ray target) becomes
-    (#conf rover target) when #ray is the same instance's second output, and a third number is dropped."""
+    (#conf rover target), and a third number is dropped: the ray follows from the configuration and the target
+    (the stream computes it), so a ray name other than the instance's own is not held against the value."""
     if names[-1] == POSES_HEADER:
         names = names[:-1]
         return names, ((nums[0], nums[1], nums[3]) if len(nums) == 4 else nums)
     if names[-1] == CONFIGURATIONS_HEADER:
         names = names[:-1]
-        if len(names) == 4 and len(r.outputs) > 1 and names[2] == r.outputs[1]:
+        if len(names) == 4 and names[2].startswith("#"):
             names = (names[0], names[1], names[3])
         return names, (nums[:2] if len(nums) == 3 else nums)
     return names, nums

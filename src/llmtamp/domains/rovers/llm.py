@@ -117,12 +117,16 @@ def reference_scene(scene: S.RoverScene, max_range: float) -> str:
 
 
 def _reference_request(scene: S.RoverScene, max_range: float):
+    """The reference's request facts (base limits, target point, range), plus where the rover starts: as with the
+    target (which the reference's `{target_point}` bug never told), a position's room is otherwise a guess."""
     def describe(inputs: tuple) -> str:
         rover, target = inputs
         box = scene.target_box(target)
+        start = scene.starts[rover]
         return (
             f"The base of rover {rover} can only be placed within x in [-{S.LIMIT}, {S.LIMIT}], y in "
             f"[-{S.LIMIT}, {S.LIMIT}], theta in [-pi, pi].\n"
+            f"{rover} starts at ({start[0]:.2f}, {start[1]:.2f}).\n"
             f"Target point: ({box.x:.3f}, {box.y:.3f}, {(box.z0 + box.z1) / 2:.3f}) ({target}); the base must be "
             f"within {max_range:g} of it"
         )
