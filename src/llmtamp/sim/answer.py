@@ -20,6 +20,7 @@ PLAN = "--Plan--:"
 MAX_REPLANS = 6  # INTEGRATED: plans tried without '#' values that no position satisfies
 VALUE_HEADERS = ("--Values--:", "--Poses--:", "--Configurations--:")
 SAMPLER_HEADERS = ("Candidates:", "Placements:", "Positions:")
+FIELD_NAMES = {"x", "y", "z", "yaw", "theta", "θ", "surface_index"}
 _FIELDS = re.compile(r"\(((?:[A-Za-zθ_]+\s*,?\s+)+[A-Za-zθ_]+)\)")
 _COUNT = re.compile(r"(\d+)\s+(?:[a-z]+\s+)?(?:candidates|placements|positions|configurations)\b", re.IGNORECASE)
 _OPEN_VALUE = re.compile(r"^(#\S+) = ([\w-]+)\(([^)]*)\)(?::\s*\(([^)]*)\))?", re.MULTILINE)
@@ -229,13 +230,21 @@ def _request_inputs(request: str, scene) -> tuple[str, list[str], tuple[float, f
     return "unknown", [], None
 
 
+def _field_names(text: str) -> list[str]:
+    """The last parenthesised list of value fields in `text`, e.g. "(x, y, yaw)" or "(surface_index, yaw, x, y)"."""
+    for group in reversed(_FIELDS.findall(text)):
+        names = [f for f in re.split(r"[,\s]+", group) if f]
+        if names and all(n.lower() in FIELD_NAMES for n in names):
+            return names
+    return []
+
+
 def _sampler_answer(system: str, users: list[str], rates: dict, rng) -> Answer:
     header = _header(system, SAMPLER_HEADERS)
     scene = geometry.read_scene(system + "\n" + "\n".join(users))  # objects in the order the chat names them
     request = users[-1]
     kind, inputs, target = _request_inputs(request, scene)
-    fields = _FIELDS.findall(request) or _FIELDS.findall(system)
-    names = [f.strip() for f in re.split(r"[,\s]+", fields[-1]) if f.strip()] if fields else ["x", "y", "yaw"]
+    names = _field_names(request) or _field_names(system) or ["x", "y", "yaw"]
     counts = _COUNT.findall(request) or _COUNT.findall(system)
     count = max(1, min(int(counts[-1]), 100)) if counts else 5
     attempt = sum(1 for u in users[:-1] if _request_inputs(u, scene)[1] == inputs)
