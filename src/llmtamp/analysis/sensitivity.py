@@ -2,9 +2,8 @@
 
 Runs on simulated models (`sim:...`, llmtamp.sim) are grouped by error kind: **PDDL errors** (models whose
 non-zero rates are among p_invalid / p_precondition; x = the largest) and **pose collisions** (p_collide only);
-an error-free model (`sim:ideal` or all rates 0) is the x = 0 point of both. Other mixes are left out (listed in
-the report). Per domain and kind, one figure: success rate with Wilson 95% intervals, and mean time to solve over
-solved runs, against x, one line per planner. Nothing is drawn unless a kind has at least two error rates.
+an error-free model (`sim:ideal` or all rates 0) is the x = 0 point of both; other mixes are left out. Per domain and kind, one figure: success rate with Wilson 95% intervals, and mean time to solve over
+solved runs, against x, one line per planner (nudged sideways so the intervals stay apart). Nothing is drawn unless a kind has at least two error rates.
 """
 
 from __future__ import annotations
@@ -76,14 +75,17 @@ def _figure(pts: list[Point], domain: str, kind: str, out_dir: Path):
     by_planner: dict[str, list[Point]] = defaultdict(list)
     for p in pts:
         by_planner[p.planner].append(p)
-    for planner, ps in sorted(by_planner.items()):
+    rates_seen = sorted({p.rate for p in pts})
+    step = min(b - a for a, b in zip(rates_seen, rates_seen[1:])) if len(rates_seen) > 1 else 1.0
+    for i, (planner, ps) in enumerate(sorted(by_planner.items())):
         ps.sort(key=lambda p: p.rate)
         colour, style = line_style(planner)
-        xs = [p.rate for p in ps]
+        nudge = (i - (len(by_planner) - 1) / 2) * 0.3 * step / max(1, len(by_planner))
+        xs = [p.rate + nudge for p in ps]
         rates = [p.solved / p.n for p in ps]
         err = [[r - p.ci[0] for r, p in zip(rates, ps)], [p.ci[1] - r for r, p in zip(rates, ps)]]
         ax_s.errorbar(xs, rates, yerr=err, color=colour, linestyle=style, linewidth=1.1, capsize=2, label=planner)
-        timed = [(p.rate, p.mean_s) for p in ps if p.mean_s is not None]
+        timed = [(p.rate + nudge, p.mean_s) for p in ps if p.mean_s is not None]
         if timed:
             ax_t.plot(*zip(*timed), color=colour, linestyle=style, linewidth=1.1, marker="o", markersize=3)
     ax_s.set_ylim(-0.02, 1.05)
