@@ -24,12 +24,14 @@ import time
 from functools import partial
 from pathlib import Path
 
+from llmtamp.planners.base import TaskPlanner
+
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "RESULTS.md"
 TARGET_MS = 20.0
 
 
-class TimedPlanner:
+class TimedPlanner(TaskPlanner):
     """Wraps a task planner and keeps each call's wall interval and FD's own translate/search times."""
 
     def __init__(self, inner):

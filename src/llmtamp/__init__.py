@@ -9,7 +9,19 @@ def __getattr__(name):
         from llmtamp.algorithms import api
 
         return getattr(api, name)
+    if name in ("RunSpec", "RunRecord"):
+        from llmtamp import records
+
+        return getattr(records, name)
+    if name == "execute":  # one benchmark run, as `llmtamp solve` and the harness do it
+        from llmtamp.runs import execute
+
+        return execute
+    if name == "make_settings":
+        from llmtamp.settings import make_settings
+
+        return make_settings
     raise AttributeError(name)
 
 
-__all__ = ["PDDLStreamProblem", "solve", "Solution", "__version__"]
+__all__ = ["PDDLStreamProblem", "solve", "Solution", "RunSpec", "RunRecord", "execute", "make_settings", "__version__"]

@@ -34,7 +34,12 @@ class ConfigError(LlmTampError):
     """A bad sweep spec, option or CLI argument; names the offending key or value."""
 
 
-class ProviderError(LlmTampError):
+class RunEndingError(LlmTampError):
+    """An error that ends the whole run wherever it is raised (the engine never treats it as a failed stream
+    call); the run lifecycle turns it into the record's outcome (outcomes.ended_by)."""
+
+
+class ProviderError(RunEndingError):
     """A classified LLM provider failure (rate_limit, server, network, timeout, auth, bad_response, ...)."""
 
     def __init__(self, kind: str, message: str, status: int | None = None):
@@ -43,5 +48,5 @@ class ProviderError(LlmTampError):
         super().__init__(f"{kind}: {message}")
 
 
-class TokenLimitError(LlmTampError):
+class TokenLimitError(RunEndingError):
     """An emulated provider token limit was hit under the paper protocol: the run ends as token_limit."""

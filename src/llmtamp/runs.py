@@ -1,8 +1,17 @@
-"""One run: a planner on a domain instance for a seed, under a time limit, turned into a RunRecord.
+"""The run lifecycle: one RunSpec in, one finished RunRecord out. `llmtamp solve`, the harness (its default
+run function `llmtamp.runs:execute`) and the Python API (`from llmtamp import RunSpec, execute`) all run here.
 
-This is the harness's default run function (`llmtamp.runs:execute`) and what `llmtamp solve` calls. Every
-solution is replayed by the domain's ground-truth simulator; a plan that fails there is `invalid_plan`,
-never `solved`.
+`execute(spec)`: parse the planner and domain names once; take the run's deadline on the monotonic clock;
+build the domain instance once; wire the LLM components (`llm_planners.factory.build` -> LlmContext); call
+`llmtamp.solve` with the spec's engine settings; replay the plan in the domain's ground-truth simulator (a
+plan that fails there is `invalid_plan`, never `solved`); then `finish`. Errors that end a run are typed
+(`errors.RunEndingError` for provider failures and token limits, any other `LlmTampError`) and propagate
+to this one place; `outcomes.py` turns them, and everything else, into the outcome.
+
+`finish(record, spec)` stamps what a record owes to its spec (identity, profile and settings), the metrics
+(flops_estimate, cost_usd), the code version, the time-limit rule, and writes plan.json; the harness calls
+it too, for records the run process never returned (killed, died), so `solve --json` and a sweep report the
+same record for the same run.
 """
 
 from __future__ import annotations
@@ -12,16 +21,19 @@ import logging
 import resource
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
-from llmtamp.errors import LlmTampError, ProviderError, TokenLimitError
+from llmtamp import metrics, outcomes
+from llmtamp.errors import ConfigError, LlmTampError
+from llmtamp.heartbeat import Heartbeat
 from llmtamp.identity import DomainId, PlannerId
 from llmtamp.records import RunRecord, RunSpec
+from llmtamp.version import code_version
 
 log = logging.getLogger(__name__)
 
 
-def plan_strings(plan: list[tuple[str, tuple]], describe) -> list[str]:
+def plan_strings(plan: list[tuple[str, tuple]], describe: Callable[[Any], str]) -> list[str]:
     return [f"({name} {' '.join(describe(v) for v in args)})".replace(" )", ")") for name, args in plan]
 
 
@@ -48,90 +60,107 @@ def _cpu_seconds() -> float:
 
 
 def execute(spec: RunSpec) -> RunRecord:
-    """Run `spec` in this process and return its record (exceptions become outcome `error`)."""
-    from llmtamp.algorithms.api import solve
-    from llmtamp.domains import make_domain
-    from llmtamp.experiments.heartbeat import Heartbeat
-
-    t_start = t0 = time.perf_counter()
+    """Run `spec` in this process and return its finished record (a run-ending error becomes its outcome)."""
+    t_start = time.perf_counter()
     cpu0 = _cpu_seconds()
-    pid = PlannerId.parse(spec.planner)
-    did = DomainId.parse(spec.domain)
-    record = RunRecord(
-        run_id=spec.run_id, sweep_id=spec.sweep_id, planner=pid.name, base=pid.base, llm=pid.llm, mode=pid.mode,
-        model=spec.model if pid.uses_llm else "none", domain=did.name, k=did.k, seed=spec.seed,
-        time_limit_s=spec.time_limit_s, profile=spec.settings.profile,
-        settings_json=json.dumps(spec.settings.as_flat_dict()),
-    )
+    try:
+        pid, did = PlannerId.parse(spec.planner), DomainId.parse(spec.domain)
+    except ConfigError as exc:
+        return finish(outcomes.failed(f"ConfigError: {exc}"), spec)
     # the run's own deadline on the monotonic clock: LLM components stop calling (and local models stop
     # generating) before the harness's hard kill at the limit
     deadline = time.monotonic() + spec.time_limit_s
+    record = RunRecord(base=pid.base, llm=pid.llm, mode=pid.mode, k=did.k)
+    _solve(spec, pid, did, deadline, record, t_start)
+    record.cpu_time_s = _cpu_seconds() - cpu0
+    return finish(record, spec)
+
+
+def _solve(spec: RunSpec, pid: PlannerId, did: DomainId, deadline: float, record: RunRecord, t_start: float) -> None:
+    from llmtamp.algorithms.api import solve
+    from llmtamp.domains import make_domain
+
     artifacts = Path(spec.artifacts_dir) if spec.artifacts_dir else None
     if artifacts:
         artifacts.mkdir(parents=True, exist_ok=True)
     heartbeat = Heartbeat.for_spec(spec)
-    setup = None
+    llm = None
+    t0 = t_start
 
-    def progress(stats) -> None:
+    def progress(stats: Any) -> None:
         _fill_stats(record, stats)
-        if setup is not None:
-            setup.fill(record)
+        if llm is not None:
+            llm.fill(record)
         record.run_time_s = time.perf_counter() - t0
         heartbeat.beat(record)
 
     try:
         domain = make_domain(did.name, spec.seed, pid.base)
+        if artifacts and spec.pictures:
+            domain.render(artifacts / "scene.png")
         # the clock measures planning, as the paper's run time does: scene generation is not part of it
         t0 = time.perf_counter()
-        problem, planner, overrides = domain.problem, None, None
+        problem, planner, overrides, stream_info = domain.problem, None, None, domain.stream_info
         if pid.uses_llm:
-            from llmtamp.llm_planners import setup_llm_planner
+            from llmtamp.llm_planners.factory import build
 
-            setup = setup_llm_planner(pid, domain, spec, artifacts, deadline)
-            problem = setup.problem or problem
-            planner, overrides = setup.task_planner, setup.stream_overrides
-        remaining = spec.time_limit_s - (time.perf_counter() - t_start)  # the harness's clock starts earlier
+            llm = build(pid, domain, spec, artifacts, deadline)
+            problem = llm.problem or problem
+            planner, overrides = llm.task_planner, llm.stream_overrides
+            stream_info = llm.stream_info if llm.stream_info is not None else stream_info
+        remaining = spec.time_limit_s - (time.perf_counter() - t_start)  # the run's clock starts earlier
         solution = solve(
             problem, algorithm=pid.base, max_time=max(remaining, 0.01), seed=spec.seed, planner=planner,
-            stream_info=(setup.stream_info if setup is not None and setup.stream_info is not None else domain.stream_info),
-            stream_overrides=overrides, event_log=(artifacts / "events.jsonl") if artifacts else None,
-            progress=progress, settings=spec.settings.engine,
+            stream_info=stream_info, stream_overrides=overrides,
+            event_log=(artifacts / "events.jsonl") if artifacts else None, progress=progress,
+            settings=spec.settings.engine,
         )
         _fill_stats(record, solution.stats)
         if solution.plan is None:
-            record.outcome = "timeout" if solution.reason == "timeout" else "gave_up"
+            outcomes.no_plan(record, solution.reason)
         else:
-            strings = plan_strings(solution.plan, _short)
-            record.plan_json = json.dumps(strings)
+            record.plan_json = json.dumps(plan_strings(solution.plan, _short))
             record.plan_length = len(solution.plan)
             record.plan_cost = solution.cost
             sim = domain.simulate(solution.plan)
             record.valid = bool(sim.valid)
-            record.outcome = "solved" if sim.valid else "invalid_plan"
-            if not sim.valid:
-                record.error = sim.message[:2000]
+            outcomes.replayed(record, record.valid, sim.message)
             record.run_time_s = time.perf_counter() - t0  # pictures below are not planning time
             if artifacts and spec.pictures:
                 domain.render(artifacts / "plan.png", solution.plan)
                 domain.render_gif(artifacts / "plan.gif", solution.plan)
-    except TokenLimitError as exc:
-        record.outcome, record.error = "token_limit", str(exc)[:2000]
-    except ProviderError as exc:
-        # an LLM call cut off by the run's own deadline is a timeout, any other provider failure an error
-        late = time.perf_counter() - t_start >= 0.99 * spec.time_limit_s
-        record.outcome = "timeout" if exc.kind == "timeout" and late else "error"
-        record.error = f"ProviderError: {exc}"[:2000]
     except LlmTampError as exc:
-        record.outcome, record.error = "error", f"{type(exc).__name__}: {exc}"[:2000]
+        # a provider call cut off by the run's own deadline counts as the run running out of time
+        outcomes.ended_by(record, exc, out_of_time=time.monotonic() >= deadline - 0.01 * spec.time_limit_s)
     finally:
-        if setup is not None:
-            setup.fill(record)
-            setup.close()
+        if llm is not None:
+            llm.fill(record)
+            llm.close()
     if not record.run_time_s or record.outcome not in ("solved", "invalid_plan"):
         record.run_time_s = time.perf_counter() - t0
-    record.cpu_time_s = _cpu_seconds() - cpu0
-    if record.outcome == "error" and not record.error:
-        record.error = "unknown error"
-    if record.outcome != "error" and record.run_time_s > spec.time_limit_s and record.outcome == "solved":
-        record.outcome, record.error = "timeout", "solved after the time limit"
+
+
+def finish(record: RunRecord, spec: RunSpec) -> RunRecord:
+    """Stamp the spec's identity and settings (never trusted to the run function), the metrics and the code
+    version, apply the time-limit rule, and write plan.json into the artifacts. Idempotent."""
+    record.run_id, record.sweep_id = spec.run_id, spec.sweep_id
+    # the store resumes by RunSpec.key(), so the record's key fields are the spec's, verbatim
+    record.planner, record.model, record.domain, record.seed = spec.planner, spec.model, spec.domain, spec.seed
+    record.time_limit_s = spec.time_limit_s
+    record.profile, record.settings_json = spec.settings.profile, json.dumps(spec.settings.as_flat_dict())
+    try:
+        pid, did = PlannerId.parse(spec.planner), DomainId.parse(spec.domain)
+        record.base, record.llm, record.mode, record.k = pid.base, pid.llm, pid.mode, did.k
+    except ConfigError as exc:
+        outcomes.failed(f"ConfigError: {exc}", record)
+    record.code_version = code_version()
+    outcomes.within_limit(record, spec.time_limit_s)
+    record.flops_estimate = metrics.flops_estimate(record)
+    record.cost_usd = metrics.cost_usd(record)
+    if spec.artifacts_dir:
+        try:
+            Path(spec.artifacts_dir).mkdir(parents=True, exist_ok=True)
+            Path(spec.artifacts_dir, "plan.json").write_text(record.plan_json or "[]")
+        except OSError as exc:  # artifacts are a convenience; the record is what counts
+            log.warning("run %s: could not write artifacts: %s", spec.run_id, exc)
     return record

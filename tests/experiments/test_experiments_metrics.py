@@ -2,7 +2,7 @@
 
 import pytest
 
-from llmtamp.experiments.metrics import CPU_FLOPS_PER_SECOND, cost_usd, flops_estimate
+from llmtamp.metrics import CPU_FLOPS_PER_SECOND, cost_usd, flops_estimate
 from llmtamp.records import RunRecord
 
 

@@ -12,7 +12,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import pytest
 
 from llmtamp.cli import main
 from llmtamp.experiments.isolation import Supervisor

@@ -22,7 +22,7 @@ PLATE = {  # three 7 cm blocks on the 27 cm plate, clear of each other and of th
 
 
 def _values_line(answer: str, name_part: str) -> str:
-    return next(l for l in answer.splitlines() if l.startswith("(#") and name_part in l)
+    return next(line for line in answer.splitlines() if line.startswith("(#") and name_part in line)
 
 
 def _wrong_values(answer: str) -> str:

@@ -13,7 +13,7 @@ from llmtamp.domains import make_domain
 from llmtamp.examples import pick_place_1d
 from llmtamp.llm.scripted import ScriptedModel
 from llmtamp.llm_planners import model_design as M
-from llmtamp.llm_planners.setup import FailureCounters
+from llmtamp.llm_planners.context import FailureCounters
 
 NAMED = re.compile(r"^  (\w+) = (\S+) at", re.MULTILINE)  # "p0 = b1 at ...", "q0 = base at ..."
 
@@ -202,10 +202,12 @@ def test_local_model_design_dialog_reaches_a_classified_outcome():
         model.close()
     # on a slow machine the first answer may be cut off by the deadline: then nothing was accepted
     assert model.ledger.llm_calls == r.rounds
-    assert r.accepted or r.problem is M.NO_ABSTRACTION
+    # every rejected round was fed back once; an accepted round ends the dialog and carries its own problem
+    assert len(r.failures) == r.rounds - (1 if r.accepted else 0)
+    assert r.accepted == (r.problem is not M.NO_ABSTRACTION)
     if r.accepted:
-        assert solve(r.problem, max_time=10, stream_info=r.stream_info) is not None
+        # accepted means the probe found a plan or ran out of probe time, never that it proved there is none
+        assert M.probe(M.Design(r.problem, r.mapping, r.stream_info), 2.0) == ""
     else:
-        assert r.problem is M.NO_ABSTRACTION
         assert counters.sampling["format"] + counters.pddl["no_plan"] + sum(
             1 for f in r.failures if f[0].startswith("the planner")) == r.rounds

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from llmtamp.llm import ScriptedModel
 from llmtamp.llm_planners.grounding import Grounder
 from llmtamp.llm_planners.pddl_planner import LlmTaskPlanner, check_plan_answer
-from llmtamp.llm_planners.setup import FailureCounters
+from llmtamp.llm_planners.context import FailureCounters
 from llmtamp.pddl.parser import parse_domain, parse_problem
 
 DOMAIN = """

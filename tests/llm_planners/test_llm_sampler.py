@@ -12,9 +12,10 @@ import pytest
 
 from llmtamp.algorithms.api import solve
 from llmtamp.domains import make_domain
+from llmtamp.errors import ProviderError
 from llmtamp.llm.scripted import ScriptedModel
 from llmtamp.llm_planners.sampler import HEADER, LlmSampler, build_samplers
-from llmtamp.llm_planners.setup import FailureCounters
+from llmtamp.llm_planners.context import FailureCounters
 
 NUM = r"(-?\d+(?:\.\d+)?)"
 PLACE = re.compile(rf"block (\S+) \({NUM} x {NUM} x {NUM}\) resting on (\S+) \(centre \({NUM}, {NUM}\), size {NUM} x {NUM}\)")
@@ -137,11 +138,9 @@ def test_wrong_and_malformed_answers_are_counted_by_reason():
     assert counters.sampling["format"] == 2  # two numbers; words
     assert counters.sampling["out_of_bounds"] == 1  # off the plate
     assert counters.sampling["not_stable"] == 1  # over its edge
-    # the model ran out of answers: the sampler stops asking for good and reports the error
-    errors: list = []
-    sampler.errors = errors
-    assert next(gen, "end") == "end"
-    assert errors and errors[0].kind == "script_exhausted"
+    # the model ran out of answers: the provider error propagates (it ends the run; runs.py classifies it)
+    with pytest.raises(ProviderError, match="script_exhausted"):
+        next(gen)
     (chat,) = model.chats
     last = chat.turns[-1]["user"]
     assert "not stable" in last and "had no" not in last and "could not read" in last

@@ -10,7 +10,7 @@ from llmtamp.domains import make_domain
 from llmtamp.llm.scripted import ScriptedModel
 from llmtamp.llm_planners import model_design as M
 from llmtamp.llm_planners.sampler import HEADER, LlmSampler
-from llmtamp.llm_planners.setup import FailureCounters
+from llmtamp.llm_planners.context import FailureCounters
 
 NUMBER = st.one_of(
     st.floats(allow_nan=True, allow_infinity=True, width=64).map(repr),

@@ -76,6 +76,7 @@ def solve(
     from llmtamp.algorithms.run_state import Deadline, RunState
     from llmtamp.algorithms.store import EventLog
     from llmtamp.errors import ConfigError
+    from llmtamp.planners.base import TaskPlanner
     from llmtamp.planners.fast_downward import FastDownwardPlanner
 
     algorithm = algorithm.lower()
@@ -88,6 +89,8 @@ def solve(
     if algorithm not in runners:
         raise ConfigError(f"unknown algorithm {algorithm!r}; choose from {', '.join(ALGORITHMS)}")
     engine = _engine_settings(settings, overrides)
+    if planner is not None and not isinstance(planner, TaskPlanner):
+        raise ConfigError(f"planner must be a llmtamp.planners.base.TaskPlanner, got {type(planner).__name__}")
     own_planner = planner is None
     t_start = time.perf_counter()
     planner = planner or FastDownwardPlanner()
@@ -104,9 +107,7 @@ def solve(
         if not isinstance(event_log, EventLog):
             events.close()
         return Solution(None, math.inf, [], {"run_time_s": time.perf_counter() - t_start, "algorithm": algorithm, "seed": seed}, "timeout")
-    attach = getattr(planner, "attach", None)
-    if callable(attach):
-        attach(state)  # planners that need the run's objects and values (LLM planners)
+    planner.attach(state)  # planners that need the run's objects and values (LLM planners)
     events.emit("start", algorithm=algorithm, seed=seed, negated_tests=sorted(state.negated))
     reason = "gave_up"
     cand = None

@@ -25,7 +25,5 @@ def refinement_failure(state: RunState, plan: StreamPlan, failed_index: int) -> 
 
 
 def tell_planner(state: RunState, text: str) -> None:
-    hook = getattr(state.planner, "feedback", None)
-    if callable(hook):
-        hook(text)
+    state.planner.feedback(text)
     state.events.emit("feedback", text=text)

@@ -17,7 +17,7 @@ from llmtamp.algorithms.compile import compile_negated, failed_predicate, find_n
 from llmtamp.algorithms.instances import Fact, Instantiator, StreamInstance, StreamResult
 from llmtamp.algorithms.objects import ObjectTable
 from llmtamp.algorithms.store import EventLog, Stats
-from llmtamp.errors import ConfigError, TokenLimitError, ValidationError
+from llmtamp.errors import ConfigError, RunEndingError, ValidationError
 from llmtamp.pddl.model import (
     AndEffect,
     And,
@@ -355,8 +355,8 @@ class RunState:
             value = math.inf if raw is None or raw is False else float(raw)
             if not value >= 0:
                 error = f"returned {raw!r}; costs must be >= 0"
-        except TokenLimitError:
-            raise  # a provider limit ends the run (paper protocol), wherever the LLM was called from
+        except RunEndingError:
+            raise  # a provider failure or limit ends the run, wherever the LLM was called from
         except Exception as exc:  # a user function failing must not crash the run
             error = f"{type(exc).__name__}: {exc}"
         self.stats.sampling_time_s += time.perf_counter() - t0
@@ -451,8 +451,8 @@ class RunState:
                     inst.enumerated = True
         except StopIteration:
             inst.enumerated = True
-        except TokenLimitError:
-            raise  # a provider limit inside an LLM sampler ends the run as token_limit
+        except RunEndingError:
+            raise  # a provider failure or limit inside an LLM sampler ends the run (runs.py classifies it)
         except Exception as exc:  # user stream code failing is a failed call, reported, not a crash
             error = f"{type(exc).__name__}: {exc}"
             inst.enumerated = True

@@ -1,7 +1,8 @@
 """`llmtamp solve`, `llmtamp show` and `llmtamp planners`: one run on a benchmark domain, its pictures, the names.
 
-`solve --json` prints one object: outcome, run_time_s, plan (action strings with values), cost, valid, and
-every counter of the run record. Exit code 0 when solved, 1 otherwise, 2 on bad input.
+`solve --json` prints the run record (`llmtamp.runs.execute`, the same a sweep stores: outcome, times,
+every counter, flops_estimate, cost_usd, code_version, profile, settings_json) plus `plan` (action
+strings with values) and `cost`. Exit code 0 when solved, 1 otherwise, 2 on bad input.
 """
 
 from __future__ import annotations
@@ -71,16 +72,12 @@ def _solve(args: argparse.Namespace) -> int:
     if out:
         out.mkdir(parents=True, exist_ok=True)
     spec = RunSpec(
-        planner=pid.name, domain=args.domain, seed=args.seed, time_limit_s=args.time_limit, model=args.model,
+        planner=pid.name, domain=args.domain, seed=args.seed, time_limit_s=args.time_limit,
+        model=args.model if pid.uses_llm else "none",
         run_id=f"{pid.name}-{args.domain}-{args.seed}", settings=settings, cache_path=args.cache,
         artifacts_dir=str(out) if out else None, pictures=bool(out),
     )
     record = execute(spec)
-    if out:
-        from llmtamp.domains import make_domain
-
-        make_domain(args.domain, args.seed, pid.base).render(out / "scene.png")
-        (out / "plan.json").write_text(record.plan_json)
     row = record.to_row()
     row["plan"] = json.loads(row.pop("plan_json"))
     row["cost"] = row["plan_cost"]

@@ -34,7 +34,8 @@ class LlmSamplerSpec:
     """A stream the POSES component may replace: how to describe it and check a candidate locally.
 
     `make_value(inputs, answer)` turns parsed numbers into the stream's output tuple; `check(inputs, outputs)`
-    applies the same local constraints as the engineered sampler.
+    applies the same local constraints as the engineered sampler. `task` names the sampler prompt the values
+    need (llm_planners/prompts/sampler_<task>.txt: "placement", "sight"; "" for a generic stream prompt).
     """
 
     stream: str
@@ -42,6 +43,7 @@ class LlmSamplerSpec:
     answer_fields: tuple[str, ...]  # e.g. ("x", "y", "yaw")
     make_value: Callable[[tuple, dict[str, float]], tuple]
     check: Callable[[tuple, tuple], SamplerCheck]
+    task: str = ""
 
 
 @dataclass
@@ -61,3 +63,4 @@ class DomainInstance:
     geometry_text: Callable[[], str]  # fixed scene geometry for LLM prompts
     llm_samplers: dict[str, LlmSamplerSpec] = field(default_factory=dict)
     describe_value: Callable[[Any], str] = repr  # compact text for a continuous value (poses, grasps, confs, trajs)
+    streams: Any = None  # the object whose methods are the Python streams (scripted plans, tests, measurements)

@@ -17,7 +17,6 @@ function's module should not start threads at import: the forkserver imports it 
 from __future__ import annotations
 
 import ctypes
-import functools
 import json
 import logging
 import multiprocessing
@@ -27,7 +26,6 @@ import random
 import resource
 import shutil
 import signal
-import subprocess
 import sys
 import tempfile
 import time
@@ -37,13 +35,12 @@ from multiprocessing.connection import Connection, wait
 from pathlib import Path
 from typing import Iterable, Iterator
 
-import llmtamp
+from llmtamp import outcomes, version
 from llmtamp.errors import ConfigError
-from llmtamp.experiments import metrics
-from llmtamp.experiments.heartbeat import read_heartbeat
+from llmtamp.heartbeat import read_heartbeat
 from llmtamp.experiments.spec import resolve_run_fn
-from llmtamp.identity import DomainId, PlannerId
 from llmtamp.records import RunRecord, RunSpec
+from llmtamp.runs import finish
 
 LOG = logging.getLogger(__name__)
 
@@ -80,6 +77,7 @@ class Supervisor:
             # Run processes inherit the forkserver's string-hash seed; fix it (unless the user chose one)
             # so set and dict orders, and with them the runs, repeat from one sweep to the next.
             os.environ.setdefault("PYTHONHASHSEED", "0")
+        os.environ.setdefault(version.ENV, version.code_version())  # asked of git once, not once per run
 
     def run(self, specs: Iterable[RunSpec]) -> Iterator[RunRecord]:
         """Yield one finished record per spec, in completion order; closing the iterator kills live runs."""
@@ -95,7 +93,7 @@ class Supervisor:
                         running.append(self._launch(spec))
                     except OSError as exc:  # no fork, no disk: this run fails, the sweep goes on
                         LOG.error("could not start run %s: %s", spec.run_id, exc)
-                        yield _finalize(RunRecord(outcome="error", error=f"could not start the run: {exc}"), spec)
+                        yield _finalize(outcomes.failed(f"could not start the run: {exc}"), spec)
                 if not running:
                     return
                 for child in self._wait(running):
@@ -157,16 +155,13 @@ class Supervisor:
         elif elapsed >= child.deadline - child.started:
             self._kill(child)
             record = read_heartbeat(spec.heartbeat_path or "") or RunRecord()
-            record.outcome = "timeout"
-            record.run_time_s = elapsed
-            record.error = f"hard limit: killed after {elapsed:.2f} s (limit {spec.time_limit_s:g} s + grace {self.grace_s:g} s)"
+            outcomes.killed(record, elapsed, spec.time_limit_s, self.grace_s)
         else:
             child.process.join()
             self._kill(child)
             record = read_heartbeat(spec.heartbeat_path or "") or RunRecord()
-            record.outcome = "error"
-            record.run_time_s = record.run_time_s or elapsed
-            record.error = _death_message(child.process.exitcode, spec.memory_limit_mb)
+            outcomes.failed(_death_message(child.process.exitcode, spec.memory_limit_mb), record,
+                            run_time_s=record.run_time_s or elapsed)
         shutil.rmtree(child.tmpdir, ignore_errors=True)
         return _finalize(record, spec)
 
@@ -186,20 +181,6 @@ class Supervisor:
 def run_one(spec: RunSpec, run_fn: str, grace_s: float = 1.0) -> RunRecord:
     """Run a single spec isolated and return its record (the task function of distributed executors)."""
     return next(iter(Supervisor(run_fn, 1, grace_s).run([spec])))
-
-
-@functools.lru_cache(maxsize=1)
-def code_version() -> str:
-    """Package version plus the git commit of the checkout it runs from, when there is one."""
-    try:
-        out = subprocess.run(
-            ["git", "describe", "--always", "--dirty", "--exclude", "*"],
-            cwd=Path(llmtamp.__file__).parent, capture_output=True, text=True, timeout=5,
-        )
-        rev = out.stdout.strip() if out.returncode == 0 else ""
-    except (OSError, subprocess.SubprocessError):
-        rev = ""
-    return f"{llmtamp.__version__}+{rev}" if rev else llmtamp.__version__
 
 
 def _absolute_paths(spec: RunSpec) -> RunSpec:
@@ -241,7 +222,7 @@ def _record_from_message(message: tuple) -> RunRecord:
     kind, payload = message[0], message[1]
     if kind == "ok":
         return RunRecord.from_row(payload)
-    return RunRecord(outcome="error", error=payload, run_time_s=message[2])
+    return outcomes.failed(payload, run_time_s=message[2])
 
 
 def _death_message(exitcode: int | None, memory_limit_mb: int | None) -> str:
@@ -253,27 +234,10 @@ def _death_message(exitcode: int | None, memory_limit_mb: int | None) -> str:
 
 
 def _finalize(record: RunRecord, spec: RunSpec) -> RunRecord:
-    """Stamp identity from the spec (never trusted to the run function) and compute the metrics."""
-    record.run_id, record.sweep_id = spec.run_id, spec.sweep_id
-    # the store resumes by RunSpec.key(), so the record's key fields are the spec's, verbatim
-    record.planner, record.model, record.domain, record.seed = spec.planner, spec.model, spec.domain, spec.seed
-    record.time_limit_s = spec.time_limit_s
-    record.profile, record.settings_json = spec.settings.profile, json.dumps(spec.settings.as_flat_dict())
-    record.code_version = code_version()
-    if record.outcome == "solved" and record.run_time_s > spec.time_limit_s:  # finished inside the grace only
-        record.outcome = "timeout"
-        record.error = f"solved after the time limit ({record.run_time_s:.2f} s > {spec.time_limit_s:g} s)"
-    try:
-        pid, did = PlannerId.parse(spec.planner), DomainId.parse(spec.domain)
-        record.base, record.llm, record.mode, record.k = pid.base, pid.llm, pid.mode, did.k
-    except ConfigError as exc:
-        record.outcome, record.error = "error", str(exc)
-    record.flops_estimate = metrics.flops_estimate(record)
-    record.cost_usd = metrics.cost_usd(record)
+    """The lifecycle's finish (identity, settings, metrics, code version, limit rule), then the harness.end event."""
+    record = finish(record, spec)  # also for records of custom run functions and of runs that never returned
     if spec.artifacts_dir:
         try:
-            Path(spec.artifacts_dir).mkdir(parents=True, exist_ok=True)
-            Path(spec.artifacts_dir, "plan.json").write_text(record.plan_json or "[]")
             _event(spec, "harness.end", outcome=record.outcome, run_time_s=record.run_time_s, error=record.error)
         except OSError as exc:  # artifacts are a convenience; the record is what counts
             LOG.warning("run %s: could not write artifacts: %s", spec.run_id, exc)

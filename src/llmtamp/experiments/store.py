@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import csv
 import dataclasses
-import json
 import sqlite3
 from collections import Counter
 from pathlib import Path

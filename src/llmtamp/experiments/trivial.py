@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 
 from llmtamp.errors import ConfigError
-from llmtamp.experiments.heartbeat import Heartbeat
+from llmtamp.heartbeat import Heartbeat
 from llmtamp.records import RunRecord, RunSpec
 
 

@@ -50,6 +50,7 @@ class EngineModel(abc.ABC):
     """Base of all backends; implements the ChatModel protocol (backends supply the two abstract hooks)."""
 
     provider = ""
+    deadline: float | None = None  # see ChatModel; LocalModel acts on it
 
     def __init__(
         self,
@@ -117,7 +118,7 @@ class EngineModel(abc.ABC):
             paths.extend(chat.save(directory, f"chat_{i:03d}_{chat.options.role}"))
         return paths
 
-    def close(self) -> None:
+    def close(self) -> None:  # noqa: B027 - optional hook, nothing to release by default
         """Release provider clients and loaded weights (the ledger and transcripts stay readable)."""
 
     # --- engine ---------------------------------------------------------------------------------

@@ -87,7 +87,6 @@ class LocalModel(EngineModel):
 
     # In-process generation cannot be interrupted from outside, so a run sets `deadline` (time.monotonic())
     # and generation stops at the first token past it (prompt evaluation still runs to its end).
-    deadline: float | None = None
 
     def settings(self, options: ChatOptions) -> dict[str, Any]:
         if options.grammar is not None:

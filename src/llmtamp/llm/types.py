@@ -152,10 +152,16 @@ class Chat(Protocol):
 
 @runtime_checkable
 class ChatModel(Protocol):
-    """A model behind one provider; every chat it starts shares its ledger, cache and limits."""
+    """A model behind one provider; every chat it starts shares its ledger, cache and limits.
+
+    `deadline` (time.monotonic(), None: none) is the run's end: in-process models stop generating there,
+    hosted ones ignore it (their requests have timeouts). `close()` releases connections or the loaded model.
+    """
 
     spec: str
+    provider: str
     ledger: "TokenLedger"
+    deadline: float | None
 
     def start_chat(
         self,
@@ -170,3 +176,5 @@ class ChatModel(Protocol):
     ) -> Chat: ...
 
     def save_transcripts(self, directory: str | Path) -> list[Path]: ...
+
+    def close(self) -> None: ...

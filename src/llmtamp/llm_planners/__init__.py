@@ -1,16 +1,9 @@
 """LLM components that replace parts of the TAMP system (PDDL planner, samplers, integrated, MODEL design).
 
-Entry point for runs: `setup_llm_planner(planner_id, domain_instance, run_spec, artifacts_dir, deadline) -> LlmSetup`
-(see setup.py for the contract).
+Entry point for runs: `factory.build(planner_id, domain_instance, run_spec, artifacts_dir, deadline) -> LlmContext`
+(see context.py for what it holds).
 """
 
-from llmtamp.llm_planners.setup import FailureCounters, LlmSetup
+from llmtamp.llm_planners.context import FailureCounters, LlmContext
 
-
-def setup_llm_planner(planner, domain, spec, artifacts, deadline):
-    from llmtamp.llm_planners.factory import build
-
-    return build(planner, domain, spec, artifacts, deadline)
-
-
-__all__ = ["FailureCounters", "LlmSetup", "setup_llm_planner"]
+__all__ = ["FailureCounters", "LlmContext"]

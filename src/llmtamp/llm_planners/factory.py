@@ -1,9 +1,9 @@
-"""`build(planner_id, domain, spec, artifacts, deadline) -> LlmSetup`: the components a planner name asks for, wired.
+"""`build(planner_id, domain, spec, artifacts, deadline) -> LlmContext`: the components a planner name asks for, wired.
 
 One model per run, opened from `spec.model` with the spec's record/replay cache, token protocol and retry
-policy (`spec.settings.llm`); every
-component shares its ledger (tokens per role) and the run's FailureCounters. DIRECT or THINKING comes from
-the planner name. Components: pddl (LlmTaskPlanner), poses (the sampler module's LLM samplers as stream
+policy (`spec.settings.llm`); every component shares its ledger (tokens per role) and the run's
+FailureCounters. DIRECT or THINKING comes from the planner name. BUILDERS maps each component to the
+function that wires it: pddl (LlmTaskPlanner), poses (the sampler module's LLM samplers as stream
 overrides), pddl+poses (both, separate chats), integrated (IntegratedPlanner plus its proposal-fed stream
 overrides), model (the MODEL designer's own PDDLStream problem).
 
@@ -12,20 +12,20 @@ Tests and embedders may pass a ready ChatModel as `spec.llm_model` instead of a 
 
 from __future__ import annotations
 
-import logging
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Callable
 
 from llmtamp.domains.base import DomainInstance
-from llmtamp.errors import ProviderError, ConfigError, LlmTampError, TokenLimitError
+from llmtamp.errors import ConfigError
 from llmtamp.identity import PlannerId
 from llmtamp.llm.types import ChatModel
-from llmtamp.llm_planners.setup import FailureCounters, LlmSetup
-from llmtamp.records import RunRecord, RunSpec
+from llmtamp.llm_planners.context import LlmContext
+from llmtamp.records import RunSpec
+from llmtamp.vocabulary import Component
 
-log = logging.getLogger(__name__)
 
-def open_run_model(spec: RunSpec):
+def open_run_model(spec: RunSpec) -> tuple[ChatModel, bool]:
     """(model, owned): the injected ChatModel, or one opened from spec.model with the spec's cache/protocol."""
     injected = spec.llm_model
     if injected is not None:
@@ -59,82 +59,77 @@ def open_run_model(spec: RunSpec):
     return model, True
 
 
-def _samplers(domain: DomainInstance, model, counters: FailureCounters, pid: PlannerId, spec: RunSpec,
-              deadline: float, errors: list, max_tokens: int | None) -> dict:
-    try:
-        from llmtamp.llm_planners.sampler import build_samplers
-    except ImportError as exc:
-        raise ConfigError(f"the POSES component is not available: {exc}") from None
-    if not domain.llm_samplers:
-        raise ConfigError(f"domain {domain.name} has no streams the POSES component can replace")
-    return build_samplers(domain, model, counters, pid.mode, spec.seed, deadline=deadline, errors=errors,
-                          max_output_tokens=max_tokens)
+@dataclass(frozen=True)
+class Wiring:
+    """What every component builder needs: the run's domain, spec, LLM mode and deadline, and the answer bounds."""
+
+    domain: DomainInstance
+    spec: RunSpec
+    mode: str
+    deadline: float
+    max_rounds: int
+    max_output_tokens: int | None
 
 
-def build(pid: PlannerId, domain: DomainInstance, spec: RunSpec, artifacts: Path | None, deadline: float) -> LlmSetup:
-    """The LlmSetup for `pid` on `domain` (contract in setup.py); `deadline` is the run's end on time.monotonic()."""
-    if not pid.uses_llm:
+def _pddl(ctx: LlmContext, w: Wiring) -> None:
+    from llmtamp.llm_planners.pddl_planner import LlmTaskPlanner
+
+    ctx.task_planner = LlmTaskPlanner(ctx.model, ctx.counters, mode=w.mode, seed=w.spec.seed,
+                                      max_rounds=w.max_rounds, max_output_tokens=w.max_output_tokens)
+
+
+def _poses(ctx: LlmContext, w: Wiring) -> None:
+    from llmtamp.llm_planners.sampler import build_samplers
+
+    if not w.domain.llm_samplers:
+        raise ConfigError(f"domain {w.domain.name} has no streams the POSES component can replace")
+    ctx.stream_overrides = build_samplers(w.domain, ctx.model, ctx.counters, w.mode, w.spec.seed,
+                                          deadline=w.deadline, max_output_tokens=w.max_output_tokens)
+
+
+def _pddl_and_poses(ctx: LlmContext, w: Wiring) -> None:
+    _pddl(ctx, w)
+    _poses(ctx, w)
+
+
+def _integrated(ctx: LlmContext, w: Wiring) -> None:
+    from llmtamp.llm_planners.integrated import IntegratedPlanner
+
+    planner = IntegratedPlanner(ctx.model, ctx.counters, w.domain, mode=w.mode, seed=w.spec.seed,
+                                max_rounds=w.max_rounds, max_output_tokens=w.max_output_tokens)
+    ctx.task_planner = planner
+    ctx.stream_overrides = planner.stream_overrides()
+
+
+def _model(ctx: LlmContext, w: Wiring) -> None:
+    from llmtamp.llm_planners.model_design import design
+
+    ctx.problem, ctx.stream_info = design(w.domain, ctx.model, ctx.counters, w.mode, w.spec.seed, w.deadline)
+
+
+# component name (the planner name's last part) -> the builder that wires it into the run's LlmContext
+BUILDERS: dict[Component, Callable[[LlmContext, Wiring], None]] = {
+    Component.PDDL: _pddl,
+    Component.POSES: _poses,
+    Component.PDDL_POSES: _pddl_and_poses,
+    Component.INTEGRATED: _integrated,
+    Component.MODEL: _model,
+}
+
+
+def build(pid: PlannerId, domain: DomainInstance, spec: RunSpec, artifacts: Path | None, deadline: float) -> LlmContext:
+    """The LlmContext for `pid` on `domain`; `deadline` is the run's end on time.monotonic()."""
+    builder = BUILDERS.get(Component(pid.llm)) if pid.uses_llm else None
+    if builder is None:
         raise ConfigError(f"planner {pid.name} uses no LLM")
     model, owned = open_run_model(spec)
-    if hasattr(model, "deadline"):
-        model.deadline = deadline  # in-process models stop generating when the run's time is up
-    counters = FailureCounters()
-    errors: list[LlmTampError] = []  # provider failures inside streams (the engine treats them as failed samples)
-    setup = LlmSetup(artifacts=artifacts)
-    planners: list[Any] = []
-    max_rounds = spec.settings.llm.max_rounds
-    max_tokens = spec.settings.llm.output_tokens_for(getattr(model, "provider", ""))
-    if pid.llm in ("pddl", "pddl+poses"):
-        from llmtamp.llm_planners.pddl_planner import LlmTaskPlanner
-
-        planners.append(LlmTaskPlanner(model, counters, mode=pid.mode, seed=spec.seed, max_rounds=max_rounds,
-                                       max_output_tokens=max_tokens))
-    if pid.llm in ("poses", "pddl+poses"):
-        setup.stream_overrides = _samplers(domain, model, counters, pid, spec, deadline, errors, max_tokens)
-    if pid.llm == "integrated":
-        from llmtamp.llm_planners.integrated import IntegratedPlanner
-
-        planner = IntegratedPlanner(model, counters, domain, mode=pid.mode, seed=spec.seed, max_rounds=max_rounds,
-                                    max_output_tokens=max_tokens)
-        planners.append(planner)
-        setup.stream_overrides = planner.stream_overrides()
-    if pid.llm == "model":
-        try:
-            from llmtamp.llm_planners.model_design import design
-        except ImportError as exc:
-            raise ConfigError(f"the MODEL component is not available: {exc}") from None
-        setup.problem, setup.stream_info = design(domain, model, counters, pid.mode, spec.seed, deadline)
-    setup.task_planner = planners[0] if planners else None
-
-    def fill(record: RunRecord) -> None:
-        counters.fill(record)
-        ledger = model.ledger
-        record.counters.update(ledger.counters())
-        record.llm_calls = ledger.llm_calls
-        record.llm_time_s = ledger.llm_time_s
-        record.quota_wait_s = ledger.quota_wait_s
-        record.cost_usd = ledger.cost_usd()
-        cut = [e for e in errors if isinstance(e, ProviderError) and e.kind == "timeout"]
-        real_errors = [e for e in errors if e not in cut]
-        if cut and not real_errors and record.outcome == "gave_up":
-            record.outcome = "timeout"  # the sampler stopped asking because the run's time was up
-        if real_errors and record.outcome in ("gave_up", "timeout"):
-            # a sampler's provider failure ended its requests: the run did not fail on its own merits
-            exc = real_errors[0]
-            record.outcome = "token_limit" if isinstance(exc, TokenLimitError) else "error"
-            record.error = f"{type(exc).__name__}: {exc}"[:2000]
-
-    def close() -> None:
-        for p in planners:
-            p.close()
-        if artifacts is not None and hasattr(model, "save_transcripts"):
-            try:
-                model.save_transcripts(artifacts / "transcripts")
-            except OSError as exc:
-                log.warning("could not save transcripts: %s", exc)
-        if owned:
-            model.close()
-
-    setup.fill = fill
-    setup.close = close
-    return setup
+    model.deadline = deadline  # in-process models stop generating when the run's time is up
+    ctx = LlmContext(model, owned, artifacts=artifacts)
+    llm = spec.settings.llm
+    wiring = Wiring(domain, spec, pid.mode, deadline, llm.max_rounds, llm.output_tokens_for(model.provider))
+    try:
+        builder(ctx, wiring)
+    except BaseException:
+        ctx.close()
+        raise
+    return ctx

@@ -13,8 +13,8 @@ from pathlib import Path
 from llmtamp.pddl.model import Domain, Problem
 from llmtamp.pddl.writer import write_domain, write_problem
 from llmtamp.planners.fast_downward import (
-    _ground_operators,
-    _TranslatorWorker,
+    ground_operators,
+    TranslatorWorker,
     default_work_dir,
     scale_costs,
 )
@@ -24,7 +24,7 @@ class Grounder:
     """`ground(domain, problem, timeout)` -> ('ok', ['(pick a o1 #p0)', ...]) or (status, []) on failure."""
 
     def __init__(self, memory_limit_mb: int | None = 4096):
-        self._worker = _TranslatorWorker(memory_limit_mb)
+        self._worker = TranslatorWorker(memory_limit_mb)
 
     def ground(self, domain: Domain, problem: Problem, timeout: float) -> tuple[str, list[str]]:
         if problem.metric is not None:
@@ -36,7 +36,7 @@ class Grounder:
             status, message = self._worker.translate(tmp / "domain.pddl", tmp / "problem.pddl", tmp / "output.sas", timeout)
             if status != "ok":
                 return status, [message] if message else []
-            ops = _ground_operators((tmp / "output.sas").read_text())
+            ops = ground_operators((tmp / "output.sas").read_text())
             return "ok", sorted({"(" + " ".join(op.split()) + ")" for op in ops})
         finally:
             shutil.rmtree(tmp, ignore_errors=True)

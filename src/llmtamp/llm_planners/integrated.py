@@ -31,7 +31,7 @@ from llmtamp.llm_planners.pddl_planner import (
     PlanCheck,
     check_plan_answer,
 )
-from llmtamp.llm_planners.setup import FailureCounters
+from llmtamp.llm_planners.context import FailureCounters
 from llmtamp.llm_planners.templates import render
 from llmtamp.pddl.model import AndEffect, Domain, ForallEffect, Increase, Problem, When
 from llmtamp.records import SAMPLING_FAILURES

@@ -27,7 +27,7 @@ from llmtamp.errors import ProviderError, LlmTampError, ParseError
 from llmtamp.examples import pick_place_1d
 from llmtamp.llm.types import ChatModel
 from llmtamp.llm_planners.parsing import MissingSection, parse_action, quote, section_lines
-from llmtamp.llm_planners.setup import FailureCounters
+from llmtamp.llm_planners.context import FailureCounters
 from llmtamp.llm_planners.templates import PROMPT_DIR, render
 from llmtamp.pddl.model import Domain
 from llmtamp.pddl.parser import parse_domain
@@ -404,8 +404,8 @@ def run_design(
     (a small local model may otherwise write until its context is full).
     """
     cat = catalog(domain)
-    if hasattr(model, "deadline"):  # in-process models stop generating at the deadline
-        model.deadline = deadline if model.deadline is None else min(model.deadline, deadline)
+    # in-process models stop generating at the deadline
+    model.deadline = deadline if model.deadline is None else min(model.deadline, deadline)
     chat = model.start_chat(system_prompt(), mode=mode, seed=seed, role="model", max_output_tokens=max_output_tokens)
     text = problem_prompt(domain, cat)
     result = DesignResult(NO_ABSTRACTION, names={n: domain.describe_value(v) for n, v in cat.values.items()})

@@ -24,11 +24,11 @@ from llmtamp.llm_planners.parsing import (
     parse_plan_section,
     quote,
 )
-from llmtamp.llm_planners.setup import FailureCounters
+from llmtamp.llm_planners.context import FailureCounters
 from llmtamp.llm_planners.templates import render
 from llmtamp.pddl.model import Domain, Problem
 from llmtamp.pddl.validate import validate_plan
-from llmtamp.planners.base import PlanResult
+from llmtamp.planners.base import PlanResult, TaskPlanner
 
 log = logging.getLogger(__name__)
 
@@ -80,7 +80,7 @@ def check_plan_answer(text: str, ground: set[str], domain: Domain, problem: Prob
     return PlanCheck("invalid_action", plan, feedback=render("pddl_feedback_invalid", lines=result.message))
 
 
-class LlmTaskPlanner:
+class LlmTaskPlanner(TaskPlanner):
     """TaskPlanner backed by a chat model (role `pddl`); see the module docstring for the dialog."""
 
     role = "pddl"

@@ -8,7 +8,8 @@ values accepted and rejected since the previous request, and asks for a handful 
 candidate passes the engineered sampler's local checks (`LlmSamplerSpec.check`); each failure is counted by
 its reason. The generator never ends by itself (the reference stopped after one batch, see
 background/llm_planners.md §9.2): it keeps asking while the engine keeps calling, and stops asking once the
-run's deadline has passed or the provider failed for good.
+run's deadline has passed. A provider failure (ProviderError after the retries, TokenLimitError) ends the
+run: it propagates through the engine to the run lifecycle, which classifies it.
 
 Answer format (prompts/sampler_system.txt): free reasoning, then the header line `Candidates:` and one
 tuple of numbers per line, in the order of the asked fields; `none` alone under the header means "no
@@ -26,10 +27,9 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 from llmtamp.domains.base import DomainInstance, LlmSamplerSpec, SamplerCheck
-from llmtamp.errors import LlmTampError, ProviderError, TokenLimitError
 from llmtamp.llm.types import ChatModel
 from llmtamp.llm_planners.parsing import MissingSection, parse_number_tuples, quote, section_lines
-from llmtamp.llm_planners.setup import FailureCounters
+from llmtamp.llm_planners.context import FailureCounters
 from llmtamp.llm_planners.templates import render
 from llmtamp.records import SAMPLING_FAILURES
 from llmtamp.streams.adapters import StreamFn, from_gen_fn
@@ -42,7 +42,6 @@ MAX_FEEDBACK = 24  # feedback lines per request (the newest are kept)
 # Fields the domain's make_value fills itself when absent; the sampler does not ask for them (rovers: the
 # heading faces the target, as the reference's sampler did).
 SELF_FILLED = ("theta",)
-TASKS = {"sample-pose": "placement", "obj-inv-visible": "sight", "com-inv-visible": "sight"}
 WHAT = {"placement": "block placements", "sight": "rover base positions"}
 
 
@@ -75,7 +74,6 @@ class LlmSampler:
         mode: str,
         seed: int,
         deadline: float | None = None,
-        errors: list[LlmTampError] | None = None,
         candidates: int = CANDIDATES,
         max_output_tokens: int | None = None,
     ):
@@ -87,18 +85,16 @@ class LlmSampler:
         self.mode = mode
         self.seed = seed
         self.deadline = deadline
-        self.errors = errors if errors is not None else []
         self.candidates = candidates
         self.fields = tuple(f for f in spec.answer_fields if f not in SELF_FILLED) or tuple(spec.answer_fields)
         self.chat = None
         self.feedback: list[str] = []
         self.requests = 0
         self.per_input: Counter[str] = Counter()
-        self.dead = False
 
     # ---- prompts ----------------------------------------------------------------------------------------
     def system_prompt(self) -> str:
-        task = TASKS.get(self.spec.stream)
+        task = self.spec.task  # the domain says which prompt its values need
         example = _fmt(tuple(0.1 * (i + 1) for i in range(len(self.fields))))
         return render(
             "sampler_system",
@@ -205,14 +201,7 @@ class LlmSampler:
         if self.chat is None:
             self.chat = self.model.start_chat(self.system_prompt(), mode=self.mode, seed=self.seed, role="sampling",
                                               max_output_tokens=self.max_output_tokens)
-        text = self.request_text(inputs)
-        try:
-            reply = self.chat.send(text)
-        except (ProviderError, TokenLimitError) as exc:
-            log.warning("sampler %s stops asking: %s", self.spec.stream, exc)
-            self.dead = True
-            self.errors.append(exc)
-            return []
+        reply = self.chat.send(self.request_text(inputs))  # a provider failure ends the run (runs.py classifies it)
         verdict = self.evaluate(inputs, reply.text)
         self.feedback.extend(verdict.feedback)
         return verdict.outputs
@@ -221,12 +210,10 @@ class LlmSampler:
         """The stream generator: one valid value per call, a new request whenever the queue is empty."""
         queue: deque[tuple] = deque()
         while True:
-            if not queue and not self.dead and not self.out_of_time():
+            if not queue and not self.out_of_time():
                 queue.extend(self.ask(tuple(inputs)))
             if queue:
                 yield queue.popleft()
-            elif self.dead:
-                return  # the provider failed for good: nothing more can come
             else:
                 yield None
 
@@ -242,19 +229,16 @@ def build_samplers(
     seed: int,
     *,
     deadline: float | None = None,
-    errors: list[LlmTampError] | None = None,
     candidates: int = CANDIDATES,
     max_output_tokens: int | None = None,
 ) -> dict[str, StreamFn]:
     """Stream overrides replacing every stream of `domain.llm_samplers` by an LLM sampler (one chat each).
 
-    `deadline` is a `time.monotonic()` instant after which no request is sent. Provider failures
-    (ProviderError, TokenLimitError) end that sampler's requests and are appended to `errors`, so the
-    caller can classify the run (the engine treats a failing stream call as a failed sample).
+    `deadline` is a `time.monotonic()` instant after which no request is sent; provider failures propagate.
     `max_output_tokens` bounds each answer (small local models may otherwise write until the context is full).
     """
     return {
-        name: LlmSampler(spec, domain, model, counters, mode, seed, deadline, errors, candidates,
+        name: LlmSampler(spec, domain, model, counters, mode, seed, deadline, candidates,
                          max_output_tokens).stream_fn()
         for name, spec in domain.llm_samplers.items()
     }

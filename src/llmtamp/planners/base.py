@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import abc
 import math
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Any
 
 from llmtamp.pddl.model import Domain, Problem
 
@@ -27,7 +28,23 @@ class PlanResult:
         return self.outcome == "solved"
 
 
-class TaskPlanner(Protocol):
+class TaskPlanner(abc.ABC):
+    """Every hook the engine calls on a planner; all but `solve` default to doing nothing.
+
+    `attach(state)` comes once before the first call, with the run's RunState (object table, optimistic
+    origins, stream instances: LLM planners describe values with it); `feedback(text)` after each failed
+    refinement, in words (feedback.py); `close()` when the run ends (the engine closes only planners it made).
+    """
+
+    @abc.abstractmethod
     def solve(self, domain: Domain, problem: Problem, time_limit: float, max_cost: float = math.inf) -> PlanResult:
         """Plan for `problem`; never raises for planning failures (they are outcomes)."""
-        ...
+
+    def attach(self, state: Any) -> None:  # noqa: B027 - optional hook, no-op by default
+        """See the class docstring (the RunState is typed Any: planners/ does not import the engine)."""
+
+    def feedback(self, text: str) -> None:  # noqa: B027
+        """See the class docstring."""
+
+    def close(self) -> None:  # noqa: B027
+        """See the class docstring."""

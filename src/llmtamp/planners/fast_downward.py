@@ -25,7 +25,7 @@ from pathlib import Path
 from llmtamp.errors import PlanningError
 from llmtamp.pddl.model import Domain, Increase, NumericFact, Problem, map_increases
 from llmtamp.pddl.writer import write_domain, write_problem
-from llmtamp.planners.base import PlanResult
+from llmtamp.planners.base import PlanResult, TaskPlanner
 
 COST_SCALE = 1000
 # Weighted A* (w=3) over FF with preferred operators, lazy: the reference's ff-wastar3 family. FF needs
@@ -133,7 +133,7 @@ def _limit_memory(proc: subprocess.Popen, mb: int | None) -> None:
         pass
 
 
-class _TranslatorWorker:
+class TranslatorWorker:
     """One warm translator subprocess, restarted after a timeout or crash."""
 
     def __init__(self, memory_limit_mb: int | None):
@@ -195,7 +195,7 @@ class _TranslatorWorker:
         self.proc = None
 
 
-class FastDownwardPlanner:
+class FastDownwardPlanner(TaskPlanner):
     """`solve(domain, problem, time_limit)`; each call gets its own temp dir, so processes never share files.
 
     One instance keeps one warm translator process; instances are cheap, and threads in one process should each
@@ -214,7 +214,7 @@ class FastDownwardPlanner:
         self.keep_files = keep_files
         self.work_dir = Path(work_dir) if work_dir is not None else default_work_dir()
         remove_stale_call_dirs(self.work_dir)
-        self._worker = _TranslatorWorker(memory_limit_mb)
+        self._worker = TranslatorWorker(memory_limit_mb)
         self._lock = threading.Lock()
         self._bin = fd_bin_dir() / "downward"
 
@@ -267,7 +267,7 @@ class FastDownwardPlanner:
             if status != "ok":
                 return PlanResult(status, time_s=translate_s, message=msg, translate_s=translate_s)
             sas = (tmp / "output.sas").read_text()
-            ground = _ground_operators(sas) if want_ground_actions else []
+            ground = ground_operators(sas) if want_ground_actions else []
             remaining = time_limit - translate_s
             if remaining <= 0:
                 return PlanResult("timeout", time_s=translate_s, translate_s=translate_s, ground_actions=ground)
@@ -358,7 +358,7 @@ def _read_plan(text: str) -> tuple[list[tuple[str, tuple[str, ...]]], float]:
     return plan, float(len(plan) if cost is None else cost)
 
 
-def _ground_operators(sas: str) -> list[str]:
+def ground_operators(sas: str) -> list[str]:
     """Names of the ground operators FD kept (relaxed reachable), e.g. 'pick a o1 p3 g0 q2 t1'."""
     out = []
     lines = sas.split("\n")

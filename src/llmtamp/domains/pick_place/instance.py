@@ -137,7 +137,7 @@ def pose_sampler_spec(scene: Scene, checks: SceneChecks) -> LlmSamplerSpec:
             return SamplerCheck(False, "format", f"expected a pose of {body}, got {pose!r}")
         return checks.check_pose(body, surface, pose)
 
-    return LlmSamplerSpec("sample-pose", describe, ("x", "y", "yaw"), make_value, check)
+    return LlmSamplerSpec("sample-pose", describe, ("x", "y", "yaw"), make_value, check, task="placement")
 
 
 def build_instance(
@@ -181,12 +181,13 @@ def build_instance(
         geometry_text=lambda: geometry_text(scene),
         llm_samplers={"sample-pose": pose_sampler_spec(scene, streams.checks)},
         describe_value=describe_value,
+        streams=streams,
     )
 
 
 def streams_of(instance: DomainInstance) -> PickPlaceStreams:
     """The stream object behind a pick-and-place instance (for scripted plans, tests and measurements)."""
-    streams = getattr(instance.problem.stream_map["sample-pose"].fn, "__self__", None)
+    streams = instance.streams
     if not isinstance(streams, PickPlaceStreams):
         raise TypeError(f"{instance.name} is not a pick-and-place instance")
     return streams

@@ -74,4 +74,5 @@ def make(k: int, seed: int, algorithm: str = "adaptive") -> DomainInstance:
         geometry_text=lambda: llm.geometry_text(scene),
         llm_samplers=llm.llm_samplers(geometry),
         describe_value=describe_value,
+        streams=streams,
     )

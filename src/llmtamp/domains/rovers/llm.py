@@ -112,6 +112,7 @@ def llm_samplers(geometry: RoverGeometry) -> dict[str, LlmSamplerSpec]:
             answer_fields=("x", "y", "theta"),
             make_value=_make_value(geometry, kind),
             check=_check(geometry),
+            task="sight",
         )
         for stream, kind in (("obj-inv-visible", "image"), ("com-inv-visible", "com"))
     }

@@ -29,7 +29,7 @@ def _scene_canvas(scene: S.RoverScene, title: str, width_px: int = 820) -> Canva
         canvas.box(rock, "black" if scene.rock_type[name] == "stone" else "saddlebrown", outline=None)
         canvas.text(rock.x, rock.y - 0.12, name, color="dimgray")
     canvas.box(scene.lander, "orange", label="lander")
-    for name, post in scene.posts.items():
+    for post in scene.posts.values():
         canvas.box(post, "dimgray", outline="black")
     for name, obj in scene.objectives.items():
         canvas.box(obj, "royalblue", outline="navy")

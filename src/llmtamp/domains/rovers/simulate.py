@@ -127,7 +127,7 @@ class RoverSimulator:
         state.images.add((v, o, m))
         state.calibrated.discard(v)
 
-    def _send_image(self, state, v, q, y, l, o, m):
+    def _send_image(self, state, v, q, y, l, o, m):  # noqa: E741 - the action's parameter names
         self._at(state, v, q)
         if (v, o, m) not in state.images:
             raise PlanViolation("precondition", f"{v} has no {m} image of {o}")
@@ -148,7 +148,7 @@ class RoverSimulator:
         state.full.add(v)
         state.analyzed.add((v, r))
 
-    def _send_analysis(self, state, v, q, y, l, r):
+    def _send_analysis(self, state, v, q, y, l, r):  # noqa: E741
         self._at(state, v, q)
         if (v, r) not in state.analyzed:
             raise PlanViolation("precondition", f"{v} has not analyzed {r}")

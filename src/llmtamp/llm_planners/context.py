@@ -1,0 +1,86 @@
+"""How one run wires LLM components into the engine: the `LlmContext` the factory builds and the lifecycle uses.
+
+`llm_planners.factory.build(planner, domain, spec, artifacts, deadline)` opens the run's model and builds the
+components the planner name asks for; the LlmContext holds them:
+
+- `task_planner`: replaces Fast Downward (components pddl, pddl+poses, integrated); a TaskPlanner whose
+  `attach(state)` sees the RunState (object table, optimistic origins, instances) and whose
+  `feedback(text)` hears refinement failures;
+- `stream_overrides`: stream name -> StreamFn replacing engineered samplers (poses, and integrated's
+  proposal-fed samplers);
+- `problem`, `stream_info`: a replacement PDDLStreamProblem and its priors (MODEL design: the LLM's own
+  abstraction);
+- `fill(record)` writes the LLM counters (failures by kind, tokens per role, llm_calls, llm_time_s,
+  quota_wait_s, cost) into the RunRecord, never its outcome; `close()` closes the components, saves the
+  transcripts into the artifacts directory and closes the model if the run opened it.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from llmtamp.llm.types import ChatModel
+from llmtamp.planners.base import TaskPlanner
+from llmtamp.records import PDDL_FAILURES, SAMPLING_FAILURES, RunRecord
+
+log = logging.getLogger(__name__)
+
+
+class FailureCounters:
+    """The run record's PDDL and sampling failure counters, shared by all components of a run."""
+
+    def __init__(self) -> None:
+        self.pddl = {k: 0 for k in PDDL_FAILURES}
+        self.sampling = {k: 0 for k in SAMPLING_FAILURES}
+
+    def pddl_failure(self, kind: str, n: int = 1) -> None:
+        if kind not in self.pddl:
+            raise ValueError(f"unknown PDDL failure kind {kind!r}")
+        self.pddl[kind] += n
+
+    def sampling_failure(self, kind: str, n: int = 1) -> None:
+        if kind not in self.sampling:
+            raise ValueError(f"unknown sampling failure kind {kind!r}")
+        self.sampling[kind] += n
+
+    def fill(self, record: RunRecord) -> None:
+        for k, v in self.pddl.items():
+            record.counters[f"pddl_fail_{k}"] = v
+        for k, v in self.sampling.items():
+            record.counters[f"sample_fail_{k}"] = v
+
+
+@dataclass
+class LlmContext:
+    model: ChatModel
+    owns_model: bool  # opened for this run (closed with it), not injected by the caller
+    counters: FailureCounters = field(default_factory=FailureCounters)
+    artifacts: Path | None = None
+    task_planner: TaskPlanner | None = None
+    stream_overrides: dict[str, Any] = field(default_factory=dict)
+    problem: Any | None = None
+    stream_info: dict | None = None
+
+    def fill(self, record: RunRecord) -> None:
+        """The LLM counters of the run so far (called on every heartbeat and once at the end)."""
+        self.counters.fill(record)
+        ledger = self.model.ledger
+        record.counters.update(ledger.counters())
+        record.llm_calls = ledger.llm_calls
+        record.llm_time_s = ledger.llm_time_s
+        record.quota_wait_s = ledger.quota_wait_s
+        record.cost_usd = ledger.cost_usd()
+
+    def close(self) -> None:
+        if self.task_planner is not None:
+            self.task_planner.close()
+        if self.artifacts is not None:
+            try:
+                self.model.save_transcripts(self.artifacts / "transcripts")
+            except OSError as exc:
+                log.warning("could not save transcripts: %s", exc)
+        if self.owns_model:
+            self.model.close()
