@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Callable
 
 from llmtamp.settings import RunSettings
 from llmtamp.settings.engine import EngineSettings
@@ -80,7 +80,7 @@ def solve(
     from llmtamp.planners.fast_downward import FastDownwardPlanner
 
     algorithm = algorithm.lower()
-    runners = {
+    runners: dict[str, Callable[..., Any]] = {
         "adaptive": solve_adaptive,
         "bilevel": solve_bilevel,
         "focused": solve_focused,

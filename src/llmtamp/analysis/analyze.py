@@ -252,7 +252,7 @@ def _time(result: Analysis, group: Group, by_planner: dict[str, dict[int, RunRec
         tests.append(PairTest("time", group.domain, group.model, a, b, len(joint), res.a_lower, res.b_lower,
                               res.statistic, res.p_value))
     _holm_and_flag(tests, result.alpha)
-    ranked = [r.planner for r in sorted((r for r in rows if r.in_test), key=lambda r: r.mean_s)]
+    ranked = [r.planner for r in sorted((r for r in rows if r.in_test), key=lambda r: r.mean_s or 0.0)]
     letters = compact_letters(ranked, [(t.a, t.b) for t in tests if t.significant])
     for row in rows:
         row.letters = letters_text(letters[row.planner]) if row.in_test else ""

@@ -34,7 +34,7 @@ def compact_letters(items: Sequence[T], different: Iterable[tuple[T, T]]) -> dic
     if len(index) != len(items):
         raise ValueError("items must be distinct")
     n = len(items)
-    differs = [set() for _ in range(n)]
+    differs: list[set[int]] = [set() for _ in range(n)]
     for x, y in different:
         if x not in index or y not in index:
             raise ValueError(f"pair ({x!r}, {y!r}) names an unknown item")
@@ -54,7 +54,7 @@ def compact_letters(items: Sequence[T], different: Iterable[tuple[T, T]]) -> dic
 def _maximal_cliques(adjacent: list[set[int]]) -> list[set[int]]:
     """Bron-Kerbosch with pivoting (iterative); isolated vertices come out as singleton cliques."""
     found: list[set[int]] = []
-    stack = [(set(), set(range(len(adjacent))), set())]
+    stack: list[tuple[set[int], set[int], set[int]]] = [(set(), set(range(len(adjacent))), set())]
     while stack:
         r, p, x = stack.pop()
         if not p and not x:

@@ -56,9 +56,12 @@ def compare_text(analysis: Analysis, a: str, b: str, domains: list[str] | None =
                   row("median time (s)", fmt_seconds(ta.median_s) or "-", fmt_seconds(tb.median_s) or "-"),
                   row("time letters", ta.letters or "(not tested)", tb.letters or "(not tested)")]
         test, flipped = _pair(analysis, group, "success", a, b)
-        a_only, b_only = (test.b_better, test.a_better) if flipped else (test.a_better, test.b_better)
-        lines.append(f"  McNemar exact on {test.n_paired} paired seeds: only {a} solved {a_only}, only {b} solved "
-                     f"{b_only}; p = {fmt_p(test.p_raw)}, Holm p = {fmt_p(test.p_holm)} ({_verdict(test)})")
+        if test is None:
+            lines.append("  McNemar: not tested (no paired seeds)")
+        else:
+            a_only, b_only = (test.b_better, test.a_better) if flipped else (test.a_better, test.b_better)
+            lines.append(f"  McNemar exact on {test.n_paired} paired seeds: only {a} solved {a_only}, only {b} solved "
+                         f"{b_only}; p = {fmt_p(test.p_raw)}, Holm p = {fmt_p(test.p_holm)} ({_verdict(test)})")
         test, flipped = _pair(analysis, group, "time", a, b)
         if test is None:
             lines.append(f"  Wilcoxon: not tested (each planner needs >= {analysis.min_success:.0%} success)")

@@ -14,6 +14,7 @@ from pathlib import Path
 from matplotlib import colormaps
 from matplotlib.colors import LogNorm, Normalize
 from matplotlib.figure import Figure
+from matplotlib.layout_engine import ConstrainedLayoutEngine
 from matplotlib.patches import Patch
 
 from llmtamp.analysis.analyze import METRICS, NO_MODEL, Analysis, Group, planner_sort_key
@@ -140,6 +141,14 @@ def _component_legend(fig: Figure, bars_by_axis: list[list[_Bar]]) -> None:
     fig.legend(handles=handles, loc="upper center", ncol=min(len(handles), 7), fontsize=7, frameon=False)
 
 
+def _layout(fig: Figure) -> ConstrainedLayoutEngine:
+    """The figure's layout engine (every figure here is made with layout="constrained")."""
+    engine = fig.get_layout_engine()
+    if not isinstance(engine, ConstrainedLayoutEngine):
+        raise ValueError("figure has no constrained layout")
+    return engine
+
+
 def _save(fig: Figure, out_dir: Path, name: str, kind: str, key: str, title: str) -> FigureFile:
     png, pdf = out_dir / f"{name}.png", out_dir / f"{name}.pdf"
     fig.savefig(png, dpi=130)
@@ -174,7 +183,7 @@ def success_figure(analysis: Analysis, domain: str, out_dir: Path) -> FigureFile
         _style_axis(ax, bars)
         all_bars.append(bars)
     _component_legend(fig, all_bars)
-    fig.get_layout_engine().set(rect=(0, 0, 1, 0.93))
+    _layout(fig).set(rect=(0, 0, 1, 0.93))
     return _save(fig, out_dir, f"success_{slug(domain)}", "success", domain,
                  f"Success rate with Wilson 95% intervals and compact letter display: {domain}")
 
@@ -200,7 +209,7 @@ def time_figure(analysis: Analysis, domain: str, out_dir: Path) -> FigureFile:
         _style_axis(ax, bars)
         all_bars.append(bars)
     _component_legend(fig, all_bars)
-    fig.get_layout_engine().set(rect=(0, 0, 1, 0.93))
+    _layout(fig).set(rect=(0, 0, 1, 0.93))
     return _save(fig, out_dir, f"time_{slug(domain)}", "time", domain,
                  f"Mean time to solve over successes ({EXCLUDED_MARK}: below {analysis.min_success:.0%} success, "
                  f"not tested; {NONE_SOLVED_MARK}: none solved): {domain}")
@@ -224,7 +233,7 @@ def failures_figure(analysis: Analysis, domain: str, out_dir: Path) -> FigureFil
         _style_axis(ax, bars)
     fig.legend(handles=[Patch(color=OUTCOME_COLOURS[o], label=OUTCOME_LABELS[o]) for o in OUTCOMES],
                loc="upper center", ncol=len(OUTCOMES), fontsize=7, frameon=False)
-    fig.get_layout_engine().set(rect=(0, 0, 1, 0.93))
+    _layout(fig).set(rect=(0, 0, 1, 0.93))
     return _save(fig, out_dir, f"failures_{slug(domain)}", "failures", domain, f"Outcome of every run: {domain}")
 
 
@@ -301,7 +310,7 @@ def heatmap_figure(analysis: Analysis, metric: str, out_dir: Path) -> FigureFile
     if log_scale:
         low = float(values.min()) if values.size else 1.0
         high = float(values.max()) if values.size else 10.0
-        norm = LogNorm(vmin=low, vmax=high if high > low else low * 10)
+        norm: Normalize = LogNorm(vmin=low, vmax=high if high > low else low * 10)
     else:
         norm = Normalize(vmin=0, vmax=max(float(values.max()) if values.size else 1.0, 1e-9))
     for ax, (model, planners, grid), shown_mask in zip(axes, panels, masks):

@@ -85,7 +85,7 @@ def summary_table(records: list[RunRecord], title: str = "sweep summary") -> Tab
     table.add_column("median s (solved)", justify="right")
     for (planner, model, domain), rs in sorted(groups.items()):
         solved = [r.run_time_s for r in rs if r.outcome == "solved"]
-        outcomes = defaultdict(int)
+        outcomes: defaultdict[str, int] = defaultdict(int)
         for r in rs:
             outcomes[r.outcome] += 1
         table.add_row(

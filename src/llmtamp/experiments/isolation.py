@@ -33,7 +33,7 @@ import traceback
 from dataclasses import dataclass, replace
 from multiprocessing.connection import Connection, wait
 from pathlib import Path
-from typing import Iterable, Iterator
+from typing import Any, Iterable, Iterator
 
 from llmtamp import outcomes, version
 from llmtamp.errors import ConfigError
@@ -71,7 +71,7 @@ class Supervisor:
         _remove_stale_tmpdirs()
         self.slots = slots
         self.grace_s = grace_s
-        self.ctx = multiprocessing.get_context(start_method)
+        self.ctx: Any = multiprocessing.get_context(start_method)  # typeshed's BaseContext lacks Process
         if start_method == "forkserver":
             self.ctx.set_forkserver_preload([__name__, run_fn.partition(":")[0]])
             # Run processes inherit the forkserver's string-hash seed; fix it (unless the user chose one)
@@ -168,6 +168,7 @@ class Supervisor:
     @staticmethod
     def _kill(child: _Child) -> None:
         pid = child.process.pid
+        assert pid is not None  # started
         if child.process.is_alive():
             child.process.kill()
         try:
@@ -245,7 +246,7 @@ def _finalize(record: RunRecord, spec: RunSpec) -> RunRecord:
 
 
 def _event(spec: RunSpec, event: str, **fields) -> None:
-    with open(Path(spec.artifacts_dir, "events.jsonl"), "a") as fh:
+    with open(Path(spec.artifacts_dir or ".", "events.jsonl"), "a") as fh:
         # "unix_time", not the engine's "t" (seconds since the solver started): both share this log
         fh.write(json.dumps({"event": event, "unix_time": time.time(), "run_id": spec.run_id, **fields}) + "\n")
 
@@ -300,7 +301,7 @@ def _die_with_parent() -> None:
     """
     server = getattr(multiprocessing.forkserver, "_forkserver", None)
     alive_fd = getattr(server, "_forkserver_alive_fd", None)
-    if alive_fd is not None:
+    if server is not None and alive_fd is not None:
         os.close(alive_fd)
         server._forkserver_alive_fd = None
     try:

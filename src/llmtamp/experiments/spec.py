@@ -174,7 +174,7 @@ def parse_spec(data: dict[str, Any], source: str = "<spec>", default_name: str =
     time_limit = v.positive_float(data, "time_limit_s", 300.0)
     memory = v.memory(data, "memory_limit_mb", 8192)
     spec = SweepSpec(
-        name=v.string(data, "name", default_name),
+        name=v.required_string(data, "name", default_name),
         grids=[],
         run_fn=v.run_fn(data, "run_fn"),
         time_limit_s=time_limit,
@@ -263,8 +263,13 @@ class _Validator:
             raise self.fail(prefix + key, f"expected a table, got {val!r}")
         return dict(val)
 
+    def required_string(self, t: dict, key: str, default: str) -> str:
+        val = self.string(t, key, default)
+        assert val is not None  # a default is given
+        return val
+
     def run_fn(self, t: dict, key: str) -> str:
-        val = self.string(t, key, DEFAULT_RUN_FN)
+        val = self.required_string(t, key, DEFAULT_RUN_FN)
         if not re.fullmatch(r"[A-Za-z_][\w.]*:[A-Za-z_]\w*", val):
             raise self.fail(key, f"expected 'module:function', got {val!r}")
         return val

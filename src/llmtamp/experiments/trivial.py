@@ -77,7 +77,7 @@ def crashing(spec: RunSpec) -> RunRecord:
 def spawner(spec: RunSpec) -> RunRecord:
     """Start a long `sleep` helper (as a planner starts Fast Downward), record its pid, then ignore the limit."""
     helper = subprocess.Popen(["sleep", "1000"])
-    Path(spec.artifacts_dir, "helper.pid").write_text(str(helper.pid))
+    Path(spec.artifacts_dir or ".", "helper.pid").write_text(str(helper.pid))
     time.sleep(10 * spec.time_limit_s)
     return RunRecord(outcome="solved")
 

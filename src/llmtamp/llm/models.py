@@ -55,7 +55,7 @@ def open_model(
     unknown = set(options) - accepted
     if unknown:
         raise ConfigError(f"unknown option(s) {sorted(unknown)} for {provider}: models (accepted: {sorted(accepted)})")
-    engine = dict(cache=cache, limits=limits, protocol=protocol, rate_limiter=rate_limiter, ledger=ledger, retry=retry, clock=clock)
+    engine: dict[str, Any] = dict(cache=cache, limits=limits, protocol=protocol, rate_limiter=rate_limiter, ledger=ledger, retry=retry, clock=clock)
     if base_url is not None and provider not in ("openai", "gemini"):
         raise ConfigError(f"base_url applies to openai: and gemini: models, not {provider}:")
     if provider in ("openai", "gemini"):
@@ -67,7 +67,7 @@ def open_model(
     return backend(load_script(model), name=model, **options, **engine)
 
 
-def _backend(provider: str) -> type[EngineModel]:
+def _backend(provider: str) -> Callable[..., EngineModel]:
     if provider == "openai":
         from llmtamp.llm.openai_chat import OpenAIModel
 

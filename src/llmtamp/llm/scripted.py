@@ -76,8 +76,8 @@ class ScriptedModel(EngineModel):
         super().__init__(name, **engine)
         self._callable = responder if callable(responder) else None
         self._queues: dict[str, list] = {}
-        if self._callable is None:
-            validated = _validate(responder, f"scripted:{name}")
+        if not callable(responder):
+            validated: Any = _validate(responder, f"scripted:{name}")  # a list or a role -> list table
             self._queues = {"*": list(validated)} if isinstance(validated, list) else {k: list(v) for k, v in validated.items()}
         self._lock = threading.Lock()
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable
 
 from llmtamp.domains.base import DomainInstance
 from llmtamp.errors import ConfigError
@@ -50,7 +50,7 @@ def open_run_model(spec: RunSpec) -> tuple[ChatModel, bool]:
         limiter = SharedTokenBucket(limit.state_path, limit.quota, limit.tokens_per_minute)
     retry = RetryPolicy(rate_limit_retries=llm.rate_limit_retries, transient_retries=llm.transient_retries,
                         base_delay_s=llm.retry_base_delay_s, max_delay_s=llm.retry_max_delay_s)
-    engine = dict(cache=cache, protocol=llm.token_protocol, ledger=TokenLedger(), rate_limiter=limiter, retry=retry)
+    engine: dict[str, Any] = dict(cache=cache, protocol=llm.token_protocol, ledger=TokenLedger(), rate_limiter=limiter, retry=retry)
     if is_sim(spec.model):  # the simulated LLM: a separate server process behind the openai: backend
         from llmtamp.sim.launch import URL_OPTION, open_sim_model
 
