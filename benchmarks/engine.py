@@ -7,7 +7,7 @@ translate/search split is reported too), sampling (inside the user's stream call
 queue's bookkeeping, plan validation, event logging). Target: median overhead per iteration <= 20 ms on
 4 blocks.
 
-ADAPTIVE's default `search_sample_ratio=1` keeps the skeleton queue busy for as long as the planner ran, so
+ADAPTIVE's default `search_sample_ratio=4` keeps the skeleton queue busy for four times as long as the planner ran, so
 with cheap samplers most of that time is binding bookkeeping, i.e. overhead by this definition; the
 `adaptive r=0` rows (greedy dives only) show the per-iteration cost without that deliberate budget.
 
@@ -49,7 +49,7 @@ class TimedPlanner(TaskPlanner):
 
 def run_one(n: int, algorithm: str, max_time: float, options: dict) -> dict:
     from llmtamp import solve
-    from llmtamp.algorithms.store import EventLog
+    from llmtamp.algorithms.instrumentation import EventLog
     from llmtamp.examples import pick_place_1d
     from llmtamp.planners.fast_downward import FastDownwardPlanner
 

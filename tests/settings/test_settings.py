@@ -42,7 +42,7 @@ def test_nested_tables_as_toml_gives_them():
         ({"llm.max_rounds": 2.5}, "'llm.max_rounds'"),
         ({"llm.cache_mode": "sometimes"}, "one of off, record, replay, auto"),
         ({"unit_costs": "maybe"}, "true or false"),
-        ({"engine.search_sample_ratio": "-1"}, "'engine.search_sample_ratio': must be > 0"),
+        ({"engine.search_sample_ratio": "-1"}, "'engine.search_sample_ratio': must be >= 0"),
         ({"engine.search_sample_ratio": "nan"}, "'engine.search_sample_ratio'"),
         ({"engine.max_step_calls": True}, "'engine.max_step_calls'"),
         ({"llm.max_output_tokens": 0}, "'llm.max_output_tokens'"),

@@ -110,7 +110,6 @@ class SkeletonQueue:
         if not inst.enumerated:
             self.push(b)
         elif not results:
-            b.stuck = True
             state.stats.backtrack_failures += 1
         return None
 

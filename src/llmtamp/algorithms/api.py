@@ -74,7 +74,7 @@ def solve(
     from llmtamp.algorithms.focused import solve_focused
     from llmtamp.algorithms.incremental import solve_incremental
     from llmtamp.algorithms.run_state import Deadline, RunState
-    from llmtamp.algorithms.store import EventLog
+    from llmtamp.algorithms.instrumentation import EventLog
     from llmtamp.errors import ConfigError
     from llmtamp.planners.base import TaskPlanner
     from llmtamp.planners.fast_downward import FastDownwardPlanner

@@ -42,7 +42,6 @@ class Binding:
     children: list["Binding"] = field(default_factory=list)
     parent: "Binding | None" = None
     flagged: bool = False  # a failure below, at a step that depends on this step's outputs, since last visit
-    stuck: bool = False  # its step's instance is exhausted without giving it any result
 
     def worth_resampling(self) -> bool:
         """Only if something below it failed at a step that depends on this step's outputs.
@@ -88,4 +87,4 @@ def finish(state: RunState, plan: StreamPlan, mapping: dict[str, str]) -> Candid
     if not result.valid:
         state.events.emit("invalid_bound_plan", reason=result.message)
         return None
-    return Candidate(real_plan, result.cost if result.cost is not None else float(len(real_plan)), result)
+    return Candidate(real_plan, result.cost if result.cost is not None else float(len(real_plan)))

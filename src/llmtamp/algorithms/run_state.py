@@ -16,7 +16,7 @@ from typing import Any
 from llmtamp.algorithms.compile import compile_negated, failed_predicate, find_negated_tests
 from llmtamp.algorithms.instances import Fact, Instantiator, StreamInstance, StreamResult
 from llmtamp.algorithms.objects import ObjectTable
-from llmtamp.algorithms.store import EventLog, Stats
+from llmtamp.algorithms.instrumentation import EventLog, Stats
 from llmtamp.errors import ConfigError, RunEndingError, ValidationError
 from llmtamp.pddl.model import (
     AndEffect,
@@ -94,7 +94,6 @@ class Candidate:
 
     plan: list[tuple[str, tuple[str, ...]]]
     cost: float
-    validation: ValidationResult
 
 
 class RunState:

@@ -6,7 +6,6 @@ view pyramid that descends to 0.10 m only at its target never touches low struct
 strict, as in `shapes` (touching is not a hit).
 
 - `segments_hit_boxes(p0, p1, boxes, radius)`: slab test of 3D segments against every box.
-- `convex_hits_boxes(vertices, edges, normals, boxes)`: separating-axis test of a convex polyhedron.
 - `Pyramid`: apex plus a planar quadrilateral base (a camera's view of a target's near face).
 - `view_of_box(camera, yaw, box, hfov, vfov, depth)`: whether a box lies wholly inside a forward camera's
   field of view, and the pyramid from the camera to the box's near face.
@@ -61,24 +60,6 @@ def _box_frames(boxes: BoxSet) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     centres = np.concatenate([boxes.centers, boxes.zs.mean(-1, keepdims=True)], -1)
     halves = np.concatenate([boxes.halves, (boxes.zs[:, 1:] - boxes.zs[:, :1]) / 2.0], -1)
     return centres, axes, halves
-
-
-def convex_hits_boxes(
-    vertices: np.ndarray, edge_dirs: np.ndarray, face_normals: np.ndarray, boxes: BoxSet
-) -> np.ndarray:
-    """bool (N,): the convex polyhedron (its vertices, edge directions, face normals) overlaps box n.
-
-    Separating-axis theorem in 3D: the candidate axes are the polyhedron's face normals, the box's face normals
-    and every cross product of a polyhedron edge with a box edge; degenerate axes never separate.
-    """
-    out = np.zeros(len(boxes), dtype=bool)
-    vertices = np.asarray(vertices, dtype=float)
-    near = _bounds_overlap(vertices, boxes)
-    if not np.any(near):
-        return out
-    idx = np.flatnonzero(near)
-    out[idx] = _sat(vertices, edge_dirs, face_normals, boxes.subset(idx))
-    return out
 
 
 _NEXT = np.array([1, 2, 3, 0])

@@ -73,7 +73,6 @@ def proposal_streams(domain: DomainInstance, queue: ProposalQueue, planner: Inte
             while True:
                 item = queue.pop(_stream, names)
                 if item is not None:
-                    planner.proposals_used += 1
                     yield [item]
                     continue
                 if fallback is None:
@@ -131,7 +130,6 @@ class IntegratedPlanner(LlmTaskPlanner):
         self.instance = domain
         self.specs: dict[str, LlmSamplerSpec] = dict(domain.llm_samplers)
         self.queue = ProposalQueue()
-        self.proposals_used = 0
         self._pending: list[tuple[str, tuple[str, ...], tuple]] = []
 
     def stream_overrides(self) -> dict[str, StreamFn]:

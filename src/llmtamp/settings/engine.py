@@ -24,7 +24,7 @@ class EngineSettings:
     success_cost: float = math.inf  # stop at the first plan cheaper than this (inf: the first plan)
 
     def __post_init__(self) -> None:
-        require(self.search_sample_ratio > 0, "engine.search_sample_ratio", "must be > 0")
+        require(self.search_sample_ratio >= 0, "engine.search_sample_ratio", "must be >= 0 (0: greedy dives only)")
         require(self.initial_complexity >= 0, "engine.initial_complexity", "must be >= 0")
         require(self.max_complexity >= self.initial_complexity, "engine.max_complexity",
                 "must be >= engine.initial_complexity")
