@@ -34,6 +34,10 @@ class ConfigError(LlmTampError):
     """A bad sweep spec, option or CLI argument; names the offending key or value."""
 
 
+class StoreError(LlmTampError):
+    """A results store that cannot be read or written (corrupt, full disk, read-only medium); names the file."""
+
+
 class RunEndingError(LlmTampError):
     """An error that ends the whole run wherever it is raised (the engine never treats it as a failed stream
     call); the run lifecycle turns it into the record's outcome (outcomes.ended_by)."""

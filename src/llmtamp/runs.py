@@ -23,10 +23,18 @@ import time
 from pathlib import Path
 from typing import Any, Callable
 
+# at module level, so the harness's forkserver preloads them and a run's scene costs milliseconds, not the
+# ~1 s of imports (the planning clock and the limit start after the scene, inside the harness's grace)
+import llmtamp.domains.blocked  # noqa: F401
+import llmtamp.domains.packing  # noqa: F401
+import llmtamp.domains.rovers  # noqa: F401
 from llmtamp import metrics, outcomes
+from llmtamp.algorithms.api import solve
+from llmtamp.domains import make_domain
 from llmtamp.errors import ConfigError, LlmTampError
 from llmtamp.heartbeat import Heartbeat
 from llmtamp.identity import DomainId, PlannerId
+from llmtamp.llm_planners.context import LlmContext
 from llmtamp.records import RunRecord, RunSpec
 from llmtamp.version import code_version
 
@@ -61,31 +69,25 @@ def _cpu_seconds() -> float:
 
 def execute(spec: RunSpec) -> RunRecord:
     """Run `spec` in this process and return its finished record (a run-ending error becomes its outcome)."""
-    t_start = time.perf_counter()
     cpu0 = _cpu_seconds()
     try:
         pid, did = PlannerId.parse(spec.planner), DomainId.parse(spec.domain)
     except ConfigError as exc:
         return finish(outcomes.failed(f"ConfigError: {exc}"), spec)
-    # the run's own deadline on the monotonic clock: LLM components stop calling (and local models stop
-    # generating) before the harness's hard kill at the limit
-    deadline = time.monotonic() + spec.time_limit_s
     record = RunRecord(base=pid.base, llm=pid.llm, mode=pid.mode, k=did.k)
-    _solve(spec, pid, did, deadline, record, t_start)
+    _run(spec, pid, did, record)
     record.cpu_time_s = _cpu_seconds() - cpu0
     return finish(record, spec)
 
 
-def _solve(spec: RunSpec, pid: PlannerId, did: DomainId, deadline: float, record: RunRecord, t_start: float) -> None:
-    from llmtamp.algorithms.api import solve
-    from llmtamp.domains import make_domain
-
+def _run(spec: RunSpec, pid: PlannerId, did: DomainId, record: RunRecord) -> None:
     artifacts = Path(spec.artifacts_dir) if spec.artifacts_dir else None
     if artifacts:
         artifacts.mkdir(parents=True, exist_ok=True)
     heartbeat = Heartbeat.for_spec(spec)
-    llm = None
-    t0 = t_start
+    llm: LlmContext | None = None
+    t0 = time.perf_counter()
+    deadline = time.monotonic() + spec.time_limit_s  # replaced once the scene is built
 
     def progress(stats: Any) -> None:
         _fill_stats(record, stats)
@@ -98,17 +100,21 @@ def _solve(spec: RunSpec, pid: PlannerId, did: DomainId, deadline: float, record
         domain = make_domain(did.name, spec.seed, pid.base)
         if artifacts and spec.pictures:
             domain.render(artifacts / "scene.png")
-        # the clock measures planning, as the paper's run time does: scene generation is not part of it
+        # the clock measures planning, as the paper's run time does: scene generation is not part of it, nor
+        # of the limit. The run's own deadline on the monotonic clock: LLM components stop calling (and local
+        # models stop evaluating) before the harness's hard kill at the limit plus its grace
         t0 = time.perf_counter()
+        deadline = time.monotonic() + spec.time_limit_s
         problem, planner, overrides, stream_info = domain.problem, None, None, domain.stream_info
         if pid.uses_llm:
-            from llmtamp.llm_planners.factory import build
+            from llmtamp.llm_planners.factory import open_context, wire
 
-            llm = build(pid, domain, spec, artifacts, deadline)
+            llm = open_context(spec, artifacts, deadline)  # held before wiring: a failed set-up still reports
+            wire(llm, pid, domain, spec, deadline)
             problem = llm.problem or problem
             planner, overrides = llm.task_planner, llm.stream_overrides
             stream_info = llm.stream_info if llm.stream_info is not None else stream_info
-        remaining = spec.time_limit_s - (time.perf_counter() - t_start)  # the run's clock starts earlier
+        remaining = spec.time_limit_s - (time.perf_counter() - t0)  # LLM set-up (MODEL design) is planning time
         solution = solve(
             problem, algorithm=pid.base, max_time=max(remaining, 0.01), seed=spec.seed, planner=planner,
             stream_info=stream_info, stream_overrides=overrides,

@@ -138,9 +138,10 @@ def test_wrong_and_malformed_answers_are_counted_by_reason():
     assert counters.sampling["format"] == 2  # two numbers; words
     assert counters.sampling["out_of_bounds"] == 1  # off the plate
     assert counters.sampling["not_stable"] == 1  # over its edge
-    # the model ran out of answers: the provider error propagates (it ends the run; runs.py classifies it)
-    with pytest.raises(ProviderError, match="script_exhausted"):
+    # the model ran out of answers: the provider error goes up (it ends the run, classified)
+    with pytest.raises(ProviderError) as err:
         next(gen)
+    assert err.value.kind == "script_exhausted"
     (chat,) = model.chats
     last = chat.turns[-1]["user"]
     assert "not stable" in last and "had no" not in last and "could not read" in last

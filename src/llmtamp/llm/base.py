@@ -41,7 +41,7 @@ def split_thoughts(text: str) -> tuple[str, str]:
 class RateLimiter(Protocol):
     """What the engine needs from a shared limiter (see llmtamp.llm.ratelimit.SharedTokenBucket)."""
 
-    def acquire(self, tokens: int) -> float: ...
+    def acquire(self, tokens: int, timeout_s: float | None = None) -> float: ...
 
     def settle(self, delta_tokens: int) -> None: ...
 
@@ -50,7 +50,11 @@ class EngineModel(abc.ABC):
     """Base of all backends; implements the ChatModel protocol (backends supply the two abstract hooks)."""
 
     provider = ""
-    deadline: float | None = None  # see ChatModel; LocalModel acts on it
+    # The run's end on time.monotonic(), set by the run: no call starts after it, no retry waits past it,
+    # HTTP timeouts are cut to the time left and in-process models stop evaluating at it. None: no deadline.
+    deadline: float | None = None
+    # Where every chat rewrites its transcript after each message (set by the run), so a killed run keeps them.
+    transcript_dir: Path | None = None
 
     def __init__(
         self,
@@ -114,14 +118,23 @@ class EngineModel(abc.ABC):
     def save_transcripts(self, directory: str | Path) -> list[Path]:
         """Write every chat of this model as chat_<n>_<role>.json/.txt; returns the paths."""
         paths: list[Path] = []
-        for i, chat in enumerate(self.chats):
-            paths.extend(chat.save(directory, f"chat_{i:03d}_{chat.options.role}"))
+        for chat in self.chats:
+            paths.extend(chat.save(directory, chat.name()))
         return paths
 
     def close(self) -> None:  # noqa: B027 - optional hook, nothing to release by default
         """Release provider clients and loaded weights (the ledger and transcripts stay readable)."""
 
     # --- engine ---------------------------------------------------------------------------------
+    def request_timeout(self, timeout_s: float) -> float:
+        """A backend's per-request timeout cut to the run's time left; ProviderError `timeout` when none is left."""
+        if self.deadline is None:
+            return timeout_s
+        left = self.deadline - time.monotonic()
+        if left <= 0:
+            raise ProviderError("timeout", "the run's time is up; no request sent")
+        return min(timeout_s, left)
+
     def _attempt(self, request: Request) -> Completion:
         try:
             return self.complete(request)
@@ -138,6 +151,16 @@ class EngineModel(abc.ABC):
         except Exception as exc:  # nothing a provider returns may crash a sweep
             raise ProviderError("unexpected", redact(f"{type(exc).__name__}: {exc}")) from None
 
+    def _acquire(self, tokens: int) -> float:
+        """Wait for the shared rate limiter, at most until the run's deadline."""
+        left = None if self.deadline is None else max(0.0, self.deadline - time.monotonic())
+        if self.rate_limiter is None:
+            return 0.0
+        try:
+            return self.rate_limiter.acquire(tokens, timeout_s=left)
+        except TimeoutError as exc:
+            raise ProviderError("timeout", f"the run's time ran out waiting for the rate limit ({exc})") from None
+
     def answer(self, request: Request, role: str) -> Reply:
         """Answer a request through the cache, limiter, retries and emulated limits; account it."""
         cache = self.cache if self.cache is not None and self.cache.mode != "off" else None
@@ -153,12 +176,13 @@ class EngineModel(abc.ABC):
             wall = time.perf_counter() - start
             self.window.advance(latency + quota_wait - wall)  # emulated time passes as it did when recorded
         else:
+            self.request_timeout(0.0)  # raises once the run's time is up
             reserved = estimate_tokens(request.text_chars())
             if self.rate_limiter is not None:
-                quota_wait += self.rate_limiter.acquire(reserved)
+                quota_wait += self._acquire(reserved)
             outcome = RetryOutcome()
             try:
-                completion = self.retry.run(lambda: self._attempt(request), outcome)
+                completion = self.retry.run(lambda: self._attempt(request), outcome, self.deadline)
             except BaseException:
                 if self.rate_limiter is not None:
                     self.rate_limiter.settle(-reserved)
@@ -176,9 +200,9 @@ class EngineModel(abc.ABC):
         emulated_wait = self.window.admit(completion.usage.input, sent_at)  # may raise TokenLimitError
         self.ledger.add_quota_wait(emulated_wait)
         self.ledger.add(self.spec, role, completion.usage, latency, wall, hit is not None)
-        return Reply(
-            text=completion.text,
-            thoughts=completion.thoughts,
+        return Reply(  # a key a server reflects never reaches planners, results or output (replays match: the cache is redacted)
+            text=redact(completion.text),
+            thoughts=redact(completion.thoughts),
             usage=completion.usage,
             latency_s=latency,
             finish_reason=completion.finish_reason,
@@ -216,13 +240,21 @@ class EngineChat:
         if not isinstance(user_text, str):
             raise ConfigError("user text must be a string")
         request = self.request(user_text)
+        turn: dict[str, Any] = {"user": user_text, "pending": True}  # on disk before the call: a kill keeps the prompt
+        self.turns.append(turn)
+        self._persist()
         try:
             reply = self.model.answer(request, self.options.role)
         except (ProviderError, TokenLimitError) as exc:
-            self.turns.append({"user": user_text, "error": redact(f"{type(exc).__name__}: {exc}")})
+            self.turns[-1] = {"user": user_text, "error": redact(f"{type(exc).__name__}: {exc}")}
+            self._persist()
+            raise
+        except BaseException:
+            self.turns[-1] = {"user": user_text, "error": "interrupted"}
+            self._persist()
             raise
         self.messages = request.messages + (("assistant", reply.text),)
-        self.turns.append(
+        self.turns[-1] = (
             {
                 "user": user_text,
                 "text": reply.text,
@@ -236,7 +268,21 @@ class EngineChat:
                 "attempts": reply.attempts,
             }
         )
+        self._persist()
         return reply
+
+    def name(self) -> str:
+        """File name of this chat's transcript: chat_<n>_<role> (n: its place among the model's chats)."""
+        return f"chat_{self.model.chats.index(self):03d}_{self.options.role}"
+
+    def _persist(self) -> None:
+        directory = self.model.transcript_dir
+        if directory is None:
+            return
+        try:
+            self.save(directory, self.name())
+        except OSError as exc:  # evidence is a convenience; the run goes on
+            log.warning("could not write the transcript of %s: %s", self.name(), exc)
 
     def transcript(self) -> dict[str, Any]:
         o = self.options

@@ -162,6 +162,7 @@ class ChatModel(Protocol):
     provider: str
     ledger: "TokenLedger"
     deadline: float | None
+    transcript_dir: Path | None  # where chats rewrite their transcripts after each message (None: nowhere)
 
     def start_chat(
         self,

@@ -1,4 +1,5 @@
-"""`build(planner_id, domain, spec, artifacts, deadline) -> LlmContext`: the components a planner name asks for, wired.
+"""The LLM wiring of a run: `open_context(spec, artifacts, deadline) -> LlmContext` opens the run's model, then
+`wire(ctx, planner_id, domain, spec, deadline)` builds the components the planner name asks for into it.
 
 One model per run, opened from `spec.model` with the spec's record/replay cache, token protocol and retry
 policy (`spec.settings.llm`); every component shares its ledger (tokens per role) and the run's
@@ -52,9 +53,9 @@ def open_run_model(spec: RunSpec) -> tuple[ChatModel, bool]:
                         base_delay_s=llm.retry_base_delay_s, max_delay_s=llm.retry_max_delay_s)
     engine: dict[str, Any] = dict(cache=cache, protocol=llm.token_protocol, ledger=TokenLedger(), rate_limiter=limiter, retry=retry)
     if is_sim(spec.model):  # the simulated LLM: a separate server process behind the openai: backend
-        from llmtamp.sim.launch import URL_OPTION, open_sim_model
+        from llmtamp.sim.launch import open_sim_model
 
-        return open_sim_model(spec.model, spec.options.get(URL_OPTION), **engine), True
+        return open_sim_model(spec.model, spec.sim_url, **engine), True
     model = open_model(spec.model, **engine)
     return model, True
 
@@ -117,19 +118,22 @@ BUILDERS: dict[Component, Callable[[LlmContext, Wiring], None]] = {
 }
 
 
-def build(pid: PlannerId, domain: DomainInstance, spec: RunSpec, artifacts: Path | None, deadline: float) -> LlmContext:
-    """The LlmContext for `pid` on `domain`; `deadline` is the run's end on time.monotonic()."""
+def open_context(spec: RunSpec, artifacts: Path | None, deadline: float) -> LlmContext:
+    """The run's model, opened (or injected) and bound to the run: its deadline (no call starts, waits or
+    evaluates past it) and, with artifacts, transcripts and the call ledger written as they happen."""
+    model, owned = open_run_model(spec)
+    model.deadline = deadline
+    if artifacts is not None:  # evidence as it happens: a killed run keeps its transcripts and ledger
+        model.transcript_dir = artifacts / "transcripts"
+        model.ledger.log_path = artifacts / "llm_calls.jsonl"
+    return LlmContext(model, owned, artifacts=artifacts)
+
+
+def wire(ctx: LlmContext, pid: PlannerId, domain: DomainInstance, spec: RunSpec, deadline: float) -> None:
+    """Build the components `pid` names into `ctx` (BUILDERS). The caller holds `ctx` before this starts, so a
+    wiring that fails part-way (a MODEL design whose provider died) still reports its LLM use and transcripts."""
     builder = BUILDERS.get(Component(pid.llm)) if pid.uses_llm else None
     if builder is None:
         raise ConfigError(f"planner {pid.name} uses no LLM")
-    model, owned = open_run_model(spec)
-    model.deadline = deadline  # in-process models stop generating when the run's time is up
-    ctx = LlmContext(model, owned, artifacts=artifacts)
     llm = spec.settings.llm
-    wiring = Wiring(domain, spec, pid.mode, deadline, llm.max_rounds, llm.output_tokens_for(model.provider))
-    try:
-        builder(ctx, wiring)
-    except BaseException:
-        ctx.close()
-        raise
-    return ctx
+    builder(ctx, Wiring(domain, spec, pid.mode, deadline, llm.max_rounds, llm.output_tokens_for(ctx.model.provider)))

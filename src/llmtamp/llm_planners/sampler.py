@@ -8,8 +8,8 @@ values accepted and rejected since the previous request, and asks for a handful 
 candidate passes the engineered sampler's local checks (`LlmSamplerSpec.check`); each failure is counted by
 its reason. The generator never ends by itself (the reference stopped after one batch, see
 background/llm_planners.md §9.2): it keeps asking while the engine keeps calling, and stops asking once the
-run's deadline has passed. A provider failure (ProviderError after the retries, TokenLimitError) ends the
-run: it propagates through the engine to the run lifecycle, which classifies it.
+run's deadline has passed. A provider that failed for good (ProviderError after the retries, TokenLimitError)
+ends the run at once: the error goes up through the engine, which passes LLM failures on.
 
 Answer format (prompts/sampler_system.txt): free reasoning, then the header line `Candidates:` and one
 tuple of numbers per line, in the order of the asked fields; `none` alone under the header means "no
@@ -27,6 +27,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 from llmtamp.domains.base import DomainInstance, LlmSamplerSpec, SamplerCheck
+from llmtamp.errors import ProviderError, TokenLimitError
 from llmtamp.llm.types import ChatModel
 from llmtamp.llm_planners.parsing import MissingSection, parse_number_tuples, quote, section_lines
 from llmtamp.llm_planners.context import FailureCounters
@@ -201,7 +202,12 @@ class LlmSampler:
         if self.chat is None:
             self.chat = self.model.start_chat(self.system_prompt(), mode=self.mode, seed=self.seed, role="sampling",
                                               max_output_tokens=self.max_output_tokens)
-        reply = self.chat.send(self.request_text(inputs))  # a provider failure ends the run (runs.py classifies it)
+        text = self.request_text(inputs)
+        try:
+            reply = self.chat.send(text)
+        except (ProviderError, TokenLimitError) as exc:
+            log.warning("sampler %s: the provider failed, the run ends: %s", self.spec.stream, exc)
+            raise
         verdict = self.evaluate(inputs, reply.text)
         self.feedback.extend(verdict.feedback)
         return verdict.outputs
@@ -212,10 +218,7 @@ class LlmSampler:
         while True:
             if not queue and not self.out_of_time():
                 queue.extend(self.ask(tuple(inputs)))
-            if queue:
-                yield queue.popleft()
-            else:
-                yield None
+            yield queue.popleft() if queue else None
 
     def stream_fn(self) -> StreamFn:
         return from_gen_fn(self.generate)
@@ -234,7 +237,8 @@ def build_samplers(
 ) -> dict[str, StreamFn]:
     """Stream overrides replacing every stream of `domain.llm_samplers` by an LLM sampler (one chat each).
 
-    `deadline` is a `time.monotonic()` instant after which no request is sent; provider failures propagate.
+    `deadline` is a `time.monotonic()` instant after which no request is sent. Provider failures
+    (ProviderError, TokenLimitError) propagate and end the run, classified by the run function.
     `max_output_tokens` bounds each answer (small local models may otherwise write until the context is full).
     """
     return {

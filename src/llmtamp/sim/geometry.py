@@ -2,8 +2,9 @@
 
 Pick and place: surfaces (centre, size, top), fixed obstacles (oriented boxes with a z range), blocks (size,
 initial pose) and the finger reach. A placement request names a block and a surface; the proposal is a slot
-of a grid laid over the surface, spaced so that neighbouring blocks leave the fingers room; block i of the
-scene (in the order the text lists them) gets slot i first, so blocks proposed separately do not overlap.
+of a lattice laid over the surface (rows spaced so that neighbouring blocks leave the fingers room, plus the
+rows between them), taken in farthest-first order; block i of the scene (in the order the text lists them)
+gets slot i first, so blocks proposed separately do not overlap (4 corners and the centre for five blocks).
 
 Rovers: floor bounds, obstacles (rocks are driven over), the rover disc, camera height, ranges and starts. A
 sight request names a rover and a target (position, distance band); the proposal is a point on rings around
@@ -34,8 +35,15 @@ _RADIUS = re.compile(rf"disc radius {_NUM} m")
 _CAMERA = re.compile(rf"Camera: {_NUM} m above")
 _RANGES = re.compile(rf"[Ii]maging range {_NUM} m, communication range {_NUM} m")
 _START = re.compile(rf"^\s*(\S+) starts at \({_NUM}, {_NUM}", re.MULTILINE)
+# the reference's prompts: axis-aligned boxes "name: ((x0, y0), (x1, y1))" (surfaces numbered), object extents
+_AABB = re.compile(rf"^\s*(?:\d+: )?(\S+):? \(\({_NUM}, {_NUM}\), \({_NUM}, {_NUM}\)\)\s*$", re.MULTILINE)
+_EXTENTS = re.compile(rf"Object (\S+) extents \(size_x, size_y\): \({_NUM}, {_NUM}\)")
+_LIMITS = re.compile(rf"x in \[-?{_NUM}, {_NUM}\]")
+DEFAULT_RADIUS = 0.2  # a rover's size when the prompt does not state it
 
 GRID_STEP = 0.05  # metres per cell of the rover reachability search
+CLEARANCE = 0.06  # extra room kept from obstacles (the rover body overhangs its disc when it turns)
+SIGHT_CLEARANCE = 0.06  # the camera sees a box, not a point: keep that far from blockers along the sight line
 
 
 @dataclass(frozen=True)
@@ -56,9 +64,9 @@ class Box:
         lx, ly = np.abs(c * dx + s * dy) - self.hx, np.abs(-s * dx + c * dy) - self.hy
         return np.hypot(np.maximum(lx, 0), np.maximum(ly, 0))
 
-    def crossed_by(self, x0: float, y0: float, x1: float, y1: float, steps: int = 60) -> bool:
+    def crossed_by(self, x0: float, y0: float, x1: float, y1: float, clearance: float = 0.0, steps: int = 80) -> bool:
         t = np.linspace(0.0, 1.0, steps)
-        return bool((self.distance(x0 + t * (x1 - x0), y0 + t * (y1 - y0)) <= 0.0).any())
+        return bool((self.distance(x0 + t * (x1 - x0), y0 + t * (y1 - y0)) <= clearance).any())
 
 
 @dataclass
@@ -101,7 +109,29 @@ def read_scene(text: str) -> Scene:
     if m:
         scene.ranges = (float(m.group(1)), float(m.group(2)))
     scene.starts = {m.group(1): (float(m.group(2)), float(m.group(3))) for m in _START.finditer(text)}
+    _read_reference(text, scene)
     return scene
+
+
+def _read_reference(text: str, scene: Scene) -> None:
+    """What the reference's prompts state: numbered surface AABBs and an object's extents (placements), or the
+    fixed obstacles' AABBs (rovers: heights unknown, so every obstacle is taken to block sight) and base limits."""
+    surfaces_block = "Surfaces ((lower_x" in text
+    for m in _AABB.finditer(text):
+        name, (x0, y0, x1, y1) = m.group(1).rstrip(":"), (float(v) for v in m.groups()[1:])
+        box = ((x0 + x1) / 2, (y0 + y1) / 2, (x1 - x0) / 2, (y1 - y0) / 2)
+        if surfaces_block and re.search(rf"^\s*\d+: {re.escape(name)} ", text, re.MULTILINE):
+            scene.surfaces.setdefault(name, box)
+        elif not any(b.name == name for b in scene.obstacles):
+            scene.obstacles.append(Box(name, box[0], box[1], box[2], box[3], 0.0, 0.0, math.inf))
+    for m in _EXTENTS.finditer(text):
+        scene.blocks.setdefault(m.group(1), (float(m.group(2)), float(m.group(3)), 0.0, math.nan, math.nan))
+    if not scene.floor:
+        m = _LIMITS.search(text)
+        if m and "rover" in text:
+            scene.floor = float(m.group(2))
+    if scene.floor and not scene.radius:
+        scene.radius = DEFAULT_RADIUS
 
 
 # ---- pick and place ---------------------------------------------------------------------------------------
@@ -116,14 +146,26 @@ def _slots(scene: Scene, block: str, surface: str) -> list[tuple[float, float]]:
         lo, hi = c - h + half + margin, c + h - half - margin
         if hi < lo:
             return []
-        n = int((hi - lo) // spacing) + 1
+        n = 2 * int((hi - lo) // spacing) + 1  # the spaced rows plus the rows between them (a quincunx)
         axes.append([c] if n == 1 else list(np.linspace(lo, hi, n)))
     free = []
     for x in axes[0]:
         for y in axes[1]:
             if all(float(b.distance(np.array(x), np.array(y))) > half + 0.01 for b in scene.obstacles):
                 free.append((float(x), float(y)))
-    return free
+    return _spread(free)
+
+
+def _spread(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """The points in farthest-first order from the first, so the first k slots are as far apart as they can be."""
+    if not points:
+        return points
+    order, rest = [points[0]], points[1:]
+    while rest:
+        best = max(rest, key=lambda p: min(math.hypot(p[0] - q[0], p[1] - q[1]) for q in order))
+        order.append(best)
+        rest.remove(best)
+    return order
 
 
 def placements(scene: Scene, block: str, surface: str, count: int, attempt: int, rng, p_collide: float) -> list[tuple]:
@@ -138,6 +180,9 @@ def placements(scene: Scene, block: str, surface: str, count: int, attempt: int,
         i for i, (x, y) in enumerate(slots)
         for b in others if math.hypot(x - scene.blocks[b][3], y - scene.blocks[b][4]) < max(scene.blocks[b][:2]) + 0.02
     }
+    cx, cy, hx, hy = scene.surfaces[surface]
+    half = max(scene.blocks[block][:2]) / 2
+    room_x, room_y = max(0.0, hx - half - 0.005), max(0.0, hy - half - 0.005)
     order = [(index + attempt + k) % len(slots) for k in range(len(slots))]
     order = [i for i in order if i not in occupied] + [i for i in order if i in occupied]
     out = []
@@ -145,6 +190,7 @@ def placements(scene: Scene, block: str, surface: str, count: int, attempt: int,
         x, y = slots[order[k % len(order)]]
         jitter = 0.004 * (k // len(order) + 1)
         x, y = x + rng.uniform(-jitter, jitter), y + rng.uniform(-jitter, jitter)
+        x, y = min(max(x, cx - room_x), cx + room_x), min(max(y, cy - room_y), cy + room_y)  # stay on the surface
         if rng.random() < p_collide:
             x, y = _collision(scene, block, surface, slots, index, rng)
         out.append((x, y, 0.0))
@@ -197,12 +243,17 @@ def sight_positions(text: str, rover: str, target: tuple[float, float], band: tu
     """`count` (x, y, theta) rover positions seeing `target` from a distance in `band`, reachable from the start."""
     scene = read_scene(text)
     start = scene.starts.get(rover)
-    if start is None or not scene.floor:
+    if not scene.floor:
         return []
-    seen, limit = _reachable(text, start, margin)
+    if start is not None:
+        seen, limit = _reachable(text, start, margin)
+    else:  # the prompt does not say where the rover is: any free cell may be reachable
+        limit = scene.floor
+        n = int(round(2 * limit / GRID_STEP)) + 1
+        seen = np.ones((n, n), dtype=bool)
     tx, ty = target
-    radius = scene.radius + margin + 0.01
-    tall = [b for b in scene.obstacles if b.z1 > scene.camera - 1e-6 and b.distance(np.array(tx), np.array(ty)) > 1e-6]
+    radius = scene.radius + margin + CLEARANCE
+    tall = [b for b in scene.obstacles if b.z1 > scene.camera - 1e-6 and b.distance(np.array(tx), np.array(ty)) > 0.05]
     others = [xy for v, xy in scene.starts.items() if v != rover]
     lo, hi = band
     found = []
@@ -216,11 +267,11 @@ def sight_positions(text: str, rover: str, target: tuple[float, float], band: tu
                 continue
             if any(math.hypot(x - ox, y - oy) < 2 * scene.radius + 0.05 for ox, oy in others):
                 continue
-            if any(b.crossed_by(x, y, tx, ty) for b in tall):
+            if any(b.crossed_by(x, y, tx, ty, SIGHT_CLEARANCE) for b in tall):
                 continue
             if any(_segment_point_distance((x, y), (tx, ty), o) < scene.radius + 0.02 for o in others):
                 continue
-            found.append((math.hypot(x - start[0], y - start[1]), x, y))
+            found.append((math.hypot(x - start[0], y - start[1]) if start else abs(d - (lo + hi) / 2), x, y))
     found.sort()
     out = []
     for k in range(count):
