@@ -40,7 +40,6 @@ from llmtamp.errors import ConfigError
 from llmtamp.heartbeat import read_heartbeat
 from llmtamp.experiments.spec import resolve_run_fn
 from llmtamp.records import RunRecord, RunSpec
-from llmtamp.runs import finish
 
 LOG = logging.getLogger(__name__)
 
@@ -236,6 +235,10 @@ def _death_message(exitcode: int | None, memory_limit_mb: int | None) -> str:
 
 def _finalize(record: RunRecord, spec: RunSpec) -> RunRecord:
     """The lifecycle's finish (identity, settings, metrics, code version, limit rule), then the harness.end event."""
+    # imported here, not at the top: the forkserver preloads this module, and a custom run function's
+    # processes need not pay for the built-in run's imports (domains, engine) that runs.py preloads
+    from llmtamp.runs import finish
+
     record = finish(record, spec)  # also for records of custom run functions and of runs that never returned
     if spec.artifacts_dir:
         try:
