@@ -75,15 +75,15 @@ def test_prompt_evaluation_stops_at_the_deadline():
     model = open_model("local:smollm2-135m")
     chat = model.start_chat(SYSTEM, max_output_tokens=4)
     chat.send("Hi.")  # weights loaded, so the timing below is the prompt's alone
-    long_prompt = " ".join(f"item {i} is a red block on the table." for i in range(700))  # ~7,000 tokens
+    long_prompt = " ".join(f"item {i} is a red block on the table." for i in range(500))  # ~6,500 tokens
     model.deadline = time.monotonic() + 1.0
     started = time.monotonic()
     with pytest.raises(ProviderError) as err:
         chat.send(long_prompt)
     assert err.value.kind == "timeout"
-    # all ~7,000 tokens take over a minute here (far more on a loaded machine); a chunk past the deadline,
-    # seconds at most
-    assert time.monotonic() - started < 40
+    # all ~6,500 tokens take over a minute here (far more on a loaded machine); llama.cpp aborts within
+    # milliseconds of the deadline (a generous bound: the machine may be loaded)
+    assert time.monotonic() - started < 20
     assert chat.turns[-1]["user"] == long_prompt and "timeout" in chat.turns[-1]["error"]
     model.deadline = None
     assert chat.send("Hi again.").text is not None  # the model is usable after an interrupted evaluation
