@@ -18,23 +18,20 @@ from llmtamp.pddl.model import (
     Action,
     AddEffect,
     And,
-    AndEffect,
     Atom,
     DelEffect,
     Domain,
     Exists,
     Forall,
-    ForallEffect,
     Formula,
     FuncTerm,
     Imply,
-    Increase,
     Not,
     Or,
     Param,
-    When,
     is_var,
 )
+from llmtamp.pddl.walk import effect_leaves, formula_nodes
 
 GroundAtom = tuple  # (pred, arg, ...)
 Binding = dict[str, str]
@@ -460,41 +457,15 @@ class Evaluator:
         return pred in self.blocked_predicates
 
     def _mentions_blocked(self, f: Formula) -> bool:
-        if isinstance(f, Atom):
-            return f.pred in self.blocked_predicates
-        if isinstance(f, Not):
-            return self._mentions_blocked(f.arg)
-        if isinstance(f, (And, Or)):
-            return any(self._mentions_blocked(p) for p in f.parts)
-        if isinstance(f, Imply):
-            return self._mentions_blocked(f.cond) or self._mentions_blocked(f.then)
-        if isinstance(f, (Exists, Forall)):
-            return self._mentions_blocked(f.body)
-        return False
+        return any(isinstance(n, Atom) and n.pred in self.blocked_predicates for n, _ in formula_nodes(f))
 
 
 def recursive_predicates(domain: Domain) -> frozenset[str]:
     """Derived predicates that depend on themselves, directly or through other derived predicates."""
     derived = domain.derived_names
     deps: dict[str, set[str]] = defaultdict(set)
-
-    def collect(f: Formula, acc: set[str]) -> None:
-        if isinstance(f, Atom):
-            if f.pred in derived:
-                acc.add(f.pred)
-        elif isinstance(f, Not):
-            collect(f.arg, acc)
-        elif isinstance(f, (And, Or)):
-            for q in f.parts:
-                collect(q, acc)
-        elif isinstance(f, Imply):
-            collect(f.cond, acc)
-            collect(f.then, acc)
-        elif isinstance(f, (Exists, Forall)):
-            collect(f.body, acc)
-
     for ax in domain.axioms:
-        collect(ax.body, deps[ax.name])
+        deps[ax.name].update(n.pred for n, _ in formula_nodes(ax.body) if isinstance(n, Atom) and n.pred in derived)
     out = set()
     for start in derived:
         seen, stack = set(), list(deps[start])
@@ -568,24 +539,17 @@ class StepEffects:
 
 def collect_effects(ev: Evaluator, eff, b: Binding, out: StepEffects) -> None:
     """Ground effects of an action under binding `b`, with conditions evaluated in the pre-state `ev`."""
-    if isinstance(eff, AndEffect):
-        for p in eff.parts:
-            collect_effects(ev, p, b, out)
-    elif isinstance(eff, AddEffect):
-        out.adds.add(ground(eff.atom, b))
-    elif isinstance(eff, DelEffect):
-        out.dels.add(ground(eff.atom, b))
-    elif isinstance(eff, When):
-        if ev.holds(eff.cond, b):
-            collect_effects(ev, eff.effect, b, out)
-    elif isinstance(eff, ForallEffect):
-        for nb in ev._enumerate(eff.params, b):
-            collect_effects(ev, eff.effect, nb, out)
-    elif isinstance(eff, Increase):
-        v = eff.value
-        out.cost_terms.append((v.name,) + tuple(b.get(t, t) for t in v.args) if isinstance(v, FuncTerm) else float(v))
-    else:
-        raise TypeError(eff)
+    for leaf, conditions, params in effect_leaves(eff):
+        for nb in ev._enumerate(params, b):
+            if all(ev.holds(c, nb) for c in conditions):
+                if isinstance(leaf, AddEffect):
+                    out.adds.add(ground(leaf.atom, nb))
+                elif isinstance(leaf, DelEffect):
+                    out.dels.add(ground(leaf.atom, nb))
+                else:
+                    v = leaf.value
+                    out.cost_terms.append((v.name,) + tuple(nb.get(t, t) for t in v.args) if isinstance(v, FuncTerm)
+                                          else float(v))
 
 
 def apply_action(ev: Evaluator, action: Action, args: tuple[str, ...], base: set[GroundAtom]) -> tuple[set[GroundAtom], StepEffects]:
