@@ -97,3 +97,10 @@ def test_no_traceback_from_a_fresh_process(tmp_path):
         assert proc.returncode == 2, (argv, proc.stderr)
         assert proc.stdout == "" and proc.stderr.startswith("error: ") and proc.stderr.count("\n") == 1, proc.stderr
         assert "Traceback" not in proc.stderr
+
+
+def test_plan_reports_the_object_versus_box_task_unsolvable(capsys):
+    """The writer once dropped `- object` before `other - box`, making `thing` a box: plan returned (pack thing thing)."""
+    code, out, _ = _run(capsys, "plan", str(CORPUS / "packing_mixed_types_domain.pddl"),
+                        str(CORPUS / "packing_mixed_types_unsolvable.pddl"), "--json")
+    assert code == 1 and json.loads(out)["outcome"] == "unsolvable"
