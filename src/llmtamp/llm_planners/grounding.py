@@ -13,12 +13,8 @@ from pathlib import Path
 from llmtamp.errors import PlanningError
 from llmtamp.pddl.model import Domain, Problem
 from llmtamp.pddl.writer import write_domain, write_problem
-from llmtamp.planners.fast_downward import (
-    ground_operators,
-    TranslatorWorker,
-    default_work_dir,
-    fd_task,
-)
+from llmtamp.planners.fast_downward import default_work_dir, fd_task, ground_operators
+from llmtamp.planners.translator import TranslatorWorker
 
 
 class Grounder:
