@@ -23,11 +23,14 @@ from llmtamp.errors import PlanningError
 # WORK_UNITS: the search/sample balance is kept in deterministic work units (roughly milliseconds of this
 # machine) instead of wall-clock seconds, so the same seed gives the same samples, plans and counters however
 # loaded the machine is. A planner call costs PLAN_UNITS plus one unit per FACTS_PER_UNIT facts of its task
-# (Fast Downward's translation is about linear in the task); a stream call costs CALL_UNITS; popping a binding
+# (Fast Downward's translation is about linear in the task); a stream call costs CALL_UNITS, plus
+# INSTANCE_UNITS for every stream instance its new facts create (a new pose pairs with every pose so far, so
+# instantiation grows quadratically with samples and soon dominates cheap stream calls); popping a binding
 # without a call costs BOOKKEEPING_UNITS.
 PLAN_UNITS = 50.0  # a warm Fast Downward call on a tiny task: ~45 ms here
 FACTS_PER_UNIT = 5.0  # ~0.2 ms of translation and search per fact of the task (measured on packing-5 tasks)
 CALL_UNITS = 1.0
+INSTANCE_UNITS = 0.02  # ~20 us to create an instance and carry its optimistic result (relay example, 125k instances)
 BOOKKEEPING_UNITS = 0.05
 IDLE_SAMPLING_UNITS = 200.0  # sampling granted when there is nothing new to plan with
 
@@ -122,9 +125,10 @@ class SkeletonQueue:
         while self.heap and self.sample_units < end:
             self.state.check_time()
             _, _, b = heapq.heappop(self.heap)
-            calls = self.state.stats.stream_evaluations
+            calls, created = self.state.stats.stream_evaluations, self.state.instantiator.created
             cand = self.process(b)
-            self.sample_units += BOOKKEEPING_UNITS + CALL_UNITS * (self.state.stats.stream_evaluations - calls)
+            self.sample_units += (BOOKKEEPING_UNITS + CALL_UNITS * (self.state.stats.stream_evaluations - calls)
+                                  + INSTANCE_UNITS * (self.state.instantiator.created - created))
             if cand is not None:
                 return cand
         return None

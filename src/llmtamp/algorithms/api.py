@@ -76,7 +76,7 @@ def solve(
     from llmtamp.algorithms.run_state import Deadline, RunState
     from llmtamp.algorithms.store import EventLog
     from llmtamp.errors import ConfigError
-    from llmtamp.planners.fast_downward import FastDownwardPlanner
+    from llmtamp.algorithms import planner_pool
 
     algorithm = algorithm.lower()
     runners = {
@@ -90,7 +90,7 @@ def solve(
     engine = _engine_settings(settings, overrides)
     own_planner = planner is None
     t_start = time.perf_counter()
-    planner = planner or FastDownwardPlanner()
+    planner = planner or planner_pool.borrow()  # a warm planner: no translator start per solve
     events = event_log if isinstance(event_log, EventLog) else EventLog(event_log)
     try:
         state = RunState(
@@ -99,7 +99,7 @@ def solve(
         )
     except Deadline:  # instantiating the initial facts used up the time
         if own_planner:
-            planner.close()
+            planner_pool.give_back(planner)
         events.emit("end", reason="timeout")
         if not isinstance(event_log, EventLog):
             events.close()
@@ -116,7 +116,7 @@ def solve(
         reason = "timeout"
     finally:
         if own_planner:
-            planner.close()
+            planner_pool.give_back(planner)
     stats = state.stats.as_dict()
     stats["run_time_s"] = state.elapsed()
     stats["algorithm"] = algorithm

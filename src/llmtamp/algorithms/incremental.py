@@ -32,6 +32,7 @@ def solve_incremental(state: RunState, max_complexity: float = math.inf, success
         state.check_time()
         state.stats.iterations += 1
         state.stats.complexity = limit
+        state.release(limit)
         take_new()
         while queue and queue[0][0] <= limit:
             c, _, inst = heapq.heappop(queue)
@@ -51,9 +52,9 @@ def solve_incremental(state: RunState, max_complexity: float = math.inf, success
                     best = cand
                 if best.cost <= success_cost:
                     return best
-        if not queue:
+        if not queue and not state.deferred:
             return best  # every instance enumerated: the real facts are all there will be
-        limit = max(limit + 1, queue[0][0])
+        limit = max(limit + 1, min(queue[0][0] if queue else math.inf, state.deferred[0][0] if state.deferred else math.inf))
     return best
 
 

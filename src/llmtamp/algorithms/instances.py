@@ -60,6 +60,7 @@ class StreamInstance:
     successes: int = 0
     creation_complexity: int = 0
     fluent_facts: tuple = ()  # a fluent test's instance is per state: the facts of its :fluents predicates
+    queued: bool = False  # entered the instantiator's pending queue (instances made on demand have not)
 
     def domain_facts(self) -> list[Fact]:
         if self._domain is None:
@@ -105,6 +106,7 @@ class Instantiator:
         self.streams = streams
         self.tick = tick  # called now and then while joining (the run's deadline check); may raise
         self._joined = 0
+        self.created = 0  # instances created from facts so far (ADAPTIVE counts them as sampling work)
         self.by_pred: dict[str, list[tuple[StreamDef, int]]] = defaultdict(list)
         for s in streams:
             for i, atom in enumerate(s.domain):
@@ -136,7 +138,8 @@ class Instantiator:
                 if self.tick is not None and self._joined % self.TICK_EVERY == 0:
                     self.tick()
                 inputs = tuple(full[v] for v in stream.inputs)
-                if (stream.name, inputs) in self.instances:
+                old = self.instances.get((stream.name, inputs))
+                if old is not None and old.queued:
                     continue
                 c = max((complexity_of(f) for f in substitute(stream.domain, full)), default=0)
                 inst = self._instance(stream, inputs, c)
@@ -162,10 +165,17 @@ class Instantiator:
 
     def _instance(self, stream: StreamDef, inputs: tuple[str, ...], complexity: int) -> StreamInstance | None:
         key = (stream.name, inputs)
-        if key in self.instances:
-            return None
-        inst = StreamInstance(stream, inputs, creation_complexity=complexity)
+        old = self.instances.get(key)
+        if old is not None:
+            if old.queued:
+                return None
+            old.queued = True  # made on demand (get) before its facts arrived: it still gets its turn
+            old.creation_complexity = complexity
+            heapq.heappush(self.pending, (complexity, next(self._tie), old))
+            return old
+        inst = StreamInstance(stream, inputs, creation_complexity=complexity, queued=True)
         self.instances[key] = inst
+        self.created += 1
         heapq.heappush(self.pending, (complexity, next(self._tie), inst))
         return inst
 

@@ -7,6 +7,8 @@ execute in parallel in one process or many.
 from __future__ import annotations
 
 import dataclasses
+import heapq
+import itertools
 import logging
 import math
 import numbers
@@ -44,6 +46,7 @@ from llmtamp.pddl.model import (
     map_increases,
 )
 from llmtamp.pddl.parser import parse_domain
+from llmtamp.pddl.walk import effect_leaves
 from llmtamp.pddl.validate import ValidationResult, validate_plan
 from llmtamp.planners.base import PlanResult, TaskPlanner
 from llmtamp.streams.adapters import LastBatch, StreamFn, WildOutput, from_callable
@@ -176,6 +179,9 @@ class RunState:
         # negated tests run on demand; instantiation checks the deadline (joins can grow quadratically)
         self.instantiator = Instantiator([s for s in streams if s.name not in self.negated], tick=self.check_time)
         self.waiting: dict[Fact, list[StreamInstance]] = {}  # optimistic fact -> functions/rules to redo when real
+        self.join_limit: float = 0  # real facts above it wait in `deferred` until a limit reaches them
+        self.deferred: list[tuple[int, int, Fact]] = []
+        self._tie = itertools.count()
         self.init_facts: list[Fact] = []
         self._add_initial(problem.init, domain)
         for inst in self.instantiator.start():
@@ -321,8 +327,24 @@ class RunState:
         self.real_achiever[fact] = result
         for inst in self.waiting.pop(fact, ()):  # instances that were optimistic only through this fact
             self._on_new_instance(inst)
+        if complexity > self.join_limit:
+            # joined only when the complexity limit reaches it: every instance it completes would lie beyond
+            # the limit anyway, and joining every deep sample at once grows the instances quadratically
+            heapq.heappush(self.deferred, (complexity, next(self._tie), fact))
+            return
+        self._join(fact)
+
+    def _join(self, fact: Fact) -> None:
         for inst in self.instantiator.add_fact(fact, self.complexity_of):
             self._on_new_instance(inst)
+
+    def release(self, limit: float) -> None:
+        """Join the real facts deferred so far whose complexity is within `limit` (see add_real_fact)."""
+        self.join_limit = max(self.join_limit, limit)
+        while self.deferred and self.deferred[0][0] <= limit:
+            _, _, fact = heapq.heappop(self.deferred)
+            if self.evaluations.get(fact, math.inf) <= limit:
+                self._join(fact)
 
     def _wait_for_real(self, inst: StreamInstance) -> bool:
         """Whether some domain fact of `inst` is still only optimistic; if so, `inst` is revisited when it is real.
@@ -439,6 +461,7 @@ class RunState:
         Instances of `eager` streams whose inputs are all real are evaluated for real instead.
         """
         n = 0
+        self.release(limit)
         for inst in self.instantiator.pop_pending(limit):
             s = inst.stream
             if s.kind in ("function", "rule") or self.is_negated(s) or inst.disabled or inst.enumerated:
@@ -642,7 +665,27 @@ class RunState:
         return self.build_problem(self.evaluations.keys(), real_only=True)
 
     def validate(self, plan: list[tuple[str, tuple[str, ...]]], domain: Domain | None = None) -> ValidationResult:
+        self._evaluate_plan_costs(plan, domain or self.domain)
         return validate_plan(domain or self.domain, self.real_problem(), plan)
+
+    def _evaluate_plan_costs(self, plan, domain: Domain) -> None:
+        """Evaluate the cost functions a bound plan needs that instantiation has not reached (deferred samples)."""
+        for name, args in plan:
+            action = domain.action(name)
+            if action is None or len(action.params) != len(args):
+                continue  # validation reports it
+            binding = dict(zip((p.name for p in action.params), args))
+            for leaf, _, params in effect_leaves(action.effect):
+                if not isinstance(leaf, Increase) or not isinstance(leaf.value, FuncTerm) or params:
+                    continue
+                stream = self.streams.get(leaf.value.name)
+                inputs = tuple(binding.get(a, a) for a in leaf.value.args)
+                key = (leaf.value.name,) + inputs
+                if stream is None or stream.kind != "function" or key in self.numeric_real:
+                    continue
+                inst = self.instantiator.get(stream, inputs)
+                if all(f in self.evaluations for f in inst.domain_facts()):
+                    self._evaluate_function(inst, key)
 
     def to_values(self, plan: list[tuple[str, tuple[str, ...]]]) -> list[tuple[str, tuple]]:
         out = []
@@ -656,7 +699,7 @@ class RunState:
 
     def pending_beyond(self, limit: float) -> bool:
         """Whether raising the complexity limit could still change the optimistic task."""
-        if self.instantiator.min_pending < math.inf:
+        if self.instantiator.min_pending < math.inf or self.deferred:
             return True
         if any(c > limit for c in self.evaluations.values()):
             return True
