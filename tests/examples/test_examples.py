@@ -7,7 +7,7 @@ import pytest
 
 from llmtamp import solve
 from llmtamp.algorithms.api import ALGORITHMS
-from llmtamp.examples import scan_exogenous, shelf_fluent
+from llmtamp.examples import planar_tamp, relay_derived, scan_exogenous, shelf_fluent
 
 
 @pytest.mark.parametrize("algorithm", ALGORITHMS)
@@ -43,3 +43,44 @@ def test_exogenous_stream_facts_hold_only_after_the_scan(algorithm):
     s = solve(problem, algorithm=algorithm, max_time=60)
     assert s.solved, s.reason
     scan_exogenous.check_plan(problem, s.plan)
+
+
+_SLOW = {("pack", "focused"), ("pack", "incremental")}
+
+
+@pytest.mark.parametrize("algorithm", ALGORITHMS)
+@pytest.mark.parametrize("variant", planar_tamp.VARIANTS)
+def test_planar_pick_and_place_in_every_variant(variant, algorithm, request):
+    if (variant, algorithm) in _SLOW:
+        request.applymarker(pytest.mark.slow)
+    problem = planar_tamp.make_problem(variant)
+    s = solve(problem, algorithm=algorithm, max_time=120, stream_info=planar_tamp.STREAM_INFO)
+    assert s.solved, s.reason
+    assert planar_tamp.check_plan(problem, s.plan) == pytest.approx(s.cost)
+    if variant in ("blocked", "tight"):
+        steps = [(n, a[0]) for n, a in s.plan]
+        last_place_a = max(i for i, st in enumerate(steps) if st == ("place", "a"))
+        assert steps.index(("pick", "b")) < last_place_a  # the blocker leaves the region before a enters
+
+
+def test_planar_replay_catches_a_collision():
+    """The independent check can fail: b placed back onto the region a now occupies."""
+    problem = planar_tamp.make_problem("blocked")
+    s = solve(problem, algorithm="bilevel", max_time=60, stream_info=planar_tamp.STREAM_INFO)
+    plan = list(s.plan)
+    place_a = max(i for i, (n, a) in enumerate(plan) if n == "place" and a[0] == "a")
+    pose_a = plan[place_a][1][1]
+    b_place = next(i for i, (n, a) in enumerate(plan) if n == "place" and a[0] == "b")
+    name, (b, p, g, q) = plan[b_place]
+    plan[b_place] = (name, (b, pose_a, g, q))
+    with pytest.raises(AssertionError):
+        planar_tamp.check_plan(problem, plan)
+
+
+@pytest.mark.parametrize("algorithm", ALGORITHMS)
+def test_relays_bridge_the_gap_through_a_recursive_derived_predicate(algorithm):
+    problem = relay_derived.make_problem()
+    s = solve(problem, algorithm=algorithm, max_time=120, stream_info=relay_derived.STREAM_INFO)
+    assert s.solved, s.reason
+    relay_derived.check_plan(problem, s.plan)
+    assert len(s.plan) >= 2  # range 2 over a gap of 5: one relay cannot do it
