@@ -61,8 +61,8 @@ def solve(
 ) -> Solution:
     """Solve a PDDLStream problem; the plan holds Python values. No plan: `plan is None` and `reason` says why.
 
-    `planner` is any TaskPlanner (default: Fast Downward); if it has `attach(state)`, it is given the RunState
-    (object table, optimistic origins, stream instances) before the first call. `event_log` is a path for the JSONL event log.
+    `planner` is any llmtamp.planners.base.TaskPlanner (default: a warm Fast Downward); its `attach(state)` hook
+    is given the RunState (object table, optimistic origins, stream instances) before the first call. `event_log` is a path for the JSONL event log.
     `stream_overrides` replaces stream callables by name (e.g. an LLM sampler). `settings` (default:
     EngineSettings()) are the algorithm's parameters; keyword `overrides` name EngineSettings fields
     (`search_sample_ratio=2`, `max_step_calls=20`, `unit_costs=True` ...) and replace them; an unknown one or a
@@ -76,8 +76,8 @@ def solve(
     from llmtamp.algorithms.run_state import Deadline, RunState
     from llmtamp.algorithms.instrumentation import EventLog
     from llmtamp.errors import ConfigError
+    from llmtamp.algorithms import planner_pool
     from llmtamp.planners.base import TaskPlanner
-    from llmtamp.planners.fast_downward import FastDownwardPlanner
 
     algorithm = algorithm.lower()
     runners: dict[str, Callable[..., Any]] = {
@@ -93,7 +93,7 @@ def solve(
         raise ConfigError(f"planner must be a llmtamp.planners.base.TaskPlanner, got {type(planner).__name__}")
     own_planner = planner is None
     t_start = time.perf_counter()
-    planner = planner or FastDownwardPlanner()
+    planner = planner or planner_pool.borrow()  # a warm planner: no translator start per solve
     events = event_log if isinstance(event_log, EventLog) else EventLog(event_log)
     try:
         state = RunState(
@@ -102,7 +102,7 @@ def solve(
         )
     except Deadline:  # instantiating the initial facts used up the time
         if own_planner:
-            planner.close()
+            planner_pool.give_back(planner)
         events.emit("end", reason="timeout")
         if not isinstance(event_log, EventLog):
             events.close()
@@ -117,7 +117,7 @@ def solve(
         reason = "timeout"
     finally:
         if own_planner:
-            planner.close()
+            planner_pool.give_back(planner)
     stats = state.stats.as_dict()
     stats["run_time_s"] = state.elapsed()
     stats["algorithm"] = algorithm
