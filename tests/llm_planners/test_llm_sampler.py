@@ -15,7 +15,7 @@ from llmtamp.domains import make_domain
 from llmtamp.errors import ProviderError
 from llmtamp.llm.scripted import ScriptedModel
 from llmtamp.llm_planners.sampler import HEADER, LlmSampler, build_samplers
-from llmtamp.llm_planners.setup import FailureCounters
+from llmtamp.llm_planners.context import FailureCounters
 
 NUM = r"(-?\d+(?:\.\d+)?)"
 PLACE = re.compile(rf"block (\S+) \({NUM} x {NUM} x {NUM}\) resting on (\S+) \(centre \({NUM}, {NUM}\), size {NUM} x {NUM}\)")

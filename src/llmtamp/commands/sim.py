@@ -72,5 +72,5 @@ def _estimate(args: argparse.Namespace) -> int:
     console.print(table)
     console.print(f"Total: {t['runs']} runs, {t['calls']:,.0f} calls, {t['input_tokens']:,.0f} input + "
                   f"{t['thinking_tokens']:,.0f} thinking + {t['output_tokens']:,.0f} output tokens, "
-                  f"{money(t['dollars'])}, about {t['wall_s'] / 3600:.2f} h wall time on {result.workers} worker(s).")
+                  f"{money(t['dollars'])}, about {(t['wall_s'] or 0.0) / 3600:.2f} h wall time on {result.workers} worker(s).")
     return 0

@@ -122,7 +122,7 @@ class EngineModel(abc.ABC):
             paths.extend(chat.save(directory, chat.name()))
         return paths
 
-    def close(self) -> None:
+    def close(self) -> None:  # noqa: B027 - optional hook, nothing to release by default
         """Release provider clients and loaded weights (the ledger and transcripts stay readable)."""
 
     # --- engine ---------------------------------------------------------------------------------
@@ -154,6 +154,8 @@ class EngineModel(abc.ABC):
     def _acquire(self, tokens: int) -> float:
         """Wait for the shared rate limiter, at most until the run's deadline."""
         left = None if self.deadline is None else max(0.0, self.deadline - time.monotonic())
+        if self.rate_limiter is None:
+            return 0.0
         try:
             return self.rate_limiter.acquire(tokens, timeout_s=left)
         except TimeoutError as exc:

@@ -1,9 +1,10 @@
-"""`build(planner_id, domain, spec, artifacts, deadline) -> LlmSetup`: the components a planner name asks for, wired.
+"""The LLM wiring of a run: `open_context(spec, artifacts, deadline) -> LlmContext` opens the run's model, then
+`wire(ctx, planner_id, domain, spec, deadline)` builds the components the planner name asks for into it.
 
 One model per run, opened from `spec.model` with the spec's record/replay cache, token protocol and retry
-policy (`spec.settings.llm`); every
-component shares its ledger (tokens per role) and the run's FailureCounters. DIRECT or THINKING comes from
-the planner name. Components: pddl (LlmTaskPlanner), poses (the sampler module's LLM samplers as stream
+policy (`spec.settings.llm`); every component shares its ledger (tokens per role) and the run's
+FailureCounters. DIRECT or THINKING comes from the planner name. BUILDERS maps each component to the
+function that wires it: pddl (LlmTaskPlanner), poses (the sampler module's LLM samplers as stream
 overrides), pddl+poses (both, separate chats), integrated (IntegratedPlanner plus its proposal-fed stream
 overrides), model (the MODEL designer's own PDDLStream problem).
 
@@ -12,20 +13,20 @@ Tests and embedders may pass a ready ChatModel as `spec.llm_model` instead of a 
 
 from __future__ import annotations
 
-import logging
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 from llmtamp.domains.base import DomainInstance
 from llmtamp.errors import ConfigError
 from llmtamp.identity import PlannerId
 from llmtamp.llm.types import ChatModel
-from llmtamp.llm_planners.setup import FailureCounters, LlmSetup
-from llmtamp.records import RunRecord, RunSpec
+from llmtamp.llm_planners.context import LlmContext
+from llmtamp.records import RunSpec
+from llmtamp.vocabulary import Component
 
-log = logging.getLogger(__name__)
 
-def open_run_model(spec: RunSpec):
+def open_run_model(spec: RunSpec) -> tuple[ChatModel, bool]:
     """(model, owned): the injected ChatModel, or one opened from spec.model with the spec's cache/protocol."""
     injected = spec.llm_model
     if injected is not None:
@@ -50,7 +51,7 @@ def open_run_model(spec: RunSpec):
         limiter = SharedTokenBucket(limit.state_path, limit.quota, limit.tokens_per_minute)
     retry = RetryPolicy(rate_limit_retries=llm.rate_limit_retries, transient_retries=llm.transient_retries,
                         base_delay_s=llm.retry_base_delay_s, max_delay_s=llm.retry_max_delay_s)
-    engine = dict(cache=cache, protocol=llm.token_protocol, ledger=TokenLedger(), rate_limiter=limiter, retry=retry)
+    engine: dict[str, Any] = dict(cache=cache, protocol=llm.token_protocol, ledger=TokenLedger(), rate_limiter=limiter, retry=retry)
     if is_sim(spec.model):  # the simulated LLM: a separate server process behind the openai: backend
         from llmtamp.sim.launch import open_sim_model
 
@@ -59,79 +60,80 @@ def open_run_model(spec: RunSpec):
     return model, True
 
 
-def _samplers(domain: DomainInstance, model, counters: FailureCounters, pid: PlannerId, spec: RunSpec,
-              deadline: float, max_tokens: int | None) -> dict:
-    try:
-        from llmtamp.llm_planners.sampler import build_samplers
-    except ImportError as exc:
-        raise ConfigError(f"the POSES component is not available: {exc}") from None
-    if not domain.llm_samplers:
-        raise ConfigError(f"domain {domain.name} has no streams the POSES component can replace")
-    return build_samplers(domain, model, counters, pid.mode, spec.seed, deadline=deadline,
-                          max_output_tokens=max_tokens)
+@dataclass(frozen=True)
+class Wiring:
+    """What every component builder needs: the run's domain, spec, LLM mode and deadline, and the answer bounds."""
+
+    domain: DomainInstance
+    spec: RunSpec
+    mode: str
+    deadline: float
+    max_rounds: int
+    max_output_tokens: int | None
 
 
-def build(pid: PlannerId, domain: DomainInstance, spec: RunSpec, artifacts: Path | None, deadline: float,
-          setup: LlmSetup | None = None) -> LlmSetup:
-    """The LlmSetup for `pid` on `domain` (contract in setup.py); `deadline` is the run's end on time.monotonic().
+def _pddl(ctx: LlmContext, w: Wiring) -> None:
+    from llmtamp.llm_planners.pddl_planner import LlmTaskPlanner
 
-    A caller passing its own `setup` gets `fill`/`close` on it as soon as the model is open, so a build that
-    fails part-way (a MODEL design whose provider died) still reports the LLM use it had and saves transcripts.
-    """
-    if not pid.uses_llm:
-        raise ConfigError(f"planner {pid.name} uses no LLM")
-    setup = setup if setup is not None else LlmSetup(artifacts=artifacts)
+    ctx.task_planner = LlmTaskPlanner(ctx.model, ctx.counters, mode=w.mode, seed=w.spec.seed,
+                                      max_rounds=w.max_rounds, max_output_tokens=w.max_output_tokens)
+
+
+def _poses(ctx: LlmContext, w: Wiring) -> None:
+    from llmtamp.llm_planners.sampler import build_samplers
+
+    if not w.domain.llm_samplers:
+        raise ConfigError(f"domain {w.domain.name} has no streams the POSES component can replace")
+    ctx.stream_overrides = build_samplers(w.domain, ctx.model, ctx.counters, w.mode, w.spec.seed,
+                                          deadline=w.deadline, max_output_tokens=w.max_output_tokens)
+
+
+def _pddl_and_poses(ctx: LlmContext, w: Wiring) -> None:
+    _pddl(ctx, w)
+    _poses(ctx, w)
+
+
+def _integrated(ctx: LlmContext, w: Wiring) -> None:
+    from llmtamp.llm_planners.integrated import IntegratedPlanner
+
+    planner = IntegratedPlanner(ctx.model, ctx.counters, w.domain, mode=w.mode, seed=w.spec.seed,
+                                max_rounds=w.max_rounds, max_output_tokens=w.max_output_tokens)
+    ctx.task_planner = planner
+    ctx.stream_overrides = planner.stream_overrides()
+
+
+def _model(ctx: LlmContext, w: Wiring) -> None:
+    from llmtamp.llm_planners.model_design import design
+
+    ctx.problem, ctx.stream_info = design(w.domain, ctx.model, ctx.counters, w.mode, w.spec.seed, w.deadline)
+
+
+# component name (the planner name's last part) -> the builder that wires it into the run's LlmContext
+BUILDERS: dict[Component, Callable[[LlmContext, Wiring], None]] = {
+    Component.PDDL: _pddl,
+    Component.POSES: _poses,
+    Component.PDDL_POSES: _pddl_and_poses,
+    Component.INTEGRATED: _integrated,
+    Component.MODEL: _model,
+}
+
+
+def open_context(spec: RunSpec, artifacts: Path | None, deadline: float) -> LlmContext:
+    """The run's model, opened (or injected) and bound to the run: its deadline (no call starts, waits or
+    evaluates past it) and, with artifacts, transcripts and the call ledger written as they happen."""
     model, owned = open_run_model(spec)
-    model.deadline = deadline  # no call starts, waits or evaluates past the run's end
+    model.deadline = deadline
     if artifacts is not None:  # evidence as it happens: a killed run keeps its transcripts and ledger
         model.transcript_dir = artifacts / "transcripts"
         model.ledger.log_path = artifacts / "llm_calls.jsonl"
-    counters = FailureCounters()
-    planners: list[Any] = []
+    return LlmContext(model, owned, artifacts=artifacts)
 
-    def fill(record: RunRecord) -> None:
-        counters.fill(record)
-        ledger = model.ledger
-        record.counters.update(ledger.counters())
-        record.llm_calls = ledger.llm_calls
-        record.llm_time_s = ledger.llm_time_s
-        record.quota_wait_s = ledger.quota_wait_s
-        record.cost_usd = ledger.cost_usd()
 
-    def close() -> None:
-        for p in planners:
-            p.close()
-        if artifacts is not None and hasattr(model, "save_transcripts"):
-            try:
-                model.save_transcripts(artifacts / "transcripts")
-            except OSError as exc:
-                log.warning("could not save transcripts: %s", exc)
-        if owned:
-            model.close()
-
-    setup.fill = fill
-    setup.close = close
-    max_rounds = spec.settings.llm.max_rounds
-    max_tokens = spec.settings.llm.output_tokens_for(getattr(model, "provider", ""))
-    if pid.llm in ("pddl", "pddl+poses"):
-        from llmtamp.llm_planners.pddl_planner import LlmTaskPlanner
-
-        planners.append(LlmTaskPlanner(model, counters, mode=pid.mode, seed=spec.seed, max_rounds=max_rounds,
-                                       max_output_tokens=max_tokens))
-    if pid.llm in ("poses", "pddl+poses"):
-        setup.stream_overrides = _samplers(domain, model, counters, pid, spec, deadline, max_tokens)
-    if pid.llm == "integrated":
-        from llmtamp.llm_planners.integrated import IntegratedPlanner
-
-        planner = IntegratedPlanner(model, counters, domain, mode=pid.mode, seed=spec.seed, max_rounds=max_rounds,
-                                    max_output_tokens=max_tokens)
-        planners.append(planner)
-        setup.stream_overrides = planner.stream_overrides()
-    if pid.llm == "model":
-        try:
-            from llmtamp.llm_planners.model_design import design
-        except ImportError as exc:
-            raise ConfigError(f"the MODEL component is not available: {exc}") from None
-        setup.problem, setup.stream_info = design(domain, model, counters, pid.mode, spec.seed, deadline)
-    setup.task_planner = planners[0] if planners else None
-    return setup
+def wire(ctx: LlmContext, pid: PlannerId, domain: DomainInstance, spec: RunSpec, deadline: float) -> None:
+    """Build the components `pid` names into `ctx` (BUILDERS). The caller holds `ctx` before this starts, so a
+    wiring that fails part-way (a MODEL design whose provider died) still reports its LLM use and transcripts."""
+    builder = BUILDERS.get(Component(pid.llm)) if pid.uses_llm else None
+    if builder is None:
+        raise ConfigError(f"planner {pid.name} uses no LLM")
+    llm = spec.settings.llm
+    builder(ctx, Wiring(domain, spec, pid.mode, deadline, llm.max_rounds, llm.output_tokens_for(ctx.model.provider)))
