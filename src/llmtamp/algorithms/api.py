@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Callable
 
 from llmtamp.settings import RunSettings
 from llmtamp.settings.engine import EngineSettings
@@ -61,8 +61,8 @@ def solve(
 ) -> Solution:
     """Solve a PDDLStream problem; the plan holds Python values. No plan: `plan is None` and `reason` says why.
 
-    `planner` is any TaskPlanner (default: Fast Downward); if it has `attach(state)`, it is given the RunState
-    (object table, optimistic origins, stream instances) before the first call. `event_log` is a path for the JSONL event log.
+    `planner` is any llmtamp.planners.base.TaskPlanner (default: a warm Fast Downward); its `attach(state)` hook
+    is given the RunState (object table, optimistic origins, stream instances) before the first call. `event_log` is a path for the JSONL event log.
     `stream_overrides` replaces stream callables by name (e.g. an LLM sampler). `settings` (default:
     EngineSettings()) are the algorithm's parameters; keyword `overrides` name EngineSettings fields
     (`search_sample_ratio=2`, `max_step_calls=20`, `unit_costs=True` ...) and replace them; an unknown one or a
@@ -74,12 +74,13 @@ def solve(
     from llmtamp.algorithms.focused import solve_focused
     from llmtamp.algorithms.incremental import solve_incremental
     from llmtamp.algorithms.run_state import Deadline, RunState
-    from llmtamp.algorithms.store import EventLog
+    from llmtamp.algorithms.instrumentation import EventLog
     from llmtamp.errors import ConfigError
     from llmtamp.algorithms import planner_pool
+    from llmtamp.planners.base import TaskPlanner
 
     algorithm = algorithm.lower()
-    runners = {
+    runners: dict[str, Callable[..., Any]] = {
         "adaptive": solve_adaptive,
         "bilevel": solve_bilevel,
         "focused": solve_focused,
@@ -88,6 +89,8 @@ def solve(
     if algorithm not in runners:
         raise ConfigError(f"unknown algorithm {algorithm!r}; choose from {', '.join(ALGORITHMS)}")
     engine = _engine_settings(settings, overrides)
+    if planner is not None and not isinstance(planner, TaskPlanner):
+        raise ConfigError(f"planner must be a llmtamp.planners.base.TaskPlanner, got {type(planner).__name__}")
     own_planner = planner is None
     t_start = time.perf_counter()
     planner = planner or planner_pool.borrow()  # a warm planner: no translator start per solve
@@ -104,9 +107,7 @@ def solve(
         if not isinstance(event_log, EventLog):
             events.close()
         return Solution(None, math.inf, [], {"run_time_s": time.perf_counter() - t_start, "algorithm": algorithm, "seed": seed}, "timeout")
-    attach = getattr(planner, "attach", None)
-    if callable(attach):
-        attach(state)  # planners that need the run's objects and values (LLM planners)
+    planner.attach(state)  # planners that need the run's objects and values (LLM planners)
     events.emit("start", algorithm=algorithm, seed=seed, negated_tests=sorted(state.negated))
     reason = "gave_up"
     cand = None

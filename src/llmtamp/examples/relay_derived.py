@@ -52,7 +52,7 @@ def make_problem(gap: float = 5.0, relays: int = 3, seed: int = 0) -> PDDLStream
         while True:
             yield ((round(float(rng.uniform(0.0, gap)), 3), round(float(rng.uniform(-1.0, 1.0)), 3)),)
 
-    init = [("Site", base), ("Site", target), ("Base", base), ("Target", target)]
+    init: list[tuple] = [("Site", base), ("Site", target), ("Base", base), ("Target", target)]
     for i in range(relays):
         init += [("Relay", f"r{i}"), ("Idle", f"r{i}")]
     stream_map = {"sample-site": from_gen_fn(sample_site),

@@ -23,7 +23,7 @@ from llmtamp.errors import ConfigError
 from llmtamp.experiments.spec import SweepSpec
 from llmtamp.llm.accounting import price_for
 from llmtamp.llm.types import Usage
-from llmtamp.records import RunRecord
+from llmtamp.records import TOKEN_ROLES, RunRecord
 from llmtamp.sim.errormodel import ErrorModel, is_sim
 
 DEFAULT_SIM = "sim:p_invalid=0.05,p_precondition=0.05,p_refuse=0.02,p_format=0.02,p_collide=0.1"
@@ -108,9 +108,9 @@ def summarise(records: list[RunRecord], counts: dict[tuple[str, str], int], mode
         n = len(rs)
         if not n:
             continue
-        mean = lambda f: sum(f(r) for r in rs) / n  # noqa: E731
+        mean = lambda f, rs=rs, n=n: sum(f(r) for r in rs) / n  # noqa: E731
         tokens = {k: mean(lambda r, k=k: sum(r.counters.get(f"tokens_{role}_{k}", 0)
-                                              for role in ("pddl", "sampling", "integrated", "model")))
+                                              for role in TOKEN_ROLES))
                   for k in ("input", "thinking", "output")}
         calls = mean(lambda r: r.llm_calls)
         usage = Usage(round(tokens["input"]), round(tokens["thinking"]), round(tokens["output"]))
