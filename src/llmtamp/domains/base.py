@@ -34,7 +34,8 @@ class LlmSamplerSpec:
     """A stream the POSES component may replace: how to describe it and check a candidate locally.
 
     `make_value(inputs, answer)` turns parsed numbers into the stream's output tuple; `check(inputs, outputs)`
-    applies the same local constraints as the engineered sampler.
+    applies the same local constraints as the engineered sampler. `task` names the sampler prompt the values
+    need (llm_planners/prompts/sampler_<task>.txt: "placement", "sight"; "" for a generic stream prompt).
     """
 
     stream: str
@@ -42,11 +43,13 @@ class LlmSamplerSpec:
     answer_fields: tuple[str, ...]  # e.g. ("x", "y", "yaw")
     make_value: Callable[[tuple, dict[str, float]], tuple]
     check: Callable[[tuple, tuple], SamplerCheck]
+    task: str = ""
     # The reference's information only (protocol.prompt_hints = false): the request as the reference's sampler
     # worded its facts (surfaces and the body's extents; base limits, target point and range), and the scene
     # part of its system prompt (the fixed obstacles' AABBs on Rovers, nothing for placements).
     reference_request: Callable[[tuple], str] | None = None
     reference_scene: str = ""
+    request_size: str = "placements_per_request"  # the ProtocolSettings field: candidates asked per request
 
 
 @dataclass
@@ -66,3 +69,4 @@ class DomainInstance:
     geometry_text: Callable[[], str]  # fixed scene geometry for LLM prompts
     llm_samplers: dict[str, LlmSamplerSpec] = field(default_factory=dict)
     describe_value: Callable[[Any], str] = repr  # compact text for a continuous value (poses, grasps, confs, trajs)
+    streams: Any = None  # the object whose methods are the Python streams (scripted plans, tests, measurements)

@@ -30,7 +30,7 @@ from llmtamp.errors import ProviderError, LlmTampError, ParseError
 from llmtamp.examples import pick_place_1d
 from llmtamp.llm.types import ChatModel
 from llmtamp.llm_planners.parsing import MissingSection, parse_action, quote, section_lines
-from llmtamp.llm_planners.setup import FailureCounters
+from llmtamp.llm_planners.context import FailureCounters
 from llmtamp.llm_planners.templates import PROMPT_DIR, render
 from llmtamp.pddl.model import AndEffect, Domain, ForallEffect, When
 from llmtamp.settings.protocol import ProtocolSettings
@@ -429,9 +429,10 @@ def run_design(
     """
     protocol = protocol or ProtocolSettings()
     cat = catalog(domain, protocol.model_action_notes)
-    if hasattr(model, "deadline"):  # in-process models stop generating at the deadline
-        model.deadline = deadline if model.deadline is None else min(model.deadline, deadline)
-    chat = model.start_chat(system_prompt(protocol.model_conditional_effects), mode=mode, seed=seed, role="model", max_output_tokens=max_output_tokens)
+    # in-process models stop generating at the deadline
+    model.deadline = deadline if model.deadline is None else min(model.deadline, deadline)
+    chat = model.start_chat(system_prompt(protocol.model_conditional_effects), mode=mode, seed=seed, role="model",
+                            max_output_tokens=max_output_tokens)
     text = problem_prompt(domain, cat)
     result = DesignResult(NO_ABSTRACTION, names={n: domain.describe_value(v) for n, v in cat.values.items()})
     while time.monotonic() < deadline:

@@ -31,11 +31,11 @@ from llmtamp.llm_planners.parsing import (
     parse_plan_section,
     quote,
 )
-from llmtamp.llm_planners.setup import FailureCounters
+from llmtamp.llm_planners.context import FailureCounters
 from llmtamp.llm_planners.templates import render
 from llmtamp.pddl.model import Domain, Problem
 from llmtamp.pddl.validate import validate_plan
-from llmtamp.planners.base import PlanResult
+from llmtamp.planners.base import PlanResult, TaskPlanner
 from llmtamp.settings.protocol import ProtocolSettings
 
 log = logging.getLogger(__name__)
@@ -95,7 +95,7 @@ def invalid_feedback(lines: str, relist: list[str] | None) -> str:
     return render("pddl_feedback_invalid", lines=lines, relist=again)
 
 
-class LlmTaskPlanner:
+class LlmTaskPlanner(TaskPlanner):
     """TaskPlanner backed by a chat model (role `pddl`); see the module docstring for the dialog."""
 
     role = "pddl"

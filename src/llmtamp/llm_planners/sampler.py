@@ -37,7 +37,7 @@ from llmtamp.domains.base import DomainInstance, LlmSamplerSpec, SamplerCheck
 from llmtamp.errors import ProviderError, TokenLimitError
 from llmtamp.llm.types import ChatModel
 from llmtamp.llm_planners.parsing import MissingSection, parse_number_tuples, quote, section_lines
-from llmtamp.llm_planners.setup import FailureCounters
+from llmtamp.llm_planners.context import FailureCounters
 from llmtamp.llm_planners.templates import render
 from llmtamp.records import SAMPLING_FAILURES
 from llmtamp.settings.protocol import ProtocolSettings
@@ -52,17 +52,13 @@ MAX_FEEDBACK = 24  # feedback lines per request (the newest are kept)
 # Fields the domain's make_value fills itself when absent; the sampler does not ask for them (rovers: the
 # heading faces the target, as the reference's sampler did).
 SELF_FILLED = ("theta",)
-TASKS = {"sample-pose": "placement", "obj-inv-visible": "sight", "com-inv-visible": "sight"}
 WHAT = {"placement": "block placements", "sight": "rover base positions"}
 
 
-def request_size(protocol: ProtocolSettings, stream: str) -> int:
-    """How many candidates one request asks for (the reference: 50 placements, 3 imaging, 25 communication)."""
-    if stream == "obj-inv-visible":
-        return protocol.imaging_per_request
-    if stream == "com-inv-visible":
-        return protocol.communication_per_request
-    return protocol.placements_per_request
+def request_size(protocol: ProtocolSettings, spec: LlmSamplerSpec) -> int:
+    """How many candidates one request asks for: the protocol field the spec names (the reference: 50
+    placements, 3 imaging and 25 communication configurations)."""
+    return int(getattr(protocol, spec.request_size))
 
 
 @dataclass(frozen=True)
@@ -122,8 +118,8 @@ class LlmSampler:
         self.seed = seed
         self.deadline = deadline
         self.protocol = protocol or ProtocolSettings()
-        self.candidates = request_size(self.protocol, spec.stream)
-        self.task = TASKS.get(spec.stream)
+        self.candidates = request_size(self.protocol, spec)
+        self.task = spec.task or None
         ours = Layout(HEADER, tuple(f for f in spec.answer_fields if f not in SELF_FILLED) or tuple(spec.answer_fields))
         layouts = [ours]
         if self.task is not None:
@@ -146,7 +142,7 @@ class LlmSampler:
                       count=self.candidates)
         if self.reference_prompts:
             return render(f"sampler_system_reference_{self.task}", scene=self.spec.reference_scene, **common)
-        task = self.task
+        task = self.task  # the domain says which prompt its values need
         return render(
             "sampler_system",
             what=WHAT.get(task, f"outputs of the stream {self.spec.stream}"),

@@ -147,7 +147,7 @@ def pose_sampler_spec(scene: Scene, checks: SceneChecks) -> LlmSamplerSpec:
             f"Object {body} extents (size_x, size_y): ({sx:.3f}, {sy:.3f})"
         )
 
-    return LlmSamplerSpec("sample-pose", describe, ("x", "y", "yaw"), make_value, check,
+    return LlmSamplerSpec("sample-pose", describe, ("x", "y", "yaw"), make_value, check, task="placement",
                           reference_request=reference_request)
 
 
@@ -192,12 +192,13 @@ def build_instance(
         geometry_text=lambda: geometry_text(scene),
         llm_samplers={"sample-pose": pose_sampler_spec(scene, streams.checks)},
         describe_value=describe_value,
+        streams=streams,
     )
 
 
 def streams_of(instance: DomainInstance) -> PickPlaceStreams:
     """The stream object behind a pick-and-place instance (for scripted plans, tests and measurements)."""
-    streams = getattr(instance.problem.stream_map["sample-pose"].fn, "__self__", None)
+    streams = instance.streams
     if not isinstance(streams, PickPlaceStreams):
         raise TypeError(f"{instance.name} is not a pick-and-place instance")
     return streams

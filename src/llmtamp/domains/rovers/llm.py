@@ -144,8 +144,11 @@ def llm_samplers(geometry: RoverGeometry) -> dict[str, LlmSamplerSpec]:
             answer_fields=("x", "y", "theta"),
             make_value=_make_value(geometry, kind),
             check=_check(geometry),
+            task="sight",
             reference_request=_reference_request(scene, reach),
             reference_scene=reference_scene(scene, reach),
+            request_size=size,
         )
-        for stream, kind, reach in (("obj-inv-visible", "image", IMAGE_RANGE), ("com-inv-visible", "com", S.COM_RANGE))
+        for stream, kind, reach, size in (("obj-inv-visible", "image", IMAGE_RANGE, "imaging_per_request"),
+                                          ("com-inv-visible", "com", S.COM_RANGE, "communication_per_request"))
     }
