@@ -18,7 +18,7 @@ from llmtamp.identity import PlannerId
 from llmtamp.llm import ScriptedModel
 from llmtamp.llm_planners.integrated import IntegratedPlanner
 from llmtamp.llm_planners.sampler import LlmSampler
-from llmtamp.llm_planners.setup import FailureCounters
+from llmtamp.llm_planners.context import FailureCounters
 from llmtamp.records import RunSpec
 from llmtamp.runs import execute
 from llmtamp.settings import make_settings
