@@ -32,7 +32,12 @@ FACTS_PER_UNIT = 5.0  # ~0.2 ms of translation and search per fact of the task (
 CALL_UNITS = 1.0
 INSTANCE_UNITS = 0.02  # ~20 us to create an instance and carry its optimistic result (relay example, 125k instances)
 BOOKKEEPING_UNITS = 0.05
-IDLE_SAMPLING_UNITS = 200.0  # sampling granted when there is nothing new to plan with
+IDLE_SAMPLING_UNITS = 200.0
+# A visit turns at most this many of its instance's results into children. Instances are shared (the same
+# sample-pose instance serves every binding of every skeleton), so taking all results at once gave each
+# binding a child per sample ever drawn: packing-5 seed 7 popped 675k bindings for ~7k stream calls (105 s).
+# One per visit leaves the rest to the queue's priorities (20 seeds: mean 13.8 -> 6.4 s, max 105 -> 20 s).
+RESULTS_PER_VISIT = 1  # sampling granted when there is nothing new to plan with
 
 
 class SkeletonQueue:
@@ -93,8 +98,8 @@ class SkeletonQueue:
         if b.calls >= len(results) and not inst.enumerated:
             state.call(inst, disable=True)
             results = inst.all_results()
-        new = results[b.calls:]
-        b.calls = len(results)
+        new = results[b.calls:b.calls + RESULTS_PER_VISIT]
+        b.calls += len(new)
         for r in new:
             mapping = dict(b.mapping)
             mapping.update(zip(step.outputs, r.outputs))
@@ -109,7 +114,7 @@ class SkeletonQueue:
             self.push(child)
         if not new:
             b.report_failure()  # this step gave nothing (this time): the steps it depends on may be to blame
-        if not inst.enumerated:
+        if not inst.enumerated or b.calls < len(results):
             self.push(b)
         elif not results:
             state.stats.backtrack_failures += 1

@@ -7,7 +7,7 @@ the failed-test facts that must stay false (negated tests to run on the values t
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from llmtamp.algorithms.compile import FAILED_PREFIX
 from llmtamp.algorithms.instances import Fact
@@ -28,10 +28,11 @@ class Step:
     outputs: tuple[str, ...] = ()
     fluent_facts: tuple = ()  # a fluent test: the state's facts of its :fluents predicates where the plan uses it
 
-    @property
-    def needs(self) -> tuple[str, ...]:
-        """Every object the step's evaluation depends on: its inputs and those of its fluent facts."""
-        return self.inputs + tuple(a for f in self.fluent_facts for a in f[1:])
+    needs: tuple[str, ...] = field(init=False, repr=False, compare=False)  # inputs + fluent-fact objects
+
+    def __post_init__(self) -> None:
+        # every object the step's evaluation depends on (read on ADAPTIVE's hot path, so computed once)
+        object.__setattr__(self, "needs", self.inputs + tuple(a for f in self.fluent_facts for a in f[1:]))
 
     def __repr__(self) -> str:
         outs = f"->({' '.join(self.outputs)})" if self.outputs else ""
