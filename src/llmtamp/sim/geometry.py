@@ -40,6 +40,7 @@ _AABB = re.compile(rf"^\s*(?:\d+: )?(\S+):? \(\({_NUM}, {_NUM}\), \({_NUM}, {_NU
 _EXTENTS = re.compile(rf"Object (\S+) extents \(size_x, size_y\): \({_NUM}, {_NUM}\)")
 _LIMITS = re.compile(rf"x in \[-?{_NUM}, {_NUM}\]")
 DEFAULT_RADIUS = 0.2  # a rover's size when the prompt does not state it
+LOW_OBSTACLES = "(simulator: obstacles of unknown height are low)"
 
 GRID_STEP = 0.05  # metres per cell of the rover reachability search
 CLEARANCE = 0.06  # extra room kept from obstacles (the rover body overhangs its disc when it turns)
@@ -123,7 +124,8 @@ def _read_reference(text: str, scene: Scene) -> None:
         if surfaces_block and re.search(rf"^\s*\d+: {re.escape(name)} ", text, re.MULTILINE):
             scene.surfaces.setdefault(name, box)
         elif not any(b.name == name for b in scene.obstacles):
-            scene.obstacles.append(Box(name, box[0], box[1], box[2], box[3], 0.0, 0.0, math.inf))
+            height = 0.0 if LOW_OBSTACLES in text else math.inf
+            scene.obstacles.append(Box(name, box[0], box[1], box[2], box[3], 0.0, 0.0, height))
     for m in _EXTENTS.finditer(text):
         scene.blocks.setdefault(m.group(1), (float(m.group(2)), float(m.group(3)), 0.0, math.nan, math.nan))
     if not scene.floor:
@@ -253,7 +255,7 @@ def sight_positions(text: str, rover: str, target: tuple[float, float], band: tu
         seen = np.ones((n, n), dtype=bool)
     tx, ty = target
     radius = scene.radius + margin + CLEARANCE
-    tall = [b for b in scene.obstacles if b.z1 > scene.camera - 1e-6 and b.distance(np.array(tx), np.array(ty)) > 0.05]
+    tall = [b for b in scene.obstacles if b.z1 > scene.camera and b.distance(np.array(tx), np.array(ty)) > 0.05]
     others = [xy for v, xy in scene.starts.items() if v != rover]
     lo, hi = band
     found = []
@@ -272,6 +274,10 @@ def sight_positions(text: str, rover: str, target: tuple[float, float], band: tu
             if any(_segment_point_distance((x, y), (tx, ty), o) < scene.radius + 0.02 for o in others):
                 continue
             found.append((math.hypot(x - start[0], y - start[1]) if start else abs(d - (lo + hi) / 2), x, y))
+    if not found and any(math.isinf(b.z1) for b in tall):
+        # the prompt gave no heights (the reference's AABBs): taking every obstacle as a sight blocker left
+        # nothing, so guess, as a model would, that the sight line passes over them
+        return sight_positions(_without_heights(text), rover, target, band, margin, count, attempt, rng, p_collide)
     found.sort()
     out = []
     for k in range(count):
@@ -283,6 +289,11 @@ def sight_positions(text: str, rover: str, target: tuple[float, float], band: tu
             x, y = b.x, b.y  # inside the nearest obstacle
         out.append((x, y, math.atan2(ty - y, tx - x)))
     return out
+
+
+def _without_heights(text: str) -> str:
+    """The prompt text with a note that makes `read_scene` treat obstacles of unknown height as low."""
+    return text + "\n" + LOW_OBSTACLES
 
 
 def _segment_point_distance(a, b, p) -> float:
