@@ -17,7 +17,7 @@ from matplotlib.figure import Figure
 from matplotlib.layout_engine import ConstrainedLayoutEngine
 from matplotlib.patches import Patch
 
-from llmtamp.analysis.analyze import METRICS, NO_MODEL, Analysis, Group, planner_sort_key
+from llmtamp.analysis.analyze import METRICS, Analysis, Group, planner_sort_key
 from llmtamp.errors import ConfigError
 from llmtamp.identity import LLM_COMPONENTS, PlannerId
 from llmtamp.records import OUTCOMES
@@ -323,7 +323,7 @@ def heatmap_figure(analysis: Analysis, metric: str, out_dir: Path) -> FigureFile
         ax.set_xticklabels(domains, fontsize=7)
         ax.set_yticks(range(len(planners)))
         ax.set_yticklabels(planners, fontsize=6)
-        ax.set_title(f"{title} \u00b7 {'no LLM' if model == NO_MODEL else model}", fontsize=8, loc="left")
+        ax.set_title(f"{title} \u00b7 {Group('', model).label}", fontsize=8, loc="left")
         fig.colorbar(image, ax=ax, shrink=0.9).ax.tick_params(which="both", labelsize=6)
     return save_figure(fig, out_dir, f"heatmap_{metric}", "heatmap", metric,
                  f"{title}, mean per run{' (log colour scale)' if log_scale else ''}")
