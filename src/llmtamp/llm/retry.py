@@ -2,7 +2,10 @@
 network, timeout and garbled answers a bounded number of times; then a classified ProviderError.
 
 Backends turn SDK exceptions into `TransientError` (worth another try) or `ProviderError` (not);
-the SDKs' own retry loops are switched off so every provider follows this one policy.
+the SDKs' own retry loops are switched off so every provider follows this one policy. A Retry-After
+longer than `max_retry_after_s` is not waited for (the call fails at once, classified); unreadable values
+(garbage, inf, nan) fall back to backoff; with a run deadline no wait goes past it (the call fails as
+`timeout`).
 """
 
 from __future__ import annotations
