@@ -30,7 +30,7 @@ from llmtamp.domains.base import DomainInstance, LlmSamplerSpec, SamplerCheck
 from llmtamp.errors import ProviderError, TokenLimitError
 from llmtamp.llm.types import ChatModel
 from llmtamp.llm_planners.parsing import MissingSection, parse_number_tuples, quote, section_lines
-from llmtamp.llm_planners.setup import FailureCounters
+from llmtamp.llm_planners.context import FailureCounters
 from llmtamp.llm_planners.templates import render
 from llmtamp.records import SAMPLING_FAILURES
 from llmtamp.streams.adapters import StreamFn, from_gen_fn
@@ -43,7 +43,6 @@ MAX_FEEDBACK = 24  # feedback lines per request (the newest are kept)
 # Fields the domain's make_value fills itself when absent; the sampler does not ask for them (rovers: the
 # heading faces the target, as the reference's sampler did).
 SELF_FILLED = ("theta",)
-TASKS = {"sample-pose": "placement", "obj-inv-visible": "sight", "com-inv-visible": "sight"}
 WHAT = {"placement": "block placements", "sight": "rover base positions"}
 
 
@@ -96,7 +95,7 @@ class LlmSampler:
 
     # ---- prompts ----------------------------------------------------------------------------------------
     def system_prompt(self) -> str:
-        task = TASKS.get(self.spec.stream)
+        task = self.spec.task  # the domain says which prompt its values need
         example = _fmt(tuple(0.1 * (i + 1) for i in range(len(self.fields))))
         return render(
             "sampler_system",

@@ -25,12 +25,13 @@ import tempfile
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 from llmtamp.errors import PlanningError
 from llmtamp.pddl.model import AndEffect, Domain, FuncTerm, Increase, NumericFact, Problem, map_increases
 from llmtamp.pddl.walk import effect_leaves
 from llmtamp.pddl.writer import write_domain, write_problem
-from llmtamp.planners.base import PlanResult
+from llmtamp.planners.base import PlanResult, TaskPlanner
 from llmtamp.planners.translator import TranslatorWorker, fd_bin_dir, limit_memory
 
 FD_MAX_COST = 2**31 - 1  # the search binary reads action costs as C++ int
@@ -148,8 +149,10 @@ def fd_task(domain: Domain, problem: Problem, cost_scale: int | None = None) -> 
         return e if isinstance(e.value, FuncTerm) else Increase(e.target, _scaled(e.value, scale))
 
     actions = tuple(dataclasses.replace(a, effect=map_increases(a.effect, scale_increase)) for a in domain.actions)
-    init = tuple(NumericFact(f.term, _scaled(f.value, scale)) if isinstance(f, NumericFact) else f for f in problem.init)
-    return dataclasses.replace(domain, actions=actions), dataclasses.replace(problem, init=init), scale
+    scaled: tuple[Any, ...] = tuple(
+        NumericFact(f.term, _scaled(f.value, scale)) if isinstance(f, NumericFact) else f for f in problem.init
+    )
+    return dataclasses.replace(domain, actions=actions), dataclasses.replace(problem, init=scaled), scale
 
 
 def plan_cost(domain: Domain, problem: Problem, plan: list[tuple[str, tuple[str, ...]]]) -> float | None:
@@ -178,7 +181,7 @@ def plan_cost(domain: Domain, problem: Problem, plan: list[tuple[str, tuple[str,
     return total
 
 
-class FastDownwardPlanner:
+class FastDownwardPlanner(TaskPlanner):
     """`solve(domain, problem, time_limit)`; each call gets its own temp dir, so processes never share files.
 
     One instance keeps one warm translator process; instances are cheap, and threads in one process should each
@@ -263,7 +266,7 @@ class FastDownwardPlanner:
             if status != "ok":
                 return PlanResult(status, time_s=translate_s, message=msg, translate_s=translate_s)
             sas = (tmp / "output.sas").read_text()
-            ground = _ground_operators(sas) if want_ground_actions else []
+            ground = ground_operators(sas) if want_ground_actions else []
             remaining = time_limit - translate_s
             if remaining <= 0:
                 return PlanResult("timeout", time_s=translate_s, translate_s=translate_s, ground_actions=ground)
@@ -355,7 +358,7 @@ def _read_plan(text: str) -> tuple[list[tuple[str, tuple[str, ...]]], float]:
     return plan, float(len(plan) if cost is None else cost)
 
 
-def _ground_operators(sas: str) -> list[str]:
+def ground_operators(sas: str) -> list[str]:
     """Names of the ground operators FD kept (relaxed reachable), e.g. 'pick a o1 p3 g0 q2 t1'."""
     out = []
     lines = sas.split("\n")
