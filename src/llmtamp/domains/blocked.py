@@ -69,7 +69,7 @@ def make_scene(k: int, rng: np.random.Generator) -> Scene:
 def goal_check(state: PlanState, checks: SceneChecks) -> str:
     scene = checks.scene
     greens = [b for b, blk in scene.blocks.items() if blk.type == "green"]
-    if any(state.poses.get(b) is not None and checks.support(b, "plate", state.poses[b]).ok for b in greens):
+    if any((pose := state.poses.get(b)) is not None and checks.support(b, "plate", pose).ok for b in greens):
         return ""
     return "no green block is on the plate"
 

@@ -40,7 +40,7 @@ def _rgba(color: Color, alpha: float = 1.0) -> tuple[int, int, int, int]:
     return (int(rgb[0]), int(rgb[1]), int(rgb[2]), int(round(base_alpha * max(0.0, min(1.0, alpha)))))
 
 
-def _font(size: int) -> ImageFont.ImageFont:
+def _font(size: int) -> ImageFont.ImageFont | ImageFont.FreeTypeFont:
     try:
         return ImageFont.load_default(size=size)
     except TypeError:  # Pillow < 10.1 has no sized default font

@@ -51,7 +51,7 @@ def interpolate(frames: np.ndarray, step: float = 0.01, yaw_step: float = 0.05) 
     out = [frames[:1]]
     for a, b in zip(frames[:-1], frames[1:]):
         dyaw = float(_wrap(b[3] - a[3]))
-        n = max(1, int(math.ceil(max(np.linalg.norm(b[:3] - a[:3]) / step, abs(dyaw) / yaw_step))))
+        n = max(1, int(math.ceil(max(float(np.linalg.norm(b[:3] - a[:3])) / step, abs(dyaw) / yaw_step))))
         t = np.linspace(0.0, 1.0, n + 1)[1:, None]
         seg = a + t * np.concatenate([b[:3] - a[:3], [dyaw]])
         seg[:, 3] = _wrap(seg[:, 3])
