@@ -25,6 +25,7 @@ def test_solve_json_is_the_run_record_with_its_settings(capsys, tmp_path):
     assert row["plan"] and row["plan_length"] == len(row["plan"])
     assert row["profile"] == "llmtamp" and json.loads(row["settings_json"])["engine.max_step_calls"] == 3
     assert all(name in row for name in ("pddl_fail_goal", "tokens_pddl_input", "sample_fail_collision"))
+    assert row["code_version"] and row["flops_estimate"] > 0 and row["cost_usd"] == 0.0  # the lifecycle's metrics
     assert {p.name for p in (tmp_path / "o").iterdir()} >= {"scene.png", "plan.json", "plan.png", "events.jsonl"}
     assert json.loads((tmp_path / "o" / "plan.json").read_text()) == row["plan"]
 
@@ -75,3 +76,20 @@ def test_planners_lists_every_planner(capsys):
     assert {"name": "bilevel", "base": "bilevel", "llm": "none", "mode": None} in rows
     code, out, _ = _run(capsys, "planners")
     assert code == 0 and out.split() == [p.name for p in all_planners()]
+
+
+def test_solve_json_is_the_record_a_sweep_stores(capsys):
+    """The same run through `llmtamp solve` and through the harness: the same record, times aside."""
+    from llmtamp.experiments.isolation import run_one
+    from llmtamp.records import RunSpec
+    from llmtamp.settings import make_settings
+
+    code, out, _ = _run(capsys, "solve", "packing-3", "--planner", "adaptive", "--seed", "2", "--time-limit", "60",
+                        "--set", "engine.search_sample_ratio=2", "--json")
+    cli = json.loads(out)
+    spec = RunSpec("adaptive", "packing-3", 2, time_limit_s=60, run_id=cli["run_id"],
+                   settings=make_settings(overrides={"engine.search_sample_ratio": 2}))
+    harness = run_one(spec, "llmtamp.runs:execute").to_row()
+    varying = {"run_time_s", "search_time_s", "sampling_time_s", "cpu_time_s", "flops_estimate", "llm_time_s"}
+    assert code == 0 and cli["outcome"] == "solved" and cli["plan"] == json.loads(harness.pop("plan_json"))
+    assert {k: v for k, v in harness.items() if k not in varying} == {k: cli[k] for k in harness if k not in varying}
