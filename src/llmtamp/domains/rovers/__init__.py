@@ -7,6 +7,7 @@ every stream sample. Action costs are unit (the domain has no cost function), as
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -36,7 +37,7 @@ def _init_and_goal(scene: S.RoverScene, starts: dict[str, Conf], cameras: dict[s
         init += [("Rock", r), ("Type", r, kind)]
         if kind == "soil":
             init.append(("Soil", r))
-    goal = ["and"]
+    goal: list[Any] = ["and"]
     goal += [("ReceivedImage", o, "color") for o in scene.objectives]
     goal += [("exists", ["?r"], ("and", ("Type", "?r", kind), ("ReceivedAnalysis", "?r"))) for kind in ("stone", "soil")]
     goal += [("AtConf", v, conf) for v, conf in starts.items()]
