@@ -2,13 +2,16 @@
 
 Fast Downward is GPL, so it only ever runs in separate processes.
 
-Costs: FD reads only integer costs, as C++ ints, so costs are multiplied by a scale and rounded up; reported costs
-are recomputed from the task's own costs, so they are exact whatever the scale. Two policies (`cost_scale`):
+Costs: FD reads only integer costs, as C++ ints, so costs are multiplied by a scale and rounded up. Two policies
+(`cost_scale`):
 - REFERENCE_COST_SCALE (1000, the default, what the engine uses): every cost times 1000, as PDDLStream (the
   reference) does. The default search's `cost_type=plusone` then adds a thousandth of a unit per action: a
-  tie-breaker towards shorter plans, so the search follows the costs.
+  tie-breaker towards shorter plans, so the search follows the costs. The reported cost is FD's sum / 1000, as
+  in the reference (each action's cost rounded up to a thousandth).
 - None, exact (what `llmtamp plan` uses): a task whose costs are all integers is passed as it is (scale 1), so FD
   searches exactly the task it would read from the file, plusone included; decimal costs are multiplied by 1000.
+  The reported cost is recomputed from the task's own costs, so it is exact (and immune to FD's int sums
+  wrapping around).
 Either way the scale is divided by ten while the largest cost would not fit FD's int range, and a cost that does
 not fit even unscaled is an `error` outcome naming it.
 """
@@ -156,9 +159,10 @@ def plan_cost(domain: Domain, problem: Problem, plan: list[tuple[str, tuple[str,
     """The plan's cost under the task's own costs, or None where a cost sits under a `when` or `forall` (then
     it depends on the state and only a validator knows it)."""
     numeric = {(f.term.name,) + f.term.args: f.value for f in problem.init if isinstance(f, NumericFact)}
+    actions = {a.name: a for a in domain.actions}
     total = 0.0
     for name, args in plan:
-        action = domain.action(name)
+        action = actions.get(name)
         if action is None:
             return None
         binding = dict(zip((p.name for p in action.params), args))
@@ -277,9 +281,10 @@ class FastDownwardPlanner:
             plan_file = _last_plan_file(tmp)
             if code in _PLAN_FOUND_CODES and plan_file is not None:
                 plan, fd_cost = _read_plan(plan_file.read_text())
-                cost = float(len(plan)) if problem.metric is None else plan_cost(domain, problem, plan)
-                if cost is None:  # a conditional cost: FD's sum, back in the task's units
-                    cost = fd_cost / scale
+                cost = float(len(plan)) if problem.metric is None else fd_cost / scale
+                if self.cost_scale is None and problem.metric is not None:
+                    exact = plan_cost(domain, problem, plan)
+                    cost = cost if exact is None else exact  # None: a conditional cost, FD's sum it is
                 return PlanResult("solved", plan, cost, total, "", translate_s, search_s, ground)
             outcome = _SEARCH_CODES.get(code)
             if outcome is None:
