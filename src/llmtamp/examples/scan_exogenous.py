@@ -45,7 +45,7 @@ def make_problem(n: int = 2) -> PDDLStreamProblem:
         for side in ("top", "front"):
             yield ((side, block, pose),)
 
-    init = [("HandEmpty",)]
+    init: list[tuple] = [("HandEmpty",)]
     for b, p in poses.items():
         init += [("Block", b), ("Pose", b, p), ("AtPose", b, p)]
     goal = ("and",) + tuple(("Stowed", b) for b in poses)

@@ -51,7 +51,7 @@ def make_problem(n: int = 3) -> PDDLStreamProblem:
         here = depths[block]
         return not any(f[0] == "atpose" and f[1] != block and f[2] < here for f in fluents)
 
-    init = [("HandEmpty",)]
+    init: list[tuple] = [("HandEmpty",)]
     for b, d in depths.items():
         init += [("Block", b), ("Pose", b, d), ("AtPose", b, d)]
     stream_map = {"plan-grasp": from_fn(plan_grasp), "test-reachable": from_test(reachable)}

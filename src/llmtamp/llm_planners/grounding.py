@@ -13,7 +13,7 @@ from pathlib import Path
 from llmtamp.errors import PlanningError
 from llmtamp.pddl.model import Domain, Problem
 from llmtamp.pddl.writer import write_domain, write_problem
-from llmtamp.planners.fast_downward import _ground_operators, default_work_dir, fd_task
+from llmtamp.planners.fast_downward import default_work_dir, fd_task, ground_operators
 from llmtamp.planners.translator import TranslatorWorker
 
 
@@ -35,7 +35,7 @@ class Grounder:
             status, message = self._worker.translate(tmp / "domain.pddl", tmp / "problem.pddl", tmp / "output.sas", timeout)
             if status != "ok":
                 return status, [message] if message else []
-            ops = _ground_operators((tmp / "output.sas").read_text())
+            ops = ground_operators((tmp / "output.sas").read_text())
             return "ok", sorted({"(" + " ".join(op.split()) + ")" for op in ops})
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
