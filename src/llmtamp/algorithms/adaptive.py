@@ -37,6 +37,11 @@ BOOKKEEPING_UNITS = 0.05
 IDLE_SAMPLING_UNITS = 200.0  # sampling granted when there is nothing new to plan with
 UNITS_PER_SECOND = 1000.0  # a work unit is about a millisecond: converts the idle grant for wall-clock balance
 BALANCES = ("work_units", "wall_clock")
+# A visit turns at most this many of its instance's results into children. Instances are shared (the same
+# sample-pose instance serves every binding of every skeleton), so taking all results at once gave each
+# binding a child per sample ever drawn: packing-5 seed 7 popped 675k bindings for ~7k stream calls (105 s).
+# One per visit leaves the rest to the queue's priorities (20 seeds: mean 13.8 -> 6.4 s, max 105 -> 20 s).
+RESULTS_PER_VISIT = 1
 
 
 class SkeletonQueue:
@@ -98,8 +103,8 @@ class SkeletonQueue:
         if b.calls >= len(results) and not inst.enumerated:
             state.call(inst, disable=True)
             results = inst.all_results()
-        new = results[b.calls:]
-        b.calls = len(results)
+        new = results[b.calls:b.calls + RESULTS_PER_VISIT]
+        b.calls += len(new)
         for r in new:
             mapping = dict(b.mapping)
             mapping.update(zip(step.outputs, r.outputs))
@@ -114,7 +119,7 @@ class SkeletonQueue:
             self.push(child)
         if not new:
             b.report_failure()  # this step gave nothing (this time): the steps it depends on may be to blame
-        if not inst.enumerated:
+        if not inst.enumerated or b.calls < len(results):
             self.push(b)
         elif not results:
             state.stats.backtrack_failures += 1
