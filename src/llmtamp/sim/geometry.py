@@ -280,10 +280,15 @@ def sight_positions(text: str, rover: str, target: tuple[float, float], band: tu
         return sight_positions(_without_heights(text), rover, target, band, margin, count, attempt, rng, p_collide)
     found.sort()
     out = []
-    for k in range(count):
-        if not found:
-            break
-        _, x, y = found[(attempt * count + k * max(1, len(found) // (count + 1))) % len(found)]
+    stride = max(1, len(found) // (count + 1))
+    picks: list[int] = []
+    for k in range(min(count, len(found))):  # spread over the candidates, each at most once
+        i = (attempt * count + k * stride) % len(found)
+        while i in picks:
+            i = (i + 1) % len(found)
+        picks.append(i)
+    for i in picks:
+        _, x, y = found[i]
         if rng.random() < p_collide and scene.obstacles:
             b = min(scene.obstacles, key=lambda o: float(o.distance(np.array(x), np.array(y))))
             x, y = b.x, b.y  # inside the nearest obstacle
