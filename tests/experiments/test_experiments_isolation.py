@@ -33,6 +33,13 @@ def test_run_that_ignores_its_limit_is_killed_within_2s_with_its_counters(tmp_pa
     assert (rec.planner, rec.base, rec.domain, rec.k, rec.time_limit_s) == ("bilevel", "bilevel", "packing-3", 3, 1.0)
 
 
+def test_a_killed_run_reports_the_llm_calls_of_its_ledger_log(tmp_path):
+    # the run never beats: its LLM use reaches the record only through llm_calls.jsonl, written per call
+    rec = run_one(spec(tmp_path, time_limit_s=1.0), f"{FIXTURES}:llm_then_stuck", grace_s=0.5)
+    assert rec.outcome == "timeout" and "hard limit" in rec.error
+    assert rec.llm_calls == 2 and rec.counters["tokens_pddl_input"] > 0 and rec.counters["tokens_pddl_output"] > 0
+
+
 def test_solved_inside_the_grace_only_counts_as_timeout(tmp_path):
     s = spec(tmp_path, time_limit_s=0.3, options={"sleep_s": 0.5})
     rec = run_one(s, f"{FIXTURES}:sleeper", grace_s=2.0)

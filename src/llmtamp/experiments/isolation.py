@@ -38,6 +38,7 @@ from typing import Any, Iterable, Iterator
 from llmtamp import outcomes, version
 from llmtamp.errors import ConfigError
 from llmtamp.heartbeat import read_heartbeat
+from llmtamp.llm.accounting import LEDGER_LOG, TokenLedger
 from llmtamp.experiments.spec import resolve_run_fn
 from llmtamp.records import RunRecord, RunSpec
 
@@ -153,12 +154,12 @@ class Supervisor:
             record = _record_from_message(child.message)
         elif elapsed >= child.deadline - child.started:
             self._kill(child)
-            record = read_heartbeat(spec.heartbeat_path or "") or RunRecord()
+            record = _with_logged_llm_calls(read_heartbeat(spec.heartbeat_path or "") or RunRecord(), spec)
             outcomes.killed(record, elapsed, spec.time_limit_s, self.grace_s)
         else:
             child.process.join()
             self._kill(child)
-            record = read_heartbeat(spec.heartbeat_path or "") or RunRecord()
+            record = _with_logged_llm_calls(read_heartbeat(spec.heartbeat_path or "") or RunRecord(), spec)
             outcomes.failed(_death_message(child.process.exitcode, spec.memory_limit_mb), record,
                             run_time_s=record.run_time_s or elapsed)
         shutil.rmtree(child.tmpdir, ignore_errors=True)
@@ -181,6 +182,17 @@ class Supervisor:
 def run_one(spec: RunSpec, run_fn: str, grace_s: float = 1.0) -> RunRecord:
     """Run a single spec isolated and return its record (the task function of distributed executors)."""
     return next(iter(Supervisor(run_fn, 1, grace_s).run([spec])))
+
+
+def _with_logged_llm_calls(record: RunRecord, spec: RunSpec) -> RunRecord:
+    """A killed run's LLM use from its ledger log (written per call) when its last heartbeat predates calls."""
+    if spec.artifacts_dir:
+        ledger = TokenLedger.from_log(Path(spec.artifacts_dir, LEDGER_LOG))
+        if ledger.llm_calls > record.llm_calls:
+            quota_wait = record.quota_wait_s  # the log has no quota waits: keep the heartbeat's
+            ledger.fill(record)
+            record.quota_wait_s = quota_wait
+    return record
 
 
 def _absolute_paths(spec: RunSpec) -> RunSpec:

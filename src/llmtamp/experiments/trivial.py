@@ -87,3 +87,17 @@ def hog(spec: RunSpec) -> RunRecord:
     blocks = []
     while True:
         blocks.append(bytearray(64 * 2**20))
+
+
+def llm_then_stuck(spec: RunSpec) -> RunRecord:
+    """Two scripted LLM calls logged to the artifacts' ledger log, then hang past the limit (never beats)."""
+    from llmtamp.llm.accounting import LEDGER_LOG
+    from llmtamp.llm.scripted import ScriptedModel
+
+    model = ScriptedModel(["first answer", "second answer"])
+    model.ledger.log_path = Path(spec.artifacts_dir, LEDGER_LOG)
+    chat = model.start_chat("system prompt", role="pddl")
+    chat.send("question one")
+    chat.send("question two")
+    time.sleep(10 * spec.time_limit_s)
+    return RunRecord(outcome="solved")

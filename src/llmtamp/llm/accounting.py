@@ -20,6 +20,8 @@ from llmtamp.records import TOKEN_KINDS, RunRecord
 
 log = logging.getLogger(__name__)
 
+LEDGER_LOG = "llm_calls.jsonl"  # in a run's artifacts directory: one line per LLM call, written as it happens
+
 # The paper's FLOPs approximation for LLM calls: 2 * tokens * active parameters, at 1e10 parameters
 LLM_FLOPS_PER_TOKEN = 2 * 1e10
 
@@ -68,7 +70,7 @@ class TokenLedger:
         self.llm_wall_s = 0.0  # time actually spent in LLM calls in this process
         self.quota_wait_s = 0.0
         self.cached_calls = 0
-        self.log_path: Path | None = None  # a JSONL file that gets one line per call (set by the run)
+        self.log_path: Path | None = None  # a JSONL file that gets one line per call (the run's LEDGER_LOG)
 
     def add(self, spec: str, role: str, usage: Usage, latency_s: float, wall_s: float, cached: bool) -> None:
         with self._lock:
@@ -127,6 +129,32 @@ class TokenLedger:
     def flops_estimate(self) -> float:
         """LLM FLOPs as the paper approximates them: 2 * tokens * 1e10 (input, thinking and output)."""
         return LLM_FLOPS_PER_TOKEN * self.usage().total
+
+    @classmethod
+    def from_log(cls, path: str | Path) -> "TokenLedger":
+        """The totals of a ledger log (see `log_path`): what a run killed before it could report had used."""
+        ledger = cls()
+        try:
+            lines = Path(path).read_text(encoding="utf-8").splitlines()
+        except (OSError, UnicodeDecodeError):
+            return ledger
+        for line in lines:
+            try:
+                d = json.loads(line)
+                ledger.add(d["model"], d["role"], Usage.from_dict(d), float(d["latency_s"]), 0.0, bool(d["cached"]))
+            except (ValueError, KeyError, TypeError):
+                continue  # a line cut short by the kill
+        return ledger
+
+    def fill(self, record: RunRecord) -> None:
+        """Set the record's LLM fields to this ledger's totals: tokens per role, llm_calls, llm_time_s,
+        quota_wait_s, cost_usd (a run's one ledger; `apply_to` adds several instead)."""
+        record.counters.update(self.counters())
+        with self._lock:
+            record.llm_calls = self.llm_calls
+            record.llm_time_s = self.llm_time_s
+            record.quota_wait_s = self.quota_wait_s
+        record.cost_usd = self.cost_usd()
 
     def apply_to(self, record: RunRecord) -> None:
         """Add this ledger's totals to a run record: token counters, llm_calls, llm_time_s,

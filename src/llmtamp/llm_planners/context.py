@@ -67,12 +67,7 @@ class LlmContext:
     def fill(self, record: RunRecord) -> None:
         """The LLM counters of the run so far (called on every heartbeat and once at the end)."""
         self.counters.fill(record)
-        ledger = self.model.ledger
-        record.counters.update(ledger.counters())
-        record.llm_calls = ledger.llm_calls
-        record.llm_time_s = ledger.llm_time_s
-        record.quota_wait_s = ledger.quota_wait_s
-        record.cost_usd = ledger.cost_usd()
+        self.model.ledger.fill(record)
 
     def close(self) -> None:
         if self.task_planner is not None:

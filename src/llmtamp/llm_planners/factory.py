@@ -20,6 +20,7 @@ from typing import Any, Callable
 from llmtamp.domains.base import DomainInstance
 from llmtamp.errors import ConfigError
 from llmtamp.identity import PlannerId
+from llmtamp.llm.accounting import LEDGER_LOG
 from llmtamp.llm.types import ChatModel
 from llmtamp.llm_planners.context import LlmContext
 from llmtamp.records import RunSpec
@@ -125,7 +126,7 @@ def open_context(spec: RunSpec, artifacts: Path | None, deadline: float) -> LlmC
     model.deadline = deadline
     if artifacts is not None:  # evidence as it happens: a killed run keeps its transcripts and ledger
         model.transcript_dir = artifacts / "transcripts"
-        model.ledger.log_path = artifacts / "llm_calls.jsonl"
+        model.ledger.log_path = artifacts / LEDGER_LOG
     return LlmContext(model, owned, artifacts=artifacts)
 
 
