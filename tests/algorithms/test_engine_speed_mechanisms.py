@@ -1,0 +1,54 @@
+"""The mechanisms behind the engine's speed, checked by their effects (no timings): deferred joining of deep
+samples, on-demand cost functions, and the warm planner pool."""
+
+from __future__ import annotations
+
+import pytest
+
+from llmtamp import solve
+from llmtamp.algorithms import planner_pool
+from llmtamp.algorithms.run_state import RunState
+from llmtamp.examples import planar_tamp, relay_derived, shelf_fluent
+
+
+def _pair_instances(state: RunState) -> int:
+    return sum(1 for (name, _) in state.instantiator.instances if name == "test-in-range")
+
+
+def test_deep_samples_are_joined_only_when_the_limit_reaches_them():
+    state = RunState(relay_derived.make_problem(), planner=planner_pool.borrow(), stream_info=relay_derived.STREAM_INFO)
+    try:
+        before = _pair_instances(state)  # base and target only
+        sampler = state.instance(state.streams["sample-site"], ("r0",))
+        for _ in range(6):
+            state.call(sampler)  # sites at complexity 1..6
+        assert len(state.deferred) == 6 and _pair_instances(state) == before
+        state.release(3)
+        assert len(state.deferred) == 3 and _pair_instances(state) > before
+        joined = _pair_instances(state)
+        state.release(10)
+        assert not state.deferred and _pair_instances(state) > joined
+    finally:
+        planner_pool.give_back(state.planner)
+
+
+def test_bound_plans_get_the_costs_of_deferred_samples():
+    """Planar pack binds deep pose samples; their motion costs must still be real values in the plan's cost."""
+    problem = planar_tamp.make_problem("pack")
+    s = solve(problem, algorithm="adaptive", max_time=120, stream_info=planar_tamp.STREAM_INFO)
+    assert s.solved and planar_tamp.check_plan(problem, s.plan) == pytest.approx(s.cost)
+
+
+def test_solves_without_a_planner_share_a_warm_one():
+    planner_pool.close_idle()
+    solve(shelf_fluent.make_problem(1), algorithm="focused", max_time=60)
+    warm = planner_pool.borrow()
+    pid = warm.translator_pid
+    planner_pool.give_back(warm)
+    assert pid is not None  # its translator process is still up
+    solve(shelf_fluent.make_problem(1), algorithm="focused", max_time=60)
+    again = planner_pool.borrow()
+    try:
+        assert again.translator_pid == pid  # the next solve used the same process
+    finally:
+        planner_pool.give_back(again)
