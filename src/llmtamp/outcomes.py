@@ -1,5 +1,5 @@
 """Every assignment of a run's outcome, in one place (DESIGN.md run record: solved, timeout, gave_up,
-token_limit, invalid_plan, error).
+token_limit, invalid_plan, invalid_abstraction, error).
 
 The run lifecycle (runs.py) classifies what the engine and the simulator returned and the typed exception
 that ended a run; the harness (experiments/isolation.py) classifies what happened to the run process
@@ -28,16 +28,25 @@ def no_plan(record: RunRecord, reason: str) -> RunRecord:
     return _set(record, Outcome.TIMEOUT if reason == "timeout" else Outcome.GAVE_UP)
 
 
+def no_abstraction(record: RunRecord) -> RunRecord:
+    """MODEL: the LLM never wrote an abstraction the planner could use (protocol.model_invalid)."""
+    return _set(record, Outcome.INVALID_ABSTRACTION, "no usable abstraction before the deadline")
+
+
 def replayed(record: RunRecord, valid: bool, message: str) -> RunRecord:
     """A plan replayed by the ground-truth simulator: solved only if the replay passed."""
     return _set(record, Outcome.SOLVED, "") if valid else _set(record, Outcome.INVALID_PLAN, message)
 
 
-def ended_by(record: RunRecord, exc: BaseException, out_of_time: bool) -> RunRecord:
+def ended_by(record: RunRecord, exc: BaseException, out_of_time: bool, quota_is_token_limit: bool = False) -> RunRecord:
     """A typed exception ended the run. A provider call cut off by the run's own deadline is a timeout;
-    an emulated token limit is token_limit; anything else an error naming the exception."""
+    an emulated token limit is token_limit, and so is a provider quota error that outlasted the retries when
+    `quota_is_token_limit` (protocol.quota_error = token_limit, as the paper counted them); anything else an
+    error naming the exception."""
     if isinstance(exc, TokenLimitError):
         return _set(record, Outcome.TOKEN_LIMIT, str(exc))
+    if isinstance(exc, ProviderError) and exc.kind == "rate_limit" and quota_is_token_limit:
+        return _set(record, Outcome.TOKEN_LIMIT, f"ProviderError: {exc}")
     if isinstance(exc, ProviderError) and exc.kind == "timeout" and out_of_time:
         return _set(record, Outcome.TIMEOUT, f"ProviderError: {exc}")
     return _set(record, Outcome.ERROR, f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__)

@@ -13,6 +13,12 @@ from typing import Any
 from llmtamp.settings import RunSettings
 from llmtamp.vocabulary import Outcome, Role, names
 
+# 1: the first release. 2: the run's profile and settings are stored. 3: the paper's counter definitions
+# (docs/PROTOCOL.md): sampler refusals are sampling failures (`sample_fail_refused`), MODEL has counters of its
+# own, INTEGRATED counts the LLM values used and rejected, refinement feedback to the LLM is counted,
+# `samples_used` counts pose and configuration samples only (the reference's num_samples_used), and the outcome
+# `invalid_abstraction` exists. The analysis reads stores of every version (analysis/load.py).
+SCHEMA_VERSION = 3
 OUTCOMES = names(Outcome)
 TOKEN_ROLES = names(Role)
 TOKEN_KINDS = ("input", "thinking", "output")
@@ -27,12 +33,19 @@ SAMPLING_FAILURES = (
     "not_optimistic",
     "format",
     "no_samples",
+    "refused",
 )
+MODEL_FAILURES = ("refused", "format", "probe", "conditional_effects")
+# LLM events that are not failures of an answer: refinement-failure texts given to the planner (the reference's
+# num_backtracking_failures) and INTEGRATED values that bound a '#' object / were rejected by the local checks
+LLM_EVENTS = ("backtracking_feedback", "integrated_values_used", "integrated_values_rejected")
 
 
 def _counter_fields() -> list[str]:
     names = [f"pddl_fail_{k}" for k in PDDL_FAILURES]
     names += [f"sample_fail_{k}" for k in SAMPLING_FAILURES]
+    names += [f"model_fail_{k}" for k in MODEL_FAILURES]
+    names += [f"llm_{k}" for k in LLM_EVENTS]
     names += [f"tokens_{r}_{k}" for r in TOKEN_ROLES for k in TOKEN_KINDS]
     return names
 
@@ -55,6 +68,7 @@ class RunRecord:
     seed: int = 0
     time_limit_s: float = 0.0
     code_version: str = ""
+    schema_version: int = SCHEMA_VERSION  # see SCHEMA_VERSION; a store without the column is read as version 1
     # settings: the profile and every setting as JSON (RunSettings.as_flat_dict)
     profile: str = "llmtamp"
     settings_json: str = "{}"
@@ -77,8 +91,8 @@ class RunRecord:
     planner_calls: int = 0
     iterations: int = 0
     stream_evaluations: int = 0
-    samples_used: int = 0
-    backtrack_failures: int = 0
+    samples_used: int = 0  # pose and configuration samples produced (LLM or engineered), as the reference counts
+    backtrack_failures: int = 0  # the engine's own backtracking, apart from the LLM's sampling failures
     llm_calls: int = 0
     # failure and token counters (see COUNTER_FIELDS), stored flat for SQL/CSV friendliness
     counters: dict[str, int] = field(default_factory=dict)
@@ -143,6 +157,7 @@ class RunSpec:
     run_id: str = ""
     sweep_id: str = ""
     settings: RunSettings = field(default_factory=RunSettings)
+    variant: str = ""  # a sweep grid's variant name (see label)
     cache_path: str | None = None  # LLM record/replay cache (SQLite); its mode is settings.llm.cache_mode
     artifacts_dir: str | None = None  # event log, transcripts, plan.json (and pictures when requested)
     memory_limit_mb: int | None = None
@@ -153,9 +168,14 @@ class RunSpec:
     sim_url: str | None = None  # the simulator serving a `sim:` model (llmtamp.sim); None: a private one
     llm_model: Any = None
 
+    @property
+    def label(self) -> str:
+        """The planner as stored: `PLANNER@VARIANT` for a run of a sweep's variant grid (an ablation)."""
+        return f"{self.planner}@{self.variant}" if self.variant else self.planner
+
     def key(self) -> tuple:
-        """Identity used to resume a sweep: one row per (planner, domain, model, seed)."""
-        return (self.planner, self.domain, self.model, self.seed)
+        """Identity used to resume a sweep: one row per (planner label, domain, model, seed)."""
+        return (self.label, self.domain, self.model, self.seed)
 
     def to_json(self) -> str:
         """The spec as JSON (settings flat, no injected model), as the store's `planned` table keeps it."""

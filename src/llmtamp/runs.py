@@ -49,14 +49,18 @@ def _short(value: Any) -> str:
     return value if isinstance(value, str) else repr(value)
 
 
-def _fill_stats(record: RunRecord, stats: Any) -> RunRecord:
+def _fill_stats(record: RunRecord, stats: Any, sample_streams: tuple[str, ...] = ()) -> RunRecord:
+    """Copy engine stats into the record; `samples_used` counts the outputs of `sample_streams` (the pose and
+    configuration streams, as the reference's num_samples_used) when given, else every stream output."""
     s = stats if isinstance(stats, dict) else stats.as_dict()
     record.search_time_s = float(s.get("search_time_s", 0.0))
     record.sampling_time_s = float(s.get("sampling_time_s", 0.0))
     record.planner_calls = int(s.get("planner_calls", 0))
     record.iterations = int(s.get("iterations", 0))
     record.stream_evaluations = int(s.get("stream_evaluations", 0))
-    record.samples_used = int(s.get("samples_used", 0))
+    by_stream = s.get("outputs_by_stream") or {}
+    record.samples_used = (int(sum(by_stream.get(n, 0) for n in sample_streams)) if sample_streams
+                           else int(s.get("samples_used", 0)))
     record.backtrack_failures = int(s.get("backtrack_failures", 0))
     return record
 
@@ -88,9 +92,10 @@ def _run(spec: RunSpec, pid: PlannerId, did: DomainId, record: RunRecord) -> Non
     llm: LlmContext | None = None
     t0 = time.perf_counter()
     deadline = time.monotonic() + spec.time_limit_s  # replaced once the scene is built
+    sample_streams: tuple[str, ...] = ()
 
     def progress(stats: Any) -> None:
-        _fill_stats(record, stats)
+        _fill_stats(record, stats, sample_streams)
         if llm is not None:
             llm.fill(record)
         record.run_time_s = time.perf_counter() - t0
@@ -98,6 +103,7 @@ def _run(spec: RunSpec, pid: PlannerId, did: DomainId, record: RunRecord) -> Non
 
     try:
         domain = make_domain(did.name, spec.seed, pid.base)
+        sample_streams = tuple(domain.llm_samplers)
         if artifacts and spec.pictures:
             domain.render(artifacts / "scene.png")
         # the clock measures planning, as the paper's run time does: scene generation is not part of it, nor
@@ -121,8 +127,10 @@ def _run(spec: RunSpec, pid: PlannerId, did: DomainId, record: RunRecord) -> Non
             event_log=(artifacts / "events.jsonl") if artifacts else None, progress=progress,
             settings=spec.settings.engine,
         )
-        _fill_stats(record, solution.stats)
-        if solution.plan is None:
+        _fill_stats(record, solution.stats, sample_streams)
+        if solution.plan is None and llm is not None and _no_abstraction(llm, spec):
+            outcomes.no_abstraction(record)
+        elif solution.plan is None:
             outcomes.no_plan(record, solution.reason)
         else:
             record.plan_json = json.dumps(plan_strings(solution.plan, _short))
@@ -137,7 +145,8 @@ def _run(spec: RunSpec, pid: PlannerId, did: DomainId, record: RunRecord) -> Non
                 domain.render_gif(artifacts / "plan.gif", solution.plan)
     except LlmTampError as exc:
         # a provider call cut off by the run's own deadline counts as the run running out of time
-        outcomes.ended_by(record, exc, out_of_time=time.monotonic() >= deadline - 0.01 * spec.time_limit_s)
+        outcomes.ended_by(record, exc, out_of_time=time.monotonic() >= deadline - 0.01 * spec.time_limit_s,
+                          quota_is_token_limit=spec.settings.protocol.quota_error == "token_limit")
     finally:
         if llm is not None:
             llm.fill(record)
@@ -146,12 +155,19 @@ def _run(spec: RunSpec, pid: PlannerId, did: DomainId, record: RunRecord) -> Non
         record.run_time_s = time.perf_counter() - t0
 
 
+def _no_abstraction(llm: LlmContext, spec: RunSpec) -> bool:
+    """MODEL without a usable abstraction, where the protocol makes that an outcome of its own."""
+    from llmtamp.llm_planners.model_design import NO_ABSTRACTION
+
+    return llm.problem is NO_ABSTRACTION and spec.settings.protocol.model_invalid == "invalid_abstraction"
+
+
 def finish(record: RunRecord, spec: RunSpec) -> RunRecord:
     """Stamp the spec's identity and settings (never trusted to the run function), the metrics and the code
     version, apply the time-limit rule, and write plan.json into the artifacts. Idempotent."""
     record.run_id, record.sweep_id = spec.run_id, spec.sweep_id
     # the store resumes by RunSpec.key(), so the record's key fields are the spec's, verbatim
-    record.planner, record.model, record.domain, record.seed = spec.planner, spec.model, spec.domain, spec.seed
+    record.planner, record.model, record.domain, record.seed = spec.label, spec.model, spec.domain, spec.seed
     record.time_limit_s = spec.time_limit_s
     record.profile, record.settings_json = spec.settings.profile, json.dumps(spec.settings.as_flat_dict())
     try:

@@ -567,6 +567,7 @@ class RunState:
             self.stats.successes_by_stream[s.name] += 1
             if s.outputs:
                 self.stats.samples_used += len(results)
+                self.stats.outputs_by_stream[s.name] += len(results)
         if s.fluents:
             if not results:
                 self._block_in_state(inst)

@@ -15,7 +15,9 @@ rate_limits (quota -> {tokens_per_minute = N}; a quota is a provider or a provid
 under a quota gets RunSpec.rate_limit: the arguments of one llmtamp.llm.ratelimit.SharedTokenBucket
 shared by all runs of that quota. Each [[grid]]: planners, domains, seeds (N for 0..N-1, or a list),
 models (needed by LLM planners), and per-grid time_limit_s, memory_limit_mb, profile, settings (applied
-over the top-level ones), options.
+over the top-level ones), options, and variant: a short name (letters, digits, `_.=-`) for a grid whose
+settings differ from another grid's on the same runs (an ablation); its runs are labelled
+`PLANNER@VARIANT` in the store and the analysis, so both sets pair by seed (configs/ablations.toml).
 """
 
 from __future__ import annotations
@@ -54,7 +56,9 @@ _TOP_KEYS = (
 )
 _GRID_KEYS = (
     "planners", "domains", "seeds", "models", "time_limit_s", "memory_limit_mb", "profile", "settings", "options",
+    "variant",
 )
+VARIANT_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.=-]*")
 
 
 @dataclass
@@ -68,6 +72,7 @@ class GridSpec:
     time_limit_s: float
     memory_limit_mb: int | None
     settings: RunSettings = field(default_factory=RunSettings)
+    variant: str = ""
     options: dict[str, Any] = field(default_factory=dict)
 
 
@@ -99,7 +104,7 @@ class SweepSpec:
                 for model in models:
                     for domain in grid.domains:
                         for seed in grid.seeds:
-                            key = (planner.name, domain.name, model, seed)
+                            key = (planner.name + (f"@{grid.variant}" if grid.variant else ""), domain.name, model, seed)
                             if key in seen:  # lists hold no repeats, so only another grid can repeat a run
                                 raise ConfigError(
                                     f"{self.source}: grid[{gi}] repeats run {key} of grid[{seen[key]}]"
@@ -117,7 +122,8 @@ class SweepSpec:
 
     def _run(self, grid: GridSpec, planner: PlannerId, domain: DomainId, model: str, seed: int,
              artifacts_root: str | Path | None) -> RunSpec:
-        run_id = run_id_for(planner.name, domain.name, model, seed)
+        label = planner.name + (f"@{grid.variant}" if grid.variant else "")
+        run_id = run_id_for(label, domain.name, model, seed)
         quota = self.quota_of(model) if planner.uses_llm else None
         share = QuotaShare(quota, **self.rate_limits[quota]) if quota is not None else None
         return RunSpec(
@@ -129,6 +135,7 @@ class SweepSpec:
             run_id=run_id,
             sweep_id=self.name,
             settings=grid.settings,
+            variant=grid.variant,
             cache_path=self.cache_path,
             artifacts_dir=str(Path(artifacts_root) / run_id) if artifacts_root is not None else None,
             memory_limit_mb=grid.memory_limit_mb,
@@ -371,7 +378,16 @@ class _Validator:
             settings=self.settings(self.string(g, "profile", profile, prefix),
                                    self.merged(overrides, self.table(g, "settings", prefix), prefix), prefix),
             options=self.table(g, "options", prefix),
+            variant=self.variant(g, prefix),
         )
+
+    def variant(self, g: dict, prefix: str) -> str:
+        val = self.string(g, "variant", None, prefix)
+        if val is None:
+            return ""
+        if not VARIANT_RE.fullmatch(val) or len(val) > 60:
+            raise self.fail(prefix + "variant", f"expected letters, digits and _.=- (at most 60), got {val!r}")
+        return val
 
     def _names(self, g: dict, key: str, prefix: str, required: bool = True) -> list[str]:
         val = g.get(key, [] if not required else None)

@@ -19,9 +19,8 @@ from pathlib import Path
 from typing import Any, Iterable, Iterator
 
 from llmtamp.errors import ConfigError, StoreError
-from llmtamp.records import RunRecord, RunSpec, columns
+from llmtamp.records import SCHEMA_VERSION, RunRecord, RunSpec, columns
 
-SCHEMA_VERSION = 2
 _SQL_TYPES = {"str": "TEXT", "int": "INTEGER", "float": "REAL", "bool": "INTEGER", "float | None": "REAL"}
 
 

@@ -10,7 +10,7 @@ from llmtamp.vocabulary import CacheMode, TokenProtocol
 
 @dataclass(frozen=True)
 class LlmSettings:
-    max_rounds: int = 4  # answers per planning call: the first plus three repairs
+    max_rounds: int = 4  # answers per planning call: the first plus three repairs; 0: until the deadline (paper)
     # None: hosted models unbounded (as in the reference), in-process models local_max_output_tokens (their
     # calls cannot be interrupted at the time limit)
     max_output_tokens: int | None = None
@@ -23,7 +23,7 @@ class LlmSettings:
     retry_max_delay_s: float = 60.0  # ... capped here
 
     def __post_init__(self) -> None:
-        require(self.max_rounds >= 1, "llm.max_rounds", "must be >= 1")
+        require(self.max_rounds >= 0, "llm.max_rounds", "must be >= 0 (0: repair until the deadline)")
         require(self.max_output_tokens is None or self.max_output_tokens >= 1, "llm.max_output_tokens",
                 "must be >= 1 or none")
         require(self.local_max_output_tokens >= 1, "llm.local_max_output_tokens", "must be >= 1")
