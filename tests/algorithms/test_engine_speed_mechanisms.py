@@ -52,3 +52,12 @@ def test_solves_without_a_planner_share_a_warm_one():
         assert again.translator_pid == pid  # the next solve used the same process
     finally:
         planner_pool.give_back(again)
+
+
+def test_results_per_visit_is_a_checked_setting():
+    from llmtamp.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="results_per_visit"):
+        solve(shelf_fluent.make_problem(1), algorithm="adaptive", max_time=10, results_per_visit=-1)
+    for r in (0, 1, 3):  # 0: all results at once, as before
+        assert solve(shelf_fluent.make_problem(2), algorithm="adaptive", max_time=60, results_per_visit=r).solved

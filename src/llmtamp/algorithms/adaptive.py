@@ -37,16 +37,12 @@ BOOKKEEPING_UNITS = 0.05
 IDLE_SAMPLING_UNITS = 200.0  # sampling granted when there is nothing new to plan with
 UNITS_PER_SECOND = 1000.0  # a work unit is about a millisecond: converts the idle grant for wall-clock balance
 BALANCES = ("work_units", "wall_clock")
-# A visit turns at most this many of its instance's results into children. Instances are shared (the same
-# sample-pose instance serves every binding of every skeleton), so taking all results at once gave each
-# binding a child per sample ever drawn: packing-5 seed 7 popped 675k bindings for ~7k stream calls (105 s).
-# One per visit leaves the rest to the queue's priorities (20 seeds: mean 13.8 -> 6.4 s, max 105 -> 20 s).
-RESULTS_PER_VISIT = 1
 
 
 class SkeletonQueue:
-    def __init__(self, state: RunState, wall_clock: bool = False):
+    def __init__(self, state: RunState, wall_clock: bool = False, results_per_visit: int = 1):
         self.state = state
+        self.results_per_visit = results_per_visit or math.inf  # 0: every result drawn so far at once
         self.wall_clock = wall_clock  # sample_units are then seconds spent sampling
         self.heap: list = []
         self.standby: list[Binding] = []  # not worth resampling until something downstream fails
@@ -103,7 +99,7 @@ class SkeletonQueue:
         if b.calls >= len(results) and not inst.enumerated:
             state.call(inst, disable=True)
             results = inst.all_results()
-        new = results[b.calls:b.calls + RESULTS_PER_VISIT]
+        new = results[b.calls:b.calls + self.results_per_visit] if self.results_per_visit < math.inf else results[b.calls:]
         b.calls += len(new)
         for r in new:
             mapping = dict(b.mapping)
@@ -154,11 +150,12 @@ def solve_adaptive(
     max_complexity: float = math.inf,
     success_cost: float = math.inf,
     balance: str = "work_units",
+    results_per_visit: int = 1,
 ) -> Candidate | None:
     if balance not in BALANCES:
         raise ConfigError(f"adaptive: unknown balance {balance!r} (expected one of {', '.join(BALANCES)})")
     wall_clock = balance == "wall_clock"
-    queue = SkeletonQueue(state, wall_clock)
+    queue = SkeletonQueue(state, wall_clock, results_per_visit)
     limit = initial_complexity
     best: Candidate | None = None
     stale_key = None  # (limit, #facts) at which planning last failed: replanning then is pointless

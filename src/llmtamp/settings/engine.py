@@ -18,7 +18,8 @@ class Balance(StrEnum):
 
 @dataclass(frozen=True)
 class EngineSettings:
-    """Which field an algorithm reads: adaptive (search_sample_ratio, balance, initial_complexity, max_complexity),
+    """Which field an algorithm reads: adaptive (search_sample_ratio, balance, results_per_visit, initial_complexity,
+    max_complexity),
     bilevel (max_step_calls, initial_complexity), focused and incremental (max_complexity); all of them
     (unit_costs, success_cost)."""
 
@@ -26,6 +27,10 @@ class EngineSettings:
     # 4 -> 6.5 s; benchmarks/RESULTS.md)
     search_sample_ratio: float = 4.0
     balance: Balance = Balance.WORK_UNITS  # ADAPTIVE: what the ratio is measured in
+    # ADAPTIVE: results of a binding's (shared) stream instance turned into children per visit; 0 = all drawn
+    # so far at once (before issue 16, when each binding got a child per sample any binding ever drew:
+    # packing-5 seed 7 popped 675k bindings for ~7k stream calls). 1: 20 seeds mean 13.8 -> 6.4 s, max 105 -> 20 s
+    results_per_visit: int = 1
     initial_complexity: int = 0  # the first complexity limit of the optimistic expansion
     max_complexity: float = math.inf  # give up once the limit passes this (inf: until the time limit)
     max_step_calls: int = 10  # BILEVEL: sampler calls per plan step before backtracking
@@ -38,4 +43,5 @@ class EngineSettings:
         require(self.max_complexity >= self.initial_complexity, "engine.max_complexity",
                 "must be >= engine.initial_complexity")
         require(self.max_step_calls >= 1, "engine.max_step_calls", "must be >= 1")
+        require(self.results_per_visit >= 0, "engine.results_per_visit", "must be >= 0 (0: all at once)")
         require(self.success_cost > 0, "engine.success_cost", "must be > 0")
