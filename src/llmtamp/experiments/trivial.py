@@ -95,7 +95,7 @@ def llm_then_stuck(spec: RunSpec) -> RunRecord:
     from llmtamp.llm.scripted import ScriptedModel
 
     model = ScriptedModel(["first answer", "second answer"])
-    model.ledger.log_path = Path(spec.artifacts_dir, LEDGER_LOG)
+    model.ledger.log_path = Path(spec.artifacts_dir or ".", LEDGER_LOG)
     chat = model.start_chat("system prompt", role="pddl")
     chat.send("question one")
     chat.send("question two")
