@@ -320,3 +320,48 @@ def test_integrated_prompt_asks_the_reference_format_under_paper():
     system = planner.system_prompt(parse_domain(inst.problem.domain_pddl, "domain.pddl"))
     assert "--Configurations--:" in system and "--Values--:" not in system and "Never give up" in system
     planner.close()
+
+
+# --- MODEL: protocol.model_invalid, model_conditional_effects, model_action_notes ------------------------------------
+class _Fixed:
+    def __init__(self, answer):
+        self.answer = answer
+
+    def __call__(self, role, system, messages):
+        return self.answer
+
+    def close(self):
+        pass
+
+
+@pytest.mark.parametrize("profile,outcome", [("paper", "invalid_abstraction"), ("llmtamp", "timeout")])
+def test_a_model_run_without_an_abstraction(profile, outcome):
+    record = run("adaptive-direct-model", "blocked", _Fixed("I would rather not."), profile=profile, time_limit=3)
+    assert record.outcome == outcome
+    assert record.counters["model_fail_format"] >= 1 and record.counters["pddl_fail_no_plan"] == 0
+
+
+def test_conditional_effects_are_refused_with_feedback_under_paper():
+    from test_llm_model import faithful_answer
+
+    from llmtamp.llm_planners import model_design as M
+
+    domain = make_domain("packing-3", 0)
+    cat = M.catalog(domain)
+    good = faithful_answer(domain, M.problem_prompt(domain, cat))
+    when = good.replace(":effect (and (AtGrasp", ":effect (and (when (CanMove) (CanMove)) (AtGrasp", 1)
+    assert when != good
+    for conditional, refused in ((False, True), (True, False)):
+        counters = FailureCounters()
+        protocol = make_settings("llmtamp", {"protocol.model_conditional_effects": conditional}).protocol
+        model = ScriptedModel([when, good])
+        result = M.run_design(domain, model, counters, "direct", 0, deadline=__import__("time").monotonic() + 60,
+                              probe_s=5.0, protocol=protocol)
+        assert result.accepted
+        assert (counters.model["conditional_effects"] == 1) == refused
+        chat = model.chats[0]
+        assert ("Conditional effects (when ...) are not supported" in chat.system) == refused
+        if refused:
+            assert "conditional effects (when ...) are not supported" in chat.turns[1]["user"]
+    paper = M.problem_prompt(domain, M.catalog(domain, action_notes=False))
+    assert "needs every other block clear" not in paper and "needs every other block clear" in M.problem_prompt(domain, cat)
