@@ -29,9 +29,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0, help="fixes the layout and all sampling (default 0)")
     p.add_argument("--time-limit", type=float, default=300.0, metavar="T", help="seconds (default 300)")
     p.add_argument("--out", default=None, metavar="DIR", help="write the event log, transcripts, plan and pictures here")
-    p.add_argument("--cache", default=None, metavar="FILE", help="LLM record/replay cache (SQLite)")
+    p.add_argument("--cache", default=None, metavar="FILE",
+                   help="LLM record/replay cache (SQLite); without --cache-mode it is used in mode auto")
     p.add_argument("--cache-mode", default=None, choices=names(CacheMode),
-                   help="LLM cache mode (the same as --set llm.cache_mode=MODE; default off)")
+                   help="LLM cache mode (the same as --set llm.cache_mode=MODE; default: auto with --cache, else off)")
     p.add_argument("--token-protocol", default=None, choices=names(TokenProtocol),
                    help="paper: a provider token limit ends the run as token_limit; patient: wait it out "
                         "(the same as --set llm.token_protocol=P; default paper)")
