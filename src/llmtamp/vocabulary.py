@@ -69,6 +69,7 @@ class Outcome(StrEnum):
     GAVE_UP = "gave_up"
     TOKEN_LIMIT = "token_limit"
     INVALID_PLAN = "invalid_plan"
+    INVALID_ABSTRACTION = "invalid_abstraction"  # MODEL: no usable abstraction before the deadline (paper protocol)
     ERROR = "error"
 
 

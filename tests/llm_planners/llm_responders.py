@@ -45,7 +45,9 @@ def rebuild_task(system: str, prompt: str):
 class FdResponder:
     """Callable responder `(role, system, messages) -> str` answering every planning request with FD's plan."""
 
-    def __init__(self, domain_instance=None, *, fixed: dict | None = None, mangles: list | None = None):
+    def __init__(self, domain_instance=None, *, fixed: dict | None = None, mangles: list | None = None,
+                 reference: bool = False):
+        self.reference = reference  # answer INTEGRATED values in the reference's --Poses--: format
         self.fd = FastDownwardPlanner()
         self.instance = domain_instance
         self.fixed = dict(fixed or {})  # (stream, input names) -> numbers to give instead of a sampled value
@@ -64,7 +66,10 @@ class FdResponder:
             return "I do not see any plan that reaches the goal with these action instances."
         lines = ["Here is my plan.", "--Plan--:"] + [f"({' '.join((n,) + a)})" for n, a in result.plan]
         if role == "integrated":
-            lines += ["--Values--:"] + self.values(first, result.plan)
+            values = self.values(first, result.plan)
+            if self.reference:  # (#p b s): (x y yaw) -> (x y z theta), z ignored by the reader
+                values = [re.sub(r": \(([^ ]+) ([^ ]+) ([^ )]+)\)$", r": (\1 \2 0.5 \3)", v) for v in values]
+            lines += ["--Poses--:" if self.reference else "--Values--:"] + values
         answer = "\n".join(lines)
         return self.mangles.pop(0)(answer) if self.mangles else answer
 
@@ -105,10 +110,18 @@ def numbers_of(value: tuple, fields: list[str]) -> list[float]:
 
 def placements(request: str) -> str:
     """Answer a POSES placement request from the surface rectangle it names: three mutually clear slots
-    (as for three blocks on the plate), then two more."""
+    (as for three blocks on the plate), then two more. A request in our words gets `Candidates:` (x, y, yaw);
+    one in the reference's (numbered surface AABBs) gets `Placements:` (surface index, yaw, x, y)."""
     m = re.search(r"resting on \S+ \(centre \(([-0-9.]+), ([-0-9.]+)\), size ([0-9.]+) x ([0-9.]+)\)", request)
-    assert m, f"not a placement request: {request[:200]!r}"
-    cx, cy, w, h = map(float, m.groups())
+    ref = re.search(r"^0: \S+ \(\(([-0-9.]+), ([-0-9.]+)\), \(([-0-9.]+), ([-0-9.]+)\)\)", request, re.MULTILINE)
+    assert m or ref, f"not a placement request: {request[:200]!r}"
+    if m:
+        cx, cy, w, h = map(float, m.groups())
+    else:
+        x0, y0, x1, y1 = map(float, ref.groups())
+        cx, cy, w, h = (x0 + x1) / 2, (y0 + y1) / 2, x1 - x0, y1 - y0
     a, b = 0.26 * w, 0.26 * h
-    slots = [(-a, -b), (a, -b), (0.0, b), (-a, b), (a, b)]
-    return "\n".join(["Candidates:"] + [f"({cx + x:.4f}, {cy + y:.4f}, 0.0)" for x, y in slots])
+    slots = [(cx - a, cy - b), (cx + a, cy - b), (cx, cy + b), (cx - a, cy + b), (cx + a, cy + b)]
+    if m:
+        return "\n".join(["Candidates:"] + [f"({x:.4f}, {y:.4f}, 0.0)" for x, y in slots])
+    return "\n".join(["Placements:"] + [f"(0, 0.0, {x:.4f}, {y:.4f})" for x, y in slots])

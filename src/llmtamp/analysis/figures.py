@@ -40,11 +40,12 @@ OUTCOME_COLOURS = {
     "timeout": "#ff7f00",
     "token_limit": "#e41a1c",
     "invalid_plan": "#377eb8",
+    "invalid_abstraction": "#a65628",
     "error": "#595959",
 }
 OUTCOME_LABELS = {
     "solved": "solved", "gave_up": "gave up", "timeout": "timeout", "token_limit": "token limit",
-    "invalid_plan": "invalid plan", "error": "error",
+    "invalid_plan": "invalid plan", "invalid_abstraction": "invalid abstraction", "error": "error",
 }
 EXCLUDED_MARK = "\u2014"  # planner below the success threshold: mean shown, left out of the test
 NONE_SOLVED_MARK = "\u00d7"
@@ -74,7 +75,7 @@ def slug(text: str) -> str:
 
 def _parse(planner: str) -> PlannerId | None:
     try:
-        return PlannerId.parse(planner)
+        return PlannerId.parse(planner.split("@", 1)[0])  # an ablation variant P@V is drawn as P
     except ConfigError:
         return None
 

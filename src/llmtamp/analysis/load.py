@@ -162,6 +162,8 @@ def _record(path: Path, where: str, row: dict[str, Any], present: Iterable[str])
     if values["run_time_s"] < 0:
         raise ValidationError(f"{path}: {where}: negative run_time_s {values['run_time_s']}")
     values["model"] = values["model"] or "none"  # a blank model means an engineered planner
+    if "schema_version" not in present:
+        values["schema_version"] = 1  # stores before the column: the first counter definitions
     return RunRecord.from_row(values)
 
 

@@ -21,6 +21,7 @@ from llmtamp.domains.base import DomainInstance
 from llmtamp.errors import ConfigError
 from llmtamp.identity import PlannerId
 from llmtamp.llm.accounting import LEDGER_LOG
+from llmtamp.settings.protocol import ProtocolSettings
 from llmtamp.llm.types import ChatModel
 from llmtamp.llm_planners.context import LlmContext
 from llmtamp.records import RunSpec
@@ -63,7 +64,8 @@ def open_run_model(spec: RunSpec) -> tuple[ChatModel, bool]:
 
 @dataclass(frozen=True)
 class Wiring:
-    """What every component builder needs: the run's domain, spec, LLM mode and deadline, and the answer bounds."""
+    """What every component builder needs: the run's domain, spec (its protocol), LLM mode, base and deadline,
+    and the answer bounds."""
 
     domain: DomainInstance
     spec: RunSpec
@@ -71,13 +73,19 @@ class Wiring:
     deadline: float
     max_rounds: int
     max_output_tokens: int | None
+    base: str  # the algorithm the components serve (refinement feedback depends on it)
+
+    @property
+    def protocol(self) -> ProtocolSettings:
+        return self.spec.settings.protocol
 
 
 def _pddl(ctx: LlmContext, w: Wiring) -> None:
     from llmtamp.llm_planners.pddl_planner import LlmTaskPlanner
 
     ctx.task_planner = LlmTaskPlanner(ctx.model, ctx.counters, mode=w.mode, seed=w.spec.seed,
-                                      max_rounds=w.max_rounds, max_output_tokens=w.max_output_tokens)
+                                      max_rounds=w.max_rounds, protocol=w.protocol, base=w.base,
+                                      max_output_tokens=w.max_output_tokens)
 
 
 def _poses(ctx: LlmContext, w: Wiring) -> None:
@@ -86,7 +94,8 @@ def _poses(ctx: LlmContext, w: Wiring) -> None:
     if not w.domain.llm_samplers:
         raise ConfigError(f"domain {w.domain.name} has no streams the POSES component can replace")
     ctx.stream_overrides = build_samplers(w.domain, ctx.model, ctx.counters, w.mode, w.spec.seed,
-                                          deadline=w.deadline, max_output_tokens=w.max_output_tokens)
+                                          deadline=w.deadline, protocol=w.protocol,
+                                          max_output_tokens=w.max_output_tokens)
 
 
 def _pddl_and_poses(ctx: LlmContext, w: Wiring) -> None:
@@ -98,7 +107,8 @@ def _integrated(ctx: LlmContext, w: Wiring) -> None:
     from llmtamp.llm_planners.integrated import IntegratedPlanner
 
     planner = IntegratedPlanner(ctx.model, ctx.counters, w.domain, mode=w.mode, seed=w.spec.seed,
-                                max_rounds=w.max_rounds, max_output_tokens=w.max_output_tokens)
+                                max_rounds=w.max_rounds, protocol=w.protocol, base=w.base,
+                                max_output_tokens=w.max_output_tokens)
     ctx.task_planner = planner
     ctx.stream_overrides = planner.stream_overrides()
 
@@ -106,7 +116,8 @@ def _integrated(ctx: LlmContext, w: Wiring) -> None:
 def _model(ctx: LlmContext, w: Wiring) -> None:
     from llmtamp.llm_planners.model_design import design
 
-    ctx.problem, ctx.stream_info = design(w.domain, ctx.model, ctx.counters, w.mode, w.spec.seed, w.deadline)
+    ctx.problem, ctx.stream_info = design(w.domain, ctx.model, ctx.counters, w.mode, w.spec.seed, w.deadline,
+                                          w.protocol)
 
 
 # component name (the planner name's last part) -> the builder that wires it into the run's LlmContext
@@ -137,4 +148,5 @@ def wire(ctx: LlmContext, pid: PlannerId, domain: DomainInstance, spec: RunSpec,
     if builder is None:
         raise ConfigError(f"planner {pid.name} uses no LLM")
     llm = spec.settings.llm
-    builder(ctx, Wiring(domain, spec, pid.mode, deadline, llm.max_rounds, llm.output_tokens_for(ctx.model.provider)))
+    builder(ctx, Wiring(domain, spec, pid.mode, deadline, llm.max_rounds, llm.output_tokens_for(ctx.model.provider),
+                        pid.base))
