@@ -4,7 +4,8 @@
 found in that package's installed directory (the package itself is not imported); `local:<path>.gguf`
 loads any file. Weights load on the first call. The mode is part of the request but changes nothing
 for models that cannot think; a model that writes a leading <think> block gets it split off as
-thoughts. JSON schemas and GBNF grammars constrain decoding.
+thoughts. JSON schemas and GBNF grammars constrain decoding. The run's deadline (`EngineModel.deadline`)
+stops evaluation inside llama.cpp through its abort callback, so even a long prompt ends at the limit.
 """
 
 from __future__ import annotations
