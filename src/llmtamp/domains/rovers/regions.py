@@ -28,7 +28,7 @@ class DiscRegions:
         self.origin = -S.LIMIT
         centres = self.origin + (np.arange(n) + 0.5) * cell
         blocked = np.zeros((n, n), dtype=bool)
-        ex, ey = rotated_half_extent(low.halves[:, 0], low.halves[:, 1], low.yaws)
+        ex, ey = (np.asarray(e) for e in rotated_half_extent(low.halves[:, 0], low.halves[:, 1], low.yaws))
         for b in range(len(low)):  # each box only against the cells near it
             (x, y), rx, ry = low.centers[b], ex[b] + radius, ey[b] + radius
             i0, i1 = np.searchsorted(centres, [x - rx, x + rx])

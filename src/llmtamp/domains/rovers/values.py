@@ -47,6 +47,7 @@ class Ray:
         """Planar points for drawing: the pyramid outline or the segment's two ends."""
         if self.pyramid is not None:
             return self.pyramid.footprint()
+        assert self.start is not None and self.end is not None  # a segment view has both ends
         return np.vstack([self.start[:2], self.end[:2]])
 
 
