@@ -6,6 +6,8 @@ advance, e.g. to measure what a particular strategy costs (Blocked's far detour)
 
 from __future__ import annotations
 
+from typing import Any
+
 from llmtamp.domains.pick_place.instance import ARM
 from llmtamp.domains.pick_place.model import BaseConf, Grasp, Pose
 from llmtamp.domains.pick_place.streams import PickPlaceStreams, distance
@@ -31,7 +33,7 @@ def _reach(streams: PickPlaceStreams, poses, body: str, pose: Pose, grasps: list
     for grasp in grasps:
         gen = streams.inverse_kinematics(ARM, body, pose, grasp)
         for _ in range(tries):
-            out = next(gen, False)
+            out: Any = next(gen, False)  # (conf, traj), None (no solution this call) or False (exhausted)
             if out is False:
                 break  # the approach hits a fixed body: this grasp is dead here
             if out is None or not _clear(streams, poses, body, pose, grasp, out[1], placing):
@@ -62,7 +64,9 @@ def _plan_once(streams: PickPlaceStreams, moves: list[tuple[str, str]], tries: i
     cost = 0.0
     for body, surface in moves:
         grasps = [g for (g,) in streams.grasp_list(body)]
-        found = _reach(streams, poses, body, poses[body], grasps, base, False, tries)
+        start = poses[body]
+        assert start is not None, f"{body} is moved twice without being placed"
+        found = _reach(streams, poses, body, start, grasps, base, False, tries)
         if found is None:
             return None
         grasp, q, traj, motion = found
