@@ -27,13 +27,6 @@ def test_every_component_solves_under_every_profile(profile, planner, domain, si
                    settings=make_settings(profile))
     record = execute(spec)
     assert record.llm_calls >= 1
-    if profile == "paper" and planner.endswith("-poses") and domain.startswith("rovers"):
-        # the paper's rover sampler prompt gives obstacle AABBs without heights (docs/PROTOCOL.md), so the
-        # simulator, taking every obstacle to block sight, finds no position and answers "none", as the prompt
-        # asks: the answers are still read (no format failure); the paper itself solved 0-12 % here
-        assert record.counters["sample_fail_format"] == 0 and record.counters["sample_fail_no_samples"] == 0
-        assert record.outcome in ("solved", "timeout", "gave_up"), record.error
-        return
     assert record.outcome == "solved", (profile, record.error, {k: v for k, v in record.counters.items() if v})
 
 
