@@ -28,7 +28,7 @@ def test_a_model_run_whose_answers_run_out_keeps_its_accounting_and_transcripts(
     record = execute(spec)
     assert record.outcome == "error" and "script_exhausted" in record.error
     assert record.llm_calls == 2 and record.counters["tokens_model_input"] > 0
-    assert record.counters["sample_fail_format"] + record.counters["pddl_fail_no_plan"] >= 1
+    assert record.counters["model_fail_format"] + record.counters["model_fail_refused"] >= 1  # MODEL counters (schema 3)
     (transcript,) = (tmp_path / "transcripts").glob("chat_*_model.json")
     turns = json.loads(transcript.read_text())["turns"]
     assert len(turns) == 3 and "script_exhausted" in turns[-1]["error"]
