@@ -334,10 +334,11 @@ class _Fixed:
         pass
 
 
-@pytest.mark.parametrize("profile,outcome", [("paper", "invalid_abstraction"), ("llmtamp", "timeout")])
-def test_a_model_run_without_an_abstraction(profile, outcome):
+@pytest.mark.parametrize("profile,outcomes", [("paper", {"invalid_abstraction"}), ("llmtamp", {"timeout", "gave_up"})])
+def test_a_model_run_without_an_abstraction(profile, outcomes):
+    # llmtamp: the unsolvable stand-in problem runs out the time (or is proved unsolvable in what is left)
     record = run("adaptive-direct-model", "blocked", _Fixed("I would rather not."), profile=profile, time_limit=3)
-    assert record.outcome == outcome
+    assert record.outcome in outcomes
     assert record.counters["model_fail_format"] >= 1 and record.counters["pddl_fail_no_plan"] == 0
 
 
