@@ -73,4 +73,6 @@ def _estimate(args: argparse.Namespace) -> int:
     console.print(f"Total: {t['runs']} runs, {t['calls']:,.0f} calls, {t['input_tokens']:,.0f} input + "
                   f"{t['thinking_tokens']:,.0f} thinking + {t['output_tokens']:,.0f} output tokens, "
                   f"{money(t['dollars'])}, about {(t['wall_s'] or 0.0) / 3600:.2f} h wall time on {result.workers} worker(s).")
+    console.print("Measured on the simulated LLM: its answer lengths and error rates, SmolLM2's token counts; a real "
+                  "model's differ, and quota waits are not included.")
     return 0
