@@ -5,30 +5,32 @@ from __future__ import annotations
 import argparse
 import importlib
 import logging
-import sqlite3
 import sys
 
 from llmtamp.errors import LlmTampError
 
-# Each module defines register(subparsers); handlers import their heavy dependencies lazily.
-COMMAND_MODULES = (
-    "llmtamp.commands.pddl",
-    "llmtamp.commands.solve",
-    "llmtamp.commands.llm",
-    "llmtamp.commands.experiments",
-    "llmtamp.commands.analysis",
-    "llmtamp.commands.sim",
-)
+# Each module defines register(subparsers) for the commands listed here, in this order (`llmtamp --help`);
+# handlers import their heavy dependencies lazily. A call names one command, so only its module is loaded:
+# importing every module (llmtamp.settings for `solve`, for one) cost `llmtamp plan` ~27 ms.
+COMMANDS = {
+    "llmtamp.commands.pddl": ("plan", "validate"),
+    "llmtamp.commands.solve": ("solve", "show", "planners"),
+    "llmtamp.commands.llm": ("llm",),
+    "llmtamp.commands.experiments": ("sweep", "status", "export", "study"),
+    "llmtamp.commands.analysis": ("report", "compare"),
+    "llmtamp.commands.sim": ("sim-server", "estimate"),
+}
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """The whole command tree, or only the named command's module when argv names a known command."""
     parser = argparse.ArgumentParser(
         prog="llmtamp",
         description="Task and motion planning with PDDLStream, where LLMs can replace planner components.",
     )
     parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages to stderr")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in COMMAND_MODULES:
+    for name in _modules_for(argv):
         try:
             module = importlib.import_module(name)
         except ModuleNotFoundError as exc:  # an area not built yet must not break the others
@@ -39,10 +41,21 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _modules_for(argv: list[str] | None) -> tuple[str, ...]:
+    """The module of argv's command when only -v/--verbose precede it; every module otherwise (no command, an
+    unknown one, a top-level -h), so the top-level help and the invalid-choice error list every command."""
+    words = list(argv or ())
+    while words and words[0] in ("-v", "--verbose"):
+        words.pop(0)
+    for name, commands in COMMANDS.items():
+        if words and words[0] in commands:
+            return (name,)
+    return tuple(COMMANDS)
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else argv
+    parser = build_parser(argv)
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     if not getattr(args, "handler", None):
@@ -57,10 +70,13 @@ def main(argv: list[str] | None = None) -> int:
         return _fail(f"{where}{exc.strerror or exc}")
     except UnicodeError as exc:
         return _fail(f"not UTF-8 text: {exc}")
-    except sqlite3.Error as exc:
-        return _fail(f"database error: {exc}")
     except KeyboardInterrupt:
         return 130
+    except Exception as exc:
+        sqlite3 = sys.modules.get("sqlite3")  # not imported here: only a command that loaded it can raise its errors
+        if sqlite3 is not None and isinstance(exc, sqlite3.Error):
+            return _fail(f"database error: {exc}")
+        raise
 
 
 def _fail(message: str) -> int:
