@@ -229,3 +229,21 @@ def test_local_model_poses_run_reaches_a_classified_outcome(tmp_path):
                                                                "collision", "refused"))
     assert answered + record.samples_used > 0
     assert list((tmp_path / "transcripts").glob("chat_*_sampling.txt"))
+
+
+@pytest.mark.parametrize("profile", ["paper", "llmtamp"])
+def test_a_rover_target_out_of_reach_is_exhausted_without_a_request(profile):
+    from llmtamp.domains.rovers.streams import IMAGE_RANGE, out_of_reach
+    from llmtamp.settings import make_settings
+
+    domain = make_domain("rovers-2", 1)  # v0 starts in the other room from o1 (the issue-15 starvation case)
+    assert out_of_reach(domain.streams.geometry, "v0", "o1", IMAGE_RANGE)
+    assert list(domain.streams.stream_map()["obj-inv-visible"].fn("v0", "o1")) == []  # the engineered sampler
+    model = ScriptedModel([f"{HEADER}\nnone"])
+    sampler = LlmSampler(domain.llm_samplers["obj-inv-visible"], domain, model, FailureCounters(), "direct", 0,
+                         protocol=make_settings(profile).protocol)
+    assert list(sampler.generate("v0", "o1")) == []
+    assert model.chats == []
+    assert next(sampler.generate("v0", "o0")) is None  # a reachable target is asked (the script says none)
+    (chat,) = model.chats
+    assert len(chat.turns) == 1 and "v0" in chat.turns[0]["user"]

@@ -30,10 +30,10 @@ def test_every_component_solves_under_every_profile(profile, planner, domain, si
     assert record.outcome == "solved", (profile, record.error, {k: v for k, v in record.counters.items() if v})
 
 
-@pytest.mark.xfail(strict=True, reason="known planner issue, not the simulator's: the LLM rover sampler never ends, so "
-                   "ADAPTIVE keeps asking for rover v0 to image o1 in the other room (the simulator answers 'none', as "
-                   "the prompt asks when no value exists); the engineered sampler exhausts such instances at once")
-def test_poses_on_rovers_with_an_unreachable_target(sim_url):
+@pytest.mark.parametrize("profile", sorted(PROFILES))
+def test_poses_on_rovers_with_an_unreachable_target(profile, sim_url):
+    """ADAPTIVE's first plan asks rover v0 to image o1 in the other room: the LLM sampler, like the engineered
+    one, exhausts that instance without asking (it used to ask until the deadline, the simulator answering 'none')."""
     spec = RunSpec(planner="adaptive-direct-poses", domain="rovers-2", seed=1, time_limit_s=20, model="sim:ideal",
-                   sim_url=sim_url)
+                   sim_url=sim_url, settings=make_settings(profile))
     assert execute(spec).outcome == "solved"

@@ -50,6 +50,9 @@ class LlmSamplerSpec:
     reference_request: Callable[[tuple], str] | None = None
     reference_scene: str = ""
     request_size: str = "placements_per_request"  # the ProtocolSettings field: candidates asked per request
+    # True for inputs that provably have no value (the engineered sampler exhausts them at once): the LLM
+    # sampler's generator then ends without a request. None: every instance is asked.
+    exhausted: Callable[[tuple], bool] | None = None
 
 
 @dataclass

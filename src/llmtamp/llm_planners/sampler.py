@@ -10,7 +10,8 @@ and asks for `protocol.placements_per_request` (imaging_/communication_per_reque
 candidate passes the engineered sampler's local checks (`LlmSamplerSpec.check`); each failure is counted by
 its reason. The generator never ends by itself (the reference stopped after one batch, see
 background/llm_planners.md §9.2): it keeps asking while the engine keeps calling, and stops asking once the
-run's deadline has passed. A provider that failed for good (ProviderError after the retries, TokenLimitError)
+run's deadline has passed; an instance the domain proves has no value (`LlmSamplerSpec.exhausted`: on Rovers a
+target out of the rover's reach, the engineered sampler's own test) ends at once, without a request. A provider that failed for good (ProviderError after the retries, TokenLimitError)
 ends the run at once: the error goes up through the engine, which passes LLM failures on.
 
 Answer formats (`protocol.answer_format`; an answer in either format is read, whichever was asked for):
@@ -264,7 +265,10 @@ class LlmSampler:
         return verdict.outputs
 
     def generate(self, *inputs) -> Iterator[tuple | None]:
-        """The stream generator: one valid value per call, a new request whenever the queue is empty."""
+        """The stream generator: one valid value per call, a new request whenever the queue is empty; nothing
+        at all (no request) for an instance the spec proves has no value (`LlmSamplerSpec.exhausted`)."""
+        if self.spec.exhausted is not None and self.spec.exhausted(tuple(inputs)):
+            return
         queue: deque[tuple] = deque()
         while True:
             if not queue and not self.out_of_time():

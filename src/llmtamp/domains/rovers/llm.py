@@ -12,7 +12,7 @@ import math
 from llmtamp.domains.base import LlmSamplerSpec, SamplerCheck
 from llmtamp.domains.rovers import scene as S
 from llmtamp.domains.rovers.checks import RoverGeometry
-from llmtamp.domains.rovers.streams import IMAGE_RANGE, facing_conf
+from llmtamp.domains.rovers.streams import IMAGE_RANGE, facing_conf, out_of_reach
 from llmtamp.domains.rovers.values import Conf, Ray
 
 
@@ -134,6 +134,15 @@ def _reference_request(scene: S.RoverScene, max_range: float):
     return describe
 
 
+def _exhausted(geometry: RoverGeometry, max_range: float):
+    """The engineered sampler's own test: a target out of the rover's reach has no value to ask for."""
+    def exhausted(inputs: tuple) -> bool:
+        rover, target = inputs
+        return out_of_reach(geometry, rover, target, max_range)
+
+    return exhausted
+
+
 def llm_samplers(geometry: RoverGeometry) -> dict[str, LlmSamplerSpec]:
     """Specs for the two streams the POSES component may replace."""
     scene = geometry.scene
@@ -148,6 +157,7 @@ def llm_samplers(geometry: RoverGeometry) -> dict[str, LlmSamplerSpec]:
             reference_request=_reference_request(scene, reach),
             reference_scene=reference_scene(scene, reach),
             request_size=size,
+            exhausted=_exhausted(geometry, reach),
         )
         for stream, kind, reach, size in (("obj-inv-visible", "image", IMAGE_RANGE, "imaging_per_request"),
                                           ("com-inv-visible", "com", S.COM_RANGE, "communication_per_request"))

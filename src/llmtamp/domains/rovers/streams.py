@@ -21,6 +21,14 @@ IMAGE_TRIES, COM_TRIES, ABOVE_TRIES = 3, 25, 1
 IMAGE_RANGE = S.CAMERA_DEPTH
 
 
+def out_of_reach(geometry: RoverGeometry, rover: str, target: str, max_range: float) -> bool:
+    """True when no place the rover can reach lies within `max_range` of the target (exact, from the base disc's
+    free space): no sampler, engineered or LLM, can give a value for that instance."""
+    scene = geometry.scene
+    box = scene.rocks[target] if target in scene.rocks else scene.target_box(target)
+    return not geometry.regions.reaches_within(scene.starts[rover], (box.x, box.y), max_range)
+
+
 def facing_conf(rover: str, target_xy: tuple[float, float], x: float, y: float) -> Conf:
     """The base at (x, y) turned to face the target."""
     return Conf(rover, (x, y, math.atan2(target_xy[1] - y, target_xy[0] - x)))
@@ -68,13 +76,11 @@ class RoverStreams:
         return rover == ray.rover or not self.geometry.ray_hits_rover(ray, conf.q)
 
     def _repeat(self, sample, max_range: float):
-        """A generator function: `sample(rover, target)` on every request, or nothing at all when no place the
-        rover can reach lies within `max_range` of the target (exact, from the base disc's free space), so the
-        engine learns at once that the instance is dead."""
+        """A generator function: `sample(rover, target)` on every request, or nothing at all when the target is
+        `out_of_reach`, so the engine learns at once that the instance is dead."""
 
         def gen(rover: str, target: str):
-            box = self.scene.rocks[target] if target in self.scene.rocks else self.scene.target_box(target)
-            if not self.geometry.regions.reaches_within(self.scene.starts[rover], (box.x, box.y), max_range):
+            if out_of_reach(self.geometry, rover, target, max_range):
                 return
             while True:
                 yield sample(rover, target)
