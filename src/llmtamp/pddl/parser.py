@@ -300,7 +300,7 @@ class _Reader:
                 raise self.error(f"unknown domain section {key!r}", sec[0])
         requirements = self._requirements(sections.get(":requirements"))
         types = self._types(sections.get(":types"))
-        constants = self.typed_list(SList(sections[":constants"][1:], *where(sections[":constants"])), False) if ":constants" in sections else ()
+        constants = self.typed_list(self.lst(sections[":constants"], ":constants").tail(), False) if ":constants" in sections else ()
         self.constants = {c.name: c.type for c in constants}
         self.objects = set(self.constants)
         predicates = self._predicates(sections.get(":predicates"))
@@ -312,7 +312,7 @@ class _Reader:
                 stratify(Domain(name, axioms=axioms))
             except ValidationError as exc:
                 raise self.error(str(exc), sections[":derived"][0]) from None
-        actions = []
+        actions: list[Action] = []
         for sec in sections.get(":action", []):
             action = self._action(sec, derived)
             if any(a.name == action.name for a in actions):
@@ -356,7 +356,7 @@ class _Reader:
         for tok in items:
             if isinstance(tok, Sym) and tok != "-":
                 self.types.add(tok.lower())
-        params = self.typed_list(SList(items, *where(sec)), variables=False, repeats=True)
+        params = self.typed_list(sec.tail(), variables=False, repeats=True)
         if any(p.name == "object" and p.type != "object" for p in params):
             raise self.error("the type 'object' cannot have a parent type", sec)
         out = tuple((p.name, p.type) for p in params if p.name != "object")
@@ -392,7 +392,7 @@ class _Reader:
             if not item:
                 raise self.error("empty predicate declaration", item)
             name = self.name(item[0], "a predicate name")
-            params = self.typed_list(SList(item[1:], *where(item)), variables=True, repeats=True, either=True)
+            params = self.typed_list(item.tail(), variables=True, repeats=True, either=True)
             if self.pddlstream and name in self.predicates and self.predicates[name] == len(params):
                 continue  # PDDLStream's reader keeps the first of repeated declarations
             if name in self.predicates or name == "=":
@@ -428,7 +428,7 @@ class _Reader:
             name = self.name(item[0], "a function name")
             if name in self.functions:
                 raise self.error(f"duplicate function {name!r}", item[0])
-            params = self.typed_list(SList(item[1:], *where(item)), variables=True, repeats=True)
+            params = self.typed_list(item.tail(), variables=True, repeats=True)
             self.functions[name] = len(params)
             out.append(FunctionDef(name, params))
             i += 1
@@ -454,7 +454,7 @@ class _Reader:
         name = self.name(head[0], "a predicate name")
         if name not in self.predicates:
             raise self.error(f"derived predicate {name!r} is not declared in :predicates", head[0])
-        params = self.typed_list(SList(head[1:], *where(head)), variables=True)
+        params = self.typed_list(head.tail(), variables=True)
         if len(params) != self.predicates[name]:
             raise self.error(f"derived predicate {name!r} takes {self.predicates[name]} arguments", head)
         return Axiom(name, params, self.formula(sec[2], {p.name for p in params}))
@@ -493,7 +493,7 @@ class _Reader:
         objects: tuple[Param, ...] = ()
         if ":objects" in sections:  # read first: init and goal may only name declared objects
             sec = sections[":objects"]
-            objects = self.typed_list(SList(sec[1:], *where(sec)), variables=False)
+            objects = self.typed_list(sec.tail(), variables=False)
             for tok in sec[1:]:
                 if isinstance(tok, Sym) and tok.lower() in self.constants:
                     raise self.error(f"object {tok.lower()!r} is already a constant of the domain", tok)
@@ -514,8 +514,8 @@ class _Reader:
             metric = (sec[1].lower(), self.func_term(sec[2], set()))
         return Problem(name, domain_name, objects, init, goal, metric, reqs)
 
-    def _init(self, items) -> tuple:
-        out = []
+    def _init(self, items) -> tuple[Atom | NumericFact, ...]:
+        out: list[Atom | NumericFact] = []
         for item in items:
             item = self.lst(item, "an init fact")
             if item and isinstance(item[0], Sym) and item[0] == "=":

@@ -30,6 +30,10 @@ class SList(list):
         self.line = line
         self.col = col
 
+    def tail(self, start: int = 1) -> SList:
+        """self[start:] as an SList at this list's position, so errors about the part point at the whole."""
+        return SList(self[start:], self.line, self.col)
+
 
 def read_sexprs(text: str, file: str | None = None) -> list:
     """Parse every top-level s-expression in `text`; `;` starts a comment to end of line."""

@@ -88,7 +88,7 @@ class _StreamReader:
             raise self.error(f"inputs and outputs overlap: {', '.join(sorted(both))}", kw.get(":outputs", node))
         domain = self.conjunction(kw[":domain"], set(inputs), ":domain") if ":domain" in kw else ()
         certified = self.conjunction(kw[":certified"], set(inputs) | set(outputs), ":certified") if ":certified" in kw else ()
-        fluents = ()
+        fluents: tuple[str, ...] = ()
         if ":fluents" in kw:
             fl = kw[":fluents"]
             if not isinstance(fl, SList):
@@ -105,7 +105,7 @@ class _StreamReader:
             raise self.error(f"expected (:{kind} (NAME ?args) DOMAIN)", node)
         head = node[1]
         name = self.sym(head[0], f"a {kind} name")
-        inputs = self.params(SList(head[1:], *where(head)), f"{kind} arguments")
+        inputs = self.params(head.tail(), f"{kind} arguments")
         domain = self.conjunction(node[2], set(inputs), ":domain") if len(node) == 3 else ()
         if kind == "function":
             return StreamDef(name, "function", inputs, domain, head=FuncTerm(name, inputs))
