@@ -267,7 +267,7 @@ class Evaluator:
 
     def solutions(self, f: Formula, b: Binding, needed: list[str], params: tuple[Param, ...] = ()) -> Iterator[Binding]:
         """Bindings extending `b` (over at least `needed`) under which `f` holds; joins positive atoms first."""
-        parts = list(f.parts) if isinstance(f, And) else [f]
+        parts: list[Formula] = list(f.parts) if isinstance(f, And) else [f]
         types = {p.name: p.type for p in params}
         yield from self._join(parts, b, set(needed), types)
 
@@ -284,9 +284,9 @@ class Evaluator:
         pick, best = None, None
         for i, p in enumerate(parts):
             if isinstance(p, Atom) and p.pred != "=":
-                unbound = sum(1 for t in p.args if is_var(t) and t not in b)
-                lazy = unbound and p.pred in self.derived and p.pred not in self._materialized
-                score = (unbound, math.inf if lazy else self.index.count(p.pred))
+                n_unbound = sum(1 for t in p.args if is_var(t) and t not in b)
+                lazy = n_unbound and p.pred in self.derived and p.pred not in self._materialized
+                score = (n_unbound, math.inf if lazy else self.index.count(p.pred))
                 if best is None or score < best:
                     pick, best = i, score
         if pick is None:
@@ -302,8 +302,8 @@ class Evaluator:
         if pick is None:
             # a nested formula with unbound variables and nothing to join on: bind them by enumeration
             p = parts[0]
-            unbound = sorted(free_vars(p) - set(b))
-            for nb in self._enumerate(tuple(Param(v, types.get(v, "object")) for v in unbound), b):
+            loose = sorted(free_vars(p) - set(b))
+            for nb in self._enumerate(tuple(Param(v, types.get(v, "object")) for v in loose), b):
                 if self.holds(p, nb):
                     yield from self._join(parts[1:], nb, needed, types)
             return
@@ -342,7 +342,10 @@ class Evaluator:
                         yield nb
             return
         # Exists whose free variables are not bound yet: join its body in place, under fresh names so that
-        # sibling quantifiers over the same variable name stay independent
+        # sibling quantifiers over the same variable name stay independent (only an Exists gets here: other parts
+        # are picked only once their variables are bound)
+        if not isinstance(p, Exists):
+            raise TypeError(p)
         params, body = self._rename_apart(p)
         inner_types = dict(types, **{q.name: q.type for q in params})
         yield from self._join([body] + rest, b, needed, inner_types)
@@ -435,7 +438,7 @@ class Evaluator:
         self._flatten_conjunction(body, flat, extra)
         types = {p.name: p.type for p in extra}
         # a binding must make the "anchor" positive atoms true before any other part can be blamed
-        anchors = [p for p in flat if isinstance(p, Atom) and p.pred != "=" and not self._is_blocked_pred(p.pred)]
+        anchors: list[Formula] = [p for p in flat if isinstance(p, Atom) and p.pred != "=" and not self._is_blocked_pred(p.pred)]
         others = sorted((p for p in flat if p not in anchors), key=self._mentions_blocked)
         anchor_vars = set().union(*(free_vars(a) for a in anchors)) if anchors else set()
         for nb in self._join(anchors, b, anchor_vars - set(b), types):
