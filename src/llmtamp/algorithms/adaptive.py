@@ -42,7 +42,7 @@ BALANCES = ("work_units", "wall_clock")
 class SkeletonQueue:
     def __init__(self, state: RunState, wall_clock: bool = False, results_per_visit: int = 1):
         self.state = state
-        self.results_per_visit = results_per_visit or math.inf  # 0: every result drawn so far at once
+        self.results_per_visit = results_per_visit  # 0: every result drawn so far at once
         self.wall_clock = wall_clock  # sample_units are then seconds spent sampling
         self.heap: list = []
         self.standby: list[Binding] = []  # not worth resampling until something downstream fails
@@ -99,7 +99,7 @@ class SkeletonQueue:
         if b.calls >= len(results) and not inst.enumerated:
             state.call(inst, disable=True)
             results = inst.all_results()
-        new = results[b.calls:b.calls + self.results_per_visit] if self.results_per_visit < math.inf else results[b.calls:]
+        new = results[b.calls:b.calls + self.results_per_visit] if self.results_per_visit else results[b.calls:]
         b.calls += len(new)
         for r in new:
             mapping = dict(b.mapping)
@@ -177,7 +177,7 @@ def solve_adaptive(
                 raise PlanningError(f"task planner failed: {result.message}")
             if result.solved:
                 try:
-                    sp = extract_stream_plan(state, result.plan, active)
+                    sp = extract_stream_plan(state, result.solution(), active)
                 except PlanNotSupported as exc:
                     state.events.emit("unsupported_plan", reason=str(exc))
                     tell_planner(state, f"The plan is not executable: {exc}")

@@ -37,10 +37,11 @@ def backtrack(state: RunState, sp: StreamPlan, max_step_calls: int) -> tuple[Can
     producer = {o: k for k, s in enumerate(steps) for o in s.outputs}
     producers = [{producer[a] for a in s.needs if a in producer} for s in steps]
     conflicts = [set(p) for p in producers]
-    mappings: list[dict[str, str] | None] = [{}] + [None] * n
+    mappings: list[dict[str, str]] = [{} for _ in range(n + 1)]  # an entry is replaced (not changed) on arrival
     used = [0] * n
     calls = [0] * n
-    i, deepest, deepest_mapping = 0, 0, {}
+    i, deepest = 0, 0
+    deepest_mapping: dict[str, str] = {}
     ticks = 0
 
     def jump_back(k: int, conflict: set[int]) -> int:
@@ -110,7 +111,7 @@ def solve_bilevel(
             limit += 1
             continue
         try:
-            sp = extract_stream_plan(state, result.plan, active)
+            sp = extract_stream_plan(state, result.solution(), active)
         except PlanNotSupported as exc:
             tell_planner(state, f"The plan is not executable: {exc}")
             continue

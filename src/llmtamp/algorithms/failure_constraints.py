@@ -56,6 +56,8 @@ def add_failure_constraint(state: RunState, plan: StreamPlan, failed_index: int,
     movable = {a for f in initial for a in f[1:]}
     culprits = [c for c in inputs if state.is_real(c) and c in movable and c not in args]
     action = state.domain.action(action_name)
+    if action is None:  # unreachable: extract_stream_plan rejects a plan with an unknown action
+        raise ValueError(f"plan action {action_name!r} is not in the domain")
     offended = [(p, a) for p, a in zip(action.params, args) if a in inputs and state.is_real(a) and a not in culprits]
     if not culprits or not offended:
         return False

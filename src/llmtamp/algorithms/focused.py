@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 
 from llmtamp.algorithms.bindings import finish
+from llmtamp.algorithms.instances import StreamInstance
 from llmtamp.algorithms.feedback import refinement_failure, tell_planner
 from llmtamp.algorithms.run_state import Candidate, RunState
 from llmtamp.algorithms.stream_plan import PlanNotSupported, extract_stream_plan, order_stream_plan
@@ -18,7 +19,7 @@ from llmtamp.errors import PlanningError
 
 def solve_focused(state: RunState, max_complexity: float = math.inf, success_cost: float = math.inf) -> Candidate | None:
     limit = 0
-    disabled = []
+    disabled: list[StreamInstance] = []
     best: Candidate | None = None
     while limit <= max_complexity:
         state.check_time()
@@ -38,7 +39,7 @@ def solve_focused(state: RunState, max_complexity: float = math.inf, success_cos
             disabled.clear()
             continue
         try:
-            sp = extract_stream_plan(state, result.plan, active)
+            sp = extract_stream_plan(state, result.solution(), active)
         except PlanNotSupported as exc:
             tell_planner(state, f"The plan is not executable: {exc}")
             limit += 1

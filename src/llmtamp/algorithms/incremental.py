@@ -43,10 +43,10 @@ def solve_incremental(state: RunState, max_complexity: float = math.inf, success
         result = state.plan(state.real_problem())
         if result.outcome == "error":
             raise PlanningError(f"task planner failed: {result.message}")
-        if result.solved and _negated_tests_fail(state, result.plan):
+        if result.solved and _negated_tests_fail(state, result.solution()):
             continue  # their failures are facts now: re-plan on the same facts
         if result.solved:
-            cand = finish(state, StreamPlan([], result.plan, {}), {})
+            cand = finish(state, StreamPlan([], result.solution(), {}), {})
             if cand is not None:
                 if best is None or cand.cost < best.cost:
                     best = cand
@@ -54,7 +54,8 @@ def solve_incremental(state: RunState, max_complexity: float = math.inf, success
                     return best
         if not queue and not state.deferred:
             return best  # every instance enumerated: the real facts are all there will be
-        limit = max(limit + 1, min(queue[0][0] if queue else math.inf, state.deferred[0][0] if state.deferred else math.inf))
+        # the next complexity anything is pending at (one of the two is non-empty, or the loop returned above)
+        limit = max(limit + 1, min(pending[0][0] for pending in (queue, state.deferred) if pending))
     return best
 
 

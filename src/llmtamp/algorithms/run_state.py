@@ -509,7 +509,7 @@ class RunState:
                 self.add_real_fact(f, r.complexity, r)
             return [r]
         values = [self.table.value(n) for n in inst.inputs]
-        fn = self.fns.get(s.name)
+        fn = self.fns[s.name]  # every stream but a rule (returned above) has a callable (_bind_callables)
         call_index = inst.num_calls
         t0 = time.perf_counter()
         error = None

@@ -7,6 +7,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from llmtamp.errors import PlanningError
 from llmtamp.pddl.model import Domain, Problem
 
 # "unsolvable" is a proof (no plan exists); "failed" only says this call found none (an LLM planner under the
@@ -28,6 +29,12 @@ class PlanResult:
     @property
     def solved(self) -> bool:
         return self.outcome == "solved"
+
+    def solution(self) -> list[tuple[str, tuple[str, ...]]]:
+        """The plan of a solved call; a planner that reports "solved" without a plan is a planner bug."""
+        if not self.solved or self.plan is None:
+            raise PlanningError(f"task planner gave no plan (outcome {self.outcome!r})")
+        return self.plan
 
     @property
     def proves_unsolvable(self) -> bool:
