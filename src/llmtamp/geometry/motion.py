@@ -109,7 +109,8 @@ class FootprintPlanner:
     ):
         self.footprint = footprint
         self.obstacles = obstacles
-        self.limits = tuple(float(v) for v in limits)
+        xmin, ymin, xmax, ymax = (float(v) for v in limits)
+        self.limits = (xmin, ymin, xmax, ymax)
         self.rng = rng
         self.step, self.yaw_step, self.yaw_weight = step, yaw_step, yaw_weight
         self.neighbours = neighbours
@@ -172,11 +173,11 @@ class FootprintPlanner:
             self._edge_ok[key] = self.edge_free(confs[i], confs[j])
         return self._edge_ok[key]
 
-    def _with_ends(self, ends: np.ndarray) -> dict[int, list[tuple[int, float]]]:
+    def _with_ends(self, tree: cKDTree, ends: np.ndarray) -> dict[int, list[tuple[int, float]]]:
         """The roadmap graph plus the two query ends (indices n and n + 1) linked to their nearest nodes."""
         n = len(self._nodes)
         adj = dict(self._adj)
-        dist, idx = self._tree.query(self._embed(ends), k=min(self.neighbours, n))
+        dist, idx = tree.query(self._embed(ends), k=min(self.neighbours, n))
         for e in range(2):
             adj[n + e] = []
             for d, j in zip(np.atleast_1d(dist[e]), np.atleast_1d(idx[e])):
@@ -242,7 +243,7 @@ class FootprintPlanner:
             n = len(self._nodes)
             if self._tree is not None:
                 confs = np.concatenate([self._nodes, q1[None], q2[None]])
-                found = self._shortest(self._with_ends(np.stack([q1, q2])), n, n + 1, confs)
+                found = self._shortest(self._with_ends(self._tree, np.stack([q1, q2])), n, n + 1, confs)
                 # Query-end edges are keyed by node index: they must not outlive this query.
                 for key in [key for key in self._edge_ok if key[1] >= n]:
                     del self._edge_ok[key]

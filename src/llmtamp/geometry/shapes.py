@@ -36,10 +36,12 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import overload
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
-ArrayLike = np.ndarray | float
+BoolArray = NDArray[np.bool_]
 
 
 # ----------------------------------------------------------------------------------------------- scalar shapes
@@ -112,7 +114,21 @@ class Polygon:
 Shape = Box | Disc | Polygon
 
 
-def rotated_half_extent(hx: ArrayLike, hy: ArrayLike, yaw: ArrayLike) -> tuple[ArrayLike, ArrayLike]:
+@overload
+def rotated_half_extent(hx: float, hy: float, yaw: float) -> tuple[float, float]: ...
+
+
+@overload
+def rotated_half_extent(hx: NDArray | float, hy: NDArray | float, yaw: NDArray) -> tuple[NDArray, NDArray]: ...
+
+
+@overload
+def rotated_half_extent(hx: NDArray, hy: NDArray | float, yaw: NDArray | float) -> tuple[NDArray, NDArray]: ...
+
+
+def rotated_half_extent(
+    hx: NDArray | float, hy: NDArray | float, yaw: NDArray | float
+) -> tuple[NDArray | float, NDArray | float]:
     """Half extents of the axis-aligned bounding box of a rotated rectangle."""
     c, s = np.abs(np.cos(yaw)), np.abs(np.sin(yaw))
     return hx * c + hy * s, hx * s + hy * c
@@ -121,7 +137,7 @@ def rotated_half_extent(hx: ArrayLike, hy: ArrayLike, yaw: ArrayLike) -> tuple[A
 # ----------------------------------------------------------------------------------------------- array kernels
 
 
-def z_overlap(z0a: ArrayLike, z1a: ArrayLike, z0b: ArrayLike, z1b: ArrayLike, margin: float = 0.0) -> np.ndarray:
+def z_overlap(z0a: ArrayLike, z1a: ArrayLike, z0b: ArrayLike, z1b: ArrayLike, margin: float = 0.0) -> BoolArray:
     """Strict overlap of height intervals (closer than `margin` counts)."""
     return (np.asarray(z0a) < np.asarray(z1b) + margin) & (np.asarray(z0b) < np.asarray(z1a) + margin)
 
@@ -132,14 +148,14 @@ def _axes(yaw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def obb_overlap(
-    c1: np.ndarray,
-    h1: np.ndarray,
+    c1: ArrayLike,
+    h1: ArrayLike,
     yaw1: ArrayLike,
-    c2: np.ndarray,
-    h2: np.ndarray,
+    c2: ArrayLike,
+    h2: ArrayLike,
     yaw2: ArrayLike,
     margin: float = 0.0,
-) -> np.ndarray:
+) -> BoolArray:
     """Separating-axis test of oriented rectangles; c and h are (..., 2), yaw (...); broadcasts.
 
     Written per component with the relative angle, so it costs a few dozen elementwise operations.
@@ -159,8 +175,8 @@ def obb_overlap(
 
 
 def disc_obb_overlap(
-    c: np.ndarray, r: ArrayLike, cb: np.ndarray, hb: np.ndarray, yawb: ArrayLike, margin: float = 0.0
-) -> np.ndarray:
+    c: ArrayLike, r: ArrayLike, cb: ArrayLike, hb: ArrayLike, yawb: ArrayLike, margin: float = 0.0
+) -> BoolArray:
     """Disc vs oriented rectangle: distance from the centre to the rectangle below r (+ margin)."""
     c, cb, hb = (np.asarray(a, dtype=float) for a in (c, cb, hb))
     u, v = _axes(np.asarray(yawb, dtype=float))
@@ -173,14 +189,14 @@ def disc_obb_overlap(
     return outside + inside < np.asarray(r, dtype=float) + margin
 
 
-def disc_disc_overlap(c1: np.ndarray, r1: ArrayLike, c2: np.ndarray, r2: ArrayLike, margin: float = 0.0) -> np.ndarray:
+def disc_disc_overlap(c1: ArrayLike, r1: ArrayLike, c2: ArrayLike, r2: ArrayLike, margin: float = 0.0) -> BoolArray:
     d = np.asarray(c1, dtype=float) - np.asarray(c2, dtype=float)
     return np.hypot(d[..., 0], d[..., 1]) < np.asarray(r1) + np.asarray(r2) + margin
 
 
 def polygon_obb_overlap(
-    vertices: np.ndarray, cb: np.ndarray, hb: np.ndarray, yawb: ArrayLike, margin: float = 0.0
-) -> np.ndarray:
+    vertices: ArrayLike, cb: ArrayLike, hb: ArrayLike, yawb: ArrayLike, margin: float = 0.0
+) -> BoolArray:
     """One convex polygon (K, 2) against oriented rectangles (..., 2): separating-axis test on all edge normals."""
     vertices = np.asarray(vertices, dtype=float)
     cb, hb = np.asarray(cb, dtype=float), np.asarray(hb, dtype=float)
@@ -205,7 +221,7 @@ def polygon_obb_overlap(
     return result
 
 
-def _polygon_disc_overlap(vertices: np.ndarray, c: np.ndarray, r: float, margin: float) -> bool:
+def _polygon_disc_overlap(vertices: NDArray, c: ArrayLike, r: float, margin: float) -> bool:
     """Distance from a disc centre to a convex polygon below r (+ margin)."""
     p = np.asarray(c, dtype=float)
     a = vertices
@@ -255,17 +271,20 @@ def collide(a: Shape, b: Shape, margin: float = 0.0) -> bool:
         return box_box_overlap(a, b, margin)
     if isinstance(a, Disc) and isinstance(b, Disc):
         return bool(disc_disc_overlap((a.x, a.y), a.r, (b.x, b.y), b.r, margin))
-    if isinstance(b, Disc) and not isinstance(a, Disc):
+    if isinstance(b, Disc):  # a is not a Disc here: put the disc first
         a, b = b, a
     if isinstance(a, Disc):
         if isinstance(b, Box):
             return bool(disc_obb_overlap((a.x, a.y), a.r, (b.x, b.y), (b.hx, b.hy), b.yaw, margin))
-        return _polygon_disc_overlap(b.vertices, (a.x, a.y), a.r, margin)
+        if isinstance(b, Polygon):
+            return _polygon_disc_overlap(b.vertices, (a.x, a.y), a.r, margin)
     if isinstance(a, Polygon) and isinstance(b, Box):
         a, b = b, a
     if isinstance(b, Polygon) and isinstance(a, Box):
         return bool(polygon_obb_overlap(b.vertices, (a.x, a.y), (a.hx, a.hy), a.yaw, margin))
-    return _polygon_polygon_overlap(a.vertices, b.vertices, margin)
+    if isinstance(a, Polygon) and isinstance(b, Polygon):
+        return _polygon_polygon_overlap(a.vertices, b.vertices, margin)
+    raise TypeError(f"not two shapes: {type(a).__name__}, {type(b).__name__}")
 
 
 # ----------------------------------------------------------------------------------------------- batches
@@ -278,10 +297,10 @@ class BoxSet:
 
     def __init__(
         self,
-        centers: np.ndarray,
-        halves: np.ndarray,
-        yaws: np.ndarray,
-        zs: np.ndarray,
+        centers: ArrayLike,
+        halves: ArrayLike,
+        yaws: ArrayLike,
+        zs: ArrayLike,
         names: Sequence[str] | None = None,
     ):
         self.centers = np.asarray(centers, dtype=float).reshape(-1, 2)

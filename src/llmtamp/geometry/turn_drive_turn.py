@@ -150,7 +150,7 @@ class TurnDriveTurnPlanner:
             return self._spin_free(xy)
         h = len(self._headings)
         confs = np.column_stack([np.repeat(xy, h, axis=0), np.tile(self._headings, len(xy))])
-        return ~self.collides(confs).reshape(len(xy), h).any(axis=1)
+        return ~np.any(self.collides(confs).reshape(len(xy), h), axis=1)
 
     # ------------------------------------------------------------------------------------------ roadmap
     def _legs_free(self, starts: np.ndarray, deltas: np.ndarray) -> np.ndarray:
@@ -338,9 +338,9 @@ class TurnDriveTurnPlanner:
         if len(self._map.nodes) == 0:
             self._grow()
         while True:
-            path = self._plan_roadmap(q1, q2)
-            if path is not None or not self._grow():
-                return path
+            found = self._plan_roadmap(q1, q2)
+            if found is not None or not self._grow():
+                return found
 
     def _plan_roadmap(self, q1: np.ndarray, q2: np.ndarray) -> np.ndarray | None:
         heads = {i: p for i, p in self._attach(q1, to_node=True)}
