@@ -181,6 +181,8 @@ class IntegratedPlanner(LlmTaskPlanner):
         return r
 
     def _values(self, inputs: tuple[str, ...]) -> tuple:
+        if self.state is None:  # only asked for the inputs of an _origin result, which needs the state
+            raise RuntimeError("the integrated planner has no run state attached")
         return tuple(self.state.table.value(n) for n in inputs)
 
     def system_prompt(self, domain: Domain) -> str:
@@ -206,7 +208,7 @@ class IntegratedPlanner(LlmTaskPlanner):
                       format="\n".join(formats), give_up=give_up, **fields)
 
     def _real_values_text(self, problem: Problem) -> str:
-        lines = []
+        lines: list[str] = []
         for p in problem.objects:
             if p.name.startswith("#") or self.state is None:
                 continue
@@ -251,7 +253,7 @@ class IntegratedPlanner(LlmTaskPlanner):
         if verdict.kind != "ok":
             return verdict
         needed = {}
-        for _, args in verdict.plan:
+        for _, args in verdict.plan or []:  # an "ok" verdict always carries its plan
             for a in args:
                 r = self._origin(a)
                 if r is not None:

@@ -338,7 +338,11 @@ def _parse_design(text: str, cat: Catalog, stream_info: dict | None, conditional
         reason = quote(" ".join(section_lines(text, CANNOT))) or "no reason given"
         raise DesignRejected([f"you answered that it cannot be modelled ({reason})"], refused=True)
     problems: list[str] = []
-    parts = {h: _section(text, h, problems) for h in SECTIONS}
+    parts: dict[str, str] = {}
+    for h in SECTIONS:
+        body = _section(text, h, problems)  # None (and a problem) for a missing section
+        if body is not None:
+            parts[h] = body
     if problems:
         raise DesignRejected(problems)
     domain_text, stream_text = parts["--Domain--:"], parts["--Streams--:"]
@@ -357,7 +361,7 @@ def _parse_design(text: str, cat: Catalog, stream_info: dict | None, conditional
     mapping = _check_mapping(parts["--Mapping--:"], streams, cat, problems)
     init = _init(parts["--Init--:"], cat, problems)
     goal = _goal(parts["--Goal--:"], cat, problems)
-    if problems:
+    if problems or goal is None:  # _goal gives None only with a problem added
         raise DesignRejected(problems)
     declared = {s.name: s for s in streams.streams}
     stream_map = {name: _bind(cat.functions[fn], declared[name]) for name, fn in mapping.items()}

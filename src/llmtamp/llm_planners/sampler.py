@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 
 from llmtamp.domains.base import DomainInstance, LlmSamplerSpec, SamplerCheck
 from llmtamp.errors import ProviderError, TokenLimitError
-from llmtamp.llm.types import ChatModel
+from llmtamp.llm.types import Chat, ChatModel
 from llmtamp.llm_planners.parsing import MissingSection, parse_number_tuples, quote, section_lines
 from llmtamp.llm_planners.context import FailureCounters
 from llmtamp.llm_planners.templates import render
@@ -130,7 +130,7 @@ class LlmSampler:
         self.layout = layouts[0]
         self.fields = self.layout.fields
         self.reference_prompts = not self.protocol.prompt_hints and spec.reference_request is not None
-        self.chat = None
+        self.chat: Chat | None = None  # started on the first request
         self.feedback: list[str] = []
         self.requests = 0
         self.per_input: Counter[str] = Counter()
@@ -145,7 +145,7 @@ class LlmSampler:
         task = self.task  # the domain says which prompt its values need
         return render(
             "sampler_system",
-            what=WHAT.get(task, f"outputs of the stream {self.spec.stream}"),
+            what=WHAT.get(task or "", f"outputs of the stream {self.spec.stream}"),
             task=render(f"sampler_{task}").strip() if task else f"The values are outputs of the stream {self.spec.stream}.",
             geometry=self.domain.geometry_text(),
             **common,
@@ -170,7 +170,8 @@ class LlmSampler:
             else ""
         )
         self.feedback = []
-        describe = self.spec.reference_request if self.reference_prompts else self.spec.describe_request
+        reference = self.spec.reference_request  # not None whenever reference_prompts is set
+        describe = reference if self.reference_prompts and reference is not None else self.spec.describe_request
         return render(
             "sampler_request",
             feedback=block,
