@@ -89,15 +89,15 @@ def _plan_answer(kind: str, system: str, users: list[str], rates: dict, rng, em:
         return Answer(f"I cannot read the task: {exc}")
     plan = pddl_task.plan(task)
     values: list[str] = []
-    for _ in range(MAX_REPLANS if kind == "integrated" and plan is not None else 0):
+    for _ in range(MAX_REPLANS if kind == "integrated" else 0):
+        if plan is None:
+            break
         # a '#' value the plan needs but no position satisfies (e.g. a target in another room): plan without it
         values, missing = _values(system, system + "\n" + users[0], plan, rates, rng, attempt=len(users) - 1)
         if not missing:
             break
         task = pddl_task.without(task, missing)
         plan = pddl_task.plan(task)
-        if plan is None:
-            break
     if plan is None:
         return Answer("No sequence of the listed actions reaches the goal, so there is no plan.", _thoughts([], em, mode))
     thoughts = _thoughts(plan, em, mode)
@@ -253,6 +253,7 @@ def _sampler_answer(system: str, users: list[str], rates: dict, rng) -> Answer:
     if kind == "placement":
         values = geometry.placements(scene, inputs[0], inputs[1], count, attempt, rng, rates["p_collide"])
     elif kind == "sight":
+        assert target is not None  # _request_inputs gives every "sight" request a target
         lower = request.lower()
         stream = "com" if "lander" in lower or "send data" in lower else "obj"
         values = geometry.sight_positions(system + "\n" + "\n".join(users), inputs[0], target, _band(request, stream, scene),

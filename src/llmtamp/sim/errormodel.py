@@ -24,6 +24,7 @@ import hashlib
 import json
 import random
 from dataclasses import dataclass, fields
+from typing import Any, TypeGuard
 
 from llmtamp.errors import ConfigError
 
@@ -51,7 +52,7 @@ class ErrorModel:
         if body in ("", "ideal"):
             return cls()
         known = {f.name: f.type for f in fields(cls)}
-        values: dict[str, float | int] = {}
+        values: dict[str, Any] = {}  # keyword arguments: thinking_tokens an int, the rest floats
         for item in body.split(","):
             key, sep, raw = item.partition("=")
             key = key.strip()
@@ -79,7 +80,7 @@ class ErrorModel:
         return self.latency * (self.thinking_latency if mode == "thinking" else 1.0)
 
 
-def is_sim(model: str | None) -> bool:
+def is_sim(model: object) -> TypeGuard[str]:
     return isinstance(model, str) and model.startswith(PREFIX)
 
 

@@ -87,6 +87,7 @@ class Scene:
 def read_scene(text: str) -> Scene:
     """Everything the geometry text states that the proposals use (missing items stay empty or 0)."""
     scene = Scene()
+    m: re.Match[str] | None
     for m in _SURFACE.finditer(text):
         scene.surfaces[m.group(1)] = (float(m.group(2)), float(m.group(3)), float(m.group(4)) / 2, float(m.group(5)) / 2)
     in_rocks = False
@@ -98,7 +99,8 @@ def read_scene(text: str) -> Scene:
             x, y, sx, sy, yaw, z0, z1 = (float(v) for v in m.groups()[1:8])
             scene.obstacles.append(Box(m.group(1), x, y, sx / 2, sy / 2, yaw, z0, z1))
     for m in _BLOCK.finditer(text):
-        scene.blocks[m.group(1)] = tuple(float(v) for v in m.groups()[1:6])  # type: ignore[assignment]
+        sx, sy, sz, x, y = (float(v) for v in m.groups()[1:6])
+        scene.blocks[m.group(1)] = (sx, sy, sz, x, y)
     for attr, regex in (("finger_reach", _FINGERS), ("radius", _RADIUS), ("camera", _CAMERA)):
         m = regex.search(text)
         if m:
@@ -118,6 +120,7 @@ def _read_reference(text: str, scene: Scene) -> None:
     """What the reference's prompts state: numbered surface AABBs and an object's extents (placements), or the
     fixed obstacles' AABBs (rovers: heights unknown, so every obstacle is taken to block sight) and base limits."""
     surfaces_block = "Surfaces ((lower_x" in text
+    m: re.Match[str] | None
     for m in _AABB.finditer(text):
         name, (x0, y0, x1, y1) = m.group(1).rstrip(":"), (float(v) for v in m.groups()[1:])
         box = ((x0 + x1) / 2, (y0 + y1) / 2, (x1 - x0) / 2, (y1 - y0) / 2)

@@ -40,11 +40,13 @@ class SimServer:
                "--parent", str(os.getpid())]
         self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stdin=subprocess.DEVNULL, text=True)
         deadline = time.monotonic() + START_TIMEOUT_S
+        stdout = self.proc.stdout
+        assert stdout is not None  # stdout=PIPE
         line = ""
         while time.monotonic() < deadline and self.proc.poll() is None:
-            ready, _, _ = select.select([self.proc.stdout], [], [], 0.2)
+            ready, _, _ = select.select([stdout], [], [], 0.2)
             if ready:
-                line = self.proc.stdout.readline()
+                line = stdout.readline()
                 break
         if not line.startswith("listening on "):
             self.stop()

@@ -196,7 +196,7 @@ def plan(task: Task, time_limit: float = 60.0) -> list[tuple[str, tuple[str, ...
     if fd is None:
         fd = _planners.fd = FastDownwardPlanner()
     result = fd.solve(task.domain, task.problem, time_limit=time_limit)
-    if not result.solved:
+    if not result.solved or result.plan is None:
         return None
     return [(name.lower(), tuple(a.lower() for a in args)) for name, args in result.plan]
 
