@@ -52,6 +52,7 @@ class RoverGeometry:
         """The ray (image cone to an objective, com ray to the lander) from conf, and why it fails if it does."""
         camera, yaw = S.camera_pose(conf.q)
         box = self.scene.target_box(target)
+        ray: Ray | None
         if target == "lander":
             dist = math.hypot(box.x - camera[0], box.y - camera[1])
             if dist > S.COM_RANGE:
@@ -64,13 +65,14 @@ class RoverGeometry:
             hit = segments_hit_boxes(camera[None], end[None], self.blockers(target), S.COM_RAY_RADIUS)[0]
         else:
             view = view_of_box(camera, yaw, box, S.CAMERA_HFOV, S.CAMERA_VFOV, S.CAMERA_DEPTH)
-            if not view.ok:
-                ray = None if view.pyramid is None else Ray(rover, target, "image", conf, pyramid=view.pyramid)
+            pyramid = view.pyramid
+            if not view.ok or pyramid is None:  # a view that is ok always has its pyramid
+                ray = None if pyramid is None else Ray(rover, target, "image", conf, pyramid=pyramid)
                 if view.reason == "too_far":
                     return ray, SamplerCheck(False, "out_of_range", f"near face {view.near_depth:.2f} m away, depth {S.CAMERA_DEPTH}")
                 return ray, SamplerCheck(False, "not_visible", f"{target} is not wholly in the field of view ({view.reason})")
-            ray = Ray(rover, target, "image", conf, pyramid=view.pyramid)
-            hit = view.pyramid.hits(self.blockers(target))
+            ray = Ray(rover, target, "image", conf, pyramid=pyramid)
+            hit = pyramid.hits(self.blockers(target))
         if np.any(hit):
             names = [n for n, h in zip(self.blockers(target).names, hit) if h]
             return ray, SamplerCheck(False, "not_visible", f"the sight line to {target} is blocked by {', '.join(names)}")
@@ -80,7 +82,9 @@ class RoverGeometry:
         """Whether a rover standing at q blocks the ray."""
         box = S.occluder(q)
         if ray.kind == "com":
+            assert ray.start is not None and ray.end is not None  # a com ray is a segment
             return bool(segments_hit_boxes(ray.start[None], ray.end[None], box, S.COM_RAY_RADIUS)[0, 0])
+        assert ray.pyramid is not None  # an image ray is a pyramid
         return bool(ray.pyramid.hits(box)[0])
 
     # -------------------------------------------------------------------------------------- configurations

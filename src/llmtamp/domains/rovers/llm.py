@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from llmtamp.domains.base import LlmSamplerSpec, SamplerCheck
 from llmtamp.domains.rovers import scene as S
 from llmtamp.domains.rovers.checks import RoverGeometry
@@ -81,7 +83,7 @@ def _make_value(geometry: RoverGeometry, kind: str):
         box = geometry.scene.target_box(target)
         x, y = float(answer["x"]), float(answer["y"])
         if "theta" in answer and answer["theta"] is not None:
-            conf = Conf(rover, (x, y, float(answer["theta"])))
+            conf = Conf(rover, np.array([x, y, float(answer["theta"])]))
         else:
             conf = facing_conf(rover, (box.x, box.y), x, y)
         ray = geometry.sight_line(rover, target, conf)[0] if all(map(math.isfinite, conf.q)) else None

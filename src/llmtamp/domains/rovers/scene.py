@@ -191,7 +191,8 @@ class RoverBody:
     def _candidates(self, confs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         x, y = confs[:, 0:1], confs[:, 1:2]
         near = (x > self._lo[:, 0]) & (x < self._hi[:, 0]) & (y > self._lo[:, 1]) & (y < self._hi[:, 1])
-        return np.nonzero(near)
+        ci, bi = np.nonzero(near)
+        return ci, bi
 
     def collides(self, confs: np.ndarray) -> np.ndarray:
         """bool (N,): the rover at each configuration hits an obstacle or leaves the floor limits."""

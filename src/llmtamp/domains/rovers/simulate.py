@@ -81,6 +81,7 @@ class RoverSimulator:
         fresh, check = self.g.sight_line(v, target, conf)
         if not check.ok:
             raise PlanViolation(check.reason, check.message)
+        assert fresh is not None  # a passing sight line has its ray
         for other, q in state.confs.items():
             if other != v and self.g.ray_hits_rover(fresh, q):
                 raise PlanViolation("blocked", f"{other} at {_fmt(q)} blocks the sight line to {target}")

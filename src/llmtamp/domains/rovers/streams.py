@@ -23,7 +23,7 @@ IMAGE_RANGE = S.CAMERA_DEPTH
 
 def facing_conf(rover: str, target_xy: tuple[float, float], x: float, y: float) -> Conf:
     """The base at (x, y) turned to face the target."""
-    return Conf(rover, (x, y, math.atan2(target_xy[1] - y, target_xy[0] - x)))
+    return Conf(rover, np.array([x, y, math.atan2(target_xy[1] - y, target_xy[0] - x)]))
 
 
 class RoverStreams:
@@ -42,6 +42,7 @@ class RoverStreams:
             conf = facing_conf(rover, (box.x, box.y), box.x + dist * math.cos(angle), box.y + dist * math.sin(angle))
             ray, check = self.geometry.check_conf(rover, conf, target, explain=False)
             if check.ok:
+                assert ray is not None  # a passing check towards a target has its ray
                 return conf, ray
         return None
 
@@ -54,7 +55,7 @@ class RoverStreams:
     def sample_above(self, rover: str, rock: str) -> tuple[Conf] | None:
         box = self.scene.rocks[rock]
         for _ in range(ABOVE_TRIES):
-            conf = Conf(rover, (box.x, box.y, self.rng.uniform(-math.pi, math.pi)))
+            conf = Conf(rover, np.array([box.x, box.y, self.rng.uniform(-math.pi, math.pi)]))
             if self.geometry.check_conf(rover, conf, explain=False)[1].ok:
                 return (conf,)
         return None
