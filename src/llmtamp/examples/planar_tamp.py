@@ -15,6 +15,7 @@ Variants (`make_problem(variant)`):
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -102,7 +103,14 @@ def collides(p1, p2) -> bool:
     return abs(p1[0] - p2[0]) < WIDTH and abs(p1[1] - p2[1]) < WIDTH
 
 
-def make_problem(variant: str = "blocked", seed: int = 0) -> PDDLStreamProblem:
+@dataclass
+class PlanarProblem(PDDLStreamProblem):
+    """The PDDLStream problem plus the scene's regions, which check_plan needs (the engine ignores them)."""
+
+    regions: dict[str, tuple[float, float, float, float]] = field(default_factory=dict)
+
+
+def make_problem(variant: str = "blocked", seed: int = 0) -> PlanarProblem:
     regions, poses, goal_blocks = _scene(variant)
     rng = np.random.default_rng(seed)
     q0 = (0.0, 3.0)
@@ -139,12 +147,10 @@ def make_problem(variant: str = "blocked", seed: int = 0) -> PDDLStreamProblem:
         "dist": dist,
     }
     goal = ("and",) + tuple(("In", b, "red") for b in goal_blocks)
-    problem = PDDLStreamProblem(DOMAIN, STREAMS, stream_map, init, goal)
-    problem.regions = regions  # for check_plan (not part of the PDDLStream problem)
-    return problem
+    return PlanarProblem(DOMAIN, STREAMS, stream_map, init, goal, regions=regions)
 
 
-def check_plan(problem: PDDLStreamProblem, plan) -> float:
+def check_plan(problem: PlanarProblem, plan) -> float:
     """Independent replay with the scene's own geometry; returns the plan's cost."""
     poses = {f[1]: f[2] for f in problem.init if f[0] == "AtPose"}
     conf = next(f[1] for f in problem.init if f[0] == "AtConf")

@@ -53,7 +53,7 @@ def placement_candidates(
     lo_y, hi_y = surface.y - surface.hy + ey, surface.y + surface.hy - ey
     x = rng.uniform(np.minimum(lo_x, hi_x), np.maximum(lo_x, hi_x))
     y = rng.uniform(np.minimum(lo_y, hi_y), np.maximum(lo_y, hi_y))
-    return x, y, yaw, (lo_x <= hi_x) & (lo_y <= hi_y)
+    return x, y, yaw, np.less_equal(lo_x, hi_x) & np.less_equal(lo_y, hi_y)
 
 
 @dataclass
