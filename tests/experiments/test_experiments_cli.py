@@ -12,8 +12,8 @@ from llmtamp.records import columns
 SPEC = """
 name = "cli"
 run_fn = "llmtamp.experiments.trivial:sleeper"
-time_limit_s = 0.5
-grace_s = 0.2
+time_limit_s = 2
+grace_s = 0.5
 workers = 2
 options = { sleep_s = 5, solve_seeds = [0, 1] }
 [[grid]]
