@@ -151,6 +151,7 @@ def solve_adaptive(
     success_cost: float = math.inf,
     balance: str = "work_units",
     results_per_visit: int = 1,
+    stream_order: str = "fail_first",
 ) -> Candidate | None:
     if balance not in BALANCES:
         raise ConfigError(f"adaptive: unknown balance {balance!r} (expected one of {', '.join(BALANCES)})")
@@ -183,7 +184,7 @@ def solve_adaptive(
                     tell_planner(state, f"The plan is not executable: {exc}")
                     sp = None
                 if sp is not None:
-                    sp.steps = order_stream_plan(sp.steps, state.info)
+                    sp.steps = order_stream_plan(sp.steps, state.info, stream_order)
                     cand = queue.add(Skeleton(sp, len(queue.skeletons), result.cost or 0.0))
             else:
                 stale_key = key

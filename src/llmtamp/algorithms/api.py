@@ -139,10 +139,10 @@ def solve(
 
 # the EngineSettings fields each algorithm takes (all of them also honour unit_costs, through the RunState)
 _ALGORITHM_FIELDS = {
-    "adaptive": ("search_sample_ratio", "balance", "results_per_visit", "initial_complexity", "max_complexity",
-                 "success_cost"),
-    "bilevel": ("max_step_calls", "initial_complexity", "success_cost"),
-    "focused": ("max_complexity", "success_cost"),
+    "adaptive": ("search_sample_ratio", "balance", "results_per_visit", "stream_order", "initial_complexity",
+                 "max_complexity", "success_cost"),
+    "bilevel": ("max_step_calls", "stream_order", "initial_complexity", "success_cost"),
+    "focused": ("stream_order", "max_complexity", "success_cost"),
     "incremental": ("max_complexity", "success_cost"),
 }
 

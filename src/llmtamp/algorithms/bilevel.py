@@ -90,7 +90,8 @@ def backtrack(state: RunState, sp: StreamPlan, max_step_calls: int) -> tuple[Can
 
 
 def solve_bilevel(
-    state: RunState, max_step_calls: int = 10, initial_complexity: int = 0, success_cost: float = math.inf
+    state: RunState, max_step_calls: int = 10, stream_order: str = "fail_first", initial_complexity: int = 0,
+    success_cost: float = math.inf,
 ) -> Candidate | None:
     best: Candidate | None = None
     limit = initial_complexity
@@ -115,7 +116,7 @@ def solve_bilevel(
         except PlanNotSupported as exc:
             tell_planner(state, f"The plan is not executable: {exc}")
             continue
-        sp.steps = order_stream_plan(sp.steps, state.info)
+        sp.steps = order_stream_plan(sp.steps, state.info, stream_order)
         state.stats.skeletons += 1
         cand, failed, mapping = backtrack(state, sp, max_step_calls)
         if cand is not None:

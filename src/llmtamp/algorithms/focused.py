@@ -17,7 +17,8 @@ from llmtamp.algorithms.stream_plan import PlanNotSupported, extract_stream_plan
 from llmtamp.errors import PlanningError
 
 
-def solve_focused(state: RunState, max_complexity: float = math.inf, success_cost: float = math.inf) -> Candidate | None:
+def solve_focused(state: RunState, stream_order: str = "fail_first", max_complexity: float = math.inf,
+                  success_cost: float = math.inf) -> Candidate | None:
     limit = 0
     disabled: list[StreamInstance] = []
     best: Candidate | None = None
@@ -44,7 +45,7 @@ def solve_focused(state: RunState, max_complexity: float = math.inf, success_cos
             tell_planner(state, f"The plan is not executable: {exc}")
             limit += 1
             continue
-        sp.steps = order_stream_plan(sp.steps, state.info)
+        sp.steps = order_stream_plan(sp.steps, state.info, stream_order)
         mapping: dict[str, str] = {}
         failed = None
         for i, step in enumerate(sp.steps):

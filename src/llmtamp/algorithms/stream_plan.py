@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from llmtamp.algorithms.compile import FAILED_PREFIX
 from llmtamp.algorithms.instances import Fact
 from llmtamp.algorithms.run_state import ActiveSet, RunState
-from llmtamp.errors import ValidationError
+from llmtamp.errors import ConfigError, ValidationError
 from llmtamp.pddl.model import Param
 from llmtamp.pddl.semantics import Evaluator, StateIndex, Universe, apply_action
 from llmtamp.streams.definitions import StreamDef
@@ -142,12 +142,23 @@ def _domain_of(stream: StreamDef, inputs: tuple[str, ...]) -> list[Fact]:
     return [(a.pred,) + tuple(m.get(t, t) for t in a.args) for a in stream.domain]
 
 
-def order_stream_plan(steps: list[Step], info: dict[str, StreamInfo]) -> list[Step]:
+STREAM_ORDERS = ("ratio", "fail_first")
+
+
+def order_stream_plan(steps: list[Step], info: dict[str, StreamInfo], order: str = "ratio") -> list[Step]:
     """Dependency order, choosing among ready steps the one with the lowest overhead / P(failure).
 
     That ratio rule is the optimal order for independent tests with fixed costs, so cheap and likely-to-fail
-    steps (collision tests) run first and expensive ones (motion planning) last.
+    steps (collision tests) run first and expensive ones (motion planning) last. It leaves samplers of equal
+    ratio in plan order, so on Packing two plate poses that may collide are sampled far apart, and a failed
+    test between them re-binds everything in between. `fail_first` breaks those ties by the tests a sampler
+    makes ready: first the sampler whose least likely test (declared p_success) is least likely to pass, then
+    the lowest product of their p_success. Values tested against each other are then sampled next to each other,
+    as a CSP solver picks the most constrained variable first. Tests without a declared p_success do not count,
+    so a program that declares none keeps the ratio order.
     """
+    if order not in STREAM_ORDERS:
+        raise ConfigError(f"unknown stream order {order!r} (expected one of {', '.join(STREAM_ORDERS)})")
     produced_by: dict[str, int] = {}
     for i, s in enumerate(steps):
         for o in s.outputs:
@@ -155,18 +166,32 @@ def order_stream_plan(steps: list[Step], info: dict[str, StreamInfo]) -> list[St
     preds = [{produced_by[a] for a in s.needs if a in produced_by} for s in steps]
     remaining = set(range(len(steps)))
     done: set[int] = set()
-    order: list[Step] = []
+    result: list[Step] = []
 
-    def key(i: int) -> tuple:
+    def ratio(i: int) -> float:
         st = info.get(steps[i].stream.name, StreamInfo())
         p = st.p_success * (1e-6 if not steps[i].stream.outputs else 1.0)  # tests: assume they may well fail
         fail = max(1.0 - p, 1e-9)
-        return (st.overhead / fail, i)
+        return st.overhead / fail
+
+    declared_tests = [j for j, s in enumerate(steps) if not s.stream.outputs and s.stream.name in info] \
+        if order == "fail_first" else []
+
+    def readied_tests(i: int) -> tuple[float, float]:
+        """(lowest, product) of the declared p_success of the tests that step `i` alone makes ready."""
+        lowest = product = 1.0
+        if steps[i].stream.outputs:
+            for j in declared_tests:
+                if j in remaining and i in preds[j] and preds[j] <= done | {i}:
+                    p = info[steps[j].stream.name].p_success
+                    lowest = min(lowest, p)
+                    product *= p
+        return lowest, product
 
     while remaining:
         ready = [i for i in remaining if preds[i] <= done]
-        best = min(ready, key=key)
-        order.append(steps[best])
+        best = min(ready, key=lambda i: (ratio(i), readied_tests(i), i))
+        result.append(steps[best])
         done.add(best)
         remaining.remove(best)
-    return order
+    return result

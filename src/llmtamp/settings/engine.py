@@ -16,12 +16,19 @@ class Balance(StrEnum):
     WALL_CLOCK = "wall_clock"  # seconds, an LLM planner's latency counting as search (the reference, paper)
 
 
+class StreamOrder(StrEnum):
+    """How a stream plan's steps are ordered for binding (algorithms/stream_plan.py, order_stream_plan)."""
+
+    RATIO = "ratio"  # lowest overhead / P(failure) first, ties in plan order (the reference, paper)
+    FAIL_FIRST = "fail_first"  # ties between samplers: the one readying the tests least likely to pass first
+
+
 @dataclass(frozen=True)
 class EngineSettings:
     """Which field an algorithm reads: adaptive (search_sample_ratio, balance, results_per_visit, initial_complexity,
     max_complexity),
-    bilevel (max_step_calls, initial_complexity), focused and incremental (max_complexity); all of them
-    (unit_costs, success_cost)."""
+    bilevel (max_step_calls, initial_complexity), focused and incremental (max_complexity); adaptive, bilevel and
+    focused (stream_order); all of them (unit_costs, success_cost)."""
 
     # ADAPTIVE: search time granted per unit of sampling time (packing-5, 8 seeds: 1 -> 20 s mean, 2 -> 9.3 s,
     # 4 -> 6.5 s; benchmarks/RESULTS.md)
@@ -31,6 +38,10 @@ class EngineSettings:
     # so far at once (before issue 16, when each binding got a child per sample any binding ever drew:
     # packing-5 seed 7 popped 675k bindings for ~7k stream calls). 1: 20 seeds mean 13.8 -> 6.4 s, max 105 -> 20 s
     results_per_visit: int = 1
+    # ADAPTIVE, BILEVEL, FOCUSED: order of a stream plan's steps; fail_first samples values that are tested against
+    # each other next to each other (ADAPTIVE packing-5, 20 seeds: binding pops and stream calls fall ~3x,
+    # benchmarks/RESULTS.md "stream order"); ratio is the reference's order
+    stream_order: StreamOrder = StreamOrder.FAIL_FIRST
     initial_complexity: int = 0  # the first complexity limit of the optimistic expansion
     max_complexity: float = math.inf  # give up once the limit passes this (inf: until the time limit)
     max_step_calls: int = 10  # BILEVEL: sampler calls per plan step before backtracking

@@ -15,6 +15,7 @@ PAPER: dict[str, Any] = {
     "llm.max_rounds": 0,  # repair in the same chat until the deadline (plan_streams.py: while not is_timeout_fn())
     "engine.balance": "wall_clock",  # allocated sample time = ratio * search time - sample time (focused.py)
     "engine.search_sample_ratio": 2.0,  # tamp/run.py, turtlebot_rovers/run.py
+    "engine.stream_order": "ratio",  # reorder_stream_plan's ratio rule, ties in plan order (algorithms/reorder.py)
     "protocol.llm_failure": "raise_limit",  # the LLM solver returns FAILED, never INFEASIBLE (plan_streams.py)
     "protocol.never_give_up": True,
     "protocol.prompt_hints": False,
