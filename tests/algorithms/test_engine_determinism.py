@@ -31,6 +31,11 @@ for alg in ("adaptive", "bilevel", "focused", "incremental"):
         stats = {k: v for k, v in s.stats.items() if not k.endswith("_s")}
         runs[f"{alg}/{name}"] = {"reason": s.reason, "plan": repr(s.plan), "cost": s.cost, "stats": stats,
                                  "certificate": repr(s.certificate)}
+    if alg != "incremental":  # the reference's stream order (the paper profile's) repeats exactly too
+        s = solve(pick_place_1d.make_problem(3, seed=7), algorithm=alg, max_time=60, seed=7,
+                  stream_info=pick_place_1d.STREAM_INFO, stream_order="ratio")
+        runs[f"{alg}/1d-3/ratio"] = {"reason": s.reason, "plan": repr(s.plan), "cost": s.cost,
+                                     "stats": {k: v for k, v in s.stats.items() if not k.endswith("_s")}}
 print(json.dumps(runs, sort_keys=True))
 """
 

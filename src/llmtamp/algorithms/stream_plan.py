@@ -150,12 +150,14 @@ def order_stream_plan(steps: list[Step], info: dict[str, StreamInfo], order: str
 
     That ratio rule is the optimal order for independent tests with fixed costs, so cheap and likely-to-fail
     steps (collision tests) run first and expensive ones (motion planning) last. It leaves samplers of equal
-    ratio in plan order, so on Packing two plate poses that may collide are sampled many steps apart, and a
-    failed test between them re-binds every step in between. `fail_first` breaks those ties by the tests that
-    join the sampler's outputs to values bound before: first the sampler whose least likely such test
-    (declared p_success) is least likely to pass, then the lowest product of their p_success. Values tested
-    against each other are then sampled next to each other, as a CSP solver picks the most constrained variable
-    first. Tests without a declared p_success do not count, so a program that declares none keeps the ratio order.
+    ratio in plan order, so on Packing two plate poses that may collide are sampled a whole pick-and-place
+    apart, and a failed test between them re-binds (and re-calls IK and collision tests for) every step in
+    between. `fail_first` breaks those ties by the pairwise tests a sampler completes: tests, with a declared
+    p_success, between its outputs and those of an earlier instance of the same stream (two objects'
+    placements). First the sampler whose least likely such test is least likely to pass, then the lowest
+    product of their p_success; so values tested against each other are sampled next to each other, as a CSP
+    solver picks the most constrained variable first. Other ties, and every tie of a program that declares
+    no test's p_success, keep the ratio order.
     """
     if order not in STREAM_ORDERS:
         raise ConfigError(f"unknown stream order {order!r} (expected one of {', '.join(STREAM_ORDERS)})")
@@ -179,11 +181,13 @@ def order_stream_plan(steps: list[Step], info: dict[str, StreamInfo], order: str
 
     def readied_tests(i: int) -> tuple[float, float]:
         """(lowest, product) of the declared p_success of the tests that step `i` makes ready and that also
-        need an earlier step's outputs."""
+        need the outputs of an earlier step of the same stream."""
         lowest = product = 1.0
         if steps[i].stream.outputs:
+            name = steps[i].stream.name
             for j in declared_tests:
-                if j in remaining and i in preds[j] and len(preds[j]) > 1 and preds[j] <= done | {i}:
+                if j in remaining and i in preds[j] and len(preds[j] - done) == 1 \
+                        and any(steps[k].stream.name == name for k in preds[j] if k != i):
                     p = info[steps[j].stream.name].p_success
                     lowest = min(lowest, p)
                     product *= p

@@ -20,7 +20,7 @@ class StreamOrder(StrEnum):
     """How a stream plan's steps are ordered for binding (algorithms/stream_plan.py, order_stream_plan)."""
 
     RATIO = "ratio"  # lowest overhead / P(failure) first, ties in plan order (the reference, paper)
-    FAIL_FIRST = "fail_first"  # ties between samplers: the one readying the tests least likely to pass first
+    FAIL_FIRST = "fail_first"  # ties between samplers: the one completing the least likely pairwise tests first
 
 
 @dataclass(frozen=True)
@@ -38,9 +38,9 @@ class EngineSettings:
     # so far at once (before issue 16, when each binding got a child per sample any binding ever drew:
     # packing-5 seed 7 popped 675k bindings for ~7k stream calls). 1: 20 seeds mean 13.8 -> 6.4 s, max 105 -> 20 s
     results_per_visit: int = 1
-    # ADAPTIVE, BILEVEL, FOCUSED: order of a stream plan's steps; fail_first samples values that are tested against
-    # each other next to each other (ADAPTIVE packing-5, 20 seeds: binding pops and stream calls fall ~3x,
-    # benchmarks/RESULTS.md "stream order"); ratio is the reference's order
+    # ADAPTIVE, BILEVEL, FOCUSED: order of a stream plan's steps; fail_first samples values that are tested
+    # pairwise next to each other (ADAPTIVE packing-5, 20 seeds: stream calls 48k -> 20k, benchmarks/RESULTS.md
+    # "stream order"); ratio is the reference's order
     stream_order: StreamOrder = StreamOrder.FAIL_FIRST
     initial_complexity: int = 0  # the first complexity limit of the optimistic expansion
     max_complexity: float = math.inf  # give up once the limit passes this (inf: until the time limit)
