@@ -327,7 +327,8 @@ def heatmap_figure(analysis: Analysis, metric: str, out_dir: Path) -> FigureFile
         ax.set_title(f"{title} \u00b7 {Group('', model).label}", fontsize=8, loc="left")
         fig.colorbar(image, ax=ax, shrink=0.9).ax.tick_params(which="both", labelsize=6)
     return save_figure(fig, out_dir, f"heatmap_{metric}", "heatmap", metric,
-                 f"{title}, mean per run{' (log colour scale)' if log_scale else ''}")
+                 f"{title}, mean per run{' (log colour scale)' if log_scale else ''}; the engineered planners "
+                 "(no LLM) are the same runs in every model's panel, shown there as that model's baselines")
 
 
 def write_figures(analysis: Analysis, out_dir: Path) -> list[FigureFile]:
