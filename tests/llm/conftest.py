@@ -29,7 +29,10 @@ class FakeProvider:
     Each request pops the next scripted behaviour (or answers normally when none is left):
     {"kind": "ok", "text": ..., "thoughts": ...}, {"kind": "status", "code": 429, "headers": {...},
     "body": {...}}, {"kind": "malformed"}, {"kind": "truncated"}, {"kind": "slow", "delay": s},
-    {"kind": "blocked"}. The normal answer is "echo: <last user text>". Every request is recorded.
+    {"kind": "blocked"}, and the stalling kinds {"kind": "drip"} (headers, then one body byte every 0.2 s for
+    at most 60 s), {"kind": "drip_headers"} (the status line, then one header byte every 0.2 s) and
+    {"kind": "endless"} (a 64 MiB body of blanks without Content-Length). The normal answer is
+    "echo: <last user text>". Every request is recorded.
     """
 
     def __init__(self) -> None:
@@ -78,7 +81,9 @@ class FakeProvider:
             time.sleep(step.get("delay", 1.0))
             kind = "ok"
         try:
-            if kind == "status":
+            if kind in ("drip", "drip_headers", "endless"):
+                self._stall(h, kind)
+            elif kind == "status":
                 self._send(h, step["code"], json.dumps(step.get("body") or self._error_body(gemini, step["code"])).encode(), step.get("headers", {}))
             elif kind == "malformed":
                 self._send(h, 200, b'{"id": "x", "choices": [ {"mess', {})
@@ -99,6 +104,29 @@ class FakeProvider:
                 self._send(h, 200, json.dumps(self._answer(gemini, body, step)).encode(), {})
         except (BrokenPipeError, ConnectionResetError, OSError):
             pass  # the client gave up (timeout tests)
+
+    @staticmethod
+    def _stall(h: BaseHTTPRequestHandler, kind: str) -> None:
+        """Answers that never finish in time; each gives up after 60 s so a failing test cannot hang."""
+        h.close_connection = True
+        if kind == "drip_headers":
+            h.wfile.write(b"HTTP/1.1 200 OK\r\n")
+            for _ in range(300):
+                h.wfile.write(b"X")
+                h.wfile.flush()
+                time.sleep(0.2)
+            return
+        h.send_response(200)
+        h.send_header("Content-Type", "application/json")
+        h.end_headers()
+        if kind == "drip":
+            for _ in range(300):
+                h.wfile.write(b" ")
+                h.wfile.flush()
+                time.sleep(0.2)
+        else:
+            for _ in range(1024):
+                h.wfile.write(b" " * 65536)
 
     @staticmethod
     def _send(h: BaseHTTPRequestHandler, code: int, payload: bytes, headers: dict[str, str]) -> None:

@@ -34,6 +34,34 @@ def test_a_hanging_provider_ends_at_the_deadline(fake_provider, keys, spec):
     assert chat.turns[-1]["user"] == "are you there?"
 
 
+@pytest.mark.parametrize("spec", ["openai:gpt-5-mini", "gemini:gemini-2.5-flash"])
+@pytest.mark.parametrize("kind", ["drip", "drip_headers"])
+@pytest.mark.timeout(60)
+def test_a_server_that_drips_its_answer_ends_at_the_deadline(fake_provider, keys, spec, kind):
+    """Each read gets a byte in time, so the SDK's per-read timeout never fires: the exchange's budget must."""
+    fake_provider.then(*[{"kind": kind}] * 3)
+    url = fake_provider.url + ("/v1" if spec.startswith("openai") else "")
+    model = open_model(spec, base_url=url, timeout_s=300)
+    model.deadline = time.monotonic() + 2.0
+    started = time.monotonic()
+    with pytest.raises(ProviderError) as err:
+        model.start_chat("s").send("are you there?")
+    assert err.value.kind == "timeout"
+    assert time.monotonic() - started < 10  # a drip lasts 60 s
+
+
+@pytest.mark.parametrize("spec", ["openai:gpt-5-mini", "gemini:gemini-2.5-flash"])
+@pytest.mark.timeout(60)
+def test_an_endless_body_is_cut_at_the_size_cap_and_classified(fake_provider, keys, no_wait_retry, spec):
+    fake_provider.then(*[{"kind": "endless"}] * 3)
+    url = fake_provider.url + ("/v1" if spec.startswith("openai") else "")
+    model = open_model(spec, base_url=url, timeout_s=300, retry=no_wait_retry)
+    with pytest.raises(ProviderError) as err:
+        model.start_chat("s").send("x")
+    assert err.value.kind == "bad_response" and "body over" in str(err.value)
+    assert len(fake_provider.requests) == 3  # retried as a bad answer, then given up
+
+
 @pytest.mark.parametrize("headers", [{"Retry-After": "100000000"}, {"retry-after-ms": "1e15"}])
 @pytest.mark.timeout(30)
 def test_a_huge_retry_after_fails_at_once_classified(fake_provider, keys, headers):

@@ -66,11 +66,15 @@ class GeminiModel(EngineModel):
 
         import httpx2
 
-        self._types, self._errors, self._httpx = types, errors, httpx2
+        from llmtamp.llm.bounded_http import BodyTooLarge, bounded_client
+
+        self._types, self._errors, self._httpx, self._body_too_large = types, errors, httpx2, BodyTooLarge
         self.timeout_s = timeout_s
         self.base_url = base_url or os.environ.get("GEMINI_BASE_URL") or None
         key = api_key("gemini", required=self.base_url is None) or "no-key"
-        options = types.HttpOptions(base_url=self.base_url, timeout=int(timeout_s * 1000), retry_options=None)
+        options = types.HttpOptions(
+            base_url=self.base_url, timeout=int(timeout_s * 1000), retry_options=None, httpx_client=bounded_client()
+        )
         try:
             self._client = genai.Client(api_key=key, http_options=options)
         except Exception as exc:  # the SDK raises plain ValueError for bad settings
@@ -109,6 +113,8 @@ class GeminiModel(EngineModel):
             raise self._status_error(exc) from None
         except self._httpx.TimeoutException:
             raise TransientError("timeout", "request timed out") from None
+        except self._body_too_large as exc:
+            raise TransientError("bad_response", str(exc)) from None
         except self._httpx.TransportError as exc:
             raise TransientError("network", f"connection failed: {type(exc).__name__}: {exc}") from None
         except (json.JSONDecodeError, ValueError) as exc:

@@ -49,14 +49,19 @@ class OpenAIModel(EngineModel):
         super().__init__(model, **engine)
         import openai
 
-        self._openai = openai
+        from llmtamp.llm.bounded_http import BodyTooLarge, bounded_client
+
+        self._openai, self._body_too_large = openai, BodyTooLarge
         self.base_url = base_url or os.environ.get("OPENAI_BASE_URL") or None
         key = api_key("openai", required=self.base_url is None) or "no-key"
         self.timeout_s = timeout_s
         self.efforts = {"direct": direct_effort, "thinking": thinking_effort}
         self._reasoning = bool(_REASONING_MODELS.match(model)) if reasoning is None else reasoning
         try:
-            self._client = openai.OpenAI(api_key=key, base_url=self.base_url, max_retries=0, timeout=timeout_s)
+            self._client = openai.OpenAI(
+                api_key=key, base_url=self.base_url, max_retries=0, timeout=timeout_s,
+                http_client=bounded_client(follow_redirects=True),
+            )
         except openai.OpenAIError as exc:
             raise ConfigError(redact(f"cannot create the OpenAI client: {exc}")) from None
 
@@ -98,6 +103,8 @@ class OpenAIModel(EngineModel):
         except oa.APITimeoutError:
             raise TransientError("timeout", "request timed out") from None
         except oa.APIConnectionError as exc:
+            if isinstance(exc.__cause__, self._body_too_large):
+                raise TransientError("bad_response", str(exc.__cause__)) from None
             raise TransientError("network", f"connection failed: {exc.__cause__ or exc}") from None
         except oa.APIResponseValidationError as exc:
             raise TransientError("bad_response", f"invalid response body: {exc.message}", exc.status_code) from None
