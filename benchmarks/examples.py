@@ -3,8 +3,8 @@
 The examples (src/llmtamp/examples) are written in the style of PDDLStream's own: a 2D pick-and-place with
 regions in four variants (planar_tamp), a fluent test (shelf_fluent), an exogenous stream (scan_exogenous),
 a recursive derived predicate (relay_derived), and the 1D toy and stream blocksworld. Every plan is checked
-by the example's own replay. Solves run in one process, as a PDDLStream user would, so after the first solve
-the task planner is warm (see algorithms/planner_pool.py); one warm-up solve runs first. The `fixed cost` row
+by the example's own replay. Solves run in one process, as a PDDLStream user would, and share one
+`llmtamp.PlannerPool`, so after the first solve the task planner is warm; one warm-up solve runs first. The `fixed cost` row
 is the whole solve time of a one-block shelf (two planner calls), i.e. the per-solve cost floor.
 
     PYTHONPATH=src python benchmarks/examples.py [--repeats 3] [--max-time 60] [--only planar] [--no-record]
@@ -24,7 +24,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from harness import machine  # noqa: E402
 
-from llmtamp import solve  # noqa: E402
+from llmtamp import PlannerPool, solve  # noqa: E402
 from llmtamp.algorithms.api import ALGORITHMS  # noqa: E402
 from llmtamp.examples import blocksworld, pick_place_1d, planar_tamp, relay_derived, scan_exogenous, shelf_fluent  # noqa: E402
 
@@ -48,7 +48,19 @@ def main() -> int:
     ap.add_argument("--only", default=None, help="run only cases whose name contains this")
     ap.add_argument("--no-record", action="store_true", help="do not append to benchmarks/RESULTS.md")
     args = ap.parse_args()
-    solve(shelf_fluent.make_problem(1), algorithm="focused", max_time=60)  # warm-up: starts the planner
+    with PlannerPool() as planners:  # one warm planner for every solve, stopped at the end
+        table = _table(args, planners)
+    if not args.no_record:
+        command = "PYTHONPATH=src python benchmarks/" + " ".join([Path(sys.argv[0]).name, *sys.argv[1:]])
+        stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+        with open(ROOT / "benchmarks" / "RESULTS.md", "a") as fh:
+            fh.write(f"\n## Examples: seconds per solve, median of {args.repeats} ({stamp})\n\nMachine: {machine()} "
+                     f"(shared with other agents' jobs)  \nCommand: `{command}`\n\n{table}\n")
+    return 0
+
+
+def _table(args: argparse.Namespace, planners: PlannerPool) -> str:
+    solve(shelf_fluent.make_problem(1), algorithm="focused", max_time=60, planners=planners)  # warm-up
     header = "| example | " + " | ".join(ALGORITHMS) + " |"
     lines = [header, "| --- |" + " ---: |" * len(ALGORITHMS)]
     print(header, flush=True)
@@ -61,7 +73,7 @@ def main() -> int:
             for _ in range(args.repeats):
                 problem = make()
                 t0 = time.perf_counter()
-                s = solve(problem, algorithm=alg, max_time=args.max_time, stream_info=info)
+                s = solve(problem, algorithm=alg, max_time=args.max_time, stream_info=info, planners=planners)
                 times.append(time.perf_counter() - t0)
                 if not s.solved:
                     bad = s.reason
@@ -75,14 +87,7 @@ def main() -> int:
         line = f"| {name} | " + " | ".join(cells) + " |"
         lines.append(line)
         print(line, flush=True)
-    table = "\n".join(lines)
-    if not args.no_record:
-        command = "PYTHONPATH=src python benchmarks/" + " ".join([Path(sys.argv[0]).name, *sys.argv[1:]])
-        stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
-        with open(ROOT / "benchmarks" / "RESULTS.md", "a") as fh:
-            fh.write(f"\n## Examples: seconds per solve, median of {args.repeats} ({stamp})\n\nMachine: {machine()} "
-                     f"(shared with other agents' jobs)  \nCommand: `{command}`\n\n{table}\n")
-    return 0
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

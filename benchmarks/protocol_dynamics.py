@@ -24,6 +24,7 @@ from llm_responders import FdResponder  # noqa: E402
 from llmtamp.domains import make_domain  # noqa: E402
 from llmtamp.identity import PlannerId  # noqa: E402
 from llmtamp.llm import ScriptedModel  # noqa: E402
+from llmtamp.planners.pool import PlannerPool  # noqa: E402
 from llmtamp.records import RunSpec  # noqa: E402
 from llmtamp.runs import execute  # noqa: E402
 from llmtamp.settings import make_settings  # noqa: E402
@@ -74,25 +75,27 @@ def main() -> None:
     ap.add_argument("--time-limit", type=float, default=30.0)
     args = ap.parse_args()
     print(f"{'case':28} {'planner':28} {'domain':10} {'profile':8} {'solved':>7} {'calls':>6} {'time s':>7}  counters (mean)")
-    for label, planner, domain, make in CASES:
-        base = PlannerId.parse(planner).base
-        for profile in ("paper", "llmtamp"):
-            records = []
-            for seed in range(args.seeds):
-                responder = make(domain, seed, base)
-                t = time.perf_counter()
-                try:
-                    rec = execute(RunSpec(planner=planner, domain=domain, seed=seed, time_limit_s=args.time_limit,
-                                          llm_model=ScriptedModel(responder), settings=make_settings(profile)))
-                finally:
-                    responder.close()
-                records.append((rec, time.perf_counter() - t))
-            solved = sum(r.outcome == "solved" for r, _ in records)
-            calls = statistics.fmean(r.llm_calls for r, _ in records)
-            secs = statistics.fmean(t for _, t in records)
-            counters = {k: statistics.fmean(r.counters[k] for r, _ in records) for k in SHOWN}
-            shown = ", ".join(f"{k.split('_', 1)[1]}={v:g}" for k, v in counters.items() if v)
-            print(f"{label:28} {planner:28} {domain:10} {profile:8} {solved:>4}/{len(records):<2} {calls:6.1f} {secs:7.2f}  {shown}")
+    with PlannerPool() as planners:  # one warm Fast Downward for every run in this process
+        for label, planner, domain, make in CASES:
+            base = PlannerId.parse(planner).base
+            for profile in ("paper", "llmtamp"):
+                records = []
+                for seed in range(args.seeds):
+                    responder = make(domain, seed, base)
+                    t = time.perf_counter()
+                    try:
+                        spec = RunSpec(planner=planner, domain=domain, seed=seed, time_limit_s=args.time_limit,
+                                       llm_model=ScriptedModel(responder), settings=make_settings(profile))
+                        rec = execute(spec, planners=planners)
+                    finally:
+                        responder.close()
+                    records.append((rec, time.perf_counter() - t))
+                solved = sum(r.outcome == "solved" for r, _ in records)
+                calls = statistics.fmean(r.llm_calls for r, _ in records)
+                secs = statistics.fmean(t for _, t in records)
+                counters = {k: statistics.fmean(r.counters[k] for r, _ in records) for k in SHOWN}
+                shown = ", ".join(f"{k.split('_', 1)[1]}={v:g}" for k, v in counters.items() if v)
+                print(f"{label:28} {planner:28} {domain:10} {profile:8} {solved:>4}/{len(records):<2} {calls:6.1f} {secs:7.2f}  {shown}")
 
 
 if __name__ == "__main__":

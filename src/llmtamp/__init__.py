@@ -9,6 +9,10 @@ def __getattr__(name):
         from llmtamp.algorithms import api
 
         return getattr(api, name)
+    if name == "PlannerPool":  # warm Fast Downward planners for repeated solves; the caller closes it
+        from llmtamp.planners.pool import PlannerPool
+
+        return PlannerPool
     if name in ("RunSpec", "RunRecord"):
         from llmtamp import records
 
@@ -24,4 +28,4 @@ def __getattr__(name):
     raise AttributeError(name)
 
 
-__all__ = ["PDDLStreamProblem", "solve", "Solution", "RunSpec", "RunRecord", "execute", "make_settings", "__version__"]
+__all__ = ["PDDLStreamProblem", "solve", "Solution", "PlannerPool", "RunSpec", "RunRecord", "execute", "make_settings", "__version__"]

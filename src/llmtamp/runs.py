@@ -20,6 +20,7 @@ import json
 import logging
 import resource
 import time
+from contextlib import nullcontext
 from pathlib import Path
 from typing import Any, Callable
 
@@ -35,6 +36,7 @@ from llmtamp.errors import ConfigError, LlmTampError
 from llmtamp.heartbeat import Heartbeat
 from llmtamp.identity import DomainId, PlannerId
 from llmtamp.llm_planners.context import LlmContext
+from llmtamp.planners.pool import PlannerPool
 from llmtamp.records import RunRecord, RunSpec
 from llmtamp.version import code_version
 
@@ -71,20 +73,25 @@ def _cpu_seconds() -> float:
     return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
 
 
-def execute(spec: RunSpec) -> RunRecord:
-    """Run `spec` in this process and return its finished record (a run-ending error becomes its outcome)."""
+def execute(spec: RunSpec, planners: PlannerPool | None = None) -> RunRecord:
+    """Run `spec` in this process and return its finished record (a run-ending error becomes its outcome).
+
+    `planners`: where the run's solves (MODEL's probes included) borrow Fast Downward; a caller that executes
+    many specs in one process passes one pool, which it closes, to keep the planner warm across runs. Without
+    one the run holds a pool of its own and closes it at the end, so no planner process outlives the run."""
     cpu0 = _cpu_seconds()
     try:
         pid, did = PlannerId.parse(spec.planner), DomainId.parse(spec.domain)
     except ConfigError as exc:
         return finish(outcomes.failed(f"ConfigError: {exc}"), spec)
     record = RunRecord(base=pid.base, llm=pid.llm, mode=pid.mode, k=did.k)
-    _run(spec, pid, did, record)
+    with PlannerPool() if planners is None else nullcontext(planners) as pool:
+        _run(spec, pid, did, record, pool)
     record.cpu_time_s = _cpu_seconds() - cpu0
     return finish(record, spec)
 
 
-def _run(spec: RunSpec, pid: PlannerId, did: DomainId, record: RunRecord) -> None:
+def _run(spec: RunSpec, pid: PlannerId, did: DomainId, record: RunRecord, planners: PlannerPool) -> None:
     artifacts = Path(spec.artifacts_dir) if spec.artifacts_dir else None
     if artifacts:
         artifacts.mkdir(parents=True, exist_ok=True)
@@ -116,7 +123,7 @@ def _run(spec: RunSpec, pid: PlannerId, did: DomainId, record: RunRecord) -> Non
             from llmtamp.llm_planners.factory import open_context, wire
 
             llm = open_context(spec, artifacts, deadline)  # held before wiring: a failed set-up still reports
-            wire(llm, pid, domain, spec, deadline)
+            wire(llm, pid, domain, spec, deadline, planners)
             problem = llm.problem or problem
             planner, overrides = llm.task_planner, llm.stream_overrides
             stream_info = llm.stream_info if llm.stream_info is not None else stream_info
@@ -125,7 +132,7 @@ def _run(spec: RunSpec, pid: PlannerId, did: DomainId, record: RunRecord) -> Non
             problem, algorithm=pid.base, max_time=max(remaining, 0.01), seed=spec.seed, planner=planner,
             stream_info=stream_info, stream_overrides=overrides,
             event_log=(artifacts / "events.jsonl") if artifacts else None, progress=progress,
-            settings=spec.settings.engine,
+            settings=spec.settings.engine, planners=planners,
         )
         _fill_stats(record, solution.stats, sample_streams)
         if solution.plan is None and llm is not None and _no_abstraction(llm, spec):

@@ -1,14 +1,14 @@
 """The mechanisms behind the engine's speed, checked by their effects (no timings): deferred joining of deep
-samples, on-demand cost functions, and the warm planner pool."""
+samples and on-demand cost functions (the warm planner pool: tests/planners/test_pool.py)."""
 
 from __future__ import annotations
 
 import pytest
 
 from llmtamp import solve
-from llmtamp.algorithms import planner_pool
 from llmtamp.algorithms.run_state import RunState
 from llmtamp.examples import planar_tamp, relay_derived, shelf_fluent
+from llmtamp.planners import FastDownwardPlanner
 
 
 def _pair_instances(state: RunState) -> int:
@@ -16,7 +16,7 @@ def _pair_instances(state: RunState) -> int:
 
 
 def test_deep_samples_are_joined_only_when_the_limit_reaches_them():
-    state = RunState(relay_derived.make_problem(), planner=planner_pool.borrow(), stream_info=relay_derived.STREAM_INFO)
+    state = RunState(relay_derived.make_problem(), planner=FastDownwardPlanner(), stream_info=relay_derived.STREAM_INFO)
     try:
         before = _pair_instances(state)  # base and target only
         sampler = state.instance(state.streams["sample-site"], ("r0",))
@@ -29,7 +29,7 @@ def test_deep_samples_are_joined_only_when_the_limit_reaches_them():
         state.release(10)
         assert not state.deferred and _pair_instances(state) > joined
     finally:
-        planner_pool.give_back(state.planner)
+        state.planner.close()
 
 
 def test_bound_plans_get_the_costs_of_deferred_samples():
@@ -37,21 +37,6 @@ def test_bound_plans_get_the_costs_of_deferred_samples():
     problem = planar_tamp.make_problem("pack")
     s = solve(problem, algorithm="adaptive", max_time=120, stream_info=planar_tamp.STREAM_INFO)
     assert s.solved and planar_tamp.check_plan(problem, s.plan) == pytest.approx(s.cost)
-
-
-def test_solves_without_a_planner_share_a_warm_one():
-    planner_pool.close_idle()
-    solve(shelf_fluent.make_problem(1), algorithm="focused", max_time=60)
-    warm = planner_pool.borrow()
-    pid = warm.translator_pid
-    planner_pool.give_back(warm)
-    assert pid is not None  # its translator process is still up
-    solve(shelf_fluent.make_problem(1), algorithm="focused", max_time=60)
-    again = planner_pool.borrow()
-    try:
-        assert again.translator_pid == pid  # the next solve used the same process
-    finally:
-        planner_pool.give_back(again)
 
 
 def test_results_per_visit_is_a_checked_setting():

@@ -2,15 +2,19 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 from llmtamp.settings import RunSettings
 from llmtamp.settings.engine import EngineSettings
 from llmtamp.streams.adapters import StreamFn
 from llmtamp.vocabulary import Base, names
+
+if TYPE_CHECKING:
+    from llmtamp.planners.pool import PlannerPool
 
 
 @dataclass
@@ -57,11 +61,15 @@ def solve(
     stream_overrides: dict | None = None,
     progress=None,
     settings: EngineSettings | None = None,
+    planners: PlannerPool | None = None,
     **overrides: Any,
 ) -> Solution:
     """Solve a PDDLStream problem; the plan holds Python values. No plan: `plan is None` and `reason` says why.
 
-    `planner` is any llmtamp.planners.base.TaskPlanner (default: a warm Fast Downward); its `attach(state)` hook
+    `planner` is any llmtamp.planners.base.TaskPlanner; without one the solve borrows a warm Fast Downward from
+    `planners` (a llmtamp.PlannerPool the caller owns and closes: hold one to solve repeatedly in a process
+    without paying a translator start, ~0.4 s, per solve) and gives it back, or, with no pool either, starts a
+    Fast Downward of its own and stops it at the end. The planner's `attach(state)` hook
     is given the RunState (object table, optimistic origins, stream instances) before the first call. `event_log` is a path for the JSONL event log.
     `stream_overrides` replaces stream callables by name (e.g. an LLM sampler). `settings` (default:
     EngineSettings()) are the algorithm's parameters; keyword `overrides` name EngineSettings fields
@@ -69,31 +77,50 @@ def solve(
     bad value is a ConfigError naming it. `progress(stats)` is called now and then during the run. `seed` is
     recorded; domains seed their samplers themselves (the engine draws no random numbers).
     """
+    from llmtamp.errors import ConfigError
+    from llmtamp.planners.base import TaskPlanner
+    from llmtamp.planners.pool import PlannerPool
+
+    algorithm = algorithm.lower()
+    if algorithm not in ALGORITHMS:
+        raise ConfigError(f"unknown algorithm {algorithm!r}; choose from {', '.join(ALGORITHMS)}")
+    engine = _engine_settings(settings, overrides)
+    if planner is not None and not isinstance(planner, TaskPlanner):
+        raise ConfigError(f"planner must be a llmtamp.planners.base.TaskPlanner, got {type(planner).__name__}")
+    if planners is not None and not isinstance(planners, PlannerPool):
+        raise ConfigError(f"planners must be a llmtamp.PlannerPool, got {type(planners).__name__}")
+    if planner is not None:
+        return _solve(problem, algorithm, max_time, seed, planner, stream_info, event_log, stream_overrides,
+                      progress, engine)
+    with PlannerPool(max_idle=0) if planners is None else contextlib.nullcontext(planners) as pool:
+        borrowed = pool.borrow()
+        borrowed.start()  # the translator boots while the initial facts are instantiated
+        try:
+            solution = _solve(problem, algorithm, max_time, seed, borrowed, stream_info, event_log,
+                              stream_overrides, progress, engine)
+        except BaseException:
+            borrowed.close()  # interrupted, perhaps mid-call: not lent again
+            raise
+        pool.give_back(borrowed)
+        return solution
+
+
+def _solve(problem, algorithm, max_time, seed, planner, stream_info, event_log, stream_overrides, progress,
+           engine: EngineSettings) -> Solution:
     from llmtamp.algorithms.adaptive import solve_adaptive
     from llmtamp.algorithms.bilevel import solve_bilevel
     from llmtamp.algorithms.focused import solve_focused
     from llmtamp.algorithms.incremental import solve_incremental
-    from llmtamp.algorithms.run_state import Deadline, RunState
     from llmtamp.algorithms.instrumentation import EventLog
-    from llmtamp.errors import ConfigError
-    from llmtamp.algorithms import planner_pool
-    from llmtamp.planners.base import TaskPlanner
+    from llmtamp.algorithms.run_state import Deadline, RunState
 
-    algorithm = algorithm.lower()
     runners: dict[str, Callable[..., Any]] = {
         "adaptive": solve_adaptive,
         "bilevel": solve_bilevel,
         "focused": solve_focused,
         "incremental": solve_incremental,
     }
-    if algorithm not in runners:
-        raise ConfigError(f"unknown algorithm {algorithm!r}; choose from {', '.join(ALGORITHMS)}")
-    engine = _engine_settings(settings, overrides)
-    if planner is not None and not isinstance(planner, TaskPlanner):
-        raise ConfigError(f"planner must be a llmtamp.planners.base.TaskPlanner, got {type(planner).__name__}")
-    own_planner = planner is None
     t_start = time.perf_counter()
-    planner = planner or planner_pool.borrow()  # a warm planner: no translator start per solve
     events = event_log if isinstance(event_log, EventLog) else EventLog(event_log)
     try:
         state = RunState(
@@ -101,8 +128,6 @@ def solve(
             events=events, stream_overrides=stream_overrides, progress=progress,
         )
     except Deadline:  # instantiating the initial facts used up the time
-        if own_planner:
-            planner_pool.give_back(planner)
         events.emit("end", reason="timeout")
         if not isinstance(event_log, EventLog):
             events.close()
@@ -115,9 +140,6 @@ def solve(
         cand = runners[algorithm](state, **_algorithm_arguments(algorithm, engine))
     except Deadline:
         reason = "timeout"
-    finally:
-        if own_planner:
-            planner_pool.give_back(planner)
     stats = state.stats.as_dict()
     stats["run_time_s"] = state.elapsed()
     stats["algorithm"] = algorithm

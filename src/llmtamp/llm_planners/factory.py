@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 from llmtamp.domains.base import DomainInstance
 from llmtamp.errors import ConfigError
@@ -26,6 +26,9 @@ from llmtamp.llm.types import ChatModel
 from llmtamp.llm_planners.context import LlmContext
 from llmtamp.records import RunSpec
 from llmtamp.vocabulary import Component
+
+if TYPE_CHECKING:
+    from llmtamp.planners.pool import PlannerPool
 
 
 def open_run_model(spec: RunSpec) -> tuple[ChatModel, bool]:
@@ -74,6 +77,7 @@ class Wiring:
     max_rounds: int
     max_output_tokens: int | None
     base: str  # the algorithm the components serve (refinement feedback depends on it)
+    planners: PlannerPool | None = None  # the run's warm Fast Downward planners (MODEL's probes borrow them)
 
     @property
     def protocol(self) -> ProtocolSettings:
@@ -117,7 +121,7 @@ def _model(ctx: LlmContext, w: Wiring) -> None:
     from llmtamp.llm_planners.model_design import design
 
     ctx.problem, ctx.stream_info = design(w.domain, ctx.model, ctx.counters, w.mode, w.spec.seed, w.deadline,
-                                          w.protocol)
+                                          w.protocol, w.planners)
 
 
 # component name (the planner name's last part) -> the builder that wires it into the run's LlmContext
@@ -141,12 +145,14 @@ def open_context(spec: RunSpec, artifacts: Path | None, deadline: float) -> LlmC
     return LlmContext(model, owned, artifacts=artifacts)
 
 
-def wire(ctx: LlmContext, pid: PlannerId, domain: DomainInstance, spec: RunSpec, deadline: float) -> None:
+def wire(ctx: LlmContext, pid: PlannerId, domain: DomainInstance, spec: RunSpec, deadline: float,
+         planners: PlannerPool | None = None) -> None:
     """Build the components `pid` names into `ctx` (BUILDERS). The caller holds `ctx` before this starts, so a
-    wiring that fails part-way (a MODEL design whose provider died) still reports its LLM use and transcripts."""
+    wiring that fails part-way (a MODEL design whose provider died) still reports its LLM use and transcripts.
+    `planners`: the run's pool, for components that plan with Fast Downward themselves (MODEL's probes)."""
     builder = BUILDERS.get(Component(pid.llm)) if pid.uses_llm else None
     if builder is None:
         raise ConfigError(f"planner {pid.name} uses no LLM")
     llm = spec.settings.llm
     builder(ctx, Wiring(domain, spec, pid.mode, deadline, llm.max_rounds, llm.output_tokens_for(ctx.model.provider),
-                        pid.base))
+                        pid.base, planners))

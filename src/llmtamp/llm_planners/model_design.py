@@ -33,6 +33,7 @@ from llmtamp.llm_planners.parsing import MissingSection, parse_action, quote, se
 from llmtamp.llm_planners.context import FailureCounters
 from llmtamp.llm_planners.templates import PROMPT_DIR, render
 from llmtamp.pddl.model import AndEffect, Domain, ForallEffect, When
+from llmtamp.planners.pool import PlannerPool
 from llmtamp.settings.protocol import ProtocolSettings
 from llmtamp.pddl.parser import parse_domain
 from llmtamp.pddl.sexpr import SList, read_sexprs
@@ -380,12 +381,14 @@ def _has(text: str, header: str) -> bool:
 
 
 # ---- the dialog -----------------------------------------------------------------------------------------------
-def probe(design_: Design, max_time: float) -> str:
-    """Plan briefly in the abstraction: '' when it found a plan or ran out of probe time, else the failure."""
+def probe(design_: Design, max_time: float, planners: PlannerPool | None = None) -> str:
+    """Plan briefly in the abstraction (Fast Downward borrowed from `planners`, the run's pool): '' when it found a
+    plan or ran out of probe time, else the failure."""
     if max_time <= 0:
         return ""
     try:
-        solution = solve(design_.problem, algorithm="adaptive", max_time=max_time, stream_info=design_.stream_info)
+        solution = solve(design_.problem, algorithm="adaptive", max_time=max_time, stream_info=design_.stream_info,
+                         planners=planners)
     except LlmTampError as exc:
         return f"the planner rejected your abstraction: {type(exc).__name__}: {exc}"
     except RecursionError:
@@ -424,12 +427,14 @@ def run_design(
     probe_s: float = PROBE_S,
     max_output_tokens: int | None = None,
     protocol: ProtocolSettings | None = None,
+    planners: PlannerPool | None = None,
 ) -> DesignResult:
     """Ask for an abstraction until one parses, maps and survives a short planning probe, or `deadline`
     (a `time.monotonic()` instant) passes; without an accepted answer the problem is NO_ABSTRACTION.
     ProviderError and TokenLimitError propagate (the run is then an error or token_limit). A request in
     flight is not interrupted at the deadline; `max_output_tokens` bounds each answer where that matters
-    (a small local model may otherwise write until its context is full).
+    (a small local model may otherwise write until its context is full). The probes borrow Fast Downward from
+    `planners` (the run's pool; without one each probe starts and stops its own).
     """
     protocol = protocol or ProtocolSettings()
     cat = catalog(domain, protocol.model_action_notes)
@@ -456,7 +461,7 @@ def run_design(
             text = render("model_feedback", problems="\n".join(f"- {p}" for p in problems[:MAX_PROBLEMS]))
             continue
         left = deadline - time.monotonic()
-        failure = probe(d, min(probe_s, left / 4) if math.isfinite(left) else probe_s)
+        failure = probe(d, min(probe_s, left / 4) if math.isfinite(left) else probe_s, planners)
         if failure:
             counters.model_failure("probe")
             result.failures.append([failure])
@@ -476,10 +481,11 @@ def design(
     seed: int,
     deadline: float,
     protocol: ProtocolSettings | None = None,
+    planners: PlannerPool | None = None,
 ) -> tuple[PDDLStreamProblem, dict]:
     """(problem, stream_info) for the run: the LLM's abstraction (NO_ABSTRACTION when none was accepted) and
-    the priors of the functions it maps to."""
-    result = run_design(domain, model, counters, mode, seed, deadline, protocol=protocol)
+    the priors of the functions it maps to. The probes borrow Fast Downward from `planners` (the run's pool)."""
+    result = run_design(domain, model, counters, mode, seed, deadline, protocol=protocol, planners=planners)
     return result.problem, result.stream_info
 
 

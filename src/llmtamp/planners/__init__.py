@@ -1,6 +1,6 @@
 """Task planners behind one protocol (`TaskPlanner`): Fast Downward here; the LLM planner in llm_planners."""
 
-__all__ = ["PLANNER_OUTCOMES", "PlanResult", "TaskPlanner", "DEFAULT_SEARCH", "FastDownwardPlanner"]
+__all__ = ["PLANNER_OUTCOMES", "PlanResult", "TaskPlanner", "DEFAULT_SEARCH", "FastDownwardPlanner", "PlannerPool"]
 
 
 def __getattr__(name):
@@ -13,4 +13,8 @@ def __getattr__(name):
         from llmtamp.planners import fast_downward
 
         return getattr(fast_downward, name)
+    if name == "PlannerPool":
+        from llmtamp.planners.pool import PlannerPool
+
+        return PlannerPool
     raise AttributeError(name)
