@@ -82,7 +82,10 @@ def bench_smoke(tmp: Path) -> tuple[float, str]:
     return wall, f"{result.ran} runs, outcomes {status['by_outcome']}"
 
 
-def machine() -> str:
+def machine(load_at_start: float | None = None) -> str:
+    """The machine for a RESULTS.md section: CPU, cores, Python, OS and the load average (1 min) at the end, and
+    at the start when given: the machine is shared, so the load says how much the timings can be trusted. The one
+    copy of this helper; the other benchmarks import it."""
     import platform
 
     cpu = platform.processor() or platform.machine()
@@ -93,9 +96,11 @@ def machine() -> str:
                 break
     except OSError:
         pass
-    load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
+    end = os.getloadavg()[0]
+    load = (f"load average {load_at_start:.1f} at the start, {end:.1f} at the end" if load_at_start is not None
+            else "load average at the end " + ", ".join(f"{x:.1f}" for x in os.getloadavg()))
     return (f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, {platform.system()} "
-            f"{platform.release()}; load average at the end {load} (shared machine)")
+            f"{platform.release()}; {load} (shared machine)")
 
 
 def main() -> int:

@@ -24,7 +24,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from planner_overhead import RESULTS, _children_cpu, _driver_command, _machine
+from harness import machine
+from planner_overhead import RESULTS, _children_cpu, _driver_command
 
 from llmtamp.planners.fast_downward import DEFAULT_SEARCH
 
@@ -121,8 +122,7 @@ def main() -> int:
             f" --calls {args.calls}" if args.calls != 7 else "")
         section = (
             f"\n## PDDL corpus: `llmtamp plan` vs Fast Downward's driver ({started:%Y-%m-%d %H:%M} UTC)\n\n"
-            f"Machine: {_machine()}; load average {load_before:.1f} at the start, {load_after:.1f} at the end "
-            f"(shared machine, other agents running)  \nCommand: `{command}` ({args.calls} cold calls per problem "
+            f"Machine: {machine(load_before)}, other agents running  \nCommand: `{command}` ({args.calls} cold calls per problem "
             f"and route, alternating; default search, bound infinity; medians; ratios are geometric means over a family's problems, < 1: `plan` is faster; CPU counts the process and all its children; bytecode caching on for both)\n\n{tables}\n"
         )
         with RESULTS.open("a") as f:

@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 import datetime
 import os
-import platform
 import resource
 import statistics
 import subprocess
@@ -22,6 +21,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from harness import machine  # this folder is on sys.path when the script runs
 from llmtamp.pddl.files import load_domain, load_problem
 from llmtamp.pddl.validate import parse_plan, validate_plan
 from llmtamp.planners.fast_downward import DEFAULT_SEARCH, FastDownwardPlanner
@@ -95,12 +95,6 @@ def _measure(name: str, domain_file: str, problem_file: str, calls: int) -> list
     return out
 
 
-def _machine() -> str:
-    model = next((line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
-                  if line.startswith("model name")), platform.processor() or "unknown CPU")
-    return f"{model}, {os.cpu_count()} cores, Python {platform.python_version()}, Linux {platform.release()}"
-
-
 def _table(rows: list[dict]) -> str:
     lines = ["| task | route | median wall ms | min wall ms | p90 wall ms | CPU ms/call | plans valid |",
              "|---|---|---:|---:|---:|---:|---|"]
@@ -134,8 +128,7 @@ def main() -> int:
             f" --calls {args.calls}" if args.calls != 30 else "")
         section = (
             f"\n## planner overhead: FastDownwardPlanner vs the FD driver ({started:%Y-%m-%d %H:%M} UTC)\n\n"
-            f"Machine: {_machine()}; load average {load_before:.1f} at the start, {load_after:.1f} at the end "
-            f"(shared machine)  \nCommand: `{command}` ({args.calls} warm calls per row, the two routes alternating; "
+            f"Machine: {machine(load_before)}  \nCommand: `{command}` ({args.calls} warm calls per row, the two routes alternating; "
             f"default search, bound infinity)\n\n{table}\n\nTarget <= {TARGET_MS:.0f} ms median for "
             f"FastDownwardPlanner: {verdict}.\n"
         )
