@@ -52,5 +52,10 @@ class ProviderError(RunEndingError):
         super().__init__(f"{kind}: {message}")
 
 
+class GaveUpError(RunEndingError):
+    """An LLM component declined the task for good (MODEL: `llm.max_rounds` refusals in a row): the run ends as
+    gave_up, with this message as its error."""
+
+
 class TokenLimitError(RunEndingError):
     """An emulated provider token limit was hit under the paper protocol: the run ends as token_limit."""

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from llmtamp.errors import ProviderError, TokenLimitError
+from llmtamp.errors import GaveUpError, ProviderError, TokenLimitError
 from llmtamp.records import RunRecord
 from llmtamp.vocabulary import Outcome
 
@@ -28,9 +28,11 @@ def no_plan(record: RunRecord, reason: str) -> RunRecord:
     return _set(record, Outcome.TIMEOUT if reason == "timeout" else Outcome.GAVE_UP)
 
 
-def no_abstraction(record: RunRecord) -> RunRecord:
-    """MODEL: the LLM never wrote an abstraction the planner could use (protocol.model_invalid)."""
-    return _set(record, Outcome.INVALID_ABSTRACTION, "no usable abstraction before the deadline")
+def no_abstraction(record: RunRecord, as_timeout: bool) -> RunRecord:
+    """MODEL: the LLM never wrote an abstraction the planner could use: invalid_abstraction, or timeout where
+    `as_timeout` (protocol.model_invalid = timeout); the error says why either way."""
+    return _set(record, Outcome.TIMEOUT if as_timeout else Outcome.INVALID_ABSTRACTION,
+                "no usable abstraction before the deadline")
 
 
 def replayed(record: RunRecord, valid: bool, message: str) -> RunRecord:
@@ -42,7 +44,9 @@ def ended_by(record: RunRecord, exc: BaseException, out_of_time: bool, quota_is_
     """A typed exception ended the run. A provider call cut off by the run's own deadline is a timeout;
     an emulated token limit is token_limit, and so is a provider quota error that outlasted the retries when
     `quota_is_token_limit` (protocol.quota_error = token_limit, as the paper counted them); anything else an
-    error naming the exception."""
+    error naming the exception. An LLM component that declined the task (GaveUpError) is gave_up."""
+    if isinstance(exc, GaveUpError):
+        return _set(record, Outcome.GAVE_UP, str(exc))
     if isinstance(exc, TokenLimitError):
         return _set(record, Outcome.TOKEN_LIMIT, str(exc))
     if isinstance(exc, ProviderError) and exc.kind == "rate_limit" and quota_is_token_limit:

@@ -135,8 +135,8 @@ def _run(spec: RunSpec, pid: PlannerId, did: DomainId, record: RunRecord, planne
             settings=spec.settings.engine, planners=planners,
         )
         _fill_stats(record, solution.stats, sample_streams)
-        if solution.plan is None and llm is not None and _no_abstraction(llm, spec):
-            outcomes.no_abstraction(record)
+        if solution.plan is None and llm is not None and _no_abstraction(llm):
+            outcomes.no_abstraction(record, as_timeout=spec.settings.protocol.model_invalid == "timeout")
         elif solution.plan is None:
             outcomes.no_plan(record, solution.reason)
         else:
@@ -162,11 +162,11 @@ def _run(spec: RunSpec, pid: PlannerId, did: DomainId, record: RunRecord, planne
         record.run_time_s = time.perf_counter() - t0
 
 
-def _no_abstraction(llm: LlmContext, spec: RunSpec) -> bool:
-    """MODEL without a usable abstraction, where the protocol makes that an outcome of its own."""
+def _no_abstraction(llm: LlmContext) -> bool:
+    """MODEL without a usable abstraction (protocol.model_invalid says which outcome that is)."""
     from llmtamp.llm_planners.model_design import NO_ABSTRACTION
 
-    return llm.problem is NO_ABSTRACTION and spec.settings.protocol.model_invalid == "invalid_abstraction"
+    return llm.problem is NO_ABSTRACTION
 
 
 def finish(record: RunRecord, spec: RunSpec) -> RunRecord:

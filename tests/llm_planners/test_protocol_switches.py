@@ -7,6 +7,7 @@ reference's answer formats); the `llmtamp` profile keeps our choices. Runs go th
 
 from __future__ import annotations
 
+import itertools
 import json
 
 import pytest
@@ -334,12 +335,34 @@ class _Fixed:
         pass
 
 
-@pytest.mark.parametrize("profile,outcomes", [("paper", {"invalid_abstraction"}), ("llmtamp", {"timeout", "gave_up"})])
-def test_a_model_run_without_an_abstraction(profile, outcomes):
-    # llmtamp: the unsolvable stand-in problem runs out the time (or is proved unsolvable in what is left)
+@pytest.mark.parametrize("profile,outcome", [("paper", "invalid_abstraction"), ("llmtamp", "timeout")])
+def test_a_model_run_without_an_abstraction(profile, outcome):
     record = run("adaptive-direct-model", "blocked", _Fixed("I would rather not."), profile=profile, time_limit=3)
-    assert record.outcome in outcomes
+    assert record.outcome == outcome and record.error == "no usable abstraction before the deadline"
     assert record.counters["model_fail_format"] >= 1 and record.counters["pddl_fail_no_plan"] == 0
+
+
+def test_a_model_that_keeps_refusing_gives_up_after_max_rounds_under_llmtamp_and_runs_out_the_time_under_paper():
+    refusal = _Fixed("--Cannot--:\nThese functions cannot express the task.")
+    record = run("adaptive-direct-model", "packing-3", refusal, profile="llmtamp", time_limit=30, **{"llm.max_rounds": 3})
+    assert record.outcome == "gave_up" and record.llm_calls == 3 and record.counters["model_fail_refused"] == 3
+    assert "declined to write an abstraction 3 times in a row" in record.error
+    assert "These functions cannot express the task." in record.error and record.run_time_s < 30
+    record = run("adaptive-direct-model", "packing-3", refusal, profile="paper", time_limit=2)
+    assert record.outcome == "invalid_abstraction" and record.counters["model_fail_refused"] > 3
+
+
+def test_refusals_count_only_in_a_row():
+    answers = itertools.cycle(["--Cannot--:\nno", "--Cannot--:\nno", "not an abstraction"])
+
+    class InTurn(_Fixed):
+        def __call__(self, role, system, messages):
+            return next(self.answer)
+
+    record = run("adaptive-direct-model", "packing-3", InTurn(answers), profile="llmtamp", time_limit=3,
+                 **{"llm.max_rounds": 3})
+    assert record.outcome == "timeout", record.error
+    assert record.counters["model_fail_refused"] >= 4
 
 
 def test_conditional_effects_are_refused_with_feedback_under_paper():

@@ -79,3 +79,34 @@ def test_error_model_names():
     for bad in ("sim:p_invalid", "sim:p_refuse=1.5", "sim:latency=-1", "sim:speed=3", "sim:p_format=x"):
         with pytest.raises(ConfigError):
             ErrorModel.parse(bad)
+
+
+def test_a_client_that_hangs_up_before_its_answer_is_no_server_error(caplog):
+    import logging
+    import socket
+    import struct
+    import threading
+    from http.server import ThreadingHTTPServer
+
+    from llmtamp.sim.server import Handler
+
+    server = ThreadingHTTPServer(("127.0.0.1", 0), Handler)
+    server.daemon_threads = True
+    threading.Thread(target=server.serve_forever, kwargs={"poll_interval": 0.05}, daemon=True).start()
+    url = f"http://127.0.0.1:{server.server_address[1]}"
+    try:
+        with caplog.at_level(logging.DEBUG, logger="llmtamp.sim.server"):
+            body = json.dumps({**GOOD, "model": "sim:latency=0.3"}).encode()
+            client = socket.create_connection(server.server_address)
+            client.sendall(b"POST /v1/chat/completions HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                           + f"Content-Length: {len(body)}\r\n\r\n".encode() + body)
+            client.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+            client.close()  # a reset, as a client whose deadline passed
+            time.sleep(0.8)
+            code, payload = _post(url, "/v1/chat/completions", GOOD)
+        assert code == 200
+        assert not [r for r in caplog.records if r.levelno >= logging.ERROR]
+        assert any("hung up" in r.getMessage() for r in caplog.records)
+    finally:
+        server.shutdown()
+        server.server_close()

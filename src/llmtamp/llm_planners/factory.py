@@ -121,7 +121,7 @@ def _model(ctx: LlmContext, w: Wiring) -> None:
     from llmtamp.llm_planners.model_design import design
 
     ctx.problem, ctx.stream_info = design(w.domain, ctx.model, ctx.counters, w.mode, w.spec.seed, w.deadline,
-                                          w.protocol, w.planners)
+                                          w.protocol, w.planners, max_refusals=w.max_rounds)
 
 
 # component name (the planner name's last part) -> the builder that wires it into the run's LlmContext

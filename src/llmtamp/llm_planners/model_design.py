@@ -8,7 +8,8 @@ benchmark domain); the first user prompt gives the goal in words, the scene geom
 initial values (`p0`, `q0`, ...: every continuous value of the initial state), the available functions (the
 domain's own stream callables, by name, with their argument order) and the actions the simulator executes.
 The answer (prompts/model_system.txt) has the sections `--Domain--:`, `--Streams--:`, `--Mapping--:`,
-`--Init--:` and `--Goal--:`, or `--Cannot--:` (counted as MODEL failure `refused`). Parse errors (with
+`--Init--:` and `--Goal--:`, or `--Cannot--:` (counted as MODEL failure `refused`; `llm.max_rounds` of them in a
+row, where it is not 0, end the run as gave_up: GaveUpError). Parse errors (with
 line:col), mapping errors, init/goal errors and planning failures of a short probe go back in the next prompt
 until the deadline; each unusable answer is counted as a MODEL failure (`format`, `probe`, or, under
 `protocol.model_conditional_effects = false` where the paper says they are unsupported, `conditional_effects`).
@@ -26,7 +27,7 @@ from typing import Any
 
 from llmtamp.algorithms.api import PDDLStreamProblem, solve
 from llmtamp.domains.base import DomainInstance
-from llmtamp.errors import ProviderError, LlmTampError, ParseError
+from llmtamp.errors import GaveUpError, LlmTampError, ParseError, ProviderError
 from llmtamp.examples import pick_place_1d
 from llmtamp.llm.types import ChatModel
 from llmtamp.llm_planners.parsing import MissingSection, parse_action, quote, section_lines
@@ -428,10 +429,13 @@ def run_design(
     max_output_tokens: int | None = None,
     protocol: ProtocolSettings | None = None,
     planners: PlannerPool | None = None,
+    max_refusals: int = 0,
 ) -> DesignResult:
     """Ask for an abstraction until one parses, maps and survives a short planning probe, or `deadline`
     (a `time.monotonic()` instant) passes; without an accepted answer the problem is NO_ABSTRACTION.
-    ProviderError and TokenLimitError propagate (the run is then an error or token_limit). A request in
+    `max_refusals` (the run's llm.max_rounds; 0: no bound) refusals (`--Cannot--:`) in a row end the design
+    with GaveUpError: the model declined the task, and asking it again until the deadline would only burn the
+    run's time. ProviderError and TokenLimitError propagate (the run is then an error or token_limit). A request in
     flight is not interrupted at the deadline; `max_output_tokens` bounds each answer where that matters
     (a small local model may otherwise write until its context is full). The probes borrow Fast Downward from
     `planners` (the run's pool; without one each probe starts and stops its own).
@@ -444,6 +448,7 @@ def run_design(
                             max_output_tokens=max_output_tokens)
     text = problem_prompt(domain, cat)
     result = DesignResult(NO_ABSTRACTION, names={n: domain.describe_value(v) for n, v in cat.values.items()})
+    refusals = 0  # in a row
     while time.monotonic() < deadline:
         try:
             reply = chat.send(text)
@@ -456,10 +461,15 @@ def run_design(
             d = parse_design(reply.text, cat, domain.stream_info, protocol.model_conditional_effects)
         except DesignRejected as exc:
             counters.model_failure(exc.kind)
+            refusals = refusals + 1 if exc.refused else 0
+            if max_refusals and refusals >= max_refusals:
+                raise GaveUpError(f"MODEL: the model declined to write an abstraction {refusals} times in a row "
+                                  f"(llm.max_rounds = {max_refusals}); last answer: {exc.problems[0]}") from None
             problems = exc.problems if not exc.refused else exc.problems + ["the given functions are enough: try again"]
             result.failures.append(problems)
             text = render("model_feedback", problems="\n".join(f"- {p}" for p in problems[:MAX_PROBLEMS]))
             continue
+        refusals = 0
         left = deadline - time.monotonic()
         failure = probe(d, min(probe_s, left / 4) if math.isfinite(left) else probe_s, planners)
         if failure:
@@ -482,10 +492,13 @@ def design(
     deadline: float,
     protocol: ProtocolSettings | None = None,
     planners: PlannerPool | None = None,
+    max_refusals: int = 0,
 ) -> tuple[PDDLStreamProblem, dict]:
     """(problem, stream_info) for the run: the LLM's abstraction (NO_ABSTRACTION when none was accepted) and
-    the priors of the functions it maps to. The probes borrow Fast Downward from `planners` (the run's pool)."""
-    result = run_design(domain, model, counters, mode, seed, deadline, protocol=protocol, planners=planners)
+    the priors of the functions it maps to. The probes borrow Fast Downward from `planners` (the run's pool);
+    `max_refusals` as in run_design."""
+    result = run_design(domain, model, counters, mode, seed, deadline, protocol=protocol, planners=planners,
+                        max_refusals=max_refusals)
     return result.problem, result.stream_info
 
 

@@ -10,7 +10,9 @@ from llmtamp.vocabulary import CacheMode, TokenProtocol
 
 @dataclass(frozen=True)
 class LlmSettings:
-    max_rounds: int = 4  # answers per planning call: the first plus three repairs; 0: until the deadline (paper)
+    # answers per planning call: the first plus three repairs; 0: until the deadline (paper). MODEL design: this
+    # many refusals in a row end the run as gave_up
+    max_rounds: int = 4
     # None: hosted models unbounded (as in the reference), in-process models local_max_output_tokens (their
     # calls cannot be interrupted at the time limit)
     max_output_tokens: int | None = None

@@ -153,6 +153,9 @@ class Handler(BaseHTTPRequestHandler):
         try:
             body = json.loads(raw.decode("utf-8"))
             self._send(200, complete(body))
+        except (BrokenPipeError, ConnectionResetError):  # the client gave up waiting (e.g. its run's deadline)
+            log.debug("the client hung up before its answer was sent")
+            self.close_connection = True
         except (UnicodeDecodeError, json.JSONDecodeError) as exc:
             self._error(400, f"the request body is not JSON: {exc}")
         except BadRequest as exc:
