@@ -87,6 +87,8 @@ def execute(spec: RunSpec, planners: PlannerPool | None = None) -> RunRecord:
     record = RunRecord(base=pid.base, llm=pid.llm, mode=pid.mode, k=did.k)
     with PlannerPool() if planners is None else nullcontext(planners) as pool:
         _run(spec, pid, did, record, pool)
+    # measured after the run's own pool is closed: its translator is then reaped, so its CPU counts (a caller's
+    # pool keeps its translator, whose CPU is then counted when that pool closes, i.e. nowhere)
     record.cpu_time_s = _cpu_seconds() - cpu0
     return finish(record, spec)
 
