@@ -63,6 +63,20 @@ def test_export_csv_and_parquet(tmp_path):
     assert table.column("valid").type == "bool"
 
 
+def test_export_makes_missing_folders_and_a_failed_export_keeps_the_old_file(tmp_path, monkeypatch):
+    with ResultsStore(tmp_path / "r.sqlite") as store:
+        store.add(record(0))
+        out = tmp_path / "new" / "deeper" / "r.csv"
+        assert store.export_csv(out) == 1
+        before = out.read_text()
+        store.add(record(1))
+        monkeypatch.setattr(csv.DictWriter, "writerows", lambda self, rows: (_ for _ in ()).throw(OSError("disk full")))
+        with pytest.raises(OSError, match="disk full"):
+            store.export_csv(out)
+    assert out.read_text() == before
+    assert [p.name for p in out.parent.iterdir()] == ["r.csv"]  # no partial file left behind
+
+
 def test_foreign_or_missing_files_are_refused(tmp_path):
     with pytest.raises(ConfigError, match="does not exist"):
         ResultsStore(tmp_path / "nope.sqlite", readonly=True)

@@ -210,7 +210,7 @@ class ResultsStore:
     def export_csv(self, path: str | Path) -> int:
         """Write every run as one CSV row with the store's columns; returns the number of rows."""
         rows = self.rows()
-        with open(path, "w", newline="") as fh:
+        with _replacing(path) as tmp, open(tmp, "w", newline="") as fh:
             writer = csv.DictWriter(fh, fieldnames=columns())
             writer.writeheader()
             writer.writerows(rows)
@@ -228,8 +228,23 @@ class ResultsStore:
         rows = self.rows()
         for row in rows:
             row["valid"] = bool(row["valid"])
-        pq.write_table(pa.Table.from_pylist(rows, schema=schema), path)
+        with _replacing(path) as tmp:
+            pq.write_table(pa.Table.from_pylist(rows, schema=schema), tmp)
         return len(rows)
+
+
+@contextlib.contextmanager
+def _replacing(path: str | Path) -> Iterator[Path]:
+    """A temporary file beside `path` (parents made) that replaces it when the block ends without error, so an
+    export that fails half-way leaves the previous file, not a truncated one."""
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = target.with_name(f".{target.name}.partial")
+    try:
+        yield tmp
+        tmp.replace(target)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 class _Transaction:
