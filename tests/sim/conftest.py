@@ -2,6 +2,7 @@
 
 import pytest
 
+from llmtamp.planners.pool import PlannerPool
 from llmtamp.sim.launch import SimServer
 
 
@@ -9,3 +10,10 @@ from llmtamp.sim.launch import SimServer
 def sim_url():
     with SimServer() as server:
         yield server.url
+
+
+@pytest.fixture(scope="module")
+def planners():
+    """Warm planners for answers computed in the test process (`respond`)."""
+    with PlannerPool() as pool:
+        yield pool

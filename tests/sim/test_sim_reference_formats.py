@@ -29,7 +29,7 @@ def _tuples(text: str, header: str) -> list[tuple[float, ...]]:
     return [tuple(float(v) for v in re.split(r"[,\s]+", m.strip())) for m in re.findall(r"\(([^()]*)\)", body)]
 
 
-def test_reference_placements_fit_the_surface_and_keep_blocks_apart():
+def test_reference_placements_fit_the_surface_and_keep_blocks_apart(planners):
     firsts = []
     users = []
     for block in ("b1", "b2", "b3"):
@@ -39,7 +39,7 @@ def test_reference_placements_fit_the_surface_and_keep_blocks_apart():
             messages.append({"role": "user", "content": u})
             if i < len(users) - 1:
                 messages.append({"role": "assistant", "content": "Placements:\n(0, 0, 0, 0)"})
-        answer = respond("sim:ideal", "direct", 0, messages)
+        answer = respond("sim:ideal", "direct", 0, messages, planners)
         values = _tuples(answer.text, "Placements:")
         assert len(values) == 50 and all(len(v) == 4 and v[0] == 0 for v in values)
         assert all(abs(x) <= 0.135 - 0.035 and abs(y) <= 0.135 - 0.035 for _, _, x, y in values)
@@ -61,12 +61,12 @@ followed by one position per line, (x, y), for example
 """
 
 
-def test_reference_positions_are_in_range_and_clear():
+def test_reference_positions_are_in_range_and_clear(planners):
     request = ("Request 1: The base of rover v0 can only be placed within x in [-2.5, 2.5], y in [-2.5, 2.5], theta in "
                "[-pi, pi].\nTarget point: (1.994, 2.159, 0.200) (o1); the base must be within 2 of it\n\n"
                "Give 3 positions (x, y) under the header Positions:")
     answer = respond("sim:ideal", "direct", 0, [{"role": "system", "content": SIGHT_SYSTEM},
-                                                {"role": "user", "content": request}])
+                                                {"role": "user", "content": request}], planners)
     values = _tuples(answer.text, "Positions:")
     assert len(values) == 3 and all(len(v) == 2 for v in values)
     for x, y in values:
@@ -74,9 +74,9 @@ def test_reference_positions_are_in_range_and_clear():
         assert not (1.485 - 0.2 < x < 1.585 + 0.2 and 1.973 - 0.2 < y < 2.073 + 0.2)
 
 
-def test_refusal_and_format_errors_in_the_asked_format():
+def test_refusal_and_format_errors_in_the_asked_format(planners):
     messages = [{"role": "system", "content": PLACEMENT_SYSTEM}, {"role": "user", "content": _request("b1")}]
-    refused = respond("sim:p_refuse=1", "direct", 0, messages).text
+    refused = respond("sim:p_refuse=1", "direct", 0, messages, planners).text
     assert refused.split("Placements:", 1)[1].strip() == "none"
-    garbled = respond("sim:p_format=1", "direct", 0, messages).text
+    garbled = respond("sim:p_format=1", "direct", 0, messages, planners).text
     assert " m," in garbled.split("Placements:", 1)[1]

@@ -86,12 +86,9 @@ def test_a_client_that_hangs_up_before_its_answer_is_no_server_error(caplog):
     import socket
     import struct
     import threading
-    from http.server import ThreadingHTTPServer
+    from llmtamp.sim.server import Handler, SimHTTPServer
 
-    from llmtamp.sim.server import Handler
-
-    server = ThreadingHTTPServer(("127.0.0.1", 0), Handler)
-    server.daemon_threads = True
+    server = SimHTTPServer(("127.0.0.1", 0), Handler)
     threading.Thread(target=server.serve_forever, kwargs={"poll_interval": 0.05}, daemon=True).start()
     url = f"http://127.0.0.1:{server.server_address[1]}"
     try:
@@ -110,3 +107,4 @@ def test_a_client_that_hangs_up_before_its_answer_is_no_server_error(caplog):
     finally:
         server.shutdown()
         server.server_close()
+        server.planners.close()

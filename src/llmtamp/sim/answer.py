@@ -12,6 +12,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
+from llmtamp.planners.pool import PlannerPool
 from llmtamp.sim import geometry, pddl_task
 from llmtamp.sim.abstraction import write_abstraction
 from llmtamp.sim.errormodel import ErrorModel, request_rng
@@ -53,8 +54,9 @@ def _header(system: str, choices: tuple[str, ...]) -> str:
     return max(choices, key=lambda h: system.rfind(h))
 
 
-def respond(model: str, mode: str, seed: int | None, messages: list[dict]) -> Answer:
-    """The answer to the last user turn of `messages` (OpenAI message dicts, system first if any)."""
+def respond(model: str, mode: str, seed: int | None, messages: list[dict], planners: PlannerPool) -> Answer:
+    """The answer to the last user turn of `messages` (OpenAI message dicts, system first if any); plans come
+    from Fast Downward planners borrowed from `planners`."""
     em = ErrorModel.parse(model)
     rng = request_rng(seed, model, messages)
     system = "\n".join(m["content"] for m in messages if m["role"] == "system")
@@ -64,7 +66,7 @@ def respond(model: str, mode: str, seed: int | None, messages: list[dict]) -> An
     if kind == "model":
         return _model_answer(users[0], rates, rng)
     if kind in ("pddl", "integrated"):
-        return _plan_answer(kind, system, users, rates, rng, em, mode)
+        return _plan_answer(kind, system, users, rates, rng, em, mode, planners)
     if kind == "sampling":
         return _sampler_answer(system, users, rates, rng)
     return Answer("I can only answer planning, sampling and modelling prompts.")
@@ -82,12 +84,14 @@ def _thoughts(plan: list, em: ErrorModel, mode: str) -> str:
     return "\n".join(out)
 
 
-def _plan_answer(kind: str, system: str, users: list[str], rates: dict, rng, em: ErrorModel, mode: str) -> Answer:
+def _plan_answer(
+    kind: str, system: str, users: list[str], rates: dict, rng, em: ErrorModel, mode: str, planners: PlannerPool
+) -> Answer:
     try:
         task = pddl_task.read_task(system, users[0])
     except pddl_task.PromptError as exc:
         return Answer(f"I cannot read the task: {exc}")
-    plan = pddl_task.plan(task)
+    plan = pddl_task.plan(task, planners)
     values: list[str] = []
     for _ in range(MAX_REPLANS if kind == "integrated" else 0):
         if plan is None:
@@ -97,7 +101,7 @@ def _plan_answer(kind: str, system: str, users: list[str], rates: dict, rng, em:
         if not missing:
             break
         task = pddl_task.without(task, missing)
-        plan = pddl_task.plan(task)
+        plan = pddl_task.plan(task, planners)
     if plan is None:
         return Answer("No sequence of the listed actions reaches the goal, so there is no plan.", _thoughts([], em, mode))
     thoughts = _thoughts(plan, em, mode)

@@ -12,7 +12,6 @@ dropped (the prompts leave numeric facts out), so Fast Downward finds a shortest
 from __future__ import annotations
 
 import re
-import threading
 from dataclasses import dataclass, replace
 
 from llmtamp.errors import LlmTampError
@@ -20,7 +19,7 @@ from llmtamp.pddl.model import Atom, Domain, Problem
 from llmtamp.pddl.parser import parse_domain, parse_problem
 from llmtamp.pddl.sexpr import SList, read_sexprs
 from llmtamp.pddl.validate import validate_plan
-from llmtamp.planners.fast_downward import FastDownwardPlanner
+from llmtamp.planners.pool import PlannerPool
 
 _REQUIREMENTS = (
     ":strips :typing :equality :negative-preconditions :disjunctive-preconditions :existential-preconditions "
@@ -187,15 +186,15 @@ def read_task(system: str, problem_text: str) -> Task:
     return Task(domain, problem, ground)
 
 
-_planners = threading.local()
-
-
-def plan(task: Task, time_limit: float = 60.0) -> list[tuple[str, tuple[str, ...]]] | None:
-    """A plan for `task` from Fast Downward (one warm planner per server thread); None when there is none."""
-    fd = getattr(_planners, "fd", None)
-    if fd is None:
-        fd = _planners.fd = FastDownwardPlanner()
-    result = fd.solve(task.domain, task.problem, time_limit=time_limit)
+def plan(task: Task, planners: PlannerPool, time_limit: float = 60.0) -> list[tuple[str, tuple[str, ...]]] | None:
+    """A plan for `task` from a warm Fast Downward borrowed from `planners` (the server's); None when there is none."""
+    fd = planners.borrow()
+    try:
+        result = fd.solve(task.domain, task.problem, time_limit=time_limit)
+    except BaseException:
+        fd.close()  # not lent again: its state after a failure is unknown
+        raise
+    planners.give_back(fd)
     if not result.solved or result.plan is None:
         return None
     return [(name.lower(), tuple(a.lower() for a in args)) for name, args in result.plan]

@@ -26,6 +26,7 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from typing import Any
 
 from llmtamp.errors import ConfigError
+from llmtamp.planners.pool import PlannerPool
 from llmtamp.sim import tokens
 from llmtamp.sim.answer import respond
 from llmtamp.sim.errormodel import ErrorModel, is_sim
@@ -61,7 +62,7 @@ def _messages(body: dict) -> list[dict]:
     return out
 
 
-def complete(body: Any) -> dict:
+def complete(body: Any, planners: PlannerPool) -> dict:
     """The chat-completion response for one request body (raises BadRequest for a malformed one)."""
     if not isinstance(body, dict):
         raise BadRequest("the request body must be a JSON object")
@@ -81,7 +82,7 @@ def complete(body: Any) -> dict:
     messages = _messages(body)
     mode = "direct" if body.get("reasoning_effort") in DIRECT_EFFORTS else "thinking"
     started = time.perf_counter()
-    answer = respond(model, mode, seed, messages)
+    answer = respond(model, mode, seed, messages, planners)
     text, thoughts, finish = answer.text, answer.thoughts, "stop"
     thinking, output = tokens.count(thoughts), tokens.count(text)
     if limit is not None and thinking + output > limit:
@@ -152,7 +153,8 @@ class Handler(BaseHTTPRequestHandler):
             return
         try:
             body = json.loads(raw.decode("utf-8"))
-            self._send(200, complete(body))
+            assert isinstance(self.server, SimHTTPServer)
+            self._send(200, complete(body, self.server.planners))
         except (BrokenPipeError, ConnectionResetError):  # the client gave up waiting (e.g. its run's deadline)
             log.debug("the client hung up before its answer was sent")
             self.close_connection = True
@@ -165,10 +167,19 @@ class Handler(BaseHTTPRequestHandler):
             self._error(500, f"{type(exc).__name__}: {exc}")
 
 
+class SimHTTPServer(ThreadingHTTPServer):
+    """The HTTP server with the warm Fast Downward planners its PDDL answers borrow."""
+
+    daemon_threads = True
+
+    def __init__(self, address: tuple[str, int], handler: type[BaseHTTPRequestHandler]):
+        super().__init__(address, handler)
+        self.planners = PlannerPool()
+
+
 def serve(host: str = "127.0.0.1", port: int = 0, parent: int | None = None) -> None:
     """Serve until SIGTERM/SIGINT or until `parent` exits; prints `listening on URL` once ready."""
-    server = ThreadingHTTPServer((host, port), Handler)
-    server.daemon_threads = True
+    server = SimHTTPServer((host, port), Handler)
     tokens.count("warm up")  # load the vocabulary before the first request
     print(f"listening on http://{host}:{server.server_address[1]}", flush=True)
 
@@ -193,4 +204,5 @@ def serve(host: str = "127.0.0.1", port: int = 0, parent: int | None = None) -> 
         server.serve_forever(poll_interval=0.2)
     finally:
         server.server_close()
+        server.planners.close()
         sys.stdout.flush()
