@@ -106,3 +106,14 @@ def test_header_names_keep_their_decoration_rules():
     assert parse_plan_section("**--Plan--:** (b)\n(c)") == ["(b)", "(c)"]
     with pytest.raises(MissingSection):
         parse_plan_section("--(Plan)--:\n(a)")
+
+
+@pytest.mark.timeout(30)
+@pytest.mark.parametrize("tail", ["x", ".x", "e", "e+", ".5e"])
+def test_hostile_long_numbers_parse_in_linear_time(tail):
+    # 100k digits and a bad tail: the old number pattern split the digits two ways and ran for minutes on 20,000
+    token = "1" * 100_000 + tail
+    assert parse_numbers(f"({token}, 2, 3)") is None
+    values, errors = parse_number_tuples(f"Placements:\n({token}, 2, 3)\n(1, 2, 3)\n", "Placements:", 3)
+    assert values == [(1.0, 2.0, 3.0)] and len(errors) == 1
+    assert parse_numbers("0." + "5" * 100_000 + "e3") == (float("0." + "5" * 100_000 + "e3"),)

@@ -11,6 +11,7 @@ import pytest
 
 from llmtamp.errors import ConfigError
 from llmtamp.llm import open_model
+from llmtamp.sim.answer import respond
 from llmtamp.sim.errormodel import ErrorModel
 
 
@@ -60,6 +61,18 @@ def test_unknown_path_and_garbage_prompts(sim_url):
         {"role": "system", "content": "--Plan--: (:action broken (((("}, {"role": "user", "content": "Initial state:\n(("}]}
     code, payload = _post(sim_url, "/v1/chat/completions", odd)
     assert code == 200 and "--Plan--:" not in json.loads(payload)["choices"][0]["message"]["content"]
+
+
+@pytest.mark.timeout(60)
+@pytest.mark.parametrize("request_text", [
+    "1" * 100_000 + " x",  # a digit run: the old count pattern tried every start and length in it
+    "(yaw" + "   yaw" * 40 + " ",  # spaced field names, unclosed: the old field pattern split each gap two ways
+    "Give (x,   y,   yaw) " + "7   " * 30_000,
+], ids=["digit-run", "spaced-fields", "spaced-numbers"])
+def test_hostile_sampler_requests_are_answered_in_linear_time(planners, request_text):
+    messages = [{"role": "system", "content": "Give 3 candidates (x, y, yaw). Answer under the header Placements:"},
+                {"role": "user", "content": request_text}]
+    assert "Placements:" in respond("sim:ideal", "direct", 0, messages, planners).text
 
 
 def test_openai_backend_reads_usage_mode_and_latency(sim_url):

@@ -22,7 +22,8 @@ _MARKUP = " \t*#`>_"
 # a header name: a letter, then letters, digits and " _+/-" (one character class: matching is linear)
 _HEADER_NAME = re.compile(r"[A-Za-z][A-Za-z0-9 _+/-]*")
 _LIST_MARK = re.compile(r"^(?:[-*+•]\s+|\d+\s*[.)]\s+|step\s+\d+\s*[:.)]\s*)", re.IGNORECASE)
-_NUMBER = re.compile(r"^[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?$")
+# a number: each digit run can be matched one way only (`\d+\.?\d*` split long runs two ways: quadratic)
+_NUMBER = re.compile(r"^[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?$")
 _MAX_LINE = 400  # longer lines are quoted shortened in error messages
 
 

@@ -22,8 +22,9 @@ MAX_REPLANS = 6  # INTEGRATED: plans tried without '#' values that no position s
 VALUE_HEADERS = ("--Values--:", "--Poses--:", "--Configurations--:")
 SAMPLER_HEADERS = ("Candidates:", "Placements:", "Positions:")
 FIELD_NAMES = {"x", "y", "z", "yaw", "theta", "θ", "surface_index"}
-_FIELDS = re.compile(r"\(((?:[A-Za-zθ_]+\s*,?\s+)+[A-Za-zθ_]+)\)")
-_COUNT = re.compile(r"(\d+)\s+(?:[a-z]+\s+)?(?:candidates|placements|positions|configurations)\b", re.IGNORECASE)
+# both read requests a client sends: every separator and digit run can be matched one way only (linear time)
+_FIELDS = re.compile(r"\(((?:[A-Za-zθ_]+(?:\s+|\s*,\s+))+[A-Za-zθ_]+)\)")
+_COUNT = re.compile(r"(?<!\d)(\d+)\s+(?:[a-z]+\s+)?(?:candidates|placements|positions|configurations)\b", re.IGNORECASE)
 _OPEN_VALUE = re.compile(r"^(#\S+) = ([\w-]+)\(([^)]*)\)(?::\s*\(([^)]*)\))?", re.MULTILINE)
 _ALIAS = re.compile(r"^(\S+): the scene's (\S+)$", re.MULTILINE)
 _MARGIN = re.compile(r"clear of every obstacle by ([\d.]+) m")
