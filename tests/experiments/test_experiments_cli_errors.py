@@ -62,6 +62,23 @@ def test_bad_output_paths(tmp_path, spec, store, capsys):
     one_line_error(capsys, main(["show", "blocked", "--out", str(a_file)]), "a_file")
 
 
+def test_export_refuses_targets_that_would_lose_data(tmp_path, store, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    before = store.read_bytes()
+    # the store itself, by another spelling: the export would have replaced the results with a CSV
+    one_line_error(capsys, main(["export", "r.sqlite", "--csv", "./r.sqlite"]), "r.sqlite", "results store")
+    one_line_error(capsys, main(["export", "r.sqlite", "--parquet", str(store)]), "r.sqlite", "results store")
+    assert store.read_bytes() == before
+    with ResultsStore(store, readonly=True) as s:
+        assert len(s.rows()) == 4
+    # one file for both formats: the Parquet file would silently replace the CSV
+    one_line_error(capsys, main(["export", "r.sqlite", "--csv", "x.csv", "--parquet", "./x.csv"]), "x.csv")
+    assert not (tmp_path / "x.csv").exists()
+    # folders, named without a file name
+    for folder in (".", "..", "./"):
+        one_line_error(capsys, main(["export", "r.sqlite", "--csv", folder]), "folder")
+
+
 @pytest.mark.parametrize("argv", [
     ["solve", "blocked", "--seed", "-1"],
     ["solve", "blocked", "--seed", str(10**30)],

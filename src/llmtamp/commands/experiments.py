@@ -115,6 +115,8 @@ def _export(args: argparse.Namespace) -> int:
 
     if not args.csv and not args.parquet:
         raise ConfigError("export: give --csv FILE and/or --parquet FILE")
+    if args.csv and args.parquet and Path(args.csv).resolve() == Path(args.parquet).resolve():
+        raise ConfigError(f"export: --csv {args.csv} and --parquet {args.parquet} name the same file")
     with ResultsStore(args.db, readonly=True) as store:
         if args.csv:
             n = store.export_csv(args.csv)

@@ -210,7 +210,7 @@ class ResultsStore:
     def export_csv(self, path: str | Path) -> int:
         """Write every run as one CSV row with the store's columns; returns the number of rows."""
         rows = self.rows()
-        with _replacing(path) as tmp, open(tmp, "w", newline="") as fh:
+        with _replacing(self._export_target(path)) as tmp, open(tmp, "w", newline="") as fh:
             writer = csv.DictWriter(fh, fieldnames=columns())
             writer.writeheader()
             writer.writerows(rows)
@@ -228,9 +228,19 @@ class ResultsStore:
         rows = self.rows()
         for row in rows:
             row["valid"] = bool(row["valid"])
-        with _replacing(path) as tmp:
+        with _replacing(self._export_target(path)) as tmp:
             pq.write_table(pa.Table.from_pylist(rows, schema=schema), tmp)
         return len(rows)
+
+    def _export_target(self, path: str | Path) -> Path:
+        """`path` as an export file, refused where writing it would replace a folder or this store's own files."""
+        target = Path(path)
+        if target.name in ("", ".", "..") or target.is_dir():
+            raise ConfigError(f"export: {path} is a folder; give a file name")
+        own = {self.path.resolve().with_name(self.path.resolve().name + suffix) for suffix in ("", "-wal", "-shm")}
+        if target.resolve() in own:
+            raise ConfigError(f"export: {path} is the results store itself (or one of its files)")
+        return target
 
 
 @contextlib.contextmanager
