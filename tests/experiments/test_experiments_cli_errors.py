@@ -62,6 +62,19 @@ def test_bad_output_paths(tmp_path, spec, store, capsys):
     one_line_error(capsys, main(["show", "blocked", "--out", str(a_file)]), "a_file")
 
 
+@pytest.mark.parametrize("change", ["time_limit_s = 7\n", 'profile = "paper"\n', 'settings = { "llm.max_rounds" = 2 }\n'])
+def test_resuming_with_another_time_limit_or_settings_is_refused(tmp_path, store, capsys, change):
+    # the stored runs ran under the spec's defaults: taking them as runs of the changed spec would be a silent lie
+    changed = tmp_path / "changed.toml"
+    changed.write_text(change + SPEC.format(seeds=3))
+    before = store.read_bytes()
+    one_line_error(capsys, main(["sweep", str(changed), "--db", str(store), "--no-progress"]), "r.sqlite", "another")
+    assert store.read_bytes() == before
+    same = tmp_path / "same.toml"
+    same.write_text(SPEC.format(seeds=3))
+    assert main(["sweep", str(same), "--db", str(store), "--no-progress"]) == 0  # unchanged: resumes
+
+
 def test_export_refuses_targets_that_would_lose_data(tmp_path, store, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     before = store.read_bytes()

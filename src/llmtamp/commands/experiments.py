@@ -13,7 +13,7 @@ from llmtamp.errors import ConfigError
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("sweep", help="run (or resume) a sweep spec into a results store")
     p.add_argument("spec", help="sweep spec (TOML)")
-    p.add_argument("--db", required=True, help="results store (SQLite); runs already in it are skipped")
+    p.add_argument("--db", required=True, help="results store (SQLite); runs already in it are skipped (refused if stored under another time limit, profile or settings)")
     _add_run_options(p)
     p.set_defaults(handler=_sweep)
 

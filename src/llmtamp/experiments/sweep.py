@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import fcntl
+import json
 import logging
 import os
 import re
@@ -25,7 +26,7 @@ from llmtamp.experiments.display import SweepProgress
 from llmtamp.experiments.executors import make_executor
 from llmtamp.experiments.spec import DEFAULT_RUN_FN, SweepSpec, check_runnable
 from llmtamp.experiments.store import ResultsStore
-from llmtamp.records import RunSpec
+from llmtamp.records import RunRecord, RunSpec
 
 LOG = logging.getLogger(__name__)
 
@@ -61,6 +62,28 @@ def _with_limiter_state(run: RunSpec, db: Path) -> RunSpec:
     return replace(run, rate_limit=replace(run.rate_limit, state_path=state))
 
 
+def _refuse_changed_runs(runs: list[RunSpec], stored: list[RunRecord], db: str | Path) -> None:
+    """Resuming skips a stored run by its key alone, so a stored run that ran under another time limit, profile
+    or settings than the spec now asks would be reported as the spec's: refuse the sweep instead."""
+    wanted = {r.key(): r for r in runs}
+    for rec in stored:
+        spec = wanted.get((rec.planner, rec.domain, rec.model, rec.seed))
+        if spec is None or rec.outcome == "error":  # an error row is run again (--retry-errors) or ignored
+            continue
+        keep = 1 if rec.settings_json in ("", "{}") else 3  # a store from before settings were recorded: the limit
+        ran: tuple = (rec.time_limit_s, rec.profile, json.loads(rec.settings_json or "{}"))[:keep]
+        asked: tuple = (spec.time_limit_s, spec.settings.profile,
+                        json.loads(json.dumps(spec.settings.as_flat_dict())))[:keep]
+        if ran != asked:
+            diffs = [f"{n} {a!r} (stored: {b!r})" for n, a, b in zip(("time_limit_s", "profile"), asked, ran) if a != b]
+            if len(ran) == 3:
+                diffs += [f"{k} {asked[2].get(k)!r} (stored: {ran[2].get(k)!r})"
+                          for k in sorted(set(asked[2]) | set(ran[2])) if asked[2].get(k) != ran[2].get(k)]
+            what = ", ".join(diffs)
+            raise ConfigError(f"{db}: run {rec.run_id} is stored with another set-up than the spec asks: {what}; "
+                              "use another --db, or the spec it was run with")
+
+
 def run_sweep(
     spec: SweepSpec,
     db: str | Path,
@@ -83,6 +106,7 @@ def run_sweep(
     runs = plan_runs(spec, db)
     ex = make_executor(executor, spec.run_fn, workers or spec.workers, spec.grace_s, scheduler)
     with _sole_writer(Path(db)), ResultsStore(db) as store:
+        _refuse_changed_runs(runs, store.records(), db)
         store.plan(runs)
         if retry_errors:
             dropped = store.drop_errors([r.key() for r in runs])
