@@ -11,6 +11,7 @@ import pytest
 
 from llmtamp.errors import ConfigError
 from llmtamp.llm import open_model
+from llmtamp.sim.answer import respond
 from llmtamp.sim.errormodel import ErrorModel
 
 
@@ -62,6 +63,18 @@ def test_unknown_path_and_garbage_prompts(sim_url):
     assert code == 200 and "--Plan--:" not in json.loads(payload)["choices"][0]["message"]["content"]
 
 
+@pytest.mark.timeout(60)
+@pytest.mark.parametrize("request_text", [
+    "1" * 100_000 + " x",  # a digit run: the old count pattern tried every start and length in it
+    "(yaw" + "   yaw" * 40 + " ",  # spaced field names, unclosed: the old field pattern split each gap two ways
+    "Give (x,   y,   yaw) " + "7   " * 30_000,
+], ids=["digit-run", "spaced-fields", "spaced-numbers"])
+def test_hostile_sampler_requests_are_answered_in_linear_time(planners, request_text):
+    messages = [{"role": "system", "content": "Give 3 candidates (x, y, yaw). Answer under the header Placements:"},
+                {"role": "user", "content": request_text}]
+    assert "Placements:" in respond("sim:ideal", "direct", 0, messages, planners).text
+
+
 def test_openai_backend_reads_usage_mode_and_latency(sim_url):
     model = open_model("openai:sim:latency=0.3", base_url=sim_url + "/v1", reasoning=True)
     start = time.perf_counter()
@@ -79,3 +92,32 @@ def test_error_model_names():
     for bad in ("sim:p_invalid", "sim:p_refuse=1.5", "sim:latency=-1", "sim:speed=3", "sim:p_format=x"):
         with pytest.raises(ConfigError):
             ErrorModel.parse(bad)
+
+
+def test_a_client_that_hangs_up_before_its_answer_is_no_server_error(caplog):
+    import logging
+    import socket
+    import struct
+    import threading
+    from llmtamp.sim.server import Handler, SimHTTPServer
+
+    server = SimHTTPServer(("127.0.0.1", 0), Handler)
+    threading.Thread(target=server.serve_forever, kwargs={"poll_interval": 0.05}, daemon=True).start()
+    url = f"http://127.0.0.1:{server.server_address[1]}"
+    try:
+        with caplog.at_level(logging.DEBUG, logger="llmtamp.sim.server"):
+            body = json.dumps({**GOOD, "model": "sim:latency=0.3"}).encode()
+            client = socket.create_connection(server.server_address)
+            client.sendall(b"POST /v1/chat/completions HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                           + f"Content-Length: {len(body)}\r\n\r\n".encode() + body)
+            client.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+            client.close()  # a reset, as a client whose deadline passed
+            time.sleep(0.8)
+            code, payload = _post(url, "/v1/chat/completions", GOOD)
+        assert code == 200
+        assert not [r for r in caplog.records if r.levelno >= logging.ERROR]
+        assert any("hung up" in r.getMessage() for r in caplog.records)
+    finally:
+        server.shutdown()
+        server.server_close()
+        server.planners.close()

@@ -13,7 +13,7 @@ from llmtamp.errors import ConfigError
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("sweep", help="run (or resume) a sweep spec into a results store")
     p.add_argument("spec", help="sweep spec (TOML)")
-    p.add_argument("--db", required=True, help="results store (SQLite); runs already in it are skipped")
+    p.add_argument("--db", required=True, help="results store (SQLite); runs already in it are skipped (refused if stored under another time limit, profile or settings)")
     _add_run_options(p)
     p.set_defaults(handler=_sweep)
 
@@ -115,6 +115,8 @@ def _export(args: argparse.Namespace) -> int:
 
     if not args.csv and not args.parquet:
         raise ConfigError("export: give --csv FILE and/or --parquet FILE")
+    if args.csv and args.parquet and Path(args.csv).resolve() == Path(args.parquet).resolve():
+        raise ConfigError(f"export: --csv {args.csv} and --parquet {args.parquet} name the same file")
     with ResultsStore(args.db, readonly=True) as store:
         if args.csv:
             n = store.export_csv(args.csv)
