@@ -93,10 +93,20 @@ def execute(spec: RunSpec, planners: PlannerPool | None = None) -> RunRecord:
     return finish(record, spec)
 
 
+def _clear_previous(artifacts: Path) -> None:
+    """Remove what an earlier run wrote into this folder (the same --out, a retried run) and this run may not
+    rewrite: its pictures of a plan this run may not find and its chat transcripts would pass for this run's."""
+    stale = [artifacts / name for name in ("scene.png", "plan.png", "plan.gif")]
+    stale += [p for p in (artifacts / "transcripts").glob("chat_*") if p.suffix in (".json", ".txt")]
+    for path in stale:
+        path.unlink(missing_ok=True)
+
+
 def _run(spec: RunSpec, pid: PlannerId, did: DomainId, record: RunRecord, planners: PlannerPool) -> None:
     artifacts = Path(spec.artifacts_dir) if spec.artifacts_dir else None
     if artifacts:
         artifacts.mkdir(parents=True, exist_ok=True)
+        _clear_previous(artifacts)
     heartbeat = Heartbeat.for_spec(spec)
     llm: LlmContext | None = None
     t0 = time.perf_counter()

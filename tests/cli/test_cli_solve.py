@@ -30,6 +30,22 @@ def test_solve_json_is_the_run_record_with_its_settings(capsys, tmp_path):
     assert json.loads((tmp_path / "o" / "plan.json").read_text()) == row["plan"]
 
 
+def test_solve_into_the_same_out_keeps_no_pictures_or_transcripts_of_the_run_before(capsys, tmp_path):
+    out = tmp_path / "o"
+    assert _run(capsys, "solve", "blocked", "--planner", "bilevel", "--time-limit", "60", "--out", str(out))[0] == 0
+    assert (out / "plan.png").exists() and (out / "plan.gif").exists()
+    (out / "transcripts").mkdir()
+    (out / "transcripts" / "chat_000_pddl.json").write_text("{}")  # as an LLM run leaves them
+    (out / "notes.txt").write_text("mine")
+    code, printed, _ = _run(capsys, "solve", "packing-5", "--planner", "adaptive", "--time-limit", "0.3", "--json",
+                            "--out", str(out))
+    assert code != 0 and json.loads(printed)["outcome"] != "solved"
+    # a picture of the first run's plan beside the second run's log would show a plan the second never found
+    assert not (out / "plan.png").exists() and not (out / "plan.gif").exists()
+    assert not (out / "transcripts" / "chat_000_pddl.json").exists()
+    assert json.loads((out / "plan.json").read_text()) == [] and (out / "notes.txt").read_text() == "mine"
+
+
 @pytest.mark.parametrize(
     "argv, named",
     [
