@@ -45,9 +45,40 @@ class Solution:
 
 ALGORITHMS = names(Base)
 
+_PROBLEM_FIELDS = ("domain_pddl", "constant_map", "stream_pddl", "stream_map", "init", "goal")
+
+
+def as_problem(problem: Any) -> PDDLStreamProblem:
+    """`problem` as a PDDLStreamProblem: ours unchanged, or what a PDDLStream program builds (its `PDDLProblem`
+    namedtuple, or a plain tuple in that order: domain, constant_map, stream files, stream_map, init, goal).
+
+    PDDLStream's `stream_map='debug'` (its debug streams) is accepted only where no stream needs a callable.
+    """
+    from llmtamp.errors import ConfigError
+    from llmtamp.streams.parser import parse_stream_files
+
+    if isinstance(problem, PDDLStreamProblem):
+        return problem
+    if isinstance(problem, tuple) and len(problem) == len(_PROBLEM_FIELDS):
+        fields = dict(zip(_PROBLEM_FIELDS, problem))
+    elif all(hasattr(problem, f) for f in _PROBLEM_FIELDS):
+        fields = {f: getattr(problem, f) for f in _PROBLEM_FIELDS}
+    else:
+        raise ConfigError(f"problem must be a PDDLStreamProblem or PDDLStream's 6-field PDDLProblem, got "
+                          f"{type(problem).__name__}")
+    if isinstance(fields["stream_map"], str):
+        needing = [s.name for s in parse_stream_files(fields["stream_pddl"]).streams if s.kind != "rule"]
+        if needing:
+            raise ConfigError(f"stream_map={fields['stream_map']!r} (PDDLStream's debug streams) is not supported; "
+                              f"give callables for: {', '.join(needing)}")
+        fields["stream_map"] = {}
+    fields["init"] = list(fields["init"])
+    fields["constant_map"] = dict(fields["constant_map"] or {})
+    return PDDLStreamProblem(**fields)
+
 
 def solve(
-    problem: PDDLStreamProblem,
+    problem: PDDLStreamProblem | tuple,
     algorithm: str = "adaptive",
     max_time: float = 300.0,
     seed: int | None = None,
@@ -60,6 +91,9 @@ def solve(
     **overrides: Any,
 ) -> Solution:
     """Solve a PDDLStream problem; the plan holds Python values. No plan: `plan is None` and `reason` says why.
+
+    `problem` may also be what a PDDLStream program builds (see `as_problem`); `stream_info` values may be
+    PDDLStream's StreamInfo/FunctionInfo objects (see llmtamp.streams.info.as_stream_info).
 
     `planner` is any llmtamp.planners.base.TaskPlanner (default: a warm Fast Downward); its `attach(state)` hook
     is given the RunState (object table, optimistic origins, stream instances) before the first call. `event_log` is a path for the JSONL event log.
@@ -78,6 +112,7 @@ def solve(
     from llmtamp.errors import ConfigError
     from llmtamp.algorithms import planner_pool
     from llmtamp.planners.base import TaskPlanner
+    from llmtamp.streams.info import as_stream_info
 
     algorithm = algorithm.lower()
     runners: dict[str, Callable[..., Any]] = {
@@ -89,6 +124,8 @@ def solve(
     if algorithm not in runners:
         raise ConfigError(f"unknown algorithm {algorithm!r}; choose from {', '.join(ALGORITHMS)}")
     engine = _engine_settings(settings, overrides)
+    problem = as_problem(problem)
+    stream_info = {name: as_stream_info(name, info) for name, info in (stream_info or {}).items()}
     if planner is not None and not isinstance(planner, TaskPlanner):
         raise ConfigError(f"planner must be a llmtamp.planners.base.TaskPlanner, got {type(planner).__name__}")
     own_planner = planner is None

@@ -30,6 +30,20 @@ class WildOutput(NamedTuple):
     facts: list
 
 
+def as_wild(obj: Any) -> WildOutput | None:
+    """`obj` as a WildOutput if it is one: ours, or PDDLStream's class of that name (duck-typed: `values`,
+    `facts`, and its `actions`/`replan` flags, which we do not implement and refuse). None for anything else."""
+    if isinstance(obj, WildOutput):
+        return obj
+    if isinstance(obj, (list, tuple)) or not (hasattr(obj, "values") and hasattr(obj, "facts")):
+        return None
+    if getattr(obj, "actions", None):
+        raise TypeError("WildOutput(actions=...) is not supported: a stream cannot add actions")
+    if getattr(obj, "replan", False):
+        raise TypeError("WildOutput(replan=True) is not supported: llmtamp does not replan on a stream's request")
+    return WildOutput(list(obj.values or []), list(obj.facts or []))
+
+
 @dataclass(frozen=True)
 class StreamFn:
     """A wrapped callable: `make(*inputs)` returns the internal iterator; `kind` says how it was wrapped."""
@@ -62,8 +76,9 @@ def from_gen_fn(fn: Callable[..., Iterable[tuple | None]]) -> StreamFn:
 
     def make(*inputs, **kw):
         for item in fn(*inputs, **kw):
-            if isinstance(item, WildOutput):
-                yield item
+            wild = as_wild(item)
+            if wild is not None:
+                yield wild
             else:
                 yield [] if item is None else [_as_tuple(item)]
 
@@ -119,8 +134,8 @@ def from_callable(fn: Callable[..., Any]) -> StreamFn:
             yield LastBatch([()] if out else [])
         elif out is None:
             yield LastBatch()
-        elif isinstance(out, WildOutput):
-            yield out
+        elif as_wild(out) is not None:
+            yield as_wild(out)
         elif isinstance(out, tuple):
             yield LastBatch([out])
         elif isinstance(out, list):
@@ -141,8 +156,9 @@ def from_callable(fn: Callable[..., Any]) -> StreamFn:
 def _as_batch(batch: Any) -> Any:
     if batch is None:
         return []
-    if isinstance(batch, WildOutput):
-        return batch
+    wild = as_wild(batch)
+    if wild is not None:
+        return wild
     if isinstance(batch, (list, tuple)):
         return [_as_tuple(t) for t in batch]
     raise TypeError(f"a list generator yielded {type(batch).__name__}: {batch!r}; expected a list of output tuples")

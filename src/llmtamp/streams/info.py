@@ -47,3 +47,59 @@ class StreamInfo:
 
 
 FunctionInfo = StreamInfo  # PDDLStream's name for a function's info; same fields here
+
+
+# PDDLStream info attributes that mean "no preference" at these values (its constructors' defaults)
+_NEUTRAL = {"eager_skeleton": False, "simultaneous": False}
+
+
+def as_stream_info(name: str, info: Any) -> StreamInfo:
+    """`info` as our StreamInfo: ours unchanged, or a PDDLStream StreamInfo/FunctionInfo object (duck-typed by
+    its attributes). Its fields we do not implement are refused by name, never dropped."""
+    if isinstance(info, StreamInfo):
+        return info
+    fields = dict(vars(info)) if hasattr(info, "__dict__") else None
+    if fields is None:
+        raise TypeError(f"stream_info[{name!r}] must be a StreamInfo, got {type(info).__name__}")
+    kept: dict[str, Any] = {}
+    fields.pop("verbose", None)  # PDDLStream's printing switch
+    for key in ("p_success", "overhead", "eager", "opt_fn", "negate"):
+        if key in fields:
+            kept[key] = fields.pop(key)
+    effort = fields.pop("effort", fields.pop("effort_fn", None))
+    if callable(effort):
+        raise ValueError(f"stream_info[{name!r}]: an effort function (effort_fn) is not supported; give a number")
+    if effort is not None:
+        kept["effort"] = float(effort)
+    opt_gen = fields.pop("opt_gen_fn", None)
+    if opt_gen is not None and not _per_instance_optimism(opt_gen):
+        raise ValueError(f"stream_info[{name!r}]: opt_gen_fn={opt_gen!r} is not supported: llmtamp gives every stream "
+                         "instance its own optimistic output tuple (PDDLStream's PartialInputs(unique=True))")
+    defer = fields.pop("defer_fn", None)
+    if defer is not None and not _never_defers(defer):
+        raise ValueError(f"stream_info[{name!r}]: defer_fn (PDDLStream's deferred stream evaluation) is not supported")
+    for key, neutral in _NEUTRAL.items():
+        if key in fields and fields.pop(key) != neutral:
+            raise ValueError(f"stream_info[{name!r}]: {key} is not supported")
+    if fields:
+        raise ValueError(f"stream_info[{name!r}] has fields llmtamp does not implement: {', '.join(sorted(fields))}")
+    return StreamInfo(**kept)
+
+
+def _per_instance_optimism(opt_gen: Any) -> bool:
+    """PDDLStream's PartialInputs with no partial inputs and no test: unique=True is what llmtamp does (one
+    optimistic output tuple per instance); unique=False is the default every PDDLStream info carries, read as no
+    preference. Partial inputs, a test or a custom generator are not implemented."""
+    fields = vars(opt_gen) if hasattr(opt_gen, "__dict__") else {}
+    if not {"inputs", "unique", "test"} <= set(fields) or tuple(fields["inputs"]) != ():
+        return False
+    test = fields["test"]
+    return callable(test) and test() is True
+
+
+def _never_defers(defer_fn: Callable[..., Any]) -> bool:
+    """PDDLStream's never_defer answers False for anything; its other defer functions need a result."""
+    try:
+        return defer_fn(None) is False
+    except Exception:
+        return False

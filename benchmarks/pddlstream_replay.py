@@ -1,0 +1,347 @@
+"""Independent replay of a plan for a PDDLStream program, in the program's own semantics.
+
+Why: a solver's plan is only as good as the facts it claims. This replay trusts nothing the solver computed
+except the plan and the certificate's list of candidate facts:
+
+* every fact a stream with outputs certifies is re-derived by calling the program's own stream function on
+  the plan's values (a sampler whose draws do not repeat is accepted as a sample, and counted);
+* every predicate a test certifies is decided by calling that test, for every input tuple over the plan's and
+  the initial values whose domain facts hold (closed world, as PDDLStream's test semantics);
+* a stream with `:fluents` is called with the fluent facts of the state where its fact is used;
+* the plan is then simulated step by step in PDDL semantics (llmtamp.pddl.semantics, the same evaluator the
+  corpus validator uses) from the initial state, action costs taken from the program's own functions.
+
+The stream functions are called through PDDLStream's calling contract, implemented here (not llmtamp's
+adapters), so an adapter bug cannot hide itself.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from typing import Any
+
+from llmtamp.pddl.model import Atom, Param
+from llmtamp.pddl.parser import parse_domain
+from llmtamp.pddl.semantics import Evaluator, Universe, apply_action
+from llmtamp.streams.parser import parse_stream_files
+
+SAMPLE_DRAWS = 30  # draws of a generator stream tried when re-deriving one of its facts
+
+
+@dataclass
+class Replay:
+    valid: bool
+    message: str
+    cost: float = 0.0
+    checked: int = 0  # stream facts re-derived or decided by a test call
+    samples: int = 0  # facts accepted as draws of a non-repeating sampler
+    notes: list[str] = field(default_factory=list)
+
+
+class _Names:
+    """Value <-> object name, by value equality (numpy arrays and lists by content)."""
+
+    def __init__(self, constant_map: dict[str, Any]):
+        self.by_key: dict[Any, str] = {}
+        self.values: dict[str, Any] = {}
+        for name, value in constant_map.items():
+            self.by_key[_key(value)] = name.lower()
+            self.values[name.lower()] = value
+
+    def name(self, value: Any) -> str:
+        k = _key(value)
+        if k not in self.by_key:
+            n = f"v{len(self.by_key)}"
+            self.by_key[k] = n
+            self.values[n] = value
+        return self.by_key[k]
+
+
+def _key(value: Any) -> Any:
+    if isinstance(value, str):
+        return ("s", value)
+    if hasattr(value, "tolist") and hasattr(value, "shape"):  # numpy array or scalar
+        return ("a", repr(value.tolist()))
+    if isinstance(value, (list, tuple)):
+        return (type(value).__name__, tuple(_key(v) for v in value))
+    try:
+        hash(value)
+        return ("h", type(value).__name__, value)
+    except TypeError:
+        return ("id", id(value))
+
+
+def _batches(fn: Any, inputs: list, fluents: list | None) -> Iterator[tuple[list, list]]:
+    """PDDLStream's calling contract: (output tuples, wild facts) per call of the instance."""
+    out = fn(*inputs, fluents=fluents) if fluents is not None else fn(*inputs)
+    if isinstance(out, bool):
+        yield ([()] if out else []), []
+        return
+    if out is None:
+        yield [], []
+        return
+    if isinstance(out, tuple):
+        yield [out], []
+        return
+    if isinstance(out, list):
+        yield [tuple(t) for t in out], []
+        return
+    for batch in out:
+        if batch is None:
+            yield [], []
+        elif hasattr(batch, "values") and hasattr(batch, "facts") and not isinstance(batch, (list, tuple)):
+            yield [tuple(t) for t in (batch.values or [])], list(batch.facts or [])
+        else:
+            yield [tuple(t) for t in batch], []
+
+
+def _join(atoms, inputs: tuple, facts: set[tuple], objects: set[str]) -> list[dict[str, str]]:
+    """Bindings of `inputs` under which every atom of `atoms` is among `facts` (inputs no atom mentions range
+    over `objects`)."""
+    bindings: list[dict[str, str]] = [{}]
+    for atom in atoms:
+        bindings = [nb for b in bindings for f in facts if f[0] == atom.pred for nb in [_unify(atom, f, b)] if nb is not None]
+    free = [i for i in inputs if not any(i in a.args for a in atoms)]
+    for i in free:
+        bindings = [{**b, i: o} for b in bindings for o in sorted(objects)]
+    return bindings
+
+
+def _unify(pattern: Atom, fact: tuple, binding: dict[str, str]) -> dict[str, str] | None:
+    if pattern.pred != fact[0] or len(pattern.args) != len(fact) - 1:
+        return None
+    b = dict(binding)
+    for p, a in zip(pattern.args, fact[1:]):
+        if p.startswith("?"):
+            if b.setdefault(p, a) != a:
+                return None
+        elif p.lower() != a:
+            return None
+    return b
+
+
+def _ground(atom: Atom, b: dict[str, str]) -> tuple:
+    return (atom.pred,) + tuple(b.get(a, a.lower()) for a in atom.args)
+
+
+def replay(problem: Any, plan: list[tuple[str, tuple]], certificate: list[tuple]) -> Replay:
+    """Replay `plan` (action name, argument values) of a PDDLStream `problem` (its 6 fields)."""
+    domain_pddl, constant_map, stream_pddl, stream_map, init, goal = problem
+    undeclared = dict(parse_stream_files(stream_pddl).undeclared)
+    domain = parse_domain(domain_pddl, "domain.pddl", pddlstream=True, extra_predicates=undeclared)
+    streams = list(parse_stream_files(stream_pddl, domain).streams)
+    fns = {str(k).lower(): v for k, v in (stream_map.items() if isinstance(stream_map, dict) else [])}
+    names = _Names(dict(constant_map or {}))
+    out = Replay(True, "plan is valid")
+
+    def fact_names(f: tuple) -> tuple:
+        return (str(f[0]).lower(),) + tuple(names.name(v) for v in f[1:])
+
+    static: set[tuple] = set()
+    state: set[tuple] = set()
+    numeric: dict[tuple, float] = {}
+    fluent_preds: set[str] = set()
+    for a in domain.actions:
+        fluent_preds |= _effect_preds(a.effect)
+    for f in init:
+        if f[0] == "=":
+            numeric[fact_names(f[1])] = float(f[2])
+        else:
+            (state if str(f[0]).lower() in fluent_preds else static).add(fact_names(f))
+    steps = [(name.lower(), tuple(names.name(v) for v in args)) for name, args in plan]
+    claimed = [fact_names(f) for f in certificate if f[0] != "=" and not str(f[0]).startswith(("_", "~"))]
+
+    test_preds = {a.pred for s in streams if s.is_test and s.kind != "rule" for a in s.certified}
+    generators = [s for s in streams if s.kind == "stream" and not s.fluents]
+    fluent_certified = {a.pred for s in streams if s.fluents for a in s.certified}
+    call = _Calls(fns, names)
+
+    # one fixpoint: claimed facts of generator streams re-derived by calls, rules applied, tests decided
+    pending = [f for f in claimed if f not in static and f[0] not in test_preds | fluent_preds | fluent_certified]
+    objects = set(names.values) | {o for f in static | state for o in f[1:]}
+    size = -1
+    while len(static) != size:
+        size = len(static)
+        for f in list(pending):
+            if _derive_claim(f, generators, static, objects, call, names, test_preds, out):
+                pending.remove(f)
+        objects |= {o for f in static for o in f[1:]}
+        for s in streams:
+            if s.fluents or not s.is_test:
+                continue
+            for b in _join(s.domain, s.inputs, static, objects):
+                combo = tuple(b[i] for i in s.inputs)
+                if s.kind == "rule":
+                    ok = True
+                elif s.kind == "test":
+                    ok = any(outs for outs, _ in call.first(s, combo))
+                else:
+                    ok = bool(fns[s.name](*[names.values[n] for n in combo]))
+                out.checked += s.kind != "rule"
+                if ok:
+                    static |= {_ground(c, b) for c in s.certified}
+    for f in pending:
+        out.notes.append(f"claimed fact not re-derived: ({' '.join(map(str, f))})")
+
+    universe = Universe(domain, [Param(o) for o in sorted(objects | {o for _, args in steps for o in args})])
+    actions = {a.name: a for a in domain.actions}
+    fluent_streams = [s for s in streams if s.fluents]
+    for i, (name, args) in enumerate(steps):
+        action = actions.get(name)
+        if action is None or len(action.params) != len(args):
+            return Replay(False, f"step {i + 1}: no action {name}/{len(args)}", out.cost, out.checked, out.samples, out.notes)
+        local = static | state | _fluent_facts(fluent_streams, claimed, static, state, call, names, out)
+        ev = Evaluator(domain, universe, local)
+        binding = dict(zip([p.name for p in action.params], args))
+        if not ev.holds(action.precondition, binding):
+            return Replay(False, f"step {i + 1} ({name} {' '.join(args)}): precondition false", out.cost, out.checked,
+                          out.samples, out.notes)
+        new_local, eff = apply_action(ev, action, args, local)
+        for term in eff.cost_terms:
+            value = term if isinstance(term, float) else _function_value(term, streams, fns, names, numeric)
+            if value is None:
+                return Replay(False, f"step {i + 1}: no value for ({' '.join(term)})", out.cost, out.checked,
+                              out.samples, out.notes)
+            out.cost += value
+        state = {f for f in new_local if f[0] in fluent_preds}
+    ev = Evaluator(domain, universe, static | state | _fluent_facts(fluent_streams, claimed, static, state, call, names, out))
+    if not ev.holds(_formula(goal, names), {}):
+        return Replay(False, "goal not reached", out.cost, out.checked, out.samples, out.notes)
+    return out
+
+
+def _derive_claim(f, generators, static, objects, call, names, test_preds, out: Replay) -> bool:
+    """Add to `static` the facts of a generator call whose domain holds and that gives the claimed fact `f`."""
+    for s in generators:
+        for c in s.certified:
+            b0 = _unify(c, f, {})
+            if b0 is None:
+                continue
+            unbound = [i for i in s.inputs if i not in b0]
+            candidates = [b0] if not unbound else [b for b in _join(s.domain, s.inputs, static, objects)
+                                                   if all(b.get(k, v) == v for k, v in b0.items())]
+            for b in candidates:
+                b = {**b0, **b}
+                if not all(_ground(d, b) in static for d in s.domain):
+                    continue
+                derived, sampled = _rederive(s, b, tuple(b[i] for i in s.inputs), call, names, f)
+                if derived is None:
+                    continue
+                static |= {g for g in derived if g[0] not in test_preds}
+                out.checked += not sampled
+                out.samples += sampled
+                return True
+    return False
+
+
+class _Calls:
+    """Calls of the program's stream functions; the first draws of each instance are kept."""
+
+    def __init__(self, fns: dict, names: _Names):
+        self.fns, self.names, self.kept = fns, names, {}
+
+    def fresh(self, s, inputs: tuple, fluents: list | None = None, draws: int = 1) -> list[tuple[list, list]]:
+        values = [self.names.values[n] for n in inputs]
+        fl = None if fluents is None else [(f[0],) + tuple(self.names.values[a] for a in f[1:]) for f in fluents]
+        return list(itertools.islice(_batches(self.fns[s.name], values, fl), draws))
+
+    def first(self, s, inputs: tuple, fluents: list | None = None, draws: int = 1) -> list[tuple[list, list]]:
+        key = (s.name, inputs, None if fluents is None else tuple(sorted(fluents)))
+        if len(self.kept.get(key, ())) < draws:
+            self.kept[key] = self.fresh(s, inputs, fluents, draws)
+        return self.kept[key]
+
+    def repeats(self, s, inputs: tuple) -> bool:
+        """Whether a fresh call of the instance gives what the first did (a sampler does not)."""
+        return _batch_keys(self.fresh(s, inputs)) == _batch_keys(self.first(s, inputs))
+
+
+def _batch_keys(batches: list[tuple[list, list]]) -> list:
+    return [(tuple(_key(t) for t in outs), tuple(_key(w) for w in wild)) for outs, wild in batches]
+
+
+def _rederive(s, b: dict[str, str], inputs: tuple, call: _Calls, names: _Names, fact: tuple,
+              fluents: list | None = None) -> tuple[set | None, bool]:
+    """Certified facts of a call of `s` on `inputs` that gives `fact`, and whether they were accepted as a draw of
+    a non-repeating sampler; None when no call gives it."""
+    repeats = fluents is not None or call.repeats(s, inputs)
+    batches = call.first(s, inputs, fluents, 1 if repeats else SAMPLE_DRAWS)
+    for outs, wild in batches:
+        wild_names = {(str(w[0]).lower(),) + tuple(names.name(v) for v in w[1:]) for w in wild}
+        if fact in wild_names:
+            return wild_names, False
+        for tup in outs:
+            if len(tup) != len(s.outputs):
+                continue
+            ob = dict(b)
+            ob.update((o, names.name(v)) for o, v in zip(s.outputs, tup))
+            got = {_ground(c, ob) for c in s.certified}
+            if fact in got:
+                return got | wild_names, False
+    if not repeats and all(o in b for o in s.outputs):
+        return {_ground(c, b) for c in s.certified}, True
+    return None, False
+
+
+def _function_value(term: tuple, streams, fns: dict, names: _Names, numeric: dict) -> float | None:
+    if term in numeric:
+        return numeric[term]
+    fn = fns.get(term[0])
+    if fn is None or not any(s.kind == "function" and s.name == term[0] for s in streams):
+        return None
+    return float(fn(*[names.values[a] for a in term[1:]]))
+
+
+def _fluent_facts(fluent_streams, claimed, static, state, call: _Calls, names: _Names, out: Replay) -> set[tuple]:
+    """Facts of `:fluents` streams in this state: tests decided and generator facts re-derived, each called with
+    the state's facts of its fluent predicates."""
+    facts: set[tuple] = set()
+    objects = sorted({o for f in static | state for o in f[1:]})
+    for s in fluent_streams:
+        fluents = sorted(f for f in state if f[0] in {p.lower() for p in s.fluents})
+        if s.is_test:
+            for b in _join(s.domain, s.inputs, static, set(objects)):
+                out.checked += 1
+                if any(o for o, _ in call.first(s, tuple(b[i] for i in s.inputs), fluents)):
+                    facts |= {_ground(c, b) for c in s.certified}
+            continue
+        for f in claimed:
+            for c in s.certified:
+                b = _unify(c, f, {})
+                if b is None or not all(i in b for i in s.inputs):
+                    continue
+                got, _ = _rederive(s, b, tuple(b[i] for i in s.inputs), call, names, f, fluents)
+                if got:
+                    facts |= got
+                    out.checked += 1
+    return facts
+
+
+def _formula(g: Any, names: _Names):
+    from llmtamp.pddl.model import And, Exists, Forall, Imply, Not, Or
+
+    head = str(g[0]).lower()
+    if head in ("and", "or"):
+        return (And if head == "and" else Or)(tuple(_formula(p, names) for p in g[1:]))
+    if head == "not":
+        return Not(_formula(g[1], names))
+    if head == "imply":
+        return Imply(_formula(g[1], names), _formula(g[2], names))
+    if head in ("exists", "forall"):
+        params = tuple(Param(str(v).lower()) for v in g[1])
+        return (Exists if head == "exists" else Forall)(params, _formula(g[2], names))
+    args = tuple(a.lower() if isinstance(a, str) and a.startswith("?") else names.name(a) for a in g[1:])
+    return Atom(head, args)
+
+
+def _effect_preds(effect: Any) -> set[str]:
+    from llmtamp.pddl.semantics import effect_leaves
+
+    preds = set()
+    for leaf, _conditions, _params in effect_leaves(effect):
+        atom = getattr(leaf, "atom", None)
+        if atom is not None:
+            preds.add(atom.pred)
+    return preds
