@@ -165,7 +165,7 @@ def replay(problem: Any, plan: list[tuple[str, tuple]], certificate: list[tuple]
     while len(static) != size:
         size = len(static)
         for f in list(pending):
-            if _derive_claim(f, generators, static, objects, call, names, test_preds, out):
+            if f in static or _derive_claim(f, generators, static, objects, call, names, test_preds, out):
                 pending.remove(f)
         objects |= {o for f in static for o in f[1:]}
         for s in streams:
