@@ -101,6 +101,15 @@ def _call(module: str, fn: str, *args):
     return lambda: getattr(importlib.import_module(module), fn)(*args)
 
 
+def _motion():
+    run = importlib.import_module("examples.motion.run")
+    viewer = importlib.import_module("examples.motion.viewer")
+    obstacles = [viewer.create_box((.5, .5), (.2, .2))]  # examples/motion/run.py main()
+    regions = {'env': viewer.create_box((.5, .5), (1, 1)), 'green': viewer.create_box((.8, .8), (.4, .4))}
+    problem, _samples, _roadmap = run.create_problem('green', obstacles, regions, max_distance=0.25)
+    return problem
+
+
 def _cashpoint_info():
     from pddlstream.language.stream import PartialInputs, StreamInfo
     return {'t-ge': StreamInfo(eager=True),  # examples/cashpoint/run.py solve_pddlstream()
@@ -138,6 +147,7 @@ CASES = [
     ("discrete_tamp/shift_all", _discrete("examples.discrete_tamp.run", "get_shift_all_problem"), _shift_info),
     ("discrete_tamp/push", _discrete("examples.discrete_tamp.push.run", "get_shift_one_problem"), None),
     ("cashpoint", _call("examples.cashpoint.run", "get_problem", False), _cashpoint_info),
+    ("motion", _motion, None),
     ("blocksworld", _call("examples.blocksworld.run", "get_problem"), None),
     ("blocksworld_derived", _call("examples.blocksworld.run_derived", "get_problem"), None),
     ("adl", _call("examples.advanced.adl.run", "get_problem1"), None),
@@ -252,7 +262,7 @@ def main() -> int:
                      f"({stamp})\n\nMachine: {machine()}  \nCommand: `{command}`  \n"
                      f"PDDLStream tree: {peer} (reconstructed from stored files, see the issue-16 note); `!` = plan "
                      "rejected by the independent replay. The PDDLStream column is quoted from issue 16 (the "
-                     "filer's run), not measured side by side.\n\n{table}\n")
+                     f"filer's run), not measured side by side.\n\n{table}\n")
     return 0
 
 
