@@ -3,7 +3,8 @@
 For each example the harness imports the example's module from a PDDLStream checkout, calls the example's own
 problem-building function (its `PDDLProblem`: domain, constant_map, stream files, stream_map, init, goal) and
 builds the stream_info its `main()` passes, with PDDLStream's own StreamInfo/FunctionInfo classes. It hands
-both to `llmtamp.solve` (60 s limit, median of 3, one process), and checks every plan by an independent replay
+both to `llmtamp.solve` (60 s limit, median of 3, one process holding one warm `llmtamp.PlannerPool`),
+and checks every plan by an independent replay
 in the example's own semantics (benchmarks/pddlstream_replay.py: stream facts re-derived by calling the
 example's stream functions, tests decided by calling its tests, then PDDL simulation). A cell is the median
 seconds, or the reason there is no plan; `!` marks a plan the replay rejects.
@@ -37,7 +38,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 from harness import machine  # noqa: E402
 from pddlstream_replay import replay  # noqa: E402
 
-from llmtamp import solve  # noqa: E402
+from llmtamp import PlannerPool, solve  # noqa: E402
 from llmtamp.algorithms.api import ALGORITHMS  # noqa: E402
 from llmtamp.streams.parser import parse_stream_files  # noqa: E402
 
@@ -180,7 +181,8 @@ def _cell(times: list[float], reason: str, invalid: str) -> str:
     return ("! " + text + f" ({invalid})") if invalid else text
 
 
-def run_case(name, build, make_info, args, dropped: list[str], failures: dict) -> dict[str, tuple[str, float | None]]:
+def run_case(name, build, make_info, args, dropped: list[str], failures: dict,
+             planners: PlannerPool) -> dict[str, tuple[str, float | None]]:
     cells: dict[str, tuple[str, float | None]] = {}
     for alg in ALGORITHMS:
         times: list[float] = []
@@ -190,7 +192,7 @@ def run_case(name, build, make_info, args, dropped: list[str], failures: dict) -
                 problem = build()
                 info = _stream_info(problem, make_info, dropped if alg == ALGORITHMS[0] and not times else [], name)
                 t0 = time.perf_counter()
-                s = solve(problem, algorithm=alg, max_time=args.max_time, stream_info=info)
+                s = solve(problem, algorithm=alg, max_time=args.max_time, stream_info=info, planners=planners)
                 times.append(time.perf_counter() - t0)
             except Exception as exc:
                 reason = f"error: {type(exc).__name__}"
@@ -227,7 +229,12 @@ def main() -> int:
               "give --pddlstream DIR or set PDDLSTREAM_DIR", file=sys.stderr)
         return 2
     sys.path.insert(0, str(peer))
-    solve(_call("examples.blocksworld.run", "get_problem")(), algorithm="focused", max_time=60)  # warm-up
+    with PlannerPool() as planners:  # one warm planner for every solve, stopped at the end
+        return _run(args, peer, planners)
+
+
+def _run(args: argparse.Namespace, peer: Path, planners: PlannerPool) -> int:
+    solve(_call("examples.blocksworld.run", "get_problem")(), algorithm="focused", max_time=60, planners=planners)
     header = "| example | " + " | ".join(ALGORITHMS) + " | PDDLStream ADAPTIVE (quoted) | adaptive / quoted |"
     lines = [header, "| --- |" + " ---: |" * (len(ALGORITHMS) + 2)]
     print(header, flush=True)
@@ -237,7 +244,7 @@ def main() -> int:
     for name, build, make_info in CASES:
         if args.only and args.only not in name:
             continue
-        cells = run_case(name, build, make_info, args, dropped, failures)
+        cells = run_case(name, build, make_info, args, dropped, failures, planners)
         quoted = QUOTED_ADAPTIVE.get(name)
         ours = cells.get("adaptive", ("", None))[1]
         ratio = f"{ours / quoted:.1f}x" if quoted and ours else ""
