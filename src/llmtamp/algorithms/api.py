@@ -15,7 +15,6 @@ from llmtamp.vocabulary import Base, names
 
 if TYPE_CHECKING:
     from llmtamp.planners.pool import PlannerPool
-    from llmtamp.streams.info import as_stream_info
 
 
 @dataclass
@@ -115,6 +114,7 @@ def solve(
     from llmtamp.errors import ConfigError
     from llmtamp.planners.base import TaskPlanner
     from llmtamp.planners.pool import PlannerPool
+    from llmtamp.streams.info import as_stream_info
 
     algorithm = algorithm.lower()
     if algorithm not in ALGORITHMS:
