@@ -185,3 +185,57 @@ def test_negative_goal():
     domain, problem = _load("briefcase_adl", "p1")
     result = _check(domain, problem, "\n".join(BRIEFCASE_PLAN[:-1] + ["(put-in book office)"]))
     assert (result.reason, result.unsatisfied) == ("goal", ["(at-b home)", "(not (in book))"])
+
+
+COLLISION_FREE = """(define (domain place) (:requirements :typing :universal-preconditions)
+  (:types block - object)
+  (:predicates (pose ?b ?p) (at ?b ?p) (cfree ?b ?p ?b2 ?p2))
+  (:action place :parameters (?b - block ?p)
+    :precondition (forall (?b2 - block ?p2) (imply (and (pose ?b2 ?p2) (at ?b2 ?p2)) (cfree ?b ?p ?b2 ?p2)))
+    :effect (at ?b ?p)))"""
+
+
+def _place_evaluator(n_objects: int, facts):
+    from llmtamp.pddl.model import Param
+    from llmtamp.pddl.semantics import Evaluator, Universe
+
+    domain = parse_domain(COLLISION_FREE)
+    objects = [Param("a", "block"), Param("c", "block"), Param("o", "object")]
+    objects += [Param(f"x{i}", "object") for i in range(n_objects)]
+    return domain, Evaluator(domain, Universe(domain, objects), facts)
+
+
+def test_forall_imply_agrees_with_enumerating_every_tuple():
+    import random
+
+    rng = random.Random(3)
+    names = ["a", "c", "o", "x0", "x1"]
+    for _ in range(200):
+        facts = {(pred, *rng.choices(names, k=arity)) for pred, arity in (("pose", 2), ("at", 2), ("cfree", 4))
+                 for _ in range(rng.randrange(6))}
+        domain, ev = _place_evaluator(2, facts)
+        forall = domain.actions[0].precondition
+        binding = {"?b": rng.choice(names), "?p": rng.choice(names)}
+        every = all(ev.holds(forall.body, nb) for nb in ev._enumerate(forall.params, binding))
+        assert ev.holds(forall, binding) == every, (facts, binding)
+
+
+def test_forall_imply_visits_only_the_tuples_its_condition_holds_for():
+    facts = {("pose", "a", "x1"), ("at", "a", "x1"), ("pose", "c", "x2"), ("at", "c", "x2"),
+             ("cfree", "c", "x3", "a", "x1")}
+    domain, ev = _place_evaluator(400, facts)  # 403 x 403 candidate (?b2 ?p2) pairs, 2 of them blocks at poses
+    calls = 0
+    holds = ev.holds
+
+    def counting(f, b=None):
+        nonlocal calls
+        calls += 1
+        return holds(f, b)
+
+    ev.holds = counting  # type: ignore[method-assign]
+    forall = domain.actions[0].precondition
+    assert not ev.holds(forall, {"?b": "c", "?p": "x3"})  # (cfree c x3 c x2) is missing
+    facts.add(("cfree", "c", "x3", "c", "x2"))
+    domain, ev2 = _place_evaluator(400, facts)
+    assert ev2.holds(forall, {"?b": "c", "?p": "x3"})
+    assert calls < 50  # enumerating every (?b2 ?p2) pair evaluated the implication ~160k times

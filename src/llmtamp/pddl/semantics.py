@@ -252,6 +252,12 @@ class Evaluator:
         if isinstance(f, Exists):
             return next(iter(self.solutions(f.body, b, needed=[p.name for p in f.params], params=f.params)), None) is not None
         if isinstance(f, Forall):
+            if isinstance(f.body, Imply) and not any(q.name in b for q in f.params):
+                # forall x (C -> T) is "no x with C and not T": joining C's atoms first visits only the x that
+                # satisfy C, not every tuple of objects (place's collision check over all (?b2 ?p2) pairs)
+                counter = And((f.body.cond, Not(f.body.then)))
+                names = [q.name for q in f.params]
+                return next(iter(self.solutions(counter, b, needed=names, params=f.params)), None) is None
             return all(self.holds(f.body, nb) for nb in self._enumerate(f.params, b))
         raise TypeError(f)
 
