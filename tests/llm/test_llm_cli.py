@@ -65,6 +65,19 @@ def test_bad_arguments_exit_2(argv, capsys):
     assert code == 2
 
 
+@pytest.mark.parametrize("provider", ["openai:gpt-5-mini", "gemini:gemini-2.5-flash"])
+@pytest.mark.parametrize("option, value, named", [
+    ("--timeout", "0", "timeout"), ("--timeout", "-1", "timeout"), ("--timeout", "nan", "timeout"),
+    ("--timeout", "inf", "timeout"),  # inf crashed the transport's watchdog thread with a traceback
+    ("--base-url", "not a url", "base URL"), ("--base-url", "ftp://host/v1", "base URL"),
+])
+def test_bad_timeouts_and_endpoints_are_config_errors_not_retried_calls(capsys, provider, option, value, named):
+    argv = ["--base-url", "http://127.0.0.1:9/v1", option, value] if option == "--timeout" else [option, value]
+    code, out, err = _ask(capsys, "--model", provider, *argv, "hi")
+    assert code == 2 and out == "" and err.startswith("error: ") and named in err, err
+    assert "Traceback" not in err and "attempt" not in err
+
+
 def test_ask_never_prints_a_key_the_server_reflects(fake_provider, keys, capsys):
     fake_provider.then({"kind": "ok", "text": f"your key is {keys['openai']}", "thoughts": f"it was {keys['openai']}"})
     code, out, err = _ask(capsys, "--model", "openai:llama", "--base-url", fake_provider.url + "/v1", "--json", "hi")

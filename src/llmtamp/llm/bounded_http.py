@@ -15,13 +15,30 @@ that take seconds.
 
 from __future__ import annotations
 
+import math
 import socket
 import threading
 from typing import Any, Iterator
+from urllib.parse import urlsplit
 
 import httpx2
 
+from llmtamp.errors import ConfigError
+
 MAX_BODY_BYTES = 32 * 1024 * 1024  # far above any chat completion; an answer is kilobytes
+MAX_TIMEOUT_S = 7 * 24 * 3600.0  # a week: above any run; the watchdog's timer cannot wait an infinite time
+
+
+def check_endpoint(provider: str, base_url: str | None, timeout_s: float) -> None:
+    """Refuse a timeout or base URL no exchange can use, up front: otherwise each call fails the same way and
+    is retried as a network error (a bad URL), or the watchdog thread dies on an infinite wait."""
+    if not (isinstance(timeout_s, (int, float)) and 0 < timeout_s <= MAX_TIMEOUT_S and math.isfinite(timeout_s)):
+        raise ConfigError(f"{provider}: timeout must be a number of seconds above 0 and at most {MAX_TIMEOUT_S:g}, "
+                          f"got {timeout_s!r}")
+    if base_url is not None:
+        url = urlsplit(base_url)
+        if url.scheme not in ("http", "https") or not url.netloc:
+            raise ConfigError(f"{provider}: base URL {base_url!r} is not an http:// or https:// address")
 
 
 class BodyTooLarge(httpx2.ReadError):

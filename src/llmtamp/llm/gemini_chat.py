@@ -66,11 +66,12 @@ class GeminiModel(EngineModel):
 
         import httpx2
 
-        from llmtamp.llm.bounded_http import BodyTooLarge, bounded_client
+        from llmtamp.llm.bounded_http import BodyTooLarge, bounded_client, check_endpoint
 
         self._types, self._errors, self._httpx, self._body_too_large = types, errors, httpx2, BodyTooLarge
         self.timeout_s = timeout_s
         self.base_url = base_url or os.environ.get("GEMINI_BASE_URL") or None
+        check_endpoint("gemini", self.base_url, timeout_s)
         key = api_key("gemini", required=self.base_url is None) or "no-key"
         options = types.HttpOptions(
             base_url=self.base_url, timeout=int(timeout_s * 1000), retry_options=None, httpx_client=bounded_client()

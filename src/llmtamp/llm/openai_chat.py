@@ -49,10 +49,11 @@ class OpenAIModel(EngineModel):
         super().__init__(model, **engine)
         import openai
 
-        from llmtamp.llm.bounded_http import BodyTooLarge, bounded_client
+        from llmtamp.llm.bounded_http import BodyTooLarge, bounded_client, check_endpoint
 
         self._openai, self._body_too_large = openai, BodyTooLarge
         self.base_url = base_url or os.environ.get("OPENAI_BASE_URL") or None
+        check_endpoint("openai", self.base_url, timeout_s)
         key = api_key("openai", required=self.base_url is None) or "no-key"
         self.timeout_s = timeout_s
         self.efforts = {"direct": direct_effort, "thinking": thinking_effort}
