@@ -46,3 +46,14 @@ def test_estimate_rejects_bad_arguments(tmp_path, capsys):
     assert main(["estimate", str(spec), "--model", "openai:gpt-5-mini", "--sim", "openai:gpt-5"]) == 2
     assert main(["estimate", str(spec), "--model", "openai:gpt-5-mini", "--seeds", "0"]) == 2
     assert "--seeds" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("option, value", [("--latency", "nan"), ("--latency", "inf"), ("--latency", "-1"),
+                                           ("--workers", "0"), ("--workers", "-2")])
+def test_estimate_rejects_latencies_and_workers_it_cannot_use(tmp_path, capsys, option, value):
+    # nan and inf latencies printed "about nan h wall time"; --workers 0 was silently the spec's workers
+    spec = tmp_path / "s.toml"
+    spec.write_text(SPEC)
+    assert main(["estimate", str(spec), "--model", "openai:gpt-5-mini", option, value]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and option in err, err

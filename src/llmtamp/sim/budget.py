@@ -14,6 +14,7 @@ the provider's tokenizer (the counts are SmolLM2's); quota waits are not modelle
 
 from __future__ import annotations
 
+import math
 import tempfile
 from collections import defaultdict
 from dataclasses import dataclass, replace
@@ -134,8 +135,10 @@ def estimate(spec: SweepSpec, model: str, *, sim: str = DEFAULT_SIM, seeds: int 
     ErrorModel.parse(sim)
     if seeds < 1:
         raise ConfigError(f"--seeds must be positive, not {seeds}")
-    if latency_s < 0:
-        raise ConfigError(f"--latency must not be negative, not {latency_s}")
+    if not (latency_s >= 0 and math.isfinite(latency_s)):  # nan fails every comparison
+        raise ConfigError(f"--latency must be a finite number of seconds, not negative, not {latency_s}")
+    if workers is not None and workers < 1:
+        raise ConfigError(f"--workers must be positive, not {workers}")
     counts = _spec_counts(spec, model)
     sample = sample_spec(spec, sim, seeds)
     with tempfile.TemporaryDirectory(prefix="llmtamp-estimate-") as tmp:
