@@ -54,7 +54,7 @@ class _Watchdog:
         self._socket: socket.socket | None = None
         self._lock = threading.Lock()
         self._timer: threading.Timer | None = None
-        if budget_s is not None:
+        if budget_s is not None and budget_s < threading.TIMEOUT_MAX:  # a longer wait is no wait (and refused)
             self._timer = threading.Timer(max(0.0, budget_s), self._fire)
             self._timer.daemon = True
             self._timer.start()
