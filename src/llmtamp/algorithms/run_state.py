@@ -178,7 +178,7 @@ class RunState:
         # negated tests run on demand; instantiation checks the deadline (joins can grow quadratically)
         self.instantiator = Instantiator([s for s in streams if s.name not in self.negated], tick=self.check_time)
         self.waiting: dict[Fact, list[StreamInstance]] = {}  # optimistic fact -> functions/rules to redo when real
-        self.join_limit: float = 0  # real facts above it wait in `deferred` until a limit reaches them
+        self.join_limit: float = 0  # facts above it wait in `deferred` until a limit reaches them
         self.deferred: list[tuple[int, int, Fact]] = []
         self._tie = itertools.count()
         self.init_facts: list[Fact] = []
@@ -338,11 +338,11 @@ class RunState:
             self._on_new_instance(inst)
 
     def release(self, limit: float) -> None:
-        """Join the real facts deferred so far whose complexity is within `limit` (see add_real_fact)."""
+        """Join the facts deferred so far whose complexity is within `limit` (see add_real_fact, _add_optimistic)."""
         self.join_limit = max(self.join_limit, limit)
         while self.deferred and self.deferred[0][0] <= limit:
             _, _, fact = heapq.heappop(self.deferred)
-            if self.evaluations.get(fact, math.inf) <= limit:
+            if self.complexity_of(fact) <= limit and (fact in self.evaluations or fact in self.opt_complexity):
                 self._join(fact)
 
     def _wait_for_real(self, inst: StreamInstance) -> bool:
@@ -488,8 +488,10 @@ class RunState:
         for f in r.certified():
             if f not in self.evaluations and f not in self.opt_complexity:
                 self.opt_complexity[f] = c
-                for inst in self.instantiator.add_fact(f, self.complexity_of):
-                    self._on_new_instance(inst)
+                if c > self.join_limit:  # as a deep real fact (add_real_fact): joined once a limit reaches it
+                    heapq.heappush(self.deferred, (c, next(self._tie), f))
+                    continue
+                self._join(f)
 
     def call(self, inst: StreamInstance, disable: bool = False) -> list[StreamResult]:
         """One real call of a stream instance (inputs must be real); returns its new results."""
