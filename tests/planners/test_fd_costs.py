@@ -101,3 +101,36 @@ def test_exact_costs_give_fast_downwards_own_search_on_the_file(tmp_path):
               if not line.startswith(";")]
     assert [[name, *args] for name, args in ours.plan] == theirs
     assert ours.cost == validate_plan(domain, problem, ours.plan).cost
+
+
+PLACE_DOMAIN = """(define (domain place) (:requirements :strips :universal-preconditions)
+  (:predicates (kin ?b ?p) (holding ?b) (at ?b ?p) (pose ?b ?p) (cfree ?b ?p ?b2 ?p2) (robot ?r) (placed ?b))
+  (:action place :parameters (?r ?b ?p)
+    :precondition (and (robot ?r) (kin ?b ?p) (holding ?b)
+                       (forall (?b2 ?p2) (imply (and (pose ?b2 ?p2) (at ?b2 ?p2)) (cfree ?b ?p ?b2 ?p2))))
+    :effect (and (at ?b ?p) (placed ?b) (not (holding ?b)))))"""
+
+
+def _place_problem(domain, cfree: str):
+    junk = " ".join(f"x{i}" for i in range(40))
+    return parse_problem(f"""(define (problem p) (:domain place) (:objects r a c p1 p2 pc {junk})
+      (:init (robot r) (holding a) (kin a p1) (kin a p2) (pose c pc) (at c pc) (pose a p1) (pose a p2) {cfree})
+      (:goal (placed a)))""", domain)
+
+
+def test_forall_preconditions_reach_fd_guarded_by_the_actions_own_atoms():
+    from llmtamp.pddl import parse_domain
+
+    domain = parse_domain(PLACE_DOMAIN)
+    fd_domain, _, _ = fd_task(domain, _place_problem(domain, ""))
+    forall = fd_domain.actions[0].precondition.parts[3]
+    assert [str(g) for g in forall.body.cond.parts[:2]] == ["(kin ?b ?p)", "(holding ?b)"]  # not (robot ?r)
+    planner = FastDownwardPlanner()
+    try:
+        assert planner.solve(domain, _place_problem(domain, "(cfree a p1 a p1)")).outcome == "unsolvable"
+        problem = _place_problem(domain, "(cfree a p2 c pc)")
+        result = planner.solve(domain, problem)
+        assert result.plan == [("place", ("r", "a", "p2"))]
+        assert validate_plan(domain, problem, result.plan).valid
+    finally:
+        planner.close()

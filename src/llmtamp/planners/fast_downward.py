@@ -31,7 +31,20 @@ from pathlib import Path
 from typing import Any
 
 from llmtamp.errors import PlanningError
-from llmtamp.pddl.model import AndEffect, Domain, FuncTerm, Increase, NumericFact, Problem, map_increases
+from llmtamp.pddl.model import (
+    And,
+    AndEffect,
+    Atom,
+    Domain,
+    Forall,
+    FuncTerm,
+    Imply,
+    Increase,
+    NumericFact,
+    Problem,
+    map_increases,
+)
+from llmtamp.pddl.semantics import free_vars
 from llmtamp.pddl.walk import effect_leaves
 from llmtamp.pddl.writer import write_domain, write_problem
 from llmtamp.planners.base import PlanResult, TaskPlanner
@@ -139,7 +152,8 @@ def fd_task(domain: Domain, problem: Problem, cost_scale: int | None = None) -> 
     """The task as FD is given it, with the cost scale used: requirements FD refuses dropped; without a metric FD
     charges 1 per action, so costs are left out; with one they are made integers (module docstring; `cost_scale`
     fixes the factor instead)."""
-    domain = dataclasses.replace(domain, requirements=tuple(r for r in domain.requirements if r in FD_REQUIREMENTS))
+    domain = dataclasses.replace(domain, requirements=tuple(r for r in domain.requirements if r in FD_REQUIREMENTS),
+                                 actions=tuple(guard_foralls(a, domain.derived_names) for a in domain.actions))
     problem = dataclasses.replace(problem, requirements=tuple(r for r in problem.requirements if r in FD_REQUIREMENTS))
     if problem.metric is None:
         actions = tuple(dataclasses.replace(a, effect=map_increases(a.effect, lambda e: AndEffect(())))
@@ -156,6 +170,28 @@ def fd_task(domain: Domain, problem: Problem, cost_scale: int | None = None) -> 
         NumericFact(f.term, _scaled(f.value, scale)) if isinstance(f, NumericFact) else f for f in problem.init
     )
     return dataclasses.replace(domain, actions=actions), dataclasses.replace(problem, init=scaled), scale
+
+
+def guard_foralls(action, derived: frozenset[str]):
+    """`action` with each precondition conjunct `forall X (C -> T)` given, in C, the precondition's other base
+    atoms that share its free variables. The precondition is equivalent (the action needs those atoms anyway),
+    but FD's translator turns the forall into an axiom over its free variables, and without an atom binding them
+    it grounds that axiom over every object tuple (continuous_tamp's place: 86 x 86 objects x every pose, 5 s of
+    translation for a 355-fact task; guarded: 0.15 s)."""
+    pre = action.precondition
+    if not isinstance(pre, And) or not any(isinstance(p, Forall) and isinstance(p.body, Imply) for p in pre.parts):
+        return action
+    parts = []
+    for p in pre.parts:
+        if isinstance(p, Forall) and isinstance(p.body, Imply):
+            bound = {q.name for q in p.params}
+            free = free_vars(p)
+            guards = tuple(g for g in pre.parts if isinstance(g, Atom) and g.pred != "=" and g.pred not in derived
+                           and free_vars(g) & free and not free_vars(g) & bound)
+            if guards:
+                p = Forall(p.params, Imply(And(guards + (p.body.cond,)), p.body.then))
+        parts.append(p)
+    return dataclasses.replace(action, precondition=And(tuple(parts)))
 
 
 def plan_cost(domain: Domain, problem: Problem, plan: list[tuple[str, tuple[str, ...]]]) -> float | None:
