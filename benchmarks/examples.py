@@ -13,7 +13,6 @@ is the whole solve time of a one-block shelf (two planner calls), i.e. the per-s
 from __future__ import annotations
 
 import argparse
-import datetime
 import statistics
 import sys
 import time
@@ -22,7 +21,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from harness import machine  # noqa: E402
+from harness import append_results, command_line, machine, utc_stamp  # noqa: E402
 
 from llmtamp import PlannerPool, solve  # noqa: E402
 from llmtamp.algorithms.api import ALGORITHMS  # noqa: E402
@@ -51,11 +50,8 @@ def main() -> int:
     with PlannerPool() as planners:  # one warm planner for every solve, stopped at the end
         table = _table(args, planners)
     if not args.no_record:
-        command = "PYTHONPATH=src python benchmarks/" + " ".join([Path(sys.argv[0]).name, *sys.argv[1:]])
-        stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
-        with open(ROOT / "benchmarks" / "RESULTS.md", "a") as fh:
-            fh.write(f"\n## Examples: seconds per solve, median of {args.repeats} ({stamp})\n\nMachine: {machine()} "
-                     f"(shared with other agents' jobs)  \nCommand: `{command}`\n\n{table}\n")
+        append_results(f"\n## Examples: seconds per solve, median of {args.repeats} ({utc_stamp()})\n\nMachine: "
+                       f"{machine()} (shared with other agents' jobs)  \nCommand: `{command_line()}`\n\n{table}\n")
     return 0
 
 

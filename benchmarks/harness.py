@@ -11,6 +11,7 @@ Prints a table and appends it to benchmarks/RESULTS.md (machine, date, command).
 
 from __future__ import annotations
 
+import datetime
 import os
 import sys
 import time
@@ -82,6 +83,21 @@ def bench_smoke(tmp: Path) -> tuple[float, str]:
     return wall, f"{result.ran} runs, outcomes {status['by_outcome']}"
 
 
+def command_line() -> str:
+    """This benchmark's command line, as RESULTS.md quotes it."""
+    return "PYTHONPATH=src python benchmarks/" + " ".join([Path(sys.argv[0]).name, *sys.argv[1:]])
+
+
+def utc_stamp() -> str:
+    return datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+
+
+def append_results(text: str) -> None:
+    """Append a section to benchmarks/RESULTS.md."""
+    with open(Path(__file__).with_name("RESULTS.md"), "a") as fh:
+        fh.write(text)
+
+
 def machine(load_at_start: float | None = None) -> str:
     """The machine for a RESULTS.md section: CPU, cores, Python, OS and the load average (1 min) at the end, and
     at the start when given: the machine is shared, so the load says how much the timings can be trusted. The one
@@ -105,7 +121,6 @@ def machine(load_at_start: float | None = None) -> str:
 
 def main() -> int:
     import argparse
-    import datetime
     import tempfile
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -140,11 +155,8 @@ def main() -> int:
     table = "\n".join(lines)
     print(table)
     if not args.no_record:
-        command = "PYTHONPATH=src python benchmarks/" + " ".join([Path(sys.argv[0]).name, *sys.argv[1:]])
-        stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
-        with open(ROOT / "benchmarks" / "RESULTS.md", "a") as fh:
-            fh.write(f"\n## harness overhead ({stamp})\n\nMachine: {machine()}  \nCommand: `{command}` "
-                     f"({args.runs} runs per row)\n\n{table}\n")
+        append_results(f"\n## harness overhead ({utc_stamp()})\n\nMachine: {machine()}  \nCommand: `{command_line()}` "
+                       f"({args.runs} runs per row)\n\n{table}\n")
     return 0
 
 

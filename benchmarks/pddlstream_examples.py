@@ -22,7 +22,6 @@ and `pddlstream` packages are imported from it. Without it the harness says so a
 from __future__ import annotations
 
 import argparse
-import datetime
 import importlib
 import math
 import os
@@ -35,7 +34,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from harness import machine  # noqa: E402
+from harness import append_results, command_line, machine, utc_stamp  # noqa: E402
 from pddlstream_replay import replay  # noqa: E402
 
 from llmtamp import PlannerPool, solve  # noqa: E402
@@ -262,14 +261,11 @@ def _run(args: argparse.Namespace, peer: Path, planners: PlannerPool) -> int:
     table = "\n".join(lines) + ("\n\n" + "\n".join(f"- {n}" for n in notes) if notes else "")
     print(table.split("\n", len(lines))[-1] if notes else "", flush=True)
     if not args.no_record:
-        command = "PYTHONPATH=src python benchmarks/" + " ".join([Path(sys.argv[0]).name, *sys.argv[1:]])
-        stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
-        with open(ROOT / "benchmarks" / "RESULTS.md", "a") as fh:
-            fh.write(f"\n## PDDLStream's own examples through llmtamp.solve: seconds, median of {args.repeats} "
-                     f"({stamp})\n\nMachine: {machine()}  \nCommand: `{command}`  \n"
-                     f"PDDLStream tree: {peer} (reconstructed from stored files, see the issue-16 note); `!` = plan "
-                     "rejected by the independent replay. The PDDLStream column is quoted from issue 16 (the "
-                     f"filer's run), not measured side by side.\n\n{table}\n")
+        append_results(f"\n## PDDLStream's own examples through llmtamp.solve: seconds, median of {args.repeats} "
+                       f"({utc_stamp()})\n\nMachine: {machine()}  \nCommand: `{command_line()}`  \n"
+                       f"PDDLStream tree: {peer} (reconstructed from stored files, see the issue-16 note); `!` = plan "
+                       "rejected by the independent replay. The PDDLStream column is quoted from issue 16 (the "
+                       f"filer's run), not measured side by side.\n\n{table}\n")
     return 0
 
 
