@@ -130,16 +130,10 @@ def solve(
         return _solve(problem, algorithm, max_time, seed, planner, stream_info, event_log, stream_overrides,
                       progress, engine)
     with PlannerPool(max_idle=0) if planners is None else contextlib.nullcontext(planners) as pool:
-        borrowed = pool.borrow()
-        borrowed.start()  # the translator boots while the initial facts are instantiated
-        try:
-            solution = _solve(problem, algorithm, max_time, seed, borrowed, stream_info, event_log,
-                              stream_overrides, progress, engine)
-        except BaseException:
-            borrowed.close()  # interrupted, perhaps mid-call: not lent again
-            raise
-        pool.give_back(borrowed)
-        return solution
+        with pool.lend() as borrowed:
+            borrowed.start()  # the translator boots while the initial facts are instantiated
+            return _solve(problem, algorithm, max_time, seed, borrowed, stream_info, event_log,
+                          stream_overrides, progress, engine)
 
 
 def _solve(problem, algorithm, max_time, seed, planner, stream_info, event_log, stream_overrides, progress,

@@ -10,8 +10,10 @@ A planner holds no run data (every call gets its own temp dir), so lending it to
 
 from __future__ import annotations
 
+import contextlib
 import os
 import threading
+from typing import Iterator
 
 from llmtamp.errors import PlanningError
 from llmtamp.planners.fast_downward import FastDownwardPlanner
@@ -54,6 +56,18 @@ class PlannerPool:
                 self._idle.append(planner)
                 return
         planner.close()
+
+    @contextlib.contextmanager
+    def lend(self) -> Iterator[FastDownwardPlanner]:
+        """A borrowed planner for the block: given back when the block ends normally, closed when it raises
+        (interrupted, perhaps mid-call, its state is unknown, so it is not lent again)."""
+        planner = self.borrow()
+        try:
+            yield planner
+        except BaseException:
+            planner.close()
+            raise
+        self.give_back(planner)
 
     @property
     def translator_pids(self) -> list[int]:

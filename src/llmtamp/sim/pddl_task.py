@@ -188,13 +188,8 @@ def read_task(system: str, problem_text: str) -> Task:
 
 def plan(task: Task, planners: PlannerPool, time_limit: float = 60.0) -> list[tuple[str, tuple[str, ...]]] | None:
     """A plan for `task` from a warm Fast Downward borrowed from `planners` (the server's); None when there is none."""
-    fd = planners.borrow()
-    try:
+    with planners.lend() as fd:
         result = fd.solve(task.domain, task.problem, time_limit=time_limit)
-    except BaseException:
-        fd.close()  # not lent again: its state after a failure is unknown
-        raise
-    planners.give_back(fd)
     if not result.solved or result.plan is None:
         return None
     return [(name.lower(), tuple(a.lower() for a in args)) for name, args in result.plan]
