@@ -7,6 +7,7 @@ paper's per-domain figures and the target (mean <= 1/4 of the paper's), writes t
 and appends the table to benchmarks/RESULTS.md.
 
     python benchmarks/domains.py [--seeds 50] [--time-limit 300] [--workers 2] [--out benchmarks/results]
+        [--profile llmtamp|paper] [--set KEY=VALUE ...]
 """
 
 from __future__ import annotations
@@ -48,7 +49,13 @@ def main() -> None:
     ap.add_argument("--out", default="benchmarks/results")
     ap.add_argument("--domains", default=None, help="comma-separated subset of domains")
     ap.add_argument("--no-record", action="store_true", help="do not append to benchmarks/RESULTS.md")
+    ap.add_argument("--profile", default="llmtamp", help="settings profile of every run (llmtamp or paper)")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="a setting override for every run, e.g. engine.effort_weight=1 (repeatable)")
     args = ap.parse_args()
+    overrides = dict(item.split("=", 1) for item in args.set if "=" in item)
+    if len(overrides) != len(args.set):
+        ap.error("--set takes KEY=VALUE")
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -61,7 +68,7 @@ def main() -> None:
         if domains:
             grids.append({"planners": [planner], "domains": domains, "seeds": seeds})
     spec = parse_spec({"name": "domains-benchmark", "time_limit_s": args.time_limit, "workers": args.workers,
-                       "grid": grids}, source="benchmarks/domains.py")
+                       "profile": args.profile, "settings": overrides, "grid": grids}, source="benchmarks/domains.py")
     t0 = time.perf_counter()
     run_sweep(spec, db, workers=args.workers, progress=True)
     wall = time.perf_counter() - t0
@@ -100,8 +107,10 @@ def main() -> None:
         header = (f"\n## Domains: engineered planners ({datetime.date.today()})\n\n"
                   f"Machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}; "
                   f"load average at the end {os.getloadavg()[0]:.1f}. Command: `python benchmarks/domains.py "
-                  f"--seeds {args.seeds} --time-limit {args.time_limit:g} --workers {args.workers}`"
-                  f"{' --domains ' + args.domains if args.domains else ''}. Sweep wall time {wall / 60:.1f} min "
+                  f"--seeds {args.seeds} --time-limit {args.time_limit:g} --workers {args.workers}"
+                  f"{' --domains ' + args.domains if args.domains else ''}"
+                  f"{' --profile ' + args.profile if args.profile != 'llmtamp' else ''}"
+                  f"{''.join(' --set ' + item for item in args.set)}`. Sweep wall time {wall / 60:.1f} min "
                   f"for {len(records)} runs. Per-run CSV: `{csv_path}`.\n\n")
         with open(Path(__file__).with_name("RESULTS.md"), "a") as fh:
             fh.write(header + table + "\n")

@@ -3,20 +3,34 @@
 For each example the harness imports the example's module from a PDDLStream checkout, calls the example's own
 problem-building function (its `PDDLProblem`: domain, constant_map, stream files, stream_map, init, goal) and
 builds the stream_info its `main()` passes, with PDDLStream's own StreamInfo/FunctionInfo classes. It hands
-both to `llmtamp.solve` (60 s limit, median of 3, one process holding one warm `llmtamp.PlannerPool`),
+both to `llmtamp.solve` (60 s limit, median of 3, one process holding one warm `llmtamp.PlannerPool`), with the
+solve options its `main()` passes where llmtamp has them (MAIN_OPTIONS; `--no-main-options` leaves them out),
 and checks every plan by an independent replay
 in the example's own semantics (benchmarks/pddlstream_replay.py: stream facts re-derived by calling the
 example's stream functions, tests decided by calling its tests, then PDDL simulation). A cell is the median
 seconds, or the reason there is no plan; `!` marks a plan the replay rejects.
 
-Keys of an example's stream_info that name no stream of its stream files (stale entries PDDLStream ignores,
+The solve() options of an example's `main()` that llmtamp takes (its stream-effort keywords, MAIN_OPTIONS)
+are passed too, to every algorithm. Keys of an example's stream_info that name no stream of its stream files (stale entries PDDLStream ignores,
 e.g. continuous_tamp's 'distance') are dropped and listed under the table.
 
-    PYTHONPATH=src python benchmarks/pddlstream_examples.py [--pddlstream DIR] [--only NAME] [--repeats 3]
-        [--max-time 60] [--no-record]
+    PYTHONPATH=src python benchmarks/pddlstream_examples.py [--pddlstream DIR] [--only NAME[,NAME...]] [--repeats 3]
+        [--max-time 60] [--algorithms adaptive,bilevel] [--no-main-options] [--no-record]
+        [--peer [--peer-pddlstream DIR2] [--peer-preload FILE]]
 
-DIR (default: $PDDLSTREAM_DIR, else /work/peer/pddlstream) is a checkout of caelan/pddlstream: its `examples`
+DIR (default: $PDDLSTREAM_DIR, else /work/peer/pddlstream; benchmarks/PDDLSTREAM_CHECKOUT.md says how the one
+behind RESULTS.md was assembled) is a checkout of caelan/pddlstream: its `examples`
 and `pddlstream` packages are imported from it. Without it the harness says so and exits 2.
+
+`--peer` also runs PDDLStream's own ADAPTIVE side by side: for every example and repeat, right after llmtamp's
+ADAPTIVE solve, one process of benchmarks/pddlstream_peer.py solves the same problem (same stream_info, same
+main() options) with PDDLStream's `solve(..., algorithm='adaptive')` from DIR2 (default: $PDDLSTREAM_PEER_DIR,
+else DIR), which needs PDDLStream's algorithms and its Fast Downward (DIR2/downward/builds/release/bin/{downward,
+translate}); FILE (default: $PDDLSTREAM_PEER_PRELOAD) is an optional Python file the peer process runs before
+importing PDDLStream (adapters for a translator that is not PDDLStream's fork). Both sides are timed the same
+way: time.perf_counter around the one solve call, inside its process, after imports, problem building and one
+untimed warm-up solve. Without a usable DIR2 the harness says why and exits 2. The table then gains
+PDDLStream's median and the ratio llmtamp / PDDLStream.
 """
 
 from __future__ import annotations
@@ -26,6 +40,7 @@ import importlib
 import math
 import os
 import statistics
+import subprocess
 import sys
 import time
 import traceback
@@ -35,6 +50,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from harness import append_results, command_line, machine, utc_stamp  # noqa: E402
+from pddlstream_peer import fd_problem, parse_peer_output  # noqa: E402
 from pddlstream_replay import replay  # noqa: E402
 
 from llmtamp import PlannerPool, solve  # noqa: E402
@@ -139,6 +155,80 @@ def _wild_info():
             'decrement': StreamInfo(p_success=1, overhead=1)}
 
 
+def _multi_cost_parts():
+    """examples/advanced/multi_cost.py builds its problem and stream_info inside main(); the same calls here."""
+    m = importlib.import_module("examples.advanced.multi_cost")
+    from pddlstream.language.constants import And, Output, PDDLProblem
+    from pddlstream.language.function import FunctionInfo, add_opt_function
+    from pddlstream.language.generator import from_gen
+    from pddlstream.language.stream import StreamInfo
+    from pddlstream.utils import inf_generator
+    stream_map = {'sample-control': from_gen(Output(i) for i in inf_generator()), 'Cost': m.cost_fn,
+                  'Sum': lambda *xs: sum(m.cost_fn(x) for x in xs)}
+    info = {'sample-control': StreamInfo(opt_gen_fn=None), 'Cost': FunctionInfo(opt_fn=m.cost_fn)}
+    stream_map, info = add_opt_function(name='Cost', base_fn=m.harmonic, stream_map=stream_map, stream_info=info,
+                                        constant=m.COST_CONSTANT, coefficient=1.)
+    return PDDLProblem(m.DOMAIN_PDDL, {}, m.STREAM_PDDL, stream_map, [], And(('Goal',))), info
+
+
+def _discrete_belief():
+    run = importlib.import_module("examples.discrete_belief.run")
+    # main(deterministic=False, observable=False, collisions=True, focused=True)
+    return run.to_pddlstream(run.get_belief_problem(False, False), True)
+
+
+def _discrete_belief_info():
+    from examples.discrete_belief.run import get_look_cost_fn, get_opt_move_fn, get_opt_obs_fn, ge_fn, move_cost_fn
+    from pddlstream.language.function import FunctionInfo
+    from pddlstream.language.generator import from_fn, from_test
+    from pddlstream.language.stream import StreamInfo
+    return {  # examples/discrete_belief/run.py main(focused=True, factor=True)
+        'GE': StreamInfo(from_test(ge_fn), eager=False),
+        'prob-after-move': StreamInfo(from_fn(get_opt_move_fn(factor=True))),
+        'MoveCost': FunctionInfo(move_cost_fn),
+        'prob-after-look': StreamInfo(from_fn(get_opt_obs_fn(factor=True))),
+        'LookCost': FunctionInfo(get_look_cost_fn(p_look_fp=0, p_look_fn=0)),
+    }
+
+
+def _table_belief():
+    run = importlib.import_module("examples.table_belief.run")
+    dist = importlib.import_module("examples.discrete_belief.dist")
+    # examples/table_belief/run.py main(): get_room_belief(uniform_rooms, uniform_tables, 0.2)
+    rooms, tables = dist.UniformDist(['room0', run.OTHER]), dist.UniformDist(['table0', 'table1', run.OTHER])
+    return run.pddlstream_from_belief(run.get_room_belief(rooms, tables, 0.2))
+
+
+def _temporal_info():
+    from pddlstream.language.function import FunctionInfo
+    from pddlstream.language.stream import StreamInfo
+    return {'add': StreamInfo(eager=True, verbose=True),  # examples/temporal/run.py main()
+            'ge': StreamInfo(eager=True, verbose=False),
+            'Duration': FunctionInfo(eager=True, verbose=False),
+            'Difference': FunctionInfo(eager=True, verbose=False)}
+
+
+# The solve options an example's main() passes that llmtamp's solve() takes (EngineSettings fields). Left out:
+# complexity_step (continuous_tamp's incremental), constraints (motion's max_cost), and motion's success_cost=0
+# (PDDLStream: optimise until the time limit; llmtamp's success_cost must be > 0). initial_complexity reaches only
+# ADAPTIVE and BILEVEL.
+_TAMP_OPTIONS = {"unit_efforts": False, "effort_weight": 0}  # continuous_tamp's main(): its focused branch
+MAIN_OPTIONS: dict[str, dict] = {
+    "cashpoint": {"initial_complexity": 3},  # examples/cashpoint/run.py solve_pddlstream()
+    "blocksworld": {"unit_costs": True},  # examples/blocksworld/run.py main()
+    "blocksworld_derived": {"unit_costs": True},  # examples/blocksworld/run_derived.py main()
+    "adl": {"unit_costs": True},  # examples/advanced/adl/run.py main()
+    "exogenous": {"unit_costs": True},  # examples/advanced/exogenous/run.py main(unit_costs=True)
+    **{f"continuous_tamp/{v}": _TAMP_OPTIONS for v in ("tight", "blocked", "mirror", "cook", "dual", "idtmp")},
+    "counting": {"effort_weight": 1}, "wild": {"effort_weight": 1},
+    "cashpoint/optimizer": {"initial_complexity": 3},  # examples/cashpoint/run.py solve_pddlstream()
+    # Nothing passed: temporal's main() gives initial_complexity=INF (PDDLStream: no complexity limit from the
+    # start; llmtamp's is an integer, solve() refuses inf with a ConfigError naming it) and effort_weight=None (the
+    # default); multi_cost's main() gives max_time=1 and success_cost=INF (the default); discrete_belief's main()
+    # gives success_cost=0 (as motion's: not > 0), max_time=30 and set_cost_scale(1e3) (PDDLStream's integer cost
+    # rounding for Fast Downward); table_belief's main() gives only unit_costs=args.unit (False, the default).
+}
+
 # name, problem builder, stream_info builder (None: main() passes none)
 CASES = [
     *[(f"continuous_tamp/{v}", _ctamp(v), _ctamp_info) for v in ("tight", "blocked", "mirror", "cook", "dual")],
@@ -147,6 +237,9 @@ CASES = [
     ("discrete_tamp/shift_all", _discrete("examples.discrete_tamp.run", "get_shift_all_problem"), _shift_info),
     ("discrete_tamp/push", _discrete("examples.discrete_tamp.push.run", "get_shift_one_problem"), None),
     ("cashpoint", _call("examples.cashpoint.run", "get_problem", False), _cashpoint_info),
+    # examples/cashpoint/run.py solve_pddlstream(): get_problem(optimize=True), its optimizer.pddl (:optimizer gurobi);
+    # llmtamp refuses :optimizer by name, and the replay could not check a plan of it (same stream parser)
+    ("cashpoint/optimizer", _call("examples.cashpoint.run", "get_problem", True), _cashpoint_info),
     ("motion", _motion, None),
     ("blocksworld", _call("examples.blocksworld.run", "get_problem"), None),
     ("blocksworld_derived", _call("examples.blocksworld.run_derived", "get_problem"), None),
@@ -157,6 +250,10 @@ CASES = [
     ("fluent", _call("examples.advanced.fluent.run", "get_pddlstream_problem"), None),
     ("defer", _call("examples.advanced.defer.run", "get_pddlstream"), _defer_info),
     ("exogenous", _call("examples.advanced.exogenous.run", "pddlstream_from_belief"), _exogenous_info),
+    ("multi_cost", lambda: _multi_cost_parts()[0], lambda: _multi_cost_parts()[1]),
+    ("discrete_belief", _discrete_belief, _discrete_belief_info),
+    ("table_belief", _table_belief, None),
+    ("temporal", _call("examples.temporal.run", "create_problem"), _temporal_info),
 ]
 
 
@@ -182,51 +279,137 @@ def _cell(times: list[float], reason: str, invalid: str) -> str:
 
 def run_case(name, build, make_info, args, dropped: list[str], failures: dict,
              planners: PlannerPool) -> dict[str, tuple[str, float | None]]:
+    """Cells of one example: per algorithm, and under "peer" PDDLStream's own ADAPTIVE when --peer (its solves
+    interleaved with llmtamp's ADAPTIVE ones, repeat by repeat)."""
     cells: dict[str, tuple[str, float | None]] = {}
-    for alg in ALGORITHMS:
+    for alg in args.algorithms:
         times: list[float] = []
+        peer_times: list[float] = []
         reason = invalid = ""
+        peer_reason = peer_invalid = ""
+        with_peer = bool(args.peer) and alg == "adaptive"
         for _ in range(args.repeats):
-            try:
-                problem = build()
-                info = _stream_info(problem, make_info, dropped if alg == ALGORITHMS[0] and not times else [], name)
-                t0 = time.perf_counter()
-                s = solve(problem, algorithm=alg, max_time=args.max_time, stream_info=info, planners=planners)
-                times.append(time.perf_counter() - t0)
-            except Exception as exc:
-                reason = f"error: {type(exc).__name__}"
-                failures[(name, alg)] = f"{type(exc).__name__}: {exc}"
-                if args.verbose:
-                    traceback.print_exc()
-                break
-            if not s.solved:
-                reason = s.reason
+            if not (reason or invalid):
+                reason, invalid = _ours(name, build, make_info, alg, args, dropped if alg == args.algorithms[0]
+                                        and not times else [], failures, planners, times)
+            if with_peer and not (peer_reason or peer_invalid):
+                peer_reason, peer_invalid = _peer(name, args, failures, peer_times)
+            if (reason or invalid) and (not with_peer or peer_reason or peer_invalid):
                 break  # a repeat of a timeout or give-up says nothing new
-            r = replay(problem, s.plan, s.certificate)
-            if not r.valid:
-                invalid = r.message
-                failures[(name, alg)] = f"invalid plan: {r.message}; plan={s.plan}"[:600]
-                break
         median = statistics.median(times) if times and not reason else None
         cells[alg] = (_cell(times, reason, invalid), None if invalid else median)
+        if with_peer:
+            peer_median = statistics.median(peer_times) if peer_times and not peer_reason else None
+            cells["peer"] = (_cell(peer_times, peer_reason, peer_invalid), None if peer_invalid else peer_median)
     return cells
 
 
-def main() -> int:
+def _ours(name, build, make_info, alg, args, dropped: list[str], failures: dict, planners: PlannerPool,
+          times: list[float]) -> tuple[str, str]:
+    """One llmtamp solve, its time appended to `times`; (reason there is no plan, replay's rejection)."""
+    try:
+        problem = build()
+        info = _stream_info(problem, make_info, dropped, name)
+        options = {} if args.no_main_options else MAIN_OPTIONS.get(name, {})
+        t0 = time.perf_counter()
+        s = solve(problem, algorithm=alg, max_time=args.max_time, stream_info=info, planners=planners, **options)
+        times.append(time.perf_counter() - t0)
+    except Exception as exc:
+        failures[(name, alg)] = f"{type(exc).__name__}: {exc}"
+        if args.verbose:
+            traceback.print_exc()
+        return f"error: {type(exc).__name__}", ""
+    if not s.solved:
+        return s.reason, ""
+    r = replay(problem, s.plan, s.certificate)
+    if not r.valid:
+        failures[(name, alg)] = f"invalid plan: {r.message}; plan={s.plan}"[:600]
+        return "", r.message
+    return "", ""
+
+
+def peer_command(name: str, args: argparse.Namespace) -> list[str]:
+    """The command line of one PDDLStream solve (benchmarks/pddlstream_peer.py) for example `name`."""
+    cmd = [sys.executable, str(ROOT / "benchmarks" / "pddlstream_peer.py"), "--pddlstream", str(args.peer_pddlstream),
+           "--case", name, "--max-time", str(args.max_time)]
+    if args.no_main_options:
+        cmd.append("--no-main-options")
+    if args.peer_preload:
+        cmd += ["--preload", str(args.peer_preload)]
+    return cmd
+
+
+def _peer(name: str, args: argparse.Namespace, failures: dict, times: list[float]) -> tuple[str, str]:
+    """One PDDLStream ADAPTIVE solve in its own process, its time appended to `times`; (reason there is no
+    plan, replay's rejection)."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT / "src"),
+                                                                     os.environ.get("PYTHONPATH", "")]))}
+    try:
+        proc = subprocess.run(peer_command(name, args), capture_output=True, text=True, env=env,
+                              timeout=args.max_time + PEER_SLACK_S)
+    except subprocess.TimeoutExpired:
+        return "timeout (killed)", ""
+    result = parse_peer_output(proc.stdout)
+    if result is None:
+        failures[(name, "PDDLStream")] = f"peer process exited {proc.returncode}: {proc.stderr.strip()[-400:]}"
+        return "error: peer process", ""
+    if result.get("status") != "solved":
+        status = str(result.get("status") or "no plan")
+        if status.startswith("error"):
+            failures[(name, "PDDLStream")] = status + (f"; {proc.stderr.strip()[-300:]}" if args.verbose else "")
+            return ": ".join(status.split(": ")[:2]), ""  # "error: ExceptionName" in the cell, the rest below
+        return status, ""
+    times.append(float(result["seconds"]))
+    if result.get("valid") is False:
+        failures[(name, "PDDLStream")] = f"invalid plan: {result.get('replay')}"
+        return "", str(result.get("replay"))
+    if result.get("valid") is None:
+        failures[(name, "PDDLStream")] = f"plan {result.get('replay')}"
+    return "", ""
+
+
+def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--pddlstream", default=os.environ.get("PDDLSTREAM_DIR", "/work/peer/pddlstream"),
                     help="a checkout of caelan/pddlstream (default: $PDDLSTREAM_DIR or /work/peer/pddlstream)")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--max-time", type=float, default=60.0)
-    ap.add_argument("--only", default=None, help="run only examples whose name contains this")
+    ap.add_argument("--only", default=None,
+                    help="run only examples whose name contains this (comma-separated: any of these)")
+    ap.add_argument("--algorithms", default=",".join(ALGORITHMS),
+                    help=f"comma-separated algorithms to run (default: {','.join(ALGORITHMS)})")
     ap.add_argument("--verbose", action="store_true", help="print tracebacks of errors")
+    ap.add_argument("--no-main-options", action="store_true",
+                    help="leave out the solve options the examples' main() pass (initial_complexity, unit_costs)")
     ap.add_argument("--no-record", action="store_true", help="do not append to benchmarks/RESULTS.md")
-    args = ap.parse_args()
+    ap.add_argument("--peer", action="store_true",
+                    help="also time PDDLStream's own ADAPTIVE side by side (one process per solve)")
+    ap.add_argument("--peer-pddlstream", default=os.environ.get("PDDLSTREAM_PEER_DIR"),
+                    help="the PDDLStream tree with its algorithms and Fast Downward for --peer "
+                         "(default: $PDDLSTREAM_PEER_DIR, else --pddlstream)")
+    ap.add_argument("--peer-preload", default=os.environ.get("PDDLSTREAM_PEER_PRELOAD"),
+                    help="a Python file the peer process runs before importing PDDLStream "
+                         "(default: $PDDLSTREAM_PEER_PRELOAD)")
+    args = ap.parse_args(argv)
+    args.algorithms = [a.strip().lower() for a in args.algorithms.split(",") if a.strip()]
+    unknown = [a for a in args.algorithms if a not in ALGORITHMS]
+    if unknown or not args.algorithms:
+        ap.error(f"--algorithms: unknown {', '.join(unknown) or '(none given)'}; choose from {', '.join(ALGORITHMS)}")
     peer = Path(args.pddlstream)
     if not (peer / "examples").is_dir() or not (peer / "pddlstream").is_dir():
         print(f"no PDDLStream checkout at {peer} (needs its examples/ and pddlstream/ packages); "
               "give --pddlstream DIR or set PDDLSTREAM_DIR", file=sys.stderr)
         return 2
+    if args.peer:
+        args.peer_pddlstream = Path(args.peer_pddlstream or peer)
+        why = fd_problem(args.peer_pddlstream)
+        if "adaptive" not in args.algorithms:
+            why = "--peer compares ADAPTIVE: include adaptive in --algorithms"
+        elif why is None and args.peer_preload and not Path(args.peer_preload).is_file():
+            why = f"no preload file {args.peer_preload}"
+        if why:
+            print(f"--peer: cannot run PDDLStream side by side: {why}", file=sys.stderr)
+            return 2
     sys.path.insert(0, str(peer))
     with PlannerPool() as planners:  # one warm planner for every solve, stopped at the end
         return _run(args, peer, planners)
@@ -234,40 +417,67 @@ def main() -> int:
 
 def _run(args: argparse.Namespace, peer: Path, planners: PlannerPool) -> int:
     solve(_call("examples.blocksworld.run", "get_problem")(), algorithm="focused", max_time=60, planners=planners)
-    header = "| example | " + " | ".join(ALGORITHMS) + " | PDDLStream ADAPTIVE (quoted) | adaptive / quoted |"
-    lines = [header, "| --- |" + " ---: |" * (len(ALGORITHMS) + 2)]
+    extra = (["PDDLStream ADAPTIVE (side by side)", "adaptive / PDDLStream", "PDDLStream ADAPTIVE (quoted)"]
+             if args.peer else ["PDDLStream ADAPTIVE (quoted)", "adaptive / quoted"])
+    header = "| example | " + " | ".join(args.algorithms + extra) + " |"
+    lines = [header, "| --- |" + " ---: |" * (len(args.algorithms) + len(extra))]
     print(header, flush=True)
     dropped: list[str] = []
     failures: dict = {}
     ratios = []
     for name, build, make_info in CASES:
-        if args.only and args.only not in name:
+        if not _selected(name, args.only):
             continue
         cells = run_case(name, build, make_info, args, dropped, failures, planners)
         quoted = QUOTED_ADAPTIVE.get(name)
-        ours = cells.get("adaptive", ("", None))[1]
-        ratio = f"{ours / quoted:.1f}x" if quoted and ours else ""
-        if quoted and ours:
-            ratios.append(ours / quoted)
         q = f"{quoted:.2f}" if quoted else (SMALL_QUOTED if name in _SMALL else "")
-        line = f"| {name} | " + " | ".join(cells[a][0] for a in ALGORITHMS) + f" | {q} | {ratio} |"
+        ours = cells.get("adaptive", ("", None))[1]
+        theirs = cells["peer"][1] if args.peer else quoted
+        ratio = (f"{ours / theirs:.2f}x" if args.peer else f"{ours / theirs:.1f}x") if theirs and ours else ""
+        if theirs and ours:
+            ratios.append(ours / theirs)
+        tail = [cells["peer"][0], ratio, q] if args.peer else [q, ratio]
+        line = f"| {name} | " + " | ".join([cells[a][0] for a in args.algorithms] + tail) + " |"
         lines.append(line)
         print(line, flush=True)
     if ratios:
         gm = math.exp(sum(math.log(r) for r in ratios) / len(ratios))
-        lines.append(f"\nGeometric mean of adaptive / quoted over the {len(ratios)} examples with a quoted time "
-                     f"that ADAPTIVE solved validly: {gm:.1f}x (against the issue's quoted numbers, not side by side).")
-    notes = sorted(set(dropped)) + [f"{n} / {a}: {m}" for (n, a), m in sorted(failures.items())]
+        if args.peer:
+            lines.append(f"\nGeometric mean of adaptive / PDDLStream over the {len(ratios)} examples both solved "
+                         f"validly: {gm:.2f}x (PDDLStream's ADAPTIVE measured side by side, in this run).")
+        else:
+            lines.append(f"\nGeometric mean of adaptive / quoted over the {len(ratios)} examples with a quoted time "
+                         f"that ADAPTIVE solved validly: {gm:.1f}x (against the issue's quoted numbers, not side by "
+                         "side).")
+    passed = [] if args.no_main_options else [f"{n}: solve options of its main(): "
+                                              + ", ".join(f"{k}={v}" for k, v in o.items())
+                                              for n, o in MAIN_OPTIONS.items() if _selected(n, args.only)]
+    notes = passed + sorted(set(dropped)) + [f"{n} / {a}: {m}" for (n, a), m in sorted(failures.items())]
     table = "\n".join(lines) + ("\n\n" + "\n".join(f"- {n}" for n in notes) if notes else "")
     print(table.split("\n", len(lines))[-1] if notes else "", flush=True)
     if not args.no_record:
+        if args.peer:
+            how = (f"The PDDLStream column is PDDLStream's own `solve(algorithm='adaptive')` from "
+                   f"{args.peer_pddlstream}, run side by side in this run: per example and repeat, one process of "
+                   "benchmarks/pddlstream_peer.py right after llmtamp's ADAPTIVE solve. Both sides: seconds of "
+                   "time.perf_counter around the one solve call inside its process (after imports, problem "
+                   "building and one untimed warm-up solve), same stream_info and main() options; PDDLStream's "
+                   "plans are checked by the same replay. The quoted column is the issue filer's run.")
+        else:
+            how = "The PDDLStream column is quoted from issue 16 (the filer's run), not measured side by side."
         append_results(f"\n## PDDLStream's own examples through llmtamp.solve: seconds, median of {args.repeats} "
                        f"({utc_stamp()})\n\nMachine: {machine()}  \nCommand: `{command_line()}`  \n"
                        f"PDDLStream tree: {peer} (reconstructed from stored files, see the issue-16 note); `!` = plan "
-                       "rejected by the independent replay. The PDDLStream column is quoted from issue 16 (the "
-                       f"filer's run), not measured side by side.\n\n{table}\n")
+                       f"rejected by the independent replay. {how}\n\n{table}\n")
     return 0
 
+
+def _selected(name: str, only: str | None) -> bool:
+    """Whether --only selects example `name`: no --only, or `name` contains one of its comma-separated parts."""
+    return not only or any(part.strip() and part.strip() in name for part in only.split(","))
+
+
+PEER_SLACK_S = 60.0  # a peer process's start-up, imports and warm-up solve, on top of --max-time
 
 _SMALL = {"blocksworld", "blocksworld_derived", "adl", "storage", "counting", "wild"}
 

@@ -97,13 +97,18 @@ def _batches(fn: Any, inputs: list, fluents: list | None) -> Iterator[tuple[list
             yield [tuple(t) for t in batch], []
 
 
-def _join(atoms, inputs: tuple, facts: set[tuple], objects: set[str]) -> list[dict[str, str]]:
-    """Bindings of `inputs` under which every atom of `atoms` is among `facts` (inputs no atom mentions range
-    over `objects`)."""
-    bindings: list[dict[str, str]] = [{}]
+def _join(atoms, inputs: tuple, facts: set[tuple], objects: set[str],
+          seed: dict[str, str] | None = None) -> list[dict[str, str]]:
+    """Bindings of `inputs` extending `seed` under which every atom of `atoms` is among `facts` (inputs no atom
+    mentions range over `objects`). Each atom is matched against the facts of its predicate only, and the seed's
+    values prune from the first atom on (a continuous_tamp plan's claims made the unseeded join run for minutes)."""
+    bindings: list[dict[str, str]] = [dict(seed or {})]
     for atom in atoms:
-        bindings = [nb for b in bindings for f in facts if f[0] == atom.pred for nb in [_unify(atom, f, b)] if nb is not None]
-    free = [i for i in inputs if not any(i in a.args for a in atoms)]
+        of_pred = [f for f in facts if f[0] == atom.pred]
+        bindings = [nb for b in bindings for f in of_pred for nb in [_unify(atom, f, b)] if nb is not None]
+        if not bindings:
+            return []
+    free = [i for i in inputs if i not in bindings[0] and not any(i in a.args for a in atoms)]
     for i in free:
         bindings = [{**b, i: o} for b in bindings for o in sorted(objects)]
     return bindings
@@ -129,8 +134,9 @@ def _ground(atom: Atom, b: dict[str, str]) -> tuple:
 def replay(problem: Any, plan: list[tuple[str, tuple]], certificate: list[tuple]) -> Replay:
     """Replay `plan` (action name, argument values) of a PDDLStream `problem` (its 6 fields)."""
     domain_pddl, constant_map, stream_pddl, stream_map, init, goal = problem
-    undeclared = dict(parse_stream_files(stream_pddl).undeclared)
-    domain = parse_domain(domain_pddl, "domain.pddl", pddlstream=True, extra_predicates=undeclared)
+    unbound = parse_stream_files(stream_pddl)
+    domain = parse_domain(domain_pddl, "domain.pddl", pddlstream=True, extra_predicates=dict(unbound.undeclared),
+                          extra_functions={s.name: len(s.inputs) for s in unbound.streams if s.kind == "function"})
     streams = list(parse_stream_files(stream_pddl, domain).streams)
     fns = {str(k).lower(): v for k, v in (stream_map.items() if isinstance(stream_map, dict) else [])}
     names = _Names(dict(constant_map or {}))
@@ -164,9 +170,13 @@ def replay(problem: Any, plan: list[tuple[str, tuple]], certificate: list[tuple]
     size = -1
     while len(static) != size:
         size = len(static)
-        for f in list(pending):
-            if f in static or _derive_claim(f, generators, static, objects, call, names, test_preds, out):
-                pending.remove(f)
+        # claims that name all of a call's inputs first (cashpoint's (withdraw w p1 p2 m1 m2) gives its (pcash p2)
+        # too); a claim that leaves inputs open is searched over the domain's join only if still missing
+        for bound_only in (True, False):
+            for f in list(pending):
+                if f in static or _derive_claim(f, generators, static, objects, call, names, test_preds, out,
+                                                bound_only):
+                    pending.remove(f)
         objects |= {o for f in static for o in f[1:]}
         for s in streams:
             if s.fluents or not s.is_test:
@@ -212,16 +222,18 @@ def replay(problem: Any, plan: list[tuple[str, tuple]], certificate: list[tuple]
     return out
 
 
-def _derive_claim(f, generators, static, objects, call, names, test_preds, out: Replay) -> bool:
-    """Add to `static` the facts of a generator call whose domain holds and that gives the claimed fact `f`."""
+def _derive_claim(f, generators, static, objects, call, names, test_preds, out: Replay, bound_only: bool = False) -> bool:
+    """Add to `static` the facts of a generator call whose domain holds and that gives the claimed fact `f`
+    (`bound_only`: only calls whose inputs `f` names)."""
     for s in generators:
         for c in s.certified:
             b0 = _unify(c, f, {})
             if b0 is None:
                 continue
             unbound = [i for i in s.inputs if i not in b0]
-            candidates = [b0] if not unbound else [b for b in _join(s.domain, s.inputs, static, objects)
-                                                   if all(b.get(k, v) == v for k, v in b0.items())]
+            if unbound and bound_only:
+                continue
+            candidates = [b0] if not unbound else _join(s.domain, s.inputs, static, objects, seed=b0)
             for b in candidates:
                 b = {**b0, **b}
                 if not all(_ground(d, b) in static for d in s.domain):

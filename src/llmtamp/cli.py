@@ -1,10 +1,16 @@
-"""The `llmtamp` command line: one subcommand module per area under llmtamp.commands."""
+"""The `llmtamp` command line: one subcommand module per area under llmtamp.commands.
+
+Output read by a program that stops early (`llmtamp planners | head -1`) ends the command quietly, the way
+Unix tools end on SIGPIPE: no message, exit code 141 (128 + SIGPIPE), which `set -o pipefail` still sees.
+"""
 
 from __future__ import annotations
 
 import argparse
 import importlib
 import logging
+import os
+import select
 import sys
 
 from llmtamp.errors import LlmTampError
@@ -62,11 +68,20 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        return int(args.handler(args) or 0)
+        code = int(args.handler(args) or 0)
+        sys.stdout.flush()  # here, not at exit: a closed pipe is then one more BrokenPipeError below
+        return code
+    except BrokenPipeError:
+        if not _stdout_closed():
+            raise
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # so the flush at exit has nowhere to fail
+        return SIGPIPE_EXIT
     except LlmTampError as exc:
         return _fail(str(exc))
     except OSError as exc:  # a path that cannot be made, read or written: name it, no traceback
         where = f"{exc.filename}: " if exc.filename else ""
+        if isinstance(exc, FileExistsError) and exc.filename and not os.path.isdir(exc.filename):
+            return _fail(f"{where}not a folder")  # mkdir of a folder (--out) where a file is: "File exists" misleads
         return _fail(f"{where}{exc.strerror or exc}")
     except UnicodeError as exc:
         return _fail(f"not UTF-8 text: {exc}")
@@ -77,6 +92,19 @@ def main(argv: list[str] | None = None) -> int:
         if sqlite3 is not None and isinstance(exc, sqlite3.Error):
             return _fail(f"database error: {exc}")
         raise
+
+
+SIGPIPE_EXIT = 141
+
+
+def _stdout_closed() -> bool:
+    """Whether stdout is a pipe whose reader has gone (a BrokenPipeError can also come from a socket)."""
+    try:
+        poller = select.poll()
+        poller.register(sys.stdout.fileno(), select.POLLOUT)
+        return any(events & select.POLLERR for _fd, events in poller.poll(0))
+    except (AttributeError, OSError, ValueError):  # no poll() (Windows) or no real stdout: take the error as it is
+        return False
 
 
 def _fail(message: str) -> int:

@@ -58,6 +58,11 @@ def all_planners() -> list[PlannerId]:
     return out
 
 
+# Far more blocks than any table holds (packing fits about 21, blocked about 50; more is a located "no room"
+# error), yet few enough that building the block list is instant: packing-99999999999999999999 never returned.
+MAX_K = 1000
+
+
 @dataclass(frozen=True)
 class DomainId:
     family: str
@@ -78,6 +83,6 @@ class DomainId:
                 raise ConfigError(f"domain {name!r} needs its k, e.g. {family}-3")
             return cls(family, 1)
         k = int(k)
-        if k < 1 or (family == "rovers" and k > 4):
-            raise ConfigError(f"domain {name!r}: k out of range (rovers: 1..4, others >= 1)")
+        if k < 1 or k > (4 if family == "rovers" else MAX_K):
+            raise ConfigError(f"domain {name!r}: k out of range (rovers: 1..4, others 1..{MAX_K})")
         return cls(family, k)

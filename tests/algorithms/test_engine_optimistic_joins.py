@@ -1,4 +1,5 @@
-"""Optimistic facts beyond the complexity limit wait to be joined, as deep real samples do (run_state.expand).
+"""Optimistic facts beyond the complexity limit wait to be joined, as deep real samples do (run_state.expand);
+a fact at the limit joins the streams with outputs (whose instances lie one level above it) only at the next.
 
 A transfer stream whose domain is a Cartesian product (an amount, a wallet balance, a vault balance: no shared
 variable) makes every new optimistic balance pair with every other fact; joining the ones past the limit at once
@@ -6,6 +7,8 @@ made PDDLStream's cashpoint example create ~10^5 instances per expansion and tim
 """
 
 from __future__ import annotations
+
+import pytest
 
 from llmtamp.algorithms.api import PDDLStreamProblem
 from llmtamp.algorithms.run_state import RunState
@@ -58,9 +61,26 @@ def test_expand_creates_no_instance_beyond_its_limit():
     try:
         for limit in range(4):
             state.expand(limit)
-            deepest = max(i.creation_complexity for i in state.instantiator.instances.values() if i.queued)
-            assert deepest <= limit, f"expand({limit}) joined facts past its limit (instance at {deepest})"
+            # an instance of a stream with outputs gives results one level above its domain facts
+            deepest = max(i.creation_complexity + (1 if i.stream.outputs else 0)
+                          for i in state.instantiator.instances.values() if i.queued and i.stream.domain)
+            assert deepest <= limit, f"expand({limit}) joined facts past its limit (results at {deepest})"
             assert state.deferred  # the optimistic facts one level deeper wait for the next limit
     finally:
         state.planner.close()
 
+
+
+@pytest.mark.parametrize("algorithm", ["adaptive", "bilevel"])
+def test_transfer_problem_solves_with_few_instances(algorithm):
+    """Before facts at the limit waited for the streams with outputs, expand(4) made >10^5 instances (timeout)."""
+    from llmtamp.algorithms.adaptive import solve_adaptive
+    from llmtamp.algorithms.bilevel import solve_bilevel
+
+    state = RunState(make_problem(), planner=FastDownwardPlanner(), max_time=120)
+    try:
+        cand = (solve_adaptive if algorithm == "adaptive" else solve_bilevel)(state)
+        assert cand is not None and len(cand.plan) == 4  # three withdrawals (10, 20, 20), then finish
+        assert state.instantiator.created < 2_000, state.instantiator.created
+    finally:
+        state.planner.close()

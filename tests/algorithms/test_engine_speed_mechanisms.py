@@ -22,12 +22,15 @@ def test_deep_samples_are_joined_only_when_the_limit_reaches_them():
         sampler = state.instance(state.streams["sample-site"], ("r0",))
         for _ in range(6):
             state.call(sampler)  # sites at complexity 1..6
-        assert len(state.deferred) == 6 and _pair_instances(state) == before
+        sites = {f: r.complexity for r in sampler.all_results() for f in r.certified()}
+        assert sorted(sites.values()) == [1, 2, 3, 4, 5, 6]
+        assert _pair_instances(state) == before and not set(sites) & set(state.instantiator.facts)
         state.release(3)
-        assert len(state.deferred) == 3 and _pair_instances(state) > before
+        assert _pair_instances(state) > before
+        assert {f for f in sites if f in state.instantiator.facts} == {f for f, c in sites.items() if c <= 3}
         joined = _pair_instances(state)
         state.release(10)
-        assert not state.deferred and _pair_instances(state) > joined
+        assert set(sites) <= set(state.instantiator.facts) and _pair_instances(state) > joined
     finally:
         state.planner.close()
 

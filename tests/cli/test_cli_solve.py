@@ -84,6 +84,26 @@ def test_show_writes_the_scene(capsys, tmp_path):
     assert _run(capsys, "show", "rovers-9", "--out", str(tmp_path))[0] == 2
 
 
+def test_odd_spellings_of_a_domain_are_named_and_recorded_by_its_canonical_name(capsys, tmp_path):
+    """`show ' Blocked '` once wrote ' Blocked -seed0.png', and `solve Packing-03` recorded domain 'Packing-03'."""
+    for spelling, name in ((" Blocked ", "blocked"), ("blocked-1", "blocked"), ("PACKING-03", "packing-3")):
+        code, out, _ = _run(capsys, "show", spelling, "--out", str(tmp_path))
+        assert code == 0 and out.strip() == str(tmp_path / f"{name}-seed0.png"), (spelling, out)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["blocked-seed0.png", "packing-3-seed0.png"]
+    code, out, _ = _run(capsys, "solve", "Packing-03", "--set", "engine.max_complexity=0", "--json")
+    row = json.loads(out)
+    assert code == 1 and row["domain"] == "packing-3" and row["run_id"] == "adaptive-packing-3-0"
+
+
+@pytest.mark.timeout(120)
+def test_a_huge_k_is_refused_at_once(capsys, tmp_path):
+    """`show packing-99999999999999999999` built that many blocks before finding no room (never returned)."""
+    code, _, err = _run(capsys, "show", "packing-99999999999999999999", "--out", str(tmp_path))
+    assert code == 2 and "k out of range (rovers: 1..4, others 1..1000)" in err
+    code, _, err = _run(capsys, "show", "packing-1000", "--out", str(tmp_path))
+    assert code == 2 and "no room for 1000 blocks" in err
+
+
 def test_planners_lists_every_planner(capsys):
     code, out, _ = _run(capsys, "planners", "--json")
     rows = json.loads(out)

@@ -67,6 +67,13 @@ def test_broken_search_string_exits_2_with_fds_message(capsys):
     assert len(err.strip().splitlines()) == 1 and "no_such_heuristic" in err
 
 
+@pytest.mark.parametrize("search", ["", "  "])
+def test_an_empty_search_string_is_refused_not_replaced_by_the_default(capsys, search):
+    """`plan --search ''` once ran the default search (`args.search or DEFAULT_SEARCH`) and said nothing."""
+    code, out, err = _run(capsys, "plan", BLOCKS, P3, "--json", "--search", search)
+    assert code == 2 and out == "" and err.startswith("error: --search is empty") and err.count("\n") == 1
+
+
 @pytest.mark.parametrize(
     "edit,where",
     [(("(on c a)", "(on c z)"), ":4:46: unknown object 'z'"), (("(:init", "(:init (on a"), ":1:1: unclosed '(' (missing ')'); judging by the indentation, the '(' at 4:3")],

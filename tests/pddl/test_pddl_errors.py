@@ -138,3 +138,44 @@ def test_problem_errors_fast_downward_would_reject_are_caught_here():
     text = (CORPUS / "roads_costs_p1.pddl").read_text().replace("(road-length a b) 1)", "(road-length a b) -1)")
     exc = _error(parse_problem, text, roads, "p.pddl")
     assert (exc.line, exc.col, exc.message) == (7, 26, "action costs must be non-negative, got -1")
+
+
+@pytest.mark.parametrize("objects,col", [('"aaa a b c', 13), ('a "b" c', 15), ('a b"c', 16)])
+def test_a_double_quote_is_a_located_error_not_part_of_a_name(objects, col):
+    """PDDL has no strings: `(:objects "aaa a b c)` once declared an object named '"aaa' and the problem solved."""
+    domain = load_domain(CORPUS / "blocks_axioms_domain.pddl")
+    text = (CORPUS / "blocks_axioms_p3.pddl").read_text()
+    assert "  (:objects a b c)" in text.splitlines()
+    exc = _error(parse_problem, text.replace("(:objects a b c)", f"(:objects {objects})"), domain, "q.pddl")
+    assert (exc.line, exc.col) == (3, col) and "PDDL has no quoted strings" in exc.message
+
+
+def test_a_type_glued_to_its_dash_is_named_not_declared():
+    """unified_planning's sailing domain writes `boat -object`: the :types list declared a type named '-object'."""
+    text = "(define (domain d)\n  (:types boat -object)\n  (:predicates (saved ?b - boat)))"
+    exc = _error(parse_domain, text, "d.pddl")
+    assert (exc.line, exc.col) == (2, 16) and "'-object': a type needs a space after '-' (write '- object')" in exc.message
+
+
+@pytest.mark.parametrize("pre", ["(<= (+ (count) 1) (limit))", "(> (count) 0)", "(= (count) 1)"])
+def test_numeric_conditions_are_named_as_unsupported(pre):
+    """unified_planning's counters domain: `(<= (+ (value ?c) 1) (max_int))` said "expected a term, got a list"."""
+    text = f"(define (domain d)\n  (:functions (count) (limit))\n  (:action a :parameters () :precondition {pre} :effect ()))"
+    exc = _error(parse_domain, text, "d.pddl")
+    assert exc.line == 3 and "numeric condition" in exc.message and "is not supported" in exc.message
+
+
+@pytest.mark.parametrize("section,what", [(":durative-action", "temporal PDDL 2.1"), (":process", "PDDL+"), (":event", "PDDL+")])
+def test_temporal_and_pddl_plus_sections_are_named_as_unsupported(section, what):
+    exc = _error(parse_domain, f"(define (domain d)\n  ({section} x :parameters ()))", "d.pddl")
+    assert (exc.line, exc.col) == (2, 4) and exc.message == f"{section} is not supported ({what})"
+
+
+def test_conflicting_values_of_a_numeric_fact_are_refused_a_repeat_is_not():
+    """Fast Downward refuses `(= (c a b) 1) (= (c a b) 2)` ("conflicting assignment"); validate took the last one."""
+    domain = load_domain(CORPUS / "roads_costs_domain.pddl")
+    text = (CORPUS / "roads_costs_p1.pddl").read_text()
+    same = text.replace("(= (total-cost) 0)", "(= (total-cost) 0) (= (road-length a b) 1.0)")
+    assert parse_problem(same, domain, "q.pddl").init
+    exc = _error(parse_problem, text.replace("(= (total-cost) 0)", "(= (road-length a b) 4)"), domain, "q.pddl")
+    assert (exc.line, exc.col) == (8, 5) and exc.message == "conflicting values for (road-length a b): 1 and 4"

@@ -90,6 +90,16 @@ def test_costs_come_from_numeric_facts_and_constants():
         False, "undefined_cost", 2, ["(road-length b c)"])
 
 
+def test_without_a_metric_costs_are_not_read_so_a_missing_value_is_no_failure():
+    """Fast Downward ignores action costs when the problem has no :metric, and `llmtamp plan` solved such a
+    problem; validate then refused the plan it printed: "no value for (road-length b c)"."""
+    domain, problem = _load("roads_costs", "p1")
+    no_length = dataclasses.replace(problem, metric=None, init=tuple(
+        f for f in problem.init if not (isinstance(f, NumericFact) and f.term.args == ("b", "c"))))
+    result = _check(domain, no_length, "(refuel a)\n(drive a b)\n(drive b c)\n(drive c d)")
+    assert (result.valid, result.cost) == (True, 4.0)
+
+
 def test_fractional_costs_add_up_exactly():
     domain, problem = _load("roads_costs", "p2")
     result = _check(domain, problem, "(long-haul a b)\n(refuel b)\n(drive b c)\n(drive c d)\n(drive d e)")
@@ -220,22 +230,56 @@ def test_forall_imply_agrees_with_enumerating_every_tuple():
         assert ev.holds(forall, binding) == every, (facts, binding)
 
 
+def _count_holds(ev) -> list[int]:
+    """Count `ev.holds` calls (recursive ones included) in the returned one-element list."""
+    calls = [0]
+    holds = ev.holds
+
+    def counting(f, b=None):
+        calls[0] += 1
+        return holds(f, b)
+
+    ev.holds = counting
+    return calls
+
+
 def test_forall_imply_visits_only_the_tuples_its_condition_holds_for():
     facts = {("pose", "a", "x1"), ("at", "a", "x1"), ("pose", "c", "x2"), ("at", "c", "x2"),
              ("cfree", "c", "x3", "a", "x1")}
     domain, ev = _place_evaluator(400, facts)  # 403 x 403 candidate (?b2 ?p2) pairs, 2 of them blocks at poses
-    calls = 0
-    holds = ev.holds
-
-    def counting(f, b=None):
-        nonlocal calls
-        calls += 1
-        return holds(f, b)
-
-    ev.holds = counting  # type: ignore[method-assign]
+    calls = _count_holds(ev)
     forall = domain.actions[0].precondition
     assert not ev.holds(forall, {"?b": "c", "?p": "x3"})  # (cfree c x3 c x2) is missing
     facts.add(("cfree", "c", "x3", "c", "x2"))
     domain, ev2 = _place_evaluator(400, facts)
     assert ev2.holds(forall, {"?b": "c", "?p": "x3"})
-    assert calls < 50  # enumerating every (?b2 ?p2) pair evaluated the implication ~160k times
+    assert calls[0] < 50  # enumerating every (?b2 ?p2) pair evaluated the implication ~160k times
+
+
+def test_explaining_a_true_forall_imply_lists_the_guarded_tuples_in_enumeration_order():
+    import random
+
+    rng = random.Random(5)
+    names = ["a", "c", "o", "x0", "x1"]
+    for _ in range(200):
+        facts = {(pred, *rng.choices(names, k=arity)) for pred, arity in (("pose", 2), ("at", 2)) for _ in range(4)}
+        binding = {"?b": rng.choice(names), "?p": rng.choice(names)}
+        # cfree for every guarded pair but a random few: the forall is true or false as it falls
+        facts |= {("cfree", binding["?b"], binding["?p"], b2, p2) for _, b2, p2 in
+                  [f for f in facts if f[0] == "pose"] if rng.random() < 0.9}
+        domain, ev = _place_evaluator(2, facts)
+        forall = domain.actions[0].precondition
+        if not ev.holds(forall, binding):
+            continue
+        expected = [lit for nb in ev._enumerate(forall.params, binding) if ev.holds(forall.body.cond, nb)
+                    for lit in ev.explain(forall.body.then, nb)]
+        assert ev.explain(forall, binding) == expected, (facts, binding)
+
+
+def test_explaining_a_true_forall_imply_visits_only_the_guarded_tuples():
+    facts = {("pose", "a", "x1"), ("at", "a", "x1"), ("cfree", "c", "x3", "a", "x1")}
+    domain, ev = _place_evaluator(400, facts)  # 403 x 403 candidate (?b2 ?p2) pairs, 1 of them a block at a pose
+    calls = _count_holds(ev)
+    forall = domain.actions[0].precondition
+    assert ev.explain(forall, {"?b": "c", "?p": "x3"}) == [(("cfree", "c", "x3", "a", "x1"), True)]
+    assert calls[0] < 50  # explaining every (?b2 ?p2) pair's implication evaluated ~160k formulas

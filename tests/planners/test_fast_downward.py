@@ -17,6 +17,7 @@ from pathlib import Path
 
 import pytest
 
+from llmtamp.errors import PlanningError
 from llmtamp.pddl import Param, parse_problem
 from llmtamp.pddl.files import load_domain, load_problem
 from llmtamp.pddl.validate import validate_plan
@@ -152,6 +153,11 @@ def test_broken_search_string_is_an_error_with_fds_message():
     finally:
         broken.close()
         unknown.close()
+
+
+def test_an_empty_search_string_is_refused():
+    with pytest.raises(PlanningError, match="search string is empty"):
+        FastDownwardPlanner(search=" ")
 
 
 def test_anytime_search_returns_the_last_plan():

@@ -134,3 +134,21 @@ def test_forall_preconditions_reach_fd_guarded_by_the_actions_own_atoms():
         assert validate_plan(domain, problem, result.plan).valid
     finally:
         planner.close()
+
+
+def test_forall_guard_looks_through_nested_conjunctions():
+    # BILEVEL's failure constraints wrap a precondition in another `and`: the forall is still a conjunct
+    import dataclasses
+
+    from llmtamp.pddl import parse_domain
+    from llmtamp.pddl.model import And, Forall
+
+    domain = parse_domain(PLACE_DOMAIN)
+    action = domain.actions[0]
+    pre = action.precondition
+    nested = And((And(pre.parts[:2]), And(pre.parts[2:])))
+    wrapped = dataclasses.replace(domain, actions=(dataclasses.replace(action, precondition=nested),))
+    fd_domain, _, _ = fd_task(wrapped, _place_problem(wrapped, ""))
+    forall = [p for p in fd_domain.actions[0].precondition.parts if isinstance(p, Forall)]
+    assert len(forall) == 1
+    assert [str(g) for g in forall[0].body.cond.parts[:2]] == ["(kin ?b ?p)", "(holding ?b)"]

@@ -43,7 +43,7 @@ class _PartialInputs:  # PDDLStream's PartialInputs attributes
 
 class _Info:  # PDDLStream's StreamInfo attributes, with its constructor defaults
     def __init__(self, **kw):
-        self.p_success, self.overhead, self.effort = None, None, None
+        self.p_success, self.overhead, self.effort, self.estimate = None, None, None, False
         self.eager, self.eager_skeleton, self.defer_fn = False, False, lambda *a, **k: False
         self.opt_gen_fn, self.negate, self.simultaneous, self.verbose = _PartialInputs(), False, False, True
         self.__dict__.update(kw)
@@ -89,11 +89,21 @@ def test_pddlstream_info_objects_become_stream_info():
     ({"defer_fn": lambda result, *a: result.is_refined()}, "defer_fn"),
     ({"effort": lambda *xs: 1.0}, "effort function"),
     ({"eager_skeleton": True}, "eager_skeleton"),
+    ({"estimate": True}, "estimate is not supported"),
     ({"shared": True}, "does not implement: shared"),
 ])
 def test_info_fields_we_do_not_implement_are_refused_by_name(fields, message):
     with pytest.raises(ValueError, match=message):
         as_stream_info("next", _Info(**fields))
+
+
+def test_a_refused_callable_is_named_without_its_address():
+    def belief_update(*args):
+        return None
+
+    with pytest.raises(ValueError) as info:
+        as_stream_info("GE", _Info(opt_gen_fn=belief_update))
+    assert "opt_gen_fn=" in str(info.value) and "belief_update" in str(info.value) and " at 0x" not in str(info.value)
 
 
 def test_pddlstream_wild_outputs_are_read():

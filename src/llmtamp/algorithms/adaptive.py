@@ -7,6 +7,12 @@ reference measured them, an LLM planner's latency counting as search time).
 Every called instance stops offering optimistic outputs, so later plans must use real samples or new
 instances; when planning fails, the complexity limit rises. Probabilistically complete: every binding is
 revisited as its priority ages, and the limit grows without bound.
+
+With `reachieve` (PDDLStream's ADAPTIVE), a skeleton also holds the real stream results its plan rests on, bound
+as planned: once planning at a limit finds nothing new, a failure below them draws other values from the same
+instances, so a skeleton found with two particular samples tries any two samples of those samplers (cashpoint:
+two withdrawals from one sampler; continuous_tamp/dual: two colliding placements) instead of waiting for the
+complexity limit to reach each new sample.
 """
 
 from __future__ import annotations
@@ -19,7 +25,8 @@ import time
 from llmtamp.algorithms.bindings import Binding, Skeleton, finish
 from llmtamp.algorithms.feedback import refinement_failure, tell_planner
 from llmtamp.algorithms.run_state import Candidate, RunState
-from llmtamp.algorithms.stream_plan import PlanNotSupported, extract_stream_plan, order_stream_plan
+from llmtamp.algorithms.instances import StreamInstance, StreamResult
+from llmtamp.algorithms.stream_plan import PlanNotSupported, Step, extract_stream_plan, order_stream_plan
 from llmtamp.errors import ConfigError, PlanningError
 
 # WORK_UNITS: the search/sample balance is kept in deterministic work units (roughly milliseconds of this
@@ -54,16 +61,31 @@ class SkeletonQueue:
         return len(self.heap) + len(self.standby)  # standby bindings can still be resampled later
 
     def push(self, b: Binding) -> None:
-        priority = (b.visits + b.attempts, -b.depth, b.skeleton.index)
+        priority = (b.visits + b.attempts, b.skeleton.prebound - b.depth, b.skeleton.index)
         heapq.heappush(self.heap, (priority, next(self.tie), b))
 
     def add(self, skeleton: Skeleton) -> Candidate | None:
         self.skeletons.append(skeleton)
         self.state.stats.skeletons += 1
-        root = Binding(skeleton, 0)
-        if root.done:
-            return finish(self.state, skeleton.plan, {})
-        self.push(root)
+        b = Binding(skeleton, 0)
+        while b.depth < skeleton.prebound:  # bound as planned; they wait in standby until a failure needs them
+            step = b.step()
+            inst = b.instance = self.state.instance_for(step, b.mapping)
+            results = self._results(step, inst)
+            if not results or results[0].outputs != step.outputs:
+                break  # (cannot happen: a planned step's instance holds its result) bind it as any step
+            b.visits = b.calls = 1
+            child = Binding(skeleton, b.depth + 1, {**b.mapping, **dict(zip(step.outputs, step.outputs))},
+                            attempts=b.attempts, parent=b)
+            b.children.append(child)
+            self.standby.append(b)
+            b = child
+        if b.done:
+            cand = finish(self.state, skeleton.plan, b.mapping)
+            if cand is None and b.parent is not None:
+                b.report_failure(any_step=True)
+            return cand
+        self.push(b)
         return self.greedy(skeleton)
 
     def greedy(self, skeleton: Skeleton) -> Candidate | None:
@@ -82,29 +104,37 @@ class SkeletonQueue:
             tell_planner(self.state, refinement_failure(self.state, skeleton.plan, deepest))
         return None
 
-    def process(self, b: Binding) -> Candidate | None:
+    def process(self, b: Binding, resample_planned: bool = True) -> Candidate | None:
+        """Visit `b` once: draw its step's next result(s) and push the children. A binding visited before waits
+        in standby instead while no failure below depends on it, and a step bound as planned (reachieve) also
+        unless `resample_planned`."""
         state = self.state
         if b.done:
             return finish(state, b.skeleton.plan, b.mapping)
         step = b.step()
-        if any(not state.is_real(b.mapping.get(a, a)) for a in step.needs):
-            return None  # cannot happen in dependency order; drop defensively
-        inst = state.instance_for(step, b.mapping)
-        if b.visits and not b.worth_resampling():
+        inst = b.instance  # a binding's mapping never changes: its step's instance is looked up once
+        if inst is None:
+            if any(a not in b.mapping for a in step.optimistic_needs):  # (mapped names are real samples)
+                return None  # cannot happen in dependency order; drop defensively
+            inst = b.instance = state.instance_for(step, b.mapping)
+        if b.visits and (not b.worth_resampling() or (not resample_planned and b.depth < b.skeleton.prebound)):
             self.standby.append(b)
             return None
         b.visits += 1
         b.flagged = False
-        results = inst.all_results()
+        results = self._results(step, inst)
         if b.calls >= len(results) and not inst.enumerated:
             state.call(inst, disable=True)
-            results = inst.all_results()
+            results = self._results(step, inst)
         new = results[b.calls:b.calls + self.results_per_visit] if self.results_per_visit else results[b.calls:]
         b.calls += len(new)
         for r in new:
             mapping = dict(b.mapping)
             mapping.update(zip(step.outputs, r.outputs))
-            child = Binding(b.skeleton, b.depth + 1, mapping, attempts=b.attempts + r.call_index, parent=b)
+            # the value a real step (reachieve) was planned with costs no attempt: the first dive binds the
+            # plan as planned, at the priority it had when real facts were no steps
+            drawn = 0 if step.planned and r.outputs == step.outputs else r.call_index
+            child = Binding(b.skeleton, b.depth + 1, mapping, attempts=b.attempts + drawn, parent=b)
             b.children.append(child)
             if child.done:
                 cand = finish(state, child.skeleton.plan, child.mapping)
@@ -121,8 +151,21 @@ class SkeletonQueue:
             state.stats.backtrack_failures += 1
         return None
 
-    def run_for(self, budget: float) -> Candidate | None:
-        """Process bindings until `budget` work units of sampling are spent (see WORK_UNITS)."""
+    @staticmethod
+    def _results(step: Step, inst: StreamInstance) -> list[StreamResult]:
+        """The results of `inst` in the order a binding of `step` takes them: for a real step (reachieve) on
+        its own instance, the result the plan was found with first, so a skeleton's first dive binds the plan as
+        planned; the other results (and new samples) follow in call order."""
+        results = inst.all_results()
+        if step.planned and step.outputs and inst.inputs == step.inputs:
+            for i, r in enumerate(results):
+                if r.outputs == step.outputs:
+                    return results if i == 0 else [r] + results[:i] + results[i + 1:]
+        return results
+
+    def run_for(self, budget: float, resample_planned: bool = True) -> Candidate | None:
+        """Process bindings until `budget` work units of sampling are spent (see WORK_UNITS); the steps bound as
+        planned (reachieve) are drawn again only with `resample_planned`."""
         for b in self.standby:  # downstream failures since last time may make them worth sampling again
             self.push(b)
         self.standby.clear()
@@ -132,7 +175,7 @@ class SkeletonQueue:
             _, _, b = heapq.heappop(self.heap)
             calls, created = self.state.stats.stream_evaluations, self.state.instantiator.created
             t0 = time.perf_counter()
-            cand = self.process(b)
+            cand = self.process(b, resample_planned)
             if self.wall_clock:
                 self.sample_units += time.perf_counter() - t0
             else:
@@ -152,6 +195,7 @@ def solve_adaptive(
     balance: str = "work_units",
     results_per_visit: int = 1,
     stream_order: str = "fail_first",
+    reachieve: bool = False,
 ) -> Candidate | None:
     if balance not in BALANCES:
         raise ConfigError(f"adaptive: unknown balance {balance!r} (expected one of {', '.join(BALANCES)})")
@@ -171,20 +215,21 @@ def solve_adaptive(
         if key != stale_key:
             active = state.active(limit)
             problem = state.build_problem(active.complexity)
-            result = state.plan(problem)
+            result = state.plan(problem, active=active)
             search_units = state.stats.search_time_s if wall_clock else search_units + PLAN_UNITS + len(problem.init) / FACTS_PER_UNIT
             state.events.emit("iteration", iteration=state.stats.iterations, complexity=limit, skeletons=len(queue.skeletons), queue=len(queue))
             if result.outcome == "error":
                 raise PlanningError(f"task planner failed: {result.message}")
             if result.solved:
                 try:
-                    sp = extract_stream_plan(state, result.solution(), active)
+                    sp = extract_stream_plan(state, result.solution(), active, reachieve)
                 except PlanNotSupported as exc:
                     state.events.emit("unsupported_plan", reason=str(exc))
                     tell_planner(state, f"The plan is not executable: {exc}")
                     sp = None
-                if sp is not None:
-                    sp.steps = order_stream_plan(sp.steps, state.info, stream_order)
+                if sp is not None:  # steps bound as planned (reachieve) first, in dependency order
+                    sp.steps = [s for s in sp.steps if s.planned] + order_stream_plan(
+                        [s for s in sp.steps if not s.planned], state.info, stream_order)
                     cand = queue.add(Skeleton(sp, len(queue.skeletons), result.cost or 0.0))
             else:
                 stale_key = key
@@ -201,7 +246,9 @@ def solve_adaptive(
             if key == stale_key:
                 idle = IDLE_SAMPLING_UNITS / UNITS_PER_SECOND if wall_clock else IDLE_SAMPLING_UNITS
                 budget = max(budget, idle)  # nothing new to plan with: sample
-            cand = queue.run_for(max(budget, 0.0))
+            # the real values a skeleton was planned with are drawn again only once planning at this limit
+            # found nothing new: while it does, the planner picks among the values there are
+            cand = queue.run_for(max(budget, 0.0), resample_planned=key == stale_key)
         if cand is not None:
             if best is None or cand.cost < best.cost:
                 best = cand

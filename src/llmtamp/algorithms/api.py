@@ -107,8 +107,8 @@ def solve(
     is given the RunState (object table, optimistic origins, stream instances) before the first call. `event_log` is a path for the JSONL event log.
     `stream_overrides` replaces stream callables by name (e.g. an LLM sampler). `settings` (default:
     EngineSettings()) are the algorithm's parameters; keyword `overrides` name EngineSettings fields
-    (`search_sample_ratio=2`, `max_step_calls=20`, `unit_costs=True` ...) and replace them; an unknown one or a
-    bad value is a ConfigError naming it. `progress(stats)` is called now and then during the run. `seed` is
+    (`search_sample_ratio=2`, `max_step_calls=20`, `unit_costs=True`, PDDLStream's `unit_efforts`, `max_effort`
+    and `effort_weight` ...) and replace them; an unknown one or a bad value is a ConfigError naming it. `progress(stats)` is called now and then during the run. `seed` is
     recorded; domains seed their samplers themselves (the engine draws no random numbers).
     """
     from llmtamp.errors import ConfigError
@@ -156,7 +156,8 @@ def _solve(problem, algorithm, max_time, seed, planner, stream_info, event_log, 
     try:
         state = RunState(
             problem, planner=planner, stream_info=stream_info, max_time=max_time, unit_costs=engine.unit_costs,
-            events=events, stream_overrides=stream_overrides, progress=progress,
+            unit_efforts=engine.unit_efforts, max_effort=engine.max_effort, effort_weight=engine.effort_weight,
+            events=events, stream_overrides=stream_overrides, progress=progress, retract_stale=engine.retract_stale,
         )
     except Deadline:  # instantiating the initial facts used up the time
         events.emit("end", reason="timeout")
@@ -190,11 +191,12 @@ def _solve(problem, algorithm, max_time, seed, planner, stream_info, event_log, 
     return Solution(plan, cand.cost, certificate, stats, "solved")
 
 
-# the EngineSettings fields each algorithm takes (all of them also honour unit_costs, through the RunState)
+# the EngineSettings fields each algorithm takes (all of them also honour unit_costs and retract_stale, and the
+# focused family unit_efforts / max_effort / effort_weight, through the RunState)
 _ALGORITHM_FIELDS = {
     "adaptive": ("search_sample_ratio", "balance", "results_per_visit", "stream_order", "initial_complexity",
-                 "max_complexity", "success_cost"),
-    "bilevel": ("max_step_calls", "stream_order", "initial_complexity", "success_cost"),
+                 "max_complexity", "success_cost", "reachieve"),
+    "bilevel": ("max_step_calls", "stream_order", "initial_complexity", "success_cost", "reenable_disabled"),
     "focused": ("stream_order", "max_complexity", "success_cost"),
     "incremental": ("max_complexity", "success_cost"),
 }

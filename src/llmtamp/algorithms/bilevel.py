@@ -7,7 +7,9 @@ most `max_step_calls` calls per assignment of the earlier steps; revisiting a st
 earlier samples before drawing new ones. When the search is exhausted, the deepest failing step is diagnosed:
 if objects in the initial state caused it, the failed action must wait until they are moved
 (failure_constraints); otherwise that step's optimistic instance is retired. Then it re-plans, keeping every
-sample and cache.
+sample and cache. With `reenable_disabled`, the retired instances that can still give samples are enabled again
+before the run gives up (as PDDLStream re-enables disabled instances when the complexity rises), and the limit
+jumps to where the first of them re-enters the task.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import math
 from llmtamp.algorithms.bindings import finish
 from llmtamp.algorithms.failure_constraints import add_failure_constraint
 from llmtamp.algorithms.feedback import refinement_failure, tell_planner
+from llmtamp.algorithms.instances import StreamInstance
 from llmtamp.algorithms.run_state import Candidate, RunState
 from llmtamp.algorithms.stream_plan import PlanNotSupported, StreamPlan, extract_stream_plan, order_stream_plan
 from llmtamp.errors import PlanningError
@@ -91,10 +94,11 @@ def backtrack(state: RunState, sp: StreamPlan, max_step_calls: int) -> tuple[Can
 
 def solve_bilevel(
     state: RunState, max_step_calls: int = 10, stream_order: str = "fail_first", initial_complexity: int = 0,
-    success_cost: float = math.inf,
+    success_cost: float = math.inf, reenable_disabled: bool = True,
 ) -> Candidate | None:
     best: Candidate | None = None
     limit = initial_complexity
+    retired: list[StreamInstance] = []  # instances this run disabled after a failed refinement
     while True:
         state.check_time()
         state.stats.iterations += 1
@@ -103,12 +107,20 @@ def solve_bilevel(
         if len(state.opt_results) > MAX_OPTIMISTIC_RESULTS:
             raise PlanningError("optimistic instantiation does not terminate (generator cycle?); use adaptive")
         active = state.active(limit)
-        result = state.plan(state.build_problem(active.complexity))
+        result = state.plan(state.build_problem(active.complexity), active=active)
         if result.outcome == "error":
             raise PlanningError(f"task planner failed: {result.message}")
         if not result.solved:
             if not state.pending_beyond(limit) and result.proves_unsolvable:
-                return best  # raising the limit cannot change the task any more
+                revived = [i for i in retired if not i.enumerated] if reenable_disabled else []
+                if not revived:
+                    return best  # raising the limit cannot change the task any more
+                for inst in revived:
+                    inst.disabled = False
+                retired.clear()
+                # nothing else is pending: the task changes first where a revived instance's result enters it
+                limit = max(limit + 1, min(_result_complexity(state, i) for i in revived))
+                continue
             limit += 1
             continue
         try:
@@ -129,5 +141,13 @@ def solve_bilevel(
             continue
         tell_planner(state, refinement_failure(state, sp, failed))
         if not add_failure_constraint(state, sp, failed, mapping):
-            step = sp.steps[failed]
-            state.instance_for(step, {}).disabled = True
+            inst = state.instance_for(sp.steps[failed], {})
+            if not inst.disabled:
+                inst.disabled = True
+                retired.append(inst)
+
+
+def _result_complexity(state: RunState, inst: StreamInstance) -> int:
+    """The complexity of `inst`'s optimistic result once it is enabled (as RunState.active computes it)."""
+    dc = max((state.complexity_of(f) for f in inst.domain_facts()), default=0)
+    return dc + (0 if inst.stream.is_test else inst.num_calls + 1)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from llmtamp.algorithms.instances import StreamInstance
 from llmtamp.algorithms.run_state import Candidate, RunState
 from llmtamp.algorithms.stream_plan import Step, StreamPlan
 
@@ -14,9 +15,12 @@ class Skeleton:
     index: int  # creation order
     cost: float
     affected: list[set[int]] = field(default_factory=list)  # step -> later steps that use its outputs
+    prebound: int = 0  # leading steps the plan was found with (reachieve): the first dive starts below them
 
     def __post_init__(self) -> None:
         steps = self.plan.steps
+        while self.prebound < len(steps) and steps[self.prebound].planned:
+            self.prebound += 1
         producer = {o: i for i, s in enumerate(steps) for o in s.outputs}
         users: list[set[int]] = [set() for _ in steps]
         for j, s in enumerate(steps):
@@ -42,6 +46,7 @@ class Binding:
     children: list["Binding"] = field(default_factory=list)
     parent: "Binding | None" = None
     flagged: bool = False  # a failure below, at a step that depends on this step's outputs, since last visit
+    instance: StreamInstance | None = None  # the current step's instance under `mapping`, found on the first visit
 
     def worth_resampling(self) -> bool:
         """Only if something below it failed at a step that depends on this step's outputs.

@@ -28,7 +28,7 @@ def solve_focused(state: RunState, stream_order: str = "fail_first", max_complex
         state.stats.complexity = limit
         state.expand(limit)
         active = state.active(limit)
-        result = state.plan(state.build_problem(active.complexity))
+        result = state.plan(state.build_problem(active.complexity), active=active)
         if result.outcome == "error":
             raise PlanningError(f"task planner failed: {result.message}")
         if not result.solved:

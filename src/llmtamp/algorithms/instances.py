@@ -97,7 +97,9 @@ class Instantiator:
     """Creates each stream instance once, when the last of its domain facts arrives (semi-naive join).
 
     A new fact is joined only against the facts already seen for the other domain atoms of each stream, so
-    adding a fact never re-joins everything.
+    adding a fact never re-joins everything. A fact may first join only the streams whose instances add no
+    complexity (no outputs: tests, rules, functions), and the others later. A retracted fact stops joining (its
+    instances so far stay).
     """
 
     TICK_EVERY = 512  # joined bindings between two deadline checks
@@ -111,8 +113,8 @@ class Instantiator:
         for s in streams:
             for i, atom in enumerate(s.domain):
                 self.by_pred[atom.pred].append((s, i))
-        self.seen: dict[tuple[str, int], list[dict[str, str]]] = defaultdict(list)
-        self.facts: set[Fact] = set()
+        self.seen: dict[tuple[str, int], dict[Fact, dict[str, str]]] = defaultdict(dict)  # in arrival order
+        self.facts: dict[Fact, bool] = {}  # joined fact -> with every stream (else only those without outputs)
         self.instances: dict[tuple[str, tuple[str, ...]], StreamInstance] = {}
         self.pending: list[tuple[int, int, StreamInstance]] = []  # heap by creation complexity
         self._tie = itertools.count()
@@ -122,21 +124,23 @@ class Instantiator:
         out = [self._instance(s, (), 0) for s in self.streams if not s.domain]
         return [i for i in out if i is not None]
 
-    def add_fact(self, fact: Fact, complexity_of) -> list[StreamInstance]:
-        """Register `fact`; returns the instances it completes (new ones only)."""
-        if fact in self.facts:
+    def add_fact(self, fact: Fact, complexity_of, with_outputs: bool = True) -> list[StreamInstance]:
+        """Register `fact` with the streams without outputs, and with the others too if `with_outputs`; returns
+        the instances it completes (new ones only)."""
+        joined = self.facts.get(fact)  # None: not yet; False: with the streams without outputs; True: all
+        if joined or (joined is False and not with_outputs):
             return []
-        self.facts.add(fact)
+        self.facts[fact] = with_outputs
         new = []
         for stream, index in self.by_pred.get(fact[0], ()):
+            if (joined is False and not stream.outputs) or (not with_outputs and stream.outputs):
+                continue
             binding = _unify(stream.domain[index], fact)
             if binding is None:
                 continue
-            self.seen[(stream.name, index)].append(binding)
+            self.seen[(stream.name, index)][fact] = binding
             for full in self._join(stream, index, binding):
-                self._joined += 1
-                if self.tick is not None and self._joined % self.TICK_EVERY == 0:
-                    self.tick()
+                self._count_join()
                 inputs = tuple(full[v] for v in stream.inputs)
                 old = self.instances.get((stream.name, inputs))
                 if old is not None and old.queued:
@@ -147,16 +151,57 @@ class Instantiator:
                     new.append(inst)
         return new
 
-    def _join(self, stream: StreamDef, fixed: int, binding: dict[str, str]) -> Iterator[dict[str, str]]:
+    def _count_join(self) -> None:
+        """One more joined binding; every TICK_EVERY of them, the deadline check (which may raise)."""
+        self._joined += 1
+        if self.tick is not None and self._joined % self.TICK_EVERY == 0:
+            self.tick()
+
+    def retract(self, fact: Fact) -> None:
+        """Stop joining `fact` with later facts; adding it again re-joins it as new."""
+        if self.facts.pop(fact, None) is None:
+            return
+        for stream, index in self.by_pred.get(fact[0], ()):
+            self.seen[(stream.name, index)].pop(fact, None)
+
+    def would_complete(self, facts: list[Fact]) -> bool:
+        """Whether joining `facts` (those so far joined only with the streams without outputs) with the streams
+        with outputs would complete an instance that is not queued yet; joins and records nothing."""
+        extra: dict[tuple[str, int], list[dict[str, str]]] = defaultdict(list)
+        starts = []
+        for fact in facts:
+            if self.facts.get(fact) is not False:
+                continue
+            for stream, index in self.by_pred.get(fact[0], ()):
+                binding = _unify(stream.domain[index], fact) if stream.outputs else None
+                if binding is not None:
+                    extra[(stream.name, index)].append(binding)  # the parts join each other too
+                    starts.append((stream, index, binding))
+        for stream, index, binding in starts:
+            for full in self._join(stream, index, binding, extra):
+                self._count_join()
+                old = self.instances.get((stream.name, tuple(full[v] for v in stream.inputs)))
+                if old is None or not old.queued:
+                    return True
+        return False
+
+    def _join(self, stream: StreamDef, fixed: int, binding: dict[str, str],
+              extra: dict[tuple[str, int], list[dict[str, str]]] | None = None) -> Iterator[dict[str, str]]:
+        """The full bindings of `stream`'s domain with atom `fixed` bound, from the seen facts (and `extra`)."""
+        def candidates(i: int):
+            seen = self.seen[(stream.name, i)].values()
+            more = extra.get((stream.name, i), ()) if extra else ()
+            return itertools.chain(seen, more) if more else seen
+
         others = [i for i in range(len(stream.domain)) if i != fixed]
         # most constrained first: fewest seen facts
-        others.sort(key=lambda i: len(self.seen[(stream.name, i)]))
+        others.sort(key=lambda i: len(self.seen[(stream.name, i)]) + (len(extra.get((stream.name, i), ())) if extra else 0))
 
         def rec(k: int, b: dict[str, str]):
             if k == len(others):
                 yield b
                 return
-            for cand in self.seen[(stream.name, others[k])]:
+            for cand in candidates(others[k]):
                 merged = _merge(b, cand)
                 if merged is not None:
                     yield from rec(k + 1, merged)

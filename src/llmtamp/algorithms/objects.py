@@ -76,9 +76,14 @@ class ObjectTable:
         return name
 
     def is_optimistic(self, name: str) -> bool:
-        return name.startswith("#")
+        return is_optimistic_name(name)
 
     def value(self, name: str) -> Any:
         if name in self.optimistic:
             return self.optimistic[name]
         return self.value_of[name]
+
+
+def is_optimistic_name(name: str) -> bool:
+    """Whether `name` is an optimistic object's (see `ObjectTable.new_optimistic`)."""
+    return name.startswith("#")

@@ -16,6 +16,7 @@ import time
 from typing import Any
 
 from llmtamp.algorithms.compile import compile_negated, failed_predicate, find_negated_tests
+from llmtamp.algorithms.effort import ActionEffort, least_effort, stream_effort
 from llmtamp.algorithms.exogenous import compile_exogenous
 from llmtamp.algorithms.instances import Fact, Instantiator, StreamInstance, StreamResult
 from llmtamp.algorithms.objects import ObjectTable
@@ -92,6 +93,7 @@ class ActiveSet:
     limit: float
     complexity: dict[Fact, int]
     achiever: dict[Fact, StreamResult]
+    effort: dict[Fact, float] | None = None  # least effort of each fact, when efforts are on (effort.py)
 
 
 @dataclasses.dataclass
@@ -111,9 +113,13 @@ class RunState:
         stream_info: dict[str, StreamInfo] | None = None,
         max_time: float = math.inf,
         unit_costs: bool = False,
+        unit_efforts: bool = False,
+        max_effort: float = math.inf,
+        effort_weight: float | None = None,
         events: EventLog | None = None,
         stream_overrides: dict[str, Any] | None = None,
         progress=None,
+        retract_stale: bool = True,
     ):
         self.start = time.perf_counter()
         self.progress = progress  # called with the Stats now and then (e.g. the harness heartbeat)
@@ -121,9 +127,11 @@ class RunState:
         self.planner = planner
         self.events = events or EventLog()
         self.stats = Stats()
-        # as PDDLStream reads a program: predicates only the stream files use need no declaration
-        undeclared = dict(parse_stream_files(problem.stream_pddl).undeclared)
-        domain = parse_domain(problem.domain_pddl, "domain.pddl", pddlstream=True, extra_predicates=undeclared)
+        # as PDDLStream reads a program: predicates only the stream files use, and functions they define, need no
+        # declaration in the domain
+        unbound = parse_stream_files(problem.stream_pddl)
+        domain = parse_domain(problem.domain_pddl, "domain.pddl", pddlstream=True, extra_predicates=dict(unbound.undeclared),
+                              extra_functions={s.name: len(s.inputs) for s in unbound.streams if s.kind == "function"})
         _refuse_types(domain)
         self.stream_file = parse_stream_files(problem.stream_pddl, domain)
         streams = list(self.stream_file.streams)
@@ -142,6 +150,12 @@ class RunState:
         unknown = set(self.info) - set(self.streams)
         if unknown:
             raise ConfigError(f"stream_info names unknown streams: {', '.join(sorted(unknown))}")
+        # effort of each stream's optimistic results (effort.py); with max_effort or an effort_weight the
+        # optimistic task keeps each fact's least-effort achiever and drops those at max_effort or above
+        self.effort = {name: stream_effort(self.info.get(name), unit_efforts) for name in self.streams}
+        self.max_effort = max_effort
+        self.effort_weight = effort_weight
+        self.uses_effort = max_effort < math.inf or effort_weight is not None
         for label, m in (("stream_map", problem.stream_map), ("stream_overrides", stream_overrides or {})):
             if not isinstance(m, dict):
                 raise ConfigError(f"{label} must be a dict of stream name -> callable, got {type(m).__name__}")
@@ -175,6 +189,12 @@ class RunState:
         self.opt_results: list[StreamResult] = []
         self.opt_origin: dict[str, StreamResult] = {}  # optimistic object -> the result that introduced it
         self.opt_complexity: dict[Fact, int] = {}
+        # engine.retract_stale: optimistic facts whose every achiever is disabled or enumerated (or rests on such
+        # a fact) are kept out of the joins until an achiever is live again (`retract_stale`)
+        self.retract_stale = retract_stale
+        self.retracted: dict[Fact, None] = {}  # a dict: joined again in a reproducible order
+        self.opt_achievers: dict[Fact, list[StreamResult]] = {}
+        self.opt_dependents: dict[Fact, list[StreamResult]] = {}  # optimistic fact -> results resting on it
         # negated tests run on demand; instantiation checks the deadline (joins can grow quadratically)
         self.instantiator = Instantiator([s for s in streams if s.name not in self.negated], tick=self.check_time)
         self.waiting: dict[Fact, list[StreamInstance]] = {}  # optimistic fact -> functions/rules to redo when real
@@ -324,25 +344,34 @@ class RunState:
             return
         self.evaluations[fact] = complexity
         self.real_achiever[fact] = result
+        self.retracted.pop(fact, None)
         for inst in self.waiting.pop(fact, ()):  # instances that were optimistic only through this fact
             self._on_new_instance(inst)
-        if complexity > self.join_limit:
-            # joined only when the complexity limit reaches it: every instance it completes would lie beyond
-            # the limit anyway, and joining every deep sample at once grows the instances quadratically
-            heapq.heappush(self.deferred, (complexity, next(self._tie), fact))
-            return
         self._join(fact)
 
     def _join(self, fact: Fact) -> None:
-        for inst in self.instantiator.add_fact(fact, self.complexity_of):
+        """Join `fact` as far as the limit reached so far allows; the rest of it waits in `deferred`.
+
+        A fact at complexity c completes instances at c (streams without outputs) and at c + 1 (streams with
+        outputs): each part is joined only when a limit reaches it, as any instance it completes would lie
+        beyond the limit anyway, and joining every deep fact at once grows the instances quadratically (or,
+        through a Cartesian-product domain, cubically)."""
+        c = self.complexity_of(fact)
+        if c > self.join_limit:
+            heapq.heappush(self.deferred, (c, next(self._tie), fact))
+            return
+        with_outputs = c + 1 <= self.join_limit
+        for inst in self.instantiator.add_fact(fact, self.complexity_of, with_outputs):
             self._on_new_instance(inst)
+        if not with_outputs:
+            heapq.heappush(self.deferred, (c + 1, next(self._tie), fact))
 
     def release(self, limit: float) -> None:
-        """Join the facts deferred so far whose complexity is within `limit` (see add_real_fact, _add_optimistic)."""
+        """Join the facts (or the parts of them, see `_join`) deferred so far that `limit` reaches."""
         self.join_limit = max(self.join_limit, limit)
         while self.deferred and self.deferred[0][0] <= limit:
             _, _, fact = heapq.heappop(self.deferred)
-            if self.complexity_of(fact) <= limit and (fact in self.evaluations or fact in self.opt_complexity):
+            if (fact in self.evaluations or fact in self.opt_complexity) and fact not in self.retracted:
                 self._join(fact)
 
     def _wait_for_real(self, inst: StreamInstance) -> bool:
@@ -460,18 +489,24 @@ class RunState:
         Instances of `eager` streams whose inputs are all real are evaluated for real instead.
         """
         n = 0
+        if self.retract_stale:
+            self._reconcile_stale()
         self.release(limit)
         for inst in self.instantiator.pop_pending(limit):
             s = inst.stream
             if s.kind in ("function", "rule") or self.is_negated(s) or inst.disabled or inst.enumerated:
                 continue
+            if self.retracted and any(f in self.retracted for f in inst.domain_facts()):
+                inst.queued = False  # rests on a stale fact: queued again if that fact is joined again
+                continue
             info = self.info.get(s.name)
+            effort = self.effort[s.name]
             real_inputs = all(self.is_real(a) for a in inst.inputs)
-            if info is not None and (info.eager or info.p_success == 0) and real_inputs:
+            if ((info is not None and info.eager) or effort == math.inf) and real_inputs:
                 self.call(inst)
                 continue
-            if info is not None and info.p_success == 0:
-                continue  # never succeeds optimistically: only a real evaluation can certify its facts
+            if effort >= self.max_effort:
+                continue  # never assumed optimistically (p_success=0: only a real evaluation certifies its facts)
             if inst.optimistic_result is None:
                 outs = tuple(self.table.new_optimistic(s.name, p) for p in s.outputs)
                 r = StreamResult(inst, outs, True)
@@ -485,13 +520,64 @@ class RunState:
 
     def _add_optimistic(self, r: StreamResult, c: int) -> None:
         self.opt_results.append(r)
+        if self.retract_stale:
+            for f in r.domain_facts():
+                if f not in self.evaluations:
+                    self.opt_dependents.setdefault(f, []).append(r)
+            for f in r.certified():
+                if f not in self.evaluations:
+                    self.opt_achievers.setdefault(f, []).append(r)
         for f in r.certified():
             if f not in self.evaluations and f not in self.opt_complexity:
                 self.opt_complexity[f] = c
-                if c > self.join_limit:  # as a deep real fact (add_real_fact): joined once a limit reaches it
-                    heapq.heappush(self.deferred, (c, next(self._tie), f))
-                    continue
                 self._join(f)
+
+    def _stale(self, r: StreamResult) -> bool:
+        inst = r.instance
+        return inst.disabled or inst.enumerated or any(f in self.retracted for f in inst.domain_facts())
+
+    def _retract_from(self, r: StreamResult, real: set[Fact]) -> None:
+        """`r`'s instance was just disabled or enumerated: retract its optimistic facts and all that rest on them
+        before its new real facts (`real`, kept) join: a real sample must not pair with the optimistic facts it
+        replaces."""
+        work = [r]
+        while work:
+            x = work.pop()
+            for f in x.certified():
+                if f in self.evaluations or f in self.retracted or f in real:
+                    continue
+                if any(a is not x and not self._stale(a) for a in self.opt_achievers.get(f, ())):
+                    continue
+                self.retracted[f] = None
+                self.instantiator.retract(f)
+                work.extend(self.opt_dependents.get(f, ()))
+
+    def _reconcile_stale(self) -> None:
+        """Bring `retracted` up to date with every instance's flags (set anywhere: algorithms re-enable and
+        disable instances directly): retract the stale facts, join again the facts live again.
+
+        PDDLStream rebuilds its optimistic layer every iteration from the live instances; this keeps the real
+        joins incremental and changes only the optimistic facts whose liveness changed."""
+        live: set[Fact] = set()
+        todo = [r for r in self.opt_results if not (r.instance.disabled or r.instance.enumerated)]
+        while todo:  # results in creation order: one pass unless a fact has a later live achiever
+            rest = []
+            for r in todo:
+                if all(f in self.evaluations or f in live for f in r.domain_facts()):
+                    live.update(f for f in r.certified() if f not in self.evaluations)
+                else:
+                    rest.append(r)
+            if len(rest) == len(todo):
+                break
+            todo = rest
+        for f in list(self.retracted):
+            if f in live:
+                self.retracted.pop(f, None)
+                self._join(f)
+        for f in self.opt_achievers:
+            if f not in live and f not in self.evaluations and f not in self.retracted:
+                self.retracted[f] = None
+                self.instantiator.retract(f)
 
     def call(self, inst: StreamInstance, disable: bool = False) -> list[StreamResult]:
         """One real call of a stream instance (inputs must be real); returns its new results."""
@@ -570,6 +656,8 @@ class RunState:
             if s.outputs:
                 self.stats.samples_used += len(results)
                 self.stats.outputs_by_stream[s.name] += len(results)
+        if self.retract_stale and inst.optimistic_result is not None and (inst.disabled or inst.enumerated):
+            self._retract_from(inst.optimistic_result, {f for r in results for f in r.certified()})
         if s.fluents:
             if not results:
                 self._block_in_state(inst)
@@ -600,6 +688,7 @@ class RunState:
     def active(self, limit: float) -> ActiveSet:
         comp = {f: c for f, c in self.evaluations.items() if c <= limit}
         achiever: dict[Fact, StreamResult] = {}
+        usable: list[StreamResult] = []  # every result within the limit (for the least-effort achievers)
         for r in self.opt_results:
             inst = r.instance
             if inst.disabled or inst.enumerated:
@@ -618,11 +707,21 @@ class RunState:
             c = dc + (0 if inst.stream.is_test else inst.num_calls + 1)
             if c > limit:
                 continue
+            if self.uses_effort:
+                usable.append(r)
             for f in r.certified():
                 if f not in comp:
                     comp[f] = c
                     achiever[f] = r
-        return ActiveSet(limit, comp, achiever)
+        if not self.uses_effort:
+            return ActiveSet(limit, comp, achiever)
+        real = [f for f in comp if f not in achiever]
+        effort, achiever = least_effort(real, usable, self.result_effort, self.max_effort)
+        return ActiveSet(limit, {f: c for f, c in comp.items() if f in effort}, achiever, effort)
+
+    def result_effort(self, r: StreamResult) -> float:
+        """The effort of an optimistic result (one per instance here, so its stream's effort)."""
+        return self.effort[r.stream.name]
 
     def build_problem(self, facts, real_only: bool = False) -> Problem:
         atoms = sorted(set(facts) | self.failed | self.constraint_facts)
@@ -644,10 +743,16 @@ class RunState:
                     init.append(NumericFact(FuncTerm(key[0], key[1:]), self.numeric[key]))
         return Problem("optimistic", self.domain.name, objects, tuple(init), self.goal, metric)
 
-    def plan(self, problem: Problem, domain: Domain | None = None) -> PlanResult:
+    def plan(self, problem: Problem, domain: Domain | None = None, active: ActiveSet | None = None) -> PlanResult:
+        """One planner call; for an optimistic task (`active`) with an effort_weight, a planner that takes
+        `action_costs` (Fast Downward) charges each ground action its stream effort too (effort.py)."""
         self.check_time()
         t0 = time.perf_counter()
-        result = self.planner.solve(domain or self.domain, problem, time_limit=max(self.remaining(), 0.01))
+        domain = domain or self.domain
+        extra: dict[str, Any] = {}
+        if self.effort_weight and active is not None and getattr(self.planner, "takes_action_costs", False):
+            extra["action_costs"] = ActionEffort(domain, active.achiever, self.result_effort, self.effort_weight)
+        result = self.planner.solve(domain, problem, time_limit=max(self.remaining(), 0.01), **extra)
         self.stats.planner_calls += 1
         self.stats.planner_outcomes[result.outcome] += 1
         self.stats.search_time_s += time.perf_counter() - t0
@@ -700,8 +805,21 @@ class RunState:
         return not self.table.is_optimistic(name)
 
     def pending_beyond(self, limit: float) -> bool:
-        """Whether raising the complexity limit could still change the optimistic task."""
-        if self.instantiator.min_pending < math.inf or self.deferred:
+        """Whether raising the complexity limit could still change the optimistic task. Changes nothing: the
+        parts of facts `_join` deferred (their streams with outputs) count only if joining them would complete
+        an instance, so a fact no such stream can use does not keep a run from giving up."""
+        if self.instantiator.min_pending < math.inf:
+            return True
+        parts = []
+        for _, _, fact in self.deferred:
+            if fact in self.retracted or not (fact in self.evaluations or fact in self.opt_complexity):
+                continue  # dead, or rejoined by _reconcile_stale itself when live again
+            joined = self.instantiator.facts.get(fact)
+            if joined is None:
+                return True  # a whole fact beyond the join limit
+            if joined is False:
+                parts.append(fact)
+        if parts and self.instantiator.would_complete(parts):
             return True
         if any(c > limit for c in self.evaluations.values()):
             return True

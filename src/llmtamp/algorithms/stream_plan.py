@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 from llmtamp.algorithms.compile import FAILED_PREFIX
 from llmtamp.algorithms.instances import Fact
+from llmtamp.algorithms.objects import is_optimistic_name
 from llmtamp.algorithms.run_state import ActiveSet, RunState
 from llmtamp.errors import ConfigError, ValidationError
 from llmtamp.pddl.model import Param
@@ -27,12 +28,17 @@ class Step:
     inputs: tuple[str, ...]
     outputs: tuple[str, ...] = ()
     fluent_facts: tuple = ()  # a fluent test: the state's facts of its :fluents predicates where the plan uses it
+    # reachieve: a real result the plan was found with (outputs real), or a passed test on such values; a
+    # skeleton starts bound to it and binds it again only when a failure below depends on it
+    planned: bool = field(default=False, compare=False)
 
     needs: tuple[str, ...] = field(init=False, repr=False, compare=False)  # inputs + fluent-fact objects
+    optimistic_needs: tuple[str, ...] = field(init=False, repr=False, compare=False)  # those a binding must map
 
     def __post_init__(self) -> None:
         # every object the step's evaluation depends on (read on ADAPTIVE's hot path, so computed once)
         object.__setattr__(self, "needs", self.inputs + tuple(a for f in self.fluent_facts for a in f[1:]))
+        object.__setattr__(self, "optimistic_needs", tuple(a for a in self.needs if is_optimistic_name(a)))
 
     def __repr__(self) -> str:
         outs = f"->({' '.join(self.outputs)})" if self.outputs else ""
@@ -53,7 +59,13 @@ class PlanNotSupported(Exception):
     """The optimistic plan does not hold in our semantics of the optimistic task (e.g. a planner bug)."""
 
 
-def extract_stream_plan(state: RunState, plan: list[tuple[str, tuple[str, ...]]], active: ActiveSet) -> StreamPlan:
+def extract_stream_plan(state: RunState, plan: list[tuple[str, tuple[str, ...]]], active: ActiveSet,
+                        reachieve: bool = False) -> StreamPlan:
+    """The stream plan of `plan`: the optimistic results its facts rest on, in dependency order. With
+    `reachieve` (PDDLStream's ADAPTIVE), the real stream results its facts rest on are steps too, back to the
+    initial facts: a binding may then give their outputs other values of the same instances (a skeleton found
+    with two particular samples stands for any two samples of those samplers), and the tests on those values
+    are steps that run again on the new ones."""
     domain = state.domain
     facts = sorted(active.complexity) + sorted(state.failed) + sorted(state.constraint_facts)
     names = {a for f in facts for a in f[1:]} | {a for _, args in plan for a in args}
@@ -97,8 +109,18 @@ def extract_stream_plan(state: RunState, plan: list[tuple[str, tuple[str, ...]]]
     steps: list[Step] = []
     done: set[int] = set()
 
+    rebound: set[str] = set()  # real objects a binding may give other values (outputs of real steps)
+
     def need(fact: Fact) -> None:
         if fact in state.evaluations and state.evaluations[fact] <= active.limit:
+            real = state.real_achiever.get(fact) if reachieve else None
+            if real is None or real.stream.fluents or real.stream.kind == "rule" or id(real) in done:
+                return  # an initial (or wild) fact, a rule's (its facts are not checked again), or taken
+            done.add(id(real))
+            for d in real.domain_facts():
+                need(d)
+            steps.append(Step(real.stream, real.instance.inputs, real.outputs, planned=True))
+            rebound.update(real.outputs)
             return
         r = active.achiever.get(fact)
         if r is None:
@@ -125,7 +147,9 @@ def extract_stream_plan(state: RunState, plan: list[tuple[str, tuple[str, ...]]]
         if all(state.is_real(a) for a in step.needs):
             inst = state.instance_for(step, {})
             if inst.num_calls and inst.successes:
-                continue  # already evaluated and passed
+                if not any(a in rebound for a in step.needs):
+                    continue  # already evaluated and passed (on values no binding will change)
+                step = Step(stream, step.inputs, (), step.fluent_facts, planned=True)
         for f in _domain_of(stream, step.inputs):
             need(f)
         steps.append(step)

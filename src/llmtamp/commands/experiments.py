@@ -7,30 +7,31 @@ import json
 import signal
 from pathlib import Path
 
+from llmtamp.commands.arguments import path
 from llmtamp.errors import ConfigError
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("sweep", help="run (or resume) a sweep spec into a results store")
-    p.add_argument("spec", help="sweep spec (TOML)")
-    p.add_argument("--db", required=True, help="results store (SQLite); runs already in it are skipped (refused if stored under another time limit, profile or settings)")
+    p.add_argument("spec", type=path, help="sweep spec (TOML)")
+    p.add_argument("--db", required=True, type=path, help="results store (SQLite); runs already in it are skipped (refused if stored under another time limit, profile or settings)")
     _add_run_options(p)
     p.set_defaults(handler=_sweep)
 
     p = subparsers.add_parser("status", help="progress and outcomes of a running or finished sweep")
-    p.add_argument("db", help="results store")
+    p.add_argument("db", type=path, help="results store")
     p.add_argument("--json", action="store_true", help='print {"total": n, "done": n, "by_outcome": {...}}')
     p.set_defaults(handler=_status)
 
     p = subparsers.add_parser("export", help="write a results store as CSV and/or Parquet (one row per run)")
-    p.add_argument("db", help="results store")
-    p.add_argument("--csv", metavar="FILE", help="CSV output")
-    p.add_argument("--parquet", metavar="FILE", help="Parquet output")
+    p.add_argument("db", type=path, help="results store")
+    p.add_argument("--csv", type=path, metavar="FILE", help="CSV output")
+    p.add_argument("--parquet", type=path, metavar="FILE", help="Parquet output")
     p.set_defaults(handler=_export)
 
     p = subparsers.add_parser("study", help="run a sweep into DIR/results.sqlite, then write DIR/report")
-    p.add_argument("spec", help="sweep spec (TOML)")
-    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    p.add_argument("spec", type=path, help="sweep spec (TOML)")
+    p.add_argument("--out", required=True, type=path, metavar="DIR", help="output directory")
     _add_run_options(p)
     p.set_defaults(handler=_study)
 

@@ -9,6 +9,7 @@ import argparse
 import json
 import sys
 
+from llmtamp.commands.arguments import path
 from llmtamp.vocabulary import CacheMode, Mode, TokenProtocol, names
 
 
@@ -21,7 +22,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     ask.add_argument("--model", required=True, help="provider:model, e.g. gemini:gemini-2.5-flash, openai:gpt-5-mini, local:smollm2-135m, scripted:answers.json")
     ask.add_argument("--mode", choices=names(Mode), default="direct")
     ask.add_argument("--system", default="", help="system prompt")
-    ask.add_argument("--cache", metavar="FILE", help="SQLite record/replay cache")
+    ask.add_argument("--cache", type=path, metavar="FILE", help="SQLite record/replay cache")
     ask.add_argument("--cache-mode", choices=names(CacheMode), default=None, help="default: auto when --cache is given")
     ask.add_argument("--base-url", help="OpenAI-compatible or Gemini endpoint (default: OPENAI_BASE_URL / GEMINI_BASE_URL or the provider's)")
     ask.add_argument("--seed", type=int)

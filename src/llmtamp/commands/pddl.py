@@ -10,13 +10,14 @@ import argparse
 import json
 import sys
 
+from llmtamp.commands.arguments import path
 from llmtamp.errors import ConfigError
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("plan", help="solve a PDDL problem with Fast Downward")
-    p.add_argument("domain", help="domain PDDL file")
-    p.add_argument("problem", help="problem PDDL file")
+    p.add_argument("domain", type=path, help="domain PDDL file")
+    p.add_argument("problem", type=path, help="problem PDDL file")
     p.add_argument("--time-limit", type=float, default=60.0, metavar="S", help="wall-clock limit in seconds (default 60)")
     p.add_argument("--search", default=None, metavar="STR",
                    help="Fast Downward search string; '{bound}' is replaced by the cost bound (default: FF lazy wA* w=3)")
@@ -29,9 +30,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(handler=_plan)
 
     p = subparsers.add_parser("validate", help="check a sequential plan against a PDDL domain and problem")
-    p.add_argument("domain", help="domain PDDL file")
-    p.add_argument("problem", help="problem PDDL file")
-    p.add_argument("plan_file", metavar="PLAN_FILE", help="one (action args) per line; ';' comments allowed (sas_plan)")
+    p.add_argument("domain", type=path, help="domain PDDL file")
+    p.add_argument("problem", type=path, help="problem PDDL file")
+    p.add_argument("plan_file", type=path, metavar="PLAN_FILE", help="one (action args) per line; ';' comments allowed (sas_plan)")
     p.add_argument("--json", action="store_true",
                    help='print {"valid", "cost", "failed_step" (0-based), "reason", "unsatisfied": [...]}')
     p.set_defaults(handler=_validate)
@@ -50,6 +51,8 @@ def _plan(args: argparse.Namespace) -> int:
 
     if not args.time_limit > 0:
         raise ConfigError(f"--time-limit must be positive, got {args.time_limit}")
+    if args.search is not None and not args.search.strip():
+        raise ConfigError("--search is empty: give a Fast Downward search string, or leave --search out for the default")
     if args.memory_limit <= 0:
         raise ConfigError(f"--memory-limit must be positive, got {args.memory_limit}")
     if args.cost_scale == "exact":
@@ -64,7 +67,7 @@ def _plan(args: argparse.Namespace) -> int:
         from llmtamp.pddl.files import load_domain, load_problem
         from llmtamp.planners.fast_downward import DEFAULT_SEARCH, FastDownwardPlanner
 
-        planner = FastDownwardPlanner(search=args.search or DEFAULT_SEARCH, memory_limit_mb=args.memory_limit,
+        planner = FastDownwardPlanner(search=DEFAULT_SEARCH if args.search is None else args.search, memory_limit_mb=args.memory_limit,
                                       cost_scale=cost_scale, translator=translator)
         domain = load_domain(args.domain)
         problem = load_problem(args.problem, domain)

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import argparse
 
+from llmtamp.commands.arguments import host, path
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("sim-server", help="serve the simulated LLM over the OpenAI chat-completions API")
-    p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
+    p.add_argument("--host", default="127.0.0.1", type=host, help="address to listen on (default 127.0.0.1)")
     p.add_argument("--port", type=int, default=8765, help="port (0: any free port; the URL is printed)")
     p.add_argument("--parent", type=int, help=argparse.SUPPRESS)  # stop when this process is gone
     p.set_defaults(handler=_serve)
@@ -29,7 +31,7 @@ def _serve(args: argparse.Namespace) -> int:
 
 def register_estimate(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("estimate", help="tokens, calls, dollars and time of a sweep, from a sample run on the simulator")
-    p.add_argument("spec", help="sweep spec (TOML)")
+    p.add_argument("spec", type=path, help="sweep spec (TOML)")
     p.add_argument("--model", required=True, help="the real model to price, e.g. gemini:gemini-2.5-flash")
     p.add_argument("--sim", help="the simulated model that answers the sample (default: modest error rates)")
     p.add_argument("--seeds", type=int, default=2, help="seeds sampled per configuration (default 2)")

@@ -11,6 +11,7 @@ import argparse
 import json
 from pathlib import Path
 
+from llmtamp.commands.arguments import path
 from llmtamp.errors import ConfigError
 from llmtamp.settings import RunSettings, known_keys, make_settings
 from llmtamp.settings.profiles import DEFAULT_PROFILE, PROFILES
@@ -28,8 +29,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--model", default="none", help="LLM for LLM planners, e.g. local:smollm2-135m, gemini:gemini-2.5-flash")
     p.add_argument("--seed", type=int, default=0, help="fixes the layout and all sampling (default 0)")
     p.add_argument("--time-limit", type=float, default=300.0, metavar="T", help="seconds (default 300)")
-    p.add_argument("--out", default=None, metavar="DIR", help="write the event log, transcripts, plan and pictures here")
-    p.add_argument("--cache", default=None, metavar="FILE",
+    p.add_argument("--out", default=None, type=path, metavar="DIR", help="write the event log, transcripts, plan and pictures here")
+    p.add_argument("--cache", default=None, type=path, metavar="FILE",
                    help="LLM record/replay cache (SQLite); without --cache-mode it is used in mode auto")
     p.add_argument("--cache-mode", default=None, choices=names(CacheMode),
                    help="LLM cache mode (the same as --set llm.cache_mode=MODE; default: auto with --cache, else off)")
@@ -47,7 +48,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("show", help="draw a benchmark scene as a top-down PNG")
     p.add_argument("domain", help="blocked, packing-K or rovers-K")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--out", required=True, type=path, metavar="DIR")
     p.set_defaults(handler=_show)
 
     p = subparsers.add_parser("planners", help="list every planner name with its parts")
@@ -56,14 +57,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _solve(args: argparse.Namespace) -> int:
+    from llmtamp.experiments.spec import MAX_SECONDS
     from llmtamp.identity import DomainId, PlannerId
     from llmtamp.records import RunSpec
     from llmtamp.runs import execute
 
-    from llmtamp.experiments.spec import MAX_SECONDS
-
     pid = PlannerId.parse(args.planner)
-    DomainId.parse(args.domain)
+    domain = DomainId.parse(args.domain).name  # ' Blocked ' or packing-03 is recorded and named as blocked, packing-3
     _check_seed(args.seed)
     if not 0 < args.time_limit <= MAX_SECONDS:
         raise ConfigError(f"--time-limit must be positive and at most {MAX_SECONDS:g} s, got {args.time_limit}")
@@ -80,9 +80,9 @@ def _solve(args: argparse.Namespace) -> int:
     if out:
         out.mkdir(parents=True, exist_ok=True)
     spec = RunSpec(
-        planner=pid.name, domain=args.domain, seed=args.seed, time_limit_s=args.time_limit,
+        planner=pid.name, domain=domain, seed=args.seed, time_limit_s=args.time_limit,
         model=args.model if pid.uses_llm else "none",
-        run_id=f"{pid.name}-{args.domain}-{args.seed}", settings=settings, cache_path=args.cache,
+        run_id=f"{pid.name}-{domain}-{args.seed}", settings=settings, cache_path=args.cache,
         artifacts_dir=str(out) if out else None, pictures=bool(out),
     )
     record = execute(spec)
@@ -126,11 +126,13 @@ def _check_seed(seed: int) -> None:
 
 def _show(args: argparse.Namespace) -> int:
     from llmtamp.domains import make_domain
+    from llmtamp.identity import DomainId
 
     _check_seed(args.seed)
+    domain = DomainId.parse(args.domain).name  # the file is named by the canonical name, as `solve` records it
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    path = make_domain(args.domain, args.seed).render(out / f"{args.domain}-seed{args.seed}.png")
+    path = make_domain(domain, args.seed).render(out / f"{domain}-seed{args.seed}.png")
     print(path)
     return 0
 

@@ -39,6 +39,7 @@ from llmtamp.records import QuotaShare, RunRecord, RunSpec
 from llmtamp.settings import RunSettings, make_settings, resolve_keys
 from llmtamp.settings.profiles import DEFAULT_PROFILE
 from llmtamp.sim.errormodel import is_sim
+from llmtamp.text import without_bom
 
 DEFAULT_RUN_FN = "llmtamp.runs:execute"
 MODEL_RE = re.compile(r"[a-z][a-z0-9_.-]*:\S+")
@@ -177,7 +178,7 @@ def load_spec(path: str | Path) -> SweepSpec:
     except UnicodeDecodeError as exc:
         raise ConfigError(f"{path}: not a UTF-8 text file (byte {exc.start}); TOML must be UTF-8") from None
     try:
-        data = tomllib.loads(text)
+        data = tomllib.loads(without_bom(text))
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: invalid TOML: {exc}") from exc
     spec = parse_spec(data, source=str(path), default_name=path.stem)

@@ -26,6 +26,7 @@ from typing import Any, Callable, Union
 from llmtamp.errors import ConfigError, ProviderError
 from llmtamp.llm.base import EngineModel
 from llmtamp.llm.types import ROLES, ChatOptions, Completion, Request, Usage, estimate_tokens
+from llmtamp.text import without_bom
 
 Answer = Union[str, dict]
 Responder = Union[list, dict, Callable[[str, str, list], Answer]]
@@ -43,7 +44,7 @@ def load_script(path: str | Path) -> Responder:
     """Read and validate a scripted-answers JSON file (format in the module docstring)."""
     p = Path(path)
     try:
-        data = json.loads(p.read_text(encoding="utf-8"))
+        data = json.loads(without_bom(p.read_text(encoding="utf-8")))
     except OSError as exc:
         raise ConfigError(f"cannot read scripted answers {p}: {exc.strerror}") from None
     except UnicodeDecodeError as exc:

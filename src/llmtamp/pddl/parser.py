@@ -51,15 +51,20 @@ SUPPORTED_REQUIREMENTS = {
     ":adl",
     ":numeric-fluents",
 }
+NUMERIC_COMPARISONS = frozenset({"<", "<=", ">", ">="})
+# Sections of PDDL 2.1 and PDDL+ that a reader of classical PDDL can name instead of calling them unknown.
+UNSUPPORTED_SECTIONS = {":durative-action": "temporal PDDL 2.1", ":process": "PDDL+", ":event": "PDDL+"}
 
 
 class _Reader:
     """Carries the file name for located errors and the declared symbols for semantic checks."""
 
-    def __init__(self, file: str | None, pddlstream: bool = False, extra_predicates: dict[str, int] | None = None):
+    def __init__(self, file: str | None, pddlstream: bool = False, extra_predicates: dict[str, int] | None = None,
+                 extra_functions: dict[str, int] | None = None):
         self.file = file
         self.pddlstream = pddlstream  # PDDLStream's reader: implicit total-cost, repeated identical predicates
         self.extra_predicates = dict(extra_predicates or {})  # declared elsewhere (a stream file's certified facts)
+        self.extra_functions = dict(extra_functions or {})  # declared elsewhere (a stream file's :function heads)
         self.implicit_functions: list[FunctionDef] = []
         self.predicates: dict[str, int] = {}
         self.functions: dict[str, int] = {}
@@ -111,6 +116,8 @@ class _Reader:
                 pending = []
                 i += 2
                 continue
+            if name.startswith("-"):  # else `boat -object` in :types declares a type named '-object'
+                raise self.error(f"{name!r}: a type needs a space after '-' (write '- {name[1:]}')", tok)
             if variables != is_var(name):
                 raise self.error(f"expected a {'variable ?x' if variables else 'name'}, got {name!r}", tok)
             if name in seen and not repeats:
@@ -160,6 +167,9 @@ class _Reader:
         pred = self.sym(items[0], "a predicate name")
         if is_var(pred):
             raise self.error(f"expected a predicate name, got the variable {pred!r}", items[0])
+        if pred in NUMERIC_COMPARISONS or (pred == "=" and any(isinstance(a, SList) for a in items[1:])):
+            raise self.error(f"numeric condition ({pred} ...) is not supported (numeric fluents; only action costs)",
+                             node)
         args = tuple(self.term(a, scope) for a in items[1:])
         if pred == "=":
             if len(args) != 2:
@@ -296,6 +306,8 @@ class _Reader:
                 if key in sections:
                     raise self.error(f"duplicate section {key}", sec)
                 sections[key] = sec
+            elif key in UNSUPPORTED_SECTIONS:
+                raise self.error(f"{key} is not supported ({UNSUPPORTED_SECTIONS[key]})", sec[0])
             else:
                 raise self.error(f"unknown domain section {key!r}", sec[0])
         requirements = self._requirements(sections.get(":requirements"))
@@ -304,7 +316,7 @@ class _Reader:
         self.constants = {c.name: c.type for c in constants}
         self.objects = set(self.constants)
         predicates = self._predicates(sections.get(":predicates"))
-        functions = self._functions(sections.get(":functions"))
+        functions = self._functions(sections.get(":functions")) + self._extra_functions()
         axioms = tuple(self._axiom(sec) for sec in sections.get(":derived", []))
         derived = frozenset(a.name for a in axioms)
         if axioms:
@@ -434,6 +446,14 @@ class _Reader:
             i += 1
         return tuple(out)
 
+    def _extra_functions(self) -> tuple[FunctionDef, ...]:
+        out = []
+        for name, arity in sorted(self.extra_functions.items()):
+            if name not in self.functions:
+                self.functions[name] = arity
+                out.append(FunctionDef(name, tuple(Param(f"?x{i}") for i in range(arity))))
+        return tuple(out)
+
     def _action(self, sec: SList, derived: frozenset[str]) -> Action:
         if len(sec) < 2:
             raise self.error("action needs a name", sec)
@@ -516,12 +536,17 @@ class _Reader:
 
     def _init(self, items) -> tuple[Atom | NumericFact, ...]:
         out: list[Atom | NumericFact] = []
+        values: dict[tuple[str, ...], float] = {}
         for item in items:
             item = self.lst(item, "an init fact")
             if item and isinstance(item[0], Sym) and item[0] == "=":
                 if len(item) != 3:
                     raise self.error("expected (= (f args) number)", item)
-                out.append(NumericFact(self.func_term(item[1], set()), self.cost(item[2])))
+                fact = NumericFact(self.func_term(item[1], set()), self.cost(item[2]))
+                key = (fact.term.name, *fact.term.args)
+                if values.setdefault(key, fact.value) != fact.value:  # as Fast Downward: a repeat must agree
+                    raise self.error(f"conflicting values for ({' '.join(key)}): {values[key]:g} and {fact.value:g}", item)
+                out.append(fact)
                 continue
             atom = self.atom(item, set())
             out.append(atom)
@@ -529,12 +554,14 @@ class _Reader:
 
 
 def parse_domain(
-    text: str, file: str | None = None, *, pddlstream: bool = False, extra_predicates: dict[str, int] | None = None
+    text: str, file: str | None = None, *, pddlstream: bool = False, extra_predicates: dict[str, int] | None = None,
+    extra_functions: dict[str, int] | None = None,
 ) -> Domain:
     """Parse a domain. `pddlstream=True` reads as PDDLStream does: `total-cost` needs no declaration and an
-    identical repeated predicate declaration is kept once; `extra_predicates` (name -> arity) are declared
-    beside the domain's own (predicates a stream file certifies)."""
-    return _Reader(file, pddlstream, extra_predicates).domain(text)
+    identical repeated predicate declaration is kept once; `extra_predicates` and `extra_functions` (name ->
+    arity) are declared beside the domain's own where it lacks them (predicates a stream file certifies, functions
+    a stream file defines with `(:function (NAME ?args) ...)`: PDDLStream's reader needs no `:functions` entry)."""
+    return _Reader(file, pddlstream, extra_predicates, extra_functions).domain(text)
 
 
 def parse_problem(text: str, domain: Domain | None = None, file: str | None = None) -> Problem:

@@ -416,8 +416,39 @@ class Evaluator:
                 return
             return
         # Exists false / Forall true: every instance needs explaining
+        if isinstance(f, Forall) and self._base_guard(f, b):
+            self._explain_guarded_forall(f, b, out, seen)
+            return
         body = f.body if isinstance(f, Forall) else Not(f.body)
         self._explain_false_body(Not(body), b, out, seen, params=f.params)
+
+    def _base_guard(self, f: Forall, b: Binding) -> bool:
+        """Whether `f` is `forall X (C -> T)` with C a conjunction of base atoms (no derived, blocked or `=`
+        atom) over X and bound variables, X shadowing nothing in `b`."""
+        if not isinstance(f.body, Imply) or any(q.name in b for q in f.params):
+            return False
+        cond = f.body.cond
+        parts = cond.parts if isinstance(cond, And) else (cond,)
+        if not all(isinstance(p, Atom) and p.pred != "=" and p.pred not in self.derived
+                   and p.pred not in self.blocked_predicates for p in parts):
+            return False
+        return free_vars(cond) <= {q.name for q in f.params} | set(b)
+
+    def _explain_guarded_forall(self, f: Forall, b: Binding, out: list, seen: set) -> None:
+        """`forall X (C -> T)` true with a base-atom guard C: explain T for the X that satisfy C (joined on C's
+        atoms), in the order enumerating every X would reach them. The other X make C false, which only names
+        absent base atoms (nothing a stream certifies), so they are not listed; enumerating them was quadratic
+        in the objects (place's collision check over every (?b2 ?p2) pair)."""
+        assert isinstance(f.body, Imply)
+        names = [q.name for q in f.params]
+        position = [{o: i for i, o in enumerate(self.universe.of(q.type))} for q in f.params]
+        keyed: dict[tuple, Binding] = {}
+        for nb in self.solutions(f.body.cond, b, needed=names, params=f.params):
+            key = tuple(pos.get(nb[n]) for pos, n in zip(position, names))
+            if None not in key:  # an object outside the universe is never enumerated
+                keyed.setdefault(key, nb)
+        for key in sorted(keyed):
+            self._explain(f.body.then, keyed[key], True, out, seen)
 
     def _axiom_matches(self, ax, g: GroundAtom) -> bool:
         b = self.why[g]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from llmtamp.errors import ParseError
+from llmtamp.text import without_bom
 
 # Deeper nesting than any real domain needs; the recursive readers and evaluators stay far from Python's stack limit.
 MAX_DEPTH = 128
@@ -37,6 +38,7 @@ class SList(list):
 
 def read_sexprs(text: str, file: str | None = None) -> list:
     """Parse every top-level s-expression in `text`; `;` starts a comment to end of line."""
+    text = without_bom(text)
     stack: list[SList] = []
     top: list = []
     line, col = 1, 1
@@ -89,6 +91,9 @@ def read_sexprs(text: str, file: str | None = None) -> list:
         token = text[start:i]
         if not token.isprintable():
             raise ParseError(f"invalid character in token {token!r}", file, line, start_col)
+        if '"' in token:  # else `(:objects "a b)` declares an object named '"a'
+            raise ParseError(f"unexpected '\"' in {token!r}: PDDL has no quoted strings", file, line,
+                             start_col + token.index('"'))
         (stack[-1] if stack else top).append(Sym(token, line, start_col))
     if stack:
         unclosed = stack[-1]

@@ -11,9 +11,11 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 
 from llmtamp.errors import ParseError
-from llmtamp.pddl.model import And, Atom, Domain, Formula, NumericFact, Problem
-from llmtamp.pddl.semantics import Evaluator, Universe, apply_action, substitute
+from llmtamp.pddl.model import AddEffect, And, Atom, DelEffect, Domain, Formula, NumericFact, Problem
+from llmtamp.pddl.semantics import Evaluator, StateIndex, Universe, apply_action, substitute
+from llmtamp.pddl.walk import effect_leaves
 from llmtamp.pddl.writer import write_formula
+from llmtamp.text import without_bom
 
 
 @dataclass
@@ -42,6 +44,7 @@ def iter_plan(text: str, file: str | None = None) -> Iterator[tuple[str, tuple[s
     """The steps of a plan text, one `(action arg ...)` each; `;` comments (e.g. FD's `; cost = 3`) are ignored.
     A generator over the text, holding one step at a time, so a plan of millions of steps needs no more memory
     than its text."""
+    text = without_bom(text)
 
     def error(msg: str, pos: int) -> ParseError:
         line = text.count("\n", 0, pos) + 1
@@ -53,6 +56,8 @@ def iter_plan(text: str, file: str | None = None) -> Iterator[tuple[str, tuple[s
         tok = m.group()
         if tok[0] == ";":
             continue
+        if not tok.isprintable():  # first, so a stray byte order mark or control character is named wherever it is
+            raise error(f"invalid character in token {tok!r}", m.start())
         if tok == "(":
             if step is not None:
                 raise error("expected (action arg ...) with plain names", start)
@@ -66,8 +71,6 @@ def iter_plan(text: str, file: str | None = None) -> Iterator[tuple[str, tuple[s
             step = None
         elif step is None:
             raise error("expected (action arg ...) with plain names", m.start())
-        elif not tok.isprintable():
-            raise error(f"invalid character in token {tok!r}", m.start())
         else:
             step.append(tok.lower())
     if step is not None:
@@ -92,7 +95,13 @@ def validate_plan(domain: Domain, problem: Problem, plan: Iterable[tuple[str, tu
     """Simulate `plan` (any iterable of steps, consumed once) from the initial state."""
     universe = Universe(domain, problem.objects)
     known = set(universe.type_of)
-    state = {(a.pred,) + a.args for a in problem.init if isinstance(a, Atom)}
+    # atoms no action adds or deletes are indexed once, shared by every step's evaluator (a bound TAMP plan's
+    # task holds thousands of static facts; re-indexing them per step was most of a validation)
+    changed = {leaf.atom.pred for a in domain.actions for leaf, _, _ in effect_leaves(a.effect)
+               if isinstance(leaf, (AddEffect, DelEffect))}
+    atoms = [(a.pred,) + a.args for a in problem.init if isinstance(a, Atom)]
+    static = StateIndex(a for a in atoms if a[0] not in changed)
+    state = {a for a in atoms if a[0] in changed}
     numeric = {(f.term.name,) + f.term.args: f.value for f in problem.init if isinstance(f, NumericFact)}
     uses_costs = problem.metric is not None
     actions = {a.name: a for a in domain.actions}
@@ -113,7 +122,7 @@ def validate_plan(domain: Domain, problem: Problem, plan: Iterable[tuple[str, tu
                 return ValidationResult(False, None, i, "bad_arguments", [], f"step {i + 1}: unknown object {a!r}")
             if not universe.is_a(a, p.type):
                 return ValidationResult(False, None, i, "bad_arguments", [], f"step {i + 1}: {a} is not a {p.type}")
-        ev = Evaluator(domain, universe, state)
+        ev = Evaluator(domain, universe, state, shared=static)
         binding = dict(zip([p.name for p in action.params], args))
         if not ev.holds(action.precondition, binding):
             missing = unsatisfied_conjuncts(ev, action.precondition, binding)
@@ -123,7 +132,7 @@ def validate_plan(domain: Domain, problem: Problem, plan: Iterable[tuple[str, tu
                 f"step {i + 1} {step}: unsatisfied precondition {' '.join(missing)}",
             )
         state, eff = apply_action(ev, action, args, state)
-        for term in eff.cost_terms:
+        for term in eff.cost_terms if uses_costs else ():  # without a metric costs are not read (Fast Downward)
             if isinstance(term, float):
                 cost += term
             elif term in numeric:
@@ -131,7 +140,7 @@ def validate_plan(domain: Domain, problem: Problem, plan: Iterable[tuple[str, tu
             else:
                 text = "(" + " ".join(term) + ")"
                 return ValidationResult(False, None, i, "undefined_cost", [text], f"step {i + 1}: no value for {text}")
-    ev = Evaluator(domain, universe, state)
+    ev = Evaluator(domain, universe, state, shared=static)
     if not ev.holds(problem.goal, {}):
         missing = unsatisfied_conjuncts(ev, problem.goal, {})
         return ValidationResult(False, None, None, "goal", missing, f"goal not reached: unsatisfied {' '.join(missing)}")

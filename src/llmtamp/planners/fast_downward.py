@@ -28,7 +28,7 @@ import tempfile
 import threading
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 from llmtamp.errors import PlanningError
 from llmtamp.pddl.model import (
@@ -51,6 +51,7 @@ from llmtamp.planners.base import PlanResult, TaskPlanner
 from llmtamp.planners.translator import TranslatorWorker, fd_bin_dir, limit_memory
 
 FD_MAX_COST = 2**31 - 1  # the search binary reads action costs as C++ int
+OPERATOR_COST_CAP = FD_MAX_COST // 1000  # an operator's cost after add_operator_costs: plans up to 1000 steps sum in an int
 REFERENCE_COST_SCALE = 1000  # PDDLStream multiplies every cost by 1000
 # The requirement labels FD's translator accepts (its REQUIREMENT_LABELS); it refuses files declaring any other.
 # What llmtamp reads beyond these (:numeric-fluents, used only for total-cost) is dropped from the written files.
@@ -177,10 +178,12 @@ def guard_foralls(action, derived: frozenset[str]):
     atoms that share its free variables. The precondition is equivalent (the action needs those atoms anyway),
     but FD's translator turns the forall into an axiom over its free variables, and without an atom binding them
     it grounds that axiom over every object tuple (continuous_tamp's place: 86 x 86 objects x every pose, 5 s of
-    translation for a 355-fact task; guarded: 0.15 s)."""
-    pre = action.precondition
-    if not isinstance(pre, And) or not any(isinstance(p, Forall) and isinstance(p.body, Imply) for p in pre.parts):
+    translation for a 355-fact task; guarded: 0.15 s). Nested conjunctions count as conjuncts too (BILEVEL's
+    failure constraints wrap the precondition in another `and`)."""
+    conjuncts = _conjuncts(action.precondition)
+    if not any(isinstance(p, Forall) and isinstance(p.body, Imply) for p in conjuncts):
         return action
+    pre = And(conjuncts)
     parts = []
     for p in pre.parts:
         if isinstance(p, Forall) and isinstance(p.body, Imply):
@@ -192,6 +195,13 @@ def guard_foralls(action, derived: frozenset[str]):
                 p = Forall(p.params, Imply(And(guards + (p.body.cond,)), p.body.then))
         parts.append(p)
     return dataclasses.replace(action, precondition=And(tuple(parts)))
+
+
+def _conjuncts(f) -> tuple:
+    """The parts of `f` with nested `and`s flattened (`f` itself when it is no conjunction)."""
+    if not isinstance(f, And):
+        return (f,)
+    return tuple(q for p in f.parts for q in _conjuncts(p))
 
 
 def plan_cost(domain: Domain, problem: Problem, plan: list[tuple[str, tuple[str, ...]]]) -> float | None:
@@ -241,6 +251,8 @@ class FastDownwardPlanner(TaskPlanner):
         an already started translator process to use (and close) instead of a new one."""
         if cost_scale is not None and cost_scale < 1:
             raise PlanningError(f"cost_scale must be a positive integer, got {cost_scale}")
+        if not search.strip():
+            raise PlanningError("the Fast Downward search string is empty (leave it out for the default search)")
         self.search = search
         self.cost_scale = cost_scale
         self.memory_limit_mb = memory_limit_mb
@@ -270,6 +282,8 @@ class FastDownwardPlanner(TaskPlanner):
         except Exception:
             pass
 
+    takes_action_costs = True  # solve() accepts action_costs (the engine's stream efforts, algorithms/effort.py)
+
     def solve(
         self,
         domain: Domain,
@@ -277,13 +291,16 @@ class FastDownwardPlanner(TaskPlanner):
         time_limit: float = 60.0,
         max_cost: float = math.inf,
         want_ground_actions: bool = False,
+        action_costs: Callable[[str, tuple[str, ...]], float] | None = None,
     ) -> PlanResult:
         """Plan within `time_limit` seconds (translation included); only plans cheaper than `max_cost` count
-        (exclusive, like FD's bound). Planning failures are outcomes, never exceptions."""
+        (exclusive, like FD's bound). Planning failures are outcomes, never exceptions. `action_costs(name,
+        args)`: an extra cost for each ground action, searched with but left out of the reported cost
+        (`add_operator_costs`)."""
         with self._lock:
-            return self._solve(domain, problem, time_limit, max_cost, want_ground_actions)
+            return self._solve(domain, problem, time_limit, max_cost, want_ground_actions, action_costs)
 
-    def _solve(self, domain, problem, time_limit, max_cost, want_ground_actions) -> PlanResult:
+    def _solve(self, domain, problem, time_limit, max_cost, want_ground_actions, action_costs=None) -> PlanResult:
         start = time.perf_counter()
         time_limit = min(time_limit, MAX_TIME_LIMIT)
         try:
@@ -306,6 +323,10 @@ class FastDownwardPlanner(TaskPlanner):
             if status != "ok":
                 return PlanResult(status, time_s=translate_s, message=msg, translate_s=translate_s)
             sas = (tmp / "output.sas").read_text()
+            added: dict[tuple[str, tuple[str, ...]], int] = {}
+            if action_costs is not None:
+                sas, added = add_operator_costs(sas, action_costs, scale if problem.metric is not None
+                                                else self.cost_scale or REFERENCE_COST_SCALE)
             ground = ground_operators(sas) if want_ground_actions else []
             remaining = time_limit - translate_s
             if remaining <= 0:
@@ -320,6 +341,7 @@ class FastDownwardPlanner(TaskPlanner):
             plan_file = _last_plan_file(tmp)
             if code in _PLAN_FOUND_CODES and plan_file is not None:
                 plan, fd_cost = _read_plan(plan_file.read_text())
+                fd_cost -= sum(added.get((name.lower(), args), 0) for name, args in plan)
                 cost = float(len(plan)) if problem.metric is None else fd_cost / scale
                 if self.cost_scale is None and problem.metric is not None:
                     exact = plan_cost(domain, problem, plan)
@@ -397,6 +419,40 @@ def _read_plan(text: str) -> tuple[list[tuple[str, tuple[str, ...]]], float]:
             parts = line.strip("()").split()
             plan.append((parts[0], tuple(parts[1:])))
     return plan, float(len(plan) if cost is None else cost)
+
+
+def add_operator_costs(sas: str, extra: Callable[[str, tuple[str, ...]], float],
+                       scale: int) -> tuple[str, dict[tuple[str, tuple[str, ...]], int]]:
+    """The SAS task with each operator's cost raised by `extra(name, args)` (task cost units, times `scale`,
+    rounded up) and the metric switched on; returns it with each raised operator's addition. Without a metric
+    FD wrote every cost as 1, which then counts one unit (`scale`). An addition is capped so that an operator
+    costs at most OPERATOR_COST_CAP (FD sums plan costs in ints)."""
+    lines = sas.split("\n")
+    added: dict[tuple[str, tuple[str, ...]], int] = {}
+    metric = True
+    i = 0
+    while i < len(lines):
+        line = lines[i]
+        if line == "begin_metric" and i + 1 < len(lines):
+            metric = lines[i + 1].strip() == "1"
+            lines[i + 1] = "1"
+            i += 2
+            continue
+        if line == "begin_operator" and i + 1 < len(lines):
+            end = lines.index("end_operator", i)
+            parts = lines[i + 1].split()
+            name, args = parts[0].lower(), tuple(parts[1:])
+            base = int(lines[end - 1]) if metric else scale
+            more = extra(name, args)
+            add = min(int(math.ceil(more * scale - 1e-9)), OPERATOR_COST_CAP - base) if more > 0 else 0
+            add = max(add, 0)
+            lines[end - 1] = str(base + add)
+            if add:
+                added[(name, args)] = add
+            i = end + 1
+            continue
+        i += 1
+    return "\n".join(lines), added
 
 
 def ground_operators(sas: str) -> list[str]:

@@ -26,9 +26,10 @@ class StreamOrder(StrEnum):
 @dataclass(frozen=True)
 class EngineSettings:
     """Which field an algorithm reads: adaptive (search_sample_ratio, balance, results_per_visit, initial_complexity,
-    max_complexity),
-    bilevel (max_step_calls, initial_complexity), focused and incremental (max_complexity); adaptive, bilevel and
-    focused (stream_order); all of them (unit_costs, success_cost)."""
+    max_complexity, reachieve),
+    bilevel (max_step_calls, initial_complexity, reenable_disabled), focused and incremental (max_complexity);
+    adaptive, bilevel and focused (stream_order, and through the optimistic task unit_efforts, max_effort,
+    effort_weight); all of them (unit_costs, success_cost, retract_stale)."""
 
     # ADAPTIVE: search time granted per unit of sampling time (packing-5, 8 seeds: 1 -> 20 s mean, 2 -> 9.3 s,
     # 4 -> 6.5 s; benchmarks/RESULTS.md)
@@ -45,8 +46,25 @@ class EngineSettings:
     initial_complexity: int = 0  # the first complexity limit of the optimistic expansion
     max_complexity: float = math.inf  # give up once the limit passes this (inf: until the time limit)
     max_step_calls: int = 10  # BILEVEL: sampler calls per plan step before backtracking
+    # BILEVEL: before giving up, enable again the instances retired after failed refinements that can still give
+    # samples (PDDLStream re-enables disabled instances as the complexity rises); false: give up (the paper's)
+    reenable_disabled: bool = True
     unit_costs: bool = False  # plan with every action costing 1 (the domain's costs dropped)
+    # ADAPTIVE, BILEVEL, FOCUSED: the optimistic facts of disabled or enumerated instances, and all resting on
+    # them, stop joining into new instances until an achiever is live again (as PDDLStream rebuilds its
+    # optimistic layer per iteration); false: they keep joining (cashpoint: ~10^5 instances, timeout)
+    retract_stale: bool = True
     success_cost: float = math.inf  # stop at the first plan cheaper than this (inf: the first plan)
+    # ADAPTIVE: a skeleton's stream plan also holds the real stream results its plan rests on, bound as planned,
+    # and drawn again once planning at a limit finds nothing new (PDDLStream's reachieve); false: real facts stay
+    # fixed (PDDLStream's cashpoint and continuous_tamp/dual then time out on many draws)
+    reachieve: bool = True
+    # Stream effort (algorithms/effort.py), PDDLStream's solve() keywords with its defaults:
+    unit_efforts: bool = False  # every finite stream effort counts 1 (p_success=0 stays infinite)
+    max_effort: float = math.inf  # optimistic results whose total effort reaches this are not used
+    # effort_weight: each optimistic action also costs weight x the effort of the stream results it rests on;
+    # None: efforts add nothing (the plan uses the first achiever of each fact, as before)
+    effort_weight: float | None = None
 
     def __post_init__(self) -> None:
         require(self.search_sample_ratio >= 0, "engine.search_sample_ratio", "must be >= 0 (0: greedy dives only)")
@@ -56,3 +74,6 @@ class EngineSettings:
         require(self.max_step_calls >= 1, "engine.max_step_calls", "must be >= 1")
         require(self.results_per_visit >= 0, "engine.results_per_visit", "must be >= 0 (0: all at once)")
         require(self.success_cost > 0, "engine.success_cost", "must be > 0")
+        require(self.max_effort >= 0, "engine.max_effort", "must be >= 0 (inf: no limit)")
+        require(self.effort_weight is None or 0 <= self.effort_weight < math.inf, "engine.effort_weight",
+                "must be none or a finite number >= 0")

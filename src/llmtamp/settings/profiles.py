@@ -16,6 +16,9 @@ PAPER: dict[str, Any] = {
     "engine.balance": "wall_clock",  # allocated sample time = ratio * search time - sample time (focused.py)
     "engine.search_sample_ratio": 2.0,  # tamp/run.py, turtlebot_rovers/run.py
     "engine.stream_order": "ratio",  # reorder_stream_plan's ratio rule, ties in plan order (algorithms/reorder.py)
+    "engine.reenable_disabled": False,  # BILEVEL gives up once its retired instances leave nothing to plan with
+    "engine.unit_efforts": True,  # solve(..., unit_efforts=True, effort_weight=1): tamp/run.py, turtlebot_rovers/run.py
+    "engine.effort_weight": 1.0,
     "protocol.llm_failure": "raise_limit",  # the LLM solver returns FAILED, never INFEASIBLE (plan_streams.py)
     "protocol.never_give_up": True,
     "protocol.prompt_hints": False,

@@ -16,7 +16,7 @@ class StreamInfo:
     p_success: float = 1.0 - 1e-6  # prior chance that one call yields something; 0: never assumed optimistically
     overhead: float = 1e-6  # expected seconds per call
     eager: bool | None = None  # evaluate on real facts every iteration (default: True for functions only)
-    effort: float | None = None  # fixed planning effort; None = derived from p_success and overhead
+    effort: float | None = None  # fixed effort (algorithms/effort.py); None = derived from p_success and overhead
     max_calls: int | None = None  # calls an instance may get before it counts as exhausted
     opt_value: float = 1.0  # optimistic value of a :function (a lower bound)
     opt_fn: Callable[..., Any] | None = None  # optimistic value of a :function from its (optimistic) inputs
@@ -34,6 +34,8 @@ class StreamInfo:
             raise ValueError(f"p_success must be in [0, 1], got {self.p_success}")
         if self.overhead < 0:
             raise ValueError(f"overhead must be >= 0, got {self.overhead}")
+        if self.effort is not None and not self.effort >= 0:
+            raise ValueError(f"effort must be a number >= 0 (inf: never optimistic), got {self.effort}")
         if self.opt_gen_fn is not None:
             raise ValueError("StreamInfo(opt_gen_fn=...) is not supported: llmtamp gives every stream instance one "
                              "optimistic output tuple")
@@ -49,8 +51,9 @@ class StreamInfo:
 FunctionInfo = StreamInfo  # PDDLStream's name for a function's info; same fields here
 
 
-# PDDLStream info attributes that mean "no preference" at these values (its constructors' defaults)
-_NEUTRAL = {"eager_skeleton": False, "simultaneous": False}
+# PDDLStream info attributes that mean "no preference" at these values (its constructors' defaults); estimate=True
+# (PerformanceInfo: p_success, overhead and effort learned from statistics saved by earlier runs) is refused
+_NEUTRAL = {"eager_skeleton": False, "simultaneous": False, "estimate": False}
 
 
 def as_stream_info(name: str, info: Any) -> StreamInfo:
@@ -73,7 +76,7 @@ def as_stream_info(name: str, info: Any) -> StreamInfo:
         kept["effort"] = float(effort)
     opt_gen = fields.pop("opt_gen_fn", None)
     if opt_gen is not None and not _per_instance_optimism(opt_gen):
-        raise ValueError(f"stream_info[{name!r}]: opt_gen_fn={opt_gen!r} is not supported: llmtamp gives every stream "
+        raise ValueError(f"stream_info[{name!r}]: opt_gen_fn={_describe(opt_gen)} is not supported: llmtamp gives every stream "
                          "instance its own optimistic output tuple (PDDLStream's PartialInputs(unique=True))")
     defer = fields.pop("defer_fn", None)
     if defer is not None and not _never_defers(defer):
@@ -84,6 +87,16 @@ def as_stream_info(name: str, info: Any) -> StreamInfo:
     if fields:
         raise ValueError(f"stream_info[{name!r}] has fields llmtamp does not implement: {', '.join(sorted(fields))}")
     return StreamInfo(**kept)
+
+
+def _describe(value: Any) -> str:
+    """`value` for a message: its repr, or its name where the repr carries a memory address (the message would
+    change from run to run)."""
+    text = repr(value)
+    if " at 0x" not in text:
+        return text
+    name = getattr(value, "__qualname__", None)
+    return name if isinstance(name, str) else type(value).__name__
 
 
 def _per_instance_optimism(opt_gen: Any) -> bool:
