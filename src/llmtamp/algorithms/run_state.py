@@ -686,9 +686,20 @@ class RunState:
 
     # ---- the optimistic task -----------------------------------------------------------------------------
     def active(self, limit: float) -> ActiveSet:
+        comp, achiever, levels = self._levels(limit)
+        if not self.uses_effort:
+            return ActiveSet(limit, comp, achiever)
+        real = [f for f in comp if f not in achiever]
+        effort, achiever = least_effort(real, [r for r, _ in levels], self.result_effort, self.max_effort)
+        return ActiveSet(limit, {f: c for f, c in comp.items() if f in effort}, achiever, effort)
+
+    def _levels(self, limit: float) -> tuple[dict[Fact, int], dict[Fact, StreamResult], list[tuple[StreamResult, int]]]:
+        """The facts within `limit` at their complexity, the optimistic result first achieving each, and every
+        usable optimistic result within the limit with its complexity. A result's complexity is computed now:
+        each call of its instance raises it, and with it that of every result resting on its facts."""
         comp = {f: c for f, c in self.evaluations.items() if c <= limit}
         achiever: dict[Fact, StreamResult] = {}
-        usable: list[StreamResult] = []  # every result within the limit (for the least-effort achievers)
+        levels: list[tuple[StreamResult, int]] = []
         for r in self.opt_results:
             inst = r.instance
             if inst.disabled or inst.enumerated:
@@ -707,17 +718,12 @@ class RunState:
             c = dc + (0 if inst.stream.is_test else inst.num_calls + 1)
             if c > limit:
                 continue
-            if self.uses_effort:
-                usable.append(r)
+            levels.append((r, c))
             for f in r.certified():
                 if f not in comp:
                     comp[f] = c
                     achiever[f] = r
-        if not self.uses_effort:
-            return ActiveSet(limit, comp, achiever)
-        real = [f for f in comp if f not in achiever]
-        effort, achiever = least_effort(real, usable, self.result_effort, self.max_effort)
-        return ActiveSet(limit, {f: c for f, c in comp.items() if f in effort}, achiever, effort)
+        return comp, achiever, levels
 
     def result_effort(self, r: StreamResult) -> float:
         """The effort of an optimistic result (one per instance here, so its stream's effort)."""
@@ -823,13 +829,9 @@ class RunState:
             return True
         if any(c > limit for c in self.evaluations.values()):
             return True
-        for r in self.opt_results:
-            inst = r.instance
-            if not inst.disabled and not inst.enumerated:
-                dc = max((self.complexity_of(f) for f in inst.domain_facts()), default=0)
-                if dc + inst.num_calls + 1 > limit:
-                    return True
-        return False
+        # at the complexities active() gives them: the instantiation-time ones (complexity_of) miss the rise
+        # from calls made since, so a task short of a result one level up looked final and the run gave up
+        return any(c > limit for _, c in self._levels(math.inf)[2])
 
 
 __all__ = ["RunState", "ActiveSet", "Candidate", "Deadline"]
