@@ -18,7 +18,8 @@ import math
 from collections.abc import Callable, Iterable
 
 from llmtamp.algorithms.instances import Fact, StreamResult
-from llmtamp.pddl.model import And, Atom, Domain, Formula
+from llmtamp.pddl.model import Atom, Domain, Formula
+from llmtamp.pddl.walk import conjuncts
 from llmtamp.streams.info import StreamInfo
 
 SEARCH_OVERHEAD = 100.0  # PDDLStream's replanning cost of one failed call, in effort units
@@ -87,11 +88,7 @@ def least_effort(real: Iterable[Fact], results: list[StreamResult], effort_of: C
 
 def positive_atoms(f: Formula) -> list[Atom]:
     """The atoms a precondition requires outright (those in its top-level conjunction)."""
-    if isinstance(f, Atom):
-        return [f] if f.pred != "=" else []
-    if isinstance(f, And):
-        return [a for p in f.parts for a in positive_atoms(p)]
-    return []
+    return [p for p in conjuncts(f) if isinstance(p, Atom) and p.pred != "="]
 
 
 class ActionEffort:

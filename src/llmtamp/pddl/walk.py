@@ -63,3 +63,10 @@ def formula_nodes(f: Formula, negated: bool = False) -> Iterator[tuple[Formula, 
         yield from formula_nodes(f.body, negated)
     else:
         raise TypeError(f"not a formula: {f!r}")
+
+
+def conjuncts(f: Formula) -> tuple[Formula, ...]:
+    """The parts of `f` with nested `and`s flattened (`f` itself when it is no conjunction)."""
+    if not isinstance(f, And):
+        return (f,)
+    return tuple(q for p in f.parts for q in conjuncts(p))

@@ -45,7 +45,7 @@ from llmtamp.pddl.model import (
     map_increases,
 )
 from llmtamp.pddl.semantics import free_vars
-from llmtamp.pddl.walk import effect_leaves
+from llmtamp.pddl.walk import conjuncts, effect_leaves
 from llmtamp.pddl.writer import write_domain, write_problem
 from llmtamp.planners.base import PlanResult, TaskPlanner
 from llmtamp.planners.translator import TranslatorWorker, fd_bin_dir, limit_memory
@@ -180,10 +180,9 @@ def guard_foralls(action, derived: frozenset[str]):
     it grounds that axiom over every object tuple (continuous_tamp's place: 86 x 86 objects x every pose, 5 s of
     translation for a 355-fact task; guarded: 0.15 s). Nested conjunctions count as conjuncts too (BILEVEL's
     failure constraints wrap the precondition in another `and`)."""
-    conjuncts = _conjuncts(action.precondition)
-    if not any(isinstance(p, Forall) and isinstance(p.body, Imply) for p in conjuncts):
+    pre = And(conjuncts(action.precondition))
+    if not any(isinstance(p, Forall) and isinstance(p.body, Imply) for p in pre.parts):
         return action
-    pre = And(conjuncts)
     parts = []
     for p in pre.parts:
         if isinstance(p, Forall) and isinstance(p.body, Imply):
@@ -195,13 +194,6 @@ def guard_foralls(action, derived: frozenset[str]):
                 p = Forall(p.params, Imply(And(guards + (p.body.cond,)), p.body.then))
         parts.append(p)
     return dataclasses.replace(action, precondition=And(tuple(parts)))
-
-
-def _conjuncts(f) -> tuple:
-    """The parts of `f` with nested `and`s flattened (`f` itself when it is no conjunction)."""
-    if not isinstance(f, And):
-        return (f,)
-    return tuple(q for p in f.parts for q in _conjuncts(p))
 
 
 def plan_cost(domain: Domain, problem: Problem, plan: list[tuple[str, tuple[str, ...]]]) -> float | None:
