@@ -119,7 +119,8 @@ def solve_bilevel(
                     inst.disabled = False
                 retired.clear()
                 # nothing else is pending: the task changes first where a revived instance's result enters it
-                limit = max(limit + 1, min(_result_complexity(state, i) for i in revived))
+                levels = state.instance_levels()
+                limit = max(limit + 1, min(levels.get(id(i), limit + 1) for i in revived))
                 continue
             limit += 1
             continue
@@ -145,9 +146,3 @@ def solve_bilevel(
             if not inst.disabled:
                 inst.disabled = True
                 retired.append(inst)
-
-
-def _result_complexity(state: RunState, inst: StreamInstance) -> int:
-    """The complexity of `inst`'s optimistic result once it is enabled (as RunState.active computes it)."""
-    dc = max((state.complexity_of(f) for f in inst.domain_facts()), default=0)
-    return dc + (0 if inst.stream.is_test else inst.num_calls + 1)

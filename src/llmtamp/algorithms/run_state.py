@@ -725,6 +725,10 @@ class RunState:
                     achiever[f] = r
         return comp, achiever, levels
 
+    def instance_levels(self) -> dict[int, int]:
+        """Each usable optimistic result's instance (by id) -> the level `active` gives its result now."""
+        return {id(r.instance): c for r, c in self._levels(math.inf)[2]}
+
     def result_effort(self, r: StreamResult) -> float:
         """The effort of an optimistic result (one per instance here, so its stream's effort)."""
         return self.effort[r.stream.name]
@@ -831,7 +835,7 @@ class RunState:
             return True
         # at the complexities active() gives them: the instantiation-time ones (complexity_of) miss the rise
         # from calls made since, so a task short of a result one level up looked final and the run gave up
-        return any(c > limit for _, c in self._levels(math.inf)[2])
+        return any(c > limit for c in self.instance_levels().values())
 
 
 __all__ = ["RunState", "ActiveSet", "Candidate", "Deadline"]
