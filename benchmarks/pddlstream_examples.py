@@ -10,8 +10,7 @@ in the example's own semantics (benchmarks/pddlstream_replay.py: stream facts re
 example's stream functions, tests decided by calling its tests, then PDDL simulation). A cell is the median
 seconds, or the reason there is no plan; `!` marks a plan the replay rejects.
 
-The solve() options of an example's `main()` that llmtamp takes (its stream-effort keywords, MAIN_OPTIONS)
-are passed too, to every algorithm. Keys of an example's stream_info that name no stream of its stream files (stale entries PDDLStream ignores,
+Keys of an example's stream_info that name no stream of its stream files (stale entries PDDLStream ignores,
 e.g. continuous_tamp's 'distance') are dropped and listed under the table.
 
     PYTHONPATH=src python benchmarks/pddlstream_examples.py [--pddlstream DIR] [--only NAME[,NAME...]] [--repeats 3]
@@ -380,7 +379,7 @@ def main(argv: list[str] | None = None) -> int:
                     help=f"comma-separated algorithms to run (default: {','.join(ALGORITHMS)})")
     ap.add_argument("--verbose", action="store_true", help="print tracebacks of errors")
     ap.add_argument("--no-main-options", action="store_true",
-                    help="leave out the solve options the examples' main() pass (initial_complexity, unit_costs)")
+                    help="leave out the solve options the examples' main() pass (MAIN_OPTIONS: initial_complexity, unit_costs, unit_efforts, effort_weight)")
     ap.add_argument("--no-record", action="store_true", help="do not append to benchmarks/RESULTS.md")
     ap.add_argument("--peer", action="store_true",
                     help="also time PDDLStream's own ADAPTIVE side by side (one process per solve)")
