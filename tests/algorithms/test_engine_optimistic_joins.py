@@ -60,12 +60,12 @@ def test_expand_creates_no_instance_beyond_its_limit():
     state = RunState(make_problem(), planner=FastDownwardPlanner())
     try:
         for limit in range(4):
-            state.expand(limit)
+            state.facts.expand(limit)
             # an instance of a stream with outputs gives results one level above its domain facts
             deepest = max(i.creation_complexity + (1 if i.stream.outputs else 0)
-                          for i in state.instantiator.instances.values() if i.queued and i.stream.domain)
+                          for i in state.facts.instantiator.instances.values() if i.queued and i.stream.domain)
             assert deepest <= limit, f"expand({limit}) joined facts past its limit (results at {deepest})"
-            assert state.deferred  # the optimistic facts one level deeper wait for the next limit
+            assert state.facts.deferred  # the optimistic facts one level deeper wait for the next limit
     finally:
         state.planner.close()
 
@@ -81,6 +81,6 @@ def test_transfer_problem_solves_with_few_instances(algorithm):
     try:
         cand = (solve_adaptive if algorithm == "adaptive" else solve_bilevel)(state)
         assert cand is not None and len(cand.plan) == 4  # three withdrawals (10, 20, 20), then finish
-        assert state.instantiator.created < 2_000, state.instantiator.created
+        assert state.facts.instantiator.created < 2_000, state.facts.instantiator.created
     finally:
         state.planner.close()

@@ -12,25 +12,25 @@ from llmtamp.planners import FastDownwardPlanner
 
 
 def _pair_instances(state: RunState) -> int:
-    return sum(1 for (name, _) in state.instantiator.instances if name == "test-in-range")
+    return sum(1 for (name, _) in state.facts.instantiator.instances if name == "test-in-range")
 
 
 def test_deep_samples_are_joined_only_when_the_limit_reaches_them():
     state = RunState(relay_derived.make_problem(), planner=FastDownwardPlanner(), stream_info=relay_derived.STREAM_INFO)
     try:
         before = _pair_instances(state)  # base and target only
-        sampler = state.instance(state.streams["sample-site"], ("r0",))
+        sampler = state.facts.instance(state.task.streams["sample-site"], ("r0",))
         for _ in range(6):
-            state.call(sampler)  # sites at complexity 1..6
+            state.facts.call(sampler)  # sites at complexity 1..6
         sites = {f: r.complexity for r in sampler.all_results() for f in r.certified()}
         assert sorted(sites.values()) == [1, 2, 3, 4, 5, 6]
-        assert _pair_instances(state) == before and not set(sites) & set(state.instantiator.facts)
-        state.release(3)
+        assert _pair_instances(state) == before and not set(sites) & set(state.facts.instantiator.facts)
+        state.facts.release(3)
         assert _pair_instances(state) > before
-        assert {f for f in sites if f in state.instantiator.facts} == {f for f, c in sites.items() if c <= 3}
+        assert {f for f in sites if f in state.facts.instantiator.facts} == {f for f, c in sites.items() if c <= 3}
         joined = _pair_instances(state)
-        state.release(10)
-        assert set(sites) <= set(state.instantiator.facts) and _pair_instances(state) > joined
+        state.facts.release(10)
+        assert set(sites) <= set(state.facts.instantiator.facts) and _pair_instances(state) > joined
     finally:
         state.planner.close()
 

@@ -15,8 +15,10 @@ import itertools
 import pytest
 
 from llmtamp.algorithms.api import PDDLStreamProblem
+from llmtamp.algorithms.levels import active_set
 from llmtamp.algorithms.run_state import RunState
 from llmtamp.planners import FastDownwardPlanner
+from llmtamp.settings.engine import EngineSettings
 from llmtamp.streams import from_fn, from_gen_fn, from_test
 from llmtamp.streams.info import StreamInfo
 
@@ -72,7 +74,7 @@ def _resting_on(state: RunState, seeds: set[str]) -> set[str]:
     grew = True
     while grew:
         grew = False
-        for obj, r in state.opt_origin.items():
+        for obj, r in state.facts.opt_origin.items():
             if obj not in out and out.intersection(r.instance.inputs):
                 out.add(obj)
                 grew = True
@@ -80,7 +82,7 @@ def _resting_on(state: RunState, seeds: set[str]) -> set[str]:
 
 
 def _state(**kwargs) -> RunState:
-    return RunState(make_problem(), planner=FastDownwardPlanner(), stream_info=INFO, **kwargs)
+    return RunState(make_problem(), planner=FastDownwardPlanner(), stream_info=INFO, engine=EngineSettings(**kwargs))
 
 
 @pytest.mark.parametrize("retract", [True, False])
@@ -88,14 +90,14 @@ def test_a_called_samplers_optimistic_facts_stop_joining(retract):
     state = _state(retract_stale=retract)
     try:
         for limit in range(3):
-            state.expand(limit)
-        sampler = state.instance(state.streams["sample-amount"], ())
+            state.facts.expand(limit)
+        sampler = state.facts.instance(state.task.streams["sample-amount"], ())
         stale = _resting_on(state, set(sampler.optimistic_result.outputs))
         assert len(stale) >= 5  # the amount, and the balances after one and two withdrawals of it
-        before = set(state.instantiator.instances)
-        state.call(sampler, disable=True)  # the first real amount, 26
-        state.expand(3)
-        new = [i for k, i in state.instantiator.instances.items() if k not in before]
+        before = set(state.facts.instantiator.instances)
+        state.facts.call(sampler, disable=True)  # the first real amount, 26
+        state.facts.expand(3)
+        new = [i for k, i in state.facts.instantiator.instances.items() if k not in before]
         assert any(i.inputs[0] == state.table.name(26) for i in new)  # the real amount joined
         on_stale = [i for i in new if stale.intersection(i.inputs)]
         if retract:
@@ -103,7 +105,7 @@ def test_a_called_samplers_optimistic_facts_stop_joining(retract):
         else:  # the old behaviour the switch keeps: the real amount pairs with the stale balances
             assert on_stale
         # the optimistic task is the same either way: stale facts were never in it
-        assert not stale.intersection(a for f in state.active(3).complexity for a in f[1:])
+        assert not stale.intersection(a for f in active_set(state.facts, 3).complexity for a in f[1:])
     finally:
         state.planner.close()
 
@@ -113,17 +115,17 @@ def test_facts_join_again_when_their_instance_is_enabled_again():
     state = _state()
     try:
         for limit in range(3):
-            state.expand(limit)
-        sampler = state.instance(state.streams["sample-amount"], ())
+            state.facts.expand(limit)
+        sampler = state.facts.instance(state.task.streams["sample-amount"], ())
         amount = sampler.optimistic_result.outputs[0]
-        state.call(sampler, disable=True)
-        state.expand(3)
-        assert ("amount", amount) not in state.instantiator.facts
-        assert amount not in {a for f in state.active(3).complexity for a in f[1:]}
+        state.facts.call(sampler, disable=True)
+        state.facts.expand(3)
+        assert ("amount", amount) not in state.facts.instantiator.facts
+        assert amount not in {a for f in active_set(state.facts, 3).complexity for a in f[1:]}
         sampler.disabled = False
-        state.expand(3)
-        assert ("amount", amount) in state.instantiator.facts
-        assert amount in {a for f in state.active(3).complexity for a in f[1:]}
+        state.facts.expand(3)
+        assert ("amount", amount) in state.facts.instantiator.facts
+        assert amount in {a for f in active_set(state.facts, 3).complexity for a in f[1:]}
     finally:
         state.planner.close()
 
@@ -138,7 +140,7 @@ def test_atm_problem_solves_without_joining_stale_facts(algorithm):
         cand = (solve_adaptive if algorithm == "adaptive" else solve_focused)(state)
         assert cand is not None and [a for a, _ in cand.plan] == ["take", "take", "leave"]
         # without retraction: ~34,000 instances (adaptive) / ~26,000 (focused), most over stale balances
-        assert state.instantiator.created < 15_000, state.instantiator.created
+        assert state.facts.instantiator.created < 15_000, state.facts.instantiator.created
     finally:
         state.planner.close()
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 import itertools
 
 from llmtamp.algorithms.api import PDDLStreamProblem
+from llmtamp.algorithms.levels import active_set, pending_beyond
 from llmtamp.algorithms.run_state import RunState
 from llmtamp.planners.fast_downward import FastDownwardPlanner
 from llmtamp.streams import from_fn, from_gen_fn
@@ -45,20 +46,20 @@ def test_pending_beyond_sees_levels_raised_by_calls():
     state = _state()
     try:
         for limit in range(4):
-            state.expand(limit)
-        spot = state.instance(state.streams["sample-spot"], ())
+            state.facts.expand(limit)
+        spot = state.facts.instance(state.task.streams["sample-spot"], ())
         opt_spot = spot.optimistic_result.outputs[0]
-        assert any(f[0] == "path" for f in state.active(3).complexity)  # spot 1, reach 2, path 3
-        state.call(spot)  # the real spot 1; the optimistic spot now stands for the next one, a level up
-        state.expand(3)
-        reach = state.instance(state.streams["reach"], (opt_spot,))
+        assert any(f[0] == "path" for f in active_set(state.facts, 3).complexity)  # spot 1, reach 2, path 3
+        state.facts.call(spot)  # the real spot 1; the optimistic spot now stands for the next one, a level up
+        state.facts.expand(3)
+        reach = state.facts.instance(state.task.streams["reach"], (opt_spot,))
         opt_conf = reach.optimistic_result.outputs[0]
 
         def paths_from(limit):
-            return {f for f in state.active(limit).complexity if f[0] == "path" and f[1] == opt_conf}
+            return {f for f in active_set(state.facts, limit).complexity if f[0] == "path" and f[1] == opt_conf}
 
         # the path resting on the optimistic spot lies at 4 now: raising the limit changes the task
         assert not paths_from(3) and paths_from(4)
-        assert state.pending_beyond(3)
+        assert pending_beyond(state.facts, 3)
     finally:
         state.planner.close()

@@ -99,10 +99,10 @@ def test_a_malformed_wild_fact_is_a_reported_stream_error():
 def test_a_test_with_success_probability_zero_is_never_assumed():
     state = RunState(_problem(), planner=FastDownwardPlanner(), stream_info={"small": StreamInfo(p_success=0)})
     try:
-        state.expand(10)
-        optimistic = {r.stream.name for r in state.opt_results}
+        state.facts.expand(10)
+        optimistic = {r.stream.name for r in state.facts.opt_results}
         assert "small" not in optimistic and "next" in optimistic
-        assert ("small", "v0") in state.evaluations or ("small", "0") in {f[:2] for f in state.evaluations}
+        assert ("small", "v0") in state.facts.evaluations or ("small", "0") in {f[:2] for f in state.facts.evaluations}
         assert state.stats.evaluations_by_stream["small"] == 1  # called on the real 0, never on #y
     finally:
         state.planner.close()

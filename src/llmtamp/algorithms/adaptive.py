@@ -24,6 +24,7 @@ import time
 
 from llmtamp.algorithms.bindings import Binding, Skeleton, finish
 from llmtamp.algorithms.feedback import refinement_failure, tell_planner
+from llmtamp.algorithms.levels import active_set, pending_beyond
 from llmtamp.algorithms.run_state import Candidate, RunState
 from llmtamp.algorithms.instances import StreamInstance, StreamResult
 from llmtamp.algorithms.stream_plan import PlanNotSupported, Step, extract_stream_plan, order_stream_plan
@@ -70,7 +71,7 @@ class SkeletonQueue:
         b = Binding(skeleton, 0)
         while b.depth < skeleton.prebound:  # bound as planned; they wait in standby until a failure needs them
             step = b.step()
-            inst = b.instance = self.state.instance_for(step, b.mapping)
+            inst = b.instance = self.state.facts.instance_for(step, b.mapping)
             results = self._results(step, inst)
             if not results or results[0].outputs != step.outputs:
                 break  # (cannot happen: a planned step's instance holds its result) bind it as any step
@@ -116,7 +117,7 @@ class SkeletonQueue:
         if inst is None:
             if any(a not in b.mapping for a in step.optimistic_needs):  # (mapped names are real samples)
                 return None  # cannot happen in dependency order; drop defensively
-            inst = b.instance = state.instance_for(step, b.mapping)
+            inst = b.instance = state.facts.instance_for(step, b.mapping)
         if b.visits and (not b.worth_resampling() or (not resample_planned and b.depth < b.skeleton.prebound)):
             self.standby.append(b)
             return None
@@ -124,7 +125,7 @@ class SkeletonQueue:
         b.flagged = False
         results = self._results(step, inst)
         if b.calls >= len(results) and not inst.enumerated:
-            state.call(inst, disable=True)
+            state.facts.call(inst, disable=True)
             results = self._results(step, inst)
         new = results[b.calls:b.calls + self.results_per_visit] if self.results_per_visit else results[b.calls:]
         b.calls += len(new)
@@ -171,16 +172,16 @@ class SkeletonQueue:
         self.standby.clear()
         end = self.sample_units + budget
         while self.heap and self.sample_units < end:
-            self.state.check_time()
+            self.state.clock.check()
             _, _, b = heapq.heappop(self.heap)
-            calls, created = self.state.stats.stream_evaluations, self.state.instantiator.created
+            calls, created = self.state.stats.stream_evaluations, self.state.facts.instantiator.created
             t0 = time.perf_counter()
             cand = self.process(b, resample_planned)
             if self.wall_clock:
                 self.sample_units += time.perf_counter() - t0
             else:
                 self.sample_units += (BOOKKEEPING_UNITS + CALL_UNITS * (self.state.stats.stream_evaluations - calls)
-                                      + INSTANCE_UNITS * (self.state.instantiator.created - created))
+                                      + INSTANCE_UNITS * (self.state.facts.instantiator.created - created))
             if cand is not None:
                 return cand
         return None
@@ -206,14 +207,14 @@ def solve_adaptive(
     stale_key = None  # (limit, #facts) at which planning last failed: replanning then is pointless
     search_units = 0.0
     while limit <= max_complexity:
-        state.check_time()
+        state.clock.check()
         state.stats.iterations += 1
         state.stats.complexity = limit
-        state.expand(limit)
-        key = (limit, len(state.evaluations), len(state.failed), len(state.opt_results), _disabled(state))
+        state.facts.expand(limit)
+        key = (limit, len(state.facts.evaluations), len(state.facts.failed), len(state.facts.opt_results), _disabled(state))
         cand = None
         if key != stale_key:
-            active = state.active(limit)
+            active = active_set(state.facts, limit)
             problem = state.build_problem(active.complexity)
             result = state.plan(problem, active=active)
             search_units = state.stats.search_time_s if wall_clock else search_units + PLAN_UNITS + len(problem.init) / FACTS_PER_UNIT
@@ -229,17 +230,17 @@ def solve_adaptive(
                     sp = None
                 if sp is not None:  # steps bound as planned (reachieve) first, in dependency order
                     sp.steps = [s for s in sp.steps if s.planned] + order_stream_plan(
-                        [s for s in sp.steps if not s.planned], state.info, stream_order)
+                        [s for s in sp.steps if not s.planned], state.task.info, stream_order)
                     cand = queue.add(Skeleton(sp, len(queue.skeletons), result.cost or 0.0))
             else:
                 stale_key = key
-                if not state.pending_beyond(limit) and not len(queue) and result.proves_unsolvable:
+                if not pending_beyond(state.facts, limit) and not len(queue) and result.proves_unsolvable:
                     return best  # the optimistic space is exhausted: nothing can be found
                 limit += 1
         else:
-            if not len(queue) and not state.pending_beyond(limit):
+            if not len(queue) and not pending_beyond(state.facts, limit):
                 return best
-            if state.pending_beyond(limit):
+            if pending_beyond(state.facts, limit):
                 limit += 1
         if cand is None:
             budget = search_sample_ratio * search_units - queue.sample_units
@@ -259,4 +260,4 @@ def solve_adaptive(
 
 
 def _disabled(state: RunState) -> int:
-    return sum(1 for r in state.opt_results if r.instance.disabled or r.instance.enumerated)
+    return sum(1 for r in state.facts.opt_results if r.instance.disabled or r.instance.enumerated)

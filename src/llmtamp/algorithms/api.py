@@ -6,8 +6,9 @@ import contextlib
 import math
 import time
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Callable
+from typing import TYPE_CHECKING, Any
 
+from llmtamp.algorithms.instrumentation import Stats
 from llmtamp.settings import RunSettings
 from llmtamp.settings.engine import EngineSettings
 from llmtamp.streams.adapters import StreamFn
@@ -41,6 +42,7 @@ class Solution:
     certificate: list[tuple] = field(default_factory=list)
     stats: dict[str, Any] = field(default_factory=dict)
     reason: str = ""  # "solved", "timeout", "gave_up"
+    run_stats: Stats = field(default_factory=Stats)  # the engine's counters, typed (`stats` names them, for users)
 
     @property
     def solved(self) -> bool:
@@ -138,68 +140,47 @@ def solve(
 
 def _solve(problem, algorithm, max_time, seed, planner, stream_info, event_log, stream_overrides, progress,
            engine: EngineSettings) -> Solution:
-    from llmtamp.algorithms.adaptive import solve_adaptive
-    from llmtamp.algorithms.bilevel import solve_bilevel
-    from llmtamp.algorithms.focused import solve_focused
-    from llmtamp.algorithms.incremental import solve_incremental
+    from llmtamp.algorithms.clock import Deadline
     from llmtamp.algorithms.instrumentation import EventLog
-    from llmtamp.algorithms.run_state import Deadline, RunState
+    from llmtamp.algorithms.registry import RUNNERS
+    from llmtamp.algorithms.run_state import RunState
 
-    runners: dict[str, Callable[..., Any]] = {
-        "adaptive": solve_adaptive,
-        "bilevel": solve_bilevel,
-        "focused": solve_focused,
-        "incremental": solve_incremental,
-    }
     t_start = time.perf_counter()
     events = event_log if isinstance(event_log, EventLog) else EventLog(event_log)
     try:
-        state = RunState(
-            problem, planner=planner, stream_info=stream_info, max_time=max_time, unit_costs=engine.unit_costs,
-            unit_efforts=engine.unit_efforts, max_effort=engine.max_effort, effort_weight=engine.effort_weight,
-            events=events, stream_overrides=stream_overrides, progress=progress, retract_stale=engine.retract_stale,
-        )
+        state = RunState(problem, planner=planner, engine=engine, stream_info=stream_info, max_time=max_time,
+                         events=events, stream_overrides=stream_overrides, progress=progress)
     except Deadline:  # instantiating the initial facts used up the time
         events.emit("end", reason="timeout")
         if not isinstance(event_log, EventLog):
             events.close()
         return Solution(None, math.inf, [], {"run_time_s": time.perf_counter() - t_start, "algorithm": algorithm, "seed": seed}, "timeout")
     planner.attach(state)  # planners that need the run's objects and values (LLM planners)
-    events.emit("start", algorithm=algorithm, seed=seed, negated_tests=sorted(state.negated))
+    events.emit("start", algorithm=algorithm, seed=seed, negated_tests=sorted(state.task.negated))
     reason = "gave_up"
     cand = None
     try:
-        cand = runners[algorithm](state, **_algorithm_arguments(algorithm, engine))
+        cand = RUNNERS[Base(algorithm)](state, engine)
     except Deadline:
         reason = "timeout"
     stats = state.stats.as_dict()
-    stats["run_time_s"] = state.elapsed()
+    stats["run_time_s"] = state.clock.elapsed()
     stats["algorithm"] = algorithm
     stats["seed"] = seed
     if cand is None:
-        if state.remaining() <= 0:
+        if state.clock.remaining() <= 0:
             reason = "timeout"
         events.emit("end", reason=reason, **{k: v for k, v in stats.items() if not isinstance(v, dict)})
         if not isinstance(event_log, EventLog):
             events.close()
-        return Solution(None, math.inf, [], stats, reason)
+        return Solution(None, math.inf, [], stats, reason, state.stats)
     plan = state.to_values(cand.plan)
-    certificate = [tuple(state.table.value(a) if i else a for i, a in enumerate(f)) for f in sorted(state.evaluations)]
+    certificate = [tuple(state.table.value(a) if i else a for i, a in enumerate(f)) for f in sorted(state.facts.evaluations)]
     events.emit("end", reason="solved", cost=cand.cost, length=len(plan))
     if not isinstance(event_log, EventLog):
         events.close()
-    return Solution(plan, cand.cost, certificate, stats, "solved")
+    return Solution(plan, cand.cost, certificate, stats, "solved", state.stats)
 
-
-# the EngineSettings fields each algorithm takes (all of them also honour unit_costs and retract_stale, and the
-# focused family unit_efforts / max_effort / effort_weight, through the RunState)
-_ALGORITHM_FIELDS = {
-    "adaptive": ("search_sample_ratio", "balance", "results_per_visit", "stream_order", "initial_complexity",
-                 "max_complexity", "success_cost", "reachieve"),
-    "bilevel": ("max_step_calls", "stream_order", "initial_complexity", "success_cost", "reenable_disabled"),
-    "focused": ("stream_order", "max_complexity", "success_cost"),
-    "incremental": ("max_complexity", "success_cost"),
-}
 
 
 def _engine_settings(settings: EngineSettings | None, overrides: dict[str, Any]) -> EngineSettings:
@@ -207,7 +188,3 @@ def _engine_settings(settings: EngineSettings | None, overrides: dict[str, Any])
     if not overrides:
         return base.engine
     return base.replace({f"engine.{key}": value for key, value in overrides.items()}).engine
-
-
-def _algorithm_arguments(algorithm: str, engine: EngineSettings) -> dict[str, Any]:
-    return {name: getattr(engine, name) for name in _ALGORITHM_FIELDS[algorithm]}

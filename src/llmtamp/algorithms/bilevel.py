@@ -20,6 +20,7 @@ from llmtamp.algorithms.bindings import finish
 from llmtamp.algorithms.failure_constraints import add_failure_constraint
 from llmtamp.algorithms.feedback import refinement_failure, tell_planner
 from llmtamp.algorithms.instances import StreamInstance
+from llmtamp.algorithms.levels import active_set, instance_levels, pending_beyond
 from llmtamp.algorithms.run_state import Candidate, RunState
 from llmtamp.algorithms.stream_plan import PlanNotSupported, StreamPlan, extract_stream_plan, order_stream_plan
 from llmtamp.errors import PlanningError
@@ -57,7 +58,7 @@ def backtrack(state: RunState, sp: StreamPlan, max_step_calls: int) -> tuple[Can
     while i >= 0:
         ticks += 1
         if ticks % 64 == 0:
-            state.check_time()
+            state.clock.check()
         if i == n:  # fully bound: a leaf that fails validation may be due to any step
             cand = finish(state, sp, mappings[n])
             if cand is not None or n == 0:
@@ -66,7 +67,7 @@ def backtrack(state: RunState, sp: StreamPlan, max_step_calls: int) -> tuple[Can
             i = jump_back(n, set(range(n)))
             continue
         step, mapping = steps[i], mappings[i]
-        inst = state.instance_for(step, mapping)
+        inst = state.facts.instance_for(step, mapping)
         results = inst.all_results()
         if used[i] >= len(results):
             if calls[i] >= max_step_calls or inst.enumerated:
@@ -75,7 +76,7 @@ def backtrack(state: RunState, sp: StreamPlan, max_step_calls: int) -> tuple[Can
                 i = jump_back(i, conflicts[i])
                 continue
             calls[i] += 1
-            state.call(inst)
+            state.facts.call(inst)
             continue
         r = results[used[i]]
         used[i] += 1
@@ -100,18 +101,18 @@ def solve_bilevel(
     limit = initial_complexity
     retired: list[StreamInstance] = []  # instances this run disabled after a failed refinement
     while True:
-        state.check_time()
+        state.clock.check()
         state.stats.iterations += 1
         state.stats.complexity = limit
-        state.expand(limit)
-        if len(state.opt_results) > MAX_OPTIMISTIC_RESULTS:
+        state.facts.expand(limit)
+        if len(state.facts.opt_results) > MAX_OPTIMISTIC_RESULTS:
             raise PlanningError("optimistic instantiation does not terminate (generator cycle?); use adaptive")
-        active = state.active(limit)
+        active = active_set(state.facts, limit)
         result = state.plan(state.build_problem(active.complexity), active=active)
         if result.outcome == "error":
             raise PlanningError(f"task planner failed: {result.message}")
         if not result.solved:
-            if not state.pending_beyond(limit) and result.proves_unsolvable:
+            if not pending_beyond(state.facts, limit) and result.proves_unsolvable:
                 revived = [i for i in retired if not i.enumerated] if reenable_disabled else []
                 if not revived:
                     return best  # raising the limit cannot change the task any more
@@ -119,7 +120,7 @@ def solve_bilevel(
                     inst.disabled = False
                 retired.clear()
                 # nothing else is pending: the task changes first where a revived instance's result enters it
-                levels = state.instance_levels()
+                levels = instance_levels(state.facts)
                 limit = max(limit + 1, min(levels.get(id(i), limit + 1) for i in revived))
                 continue
             limit += 1
@@ -129,7 +130,7 @@ def solve_bilevel(
         except PlanNotSupported as exc:
             tell_planner(state, f"The plan is not executable: {exc}")
             continue
-        sp.steps = order_stream_plan(sp.steps, state.info, stream_order)
+        sp.steps = order_stream_plan(sp.steps, state.task.info, stream_order)
         state.stats.skeletons += 1
         cand, failed, mapping = backtrack(state, sp, max_step_calls)
         if cand is not None:
@@ -142,7 +143,7 @@ def solve_bilevel(
             continue
         tell_planner(state, refinement_failure(state, sp, failed))
         if not add_failure_constraint(state, sp, failed, mapping):
-            inst = state.instance_for(sp.steps[failed], {})
+            inst = state.facts.instance_for(sp.steps[failed], {})
             if not inst.disabled:
                 inst.disabled = True
                 retired.append(inst)

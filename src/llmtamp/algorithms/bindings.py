@@ -82,7 +82,7 @@ def bind_action_plan(plan: StreamPlan, mapping: dict[str, str]) -> list[tuple[st
 def finish(state: RunState, plan: StreamPlan, mapping: dict[str, str]) -> Candidate | None:
     """Validate the fully bound plan against the real facts; None (and an event) if it does not hold."""
     real_plan = bind_action_plan(plan, mapping)
-    if any(not state.is_real(a) for _, args in real_plan for a in args):
+    if any(not state.facts.is_real(a) for _, args in real_plan for a in args):
         state.events.emit("unbound_plan", plan=[f"({n} {' '.join(a)})" for n, a in real_plan])
         return None
     result = state.validate(real_plan)

@@ -24,9 +24,9 @@ from llmtamp.pddl.model import (
     Param,
     PredicateDef,
     When,
-    AndEffect,
-    ForallEffect,
+    Effect,
 )
+from llmtamp.pddl.walk import effect_nodes, map_effect
 from llmtamp.streams.definitions import StreamDef
 
 FAILED_PREFIX = "failed--"
@@ -51,21 +51,10 @@ def _polarities(f: Formula, neg: bool, acc: dict[str, set[bool]]) -> None:
         _polarities(f.body, neg, acc)
 
 
-def _effect_conditions(e, out: list) -> None:
-    if isinstance(e, When):
-        out.append(e.cond)
-        _effect_conditions(e.effect, out)
-    elif isinstance(e, AndEffect):
-        for p in e.parts:
-            _effect_conditions(p, out)
-    elif isinstance(e, ForallEffect):
-        _effect_conditions(e.effect, out)
-
-
 def domain_formulas(domain: Domain) -> list[Formula]:
     out: list[Formula] = [a.precondition for a in domain.actions] + [ax.body for ax in domain.axioms]
     for a in domain.actions:
-        _effect_conditions(a.effect, out)
+        out.extend(e.cond for e in effect_nodes(a.effect) if isinstance(e, When))
     return out
 
 
@@ -126,14 +115,8 @@ class NegationCompiler:
             return type(f)(f.params, self.formula(f.body))
         raise TypeError(f)
 
-    def effect(self, e):
-        if isinstance(e, When):
-            return When(self.formula(e.cond), self.effect(e.effect))
-        if isinstance(e, AndEffect):
-            return AndEffect(tuple(self.effect(p) for p in e.parts))
-        if isinstance(e, ForallEffect):
-            return ForallEffect(e.params, self.effect(e.effect))
-        return e
+    def effect(self, e: Effect) -> Effect:
+        return map_effect(e, condition=self.formula)
 
 
 def compile_negated(domain: Domain, negated: list[StreamDef]) -> Domain:

@@ -15,20 +15,19 @@ import dataclasses
 from llmtamp.errors import ConfigError
 from llmtamp.pddl.model import (
     And,
-    AndEffect,
     Atom,
     Axiom,
     Domain,
+    Effect,
     Exists,
-    ForallEffect,
     Formula,
     Imply,
     Not,
     Or,
     Param,
     PredicateDef,
-    When,
 )
+from llmtamp.pddl.walk import map_effect
 from llmtamp.streams.definitions import StreamDef
 
 EXO_PREFIX = "exo--"
@@ -46,14 +45,8 @@ def _rename(f: Formula, names: dict[str, str]) -> Formula:
     return type(f)(f.params, _rename(f.body, names))  # Exists, Forall
 
 
-def _rename_effect(e, names: dict[str, str]):
-    if isinstance(e, When):
-        return When(_rename(e.cond, names), _rename_effect(e.effect, names))
-    if isinstance(e, AndEffect):
-        return AndEffect(tuple(_rename_effect(p, names) for p in e.parts))
-    if isinstance(e, ForallEffect):
-        return ForallEffect(e.params, _rename_effect(e.effect, names))
-    return e
+def _rename_effect(e: Effect, names: dict[str, str]) -> Effect:
+    return map_effect(e, condition=lambda f: _rename(f, names))
 
 
 def _use_axiom(stream: StreamDef, atom: Atom, record: Atom, fluent: tuple[Atom, ...]) -> Axiom:

@@ -23,20 +23,10 @@ from llmtamp.pddl.model import (
     Not,
     Param,
     PredicateDef,
-    When,
 )
+from llmtamp.pddl.walk import effect_nodes
 
 BLOCKS_PREFIX = "blocks--"
-
-
-def _deletes(effect, out: list[Atom]) -> None:
-    if isinstance(effect, DelEffect):
-        out.append(effect.atom)
-    elif isinstance(effect, AndEffect):
-        for p in effect.parts:
-            _deletes(p, out)
-    elif isinstance(effect, (When, ForallEffect)):
-        _deletes(effect.effect, out)
 
 
 def add_failure_constraint(state: RunState, plan: StreamPlan, failed_index: int, mapping: dict[str, str]) -> bool:
@@ -52,36 +42,35 @@ def add_failure_constraint(state: RunState, plan: StreamPlan, failed_index: int,
     # a culprit takes part in the failure *with its initial value*: some initial fluent fact lies entirely
     # within the failed step's inputs (e.g. AtPose(red, p_red) for a collision test against red at p_red)
     present = set(inputs)
-    initial = [f for f in state.init_facts if f[0] in state.fluent_preds and set(f[1:]) <= present]
+    initial = [f for f in state.task.init_facts if f[0] in state.facts.fluent_preds and set(f[1:]) <= present]
     movable = {a for f in initial for a in f[1:]}
-    culprits = [c for c in inputs if state.is_real(c) and c in movable and c not in args]
-    action = state.domain.action(action_name)
+    culprits = [c for c in inputs if state.facts.is_real(c) and c in movable and c not in args]
+    action = state.facts.domain.action(action_name)
     if action is None:  # unreachable: extract_stream_plan rejects a plan with an unknown action
         raise ValueError(f"plan action {action_name!r} is not in the domain")
-    offended = [(p, a) for p, a in zip(action.params, args) if a in inputs and state.is_real(a) and a not in culprits]
+    offended = [(p, a) for p, a in zip(action.params, args) if a in inputs and state.facts.is_real(a) and a not in culprits]
     if not culprits or not offended:
         return False
     param, target = offended[0]
     pred = BLOCKS_PREFIX + action.name
-    new_facts = {(pred, c, target) for c in culprits} - state.constraint_facts
+    new_facts = {(pred, c, target) for c in culprits} - state.facts.constraint_facts
     if not new_facts:
         return False
-    domain = state.domain
+    domain = state.facts.domain
     if domain.predicate(pred) is None:
         guard = Not(Exists((Param("?blocker"),), Atom(pred, ("?blocker", param.name))))
         actions = []
         for a in domain.actions:
             pre = And((a.precondition, guard)) if a.name == action.name else a.precondition
             clears = []
-            deleted: list[Atom] = []
-            _deletes(a.effect, deleted)
+            deleted = [e.atom for e in effect_nodes(a.effect) if isinstance(e, DelEffect)]
             fluent_params = {t for d in deleted for t in d.args if t.startswith("?")}
             for v in sorted(fluent_params):
                 clears.append(ForallEffect((Param("?blocked"),), DelEffect(Atom(pred, (v, "?blocked")))))
             eff = AndEffect((a.effect,) + tuple(clears)) if clears else a.effect
             actions.append(dataclasses.replace(a, precondition=pre, effect=eff))
         preds = domain.predicates + (PredicateDef(pred, (Param("?culprit"), Param("?offended"))),)
-        state.set_domain(dataclasses.replace(domain, actions=tuple(actions), predicates=preds))
-    state.constraint_facts |= new_facts
+        state.facts.set_domain(dataclasses.replace(domain, actions=tuple(actions), predicates=preds))
+    state.facts.constraint_facts |= new_facts
     state.events.emit("constraint", action=action.name, culprits=culprits, offended=target)
     return True

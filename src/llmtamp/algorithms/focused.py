@@ -12,6 +12,7 @@ import math
 from llmtamp.algorithms.bindings import finish
 from llmtamp.algorithms.instances import StreamInstance
 from llmtamp.algorithms.feedback import refinement_failure, tell_planner
+from llmtamp.algorithms.levels import active_set, pending_beyond
 from llmtamp.algorithms.run_state import Candidate, RunState
 from llmtamp.algorithms.stream_plan import PlanNotSupported, extract_stream_plan, order_stream_plan
 from llmtamp.errors import PlanningError
@@ -23,16 +24,16 @@ def solve_focused(state: RunState, stream_order: str = "fail_first", max_complex
     disabled: list[StreamInstance] = []
     best: Candidate | None = None
     while limit <= max_complexity:
-        state.check_time()
+        state.clock.check()
         state.stats.iterations += 1
         state.stats.complexity = limit
-        state.expand(limit)
-        active = state.active(limit)
+        state.facts.expand(limit)
+        active = active_set(state.facts, limit)
         result = state.plan(state.build_problem(active.complexity), active=active)
         if result.outcome == "error":
             raise PlanningError(f"task planner failed: {result.message}")
         if not result.solved:
-            if not state.pending_beyond(limit) and not disabled:
+            if not pending_beyond(state.facts, limit) and not disabled:
                 return best
             limit += 1
             for inst in disabled:
@@ -45,13 +46,13 @@ def solve_focused(state: RunState, stream_order: str = "fail_first", max_complex
             tell_planner(state, f"The plan is not executable: {exc}")
             limit += 1
             continue
-        sp.steps = order_stream_plan(sp.steps, state.info, stream_order)
+        sp.steps = order_stream_plan(sp.steps, state.task.info, stream_order)
         mapping: dict[str, str] = {}
         failed = None
         for i, step in enumerate(sp.steps):
-            inst = state.instance_for(step, mapping)
+            inst = state.facts.instance_for(step, mapping)
             previous = inst.all_results()
-            new = state.call(inst) if not inst.enumerated else []
+            new = state.facts.call(inst) if not inst.enumerated else []
             if inst not in disabled:
                 inst.disabled = True
                 disabled.append(inst)

@@ -7,7 +7,8 @@ import itertools
 import math
 
 from llmtamp.algorithms.bindings import finish
-from llmtamp.algorithms.run_state import ActiveSet, Candidate, RunState
+from llmtamp.algorithms.levels import ActiveSet
+from llmtamp.algorithms.run_state import Candidate, RunState
 from llmtamp.algorithms.stream_plan import (
     PlanNotSupported,
     StreamPlan,
@@ -23,20 +24,20 @@ def solve_incremental(state: RunState, max_complexity: float = math.inf, success
     best: Candidate | None = None
 
     def take_new() -> None:
-        for inst in state.instantiator.pop_pending(math.inf):
+        for inst in state.facts.instantiator.pop_pending(math.inf):
             if inst.stream.kind in ("function", "rule"):
                 continue
             heapq.heappush(queue, (inst.creation_complexity, next(tie), inst))
 
     while limit <= max_complexity:
-        state.check_time()
+        state.clock.check()
         state.stats.iterations += 1
         state.stats.complexity = limit
-        state.release(limit)
+        state.facts.release(limit)
         take_new()
         while queue and queue[0][0] <= limit:
             c, _, inst = heapq.heappop(queue)
-            state.call(inst)
+            state.facts.call(inst)
             take_new()
             if not inst.enumerated:
                 heapq.heappush(queue, (c + 1, next(tie), inst))
@@ -52,24 +53,24 @@ def solve_incremental(state: RunState, max_complexity: float = math.inf, success
                     best = cand
                 if best.cost <= success_cost:
                     return best
-        if not queue and not state.deferred:
+        if not queue and not state.facts.deferred:
             return best  # every instance enumerated: the real facts are all there will be
         # the next complexity anything is pending at (one of the two is non-empty, or the loop returned above)
-        limit = max(limit + 1, min(pending[0][0] for pending in (queue, state.deferred) if pending))
+        limit = max(limit + 1, min(pending[0][0] for pending in (queue, state.facts.deferred) if pending))
     return best
 
 
 def _negated_tests_fail(state: RunState, plan) -> bool:
     """Run the negated tests the plan assumes to pass (the planner treats an untested one as passed)."""
-    active = ActiveSet(math.inf, dict(state.evaluations), {})
+    active = ActiveSet(math.inf, dict(state.facts.evaluations), {})
     try:
         steps = extract_stream_plan(state, plan, active).steps
     except PlanNotSupported:
         return False  # validation in `finish` reports it
     failed = False
     for step in steps:
-        inst = state.instance_for(step, {})
+        inst = state.facts.instance_for(step, {})
         if not inst.num_calls:
-            state.call(inst)
+            state.facts.call(inst)
         failed = failed or not inst.successes
     return failed

@@ -12,7 +12,8 @@ from dataclasses import dataclass, field
 from llmtamp.algorithms.compile import FAILED_PREFIX
 from llmtamp.algorithms.instances import Fact
 from llmtamp.algorithms.objects import is_optimistic_name
-from llmtamp.algorithms.run_state import ActiveSet, RunState
+from llmtamp.algorithms.levels import ActiveSet
+from llmtamp.algorithms.run_state import RunState
 from llmtamp.errors import ConfigError, ValidationError
 from llmtamp.pddl.model import Param
 from llmtamp.pddl.semantics import Evaluator, StateIndex, Universe, apply_action
@@ -66,23 +67,23 @@ def extract_stream_plan(state: RunState, plan: list[tuple[str, tuple[str, ...]]]
     initial facts: a binding may then give their outputs other values of the same instances (a skeleton found
     with two particular samples stands for any two samples of those samplers), and the tests on those values
     are steps that run again on the new ones."""
-    domain = state.domain
-    facts = sorted(active.complexity) + sorted(state.failed) + sorted(state.constraint_facts)
+    domain = state.facts.domain
+    facts = sorted(active.complexity) + sorted(state.facts.failed) + sorted(state.facts.constraint_facts)
     names = {a for f in facts for a in f[1:]} | {a for _, args in plan for a in args}
     universe = Universe(domain, [Param(n) for n in sorted(names)])
-    static = StateIndex([f for f in facts if f[0] not in state.fluent_preds])
-    fluents = {f for f in facts if f[0] in state.fluent_preds}
-    blocked = frozenset(FAILED_PREFIX + n for n in state.negated)
-    leaves = frozenset(FAILED_PREFIX + n for n in state.fluent_tests)  # decided per state, by evaluation
+    static = StateIndex([f for f in facts if f[0] not in state.facts.fluent_preds])
+    fluents = {f for f in facts if f[0] in state.facts.fluent_preds}
+    blocked = frozenset(FAILED_PREFIX + n for n in state.task.negated)
+    leaves = frozenset(FAILED_PREFIX + n for n in state.task.fluent_tests)  # decided per state, by evaluation
     targets: list[Fact] = []
     tests: list[tuple[Fact, tuple]] = []
 
     def collect(literals, state_facts) -> None:
         for atom, truth in literals:
-            if truth and atom[0] in state.static_preds:
+            if truth and atom[0] in state.facts.static_preds:
                 targets.append(atom)
             elif not truth and atom[0].startswith(FAILED_PREFIX):
-                stream = state.streams[atom[0][len(FAILED_PREFIX):]]
+                stream = state.task.streams[atom[0][len(FAILED_PREFIX):]]
                 listed = set(stream.fluents)
                 tests.append((atom, tuple(sorted(f for f in state_facts if f[0] in listed))))
 
@@ -101,9 +102,9 @@ def extract_stream_plan(state: RunState, plan: list[tuple[str, tuple[str, ...]]]
         new_state, _ = apply_action(ev, action, args, fluents)
         fluents = new_state
     ev = Evaluator(domain, universe, sorted(fluents), shared=static, blocked_predicates=blocked, leaf_predicates=leaves)
-    if not ev.holds(state.goal, {}):
+    if not ev.holds(state.task.goal, {}):
         raise PlanNotSupported("the goal does not hold at the end of the plan")
-    collect(ev.explain(state.goal, {}), fluents)
+    collect(ev.explain(state.task.goal, {}), fluents)
 
     # back-chain the optimistic results that certify the targets (post-order = dependency order)
     steps: list[Step] = []
@@ -112,8 +113,8 @@ def extract_stream_plan(state: RunState, plan: list[tuple[str, tuple[str, ...]]]
     rebound: set[str] = set()  # real objects a binding may give other values (outputs of real steps)
 
     def need(fact: Fact) -> None:
-        if fact in state.evaluations and state.evaluations[fact] <= active.limit:
-            real = state.real_achiever.get(fact) if reachieve else None
+        if fact in state.facts.evaluations and state.facts.evaluations[fact] <= active.limit:
+            real = state.facts.real_achiever.get(fact) if reachieve else None
             if real is None or real.stream.fluents or real.stream.kind == "rule" or id(real) in done:
                 return  # an initial (or wild) fact, a rule's (its facts are not checked again), or taken
             done.add(id(real))
@@ -124,7 +125,7 @@ def extract_stream_plan(state: RunState, plan: list[tuple[str, tuple[str, ...]]]
             return
         r = active.achiever.get(fact)
         if r is None:
-            if fact in state.evaluations:
+            if fact in state.facts.evaluations:
                 return
             raise PlanNotSupported(f"no achiever for {fact}")
         if id(r) in done:
@@ -137,15 +138,15 @@ def extract_stream_plan(state: RunState, plan: list[tuple[str, tuple[str, ...]]]
     for t in targets:
         need(t)
     seen_tests: set = set()
-    by_failed = {FAILED_PREFIX + n: state.streams[n] for n in state.negated}
+    by_failed = {FAILED_PREFIX + n: state.task.streams[n] for n in state.task.negated}
     for atom, state_facts in tests:
         stream = by_failed[atom[0]]
         step = Step(stream, atom[1:], (), state_facts if stream.fluents else ())
         if (atom, step.fluent_facts) in seen_tests:
             continue
         seen_tests.add((atom, step.fluent_facts))
-        if all(state.is_real(a) for a in step.needs):
-            inst = state.instance_for(step, {})
+        if all(state.facts.is_real(a) for a in step.needs):
+            inst = state.facts.instance_for(step, {})
             if inst.num_calls and inst.successes:
                 if not any(a in rebound for a in step.needs):
                     continue  # already evaluated and passed (on values no binding will change)

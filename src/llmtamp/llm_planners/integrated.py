@@ -40,7 +40,8 @@ from llmtamp.llm_planners.pddl_planner import (
 )
 from llmtamp.llm_planners.context import FailureCounters
 from llmtamp.llm_planners.templates import render
-from llmtamp.pddl.model import AndEffect, Domain, ForallEffect, Increase, Problem, When
+from llmtamp.pddl.model import Domain, Increase, Problem
+from llmtamp.pddl.walk import effect_nodes
 from llmtamp.records import SAMPLING_FAILURES
 from llmtamp.settings.protocol import ProtocolSettings
 from llmtamp.streams.adapters import StreamFn, from_list_gen_fn
@@ -105,22 +106,11 @@ def proposal_streams(domain: DomainInstance, queue: ProposalQueue, planner: Inte
     return out
 
 
-def _cost_terms(effect, out: list[str]) -> None:
-    if isinstance(effect, Increase):
-        out.append(str(effect.value))
-    elif isinstance(effect, AndEffect):
-        for p in effect.parts:
-            _cost_terms(p, out)
-    elif isinstance(effect, (When, ForallEffect)):
-        _cost_terms(effect.effect, out)
-
-
 def cost_text(domain: Domain) -> str:
     """One line per action: what it adds to the total cost."""
     lines = []
     for a in domain.actions:
-        terms: list[str] = []
-        _cost_terms(a.effect, terms)
+        terms = [str(e.value) for e in effect_nodes(a.effect) if isinstance(e, Increase)]
         params = " ".join(p.name for p in a.params)
         lines.append(f"({a.name} {params}): {' + '.join(terms) if terms else '0'}")
     lines.append("Functions of continuous values are computed from the geometry (e.g. a distance between two configurations is the straight-line distance between their positions).")
@@ -162,7 +152,7 @@ class IntegratedPlanner(LlmTaskPlanner):
         stream's optimistic objects there); ADAPTIVE would otherwise retire it at its first call."""
         if self.state is None:
             return
-        for r in self.state.opt_origin.values():
+        for r in self.state.facts.opt_origin.values():
             if r.instance.stream.name == stream and r.instance.inputs == inputs:
                 r.instance.disabled = False
 
@@ -175,7 +165,7 @@ class IntegratedPlanner(LlmTaskPlanner):
     def _origin(self, name: str):
         if self.state is None or not name.startswith("#"):
             return None
-        r = self.state.opt_origin.get(name)
+        r = self.state.facts.opt_origin.get(name)
         if r is None or r.instance.stream.name not in self.specs:
             return None
         return r

@@ -33,11 +33,12 @@ from llmtamp.llm.types import ChatModel
 from llmtamp.llm_planners.parsing import MissingSection, parse_action, quote, section_lines
 from llmtamp.llm_planners.context import FailureCounters
 from llmtamp.llm_planners.templates import PROMPT_DIR, render
-from llmtamp.pddl.model import AndEffect, Domain, ForallEffect, When
+from llmtamp.pddl.model import Domain, When
 from llmtamp.planners.pool import PlannerPool
 from llmtamp.settings.protocol import ProtocolSettings
 from llmtamp.pddl.parser import parse_domain
 from llmtamp.pddl.sexpr import SList, read_sexprs
+from llmtamp.pddl.walk import effect_nodes
 from llmtamp.streams.adapters import StreamFn
 from llmtamp.streams.definitions import StreamDef, StreamFile
 from llmtamp.streams.parser import parse_streams
@@ -197,16 +198,6 @@ def problem_prompt(domain: DomainInstance, cat: Catalog) -> str:
 
 
 # ---- answers --------------------------------------------------------------------------------------------------
-def _has_when(effect) -> bool:
-    if isinstance(effect, When):
-        return True
-    if isinstance(effect, AndEffect):
-        return any(_has_when(p) for p in effect.parts)
-    if isinstance(effect, ForallEffect):
-        return _has_when(effect.effect)
-    return False
-
-
 def _section(text: str, header: str, problems: list[str]) -> str | None:
     try:
         return "\n".join(section_lines(text, header))
@@ -356,7 +347,7 @@ def _parse_design(text: str, cat: Catalog, stream_info: dict | None, conditional
         raise DesignRejected([_located(exc, source)]) from None
     except LlmTampError as exc:
         raise DesignRejected([f"{type(exc).__name__}: {exc}"]) from None
-    conditional = [a.name for a in pddl.actions if _has_when(a.effect)]
+    conditional = [a.name for a in pddl.actions if any(isinstance(e, When) for e in effect_nodes(a.effect))]
     if conditional and not conditional_effects:
         raise DesignRejected([f"action {name}: conditional effects (when ...) are not supported; write the cases as "
                               "separate actions" for name in conditional], kind="conditional_effects")

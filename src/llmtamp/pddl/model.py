@@ -115,18 +115,6 @@ class AndEffect:
 Effect = Union[AddEffect, DelEffect, When, ForallEffect, AndEffect, Increase]
 
 
-def map_increases(effect: "Effect", fn) -> "Effect":
-    """`effect` with every (increase ...) leaf replaced by fn(leaf), keeping the and/when/forall structure."""
-    if isinstance(effect, Increase):
-        return fn(effect)
-    if isinstance(effect, AndEffect):
-        return AndEffect(tuple(map_increases(p, fn) for p in effect.parts))
-    if isinstance(effect, When):
-        return When(effect.cond, map_increases(effect.effect, fn))
-    if isinstance(effect, ForallEffect):
-        return ForallEffect(effect.params, map_increases(effect.effect, fn))
-    return effect
-
 # ---- domain and problem ---------------------------------------------------------------------------------------
 
 

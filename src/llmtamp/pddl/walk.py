@@ -1,9 +1,9 @@
-"""One way to visit effects and one way to visit formulas, so code that needs "every leaf" does not hand-roll the
-recursion over And/When/Forall again (and forget a case)."""
+"""One way to visit effects, one way to rewrite them, and one way to visit formulas, so code that needs "every
+leaf" does not hand-roll the recursion over And/When/Forall again (and forget a case)."""
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 from llmtamp.pddl.model import (
     AddEffect,
@@ -43,6 +43,37 @@ def effect_leaves(
         yield effect, conditions, params
     else:
         raise TypeError(f"not an effect: {effect!r}")
+
+
+def effect_nodes(effect: Effect) -> Iterator[Effect]:
+    """Every node of `effect`, pre-order: the and/when/forall nodes as well as the leaves (a `when` whose
+    effect is empty is still seen)."""
+    yield effect
+    if isinstance(effect, AndEffect):
+        for part in effect.parts:
+            yield from effect_nodes(part)
+    elif isinstance(effect, (When, ForallEffect)):
+        yield from effect_nodes(effect.effect)
+    elif not isinstance(effect, (AddEffect, DelEffect, Increase)):
+        raise TypeError(f"not an effect: {effect!r}")
+
+
+def map_effect(effect: Effect, *, increase: Callable[[Increase], Effect] | None = None,
+               condition: Callable[[Formula], Formula] | None = None) -> Effect:
+    """`effect` with the same and/when/forall structure, each (increase ...) leaf replaced by `increase(leaf)` and
+    each `when` condition by `condition(cond)` (both default to unchanged); add and delete leaves are kept."""
+    if isinstance(effect, AndEffect):
+        return AndEffect(tuple(map_effect(p, increase=increase, condition=condition) for p in effect.parts))
+    if isinstance(effect, When):
+        cond = condition(effect.cond) if condition is not None else effect.cond
+        return When(cond, map_effect(effect.effect, increase=increase, condition=condition))
+    if isinstance(effect, ForallEffect):
+        return ForallEffect(effect.params, map_effect(effect.effect, increase=increase, condition=condition))
+    if isinstance(effect, Increase):
+        return increase(effect) if increase is not None else effect
+    if isinstance(effect, (AddEffect, DelEffect)):
+        return effect
+    raise TypeError(f"not an effect: {effect!r}")
 
 
 def formula_nodes(f: Formula, negated: bool = False) -> Iterator[tuple[Formula, bool]]:

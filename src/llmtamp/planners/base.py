@@ -5,7 +5,7 @@ from __future__ import annotations
 import abc
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Callable, ClassVar
 
 from llmtamp.errors import PlanningError
 from llmtamp.pddl.model import Domain, Problem
@@ -42,13 +42,21 @@ class PlanResult:
         return self.outcome != "failed"
 
 
+# what the engine may charge each ground action beside the domain's costs: (action name, args) -> cost
+ActionCosts = Callable[[str, tuple[str, ...]], float]
+
+
 class TaskPlanner(abc.ABC):
     """Every hook the engine calls on a planner; all but `solve` default to doing nothing.
 
     `attach(state)` comes once before the first call, with the run's RunState (object table, optimistic
     origins, stream instances: LLM planners describe values with it); `feedback(text)` after each failed
     refinement, in words (feedback.py); `close()` when the run ends (the engine closes only planners it made).
+    A planner whose `takes_action_costs` is true accepts the keyword `action_costs` (an ActionCosts) in
+    `solve`: the engine then passes the stream efforts of the optimistic task's actions (algorithms/effort.py).
     """
+
+    takes_action_costs: ClassVar[bool] = False
 
     @abc.abstractmethod
     def solve(self, domain: Domain, problem: Problem, time_limit: float, max_cost: float = math.inf) -> PlanResult:

@@ -42,10 +42,9 @@ from llmtamp.pddl.model import (
     Increase,
     NumericFact,
     Problem,
-    map_increases,
 )
 from llmtamp.pddl.semantics import free_vars
-from llmtamp.pddl.walk import conjuncts, effect_leaves
+from llmtamp.pddl.walk import conjuncts, effect_leaves, map_effect
 from llmtamp.pddl.writer import write_domain, write_problem
 from llmtamp.planners.base import PlanResult, TaskPlanner
 from llmtamp.planners.translator import TranslatorWorker, fd_bin_dir, limit_memory
@@ -157,7 +156,7 @@ def fd_task(domain: Domain, problem: Problem, cost_scale: int | None = None) -> 
                                  actions=tuple(guard_foralls(a, domain.derived_names) for a in domain.actions))
     problem = dataclasses.replace(problem, requirements=tuple(r for r in problem.requirements if r in FD_REQUIREMENTS))
     if problem.metric is None:
-        actions = tuple(dataclasses.replace(a, effect=map_increases(a.effect, lambda e: AndEffect(())))
+        actions = tuple(dataclasses.replace(a, effect=map_effect(a.effect, increase=lambda e: AndEffect(())))
                         for a in domain.actions)
         init = tuple(f for f in problem.init if not isinstance(f, NumericFact))
         return dataclasses.replace(domain, actions=actions), dataclasses.replace(problem, init=init), 1
@@ -166,7 +165,7 @@ def fd_task(domain: Domain, problem: Problem, cost_scale: int | None = None) -> 
     def scale_increase(e: Increase) -> Increase:
         return e if isinstance(e.value, FuncTerm) else Increase(e.target, _scaled(e.value, scale))
 
-    actions = tuple(dataclasses.replace(a, effect=map_increases(a.effect, scale_increase)) for a in domain.actions)
+    actions = tuple(dataclasses.replace(a, effect=map_effect(a.effect, increase=scale_increase)) for a in domain.actions)
     scaled: tuple[Any, ...] = tuple(
         NumericFact(f.term, _scaled(f.value, scale)) if isinstance(f, NumericFact) else f for f in problem.init
     )

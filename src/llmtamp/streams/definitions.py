@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from llmtamp.pddl.model import Atom, FuncTerm
 
@@ -37,6 +37,10 @@ class StreamFile:
     name: str
     streams: tuple[StreamDef, ...]
     undeclared: tuple[tuple[str, int], ...] = ()  # predicates used here that the domain does not declare -> arity
+    # every atom of the file(s) in reading order, (predicate, arity, file, line, col): check_arities checks them
+    # against the domain without reading the text again
+    atom_uses: tuple[tuple[str, int, str | None, int | None, int | None], ...] = field(default=(), compare=False,
+                                                                                      repr=False)
 
     def get(self, name: str) -> StreamDef | None:
         return next((s for s in self.streams if s.name == name), None)

@@ -21,6 +21,7 @@ class _StreamReader:
         self.domain = domain
         self.predicates = {p.name: len(p.params) for p in domain.predicates} if domain else None
         self.undeclared: dict[str, int] = {}  # predicates the domain does not declare -> arity (PDDLStream allows them)
+        self.atom_uses: list[tuple[str, int, str | None, int | None, int | None]] = []
 
     def error(self, msg: str, node) -> ParseError:
         line, col = where(node)
@@ -73,6 +74,7 @@ class _StreamReader:
                     declared = self.undeclared.setdefault(pred, len(args))
                 if declared != len(args):
                     raise self.error(f"predicate {pred!r} takes {declared} arguments", item)
+                self.atom_uses.append((pred, len(args), self.file) + where(item))
             atoms.append(Atom(pred, tuple(args)))
         return tuple(atoms)
 
@@ -152,7 +154,7 @@ class _StreamReader:
             if any(t.name == s.name for t in streams):
                 raise self.error(f"duplicate external {s.name!r}", item)
             streams.append(s)
-        return StreamFile(name, tuple(streams), tuple(sorted(self.undeclared.items())))
+        return StreamFile(name, tuple(streams), tuple(sorted(self.undeclared.items())), tuple(self.atom_uses))
 
 
 def parse_streams(text: str, domain: Domain | None = None, file: str | None = None) -> StreamFile:
@@ -184,4 +186,13 @@ def parse_stream_files(texts, domain: Domain | None = None) -> StreamFile:
             if undeclared.setdefault(pred, arity) != arity:
                 raise ParseError(f"predicate {pred!r} has {undeclared[pred]} and {arity} arguments in two stream files", "stream.pddl")
     return StreamFile("+".join(f.name for f in files) or "none", tuple(s for f in files for s in f.streams),
-                      tuple(sorted(undeclared.items())))
+                      tuple(sorted(undeclared.items())), tuple(u for f in files for u in f.atom_uses))
+
+
+def check_arities(stream_file: StreamFile, domain: Domain) -> None:
+    """What reading the files with `domain` would check, without reading them again: each atom's arity against
+    the domain's declaration of its predicate (the first mismatch, in reading order, located)."""
+    declared = {p.name: len(p.params) for p in domain.predicates}
+    for pred, arity, file, line, col in stream_file.atom_uses:
+        if declared.get(pred, arity) != arity:
+            raise ParseError(f"predicate {pred!r} takes {declared[pred]} arguments", file, line, col)

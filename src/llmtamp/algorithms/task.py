@@ -1,0 +1,254 @@
+"""The compiled task of one run: what the problem says, read and compiled once, never changed by the run.
+
+Built in named stages, as Fast Downward's translator builds its task (parse, normalize, instantiate, ...):
+`_parse` (the domain and the stream files, each read once), `_normalize` (unit costs, exogenous streams
+compiled to axioms), `_stream_info` (stream_info checked, stream efforts), `_bind_callables` (the stream map),
+`_goal` (the goal over object names), `_negated_tests` (tests compiled into the domain) and `_initial` (the
+initial facts over object names). Each stage raises the ConfigError or ValidationError of its own input, so a
+bad problem is refused before any stream is called. What changes during a run (facts, instances, the domain
+as failure constraints grow it) lives in the fact store (facts.py).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import numbers
+from dataclasses import dataclass
+from typing import Any
+
+from llmtamp.algorithms.compile import compile_negated, find_negated_tests
+from llmtamp.algorithms.effort import stream_effort
+from llmtamp.algorithms.exogenous import compile_exogenous
+from llmtamp.algorithms.instances import Fact
+from llmtamp.algorithms.objects import ObjectTable
+from llmtamp.errors import ConfigError, ValidationError
+from llmtamp.pddl.model import AddEffect, And, AndEffect, Atom, DelEffect, Domain, Exists, Forall, Formula, Imply, Not, Or, Param
+from llmtamp.pddl.parser import parse_domain
+from llmtamp.pddl.walk import effect_leaves, formula_nodes, map_effect
+from llmtamp.streams.adapters import StreamFn, from_callable
+from llmtamp.streams.definitions import StreamDef
+from llmtamp.streams.info import StreamInfo
+from llmtamp.streams.parser import check_arities, parse_stream_files
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class NumericInit:
+    """An initial `(= (f args) value)` of the problem, over object names."""
+
+    key: tuple[str, ...]  # (function, args...)
+    value: float
+
+
+@dataclass(frozen=True)
+class Task:
+    source_domain: Domain  # the program's domain after unit costs and exogenous compilation (plans are named by it)
+    domain: Domain  # source_domain with the negated tests compiled in: the run's first domain
+    streams: dict[str, StreamDef]  # by name, in declaration order (exogenous streams compiled)
+    info: dict[str, StreamInfo]  # stream_info by lower-case stream name
+    effort: dict[str, float]  # each stream's effort (effort.py)
+    fns: dict[str, Any]  # stream name -> its callable (a StreamFn for streams, plain for functions/predicates)
+    goal: Formula
+    goal_objects: frozenset[str]  # objects the goal names (declared even when no fact mentions them)
+    negated: frozenset[str]  # tests compiled as negated (compile.py): evaluated on demand, never instantiated
+    fluent_tests: frozenset[str]  # tests with :fluents (decided per state)
+    init: tuple[Fact | NumericInit, ...]  # the initial facts, in the problem's order
+
+    @property
+    def init_facts(self) -> list[Fact]:
+        return [f for f in self.init if not isinstance(f, NumericInit)]
+
+    def instantiated_streams(self) -> list[StreamDef]:
+        """The streams the instantiator joins (negated tests run on demand instead)."""
+        return [s for s in self.streams.values() if s.name not in self.negated]
+
+
+def build_task(problem: Any, *, stream_info: dict[str, StreamInfo] | None = None,
+               stream_overrides: dict[str, Any] | None = None, unit_costs: bool = False,
+               unit_efforts: bool = False) -> tuple[Task, ObjectTable]:
+    """The compiled task of `problem` (a PDDLStreamProblem), and the object table its values were named in
+    (the fact store goes on naming new values there)."""
+    domain, stream_file = _parse(problem)
+    domain, streams = _normalize(domain, stream_file.streams, unit_costs)
+    by_name = {s.name: s for s in streams}
+    info, effort = _stream_info(by_name, stream_info or {}, unit_efforts)
+    fns = _bind_callables(by_name, stream_file.streams, problem.stream_map, stream_overrides or {})
+    table = ObjectTable(problem.constant_map, tuple(c.name for c in domain.constants))
+    goal = _goal(problem.goal, domain, table)
+    negated, fluent_tests = _negated_tests(domain, streams, goal, info)
+    compiled = compile_negated(domain, [by_name[n] for n in sorted(negated)])
+    init = _initial(problem.init, domain, table)
+    task = Task(domain, compiled, by_name, info, effort, fns, goal, _goal_objects(goal), negated, fluent_tests, init)
+    return task, table
+
+
+def fluent_predicates(domain: Domain) -> set[str]:
+    """Predicates some action adds or deletes."""
+    return {leaf.atom.pred for a in domain.actions for leaf, _, _ in effect_leaves(a.effect)
+            if isinstance(leaf, (AddEffect, DelEffect))}
+
+
+# ---- stages ---------------------------------------------------------------------------------------------------
+def _parse(problem: Any):
+    """The stream files, then the domain (as PDDLStream reads a program: predicates only the stream files use,
+    and functions they define, need no declaration in the domain), each read once."""
+    stream_file = parse_stream_files(problem.stream_pddl)
+    domain = parse_domain(problem.domain_pddl, "domain.pddl", pddlstream=True,
+                          extra_predicates=dict(stream_file.undeclared),
+                          extra_functions={s.name: len(s.inputs) for s in stream_file.streams if s.kind == "function"})
+    _refuse_types(domain)
+    check_arities(stream_file, domain)
+    return domain, stream_file
+
+
+def _refuse_types(domain: Domain) -> None:
+    """A PDDLStream problem's objects have no types, so a typed parameter could never be bound: say so."""
+    typed = sorted({p.type for a in domain.actions for p in a.params if p.type != "object"}
+                   | {p.type for ax in domain.axioms for p in ax.params if p.type != "object"})
+    if typed:
+        raise ValidationError(f"domain.pddl uses typed parameters ({', '.join(typed)}); the objects of a PDDLStream "
+                              "problem are untyped: use unary predicates such as (Rover ?r) instead")
+
+
+def _normalize(domain: Domain, streams: tuple[StreamDef, ...], unit_costs: bool) -> tuple[Domain, list[StreamDef]]:
+    """Unit costs (every action costs 1: cost effects and cost functions dropped), then exogenous streams."""
+    out = list(streams)
+    if unit_costs:
+        domain = dataclasses.replace(domain, actions=tuple(
+            dataclasses.replace(a, effect=map_effect(a.effect, increase=lambda e: AndEffect(())))
+            for a in domain.actions))
+        out = [s for s in out if s.kind != "function"]
+    return compile_exogenous(domain, out, fluent_predicates(domain))
+
+
+def _stream_info(streams: dict[str, StreamDef], stream_info: dict[str, StreamInfo],
+                 unit_efforts: bool) -> tuple[dict[str, StreamInfo], dict[str, float]]:
+    info = {k.lower(): v for k, v in stream_info.items()}
+    unknown = set(info) - set(streams)
+    if unknown:
+        raise ConfigError(f"stream_info names unknown streams: {', '.join(sorted(unknown))}")
+    return info, {name: stream_effort(info.get(name), unit_efforts) for name in streams}
+
+
+def _bind_callables(streams: dict[str, StreamDef], declared: tuple[StreamDef, ...], stream_map: Any,
+                    overrides: Any) -> dict[str, Any]:
+    for label, m in (("stream_map", stream_map), ("stream_overrides", overrides)):
+        if not isinstance(m, dict):
+            raise ConfigError(f"{label} must be a dict of stream name -> callable, got {type(m).__name__}")
+        unknown_fns = {str(k).lower() for k in m} - {d.name for d in declared}
+        if unknown_fns and label == "stream_map":  # PDDLStream ignores them too (one map for several files)
+            log.debug("stream_map keys the stream files do not declare are ignored: %s", ", ".join(sorted(unknown_fns)))
+        elif unknown_fns:
+            raise ConfigError(f"{label} names streams the stream file does not declare: {', '.join(sorted(unknown_fns))}")
+    given = {**{k.lower(): v for k, v in stream_map.items()}, **{k.lower(): v for k, v in overrides.items()}}
+    out: dict[str, Any] = {}
+    for name, s in streams.items():
+        if s.kind == "rule":
+            continue
+        fn = given.get(name)
+        if fn is None:
+            raise ConfigError(f"stream_map has no callable for {s.kind} {name!r}")
+        if s.kind in ("function", "predicate"):
+            if not callable(fn):
+                raise ConfigError(f"{s.kind} {name!r} must map to a plain callable")
+            out[name] = fn
+        elif isinstance(fn, StreamFn):
+            out[name] = fn
+        elif callable(fn):
+            out[name] = from_callable(fn)  # PDDLStream's own adapters return plain callables
+        else:
+            raise ConfigError(f"stream {name!r} maps to {type(fn).__name__}, not a callable or adapter")
+    return out
+
+
+def _term(v: Any, table: ObjectTable) -> str:
+    if isinstance(v, str) and v.startswith("?"):
+        return v.lower()
+    return table.name(v)
+
+
+def _goal(g: Any, domain: Domain, table: ObjectTable) -> Formula:
+    if not isinstance(g, (tuple, list)) or not g:
+        raise ValidationError(f"goal must be a non-empty tuple formula, got {g!r}")
+    head = str(g[0]).lower()
+    arity = {"not": 1, "imply": 2, "exists": 2, "forall": 2}.get(head)
+    if arity is not None and len(g) != arity + 1:
+        raise ValidationError(f"goal '{head}' takes {arity} argument(s), got {g!r}")
+    if head in ("exists", "forall") and (not isinstance(g[1], (list, tuple)) or not all(isinstance(v, str) for v in g[1])):
+        raise ValidationError(f"{head} takes a list of '?variables', got {g[1]!r}")
+    if head == "and":
+        return And(tuple(_goal(p, domain, table) for p in g[1:]))
+    if head == "or":
+        return Or(tuple(_goal(p, domain, table) for p in g[1:]))
+    if head == "not":
+        return Not(_goal(g[1], domain, table))
+    if head == "imply":
+        return Imply(_goal(g[1], domain, table), _goal(g[2], domain, table))
+    if head in ("exists", "forall"):
+        params = tuple(Param(str(v).lower()) for v in g[1])
+        if not all(p.name.startswith("?") for p in params):
+            raise ValidationError(f"{head} variables must start with '?': {g[1]!r}")
+        return (Exists if head == "exists" else Forall)(params, _goal(g[2], domain, table))
+    args = tuple(_term(a, table) for a in g[1:])
+    if head != "=":
+        decl = domain.predicate(head)
+        if decl is None:
+            raise ValidationError(f"goal uses undeclared predicate {head!r}")
+        if len(decl.params) != len(args):
+            raise ValidationError(f"goal atom {head!r} takes {len(decl.params)} arguments")
+    return Atom(head, args)
+
+
+def _goal_objects(goal: Formula) -> frozenset[str]:
+    return frozenset(a for node, _ in formula_nodes(goal) if isinstance(node, Atom)
+                     for a in node.args if not a.startswith("?"))
+
+
+def _negated_tests(domain: Domain, streams: list[StreamDef], goal: Formula,
+                   info: dict[str, StreamInfo]) -> tuple[frozenset[str], frozenset[str]]:
+    never = {n for n, i in info.items() if i.p_success == 0}  # never assumed to pass: evaluated for real
+    negated = frozenset(s.name for s in find_negated_tests(domain, streams, goal) if s.name not in never or s.fluents)
+    fluent_tests = frozenset(s.name for s in streams if s.fluents)
+    for name in sorted(fluent_tests - negated):
+        raise ConfigError(f"stream {name!r} has :fluents, but its certified facts are also certified by another "
+                          "stream or used in stream domains; llmtamp supports fluent tests whose facts only "
+                          "actions, axioms and the goal use")
+    return negated, fluent_tests
+
+
+def _initial(init: Any, domain: Domain, table: ObjectTable) -> tuple[Fact | NumericInit, ...]:
+    functions = {f.name: len(f.params) for f in domain.functions}
+    if not isinstance(init, (list, tuple)):
+        raise ValidationError(f"init must be a list of fact tuples, got {type(init).__name__}")
+    out: list[Fact | NumericInit] = []
+    for fact in init:
+        if not isinstance(fact, (tuple, list)) or not fact:
+            raise ValidationError(f"init fact must be a tuple, got {fact!r}")
+        head = str(fact[0]).lower()
+        if head == "=":
+            if len(fact) != 3 or not isinstance(fact[1], (tuple, list)) or not fact[1] or isinstance(fact[2], bool) \
+                    or not isinstance(fact[2], numbers.Real):
+                raise ValidationError(f"numeric init fact must be ('=', (function, args...), number), got {fact!r}")
+            term, value = fact[1], fact[2]
+            name = str(term[0]).lower()
+            if name not in functions:
+                raise ValidationError(f"init sets undeclared function {name!r}")
+            if len(term) - 1 != functions[name]:
+                raise ValidationError(f"init fact {fact!r}: {name} takes {functions[name]} arguments")
+            out.append(NumericInit((name,) + tuple(_term(a, table) for a in term[1:]), float(value)))
+            continue
+        decl = domain.predicate(head)
+        if decl is None:
+            raise ValidationError(f"init fact uses undeclared predicate {head!r}: {fact!r}")
+        if len(decl.params) != len(fact) - 1:
+            raise ValidationError(f"init fact {fact!r}: {head} takes {len(decl.params)} arguments")
+        f = (head,) + tuple(table.name(a) for a in fact[1:])
+        if f[0] in domain.derived_names:
+            raise ValidationError(f"init fact {fact!r} sets a derived predicate")
+        out.append(f)
+    return tuple(out)
+
+
+__all__ = ["Task", "NumericInit", "build_task", "fluent_predicates"]
