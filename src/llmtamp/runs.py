@@ -31,6 +31,7 @@ import llmtamp.domains.packing  # noqa: F401
 import llmtamp.domains.rovers  # noqa: F401
 from llmtamp import metrics, outcomes
 from llmtamp.algorithms.api import solve
+from llmtamp.algorithms.instrumentation import Stats
 from llmtamp.domains import make_domain
 from llmtamp.errors import ConfigError, LlmTampError
 from llmtamp.heartbeat import Heartbeat
@@ -51,19 +52,17 @@ def _short(value: Any) -> str:
     return value if isinstance(value, str) else repr(value)
 
 
-def _fill_stats(record: RunRecord, stats: Any, sample_streams: tuple[str, ...] = ()) -> RunRecord:
+def _fill_stats(record: RunRecord, stats: Stats, sample_streams: tuple[str, ...] = ()) -> RunRecord:
     """Copy engine stats into the record; `samples_used` counts the outputs of `sample_streams` (the pose and
     configuration streams, as the reference's num_samples_used) when given, else every stream output."""
-    s = stats if isinstance(stats, dict) else stats.as_dict()
-    record.search_time_s = float(s.get("search_time_s", 0.0))
-    record.sampling_time_s = float(s.get("sampling_time_s", 0.0))
-    record.planner_calls = int(s.get("planner_calls", 0))
-    record.iterations = int(s.get("iterations", 0))
-    record.stream_evaluations = int(s.get("stream_evaluations", 0))
-    by_stream = s.get("outputs_by_stream") or {}
-    record.samples_used = (int(sum(by_stream.get(n, 0) for n in sample_streams)) if sample_streams
-                           else int(s.get("samples_used", 0)))
-    record.backtrack_failures = int(s.get("backtrack_failures", 0))
+    record.search_time_s = stats.search_time_s
+    record.sampling_time_s = stats.sampling_time_s
+    record.planner_calls = stats.planner_calls
+    record.iterations = stats.iterations
+    record.stream_evaluations = stats.stream_evaluations
+    record.samples_used = (sum(stats.outputs_by_stream[n] for n in sample_streams) if sample_streams
+                           else stats.samples_used)
+    record.backtrack_failures = stats.backtrack_failures
     return record
 
 
@@ -113,7 +112,7 @@ def _run(spec: RunSpec, pid: PlannerId, did: DomainId, record: RunRecord, planne
     deadline = time.monotonic() + spec.time_limit_s  # replaced once the scene is built
     sample_streams: tuple[str, ...] = ()
 
-    def progress(stats: Any) -> None:
+    def progress(stats: Stats) -> None:
         _fill_stats(record, stats, sample_streams)
         if llm is not None:
             llm.fill(record)
@@ -146,7 +145,7 @@ def _run(spec: RunSpec, pid: PlannerId, did: DomainId, record: RunRecord, planne
             event_log=(artifacts / "events.jsonl") if artifacts else None, progress=progress,
             settings=spec.settings.engine, planners=planners,
         )
-        _fill_stats(record, solution.stats, sample_streams)
+        _fill_stats(record, solution.run_stats, sample_streams)
         if solution.plan is None and llm is not None and _no_abstraction(llm):
             outcomes.no_abstraction(record, as_timeout=spec.settings.protocol.model_invalid == "timeout")
         elif solution.plan is None:
