@@ -1,6 +1,6 @@
 """llmtamp: task and motion planning with PDDLStream, where LLMs can replace planner components."""
 
-__version__ = "0.1.0"
+from llmtamp.version import __version__
 
 
 def __getattr__(name):

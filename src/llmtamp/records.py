@@ -8,10 +8,14 @@ from __future__ import annotations
 import dataclasses
 import json
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
+from llmtamp.identity import DomainId, PlannerId
 from llmtamp.settings import RunSettings
 from llmtamp.vocabulary import Outcome, Role, names
+
+if TYPE_CHECKING:
+    from llmtamp.llm.types import ChatModel
 
 # 1: the first release. 2: the run's profile and settings are stored. 3: the paper's counter definitions
 # (docs/PROTOCOL.md): sampler refusals are sampling failures (`sample_fail_refused`), MODEL has counters of its
@@ -51,6 +55,17 @@ def _counter_fields() -> list[str]:
 
 
 COUNTER_FIELDS = tuple(_counter_fields())
+
+
+class RunKey(NamedTuple):
+    """The one identity of a run in a store: a sweep resumes by it, status, export and the analysis pair by it.
+
+    `planner` is the label (`PLANNER@VARIANT` for a variant grid's runs), `domain` the canonical name."""
+
+    planner: str
+    domain: str
+    model: str
+    seed: int
 
 
 @dataclass
@@ -118,6 +133,10 @@ class RunRecord:
         rec.valid = bool(rec.valid)
         return rec
 
+    def key(self) -> RunKey:
+        """The run's key (RunKey), as the store and the analysis know it."""
+        return RunKey(self.planner, self.domain, self.model, self.seed)
+
     def plan(self) -> list[str]:
         return json.loads(self.plan_json or "[]")
 
@@ -144,13 +163,15 @@ class QuotaShare:
 class RunSpec:
     """Everything one run needs; the harness builds these from a sweep spec, `llmtamp solve` from its flags.
 
+    `planner` and `domain` are parsed identities: the CLI and the sweep spec parse the user's names where they
+    enter, and the Python API may pass the names (`RunSpec("adaptive", "packing-3", 0)`), parsed here, once.
     `settings` hold every engine and LLM parameter. `options` is free-form input for custom run functions
     (`run_fn` in a sweep); the built-in run reads none of it. `heartbeat_path`, `rate_limit` and `sim_url` are the
     harness's own wiring, `llm_model` a ready ChatModel that tests and embedders may inject instead of `model`.
     """
 
-    planner: str
-    domain: str
+    planner: PlannerId
+    domain: DomainId
     seed: int
     time_limit_s: float = 300.0
     model: str = "none"  # provider:model for LLM planners
@@ -166,20 +187,28 @@ class RunSpec:
     heartbeat_path: str | None = None
     rate_limit: QuotaShare | None = None
     sim_url: str | None = None  # the simulator serving a `sim:` model (llmtamp.sim); None: a private one
-    llm_model: Any = None
+    llm_model: ChatModel | None = None
+
+    def __post_init__(self) -> None:
+        # the Python API's names enter here; the CLI and sweeps pass identities they parsed themselves
+        if isinstance(self.planner, str):
+            object.__setattr__(self, "planner", PlannerId.parse(self.planner))
+        if isinstance(self.domain, str):
+            object.__setattr__(self, "domain", DomainId.parse(self.domain))
 
     @property
     def label(self) -> str:
         """The planner as stored: `PLANNER@VARIANT` for a run of a sweep's variant grid (an ablation)."""
-        return f"{self.planner}@{self.variant}" if self.variant else self.planner
+        return f"{self.planner.name}@{self.variant}" if self.variant else self.planner.name
 
-    def key(self) -> tuple:
-        """Identity used to resume a sweep: one row per (planner label, domain, model, seed)."""
-        return (self.label, self.domain, self.model, self.seed)
+    def key(self) -> RunKey:
+        """The key of the record this spec's run stores (RunRecord.key()): one row per key."""
+        return RunKey(self.label, self.domain.name, self.model, self.seed)
 
     def to_json(self) -> str:
-        """The spec as JSON (settings flat, no injected model), as the store's `planned` table keeps it."""
+        """The spec as JSON (names, settings flat, no injected model), as the store's `planned` table keeps it."""
         data = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name not in ("settings", "llm_model")}
+        data["planner"], data["domain"] = self.planner.name, self.domain.name
         data["rate_limit"] = dataclasses.asdict(self.rate_limit) if self.rate_limit else None
         data["profile"] = self.settings.profile
         data["settings"] = self.settings.as_flat_dict()

@@ -1,23 +1,22 @@
-"""The run lifecycle: one RunSpec in, one finished RunRecord out. `llmtamp solve`, the harness (its default
-run function `llmtamp.runs:execute`) and the Python API (`from llmtamp import RunSpec, execute`) all run here.
+"""The run lifecycle: one RunSpec in, one RunRecord out. `llmtamp solve` and the Python API (`from llmtamp import
+RunSpec, execute`) call `execute`, the harness its default run function `llmtamp.runs:run`; both run here.
 
-`execute(spec)`: parse the planner and domain names once; take the run's deadline on the monotonic clock;
-build the domain instance once; wire the LLM components (`llm_planners.factory.build` -> LlmContext); call
-`llmtamp.solve` with the spec's engine settings; replay the plan in the domain's ground-truth simulator (a
-plan that fails there is `invalid_plan`, never `solved`); then `finish`. Errors that end a run are typed
-(`errors.RunEndingError` for provider failures and token limits, any other `LlmTampError`) and propagate
+`run(spec)`: take the planner and domain identities the spec holds (parsed where the names entered: the CLI, the
+sweep spec, RunSpec itself); take the run's deadline on the monotonic clock; build the domain instance once
+(`domains.make_domain`); wire the LLM components (`llm_planners.factory.open_context` -> LlmContext, then
+`factory.wire`); call `llmtamp.solve` with the spec's engine settings; replay the plan in the domain's
+ground-truth simulator (a plan that fails there is `invalid_plan`, never `solved`). Errors that end a run are
+typed (`errors.RunEndingError` for provider failures and token limits, any other `LlmTampError`) and propagate
 to this one place; `outcomes.py` turns them, and everything else, into the outcome.
 
-`finish(record, spec)` stamps what a record owes to its spec (identity, profile and settings), the metrics
-(flops_estimate, cost_usd), the code version, the time-limit rule, and writes plan.json; the harness calls
-it too, for records the run process never returned (killed, died), so `solve --json` and a sweep report the
-same record for the same run.
+`execute(spec)` is `run` then `finish.finish` (identity, settings, metrics, code version, time-limit rule,
+plan.json). The harness finishes the records of its run processes itself, once, as it does for runs that never
+returned, so `solve --json` and a sweep report the same record for the same run.
 """
 
 from __future__ import annotations
 
 import json
-import logging
 import resource
 import time
 from contextlib import nullcontext
@@ -29,18 +28,15 @@ from typing import Any, Callable
 import llmtamp.domains.blocked  # noqa: F401
 import llmtamp.domains.packing  # noqa: F401
 import llmtamp.domains.rovers  # noqa: F401
-from llmtamp import metrics, outcomes
+from llmtamp import outcomes
 from llmtamp.algorithms.api import solve
 from llmtamp.domains import make_domain
-from llmtamp.errors import ConfigError, LlmTampError
+from llmtamp.errors import LlmTampError
+from llmtamp.finish import finish
 from llmtamp.heartbeat import Heartbeat
-from llmtamp.identity import DomainId, PlannerId
 from llmtamp.llm_planners.context import LlmContext
 from llmtamp.planners.pool import PlannerPool
 from llmtamp.records import RunRecord, RunSpec
-from llmtamp.version import code_version
-
-log = logging.getLogger(__name__)
 
 
 def plan_strings(plan: list[tuple[str, tuple]], describe: Callable[[Any], str]) -> list[str]:
@@ -79,18 +75,19 @@ def execute(spec: RunSpec, planners: PlannerPool | None = None) -> RunRecord:
     `planners`: where the run's solves (MODEL's probes included) borrow Fast Downward; a caller that executes
     many specs in one process passes one pool, which it closes, to keep the planner warm across runs. Without
     one the run holds a pool of its own and closes it at the end, so no planner process outlives the run."""
+    return finish(run(spec, planners), spec)
+
+
+def run(spec: RunSpec, planners: PlannerPool | None = None) -> RunRecord:
+    """`execute` without `finish`: the harness's default run function (the harness finishes every record once)."""
     cpu0 = _cpu_seconds()
-    try:
-        pid, did = PlannerId.parse(spec.planner), DomainId.parse(spec.domain)
-    except ConfigError as exc:
-        return finish(outcomes.failed(f"ConfigError: {exc}"), spec)
-    record = RunRecord(base=pid.base, llm=pid.llm, mode=pid.mode, k=did.k)
+    record = RunRecord(base=spec.planner.base, llm=spec.planner.llm, mode=spec.planner.mode, k=spec.domain.k)
     with PlannerPool() if planners is None else nullcontext(planners) as pool:
-        _run(spec, pid, did, record, pool)
+        _lifecycle(spec, record, pool)
     # measured after the run's own pool is closed: its translator is then reaped, so its CPU counts (a caller's
     # pool keeps its translator, whose CPU is then counted when that pool closes, i.e. nowhere)
     record.cpu_time_s = _cpu_seconds() - cpu0
-    return finish(record, spec)
+    return record
 
 
 def _clear_previous(artifacts: Path) -> None:
@@ -102,7 +99,8 @@ def _clear_previous(artifacts: Path) -> None:
         path.unlink(missing_ok=True)
 
 
-def _run(spec: RunSpec, pid: PlannerId, did: DomainId, record: RunRecord, planners: PlannerPool) -> None:
+def _lifecycle(spec: RunSpec, record: RunRecord, planners: PlannerPool) -> None:
+    pid = spec.planner
     artifacts = Path(spec.artifacts_dir) if spec.artifacts_dir else None
     if artifacts:
         artifacts.mkdir(parents=True, exist_ok=True)
@@ -121,7 +119,7 @@ def _run(spec: RunSpec, pid: PlannerId, did: DomainId, record: RunRecord, planne
         heartbeat.beat(record)
 
     try:
-        domain = make_domain(did.name, spec.seed, pid.base)
+        domain = make_domain(spec.domain, spec.seed, pid.base)
         sample_streams = tuple(domain.llm_samplers)
         if artifacts and spec.pictures:
             domain.render(artifacts / "scene.png")
@@ -179,29 +177,3 @@ def _no_abstraction(llm: LlmContext) -> bool:
     from llmtamp.llm_planners.model_design import NO_ABSTRACTION
 
     return llm.problem is NO_ABSTRACTION
-
-
-def finish(record: RunRecord, spec: RunSpec) -> RunRecord:
-    """Stamp the spec's identity and settings (never trusted to the run function), the metrics and the code
-    version, apply the time-limit rule, and write plan.json into the artifacts. Idempotent."""
-    record.run_id, record.sweep_id = spec.run_id, spec.sweep_id
-    # the store resumes by RunSpec.key(), so the record's key fields are the spec's, verbatim
-    record.planner, record.model, record.domain, record.seed = spec.label, spec.model, spec.domain, spec.seed
-    record.time_limit_s = spec.time_limit_s
-    record.profile, record.settings_json = spec.settings.profile, json.dumps(spec.settings.as_flat_dict())
-    try:
-        pid, did = PlannerId.parse(spec.planner), DomainId.parse(spec.domain)
-        record.base, record.llm, record.mode, record.k = pid.base, pid.llm, pid.mode, did.k
-    except ConfigError as exc:
-        outcomes.failed(f"ConfigError: {exc}", record)
-    record.code_version = code_version()
-    outcomes.within_limit(record, spec.time_limit_s)
-    record.flops_estimate = metrics.flops_estimate(record)
-    record.cost_usd = metrics.cost_usd(record)
-    if spec.artifacts_dir:
-        try:
-            Path(spec.artifacts_dir).mkdir(parents=True, exist_ok=True)
-            Path(spec.artifacts_dir, "plan.json").write_text(record.plan_json or "[]")
-        except OSError as exc:  # artifacts are a convenience; the record is what counts
-            log.warning("run %s: could not write artifacts: %s", spec.run_id, exc)
-    return record

@@ -24,7 +24,7 @@ def test_expansion_baselines_ignore_models_and_llm_planners_cross_them():
     runs = spec.runs("/tmp/art")
     # adaptive: 2 domains x 2 seeds once; the LLM planner: x 2 models
     assert len(runs) == 4 + 8
-    assert {r.model for r in runs if r.planner == "adaptive"} == {"none"}
+    assert {r.model for r in runs if r.planner.name == "adaptive"} == {"none"}
     assert len({r.key() for r in runs}) == len(runs) == len({r.run_id for r in runs})
     assert all(r.time_limit_s == 300.0 and r.artifacts_dir == f"/tmp/art/{r.run_id}" for r in runs)
 
@@ -120,12 +120,12 @@ def test_paper_grid_is_the_papers():
     for d in ("rovers-2", "rovers-3", "rovers-4"):
         expected.add(("adaptive", d, "none"))
         expected |= {(p, d, m) for p in llm16 if p.startswith("adaptive-") for m in models}
-    assert {(r.planner, r.domain, r.model) for r in runs} == expected  # MODEL: configs/paper-model.toml
+    assert {(r.planner.name, r.domain.name, r.model) for r in runs} == expected  # MODEL: configs/paper-model.toml
     assert {r.seed for r in runs} == set(range(50))
     assert len(runs) == len(expected) * 50 == 13_750
     assert all(r.time_limit_s == 300 for r in runs)
     model = load_spec(CONFIGS / "paper-model.toml").runs()
-    assert {(r.planner, r.domain, r.model) for r in model} == {
+    assert {(r.planner.name, r.domain.name, r.model) for r in model} == {
         (p.name, d, m) for p in planners if p.llm == "model" for d in ("blocked", "packing-3", "packing-4", "packing-5")
         for m in models}
 
@@ -135,6 +135,6 @@ def test_smoke_grid_is_offline_and_small():
     models = {r.model for r in runs}
     assert {"none", "local:smollm2-135m"} <= models  # offline: no model but the local and the simulated ones
     assert all(m.startswith("sim:") for m in models - {"none", "local:smollm2-135m"})
-    simulated = {r.planner.rsplit("-", 1)[-1] for r in runs if r.model.startswith("sim:")}
+    simulated = {r.planner.llm for r in runs if r.model.startswith("sim:")}
     assert {"pddl", "poses", "pddl+poses", "integrated", "model"} <= simulated  # every LLM component
     assert 0 < len(runs) <= 45

@@ -10,7 +10,6 @@ import pytest
 
 from llmtamp.errors import ConfigError
 from llmtamp.experiments.spec import load_spec
-from llmtamp.identity import PlannerId
 from llmtamp.settings import make_settings
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"
@@ -18,11 +17,11 @@ CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 
 def test_the_paper_grid_is_275_configurations_of_50_seeds_under_the_paper_profile():
     runs = load_spec(CONFIGS / "paper.toml").runs()
-    configurations = Counter((r.planner, r.domain, r.model) for r in runs)
+    configurations = Counter((r.planner.name, r.domain.name, r.model) for r in runs)
     assert len(runs) == 13_750 and len(configurations) == 275 and set(configurations.values()) == {50}
     assert {r.settings.profile for r in runs} == {"paper"}
-    assert not any(PlannerId.parse(r.planner).llm == "model" for r in runs)  # MODEL has a grid of its own
-    assert not any(r.planner.startswith("bilevel") and r.domain.startswith("rovers") for r in runs)
+    assert not any(r.planner.llm == "model" for r in runs)  # MODEL has a grid of its own
+    assert not any(r.planner.base == "bilevel" and r.domain.family == "rovers" for r in runs)
     assert all(r.rate_limit is None for r in runs)  # each run sees its provider's whole quota (one at a time)
     assert load_spec(CONFIGS / "paper.toml").workers == 1
     paper = make_settings("paper").as_flat_dict()
@@ -31,7 +30,7 @@ def test_the_paper_grid_is_275_configurations_of_50_seeds_under_the_paper_profil
 
 def test_the_model_grid_is_apart():
     runs = load_spec(CONFIGS / "paper-model.toml").runs()
-    assert len(runs) == 1_200 and {PlannerId.parse(r.planner).llm for r in runs} == {"model"}
+    assert len(runs) == 1_200 and {r.planner.llm for r in runs} == {"model"}
     assert {r.settings.profile for r in runs} == {"paper"}
 
 
@@ -47,7 +46,7 @@ def test_each_ablation_flips_exactly_one_setting_from_paper():
             continue
         assert len(diff) == 1, (r.variant, diff)
         key = diff.pop()
-        assert r.variant.split("=")[0] == key.split(".", 1)[1] and r.domain in ("blocked", "packing-3", "rovers-2")
+        assert r.variant.split("=")[0] == key.split(".", 1)[1] and r.domain.name in ("blocked", "packing-3", "rovers-2")
         flipped.setdefault(key, set()).add(r.label)
     # every switch of the paper profile whose effect a study can measure has an ablation
     assert {k for k in make_settings("paper").as_flat_dict() if k.startswith("protocol.")} - set(flipped) == {

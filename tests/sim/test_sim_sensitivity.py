@@ -49,10 +49,9 @@ def test_report_has_the_section_and_labels_simulated_models(tmp_path):
 
 def test_sensitivity_config_is_the_simulated_error_grid():
     from llmtamp.experiments.spec import load_spec
-    from llmtamp.identity import PlannerId
 
     runs = load_spec(Path(__file__).resolve().parents[2] / "configs" / "sensitivity.toml").runs()
     assert len(runs) == 16 * 2 * 7 * 20
-    assert all(PlannerId.parse(r.planner).uses_llm and r.model.startswith("sim:") for r in runs)
+    assert all(r.planner.uses_llm and r.model.startswith("sim:") for r in runs)
     axes = {axis for r in runs for axis in error_axis(r.model)}
     assert axes == {(k, p) for k in ("pddl", "collide") for p in (0.0, 0.1, 0.3, 0.5)}

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any, Iterable
 
 from llmtamp.errors import ConfigError, ParseError, ValidationError
-from llmtamp.records import COUNTER_FIELDS, OUTCOMES, RunRecord, columns
+from llmtamp.records import COUNTER_FIELDS, OUTCOMES, RunKey, RunRecord, columns
 
 REQUIRED_COLUMNS = ("planner", "domain", "model", "seed", "outcome", "run_time_s")
 SQLITE_MAGIC = b"SQLite format 3\x00"
@@ -169,9 +169,9 @@ def _record(path: Path, where: str, row: dict[str, Any], present: Iterable[str])
 
 def _check_unique(path: Path, records: list[RunRecord]) -> None:
     """Pairing by seed needs one run per (planner, domain, model, seed), the key a sweep resumes on."""
-    seen: set[tuple] = set()
+    seen: set[RunKey] = set()
     for r in records:
-        key = (r.planner, r.domain, r.model, r.seed)
+        key = r.key()
         if key in seen:
             raise ValidationError(f"{path}: more than one run for planner={r.planner} domain={r.domain} "
                                   f"model={r.model} seed={r.seed}; runs must be unique to pair them by seed")

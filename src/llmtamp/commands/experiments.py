@@ -53,7 +53,6 @@ def _run(args: argparse.Namespace, db: Path) -> int:
 
     from llmtamp.experiments.display import summary_table
     from llmtamp.experiments.spec import load_spec
-    from llmtamp.experiments.store import ResultsStore
     from llmtamp.experiments.sweep import run_sweep
 
     spec = load_spec(args.spec)
@@ -66,10 +65,7 @@ def _run(args: argparse.Namespace, db: Path) -> int:
     console = Console(stderr=True)
     result = run_sweep(spec, db, args.executor, args.workers, args.scheduler, not args.no_progress, console,
                        retry_errors=args.retry_errors)
-    with ResultsStore(db) as store:  # not read-only: its close checkpoints the WAL and tidies the -wal/-shm files
-        keys = {r.key() for r in spec.runs()}
-        records = [r for r in store.records() if (r.planner, r.domain, r.model, r.seed) in keys]
-    console.print(summary_table(records, f"{spec.name}: {result.ran} run now, {result.skipped} resumed"))
+    console.print(summary_table(result.records, f"{spec.name}: {result.ran} run now, {result.skipped} resumed"))
     if result.lost:
         console.print(f"[red]{len(result.lost)} runs lost by the executor (no row written); run the sweep again")
         return 1

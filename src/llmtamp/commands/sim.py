@@ -47,7 +47,7 @@ def _estimate(args: argparse.Namespace) -> int:
 
     from llmtamp.experiments.spec import load_spec
     from llmtamp.llm.models import parse_spec
-    from llmtamp.sim.budget import DEFAULT_SIM, estimate
+    from llmtamp.experiments.budget import DEFAULT_SIM, estimate
 
     parse_spec(args.model)
     result = estimate(load_spec(args.spec), args.model, sim=args.sim or DEFAULT_SIM, seeds=args.seeds,

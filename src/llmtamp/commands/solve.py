@@ -62,8 +62,8 @@ def _solve(args: argparse.Namespace) -> int:
     from llmtamp.records import RunSpec
     from llmtamp.runs import execute
 
-    pid = PlannerId.parse(args.planner)
-    domain = DomainId.parse(args.domain).name  # ' Blocked ' or packing-03 is recorded and named as blocked, packing-3
+    # the user's names are parsed here, once for the run: ' Blocked ' or packing-03 is recorded as blocked, packing-3
+    pid, did = PlannerId.parse(args.planner), DomainId.parse(args.domain)
     _check_seed(args.seed)
     if not 0 < args.time_limit <= MAX_SECONDS:
         raise ConfigError(f"--time-limit must be positive and at most {MAX_SECONDS:g} s, got {args.time_limit}")
@@ -80,9 +80,9 @@ def _solve(args: argparse.Namespace) -> int:
     if out:
         out.mkdir(parents=True, exist_ok=True)
     spec = RunSpec(
-        planner=pid.name, domain=domain, seed=args.seed, time_limit_s=args.time_limit,
+        planner=pid, domain=did, seed=args.seed, time_limit_s=args.time_limit,
         model=args.model if pid.uses_llm else "none",
-        run_id=f"{pid.name}-{domain}-{args.seed}", settings=settings, cache_path=args.cache,
+        run_id=f"{pid.name}-{did.name}-{args.seed}", settings=settings, cache_path=args.cache,
         artifacts_dir=str(out) if out else None, pictures=bool(out),
     )
     record = execute(spec)
@@ -129,10 +129,10 @@ def _show(args: argparse.Namespace) -> int:
     from llmtamp.identity import DomainId
 
     _check_seed(args.seed)
-    domain = DomainId.parse(args.domain).name  # the file is named by the canonical name, as `solve` records it
+    domain = DomainId.parse(args.domain)  # the file is named by the canonical name, as `solve` records it
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    path = make_domain(domain, args.seed).render(out / f"{domain}-seed{args.seed}.png")
+    path = make_domain(domain, args.seed).render(out / f"{domain.name}-seed{args.seed}.png")
     print(path)
     return 0
 

@@ -14,8 +14,9 @@ _FAMILY_MODULES = {
 }
 
 
-def make_domain(name: str, seed: int, algorithm: str = "adaptive") -> DomainInstance:
-    """Build `name` (e.g. 'packing-3') for `seed`; the algorithm picks per-algorithm stream settings."""
-    ident = DomainId.parse(name)
+def make_domain(domain: DomainId | str, seed: int, algorithm: str = "adaptive") -> DomainInstance:
+    """Build `domain` for `seed`; the algorithm picks per-algorithm stream settings. A run passes the DomainId its
+    RunSpec holds; a name (e.g. 'packing-3', from scripts and tests) is parsed here."""
+    ident = DomainId.parse(domain) if isinstance(domain, str) else domain
     module = importlib.import_module(_FAMILY_MODULES[ident.family])
     return module.make(k=ident.k, seed=seed, algorithm=algorithm)

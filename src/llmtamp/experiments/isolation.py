@@ -37,9 +37,10 @@ from typing import Any, Iterable, Iterator
 
 from llmtamp import outcomes, version
 from llmtamp.errors import ConfigError
+from llmtamp.experiments.spec import resolve_run_fn
+from llmtamp.finish import finish
 from llmtamp.heartbeat import read_heartbeat
 from llmtamp.llm.accounting import LEDGER_LOG, TokenLedger
-from llmtamp.experiments.spec import resolve_run_fn
 from llmtamp.records import RunRecord, RunSpec
 
 LOG = logging.getLogger(__name__)
@@ -114,7 +115,7 @@ class Supervisor:
             _event(spec, "harness.start", time_limit_s=spec.time_limit_s, pid_parent=os.getpid())
         recv, send = self.ctx.Pipe(duplex=False)
         process = self.ctx.Process(target=_child_main, args=(send, spec, self.run_fn, tmpdir), daemon=False,
-                                   name=f"run-{spec.run_id or spec.planner}")
+                                   name=f"run-{spec.run_id or spec.planner.name}")
         started = time.monotonic()
         process.start()
         send.close()
@@ -246,12 +247,10 @@ def _death_message(exitcode: int | None, memory_limit_mb: int | None) -> str:
 
 
 def _finalize(record: RunRecord, spec: RunSpec) -> RunRecord:
-    """The lifecycle's finish (identity, settings, metrics, code version, limit rule), then the harness.end event."""
-    # imported here, not at the top: the forkserver preloads this module, and a custom run function's
-    # processes need not pay for the built-in run's imports (domains, engine) that runs.py preloads
-    from llmtamp.runs import finish
-
-    record = finish(record, spec)  # also for records of custom run functions and of runs that never returned
+    """The run's one `finish` (identity, settings, metrics, code version, limit rule), then the harness.end event:
+    for every record, those the run function returned (the default, `runs.run`, leaves finishing to the harness)
+    and those of runs that never returned."""
+    record = finish(record, spec)
     if spec.artifacts_dir:
         try:
             _event(spec, "harness.end", outcome=record.outcome, run_time_s=record.run_time_s, error=record.error)

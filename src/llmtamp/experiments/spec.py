@@ -6,7 +6,8 @@ list baselines and LLM planners together without duplicating the baselines per m
 names the file, the key and the bad value, so a typo in a 15,000-run spec fails before any run.
 
 Top-level keys (all optional but `grid`): name (sweep_id; default the file stem), run_fn
-("module:function", default llmtamp.runs:execute), time_limit_s (300), grace_s (1: the hard kill
+("module:function", default llmtamp.runs:run; the harness finishes every record a run function returns),
+time_limit_s (300), grace_s (1: the hard kill
 comes at limit + grace), profile (llmtamp | paper: see llmtamp.settings) and a [settings] table of
 overrides (dotted keys as `llmtamp solve --set`, e.g. `llm.cache_mode = "record"`, `engine.max_step_calls
 = 20`), cache_path (the LLM cache file, relative to the spec file), workers (1), memory_limit_mb (8192;
@@ -35,13 +36,14 @@ from typing import Any, Callable
 from llmtamp.errors import ConfigError, LlmTampError
 from llmtamp.identity import DomainId, PlannerId
 from llmtamp.llm.models import PROVIDERS
-from llmtamp.records import QuotaShare, RunRecord, RunSpec
+from llmtamp.records import QuotaShare, RunKey, RunRecord, RunSpec
 from llmtamp.settings import RunSettings, make_settings, resolve_keys
 from llmtamp.settings.profiles import DEFAULT_PROFILE
 from llmtamp.sim.errormodel import is_sim
 from llmtamp.text import without_bom
 
-DEFAULT_RUN_FN = "llmtamp.runs:execute"
+DEFAULT_RUN_FN = "llmtamp.runs:run"  # the lifecycle without its finish, which the harness applies once
+BUILT_IN_RUN_FNS = (DEFAULT_RUN_FN, "llmtamp.runs:execute")  # both run the built-in lifecycle (checked up front)
 MODEL_RE = re.compile(r"[a-z][a-z0-9_.-]*:\S+")
 
 # bounds that keep values inside what the harness can use (setrlimit, select timeouts, numpy seeds, SQLite)
@@ -96,22 +98,25 @@ class SweepSpec:
     source: str = "<spec>"
 
     def runs(self, artifacts_root: str | Path | None = None) -> list[RunSpec]:
-        """Every run of the sweep, in grid order; `artifacts_dir` is `artifacts_root/<run_id>` when given."""
+        """Every run of the sweep, in grid order; `artifacts_dir` is `artifacts_root/<run_id>` when given.
+
+        A command expands the list once (the sweep driver: `sweep.plan_runs`) and hands it on."""
         out: list[RunSpec] = []
-        seen: dict[tuple, int] = {}
+        seen: dict[RunKey, int] = {}
         for gi, grid in enumerate(self.grids):
             for planner in grid.planners:
                 models = grid.models if planner.uses_llm else ["none"]
                 for model in models:
                     for domain in grid.domains:
                         for seed in grid.seeds:
-                            key = (planner.name + (f"@{grid.variant}" if grid.variant else ""), domain.name, model, seed)
+                            run = self._run(grid, planner, domain, model, seed, artifacts_root)
+                            key = run.key()
                             if key in seen:  # lists hold no repeats, so only another grid can repeat a run
                                 raise ConfigError(
-                                    f"{self.source}: grid[{gi}] repeats run {key} of grid[{seen[key]}]"
+                                    f"{self.source}: grid[{gi}] repeats run {tuple(key)} of grid[{seen[key]}]"
                                 )
                             seen[key] = gi
-                            out.append(self._run(grid, planner, domain, model, seed, artifacts_root))
+                            out.append(run)
         return out
 
     def quota_of(self, model: str) -> str | None:
@@ -128,8 +133,8 @@ class SweepSpec:
         quota = self.quota_of(model) if planner.uses_llm else None
         share = QuotaShare(quota, **self.rate_limits[quota]) if quota is not None else None
         return RunSpec(
-            planner=planner.name,
-            domain=domain.name,
+            planner=planner,
+            domain=domain,
             seed=seed,
             time_limit_s=grid.time_limit_s,
             model=model,
@@ -229,7 +234,7 @@ def check_runnable(spec: SweepSpec) -> None:
                 continue
             checked.add((domain.name, grid.seeds[0]))
             try:
-                make_domain(domain.name, grid.seeds[0])
+                make_domain(domain, grid.seeds[0])
             except LlmTampError as exc:
                 raise ConfigError(f"{where}domains: {domain.name!r} cannot be built (seed {grid.seeds[0]}): {exc}") from None
 

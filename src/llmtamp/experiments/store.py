@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any, Iterable, Iterator
 
 from llmtamp.errors import ConfigError, StoreError
-from llmtamp.records import SCHEMA_VERSION, RunRecord, RunSpec, columns
+from llmtamp.records import SCHEMA_VERSION, RunKey, RunRecord, RunSpec, columns
 
 _SQL_TYPES = {"str": "TEXT", "int": "INTEGER", "float": "REAL", "bool": "INTEGER", "float | None": "REAL"}
 
@@ -144,8 +144,7 @@ class ResultsStore:
 
     def plan(self, specs: Iterable[RunSpec]) -> None:
         """Record the runs a sweep intends (idempotent), so status can show a total."""
-        rows = [(s.run_id, s.sweep_id, s.planner, s.domain, s.model, s.seed, s.to_json())
-                for s in specs]
+        rows = [(s.run_id, s.sweep_id, s.planner.name, s.domain.name, s.model, s.seed, s.to_json()) for s in specs]
         with self._transaction():
             self.conn.executemany("INSERT OR IGNORE INTO planned VALUES (?, ?, ?, ?, ?, ?, ?)", rows)
 
@@ -167,8 +166,8 @@ class ResultsStore:
             )
         return True
 
-    def drop_errors(self, keys: Iterable[tuple]) -> int:
-        """Delete the stored runs with outcome `error` among `keys` (RunSpec.key()); returns how many."""
+    def drop_errors(self, keys: Iterable[RunKey]) -> int:
+        """Delete the stored runs with outcome `error` among `keys`; returns how many."""
         with self._transaction():
             cur = self.conn.executemany(
                 "DELETE FROM runs WHERE outcome = 'error' AND planner = ? AND domain = ? AND model = ? AND seed = ?",
@@ -177,10 +176,10 @@ class ResultsStore:
 
     # reading
 
-    def completed_keys(self) -> set[tuple]:
-        """RunSpec.key() of every stored run."""
+    def completed_keys(self) -> set[RunKey]:
+        """The key of every stored run."""
         with self._guard("cannot read"):
-            return {tuple(r) for r in self.conn.execute("SELECT planner, domain, model, seed FROM runs")}
+            return {RunKey(*r) for r in self.conn.execute("SELECT planner, domain, model, seed FROM runs")}
 
     def records(self, sweep_id: str | None = None) -> list[RunRecord]:
         return [RunRecord.from_row(r) for r in self.rows(sweep_id)]

@@ -1,10 +1,12 @@
 """The sweep driver: expand a spec, skip what the store already holds, run the rest on an executor,
 and write each finished record to the store as it arrives (the driver is the store's only writer).
 
-Resuming is the same call again: runs whose RunSpec.key() is stored are skipped; runs that were in
+Resuming is the same call again: runs whose key (RunSpec.key() == RunRecord.key()) is stored are skipped; runs that were in
 flight when a sweep died have no row and run again from scratch (their artifacts are replaced). Stored
 `error` rows stay unless the sweep is run with `retry_errors` (`--retry-errors`); errors a user can fix
 (unknown provider, missing key, unreadable scripted file, impossible domain) fail the spec before any run.
+The driver expands the run list once and reads the store once; its result carries the sweep's records, so the
+command that called it reports them without reading the store again.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from rich.console import Console
 from llmtamp.errors import ConfigError
 from llmtamp.experiments.display import SweepProgress
 from llmtamp.experiments.executors import make_executor
-from llmtamp.experiments.spec import DEFAULT_RUN_FN, SweepSpec, check_runnable
+from llmtamp.experiments.spec import BUILT_IN_RUN_FNS, SweepSpec, check_runnable
 from llmtamp.experiments.store import ResultsStore
 from llmtamp.records import RunRecord, RunSpec
 
@@ -38,6 +40,7 @@ class SweepResult:
     skipped: int  # already in the store when the sweep started
     ran: int
     lost: list[tuple[RunSpec, str]] = field(default_factory=list)  # runs the executor lost (no row; rerun to retry)
+    records: list[RunRecord] = field(default_factory=list)  # the stored records of the sweep's runs, in store order
 
 
 def artifacts_root(db: str | Path) -> Path:
@@ -67,7 +70,7 @@ def _refuse_changed_runs(runs: list[RunSpec], stored: list[RunRecord], db: str |
     or settings than the spec now asks would be reported as the spec's: refuse the sweep instead."""
     wanted = {r.key(): r for r in runs}
     for rec in stored:
-        spec = wanted.get((rec.planner, rec.domain, rec.model, rec.seed))
+        spec = wanted.get(rec.key())
         if spec is None or rec.outcome == "error":  # an error row is run again (--retry-errors) or ignored
             continue
         keep = 1 if rec.settings_json in ("", "{}") else 3  # a store from before settings were recorded: the limit
@@ -101,28 +104,31 @@ def run_sweep(
     """
     from llmtamp.sim.launch import sweep_servers
 
-    if spec.run_fn == DEFAULT_RUN_FN:
+    if spec.run_fn in BUILT_IN_RUN_FNS:
         check_runnable(spec)
     runs = plan_runs(spec, db)
+    keys = {r.key() for r in runs}
     ex = make_executor(executor, spec.run_fn, workers or spec.workers, spec.grace_s, scheduler)
     with _sole_writer(Path(db)), ResultsStore(db) as store:
-        _refuse_changed_runs(runs, store.records(), db)
+        stored = store.records()  # the one read: this driver is the store's only writer from here on
+        _refuse_changed_runs(runs, stored, db)
         store.plan(runs)
         if retry_errors:
             dropped = store.drop_errors([r.key() for r in runs])
+            stored = [r for r in stored if not (r.outcome == "error" and r.key() in keys)]
             LOG.info("sweep %s: %d error rows removed to run again", spec.name, dropped)
-        stored = store.completed_keys()
-        pending = [r for r in runs if r.key() not in stored]
-        keys = {r.key() for r in runs}
-        done = [r for r in store.records() if (r.planner, r.domain, r.model, r.seed) in keys]
+        stored_keys = {r.key() for r in stored}
+        pending = [r for r in runs if r.key() not in stored_keys]
+        done = [r for r in stored if r.key() in keys]
         LOG.info("sweep %s: %d runs, %d already stored, %d to run", spec.name, len(runs), len(done), len(pending))
         ran = 0
         with SweepProgress(len(runs), done, console=console, enabled=progress) as bar, sweep_servers(pending) as pending:
             for record in ex.run(pending):
                 if store.add(record):
                     ran += 1
+                    done.append(record)
                 bar.update(record)
-    return SweepResult(Path(db), len(runs), len(runs) - len(pending), ran, list(ex.failures))
+    return SweepResult(Path(db), len(runs), len(runs) - len(pending), ran, list(ex.failures), done)
 
 
 @contextlib.contextmanager

@@ -10,6 +10,8 @@ zero-latency simulator does not spend). Totals multiply by the spec's runs of th
 
 What it cannot know: a real model's answer lengths and error rates (the simulator's are set by its name) and
 the provider's tokenizer (the counts are SmolLM2's); quota waits are not modelled.
+
+It lives in the harness, not in `sim/`: it drives sweeps, and the simulator sits below the harness.
 """
 
 from __future__ import annotations
@@ -94,7 +96,7 @@ def _spec_counts(spec: SweepSpec, model: str) -> dict[tuple[str, str], int]:
     seeds: dict[tuple[str, str], set[int]] = defaultdict(set)
     for r in runs:
         if r.model in ("none", model) or not named:
-            seeds[(r.planner, r.domain)].add(r.seed)
+            seeds[(r.planner.name, r.domain.name)].add(r.seed)
     return {k: len(v) for k, v in seeds.items()}
 
 
@@ -127,7 +129,6 @@ def summarise(records: list[RunRecord], counts: dict[tuple[str, str], int], mode
 def estimate(spec: SweepSpec, model: str, *, sim: str = DEFAULT_SIM, seeds: int = 2, latency_s: float = 0.0,
              workers: int | None = None, progress: bool = False) -> Estimate:
     """Run the sample and return the estimate (the sample's store lives in a temporary directory)."""
-    from llmtamp.experiments.store import ResultsStore
     from llmtamp.experiments.sweep import run_sweep
 
     if not is_sim(sim):
@@ -143,7 +144,5 @@ def estimate(spec: SweepSpec, model: str, *, sim: str = DEFAULT_SIM, seeds: int 
     sample = sample_spec(spec, sim, seeds)
     with tempfile.TemporaryDirectory(prefix="llmtamp-estimate-") as tmp:
         db = Path(tmp) / "sample.sqlite"
-        run_sweep(sample, db, workers=workers or spec.workers, progress=progress)
-        with ResultsStore(db, readonly=True) as store:
-            records = store.records()
+        records = run_sweep(sample, db, workers=workers or spec.workers, progress=progress).records
     return Estimate(model, sim, latency_s, spec.workers, summarise(records, counts, model, latency_s))
