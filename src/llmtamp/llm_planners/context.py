@@ -1,7 +1,9 @@
 """How one run wires LLM components into the engine: the `LlmContext` the factory builds and the lifecycle uses.
 
-`llm_planners.factory.build(planner, domain, spec, artifacts, deadline)` opens the run's model and builds the
-components the planner name asks for; the LlmContext holds them:
+`llm_planners.factory.open_context(spec, artifacts, deadline)` opens the run's model (or takes the injected
+`spec.llm_model`) into an LlmContext, which the lifecycle holds before anything else is built, so a set-up that
+fails still reports its counters; `factory.wire(ctx, planner_id, domain, spec, deadline, planners)` then builds
+the components the planner's identity asks for into it:
 
 - `task_planner`: replaces Fast Downward (components pddl, pddl+poses, integrated); a TaskPlanner whose
   `attach(state)` sees the RunState (object table, optimistic origins, instances) and whose
