@@ -1,6 +1,7 @@
 """Read run records from a results store (SQLite) or a CSV into one in-memory table.
 
-The analysis never writes to the store: SQLite is opened read-only. CSV input lets results produced
+The analysis never writes to the store: it reads it read-only, with the store's own reader
+(`experiments.store.read_rows`, for stores of every schema version). CSV input lets results produced
 elsewhere be analysed; it needs only the columns in REQUIRED_COLUMNS, and every other column of the
 run record that is missing counts as 0 (the report notes which ones were missing).
 """
@@ -10,17 +11,16 @@ from __future__ import annotations
 import csv
 import dataclasses
 import math
-import sqlite3
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable
 
 from llmtamp.errors import ConfigError, ParseError, ValidationError
+from llmtamp.experiments.store import read_rows
 from llmtamp.records import COUNTER_FIELDS, OUTCOMES, RunKey, RunRecord, columns
 
 REQUIRED_COLUMNS = ("planner", "domain", "model", "seed", "outcome", "run_time_s")
 SQLITE_MAGIC = b"SQLite format 3\x00"
-TABLE = "runs"
 
 
 @dataclass
@@ -57,32 +57,15 @@ def load_runs(source: str | Path) -> RunTable:
     present = frozenset(c for c in header if c in known)
     records = [_record(path, where, row, present) for where, row in rows]
     if not records:
-        raise ValidationError(f"{path}: no runs (the {'table ' + TABLE if kind == 'sqlite' else 'CSV'} is empty)")
+        raise ValidationError(f"{path}: no runs (the {'table runs' if kind == 'sqlite' else 'CSV'} is empty)")
     _check_unique(path, records)
     return RunTable(records, present, path, kind)
 
 
 def _read_sqlite(path: Path) -> tuple[list[str], list[tuple[str, dict[str, Any]]]]:
-    uri = path.resolve().as_uri() + "?mode=ro"
-    try:
-        con = sqlite3.connect(uri, uri=True, timeout=30)  # a sweep may be writing (WAL): wait, never block it
-    except sqlite3.Error as exc:
-        raise ParseError(f"cannot open results store: {exc}", file=str(path)) from exc
-    try:
-        tables = {r[0] for r in con.execute("SELECT name FROM sqlite_master WHERE type IN ('table', 'view')")}
-        if TABLE not in tables:
-            raise ValidationError(f"{path}: no table named {TABLE!r} (tables: {', '.join(sorted(tables)) or 'none'})")
-        cur = con.execute(f"SELECT * FROM {TABLE}")
-        header = [d[0] for d in cur.description]
-        rows = []
-        for i, values in enumerate(cur, start=1):
-            row = dict(zip(header, values))
-            rows.append((f"run_id={row['run_id']!r}" if row.get("run_id") else f"row {i}", row))
-        return header, rows
-    except sqlite3.Error as exc:
-        raise ParseError(f"cannot read results store: {exc}", file=str(path)) from exc
-    finally:
-        con.close()
+    header, rows = read_rows(path)  # the store's own reader, for stores of every schema version
+    return header, [(f"run_id={row['run_id']!r}" if row.get("run_id") else f"row {i}", row)
+                    for i, row in enumerate(rows, start=1)]
 
 
 def _read_csv(path: Path) -> tuple[list[str], list[tuple[str, dict[str, Any]]]]:

@@ -4,7 +4,8 @@ The sweep driver is the only writer. Each row is inserted in its own transaction
 any moment leaves every finished run and no partial row; `synchronous=FULL` makes a committed run
 survive a power cut too. A second table, `planned`, lists the runs a sweep intends, so `status` can
 report progress of a sweep that is still running. Readers (status, export, analysis) may open the
-file while a sweep writes.
+file while a sweep writes. `ResultsStore` reads and writes stores of this version; `read_rows` reads the
+runs of a store of any version (the analysis reads them all), through the same read-only connection.
 """
 
 from __future__ import annotations
@@ -18,9 +19,10 @@ from collections import Counter
 from pathlib import Path
 from typing import Any, Iterable, Iterator
 
-from llmtamp.errors import ConfigError, StoreError
+from llmtamp.errors import ConfigError, StoreError, ValidationError
 from llmtamp.records import SCHEMA_VERSION, RunKey, RunRecord, RunSpec, columns
 
+_KEY_MATCH = " AND ".join(f"{c} = ?" for c in RunKey._fields)  # the run key's columns in SQL
 _SQL_TYPES = {"str": "TEXT", "int": "INTEGER", "float": "REAL", "bool": "INTEGER", "float | None": "REAL"}
 
 
@@ -28,6 +30,46 @@ def column_types() -> dict[str, str]:
     """Python type name of every store column ('str', 'int', 'float', 'bool', 'float | None')."""
     types = {f.name: str(f.type) for f in dataclasses.fields(RunRecord)}
     return {c: types.get(c, "int") for c in columns()}  # counters are flattened ints
+
+
+def _connect_readonly(path: Path) -> sqlite3.Connection:
+    """A read-only connection; on a read-only medium SQLite cannot make a WAL store's -shm file, so the
+    store is then read as immutable (refused if its -wal file holds rows not yet checkpointed)."""
+    uri = "file:" + urllib.parse.quote(str(path.absolute())) + "?mode=ro"
+    conn = sqlite3.connect(uri, uri=True, timeout=30)  # a sweep may be writing (WAL): wait, never block it
+    try:
+        conn.execute("SELECT COUNT(*) FROM sqlite_master").fetchone()
+        return conn
+    except sqlite3.OperationalError as exc:  # no -shm on a read-only medium (anything else: see below)
+        conn.close()
+        wal = path.with_name(path.name + "-wal")
+        if wal.exists() and wal.stat().st_size > 0:
+            raise StoreError(f"{path}: cannot read its write-ahead log {wal.name} ({exc}); "
+                             "open it where the directory is writable") from None
+    except sqlite3.DatabaseError:
+        return conn  # not a database at all: the caller's first query says so
+    return sqlite3.connect(uri + "&immutable=1", uri=True, timeout=30)
+
+
+def read_rows(path: str | Path) -> tuple[list[str], list[dict[str, Any]]]:
+    """The columns and the rows (in insertion order) of the `runs` table of a store of any schema version,
+    read-only; a file without that table is a ValidationError, an unreadable one a StoreError naming it."""
+    path = Path(path)
+    try:
+        conn = _connect_readonly(path)
+    except sqlite3.Error as exc:
+        raise StoreError(f"{path}: cannot open the results store: {exc}") from None
+    try:
+        tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type IN ('table', 'view')")}
+        if "runs" not in tables:
+            raise ValidationError(f"{path}: no table named 'runs' (tables: {', '.join(sorted(tables)) or 'none'})")
+        cur = conn.execute("SELECT * FROM runs")
+        header = [d[0] for d in cur.description]
+        return header, [dict(zip(header, values)) for values in cur]
+    except sqlite3.Error as exc:
+        raise StoreError(f"{path}: cannot read the results store: {exc}") from None
+    finally:
+        conn.close()
 
 
 class ResultsStore:
@@ -40,7 +82,8 @@ class ResultsStore:
                 raise ConfigError(f"results store {self.path} does not exist")
             if self.path.is_dir():
                 raise ConfigError(f"results store {self.path} is a directory")
-            self.conn = self._open_readonly()
+            with self._guard("cannot open"):
+                self.conn = _connect_readonly(self.path)
         else:
             if self.path.is_dir():
                 raise ConfigError(f"results store {self.path} is a directory")
@@ -60,25 +103,6 @@ class ResultsStore:
         except BaseException:
             self.conn.close()
             raise
-
-    def _open_readonly(self) -> sqlite3.Connection:
-        """A read-only connection; on a read-only medium SQLite cannot make a WAL store's -shm file, so the
-        store is then read as immutable (refused if its -wal file holds rows not yet checkpointed)."""
-        uri = "file:" + urllib.parse.quote(str(self.path.absolute())) + "?mode=ro"
-        with self._guard("cannot open"):
-            conn = sqlite3.connect(uri, uri=True, timeout=30)
-            try:
-                conn.execute("SELECT COUNT(*) FROM sqlite_master").fetchone()
-                return conn
-            except sqlite3.OperationalError as exc:  # no -shm on a read-only medium (anything else: see below)
-                conn.close()
-                wal = self.path.with_name(self.path.name + "-wal")
-                if wal.exists() and wal.stat().st_size > 0:
-                    raise StoreError(f"{self.path}: cannot read its write-ahead log {wal.name} ({exc}); "
-                                     "open it where the directory is writable") from None
-            except sqlite3.DatabaseError:
-                return conn  # not a database at all: _check_columns says so
-            return sqlite3.connect(uri + "&immutable=1", uri=True, timeout=30)
 
     def _check_integrity(self) -> None:
         problems = [r[0] for r in self.conn.execute("PRAGMA quick_check(5)")]
@@ -113,7 +137,7 @@ class ResultsStore:
                 "CREATE TABLE IF NOT EXISTS planned (run_id TEXT PRIMARY KEY, sweep_id TEXT, planner TEXT, "
                 "domain TEXT, model TEXT, seed INTEGER, spec_json TEXT)"
             )
-            self.conn.execute("CREATE INDEX IF NOT EXISTS runs_key ON runs (planner, domain, model, seed)")
+            self.conn.execute(f"CREATE INDEX IF NOT EXISTS runs_key ON runs ({', '.join(RunKey._fields)})")
             self.conn.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
 
     @contextlib.contextmanager
@@ -155,9 +179,7 @@ class ResultsStore:
         quoted = ", ".join(f'"{c}"' for c in names)
         with self._transaction():
             exists = self.conn.execute(
-                "SELECT 1 FROM runs WHERE run_id = ? OR (planner = ? AND domain = ? AND model = ? AND seed = ?)",
-                (row["run_id"], row["planner"], row["domain"], row["model"], row["seed"]),
-            ).fetchone()
+                f"SELECT 1 FROM runs WHERE run_id = ? OR ({_KEY_MATCH})", (record.run_id, *record.key())).fetchone()
             if exists:
                 return False
             self.conn.execute(
@@ -170,8 +192,7 @@ class ResultsStore:
         """Delete the stored runs with outcome `error` among `keys`; returns how many."""
         with self._transaction():
             cur = self.conn.executemany(
-                "DELETE FROM runs WHERE outcome = 'error' AND planner = ? AND domain = ? AND model = ? AND seed = ?",
-                list(keys))
+                f"DELETE FROM runs WHERE outcome = 'error' AND {_KEY_MATCH}", list(keys))
         return cur.rowcount
 
     # reading
@@ -179,7 +200,7 @@ class ResultsStore:
     def completed_keys(self) -> set[RunKey]:
         """The key of every stored run."""
         with self._guard("cannot read"):
-            return {RunKey(*r) for r in self.conn.execute("SELECT planner, domain, model, seed FROM runs")}
+            return {RunKey(*r) for r in self.conn.execute(f"SELECT {', '.join(RunKey._fields)} FROM runs")}
 
     def records(self, sweep_id: str | None = None) -> list[RunRecord]:
         return [RunRecord.from_row(r) for r in self.rows(sweep_id)]
