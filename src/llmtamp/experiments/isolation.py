@@ -259,7 +259,7 @@ def _finalize(record: RunRecord, spec: RunSpec) -> RunRecord:
     return record
 
 
-def _event(spec: RunSpec, event: str, **fields) -> None:
+def _event(spec: RunSpec, event: str, **fields: Any) -> None:
     with open(Path(spec.artifacts_dir or ".", "events.jsonl"), "a") as fh:
         # "unix_time", not the engine's "t" (seconds since the solver started): both share this log
         fh.write(json.dumps({"event": event, "unix_time": time.time(), "run_id": spec.run_id, **fields}) + "\n")

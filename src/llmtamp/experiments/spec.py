@@ -31,7 +31,7 @@ import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, TypeVar
 
 from llmtamp.errors import ConfigError, LlmTampError
 from llmtamp.identity import DomainId, PlannerId
@@ -61,6 +61,7 @@ _GRID_KEYS = (
     "planners", "domains", "seeds", "models", "time_limit_s", "memory_limit_mb", "profile", "settings", "options",
     "variant",
 )
+_Id = TypeVar("_Id", PlannerId, DomainId)
 VARIANT_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.=-]*")
 
 
@@ -405,7 +406,7 @@ class _Validator:
             raise self.fail(prefix + key, f"lists a name twice: {val!r}")
         return val
 
-    def _parse(self, parse: Callable, name: str, key: str):
+    def _parse(self, parse: Callable[[str], _Id], name: str, key: str) -> _Id:
         try:
             return parse(name)
         except ConfigError as exc:

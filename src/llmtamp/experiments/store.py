@@ -17,6 +17,7 @@ import sqlite3
 import urllib.parse
 from collections import Counter
 from pathlib import Path
+from types import TracebackType
 from typing import Any, Iterable, Iterator
 
 from llmtamp.errors import ConfigError, StoreError, ValidationError
@@ -124,7 +125,7 @@ class ResultsStore:
     def __enter__(self) -> "ResultsStore":
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
     def _create(self) -> None:
@@ -286,5 +287,5 @@ class _Transaction:
     def __enter__(self) -> None:
         self.conn.execute("BEGIN IMMEDIATE")
 
-    def __exit__(self, exc_type, exc, tb) -> None:
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None) -> None:
         self.conn.execute("ROLLBACK" if exc_type else "COMMIT")
