@@ -57,3 +57,17 @@ def test_estimate_rejects_latencies_and_workers_it_cannot_use(tmp_path, capsys, 
     assert main(["estimate", str(spec), "--model", "openai:gpt-5-mini", option, value]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: ") and option in err, err
+
+
+def test_an_ablation_grid_is_estimated_as_its_own_configuration():
+    from llmtamp.experiments.budget import _spec_counts, summarise
+    from llmtamp.experiments.spec import parse_spec
+    from llmtamp.records import RunRecord
+
+    grid = {"planners": ["adaptive-direct-pddl"], "domains": ["blocked"], "models": ["sim:ideal"], "seeds": 3}
+    spec = parse_spec({"grid": [grid, {**grid, "variant": "calls=20", "settings": {"engine.max_step_calls": 20}}]})
+    sample = [RunRecord(planner=r.label, domain=r.domain.name, model=r.model, seed=r.seed, outcome="solved",
+                        llm_calls=1 + bool(r.variant)) for r in spec.runs() if r.seed == 0]
+    configs = {c.planner: c for c in summarise(sample, _spec_counts(spec, "sim:ideal"), "sim:ideal", 0.0)}
+    assert set(configs) == {"adaptive-direct-pddl", "adaptive-direct-pddl@calls=20"}  # the variant's runs were dropped
+    assert configs["adaptive-direct-pddl@calls=20"].calls == 2 and sum(c.runs for c in configs.values()) == 6

@@ -1,8 +1,8 @@
 """`llmtamp estimate`: what a sweep will cost on a real provider, measured on a sample run against the simulator.
 
-The sample runs `seeds` seeds of every configuration (planner x domain) of the spec through the ordinary
-sweep harness, with each LLM run's model replaced by the simulated one (default: modest error rates, zero
-latency). Per configuration it reports the mean calls and tokens (input, thinking, output) per run, the
+The sample runs `seeds` seeds of every configuration (planner label x domain: a variant grid's runs are one of
+their own) of the spec through the ordinary sweep harness, with each LLM run's model replaced by the simulated
+one (default: modest error rates, zero latency). Per configuration it reports the mean calls and tokens (input, thinking, output) per run, the
 dollars of those tokens at the price of `--model` (the price table in `llmtamp.llm.accounting`), and the
 wall time per run: the measured run time plus `latency_s` per call (the provider's answer time, which the
 zero-latency simulator does not spend). Totals multiply by the spec's runs of that configuration for
@@ -89,14 +89,14 @@ def sample_spec(spec: SweepSpec, sim: str, seeds: int) -> SweepSpec:
 
 
 def _spec_counts(spec: SweepSpec, model: str) -> dict[tuple[str, str], int]:
-    """Runs per (planner, domain) the real sweep makes for `model`: its LLM runs on that model (one model's worth
+    """Runs per (planner label, domain) the real sweep makes for `model`: its LLM runs on that model (one model's worth
     of seeds when the spec does not name it) and the baselines, once."""
     runs = spec.runs()
     named = any(r.model == model for r in runs)
     seeds: dict[tuple[str, str], set[int]] = defaultdict(set)
     for r in runs:
         if r.model in ("none", model) or not named:
-            seeds[(r.planner.name, r.domain.name)].add(r.seed)
+            seeds[(r.label, r.domain.name)].add(r.seed)  # the label, as the records name the planner
     return {k: len(v) for k, v in seeds.items()}
 
 
