@@ -108,8 +108,10 @@ def _stdout_closed() -> bool:
 
 
 def _fail(message: str) -> int:
-    """One line on stderr and exit code 2: every error a user can act on ends a command this way."""
-    print("error: " + " ".join(message.split()), file=sys.stderr)
+    """One line on stderr and exit code 2: every error a user can act on ends a command this way (keys redacted)."""
+    from llmtamp.llm.secrets import redact
+
+    print("error: " + " ".join(redact(message).split()), file=sys.stderr)
     return 2
 
 
