@@ -4,6 +4,7 @@ waits. The provider is the real SDK against a hostile local server (loopback, bo
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 import time
@@ -11,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from llmtamp import cli
 from llmtamp.errors import ProviderError
 from llmtamp.llm import RetryPolicy, open_model
 from llmtamp.llm.retry import parse_retry_after
@@ -62,7 +64,8 @@ def test_an_endless_body_is_cut_at_the_size_cap_and_classified(fake_provider, ke
     assert len(fake_provider.requests) == 3  # retried as a bad answer, then given up
 
 
-@pytest.mark.parametrize("headers", [{"Retry-After": "100000000"}, {"retry-after-ms": "1e15"}])
+@pytest.mark.parametrize("headers", [{"Retry-After": "100000000"}, {"retry-after-ms": "1e15"}, {"retry-after-ms": "inf"},
+                                     {"Retry-After": "inf"}, {"retry-after-ms": "1e400"}])
 @pytest.mark.timeout(30)
 def test_a_huge_retry_after_fails_at_once_classified(fake_provider, keys, headers):
     fake_provider.then({"kind": "status", "code": 429, "headers": headers})
@@ -73,7 +76,7 @@ def test_a_huge_retry_after_fails_at_once_classified(fake_provider, keys, header
     assert err.value.kind == "rate_limit" and "cap" in str(err.value) and slept == []
 
 
-@pytest.mark.parametrize("value", ["inf", "-inf", "nan", "1e400", "soon", "Wed, 99 Foo 2026 99:99:99 GMT"])
+@pytest.mark.parametrize("value", ["-inf", "nan", "soon", "Wed, 99 Foo 2026 99:99:99 GMT"])
 def test_unreadable_retry_after_values_fall_back_to_backoff(fake_provider, keys, no_wait_retry, value):
     fake_provider.then({"kind": "status", "code": 429, "headers": {"retry-after-ms": value, "Retry-After": value}})
     reply = open_model("openai:gpt-5-mini", base_url=fake_provider.url + "/v1", retry=no_wait_retry).start_chat("s").send("x")
@@ -82,8 +85,10 @@ def test_unreadable_retry_after_values_fall_back_to_backoff(fake_provider, keys,
 
 def test_parse_retry_after_is_total():
     assert parse_retry_after("3") == 3.0 and parse_retry_after("1500", scale=0.001) == 1.5
-    for bad in ("inf", "nan", "1e400", "", None, "x", "Mon, 32 Jan 99999 00:00:00 GMT"):
+    for bad in ("nan", "", None, "x", "Mon, 32 Jan 99999 00:00:00 GMT"):
         assert parse_retry_after(bad) is None
+    assert parse_retry_after("inf") == parse_retry_after("1e400") == math.inf  # never: over any cap
+    assert parse_retry_after("-inf") == 0.0
 
 
 @pytest.mark.timeout(30)
@@ -136,3 +141,44 @@ def test_solve_against_a_provider_that_never_answers_ends_as_timeout(tmp_path, f
     (transcript,) = (tmp_path / "out" / "transcripts").glob("*.json")
     turns = json.loads(transcript.read_text())["turns"]
     assert turns and "timeout" in turns[-1]["error"] and "Give a plan" in turns[-1]["user"]
+
+
+def _ask(url: str, *extra: str) -> list[str]:
+    return ["llm", "ask", "--model", "openai:gpt-5-mini", "--base-url", url + "/v1", *extra, "hi"]
+
+
+@pytest.mark.timeout(150)
+def test_llm_ask_ends_at_its_default_time_limit_against_a_dripping_server(fake_provider, keys, capsys):
+    """N18: without a bound `llm ask` waited out a 60 s drip (each read got a byte within the 300 s timeout)."""
+    from llmtamp.commands.llm import DEFAULT_TIME_LIMIT_S
+
+    fake_provider.then(*[{"kind": "drip"}] * 3)
+    started = time.monotonic()
+    code = cli.main(_ask(fake_provider.url))
+    elapsed = time.monotonic() - started
+    err = capsys.readouterr().err
+    assert code == 3 and err.startswith("provider error: timeout") and err.count("\n") == 1, err
+    assert f"--time-limit is {DEFAULT_TIME_LIMIT_S:g} s" in err
+    assert elapsed < DEFAULT_TIME_LIMIT_S + 25, f"{elapsed:.1f} s"  # the drip lasts 60 s
+
+
+@pytest.mark.timeout(60)
+def test_llm_ask_time_limit_bounds_the_whole_question(fake_provider, keys, capsys):
+    fake_provider.then(*[{"kind": "slow", "delay": 30}] * 3)
+    started = time.monotonic()
+    assert cli.main(_ask(fake_provider.url, "--time-limit", "1.5")) == 3
+    assert "timeout" in capsys.readouterr().err and time.monotonic() - started < 20
+    for bad in ("0", "-1", "inf", "nan"):
+        assert cli.main(_ask(fake_provider.url, "--time-limit", bad)) == 2
+        assert capsys.readouterr().err.startswith("error: --time-limit must be positive")
+
+
+@pytest.mark.timeout(60)
+def test_llm_ask_against_an_infinite_retry_after_fails_at_once(fake_provider, keys, capsys):
+    """N18: `retry-after-ms: inf` was read as unreadable and backed off six times (75 s)."""
+    fake_provider.then(*[{"kind": "status", "code": 429, "headers": {"retry-after-ms": "inf"}}] * 7)
+    started = time.monotonic()
+    code = cli.main(_ask(fake_provider.url, "--time-limit", "300"))
+    err = capsys.readouterr().err
+    assert code == 3 and err.startswith("provider error: rate_limit") and "cap" in err and err.count("\n") == 1, err
+    assert len(fake_provider.requests) == 1 and time.monotonic() - started < 20

@@ -1,16 +1,22 @@
 """`llmtamp llm ask`: one question to any backend, for checking keys, servers, caches and models.
 
-Exit codes: 0 answered, 2 bad arguments, 3 provider error (one classified line on stderr).
+Exit codes: 0 answered, 2 bad arguments, 3 provider error (one classified line on stderr). The whole question
+(opening the model, every attempt, retry and rate-limit wait) is bounded by `--time-limit` (default
+DEFAULT_TIME_LIMIT_S): a server that drips its answer or asks to wait without end gives a `timeout` line then.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
+import time
 
 from llmtamp.commands.arguments import path
 from llmtamp.vocabulary import CacheMode, Mode, TokenProtocol, names
+
+DEFAULT_TIME_LIMIT_S = 20.0  # a check of a key or server, not a long thinking answer: raise it for those
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -29,15 +35,22 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     ask.add_argument("--max-output-tokens", type=int)
     ask.add_argument("--token-protocol", choices=names(TokenProtocol), default="paper", help="what an emulated token limit does")
     ask.add_argument("--timeout", type=float, help="seconds per HTTP request (hosted backends)")
+    ask.add_argument("--time-limit", type=float, default=DEFAULT_TIME_LIMIT_S, metavar="S",
+                     help=f"seconds the whole question may take, retries and waits included (default "
+                          f"{DEFAULT_TIME_LIMIT_S:g}; raise it for long THINKING answers); then a one-line timeout error")
     ask.add_argument("--json", action="store_true", help="print text, thoughts, usage, latency and model as JSON")
     ask.set_defaults(handler=_ask)
 
 
 def _ask(args: argparse.Namespace) -> int:
     from llmtamp.errors import ConfigError, ProviderError, TokenLimitError
+    from llmtamp.experiments.spec import MAX_SECONDS
     from llmtamp.llm import ResponseCache, open_model
     from llmtamp.llm.secrets import redact
 
+    started = time.monotonic()
+    if not (math.isfinite(args.time_limit) and 0 < args.time_limit <= MAX_SECONDS):
+        raise ConfigError(f"--time-limit must be positive and at most {MAX_SECONDS:g} s, got {args.time_limit}")
     if args.cache_mode not in (None, "off") and not args.cache:
         raise ConfigError(f"--cache-mode {args.cache_mode} needs --cache FILE")
     if args.max_output_tokens is not None and args.max_output_tokens < 1:
@@ -49,10 +62,13 @@ def _ask(args: argparse.Namespace) -> int:
     options = {"timeout_s": args.timeout} if args.timeout is not None else {}
     try:
         model = open_model(args.model, base_url=args.base_url, cache=cache, protocol=args.token_protocol, **options)
+        model.deadline = started + args.time_limit
         chat = model.start_chat(args.system, mode=args.mode, seed=args.seed, max_output_tokens=args.max_output_tokens, role="pddl")
         reply = chat.send(args.prompt)
     except (ProviderError, TokenLimitError) as exc:
         detail = str(exc) if isinstance(exc, ProviderError) else f"token_limit: {exc}"
+        if isinstance(exc, ProviderError) and exc.kind == "timeout":
+            detail += f" (llm ask's --time-limit is {args.time_limit:g} s)"
         print(redact(f"provider error: {detail}").replace("\n", " "), file=sys.stderr)
         return 3
     finally:

@@ -3,9 +3,9 @@ network, timeout and garbled answers a bounded number of times; then a classifie
 
 Backends turn SDK exceptions into `TransientError` (worth another try) or `ProviderError` (not);
 the SDKs' own retry loops are switched off so every provider follows this one policy. A Retry-After
-longer than `max_retry_after_s` is not waited for (the call fails at once, classified); unreadable values
-(garbage, inf, nan) fall back to backoff; with a run deadline no wait goes past it (the call fails as
-`timeout`).
+longer than `max_retry_after_s` (an infinite one included) is not waited for: the call fails at once,
+classified; unreadable values (garbage, nan) fall back to backoff; with a run deadline no wait goes past it
+(the call fails as `timeout`).
 """
 
 from __future__ import annotations
@@ -37,7 +37,8 @@ class TransientError(Exception):
 
 def parse_retry_after(value: str | None, now: float | None = None, scale: float = 1.0) -> float | None:
     """Seconds to wait from a Retry-After header (delta-seconds or HTTP date, RFC 9110), or None for
-    anything unreadable (garbage, inf, nan). `scale` converts other units (retry-after-ms: 0.001)."""
+    anything unreadable (garbage, nan). `scale` converts other units (retry-after-ms: 0.001). An infinite
+    value is kept (`inf`): it is a request never to retry, which the retry cap refuses at once."""
     if not value:
         return None
     value = str(value).strip()
@@ -46,7 +47,7 @@ def parse_retry_after(value: str | None, now: float | None = None, scale: float 
     except ValueError:
         seconds = None
     if seconds is not None:
-        return max(0.0, seconds) if math.isfinite(seconds) else None
+        return None if math.isnan(seconds) else max(0.0, seconds)
     if scale != 1.0:
         return None
     try:
