@@ -9,7 +9,7 @@ from urllib.parse import urlparse
 
 import pytest
 
-from llmtamp.errors import ConfigError
+from llmtamp.errors import ConfigError, ProviderError
 from llmtamp.llm import open_model
 from llmtamp.sim.answer import respond
 from llmtamp.sim.errormodel import ErrorModel
@@ -45,6 +45,10 @@ GOOD = {"model": "sim:ideal", "messages": [{"role": "user", "content": "hello"}]
         ({**GOOD, "model": "gpt-5"}, 404),
         ({**GOOD, "seed": "one"}, 400),
         ({**GOOD, "max_tokens": 0}, 400),
+        ({"model": "sim:ideal", "messages": [{"role": "user", "content": [{"type": "text", "text": 3}]}]}, 400),  # N10
+        ({"model": "sim:ideal", "messages": [{"role": "user", "content": [{"type": "text", "text": None}]}]}, 400),
+        ({**GOOD, "model": "sim:latency=inf"}, 400),  # N8: every answer was a 500 (sleep(inf))
+        ({**GOOD, "model": "sim:latency=1e300"}, 400),
     ],
 )
 def test_malformed_requests_get_errors_and_the_server_lives(sim_url, body, status):
@@ -92,6 +96,39 @@ def test_error_model_names():
     for bad in ("sim:p_invalid", "sim:p_refuse=1.5", "sim:latency=-1", "sim:speed=3", "sim:p_format=x"):
         with pytest.raises(ConfigError):
             ErrorModel.parse(bad)
+
+
+@pytest.mark.parametrize("spec, key", [
+    ("sim:latency=inf", "latency"), ("sim:latency=1e300", "latency"), ("sim:latency=nan", "latency"),  # N8, N9
+    ("sim:latency=3601", "latency"), ("sim:thinking_factor=inf", "thinking_factor"),
+    ("sim:thinking_factor=nan", "thinking_factor"), ("sim:thinking_factor=101", "thinking_factor"),
+    ("sim:thinking_latency=inf", "thinking_latency"), ("sim:p_collide=nan", "p_collide"),
+    ("sim:thinking_tokens=100000000", "thinking_tokens"), ("sim:thinking_tokens=1e8", "thinking_tokens"),
+    ("sim:p_invalid=0.1,p_invalid=0.2", "p_invalid"), ("sim:latency=1, latency=1", "latency"),
+])
+def test_error_model_values_are_range_checked_and_keys_given_once(spec, key):
+    with pytest.raises(ConfigError) as err:
+        ErrorModel.parse(spec)
+    message = str(err.value)
+    assert key in message and "\n" not in message
+    assert ErrorModel.parse("sim:latency=3600,thinking_factor=100,thinking_tokens=10000,thinking_latency=0") is not None
+
+
+def test_a_body_over_the_cap_is_refused_unread_and_the_client_is_told(sim_url):
+    """N11: bodies up to 32 MB were accepted, each MB of prompt costing seconds of work."""
+    from llmtamp.sim.server import MAX_BODY
+
+    big = {"model": "sim:ideal", "messages": [{"role": "user", "content": "x " * (MAX_BODY // 2)}]}
+    started = time.perf_counter()
+    code, payload = _post(sim_url, "/v1/chat/completions", big)
+    assert code == 413 and "cap" in json.loads(payload)["error"]["message"]
+    assert time.perf_counter() - started < 20
+    model = open_model("openai:sim:ideal", base_url=sim_url + "/v1")
+    with pytest.raises(ProviderError) as err:  # the SDK reads the 413, not a reset connection
+        model.start_chat("s").send("y " * (MAX_BODY // 2))
+    assert err.value.kind == "bad_request" and "413" in str(err.value)
+    model.close()
+    assert _post(sim_url, "/v1/chat/completions", GOOD)[0] == 200
 
 
 def test_a_client_that_hangs_up_before_its_answer_is_no_server_error(caplog):

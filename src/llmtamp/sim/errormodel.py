@@ -13,6 +13,10 @@ A simulated model is named `sim:` plus comma-separated `key=value` settings (or 
 - `thinking_factor`: THINKING multiplies every probability by this (default 0.5: fewer errors);
 - `thinking_tokens`: reasoning tokens a THINKING answer writes per answer line (default 40).
 
+Every value must be a finite number within its bounds (`BOUNDS`; probabilities in [0, 1], `latency` at most
+3600 s, `thinking_latency` and `thinking_factor` at most 100, `thinking_tokens` a whole number at most
+10,000), and each key may appear once: anything else is a ConfigError naming the key.
+
 Each answer draws its random numbers from a generator seeded by SHA-256 of (the request's seed, the model
 name, the whole conversation), so the same run seed replays the same answers exactly whatever else runs
 beside it, and a repaired conversation (different history) draws fresh numbers.
@@ -22,6 +26,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import random
 from dataclasses import dataclass, fields
 from typing import Any, TypeGuard
@@ -30,6 +35,9 @@ from llmtamp.errors import ConfigError
 
 PROBABILITIES = ("p_invalid", "p_precondition", "p_refuse", "p_format", "p_collide")
 PREFIX = "sim:"
+# (low, high) of each non-probability setting: an answer must stay computable and its wait sleepable
+BOUNDS = {"latency": (0.0, 3600.0), "thinking_factor": (0.0, 100.0), "thinking_latency": (0.0, 100.0),
+          "thinking_tokens": (0, 10_000)}
 
 
 @dataclass(frozen=True)
@@ -60,15 +68,9 @@ class ErrorModel:
                 raise ConfigError(
                     f"simulated model {name!r}: {item.strip()!r} is not KEY=VALUE with KEY one of {', '.join(known)}"
                 )
-            try:
-                value = int(raw) if key == "thinking_tokens" else float(raw)
-            except ValueError:
-                raise ConfigError(f"simulated model {name!r}: {key}={raw.strip()!r} is not a number") from None
-            if key in PROBABILITIES and not 0.0 <= value <= 1.0:
-                raise ConfigError(f"simulated model {name!r}: {key} must lie in [0, 1], not {value}")
-            if value < 0:
-                raise ConfigError(f"simulated model {name!r}: {key} must not be negative")
-            values[key] = value
+            if key in values:
+                raise ConfigError(f"simulated model {name!r}: {key} is given twice")
+            values[key] = _value(name, key, raw)
         return cls(**values)
 
     def rates(self, mode: str) -> dict[str, float]:
@@ -78,6 +80,20 @@ class ErrorModel:
 
     def delay(self, mode: str) -> float:
         return self.latency * (self.thinking_latency if mode == "thinking" else 1.0)
+
+
+def _value(name: str, key: str, raw: str) -> float | int:
+    """One setting's value, checked: finite and within [0, 1] (probabilities) or its BOUNDS."""
+    whole = key == "thinking_tokens"
+    try:
+        value: float | int = int(raw) if whole else float(raw)
+    except ValueError:
+        kind = "a whole number" if whole else "a number"
+        raise ConfigError(f"simulated model {name!r}: {key}={raw.strip()!r} is not {kind}") from None
+    low, high = (0.0, 1.0) if key in PROBABILITIES else BOUNDS.get(key, (0.0, math.inf))
+    if not (math.isfinite(value) and low <= value <= high):
+        raise ConfigError(f"simulated model {name!r}: {key} must be a finite number in [{low:g}, {high:g}], not {raw.strip()}")
+    return value
 
 
 def is_sim(model: object) -> TypeGuard[str]:

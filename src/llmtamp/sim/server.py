@@ -8,7 +8,8 @@ model), `seed` and messages; the mode is THINKING when `reasoning_effort` is any
 model's latency (less the time the answer took to compute). `GET /health` and `GET /v1/models` help clients.
 
 Malformed requests get a 400 with an OpenAI-style error body, unknown paths a 404, a failure while answering a
-500; none of them stops the server. The server stops on SIGTERM/SIGINT, or when the process named by
+500; none of them stops the server. A body over `MAX_BODY` (4 MiB: above gpt-5-mini's 272,000-token prompt limit,
+about Gemini's 1M-token window) gets a 413 unread, so no request costs more than answering a prompt of that size. The server stops on SIGTERM/SIGINT, or when the process named by
 `--parent` is gone (so a crashed harness leaves no server behind).
 """
 
@@ -33,7 +34,8 @@ from llmtamp.sim.errormodel import ErrorModel, is_sim
 
 log = logging.getLogger(__name__)
 
-MAX_BODY = 32 * 1024 * 1024
+MAX_BODY = 4 * 1024 * 1024
+MAX_DRAIN = 64 * 1024 * 1024  # a larger refused body is not read off the socket: the connection is closed
 DIRECT_EFFORTS = (None, "minimal", "low", "none")
 
 
@@ -53,7 +55,10 @@ def _messages(body: dict) -> list[dict]:
             raise BadRequest(f"messages[{i}] must be an object with role system, user or assistant")
         content = m.get("content")
         if isinstance(content, list):  # content parts: keep the text ones
-            content = "".join(p.get("text", "") for p in content if isinstance(p, dict))
+            texts = [p.get("text", "") for p in content if isinstance(p, dict)]
+            if not all(isinstance(t, str) for t in texts):
+                raise BadRequest(f"messages[{i}].content: a part's 'text' must be a string")
+            content = "".join(texts)
         if not isinstance(content, str):
             raise BadRequest(f"messages[{i}].content must be a string")
         out.append({"role": "system" if m["role"] == "developer" else m["role"], "content": content})
@@ -130,6 +135,16 @@ class Handler(BaseHTTPRequestHandler):
         kind = "invalid_request_error" if status < 500 else "server_error"
         self._send(status, {"error": {"message": message, "type": kind, "code": None}})
 
+    def _drain(self, length: int) -> None:
+        """Read a refused body off the socket (unparsed), so the client gets the answer rather than a reset."""
+        if length > MAX_DRAIN:
+            return
+        while length > 0:
+            chunk = self.rfile.read(min(length, 1 << 16))
+            if not chunk:
+                return
+            length -= len(chunk)
+
     def do_GET(self) -> None:  # noqa: N802 - http.server's naming
         if self.path.rstrip("/") in ("/health", "/v1/health"):
             self._send(200, {"status": "ok", "tokenizer": tokens.tokenizer_name()})
@@ -143,9 +158,14 @@ class Handler(BaseHTTPRequestHandler):
             length = int(self.headers.get("Content-Length") or 0)
         except ValueError:
             length = -1
-        if length < 0 or length > MAX_BODY:
+        if length < 0:
             self.close_connection = True
-            self._error(400, "bad or missing Content-Length")
+            self._error(400, "bad Content-Length")
+            return
+        if length > MAX_BODY:
+            self.close_connection = True
+            self._drain(length)
+            self._error(413, f"the request body of {length} bytes is over the simulator's {MAX_BODY // 2**20} MiB cap")
             return
         raw = self.rfile.read(length)
         if self.path.rstrip("/") not in ("/v1/chat/completions", "/chat/completions"):
