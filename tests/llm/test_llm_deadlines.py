@@ -18,6 +18,7 @@ from llmtamp.llm import RetryPolicy, open_model
 from llmtamp.llm.retry import parse_retry_after
 
 SRC = str(Path(__file__).resolve().parents[2] / "src")
+RUN_GRACE_S = 0.5  # README: a run's LLM calls end within this of its limit
 
 
 @pytest.mark.parametrize("spec", ["openai:gpt-5-mini", "gemini:gemini-2.5-flash"])
@@ -125,8 +126,11 @@ def test_rate_limiter_wait_stops_at_the_deadline(tmp_path, fake_provider, keys, 
 
 
 @pytest.mark.timeout(60)
-def test_solve_against_a_provider_that_never_answers_ends_as_timeout(tmp_path, fake_provider, keys):
-    fake_provider.then(*[{"kind": "slow", "delay": 40}] * 5)
+@pytest.mark.parametrize("kind", ["slow", "drip"])
+def test_solve_against_a_provider_that_never_answers_ends_as_timeout(tmp_path, fake_provider, keys, kind):
+    """The run ends at its limit plus RUN_GRACE_S whether the server is silent or drips its body (N20: a drip
+    run ended its process at 15.8 s; its run took 10.0 s, the rest is start-up and exit, outside the limit)."""
+    fake_provider.then(*[{"kind": kind, "delay": 40}] * 5)
     env = {"PATH": "/usr/bin:/bin", "PYTHONPATH": SRC, "OPENAI_API_KEY": keys["openai"],
            "OPENAI_BASE_URL": fake_provider.url + "/v1", "HOME": str(tmp_path)}
     started = time.monotonic()
@@ -137,7 +141,7 @@ def test_solve_against_a_provider_that_never_answers_ends_as_timeout(tmp_path, f
     assert elapsed < 15, f"solve ran {elapsed:.1f} s for a 10 s limit"
     row = json.loads(proc.stdout)
     assert row["outcome"] == "timeout", row["error"]
-    assert row["run_time_s"] <= 11
+    assert row["run_time_s"] <= 10 + RUN_GRACE_S
     (transcript,) = (tmp_path / "out" / "transcripts").glob("*.json")
     turns = json.loads(transcript.read_text())["turns"]
     assert turns and "timeout" in turns[-1]["error"] and "Give a plan" in turns[-1]["user"]
