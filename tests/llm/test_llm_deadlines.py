@@ -138,7 +138,9 @@ def test_solve_against_a_provider_that_never_answers_ends_as_timeout(tmp_path, f
                            "--model", "openai:gpt-5-mini", "--time-limit", "10", "--out", str(tmp_path / "out"), "--json"],
                           capture_output=True, text=True, env=env, timeout=50)
     elapsed = time.monotonic() - started
-    assert elapsed < 15, f"solve ran {elapsed:.1f} s for a 10 s limit"
+    # the process adds start-up and exit to the run (4-6 s on 2 loaded cores): a loose bound on it, where an
+    # unbounded call lasts 40 s (slow) or 60 s (drip); the run's own bound is checked on run_time_s below
+    assert elapsed < 30, f"solve ran {elapsed:.1f} s for a 10 s limit"
     row = json.loads(proc.stdout)
     assert row["outcome"] == "timeout", row["error"]
     assert row["run_time_s"] <= 10 + RUN_GRACE_S
