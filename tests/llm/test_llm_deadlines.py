@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import subprocess
 import sys
 import time
@@ -188,3 +189,15 @@ def test_llm_ask_against_an_infinite_retry_after_fails_at_once(fake_provider, ke
     err = capsys.readouterr().err
     assert code == 3 and err.startswith("provider error: rate_limit") and "cap" in err and err.count("\n") == 1, err
     assert len(fake_provider.requests) == 1 and time.monotonic() - started < 20
+
+
+@pytest.mark.timeout(120)
+def test_llm_ask_prints_one_line_after_retries(fake_provider, keys, tmp_path):
+    """The error contract: retried failures ended `llm ask` with a WARNING line per retry above its error line."""
+    fake_provider.then(*[{"kind": "status", "code": 503, "headers": {"Retry-After": "0"}}] * 4)
+    env = {"PATH": "/usr/bin:/bin", "PYTHONPATH": os.environ.get("PYTHONPATH", SRC), "OPENAI_API_KEY": keys["openai"],
+           "HOME": str(tmp_path)}
+    proc = subprocess.run([sys.executable, "-m", "llmtamp", *_ask(fake_provider.url)], capture_output=True, text=True,
+                          env=env, timeout=100)
+    assert proc.returncode == 3 and len(fake_provider.requests) == 4
+    assert proc.stderr.startswith("provider error: server: HTTP 503") and proc.stderr.count("\n") == 1, proc.stderr

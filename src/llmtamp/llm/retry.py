@@ -125,7 +125,9 @@ class RetryPolicy:
                 raise ProviderError("timeout", redact(
                     f"{failure} ({failure.kind}; no time left for a retry in {wait:.1f} s before the run's deadline)"),
                     failure.status) from None
-            log.warning("provider %s (attempt %d), retrying in %.2fs: %s", failure.kind, outcome.attempts, wait, redact(str(failure)))
+            # info, not warning: a retry is the policy at work, and the call's outcome is reported once (a command's
+            # one error line on stderr stays one line); -v shows each
+            log.info("provider %s (attempt %d), retrying in %.2fs: %s", failure.kind, outcome.attempts, wait, redact(str(failure)))
             self.sleep(wait)
             if limited:
                 rate_failures += 1
