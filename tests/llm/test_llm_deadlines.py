@@ -157,7 +157,7 @@ def _ask(url: str, *extra: str) -> list[str]:
 @pytest.mark.timeout(150)
 def test_llm_ask_ends_at_its_default_time_limit_against_a_dripping_server(fake_provider, keys, capsys):
     """N18: without a bound `llm ask` waited out a 60 s drip (each read got a byte within the 300 s timeout)."""
-    from llmtamp.commands.llm import DEFAULT_TIME_LIMIT_S
+    from llmtamp.commands.llm import HOSTED_TIME_LIMIT_S
 
     fake_provider.then(*[{"kind": "drip"}] * 3)
     started = time.monotonic()
@@ -165,8 +165,8 @@ def test_llm_ask_ends_at_its_default_time_limit_against_a_dripping_server(fake_p
     elapsed = time.monotonic() - started
     err = capsys.readouterr().err
     assert code == 3 and err.startswith("provider error: timeout") and err.count("\n") == 1, err
-    assert f"--time-limit is {DEFAULT_TIME_LIMIT_S:g} s" in err
-    assert elapsed < DEFAULT_TIME_LIMIT_S + 25, f"{elapsed:.1f} s"  # the drip lasts 60 s
+    assert f"--time-limit is {HOSTED_TIME_LIMIT_S:g} s" in err
+    assert elapsed < HOSTED_TIME_LIMIT_S + 25, f"{elapsed:.1f} s"  # the drip lasts 60 s
 
 
 @pytest.mark.timeout(60)

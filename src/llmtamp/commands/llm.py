@@ -1,8 +1,9 @@
 """`llmtamp llm ask`: one question to any backend, for checking keys, servers, caches and models.
 
 Exit codes: 0 answered, 2 bad arguments, 3 provider error (one classified line on stderr). The whole question
-(opening the model, every attempt, retry and rate-limit wait) is bounded by `--time-limit` (default
-DEFAULT_TIME_LIMIT_S): a server that drips its answer or asks to wait without end gives a `timeout` line then.
+(opening the model, every attempt, retry and rate-limit wait) is bounded by `--time-limit`: by default
+HOSTED_TIME_LIMIT_S for openai:/gemini: models, so a server that drips its answer or asks to wait without end
+gives a `timeout` line then, and LOCAL_TIME_LIMIT_S for in-process models, whose time is their own compute.
 """
 
 from __future__ import annotations
@@ -16,7 +17,8 @@ import time
 from llmtamp.commands.arguments import path
 from llmtamp.vocabulary import CacheMode, Mode, TokenProtocol, names
 
-DEFAULT_TIME_LIMIT_S = 20.0  # a check of a key or server, not a long thinking answer: raise it for those
+HOSTED_TIME_LIMIT_S = 20.0  # a check of a key or server, not a long thinking answer: raise it for those
+LOCAL_TIME_LIMIT_S = 300.0  # the embedded model reads prompts at ~100 tokens/s on 2 cores
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -35,9 +37,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     ask.add_argument("--max-output-tokens", type=int)
     ask.add_argument("--token-protocol", choices=names(TokenProtocol), default="paper", help="what an emulated token limit does")
     ask.add_argument("--timeout", type=float, help="seconds per HTTP request (hosted backends)")
-    ask.add_argument("--time-limit", type=float, default=DEFAULT_TIME_LIMIT_S, metavar="S",
-                     help=f"seconds the whole question may take, retries and waits included (default "
-                          f"{DEFAULT_TIME_LIMIT_S:g}; raise it for long THINKING answers); then a one-line timeout error")
+    ask.add_argument("--time-limit", type=float, metavar="S",
+                     help=f"seconds the whole question may take, retries and waits included, then a one-line timeout "
+                          f"error (default {HOSTED_TIME_LIMIT_S:g} for openai:/gemini: models, raise it for long THINKING "
+                          f"answers; {LOCAL_TIME_LIMIT_S:g} for local ones)")
     ask.add_argument("--json", action="store_true", help="print text, thoughts, usage, latency and model as JSON")
     ask.set_defaults(handler=_ask)
 
@@ -49,6 +52,9 @@ def _ask(args: argparse.Namespace) -> int:
     from llmtamp.llm.secrets import redact
 
     started = time.monotonic()
+    hosted = args.model.split(":", 1)[0] in ("openai", "gemini")
+    if args.time_limit is None:
+        args.time_limit = HOSTED_TIME_LIMIT_S if hosted else LOCAL_TIME_LIMIT_S
     if not (math.isfinite(args.time_limit) and 0 < args.time_limit <= MAX_SECONDS):
         raise ConfigError(f"--time-limit must be positive and at most {MAX_SECONDS:g} s, got {args.time_limit}")
     if args.cache_mode not in (None, "off") and not args.cache:
@@ -56,7 +62,6 @@ def _ask(args: argparse.Namespace) -> int:
     if args.max_output_tokens is not None and args.max_output_tokens < 1:
         raise ConfigError("--max-output-tokens must be positive")
     cache = ResponseCache(args.cache, args.cache_mode or "auto") if args.cache else None
-    hosted = args.model.split(":", 1)[0] in ("openai", "gemini")
     if args.timeout is not None and not hosted:
         raise ConfigError("--timeout applies to openai: and gemini: models")
     options = {"timeout_s": args.timeout} if args.timeout is not None else {}
