@@ -60,7 +60,9 @@ def open_run_model(spec: RunSpec) -> tuple[ChatModel, bool]:
     if is_sim(spec.model):  # the simulated LLM: a separate server process behind the openai: backend
         from llmtamp.sim.launch import open_sim_model
 
-        return open_sim_model(spec.model, spec.sim_url, **engine), True
+        from llmtamp.sim.calibration import bind
+
+        return open_sim_model(bind(spec.model, spec.domain), spec.sim_url, **engine), True
     model = open_model(spec.model, **engine)
     return model, True
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 from llmtamp.planners.pool import PlannerPool
 from llmtamp.sim import geometry, pddl_task
+from llmtamp.sim.calibration import calibrated
 from llmtamp.sim.abstraction import write_abstraction
 from llmtamp.sim.errormodel import ErrorModel, request_rng
 
@@ -58,11 +59,11 @@ def _header(system: str, choices: tuple[str, ...]) -> str:
 def respond(model: str, mode: str, seed: int | None, messages: list[dict], planners: PlannerPool) -> Answer:
     """The answer to the last user turn of `messages` (OpenAI message dicts, system first if any); plans come
     from Fast Downward planners borrowed from `planners`."""
-    em = ErrorModel.parse(model)
     rng = request_rng(seed, model, messages)
     system = "\n".join(m["content"] for m in messages if m["role"] == "system")
     users = [m["content"] for m in messages if m["role"] == "user"]
     kind = component(system)
+    em = calibrated(ErrorModel.parse(model), kind, mode)
     rates = em.rates(mode)
     if kind == "model":
         return _model_answer(users[0], rates, rng)

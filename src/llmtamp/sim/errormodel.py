@@ -1,6 +1,8 @@
 """The simulator's error model, read from the model name, and its per-request random stream.
 
-A simulated model is named `sim:` plus comma-separated `key=value` settings (or `sim:ideal` for none):
+A simulated model is named `sim:` plus comma-separated `key=value` settings (or `sim:ideal` for none), or
+`sim:NAME[@DOMAIN]` for a model calibrated from a real one's answers (calibration.py, e.g.
+`sim:gemini-2.5-flash`), whose rates are the table's per component, mode and domain:
 
 - `p_invalid`: an answer's plan uses an action instance that is not in the list;
 - `p_precondition`: the plan breaks a precondition (a step is dropped where that breaks the next one);
@@ -27,6 +29,8 @@ from dataclasses import dataclass, fields
 from typing import Any, TypeGuard
 
 from llmtamp.errors import ConfigError
+from llmtamp.sim import calibration
+from llmtamp.sim.calibration import CALIBRATIONS
 
 PROBABILITIES = ("p_invalid", "p_precondition", "p_refuse", "p_format", "p_collide")
 PREFIX = "sim:"
@@ -43,6 +47,7 @@ class ErrorModel:
     thinking_factor: float = 0.5
     thinking_latency: float = 2.0
     thinking_tokens: int = 40
+    calibration: str = ""  # `NAME@DOMAIN` of a calibrated model: `calibration.calibrated` fills the rates per answer
 
     @classmethod
     def parse(cls, name: str) -> "ErrorModel":
@@ -51,7 +56,13 @@ class ErrorModel:
         body = body.strip()
         if body in ("", "ideal"):
             return cls()
-        known = {f.name: f.type for f in fields(cls)}
+        if "=" not in body and "," not in body and calibration.parse_name(body) is not None:
+            try:
+                calibration.check(body)
+            except ConfigError as exc:
+                raise ConfigError(f"simulated model {name!r}: {exc}") from None
+            return cls(calibration=body)
+        known = {f.name: f.type for f in fields(cls) if f.name != "calibration"}
         values: dict[str, Any] = {}  # keyword arguments: thinking_tokens an int, the rest floats
         for item in body.split(","):
             key, sep, raw = item.partition("=")
@@ -59,6 +70,7 @@ class ErrorModel:
             if not sep or key not in known:
                 raise ConfigError(
                     f"simulated model {name!r}: {item.strip()!r} is not KEY=VALUE with KEY one of {', '.join(known)}"
+                    f" (or the whole name a calibration NAME[@DOMAIN], NAME one of {', '.join(CALIBRATIONS)})"
                 )
             try:
                 value = int(raw) if key == "thinking_tokens" else float(raw)

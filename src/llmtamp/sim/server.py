@@ -5,7 +5,8 @@ model), `seed` and messages; the mode is THINKING when `reasoning_effort` is any
 `none` (the `openai:` backend sends its `direct_effort` / `thinking_effort`). Usage counts the real tokens
 (tokens.py); THINKING answers return their reasoning as `reasoning_content` and count it as reasoning tokens.
 `max_tokens` / `max_completion_tokens` cut the answer (finish reason `length`). Each answer waits the error
-model's latency (less the time the answer took to compute). `GET /health` and `GET /v1/models` help clients.
+model's latency (less the time the answer took to compute); a calibrated model's answers wait and bill what
+its calibration draws (calibration.py). `GET /health` and `GET /v1/models` help clients.
 
 Malformed requests get a 400 with an OpenAI-style error body, unknown paths a 404, a failure while answering a
 500; none of them stops the server. The server stops on SIGTERM/SIGINT, or when the process named by
@@ -27,9 +28,9 @@ from typing import Any
 
 from llmtamp.errors import ConfigError
 from llmtamp.planners.pool import PlannerPool
-from llmtamp.sim import tokens
-from llmtamp.sim.answer import respond
-from llmtamp.sim.errormodel import ErrorModel, is_sim
+from llmtamp.sim import calibration, tokens
+from llmtamp.sim.answer import component, respond
+from llmtamp.sim.errormodel import ErrorModel, is_sim, request_rng
 
 log = logging.getLogger(__name__)
 
@@ -71,6 +72,8 @@ def complete(body: Any, planners: PlannerPool) -> dict:
         raise BadRequest(f"model must be a sim: name (e.g. sim:p_invalid=0.1), not {model!r}", 404)
     try:
         em = ErrorModel.parse(model)
+        if em.calibration:
+            calibration.bound(em.calibration)  # the server answers for one domain: the run's (bind)
     except ConfigError as exc:
         raise BadRequest(str(exc)) from None
     seed = body.get("seed")
@@ -89,7 +92,14 @@ def complete(body: Any, planners: PlannerPool) -> dict:
         keep = max(0, limit - thinking)
         text = text[: len(text) * keep // max(output, 1)]
         output, finish = tokens.count(text), "length"
-    wait = em.delay(mode) - (time.perf_counter() - started)
+    delay = em.delay(mode)
+    drawn = calibration.draw(em, component("\n".join(m["content"] for m in messages if m["role"] == "system")), mode,
+                             request_rng(seed, f"{model}#usage", messages))
+    if drawn is not None:  # a calibrated model: its latency and token counts per answer, not the text's
+        delay, output, thinking = drawn
+        if limit is not None and thinking + output > limit:
+            output = max(0, limit - thinking)
+    wait = delay - (time.perf_counter() - started)
     if wait > 0:
         time.sleep(wait)
     digest = hashlib.sha256(json.dumps([model, seed, mode, messages], sort_keys=True).encode()).hexdigest()[:24]

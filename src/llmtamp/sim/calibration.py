@@ -1,0 +1,235 @@
+"""Calibrated simulated models: error rates, latencies and token counts per answer fitted to a real model's answers.
+
+A calibrated model is named `sim:NAME` or `sim:NAME@DOMAIN` (e.g. `sim:gemini-2.5-flash@packing-3`). NAME is a
+calibration shipped in `sim/data/` (`CALIBRATIONS`); without `@DOMAIN` a run binds its own domain (`bind`), so one
+name serves a whole grid. A domain the table lacks takes the nearest size of its family (`rovers-1` -> `rovers-2`).
+
+Each answer is drawn from the cell (component, mode, domain): the component the prompt asks for (PDDL, sampling,
+INTEGRATED; MODEL and other prompts have no data and answer ideally), DIRECT or THINKING. A cell pools every table
+row with answers of that component, mode and domain (ADAPTIVE and BILEVEL, `-pddl` and `-pddl+poses`), so its
+rates are the maximum-likelihood fit of one rate shared by those rows. Rows that recorded no answers of the
+component add nothing: the `*-pddl+poses` rows kept only their PDDL chats, so their sampler rates come from the
+`*-poses` rows of the same mode and domain. The fit reads per-answer counters only, never outcomes.
+
+Table counters -> the sim's answer kinds (errormodel.py), per answer of the component unless said:
+
+- `num_no_plans_returned` -> `p_refuse` (PDDL, INTEGRATED); sampler refusals have no column and stay 0;
+- `num_invalid_actions` -> `p_invalid`;
+- `num_preimages_not_achieved + num_axioms_not_achieved` -> `p_precondition` (the sim breaks a precondition;
+  a failed goal or derived condition is folded in until the sim has answer kinds of its own for them);
+- `num_samples_in_collision + num_samples_not_stable` per value -> `p_collide` (the sim's colliding or
+  off-surface value); a sampler answer carries `CANDIDATES` values (the reference asked for 50 placements,
+  25 rover configurations); an INTEGRATED answer at least as many as the table's per-value counters flagged
+  (collision, stability, format, not optimistic: their sum over the answers, at least one), so its rate is an
+  upper estimate;
+- `num_samples_format_failures` per value -> `p_format` for samplers (the sim spoils a whole answer's values, so
+  the unreadable values come in bunches but as many on average).
+
+The sim draws an answer's kinds one after another (refusal, then a broken precondition, then an invalid action,
+then a malformed answer) and the planner's check reports the first that fails, so the fitted probabilities are
+the table's frequencies conditioned on the earlier kinds not having happened (`_sequential`).
+
+Not mapped (they need answer kinds the sim does not have yet, or are the engine's doing): `num_no_samples_returned`
+(INTEGRATED answers leaving '#' values out; sampler answers with no values), INTEGRATED's
+`num_samples_format_failures` (the sim's `p_format` spoils the plan, not the values) and
+`num_samples_not_optimistic`, `local_sampling_failures`, `num_backtracking_failures`. The table has no PDDL
+format counter, so PDDL answers are never malformed.
+
+Latency: a two-piece log-normal through the cell's p10, p50 and p90 (each pooled as the answer-weighted mean of
+the rows' percentiles). These are percentiles over runs of a run's mean seconds per answer, so single answers
+spread wider in reality than drawn here. Tokens: each answer reports the cell's mean output and thinking tokens
+per answer (rounded) as its usage; prompt tokens are counted from the prompt itself, since they are the
+protocol's, not the model's.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import random
+import re
+from dataclasses import dataclass, replace
+from functools import cache
+from importlib import resources
+from typing import TYPE_CHECKING, Any
+
+from llmtamp.errors import ConfigError
+from llmtamp.identity import DomainId
+
+if TYPE_CHECKING:
+    from llmtamp.sim.errormodel import ErrorModel
+
+CALIBRATIONS = {"gemini-2.5-flash": "reference_llm_answers.csv"}  # name -> table in sim/data/ (README there)
+COMPONENTS = ("pddl", "sampling", "integrated")
+MODES = ("direct", "thinking")
+CANDIDATES = {"blocked": 50, "packing": 50, "rovers": 25}  # values per sampler answer, by domain family
+Z90 = 1.2815515655446004  # the standard normal's 90th percentile
+PLANNER_COMPONENTS = {"pddl": ("pddl", "pddl+poses"), "sampling": ("poses",), "integrated": ("integrated",)}
+_PLANNER = re.compile(r"(adaptive|bilevel)-(direct|thinking)-(pddl\+poses|pddl|poses|integrated)")
+_NAME = re.compile(r"([a-z0-9][a-z0-9.-]*)(?:@([a-z0-9-]+))?")
+
+
+@dataclass(frozen=True)
+class Cell:
+    """What one (component, mode, domain) of a calibration answers: the sim's rates, latency and tokens."""
+
+    answers: int  # the table's answers behind the fit
+    frequencies: dict[str, float]  # the table's kind frequencies per answer (per value for p_collide)
+    rates: dict[str, float]  # the error model's probabilities that reproduce them
+    latency_p10: float
+    latency_p50: float
+    latency_p90: float
+    output_tokens: int
+    thinking_tokens: int
+
+    def latency(self, rng: random.Random) -> float:
+        """One answer's seconds: a two-piece log-normal through the cell's p10, p50 and p90 (the log spread
+        below the median from p10, above it from p90)."""
+        if self.latency_p50 <= 0:
+            return 0.0
+        z = rng.gauss(0.0, 1.0)
+        edge = self.latency_p10 if z < 0 else self.latency_p90
+        sigma = abs(math.log(max(edge, 1e-6) / self.latency_p50)) / Z90
+        return self.latency_p50 * math.exp(z * sigma)
+
+
+def parse_name(body: str) -> tuple[str, str | None] | None:
+    """(calibration, domain or None) for a `sim:` body that names a calibration, else None (not one)."""
+    m = _NAME.fullmatch(body.strip().lower())
+    if not m or m.group(1) not in CALIBRATIONS:
+        return None
+    return m.group(1), m.group(2)
+
+
+def check(body: str) -> None:
+    """ConfigError unless `body` names a calibration and, if given, a domain it can answer."""
+    parsed = parse_name(body)
+    if parsed is None:
+        raise ConfigError(f"{body!r} is no calibrated model (known: {', '.join(CALIBRATIONS)})")
+    if parsed[1] is not None:
+        table_domain(parsed[0], parsed[1])
+
+
+def bind(model: str, domain: str) -> str:
+    """`sim:NAME` -> `sim:NAME@DOMAIN` for a run on `domain`; any other model name unchanged."""
+    from llmtamp.sim.errormodel import PREFIX
+
+    if not model.startswith(PREFIX):
+        return model
+    parsed = parse_name(model[len(PREFIX):])
+    if parsed is None or parsed[1] is not None:
+        return model
+    table_domain(parsed[0], domain)  # a domain the calibration cannot answer fails before the run starts
+    return f"{PREFIX}{parsed[0]}@{domain}"
+
+
+@cache
+def _rows(name: str) -> tuple[dict[str, str], ...]:
+    text = resources.files("llmtamp.sim").joinpath("data", CALIBRATIONS[name]).read_text(encoding="utf-8")
+    return tuple(csv.DictReader(text.splitlines()))
+
+
+def table_domain(name: str, domain: str) -> str:
+    """The table's domain that answers for `domain`: itself, else the nearest size of its family."""
+    did = DomainId.parse(domain)
+    known = {DomainId.parse(r["domain"]) for r in _rows(name)}
+    family = [d for d in known if d.family == did.family]
+    if not family:
+        raise ConfigError(f"calibration {name!r} has no {did.family} domain (it has {', '.join(sorted(d.name for d in known))})")
+    return min(family, key=lambda d: (abs(d.k - did.k), d.k)).name
+
+
+def _sequential(freq: dict[str, float]) -> dict[str, float]:
+    """Probabilities drawn in the sim's order (refuse, precondition, invalid, format) that give the frequencies
+    of the first failure the planner's check finds (no plan, then an invalid action, then a precondition)."""
+    refuse = freq["p_refuse"]
+    invalid = freq["p_invalid"] / max(1e-12, 1 - refuse)
+    precondition = freq["p_precondition"] / max(1e-12, 1 - refuse - freq["p_invalid"])
+    fmt = freq["p_format"] / max(1e-12, 1 - refuse)
+    out = {"p_refuse": refuse, "p_invalid": invalid, "p_precondition": precondition, "p_format": fmt,
+           "p_collide": freq["p_collide"]}
+    return {k: min(1.0, max(0.0, v)) for k, v in out.items()}
+
+
+def _num(row: dict[str, str], key: str) -> float:
+    raw = row.get(key, "")
+    return float(raw) if raw not in ("", None) else 0.0
+
+
+@cache
+def cell(name: str, component: str, mode: str, domain: str) -> Cell | None:
+    """The fitted cell, or None where the table has no answers of `component` (MODEL, other prompts)."""
+    if component not in COMPONENTS:
+        return None
+    where = table_domain(name, domain)
+    rows = []
+    for row in _rows(name):
+        m = _PLANNER.fullmatch(row["planner"])
+        if not m or m.group(2) != mode or row["domain"] != where or _num(row, f"{component}_answers") <= 0:
+            continue
+        if m.group(3) in PLANNER_COMPONENTS[component]:
+            rows.append(row)
+    if not rows:
+        return None
+    total = lambda key: sum(_num(r, key) for r in rows)  # noqa: E731 - a local shorthand
+    answers = total(f"{component}_answers")
+    bad = total("num_samples_in_collision") + total("num_samples_not_stable")
+    if component == "sampling":
+        values = answers * CANDIDATES[DomainId.parse(where).family]
+    else:  # INTEGRATED: at least as many values per answer as the per-value counters flagged
+        flagged = bad + total("num_samples_format_failures") + total("num_samples_not_optimistic")
+        values = max(answers, flagged)
+    plans = component != "sampling"
+    freq = {
+        "p_refuse": total("num_no_plans_returned") / answers if plans else 0.0,
+        "p_invalid": total("num_invalid_actions") / answers if plans else 0.0,
+        "p_precondition": (total("num_preimages_not_achieved") + total("num_axioms_not_achieved")) / answers if plans else 0.0,
+        "p_format": total("num_samples_format_failures") / values if component == "sampling" else 0.0,
+        "p_collide": bad / values if component != "pddl" else 0.0,
+    }
+    timed = [r for r in rows if r.get(f"{component}_s_per_answer_p50")]
+    weight = sum(_num(r, f"{component}_answers") for r in timed)
+    pct = {q: sum(_num(r, f"{component}_answers") * _num(r, f"{component}_s_per_answer_{q}") for r in timed) / weight
+           if weight else 0.0 for q in ("p10", "p50", "p90")}
+    return Cell(int(answers), freq, _sequential(freq), pct["p10"], pct["p50"], pct["p90"],
+                round(total(f"{component}_output_tokens") / answers), round(total(f"{component}_thinking_tokens") / answers))
+
+
+def bound(body: str) -> tuple[str, str]:
+    """(calibration, domain) of a bound name `NAME@DOMAIN`; ConfigError for an unbound or unknown one."""
+    parsed = parse_name(body)
+    if parsed is None:
+        raise ConfigError(f"{body!r} is no calibrated model")
+    name, domain = parsed
+    if domain is None:
+        raise ConfigError(f"calibrated model {body!r} needs its domain: sim:{name}@DOMAIN (a run binds its own)")
+    return name, domain
+
+
+def resolve(body: str, component: str, mode: str) -> Cell | None:
+    """The cell answering one request to `sim:BODY` (a bound calibration name)."""
+    name, domain = bound(body)
+    return cell(name, component, mode, domain)
+
+
+def calibrated(em: ErrorModel, component: str, mode: str) -> ErrorModel:
+    """`em` with the cell's rates when it names a calibration (else `em` itself); the rates are the mode's own,
+    so THINKING does not scale them again, and the latency is drawn per answer (`draw`), not fixed."""
+    if not em.calibration:
+        return em
+    c = resolve(em.calibration, component, mode)
+    from llmtamp.sim.errormodel import PROBABILITIES
+
+    rates: dict[str, Any] = dict(c.rates) if c else {p: 0.0 for p in PROBABILITIES}
+    return replace(em, **rates, thinking_factor=1.0, latency=0.0)
+
+
+def draw(em: ErrorModel, component: str, mode: str, rng: random.Random) -> tuple[float, int, int] | None:
+    """(seconds, output tokens, thinking tokens) of one answer of a calibrated model; None for any other model
+    or a component without data."""
+    if not em.calibration:
+        return None
+    c = resolve(em.calibration, component, mode)
+    if c is None:
+        return None
+    return c.latency(rng), c.output_tokens, c.thinking_tokens

@@ -1,0 +1,166 @@
+"""Calibrated simulated models (`sim:gemini-2.5-flash`): names, the table's fit, and long runs of answers that
+reproduce the table's kind frequencies within sampling error (judged by the planner's own answer checks)."""
+
+from __future__ import annotations
+
+import csv
+import random
+import re
+from importlib import resources
+
+import pytest
+from scipy import stats
+
+from llmtamp.errors import ConfigError
+from llmtamp.llm_planners.pddl_planner import check_plan_answer
+from llmtamp.sim import calibration
+from llmtamp.sim.answer import respond
+from llmtamp.sim.errormodel import ErrorModel
+from llmtamp.sim.pddl_task import read_task
+from llmtamp.sim.server import BadRequest, complete
+
+NAME = "gemini-2.5-flash"
+P_MIN = 1e-4  # a correct fit fails a test this strict once in 10,000 draws of the whole run
+
+
+def test_names_bind_and_fall_back():
+    assert ErrorModel.parse(f"sim:{NAME}").calibration == NAME
+    assert ErrorModel.parse(f"sim:{NAME}@packing-4").calibration == f"{NAME}@packing-4"
+    assert calibration.bind(f"sim:{NAME}", "rovers-3") == f"sim:{NAME}@rovers-3"
+    assert calibration.bind(f"sim:{NAME}@blocked", "rovers-3") == f"sim:{NAME}@blocked"  # an explicit domain stays
+    assert calibration.bind("sim:p_invalid=0.1", "rovers-3") == "sim:p_invalid=0.1"
+    assert calibration.table_domain(NAME, "rovers-1") == "rovers-2"  # the nearest size of the family
+    assert calibration.table_domain(NAME, "packing-9") == "packing-5"
+    for bad in (f"sim:{NAME}@kitchen", f"sim:{NAME},latency=1", "sim:gemini-9"):
+        with pytest.raises(ConfigError, match="simulated model"):
+            ErrorModel.parse(bad)
+
+
+def test_an_unbound_name_is_a_bad_request_to_the_server(planners):
+    with pytest.raises(BadRequest, match="needs its domain"):
+        complete({"model": f"sim:{NAME}", "messages": [{"role": "user", "content": "hi"}]}, planners)
+
+
+def _table():
+    text = resources.files("llmtamp.sim").joinpath("data", "reference_llm_answers.csv").read_text()
+    return list(csv.DictReader(text.splitlines()))
+
+
+def test_cells_pool_the_rows_of_their_component_and_the_pddl_poses_rows_give_no_sampler_rates():
+    rows = _table()
+    pddl = [r for r in rows if r["domain"] == "blocked" and re.fullmatch(r"\w+-direct-pddl(\+poses)?", r["planner"])]
+    c = calibration.cell(NAME, "pddl", "direct", "blocked")
+    assert c.answers == sum(int(r["pddl_answers"]) for r in pddl) and len(pddl) == 4
+    assert c.frequencies["p_refuse"] == pytest.approx(sum(int(r["num_no_plans_returned"]) for r in pddl) / c.answers)
+    poses = [r for r in rows if r["domain"] == "packing-4" and r["planner"].endswith("-thinking-poses")]
+    s = calibration.cell(NAME, "sampling", "thinking", "packing-4")
+    assert s.answers == sum(int(r["sampling_answers"]) for r in poses)  # not the +poses rows' counters
+    bad = sum(int(r["num_samples_in_collision"]) + int(r["num_samples_not_stable"]) for r in poses)
+    assert s.frequencies["p_collide"] == pytest.approx(bad / (s.answers * 50))
+    assert calibration.cell(NAME, "model", "direct", "blocked") is None  # no data: answers ideally
+    thinking = calibration.cell(NAME, "pddl", "thinking", "rovers-2")
+    assert thinking.thinking_tokens > 1000 and c.thinking_tokens == 0
+    assert thinking.latency_p10 < thinking.latency_p50 < thinking.latency_p90
+
+
+def test_drawn_latencies_have_the_cells_percentiles():
+    c = calibration.cell(NAME, "sampling", "thinking", "rovers-2")
+    rng = random.Random(1)
+    draws = sorted(c.latency(rng) for _ in range(20000))
+    for q, want in ((0.1, c.latency_p10), (0.5, c.latency_p50), (0.9, c.latency_p90)):
+        assert draws[int(q * len(draws))] == pytest.approx(want, rel=0.05)
+
+
+# ---- long runs: the planner's checks on many simulated answers find the table's frequencies ----------------
+PDDL_SYSTEM = """You are a planner. Domain:
+(:action move :parameters (?a ?b) :precondition (and (at ?a) (road ?a ?b)) :effect (and (at ?b) (not (at ?a))))
+(:action load :parameters (?p ?a) :precondition (and (at ?a) (pkg ?p ?a)) :effect (and (held ?p) (not (pkg ?p ?a))))
+Answer with the header --Plan--: followed by one action per line."""
+PDDL_USER = """Initial state:
+(at l0)
+(road l0 l1)
+(road l1 l2)
+(road l2 l3)
+(pkg p l3)
+Goal:
+(held p)
+Valid ground action instances (5):
+(move l0 l1)
+(move l1 l2)
+(move l2 l3)
+(move l1 l0)
+(load p l3)
+"""
+
+
+def test_a_long_run_of_pddl_answers_reproduces_the_tables_frequencies(planners):
+    c = calibration.cell(NAME, "pddl", "direct", "blocked")
+    task = read_task(PDDL_SYSTEM, PDDL_USER)
+    messages = [{"role": "system", "content": PDDL_SYSTEM}, {"role": "user", "content": PDDL_USER}]
+    kinds = {"no_plan": 0, "invalid_action": 0, "precondition": 0, "ok": 0}
+    n = 400
+    for seed in range(n):
+        text = respond(f"sim:{NAME}@blocked", "direct", seed, messages, planners).text
+        kinds[check_plan_answer(text, set(task.ground), task.domain, task.problem).kind] += 1
+    f = c.frequencies
+    want = [f["p_refuse"], f["p_invalid"], f["p_precondition"]]
+    expected = [n * p for p in want] + [n * (1 - sum(want))]
+    got = [kinds["no_plan"], kinds["invalid_action"], kinds["precondition"], kinds["ok"]]
+    assert stats.chisquare(got, expected).pvalue > P_MIN, (got, expected)
+    # and the ideal model on the same answers makes none of these errors (the test can tell them apart)
+    ideal = respond("sim:ideal", "direct", 0, messages, planners).text
+    assert check_plan_answer(ideal, set(task.ground), task.domain, task.problem).kind == "ok"
+
+
+SIGHT_SYSTEM = """You are an expert in geometric reasoning: you find base positions (x y) from which a rover sees a target.
+Maximum distance from the rover to the target: 2.
+Fixed obstacles ((lower_x, lower_y), (upper_x, upper_y)):
+  wall_north: ((-2.550, 2.450), (2.550, 2.550))
+  rock: ((0.400, -0.600), (1.400, 0.400))
+Give 25 positions per request. Then write the header line
+Positions:
+followed by one position per line, (x, y), for example
+(0.1, 0.2)
+"""
+SIGHT_USER = ("Request 1: The base of rover v0 can only be placed within x in [-2.5, 2.5], y in [-2.5, 2.5], theta in "
+              "[-pi, pi].\nTarget point: (0.900, -0.100, 0.200) (o1); the base must be within 2 of it\n\n"
+              "Give 25 positions (x, y) under the header Positions:")
+OBSTACLES = [((-2.55, 2.45), (2.55, 2.55)), ((0.4, -0.6), (1.4, 0.4))]
+
+
+def _positions(text: str) -> list[tuple[float, float]] | None:
+    body = text.split("Positions:", 1)[1]
+    out = []
+    for m in re.findall(r"\(([^()]*)\)", body):
+        try:
+            x, y = (float(v) for v in m.split(","))
+        except ValueError:
+            return None  # one unreadable value spoils the answer's reading
+        out.append((x, y))
+    return out
+
+
+def test_a_long_run_of_sampler_answers_reproduces_the_tables_per_value_rates(planners):
+    c = calibration.cell(NAME, "sampling", "direct", "rovers-2")
+    messages = [{"role": "system", "content": SIGHT_SYSTEM}, {"role": "user", "content": SIGHT_USER}]
+    n, unreadable, values, inside = 600, 0, 0, 0
+    for seed in range(n):
+        got = _positions(respond(f"sim:{NAME}@rovers-2", "direct", seed, messages, planners).text)
+        if got is None:
+            unreadable += 1
+            continue
+        assert len(got) == calibration.CANDIDATES["rovers"]
+        values += len(got)
+        inside += sum(any(lo[0] <= x <= hi[0] and lo[1] <= y <= hi[1] for lo, hi in OBSTACLES) for x, y in got)
+    # the sim spoils a whole answer's values at once: answers are unreadable at the per-value rate
+    assert stats.binomtest(unreadable, n, c.rates["p_format"]).pvalue > P_MIN, (unreadable, n, c.rates)
+    assert stats.binomtest(inside, values, c.frequencies["p_collide"]).pvalue > P_MIN, (inside, values, c.frequencies)
+
+
+def test_a_calibrated_answer_bills_the_cells_tokens(planners):
+    c = calibration.cell(NAME, "sampling", "direct", "rovers-2")
+    body = {"model": f"sim:{NAME}@rovers-2", "seed": 3, "reasoning_effort": "minimal",
+            "messages": [{"role": "system", "content": SIGHT_SYSTEM}, {"role": "user", "content": SIGHT_USER}]}
+    usage = complete(body, planners)["usage"]  # waits the drawn latency (a few seconds) for real
+    assert usage["completion_tokens"] == c.output_tokens
+    assert usage["completion_tokens_details"]["reasoning_tokens"] == 0
