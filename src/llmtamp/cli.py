@@ -25,6 +25,7 @@ COMMANDS = {
     "llmtamp.commands.experiments": ("sweep", "status", "export", "study"),
     "llmtamp.commands.analysis": ("report", "compare"),
     "llmtamp.commands.sim": ("sim-server", "estimate"),
+    "llmtamp.commands.studies": ("import-reference", "compare-studies"),
 }
 
 
