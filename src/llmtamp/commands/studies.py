@@ -21,6 +21,24 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                           "(the reference keeps no folder for runs its quota error ended); 0: none (default 50)")
     imp.set_defaults(handler=_import)
 
+    cmp = subparsers.add_parser(
+        "compare-studies", help="two studies side by side, planner x domain",
+        description="Per planner x domain that both studies ran: each success rate with its Wilson 95%% interval, "
+                    "the difference, Fisher's exact test (Holm-adjusted over the cells), median success time, "
+                    "gave-up and timeout shares, LLM calls and tokens per run. Prints the headline (cells agreeing "
+                    "within the band, cells differing significantly) and writes comparison.md, comparison.html and "
+                    "a scatter plot (A against B, one point per cell, the diagonal, both intervals) to --out.")
+    cmp.add_argument("a", type=path, metavar="A", help="results store (SQLite) or CSV, e.g. a replica study")
+    cmp.add_argument("b", type=path, metavar="B", help="results store (SQLite) or CSV, e.g. the imported reference")
+    cmp.add_argument("--out", required=True, type=path, metavar="DIR", help="output folder (created if needed)")
+    cmp.add_argument("--label-a", metavar="NAME", help="A's name in the table and plot (default: its file name)")
+    cmp.add_argument("--label-b", metavar="NAME", help="B's name (default: its file name)")
+    cmp.add_argument("--model-a", metavar="MODEL", help="A's model, where A holds several (baselines always count)")
+    cmp.add_argument("--model-b", metavar="MODEL", help="B's model, where B holds several")
+    cmp.add_argument("--agree-points", type=float, default=15.0, metavar="P",
+                     help="cells whose success rates differ by at most P points agree (default 15)")
+    cmp.set_defaults(handler=_compare_studies)
+
 
 def _import(args: argparse.Namespace) -> int:
     from collections import Counter
@@ -49,4 +67,18 @@ def _import(args: argparse.Namespace) -> int:
           f"{len(imported.records) - added} already there")
     if imported.skipped:
         print(f"skipped {len(imported.skipped)} folders with other names, e.g. {imported.skipped[0]!r}")
+    return 0
+
+
+def _compare_studies(args: argparse.Namespace) -> int:
+    from llmtamp.analysis.compare_studies import write_comparison
+
+    comparison = write_comparison(args.a, args.b, args.out, label_a=args.label_a, label_b=args.label_b,
+                                  model_a=args.model_a, model_b=args.model_b, agree=args.agree_points / 100)
+    for c in comparison.cells:
+        flag = "significant" if c.significant else ("agrees" if c.agrees(comparison.agree) else "")
+        print(f"{c.planner:<30} {c.domain:<10} A {c.a.solved:>3}/{c.a.runs:<3} B {c.b.solved:>3}/{c.b.runs:<3} "
+              f"{c.difference * 100:+4.0f} points  Holm p {c.p_holm:.3g}  {flag}")
+    print(comparison.headline())
+    print(f"wrote {args.out}/comparison.md, comparison.html, studies_scatter.png")
     return 0
