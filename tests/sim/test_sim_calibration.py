@@ -36,6 +36,13 @@ def test_names_bind_and_fall_back():
             ErrorModel.parse(bad)
 
 
+def test_a_calibrated_model_is_no_point_of_the_sensitivity_plots():
+    from llmtamp.analysis.sensitivity import error_axis
+
+    assert error_axis(f"sim:{NAME}") == [] and error_axis(f"sim:{NAME}@blocked") == []
+    assert error_axis("sim:ideal") != []
+
+
 def test_an_unbound_name_is_a_bad_request_to_the_server(planners):
     with pytest.raises(BadRequest, match="needs its domain"):
         complete({"model": f"sim:{NAME}", "messages": [{"role": "user", "content": "hi"}]}, planners)

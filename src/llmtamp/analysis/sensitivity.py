@@ -43,6 +43,8 @@ def error_axis(model: str) -> list[tuple[str, float]]:
         em = ErrorModel.parse(model)
     except ConfigError:
         return []
+    if em.calibration:  # a calibrated model's rates vary per answer: it lies on no error axis
+        return []
     nonzero = {p for p in PROBABILITIES if getattr(em, p) > 0}
     if not nonzero:
         return [(k, 0.0) for k in KINDS]
