@@ -150,17 +150,21 @@ def _positions(text: str) -> list[tuple[float, float]] | None:
 def test_a_long_run_of_sampler_answers_reproduces_the_tables_per_value_rates(planners):
     c = calibration.cell(NAME, "sampling", "direct", "rovers-2")
     messages = [{"role": "system", "content": SIGHT_SYSTEM}, {"role": "user", "content": SIGHT_USER}]
-    n, unreadable, values, inside = 600, 0, 0, 0
+    n, refused, unreadable, values, inside = 600, 0, 0, 0, 0
     for seed in range(n):
         got = _positions(respond(f"sim:{NAME}@rovers-2", "direct", seed, messages, planners).text)
+        if got == []:
+            refused += 1
+            continue
         if got is None:
             unreadable += 1
             continue
         assert len(got) == calibration.CANDIDATES["rovers"]
         values += len(got)
         inside += sum(any(lo[0] <= x <= hi[0] and lo[1] <= y <= hi[1] for lo, hi in OBSTACLES) for x, y in got)
+    assert stats.binomtest(refused, n, c.frequencies["p_refuse"]).pvalue > P_MIN, (refused, n, c.frequencies)
     # the sim spoils a whole answer's values at once: answers are unreadable at the per-value rate
-    assert stats.binomtest(unreadable, n, c.rates["p_format"]).pvalue > P_MIN, (unreadable, n, c.rates)
+    assert stats.binomtest(unreadable, n - refused, c.rates["p_format"]).pvalue > P_MIN, (unreadable, n, c.rates)
     assert stats.binomtest(inside, values, c.frequencies["p_collide"]).pvalue > P_MIN, (inside, values, c.frequencies)
 
 

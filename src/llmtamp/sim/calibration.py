@@ -13,7 +13,8 @@ component add nothing: the `*-pddl+poses` rows kept only their PDDL chats, so th
 
 Table counters -> the sim's answer kinds (errormodel.py), per answer of the component unless said:
 
-- `num_no_plans_returned` -> `p_refuse` (PDDL, INTEGRATED); sampler refusals have no column and stay 0;
+- `num_no_plans_returned` -> `p_refuse` (PDDL, INTEGRATED); for samplers `num_no_samples_returned` (an answer
+  with no values, the sim's "none");
 - `num_invalid_actions` -> `p_invalid`;
 - `num_preimages_not_achieved + num_axioms_not_achieved` -> `p_precondition` (the sim breaks a precondition;
   a failed goal or derived condition is folded in until the sim has answer kinds of its own for them);
@@ -29,8 +30,8 @@ The sim draws an answer's kinds one after another (refusal, then a broken precon
 then a malformed answer) and the planner's check reports the first that fails, so the fitted probabilities are
 the table's frequencies conditioned on the earlier kinds not having happened (`_sequential`).
 
-Not mapped (they need answer kinds the sim does not have yet, or are the engine's doing): `num_no_samples_returned`
-(INTEGRATED answers leaving '#' values out; sampler answers with no values), INTEGRATED's
+Not mapped (they need answer kinds the sim does not have yet, or are the engine's doing): INTEGRATED's
+`num_no_samples_returned` ('#' values left out of an answer), INTEGRATED's
 `num_samples_format_failures` (the sim's `p_format` spoils the plan, not the values) and
 `num_samples_not_optimistic`, `local_sampling_failures`, `num_backtracking_failures`. The table has no PDDL
 format counter, so PDDL answers are never malformed.
@@ -181,7 +182,7 @@ def cell(name: str, component: str, mode: str, domain: str) -> Cell | None:
         values = max(answers, flagged)
     plans = component != "sampling"
     freq = {
-        "p_refuse": total("num_no_plans_returned") / answers if plans else 0.0,
+        "p_refuse": total("num_no_plans_returned" if plans else "num_no_samples_returned") / answers,
         "p_invalid": total("num_invalid_actions") / answers if plans else 0.0,
         "p_precondition": (total("num_preimages_not_achieved") + total("num_axioms_not_achieved")) / answers if plans else 0.0,
         "p_format": total("num_samples_format_failures") / values if component == "sampling" else 0.0,
