@@ -1,6 +1,8 @@
 """The simulator's error model, read from the model name, and its per-request random stream.
 
-A simulated model is named `sim:` plus comma-separated `key=value` settings (or `sim:ideal` for none):
+A simulated model is named `sim:` plus comma-separated `key=value` settings (or `sim:ideal` for none), or
+`sim:NAME[@DOMAIN]` for a model calibrated from a real one's answers (calibration.py, e.g.
+`sim:gemini-2.5-flash`), whose rates are the table's per component, mode and domain:
 
 - `p_invalid`: an answer's plan uses an action instance that is not in the list;
 - `p_precondition`: the plan breaks a precondition (a step is dropped where that breaks the next one);
@@ -28,10 +30,12 @@ import hashlib
 import json
 import math
 import random
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from typing import Any, TypeGuard
 
 from llmtamp.errors import ConfigError
+from llmtamp.sim import calibration
+from llmtamp.sim.calibration import CALIBRATIONS
 
 PROBABILITIES = ("p_invalid", "p_precondition", "p_refuse", "p_format", "p_collide")
 PREFIX = "sim:"
@@ -51,6 +55,7 @@ class ErrorModel:
     thinking_factor: float = 0.5
     thinking_latency: float = 2.0
     thinking_tokens: int = 40
+    calibration: str = ""  # `NAME@DOMAIN` of a calibrated model: `calibration.calibrated` fills the rates per answer
 
     @classmethod
     def parse(cls, name: str) -> "ErrorModel":
@@ -59,7 +64,13 @@ class ErrorModel:
         body = body.strip()
         if body in ("", "ideal"):
             return cls()
-        known = {f.name: f.type for f in fields(cls)}
+        if "=" not in body and "," not in body and calibration.parse_name(body) is not None:
+            try:
+                calibration.check(body)
+            except ConfigError as exc:
+                raise ConfigError(f"simulated model {name!r}: {exc}") from None
+            return cls(calibration=body)
+        known = {f.name: f.type for f in fields(cls) if f.name != "calibration"}
         values: dict[str, Any] = {}  # keyword arguments: thinking_tokens an int, the rest floats
         for item in body.split(","):
             key, sep, raw = item.partition("=")
@@ -67,6 +78,7 @@ class ErrorModel:
             if not sep or key not in known:
                 raise ConfigError(
                     f"simulated model {name!r}: {item.strip()!r} is not KEY=VALUE with KEY one of {', '.join(known)}"
+                    f" (or the whole name a calibration NAME[@DOMAIN], NAME one of {', '.join(CALIBRATIONS)})"
                 )
             if key in values:
                 raise ConfigError(f"simulated model {name!r}: {key} is given twice")
@@ -104,3 +116,24 @@ def request_rng(seed: int | None, model: str, messages: list[dict]) -> random.Ra
     """The random stream of one answer: a pure function of seed, model name and conversation."""
     body = json.dumps([seed, model, messages], sort_keys=True, ensure_ascii=False)
     return random.Random(int.from_bytes(hashlib.sha256(body.encode("utf-8")).digest()[:8], "big"))
+
+
+def bind(model: str, domain: str) -> str:
+    """`sim:NAME` -> `sim:NAME@DOMAIN` for a run on `domain`; any other model name unchanged."""
+    if not model.startswith(PREFIX):
+        return model
+    parsed = calibration.parse_name(model[len(PREFIX):])
+    if parsed is None or parsed[1] is not None:
+        return model
+    calibration.table_domain(parsed[0], domain)  # a domain the calibration cannot answer fails before the run starts
+    return f"{PREFIX}{parsed[0]}@{domain}"
+
+
+def calibrated(em: ErrorModel, component: str, mode: str) -> ErrorModel:
+    """`em` with the cell's rates when it names a calibration (else `em` itself); the rates are the mode's own,
+    so THINKING does not scale them again, and the latency is drawn per answer (`calibration.draw`), not fixed."""
+    if not em.calibration:
+        return em
+    c = calibration.resolve(em.calibration, component, mode)
+    rates: dict[str, Any] = dict(c.rates) if c else {p: 0.0 for p in PROBABILITIES}
+    return replace(em, **rates, thinking_factor=1.0, latency=0.0)
