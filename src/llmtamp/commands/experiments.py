@@ -12,7 +12,10 @@ from llmtamp.errors import ConfigError
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("sweep", help="run (or resume) a sweep spec into a results store")
+    p = subparsers.add_parser(
+        "sweep", help="run (or resume) a sweep spec into a results store",
+        description="Exit code 0 when every run of the spec is stored with an outcome other than error; 1 when "
+                    "runs ended in error (counted on stderr) or were lost by the executor; 2 for bad input.")
     p.add_argument("spec", type=path, help="sweep spec (TOML)")
     p.add_argument("--db", required=True, type=path, help="results store (SQLite); runs already in it are skipped (refused if stored under another time limit, profile or settings)")
     _add_run_options(p)
@@ -23,10 +26,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help='print {"total": n, "done": n, "by_outcome": {...}}')
     p.set_defaults(handler=_status)
 
-    p = subparsers.add_parser("export", help="write a results store as CSV and/or Parquet (one row per run)")
+    p = subparsers.add_parser(
+        "export", help="write a results store as CSV and/or Parquet (one row per run)",
+        description="Each output is written to a temporary file beside it that then replaces it, so a failed export "
+                    "leaves the previous file. A symlink is followed: the file it points to is replaced and the link "
+                    "stays. A folder, device, FIFO or socket is refused.")
     p.add_argument("db", type=path, help="results store")
-    p.add_argument("--csv", type=path, metavar="FILE", help="CSV output")
-    p.add_argument("--parquet", type=path, metavar="FILE", help="Parquet output")
+    p.add_argument("--csv", type=path, metavar="FILE", help="CSV output (a regular file; a symlink is followed)")
+    p.add_argument("--parquet", type=path, metavar="FILE", help="Parquet output (a regular file; a symlink is followed)")
     p.set_defaults(handler=_export)
 
     p = subparsers.add_parser("study", help="run a sweep into DIR/results.sqlite, then write DIR/report")
@@ -70,10 +77,13 @@ def _run(args: argparse.Namespace, db: Path) -> int:
         keys = {r.key() for r in spec.runs()}
         records = [r for r in store.records() if (r.planner, r.domain, r.model, r.seed) in keys]
     console.print(summary_table(records, f"{spec.name}: {result.ran} run now, {result.skipped} resumed"))
+    errors = sum(r.outcome == "error" for r in records)
+    if errors:  # a crash, a kill by the kernel or an exception: the sweep did not measure what it was asked to
+        console.print(f"[red]{errors} of {len(records)} runs ended in error (their `error` column says why); "
+                      "fix the cause and run the sweep again with --retry-errors")
     if result.lost:
         console.print(f"[red]{len(result.lost)} runs lost by the executor (no row written); run the sweep again")
-        return 1
-    return 0
+    return 1 if errors or result.lost else 0
 
 
 def _sweep(args: argparse.Namespace) -> int:

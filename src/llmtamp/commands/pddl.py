@@ -57,7 +57,7 @@ def _plan(args: argparse.Namespace) -> int:
         raise ConfigError(f"--memory-limit must be positive, got {args.memory_limit}")
     if args.cost_scale == "exact":
         cost_scale = None
-    elif args.cost_scale.isdigit() and int(args.cost_scale) >= 1:
+    elif args.cost_scale.isascii() and args.cost_scale.isdigit() and int(args.cost_scale) >= 1:  # not '²'
         cost_scale = int(args.cost_scale)
     else:
         raise ConfigError(f"--cost-scale must be a positive integer or 'exact', got {args.cost_scale!r}")

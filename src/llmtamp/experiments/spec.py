@@ -3,14 +3,15 @@
 A sweep is the union of `[[grid]]` blocks; each block is planners x domains x seeds x models.
 Planners without an LLM component ignore `models` and run once with model "none", so a grid can
 list baselines and LLM planners together without duplicating the baselines per model. Every error
-names the file, the key and the bad value, so a typo in a 15,000-run spec fails before any run.
+names the file, the key and the bad value, so a typo in a 15,000-run spec fails before any run. A spec
+makes at most MAX_RUNS runs, counted from the grid sizes before any run is built.
 
 Top-level keys (all optional but `grid`): name (sweep_id; default the file stem), run_fn
 ("module:function", default llmtamp.runs:execute), time_limit_s (300), grace_s (1: the hard kill
 comes at limit + grace), profile (llmtamp | paper: see llmtamp.settings) and a [settings] table of
 overrides (dotted keys as `llmtamp solve --set`, e.g. `llm.cache_mode = "record"`, `engine.max_step_calls
 = 20`), cache_path (the LLM cache file, relative to the spec file), workers (1), memory_limit_mb (8192;
-0 = none), pictures (false), options (a free-form table for custom run functions, RunSpec.options),
+at least MIN_MEMORY_MB; 0 = none), pictures (false), options (a free-form table for custom run functions, RunSpec.options),
 rate_limits (quota -> {tokens_per_minute = N}; a quota is a provider or a provider:model). Each LLM run
 under a quota gets RunSpec.rate_limit: the arguments of one llmtamp.llm.ratelimit.SharedTokenBucket
 shared by all runs of that quota. Each [[grid]]: planners, domains, seeds (N for 0..N-1, or a list),
@@ -32,7 +33,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
-from llmtamp.errors import ConfigError, LlmTampError
+from llmtamp.errors import ConfigError, LlmTampError, ParseError
 from llmtamp.identity import DomainId, PlannerId
 from llmtamp.llm.models import PROVIDERS
 from llmtamp.records import QuotaShare, RunRecord, RunSpec
@@ -49,7 +50,13 @@ MAX_SEED = 2**32 - 1
 MAX_SEED_COUNT = 1_000_000
 MAX_SECONDS = 30 * 24 * 3600.0
 MAX_MEMORY_MB = 2**24  # 16 TiB
+# a run process needs ~300 MB of address space before its run starts (the interpreter, numpy, the harness): a
+# smaller limit (1 MB was accepted) only makes every run an `error` row
+MIN_MEMORY_MB = 512
 MAX_INT = 2**31 - 1
+# runs of one spec: ~7x the paper's full grid, about a year of one worker at 300 s a run; checked from the grid
+# sizes before any run is built (28 million runs once took minutes and gigabytes before the first output)
+MAX_RUNS = 100_000
 
 _TOP_KEYS = (
     "name", "run_fn", "time_limit_s", "grace_s", "profile", "settings", "cache_path", "workers",
@@ -170,17 +177,19 @@ def resolve_run_fn(path: str) -> Callable[[RunSpec], RunRecord]:
 
 def load_spec(path: str | Path) -> SweepSpec:
     """Read and validate a sweep TOML file; relative `cache_path` is taken relative to the file."""
+    from llmtamp.pddl.files import read_source
+
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read sweep spec ({exc.strerror})") from exc
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"{path}: not a UTF-8 text file (byte {exc.start}); TOML must be UTF-8") from None
+        text = read_source(path)  # a FIFO, a device, a folder or a bad UTF-8 byte: refused, never waited on
+    except ParseError as exc:
+        raise ConfigError(f"cannot read sweep spec {exc}") from None
     try:
         data = tomllib.loads(without_bom(text))
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: invalid TOML: {exc}") from exc
+    except RecursionError:  # tomllib recurses per nested array or inline table
+        raise ConfigError(f"{path}: invalid TOML: arrays or tables nested too deeply for the parser") from None
     spec = parse_spec(data, source=str(path), default_name=path.stem)
     if spec.cache_path and not Path(spec.cache_path).is_absolute():
         spec.cache_path = str((path.parent / spec.cache_path).resolve())
@@ -266,6 +275,11 @@ def parse_spec(data: dict[str, Any], source: str = "<spec>", default_name: str =
             raise ConfigError(f"{source}: settings llm.cache_mode = {grid.settings.llm.cache_mode.value!r} "
                               "needs a cache_path")
         spec.grids.append(grid)
+    total = sum(len(g.domains) * len(g.seeds) * sum(len(g.models) if p.uses_llm else 1 for p in g.planners)
+                for g in spec.grids)
+    if total > MAX_RUNS:
+        raise ConfigError(f"{source}: the grids make {total:,} runs, over the limit of {MAX_RUNS:,} per spec; "
+                          "split the sweep into several specs")
     return spec
 
 
@@ -324,7 +338,13 @@ class _Validator:
     def memory(self, t: dict, key: str, default: int | None, prefix: str = "") -> int | None:
         if t.get(key) == 0:  # 0 switches the limit off
             return None
-        return self.positive_int(t, key, default, prefix, MAX_MEMORY_MB) if key in t else default
+        if key not in t:
+            return default
+        val = self.positive_int(t, key, default, prefix, MAX_MEMORY_MB)
+        if val < MIN_MEMORY_MB:
+            raise self.fail(prefix + key, f"expected at least {MIN_MEMORY_MB} (MB: a run process needs about that "
+                                          f"much to start), or 0 for no limit, got {val}")
+        return val
 
     def table(self, t: dict, key: str, prefix: str = "") -> dict[str, Any]:
         val = t.get(key, {})

@@ -12,7 +12,9 @@ from __future__ import annotations
 import contextlib
 import csv
 import dataclasses
+import os
 import sqlite3
+import stat
 import urllib.parse
 from collections import Counter
 from pathlib import Path
@@ -35,15 +37,10 @@ class ResultsStore:
 
     def __init__(self, path: str | Path, readonly: bool = False):
         self.path = Path(path)
+        self._check_file(must_exist=readonly)
         if readonly:
-            if not self.path.exists():
-                raise ConfigError(f"results store {self.path} does not exist")
-            if self.path.is_dir():
-                raise ConfigError(f"results store {self.path} is a directory")
             self.conn = self._open_readonly()
         else:
-            if self.path.is_dir():
-                raise ConfigError(f"results store {self.path} is a directory")
             self.path.parent.mkdir(parents=True, exist_ok=True)
             with self._guard("cannot open"):
                 self.conn = sqlite3.connect(self.path, timeout=30, isolation_level=None)
@@ -52,6 +49,8 @@ class ResultsStore:
             with self._guard("cannot open"):
                 if exists:
                     self._check_integrity()  # before any write: a corrupt file is refused, never rewritten
+                    if not readonly:
+                        self._check_text()
                 if not readonly:
                     self.conn.execute("PRAGMA journal_mode=WAL")
                     self.conn.execute("PRAGMA synchronous=FULL")  # per connection: a committed run survives power loss
@@ -60,6 +59,22 @@ class ResultsStore:
         except BaseException:
             self.conn.close()
             raise
+
+    def _check_file(self, must_exist: bool) -> None:
+        """Refuse, before SQLite opens it, a path that is no regular file: opening a FIFO would wait for a writer
+        forever, and a symlink loop or a folder would end in SQLite's vague "unable to open database file"."""
+        try:
+            mode = os.stat(self.path).st_mode
+        except FileNotFoundError:
+            if must_exist:
+                raise ConfigError(f"results store {self.path} does not exist") from None
+            return
+        except OSError as exc:  # a symlink loop, a path through a file, no permission
+            raise ConfigError(f"results store {self.path}: {exc.strerror or exc}") from None
+        if stat.S_ISDIR(mode):
+            raise ConfigError(f"results store {self.path} is a directory")
+        if not stat.S_ISREG(mode):
+            raise ConfigError(f"results store {self.path} is not a regular file (a FIFO, socket or device)")
 
     def _open_readonly(self) -> sqlite3.Connection:
         """A read-only connection; on a read-only medium SQLite cannot make a WAL store's -shm file, so the
@@ -85,6 +100,14 @@ class ResultsStore:
         if problems != ["ok"]:
             raise StoreError(f"{self.path}: the store is corrupt ({'; '.join(problems)}); it was left untouched: "
                              "restore a copy or use a new store")
+
+    def _check_text(self) -> None:
+        """Decode every stored row once, so a store whose text is not UTF-8 is refused before the WAL switch (a
+        write) rather than by the sweep's first read after it."""
+        tables = self.conn.execute("SELECT name FROM sqlite_master WHERE type = 'table' AND name IN ('runs', 'planned')")
+        for (table,) in tables.fetchall():
+            for _ in self.conn.execute(f"SELECT * FROM {table}"):
+                pass
 
     @contextlib.contextmanager
     def _guard(self, action: str) -> Iterator[None]:
@@ -129,10 +152,12 @@ class ResultsStore:
             self.conn.close()
             raise StoreError(f"{self.path}: not a results store, or unreadable ({exc})") from None
         if not have:
-            if missing_ok:
+            others = sorted(r[0] for r in self.conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'"))
+            if missing_ok and not others:  # a new or empty file
                 return False
             self.conn.close()
-            raise ConfigError(f"{self.path}: not a results store (no 'runs' table)")
+            held = f"; it holds other tables ({', '.join(others[:5])}) and was left untouched" if others else ""
+            raise ConfigError(f"{self.path}: not a results store (no 'runs' table){held}")
         if have != columns():
             missing, extra = sorted(set(columns()) - set(have)), sorted(set(have) - set(columns()))
             self.conn.close()
@@ -233,25 +258,37 @@ class ResultsStore:
         return len(rows)
 
     def _export_target(self, path: str | Path) -> Path:
-        """`path` as an export file, refused where writing it would replace a folder or this store's own files."""
+        """The file an export writes: `path`, or the file a symlink `path` points to (followed, so the link stays a
+        link); refused where writing would replace a folder, a device, FIFO or socket, or this store's own files."""
         target = Path(path)
-        if target.name in ("", ".", "..") or target.is_dir():
+        if target.name in ("", ".", ".."):
             raise ConfigError(f"export: {path} is a folder; give a file name")
+        try:
+            real = target.resolve()
+            mode = os.stat(real).st_mode if real.exists() else stat.S_IFREG
+        except (RuntimeError, OSError) as exc:  # a symlink loop (RuntimeError before Python 3.13), no permission
+            raise ConfigError(f"export: {path}: {getattr(exc, 'strerror', None) or exc}") from None
+        if stat.S_ISDIR(mode):
+            raise ConfigError(f"export: {path} is a folder; give a file name")
+        if not stat.S_ISREG(mode):
+            raise ConfigError(f"export: {path} is not a regular file (a device, FIFO or socket); export writes files")
         own = {self.path.resolve().with_name(self.path.resolve().name + suffix) for suffix in ("", "-wal", "-shm")}
-        if target.resolve() in own:
+        if real in own:
             raise ConfigError(f"export: {path} is the results store itself (or one of its files)")
-        return target
+        return real
 
 
 @contextlib.contextmanager
 def _replacing(path: str | Path) -> Iterator[Path]:
     """A temporary file beside `path` (parents made) that replaces it when the block ends without error, so an
-    export that fails half-way leaves the previous file, not a truncated one."""
+    export that fails half-way leaves the previous file, not a truncated one; a replaced file keeps its mode."""
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = target.with_name(f".{target.name}.partial")
     try:
         yield tmp
+        with contextlib.suppress(FileNotFoundError):
+            os.chmod(tmp, stat.S_IMODE(os.stat(target).st_mode))
         tmp.replace(target)
     finally:
         tmp.unlink(missing_ok=True)

@@ -133,7 +133,10 @@ def _sole_writer(db: Path) -> Iterator[None]:
     The lock sits next to the resolved file, so a second driver reaching the store through a symlink is refused too.
     """
     db.parent.mkdir(parents=True, exist_ok=True)
-    real = db.resolve()
+    try:
+        real = db.resolve()
+    except (RuntimeError, OSError) as exc:  # a symlink loop (RuntimeError before Python 3.13)
+        raise ConfigError(f"results store {db}: {exc}") from None
     with open(real.with_name(real.name + ".lock"), "a+") as fh:
         try:
             fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)

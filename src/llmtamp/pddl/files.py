@@ -17,10 +17,11 @@ MAX_SOURCE_BYTES = 512 * 1024 * 1024  # far beyond any real PDDL or plan file; k
 
 def read_source(path: str | Path, max_bytes: int = MAX_SOURCE_BYTES) -> str:
     """The file's text (UTF-8). A missing file, a directory, a device or pipe (/dev/zero would never end), a file
-    over `max_bytes` or a bad byte is a ParseError naming the file."""
+    over `max_bytes` or a bad byte is a ParseError naming the file; a FIFO is refused without waiting for a writer."""
     name = str(path)
     try:
-        with open(path, "rb") as fh:
+        # non-blocking: opening a FIFO for reading would otherwise wait, past any time limit, for a writer
+        with os.fdopen(os.open(path, os.O_RDONLY | os.O_NONBLOCK), "rb") as fh:
             st = os.fstat(fh.fileno())
             if not stat.S_ISREG(st.st_mode):
                 raise ParseError("not a regular file", name)
