@@ -96,3 +96,25 @@ def test_costs_print_exactly(capsys):
     assert main(["plan", str(CORPUS / "cave_costs_domain.pddl"), str(CORPUS / "cave_costs_large.pddl"),
                  "--cost-scale", "0"]) == 2
 
+
+
+def test_a_fifo_is_refused_without_waiting_for_a_writer(tmp_path):
+    """Opening a FIFO for reading blocked plan and validate forever, past --time-limit."""
+    fifo = tmp_path / "fifo.pddl"
+    os.mkfifo(fifo)
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
+    for argv in (["plan", str(fifo), str(fifo), "--time-limit", "5"],
+                 ["validate", str(CORPUS / "blocks_strips_domain.pddl"), str(CORPUS / "blocks_strips_p3.pddl"),
+                  str(fifo)]):
+        proc = subprocess.run([sys.executable, "-m", "llmtamp.cli", *argv], capture_output=True, text=True, env=env,
+                              timeout=60)
+        assert proc.returncode == 2 and proc.stderr == f"error: {fifo}: not a regular file\n"
+
+
+@pytest.mark.parametrize("scale", ["²", "١٠٠٠", "-1", "1.5"])
+def test_a_cost_scale_that_is_no_ascii_integer_is_one_line(capsys, scale):
+    """'²'.isdigit() is true but int('²') raises: a traceback before."""
+    code = main(["plan", str(CORPUS / "cave_costs_domain.pddl"), str(CORPUS / "cave_costs_large.pddl"),
+                 "--cost-scale", scale])
+    err = capsys.readouterr().err
+    assert code == 2 and err.startswith("error: --cost-scale") and err.count("\n") == 1, err
