@@ -128,6 +128,21 @@ def test_a_negative_cost_function_fails_its_instance_not_the_run():
     assert "costs must be >= 0" in s.stats["first_errors"]["distance"]
 
 
+@pytest.mark.parametrize("huge", [1e300, 10**400, 2**31])
+def test_a_cost_no_task_can_hold_fails_its_instance_not_the_run(huge):
+    """A cost over Fast Downward's integer range made solve() raise a PlanningError; now, like a negative one, it
+    makes only its instance unusable."""
+    initial = {f[2] for f in BASE.init if f[0] == "AtPose"}
+
+    def distance(q1, q2):
+        return huge if q1 in initial and q2 in initial and q1 != q2 else 1.0 + abs(q2 - q1)
+
+    p = dataclasses.replace(BASE, stream_map={**BASE.stream_map, "distance": distance})
+    s = _solve(p, algorithm="adaptive")
+    assert s.solved and s.stats["stream_errors"] >= 1
+    assert "costs must be at most" in s.stats["first_errors"]["distance"] or "OverflowError" in s.stats["first_errors"]["distance"]
+
+
 def test_a_stream_that_never_succeeds_on_an_infinite_space_ends_by_timeout():
     p = dataclasses.replace(BASE, stream_map={**BASE.stream_map, "test-cfree": lambda *a: False})
     s = solve(p, algorithm="focused", max_time=2.0, stream_info=pick_place_1d.STREAM_INFO)

@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING, Any, Callable
 from llmtamp.settings import RunSettings
 from llmtamp.settings.engine import EngineSettings
 from llmtamp.streams.adapters import StreamFn
+from llmtamp.streams.deadline import user_code_deadline
 from llmtamp.vocabulary import Base, names
 
 if TYPE_CHECKING:
@@ -127,13 +128,15 @@ def solve(
     if planners is not None and not isinstance(planners, PlannerPool):
         raise ConfigError(f"planners must be a llmtamp.PlannerPool, got {type(planners).__name__}")
     if planner is not None:
-        return _solve(problem, algorithm, max_time, seed, planner, stream_info, event_log, stream_overrides,
-                      progress, engine)
+        with user_code_deadline(max_time):  # a stream call still running at max_time is interrupted
+            return _solve(problem, algorithm, max_time, seed, planner, stream_info, event_log, stream_overrides,
+                          progress, engine)
     with PlannerPool(max_idle=0) if planners is None else contextlib.nullcontext(planners) as pool:
         with pool.lend() as borrowed:
             borrowed.start()  # the translator boots while the initial facts are instantiated
-            return _solve(problem, algorithm, max_time, seed, borrowed, stream_info, event_log,
-                          stream_overrides, progress, engine)
+            with user_code_deadline(max_time):
+                return _solve(problem, algorithm, max_time, seed, borrowed, stream_info, event_log,
+                              stream_overrides, progress, engine)
 
 
 def _solve(problem, algorithm, max_time, seed, planner, stream_info, event_log, stream_overrides, progress,

@@ -50,7 +50,9 @@ from llmtamp.pddl.parser import parse_domain
 from llmtamp.pddl.walk import effect_leaves
 from llmtamp.pddl.validate import ValidationResult, validate_plan
 from llmtamp.planners.base import PlanResult, TaskPlanner
+from llmtamp.planners.fast_downward import FD_MAX_COST
 from llmtamp.streams.adapters import LastBatch, StreamFn, WildOutput, from_callable
+from llmtamp.streams.deadline import Overrun, call_user
 from llmtamp.streams.definitions import StreamDef
 from llmtamp.streams.info import StreamInfo
 from llmtamp.streams.parser import parse_stream_files
@@ -416,10 +418,14 @@ class RunState:
         t0 = time.perf_counter()
         error = None
         try:
-            raw = self.fns[inst.stream.name](*values)
+            raw = call_user(self.fns[inst.stream.name], *values)
             value = math.inf if raw is None or raw is False else float(raw)
             if not value >= 0:
                 error = f"returned {raw!r}; costs must be >= 0"
+            elif FD_MAX_COST < value < math.inf:  # no task could hold it: a failed instance, not a failed run
+                error = f"returned {raw!r}; costs must be at most {FD_MAX_COST} (Fast Downward's integer range)"
+        except Overrun:
+            raise Deadline() from None
         except RunEndingError:
             raise  # a provider failure or limit ends the run, wherever the LLM was called from
         except Exception as exc:  # a user function failing must not crash the run
@@ -604,17 +610,19 @@ class RunState:
         batch: list[tuple] = []
         try:
             if s.kind == "predicate":
-                batch = [()] if fn(*values) else []
+                batch = [()] if call_user(fn, *values) else []
                 inst.enumerated = True
             else:
                 if inst.generator is None:
                     fluents = [(f[0],) + tuple(self.table.value(a) for a in f[1:]) for f in inst.fluent_facts]
                     inst.generator = fn.make(*values, fluents=fluents) if s.fluents else fn.make(*values)
-                batch = next(inst.generator)
+                batch = call_user(next, inst.generator)
                 if fn.kind in ("fn", "list_fn", "test") or isinstance(batch, LastBatch):
                     inst.enumerated = True
         except StopIteration:
             inst.enumerated = True
+        except Overrun:  # the call was still running at the deadline (streams/deadline.py)
+            raise Deadline() from None
         except RunEndingError:
             raise  # a provider failure or limit inside an LLM sampler ends the run (runs.py classifies it)
         except Exception as exc:  # user stream code failing is a failed call, reported, not a crash
