@@ -195,6 +195,10 @@ def test_a_wal_store_on_a_read_only_medium_can_be_read(tiny_fs, spec, capsys):
     assert subprocess.run(["mount", "-o", "remount,ro", str(tiny_fs)], capture_output=True).returncode == 0
     assert main(["status", str(db), "--json"]) == 0
     assert '"done": 4' in capsys.readouterr().out
+    out = tiny_fs.parent / "out"
+    assert main(["export", str(db), "--csv", str(out / "r.csv")]) == 0 and (out / "r.csv").exists()
+    assert main(["report", str(db), "--out", str(out / "report")]) == 0, capsys.readouterr().err  # B6: failed
+    assert (out / "report" / "report.md").exists()
     one_line_error(capsys, main(["sweep", str(spec), "--db", str(db), "--no-progress"]), "r.sqlite")
 
 

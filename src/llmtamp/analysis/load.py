@@ -63,11 +63,9 @@ def load_runs(source: str | Path) -> RunTable:
 
 
 def _read_sqlite(path: Path) -> tuple[list[str], list[tuple[str, dict[str, Any]]]]:
-    uri = path.resolve().as_uri() + "?mode=ro"
-    try:
-        con = sqlite3.connect(uri, uri=True, timeout=30)  # a sweep may be writing (WAL): wait, never block it
-    except sqlite3.Error as exc:
-        raise ParseError(f"cannot open results store: {exc}", file=str(path)) from exc
+    from llmtamp.experiments.store import connect_readonly
+
+    con = connect_readonly(path.resolve())  # a sweep may be writing (WAL): wait, never block it; read-only media too
     try:
         tables = {r[0] for r in con.execute("SELECT name FROM sqlite_master WHERE type IN ('table', 'view')")}
         if TABLE not in tables:

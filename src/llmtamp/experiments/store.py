@@ -32,6 +32,29 @@ def column_types() -> dict[str, str]:
     return {c: types.get(c, "int") for c in columns()}  # counters are flattened ints
 
 
+def connect_readonly(path: Path) -> sqlite3.Connection:
+    """A read-only connection to a store (the analysis reads through it too); on a read-only medium SQLite cannot
+    make a WAL store's -shm file, so the store is then read as immutable (refused if its -wal file holds rows not
+    yet checkpointed)."""
+    uri = "file:" + urllib.parse.quote(str(path.absolute())) + "?mode=ro"
+    try:
+        conn = sqlite3.connect(uri, uri=True, timeout=30)
+        try:
+            conn.execute("SELECT COUNT(*) FROM sqlite_master").fetchone()
+            return conn
+        except sqlite3.OperationalError as exc:  # no -shm on a read-only medium (anything else: see below)
+            conn.close()
+            wal = path.with_name(path.name + "-wal")
+            if wal.exists() and wal.stat().st_size > 0:
+                raise StoreError(f"{path}: cannot read its write-ahead log {wal.name} ({exc}); "
+                                 "open it where the directory is writable") from None
+        except sqlite3.DatabaseError:
+            return conn  # not a database at all: the caller's first read says so
+        return sqlite3.connect(uri + "&immutable=1", uri=True, timeout=30)
+    except sqlite3.DatabaseError as exc:
+        raise StoreError(f"{path}: cannot open the results store: {exc}") from None
+
+
 class ResultsStore:
     """A results database. Open with `ResultsStore(path)` to write, `ResultsStore(path, readonly=True)` to read."""
 
@@ -39,7 +62,7 @@ class ResultsStore:
         self.path = Path(path)
         self._check_file(must_exist=readonly)
         if readonly:
-            self.conn = self._open_readonly()
+            self.conn = connect_readonly(self.path)
         else:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             with self._guard("cannot open"):
@@ -75,25 +98,6 @@ class ResultsStore:
             raise ConfigError(f"results store {self.path} is a directory")
         if not stat.S_ISREG(mode):
             raise ConfigError(f"results store {self.path} is not a regular file (a FIFO, socket or device)")
-
-    def _open_readonly(self) -> sqlite3.Connection:
-        """A read-only connection; on a read-only medium SQLite cannot make a WAL store's -shm file, so the
-        store is then read as immutable (refused if its -wal file holds rows not yet checkpointed)."""
-        uri = "file:" + urllib.parse.quote(str(self.path.absolute())) + "?mode=ro"
-        with self._guard("cannot open"):
-            conn = sqlite3.connect(uri, uri=True, timeout=30)
-            try:
-                conn.execute("SELECT COUNT(*) FROM sqlite_master").fetchone()
-                return conn
-            except sqlite3.OperationalError as exc:  # no -shm on a read-only medium (anything else: see below)
-                conn.close()
-                wal = self.path.with_name(self.path.name + "-wal")
-                if wal.exists() and wal.stat().st_size > 0:
-                    raise StoreError(f"{self.path}: cannot read its write-ahead log {wal.name} ({exc}); "
-                                     "open it where the directory is writable") from None
-            except sqlite3.DatabaseError:
-                return conn  # not a database at all: _check_columns says so
-            return sqlite3.connect(uri + "&immutable=1", uri=True, timeout=30)
 
     def _check_integrity(self) -> None:
         problems = [r[0] for r in self.conn.execute("PRAGMA quick_check(5)")]
