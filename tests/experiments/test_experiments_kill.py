@@ -6,6 +6,7 @@ import signal
 import sqlite3
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -129,3 +130,22 @@ def test_sigterm_stops_the_sweep_and_its_runs(tmp_path):
     assert_no_live_runs(db)
     with ResultsStore(db, readonly=True) as store:
         assert 2 <= store.status()["done"] < 17
+
+
+def test_a_sigkilled_sweep_leaves_no_temp_folders_after_the_next_sweep(tmp_path):
+    """multiprocessing's pymp-* folder of a SIGKILLed driver stayed in TMPDIR for good (its name has no owner);
+    now it sits in a folder named after the driver's pid, which the next sweep removes with the runs' own."""
+    spec_path = tmp_path / "killme.toml"
+    spec_path.write_text(SPEC)
+    db = tmp_path / "results.sqlite"
+    tmp = Path(tempfile.mkdtemp(prefix="t", dir="/tmp"))  # short: the forkserver's socket path must fit AF_UNIX
+    env = {**os.environ, "PYTHONPATH": SRC, "TMPDIR": str(tmp)}
+    argv = [sys.executable, "-m", "llmtamp.cli", "sweep", str(spec_path), "--db", str(db), "--no-progress"]
+    for _ in range(2):
+        proc = subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        kill_when(proc, db, rows=count_rows(db) + 1)
+        assert_no_live_runs(db)
+    assert any(tmp.iterdir())  # what the killed drivers left
+    assert subprocess.run(argv, env=env, capture_output=True, timeout=120).returncode == 0
+    assert sorted(p.name for p in tmp.iterdir()) == []
+    tmp.rmdir()

@@ -21,6 +21,7 @@ import json
 import logging
 import multiprocessing
 import multiprocessing.forkserver
+import multiprocessing.util
 import os
 import random
 import resource
@@ -69,6 +70,7 @@ class Supervisor:
             raise ConfigError(f"workers: expected a positive integer, got {slots!r}")
         self.run_fn = run_fn
         _remove_stale_tmpdirs()
+        _pid_named_multiprocessing_tmpdir()
         self.slots = slots
         self.grace_s = grace_s
         self.ctx: Any = multiprocessing.get_context(start_method)  # typeshed's BaseContext lacks Process
@@ -218,6 +220,34 @@ def _remove_stale_tmpdirs() -> None:
         owner = path.name[len(_TMP_PREFIX):].partition("-")[0]
         if owner.isdigit() and int(owner) != os.getpid() and not _alive(int(owner)):
             shutil.rmtree(path, ignore_errors=True)
+
+
+def _pid_named_multiprocessing_tmpdir() -> None:
+    """Have multiprocessing make its pymp-* folder (the forkserver's socket) inside `llmtamp-run-<pid>-mp`.
+
+    multiprocessing removes that folder at exit, but not when the driver is SIGKILLed, and its name says nothing
+    of its owner; inside a folder named after this pid, the next sweep's `_remove_stale_tmpdirs` removes it.
+    Skipped where the socket's path would get too long for AF_UNIX (107 bytes) under a long TMPDIR.
+    """
+    global _mp_tmpdir_placed
+    outer = os.path.join(tempfile.gettempdir(), f"{_TMP_PREFIX}{os.getpid()}-mp")
+    if _mp_tmpdir_placed or len(outer) > 107 - len("/pymp-12345678/listener-12345678"):
+        return
+    _mp_tmpdir_placed = True
+    os.makedirs(outer, exist_ok=True)
+    saved, tempfile.tempdir = tempfile.tempdir, outer
+    try:
+        made = multiprocessing.util.get_temp_dir()  # made once per process; later calls return it
+    finally:
+        tempfile.tempdir = saved
+    if os.path.dirname(made) != outer:  # the program had made it before
+        os.rmdir(outer)
+    else:  # after multiprocessing's own removal of pymp-* (exit priority -100)
+        multiprocessing.util.Finalize(None, shutil.rmtree, args=(outer,), kwargs={"ignore_errors": True},
+                                      exitpriority=-101)
+
+
+_mp_tmpdir_placed = False
 
 
 def _alive(pid: int) -> bool:
