@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import signal
 import random
 import resource
 import subprocess
@@ -325,3 +326,29 @@ def test_call_dirs_of_killed_processes_are_swept(tmp_path):
         os.utime(path, (old, old))
     FastDownwardPlanner(work_dir=tmp_path).close()
     assert not stale.exists() and fresh.exists() and alive.exists()
+
+
+def test_the_call_dir_of_a_process_killed_mid_call_is_swept_at_the_next_start(tmp_path):
+    """Fresh dirs of killed processes piled up in /dev/shm for ten minutes (the age guard) after each kill; a dir
+    whose .busy lock is free is known abandoned at once, and one whose lock is held (a live process, in this pid
+    namespace or another) stays."""
+    holder = ("import sys, time; from pathlib import Path; from llmtamp.planners.fast_downward import _hold_call_dir;"
+              " d = Path(sys.argv[1]); d.mkdir(); _hold_call_dir(d); (d / 'output.sas').write_text('x');"
+              " print('held', flush=True); time.sleep(600)")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
+    killed = subprocess.Popen([sys.executable, "-c", holder, str(tmp_path / "placeholder")], env=env,
+                              stdout=subprocess.PIPE, text=True)
+    assert killed.stdout.readline() == "held\n"
+    call_dir = tmp_path / f"llmtamp-fd-{killed.pid}-x"
+    (tmp_path / "placeholder").rename(call_dir)  # the name a planner in that process would have given it
+    os.kill(killed.pid, signal.SIGKILL)
+    killed.wait()
+    other = tmp_path / f"llmtamp-fd-{killed.pid}-y"  # same dead pid, but its lock is held: a live owner elsewhere
+    other.mkdir()
+    from llmtamp.planners.fast_downward import _hold_call_dir
+    held = _hold_call_dir(other)
+    try:
+        FastDownwardPlanner(work_dir=tmp_path).close()
+        assert not call_dir.exists() and other.exists()
+    finally:
+        os.close(held)

@@ -19,6 +19,7 @@ not fit even unscaled is an `error` outcome naming it.
 from __future__ import annotations
 
 import dataclasses
+import fcntl
 import math
 import os
 import re
@@ -95,12 +96,36 @@ def default_work_dir() -> Path:
 
 _CALL_DIR_PREFIX = "llmtamp-fd-"
 _STALE_AFTER_S = 600.0
+_BUSY = ".busy"  # flock()ed by the calling process while its call runs: lockable means that process is gone
+
+
+def _hold_call_dir(tmp: Path) -> int:
+    """Mark a call dir as in use until the returned descriptor is closed (or its process dies)."""
+    fd = os.open(tmp / _BUSY, os.O_WRONLY | os.O_CREAT, 0o600)
+    fcntl.flock(fd, fcntl.LOCK_EX)
+    return fd
+
+
+def _abandoned(path: Path) -> bool:
+    """Whether the call dir's .busy lock is free: its process died mid-call, in any pid namespace."""
+    try:
+        fd = os.open(path / _BUSY, os.O_RDONLY)
+    except OSError:
+        return False  # not made yet, or a finished call kept with keep_files
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        return True
+    except OSError:
+        return False
+    finally:
+        os.close(fd)
 
 
 def remove_stale_call_dirs(work_dir: Path) -> None:
     """Delete call dirs left by processes that were killed mid-call (a harness enforcing hard limits does that),
     which would otherwise pile up, in RAM when under /dev/shm. A dir counts as stale when the pid in its name is
-    gone and it is older than ten minutes (the age guards against a pid namespace that shares the directory)."""
+    gone and either its .busy lock is free (the process died holding it) or it is older than ten minutes (a dir
+    without the lock; the pid check alone could be fooled by a pid namespace that shares the directory)."""
     now = time.time()
     try:
         entries = list(work_dir.glob(f"{_CALL_DIR_PREFIX}*-*"))
@@ -118,7 +143,7 @@ def remove_stale_call_dirs(work_dir: Path) -> None:
         except (PermissionError, OverflowError):
             continue  # someone else's live process, or not a pid
         try:
-            if now - path.stat().st_mtime > _STALE_AFTER_S:
+            if _abandoned(path) or now - path.stat().st_mtime > _STALE_AFTER_S:
                 shutil.rmtree(path, ignore_errors=True)
         except OSError:
             pass
@@ -305,6 +330,7 @@ class FastDownwardPlanner(TaskPlanner):
         config = self.search.replace("{bound}", bound)
         tmp = Path(tempfile.mkdtemp(prefix=f"{_CALL_DIR_PREFIX}{os.getpid()}-", dir=self.work_dir))
         search = None
+        busy = _hold_call_dir(tmp)
         try:
             (tmp / "domain.pddl").write_text(write_domain(fd_domain))
             (tmp / "problem.pddl").write_text(write_problem(fd_problem))
@@ -353,6 +379,9 @@ class FastDownwardPlanner(TaskPlanner):
                 search.communicate()
             if not self.keep_files:
                 shutil.rmtree(tmp, ignore_errors=True)
+            else:
+                (tmp / _BUSY).unlink(missing_ok=True)
+            os.close(busy)
 
     def _start_search(self, config: str, tmp: Path) -> subprocess.Popen:
         proc = subprocess.Popen(
