@@ -15,7 +15,6 @@ from pathlib import Path
 import pytest
 
 from llmtamp.cli import main
-from llmtamp.experiments.store import ResultsStore
 
 SPEC = ('run_fn = "llmtamp.experiments.trivial:{fn}"\n[[grid]]\nplanners = ["adaptive", "bilevel"]\n'
         'domains = ["blocked"]\nseeds = 2\n')
