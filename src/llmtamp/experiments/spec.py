@@ -182,8 +182,11 @@ def load_spec(path: str | Path) -> SweepSpec:
     path = Path(path)
     try:
         text = read_source(path)  # a FIFO, a device, a folder or a bad UTF-8 byte: refused, never waited on
-    except ParseError as exc:
-        raise ConfigError(f"cannot read sweep spec {exc}") from None
+    except ParseError as exc:  # located (a line) only for a bad byte
+        if exc.line is not None:
+            raise ConfigError(f"{path}: not a UTF-8 text file ({exc.message} at line {exc.line}, column {exc.col}); "
+                              "TOML must be UTF-8") from None
+        raise ConfigError(f"{path}: cannot read sweep spec ({exc.message})") from None
     try:
         data = tomllib.loads(without_bom(text))
     except tomllib.TOMLDecodeError as exc:
