@@ -18,7 +18,7 @@ import math
 import time
 from typing import Any, Callable
 
-from llmtamp.algorithms.clock import Clock
+from llmtamp.algorithms.clock import Clock, Deadline
 from llmtamp.algorithms.compile import failed_predicate
 from llmtamp.algorithms.instances import Fact, Instantiator, StreamInstance, StreamResult
 from llmtamp.algorithms.instrumentation import EventLog, Stats
@@ -27,7 +27,9 @@ from llmtamp.algorithms.task import NumericInit, Task, fluent_predicates
 from llmtamp.errors import RunEndingError
 from llmtamp.pddl.model import And, Atom, Axiom, Domain, Exists, FuncTerm, Formula, Increase, Param, PredicateDef
 from llmtamp.pddl.walk import effect_leaves
+from llmtamp.planners.fast_downward import FD_MAX_COST
 from llmtamp.streams.adapters import LastBatch, WildOutput
+from llmtamp.streams.deadline import Overrun, call_user
 from llmtamp.streams.definitions import StreamDef
 from llmtamp.streams.info import StreamInfo
 
@@ -173,10 +175,14 @@ class FactStore:
         t0 = time.perf_counter()
         error = None
         try:
-            raw = self.task.fns[inst.stream.name](*values)
+            raw = call_user(self.task.fns[inst.stream.name], *values)
             value = math.inf if raw is None or raw is False else float(raw)
             if not value >= 0:
                 error = f"returned {raw!r}; costs must be >= 0"
+            elif FD_MAX_COST < value < math.inf:  # no task could hold it: a failed instance, not a failed run
+                error = f"returned {raw!r}; costs must be at most {FD_MAX_COST} (Fast Downward's integer range)"
+        except Overrun:
+            raise Deadline() from None
         except RunEndingError:
             raise  # a provider failure or limit ends the run, wherever the LLM was called from
         except Exception as exc:  # a user function failing must not crash the run
@@ -445,17 +451,19 @@ class FactStore:
         batch: Any = []
         try:
             if s.kind == "predicate":
-                batch = [()] if fn(*values) else []
+                batch = [()] if call_user(fn, *values) else []
                 inst.enumerated = True
             else:
                 if inst.generator is None:
                     fluents = [(f[0],) + tuple(self.table.value(a) for a in f[1:]) for f in inst.fluent_facts]
                     inst.generator = fn.make(*values, fluents=fluents) if s.fluents else fn.make(*values)
-                batch = next(inst.generator)
+                batch = call_user(next, inst.generator)
                 if fn.kind in ("fn", "list_fn", "test") or isinstance(batch, LastBatch):
                     inst.enumerated = True
         except StopIteration:
             inst.enumerated = True
+        except Overrun:  # the call was still running at the deadline (streams/deadline.py)
+            raise Deadline() from None
         except RunEndingError:
             raise  # a provider failure or limit inside an LLM sampler ends the run (runs.py classifies it)
         except Exception as exc:  # user stream code failing is a failed call, reported, not a crash
