@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import difflib
+from typing import Iterable
+
 
 class LlmTampError(Exception):
     """Base of every error llmtamp raises on purpose."""
@@ -32,6 +35,13 @@ class PlanningError(LlmTampError):
 
 class ConfigError(LlmTampError):
     """A bad sweep spec, option or CLI argument; names the offending key or value."""
+
+
+def did_you_mean(word: str, choices: Iterable[str]) -> str:
+    """" (did you mean X?)" for the choice closest to a mistyped `word` (difflib), or "" when none is close:
+    the tail of a ConfigError that names one bad key or name out of many."""
+    close = difflib.get_close_matches(word.strip().lower(), [str(c) for c in choices], n=1, cutoff=0.6)
+    return f" (did you mean {close[0]}?)" if close else ""
 
 
 class StoreError(LlmTampError):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
-from llmtamp.errors import ConfigError
+from llmtamp.errors import ConfigError, did_you_mean
 from llmtamp.vocabulary import Base, Component, Mode, names
 
 BASES = names(Base)
@@ -35,12 +35,13 @@ class PlannerId:
         parts = name.strip().lower().split("-", 2)
         if len(parts) == 1:
             if parts[0] not in BASES:
-                raise ConfigError(f"unknown planner {name!r}: base must be one of {', '.join(BASES)}")
+                raise ConfigError(f"unknown planner {name!r}: base must be one of {', '.join(BASES)}"
+                                  + did_you_mean(name, [p.name for p in all_planners()]))
             return cls(parts[0])
         if len(parts) != 3 or parts[0] not in BASES or parts[1] not in MODES or parts[2] not in LLM_COMPONENTS[1:]:
             raise ConfigError(
                 f"unknown planner {name!r}: expected BASE or BASE-MODE-COMPONENT with BASE in {BASES}, "
-                f"MODE in {MODES}, COMPONENT in {LLM_COMPONENTS[1:]}"
+                f"MODE in {MODES}, COMPONENT in {LLM_COMPONENTS[1:]}" + did_you_mean(name, [p.name for p in all_planners()])
             )
         if parts[2] == "model" and parts[0] != "adaptive":
             raise ConfigError(f"unknown planner {name!r}: MODEL design runs on the adaptive base only")
@@ -76,7 +77,9 @@ class DomainId:
     def parse(cls, name: str) -> "DomainId":
         m = re.fullmatch(r"(blocked|packing|rovers)(?:-(\d+))?", name.strip().lower())
         if not m:
-            raise ConfigError(f"unknown domain {name!r}: expected blocked, packing-K or rovers-K")
+            examples = ["blocked", *(f"{f}-{k}" for f in ("packing", "rovers") for k in range(1, 6))]
+            raise ConfigError(f"unknown domain {name!r}: expected blocked, packing-K or rovers-K"
+                              + did_you_mean(name, examples))
         family, k = m.group(1), m.group(2)
         if k is None:
             if family != "blocked":

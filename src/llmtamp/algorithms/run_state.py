@@ -21,7 +21,7 @@ from llmtamp.algorithms.exogenous import compile_exogenous
 from llmtamp.algorithms.instances import Fact, Instantiator, StreamInstance, StreamResult
 from llmtamp.algorithms.objects import ObjectTable
 from llmtamp.algorithms.instrumentation import EventLog, Stats
-from llmtamp.errors import ConfigError, RunEndingError, ValidationError
+from llmtamp.errors import ConfigError, RunEndingError, ValidationError, did_you_mean
 from llmtamp.pddl.model import (
     AndEffect,
     And,
@@ -159,9 +159,11 @@ class RunState:
         for label, m in (("stream_map", problem.stream_map), ("stream_overrides", stream_overrides or {})):
             if not isinstance(m, dict):
                 raise ConfigError(f"{label} must be a dict of stream name -> callable, got {type(m).__name__}")
-            unknown_fns = {str(k).lower() for k in m} - {d.name for d in self.stream_file.streams}
+            declared = [d.name for d in self.stream_file.streams]
+            unknown_fns = {str(k).lower() for k in m} - set(declared)
             if unknown_fns and label == "stream_map":  # PDDLStream ignores them too (one map for several files)
-                log.debug("stream_map keys the stream files do not declare are ignored: %s", ", ".join(sorted(unknown_fns)))
+                log.warning("stream_map keys that no stream file declares are ignored: %s",
+                            ", ".join(k + did_you_mean(k, declared) for k in sorted(unknown_fns)))
             elif unknown_fns:
                 raise ConfigError(f"{label} names streams the stream file does not declare: {', '.join(sorted(unknown_fns))}")
         self.fns = self._bind_callables({**{k.lower(): v for k, v in problem.stream_map.items()}, **{k.lower(): v for k, v in (stream_overrides or {}).items()}})

@@ -1,6 +1,7 @@
 """`llmtamp llm ask`: one question to any backend, for checking keys, servers, caches and models.
 
-Exit codes: 0 answered, 2 bad arguments, 3 provider error (one classified line on stderr).
+Exit codes: 0 answered, 2 bad arguments (a malformed model spec, a missing API key), 3 the provider failed
+after its retries (one classified line on stderr: `provider error: KIND: ...`).
 """
 
 from __future__ import annotations
@@ -17,9 +18,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     llm = subparsers.add_parser("llm", help="talk to LLM backends")
     llm_sub = llm.add_subparsers(dest="llm_command", metavar="ACTION")
     llm.set_defaults(handler=lambda args: (llm.print_help(), 2)[1])
-    ask = llm_sub.add_parser("ask", help="send one prompt and print the answer")
+    ask = llm_sub.add_parser("ask", help="send one prompt and print the answer",
+                             epilog="exit codes: 0 answered, 2 bad arguments (model spec, missing API key), "
+                                    "3 provider error (one line: provider error: KIND: ...)")
     ask.add_argument("prompt", metavar="PROMPT", help="the user message")
-    ask.add_argument("--model", required=True, help="provider:model, e.g. gemini:gemini-2.5-flash, openai:gpt-5-mini, local:smollm2-135m, scripted:answers.json")
+    ask.add_argument("--model", required=True, help="provider:model, e.g. gemini:gemini-2.5-flash, openai:gpt-5-mini, local:smollm2-135m, scripted:answers.json, sim:ideal")
     ask.add_argument("--mode", choices=names(Mode), default="direct")
     ask.add_argument("--system", default="", help="system prompt")
     ask.add_argument("--cache", type=path, metavar="FILE", help="SQLite record/replay cache")
@@ -36,7 +39,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def _ask(args: argparse.Namespace) -> int:
     from llmtamp.errors import ConfigError, ProviderError, TokenLimitError
     from llmtamp.llm import ResponseCache, open_model
+    from llmtamp.llm.models import check_model
     from llmtamp.llm.secrets import redact
+
+    check_model(args.model, args.base_url)  # a malformed spec or a missing key is bad input (exit 2)
 
     if args.cache_mode not in (None, "off") and not args.cache:
         raise ConfigError(f"--cache-mode {args.cache_mode} needs --cache FILE")

@@ -2,7 +2,8 @@
 
 `solve --json` prints the run record (`llmtamp.runs.execute`, the same a sweep stores: outcome, times,
 every counter, flops_estimate, cost_usd, code_version, profile, settings_json) plus `plan` (action
-strings with values) and `cost`. Exit code 0 when solved, 1 otherwise, 2 on bad input.
+strings with values) and `cost`. Exit code 0 when solved, 1 otherwise, 2 on bad input (found before the run
+starts: planner, domain, seed, limit, settings, model spec, API key, cache).
 """
 
 from __future__ import annotations
@@ -69,7 +70,12 @@ def _solve(args: argparse.Namespace) -> int:
         raise ConfigError(f"--time-limit must be positive and at most {MAX_SECONDS:g} s, got {args.time_limit}")
     if pid.uses_llm and args.model in ("", "none"):
         raise ConfigError(f"planner {pid.name} needs --model (e.g. local:smollm2-135m)")
+    if pid.uses_llm:  # a malformed spec, a missing key or model file ends here, not as the run's error
+        from llmtamp.llm.models import check_model
+
+        check_model(args.model)
     settings = _settings(args)
+    _check_domain(domain, args.seed)
     if settings.llm.cache_mode != "off" and not args.cache:
         raise ConfigError(f"setting 'llm.cache_mode' = {settings.llm.cache_mode.value!r} needs a cache file (--cache FILE)")
     if args.cache and settings.llm.cache_mode != "off":
@@ -122,6 +128,17 @@ def _check_seed(seed: int) -> None:
 
     if not 0 <= seed <= MAX_SEED:
         raise ConfigError(f"--seed must be an integer from 0 to {MAX_SEED}, got {seed}")
+
+
+def _check_domain(domain: str, seed: int) -> None:
+    """A scene that cannot be built (packing-99 does not fit the table) is bad input, not the run's error."""
+    from llmtamp.domains import make_domain
+    from llmtamp.errors import LlmTampError
+
+    try:
+        make_domain(domain, seed)
+    except LlmTampError as exc:
+        raise ConfigError(f"domain {domain!r} cannot be built (seed {seed}): {exc}") from None
 
 
 def _show(args: argparse.Namespace) -> int:

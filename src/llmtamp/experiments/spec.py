@@ -25,7 +25,6 @@ from __future__ import annotations
 import hashlib
 import importlib
 import json
-import os
 import re
 import tomllib
 from dataclasses import dataclass, field
@@ -201,7 +200,7 @@ def check_runnable(spec: SweepSpec) -> None:
     every model can be opened (scripted files read and valid, API keys set, local models present), and
     every domain's scene can be built for its grid's first seed (e.g. packing-99 does not fit the table)."""
     from llmtamp.domains import make_domain
-    from llmtamp.llm.secrets import api_key
+    from llmtamp.llm.models import check_model
 
     checked: set = set()
     for gi, grid in enumerate(spec.grids):
@@ -210,18 +209,8 @@ def check_runnable(spec: SweepSpec) -> None:
             if model in checked:
                 continue
             checked.add(model)
-            provider, _, name = model.partition(":")
             try:
-                if provider == "scripted":
-                    from llmtamp.llm.scripted import load_script
-
-                    load_script(name)
-                elif provider == "local":
-                    from llmtamp.llm.local import resolve_model
-
-                    resolve_model(name)
-                elif provider in ("openai", "gemini") and not os.environ.get(f"{provider.upper()}_BASE_URL"):
-                    api_key(provider)
+                check_model(model)
             except LlmTampError as exc:
                 raise ConfigError(f"{where}models: {model!r} cannot be used: {exc}") from None
         for domain in grid.domains:
@@ -365,7 +354,7 @@ class _Validator:
             if not MODEL_RE.fullmatch(m):
                 raise self.fail(prefix + "models", f"expected 'provider:model' (e.g. gemini:gemini-2.5-flash), got {m!r}")
             if m.partition(":")[0] not in PROVIDERS and not is_sim(m):
-                raise self.fail(prefix + "models", f"unknown provider in {m!r} (providers: {', '.join(PROVIDERS)}, sim)")
+                raise self.fail(prefix + "models", f"unknown provider in {m!r} (providers: {', '.join(PROVIDERS)})")
         if any(p.uses_llm for p in planners) and not models:
             llm = next(p.name for p in planners if p.uses_llm)
             raise self.fail(prefix + "models", f"required: planner {llm!r} uses an LLM")

@@ -81,7 +81,8 @@ def _refuse_changed_runs(runs: list[RunSpec], stored: list[RunRecord], db: str |
                           for k in sorted(set(asked[2]) | set(ran[2])) if asked[2].get(k) != ran[2].get(k)]
             what = ", ".join(diffs)
             raise ConfigError(f"{db}: run {rec.run_id} is stored with another set-up than the spec asks: {what}; "
-                              "use another --db, or the spec it was run with")
+                              "store these runs elsewhere (sweep: another --db; study: another --out), or use "
+                              "the spec they were run with")
 
 
 def run_sweep(

@@ -1,8 +1,13 @@
 """`open_model`: a model string `provider:model` to a ready ChatModel.
 
 Providers: `gemini:<model>`, `openai:<model>`, `local:smollm2-135m` | `local:<path>.gguf` (bare
-`local` means the bundled default) and `scripted:<file.json>`. Keyword options beyond the shared
-ones go to the backend (e.g. `timeout_s`, `thinking_effort`, `n_ctx`).
+`local` means the bundled default), `scripted:<file.json>` and the simulated LLM `sim:<error model>`
+(llmtamp.sim: a separate server process behind the `openai:` backend; `base_url` is then the simulator's
+own address, default a server private to this process). Keyword options beyond the shared ones go to the
+backend (e.g. `timeout_s`, `thinking_effort`, `n_ctx`).
+
+`check_model(spec)` finds, without opening anything, what opening would refuse (a malformed spec, a bad
+error model, a missing API key, a missing model or script file), so a command can refuse it before a run.
 """
 
 from __future__ import annotations
@@ -11,28 +16,67 @@ import inspect
 import time
 from typing import Any, Callable
 
-from llmtamp.errors import ConfigError
+from llmtamp.errors import ConfigError, did_you_mean
 from llmtamp.llm.accounting import TokenLedger
 from llmtamp.llm.base import EngineModel, RateLimiter
 from llmtamp.llm.cache import ResponseCache
 from llmtamp.llm.limits import ProviderLimits
 from llmtamp.llm.retry import RetryPolicy
 
-PROVIDERS = ("gemini", "openai", "local", "scripted")
+PROVIDERS = ("gemini", "openai", "local", "scripted", "sim")
+EXAMPLE = "gemini:gemini-2.5-flash"
+# a bare model name (no provider) that says its provider: "gpt-4o" -> "did you mean openai:gpt-4o?"
+_GUESS = (("gpt", "openai"), ("o1", "openai"), ("o3", "openai"), ("o4", "openai"), ("gemini", "gemini"),
+          ("smollm", "local"))
 
 
 def parse_spec(spec: str) -> tuple[str, str]:
     """(provider, model) of a model string; ConfigError for anything malformed."""
     if not isinstance(spec, str) or not spec.strip():
-        raise ConfigError("model must be a non-empty string like 'gemini:gemini-2.5-flash'")
+        raise ConfigError(f"model must be a non-empty string like {EXAMPLE!r}")
     provider, sep, model = spec.strip().partition(":")
     if provider == "local" and not model:
         from llmtamp.llm.local import DEFAULT_LOCAL
 
         return provider, DEFAULT_LOCAL
     if not sep or provider not in PROVIDERS or not model:
-        raise ConfigError(f"model {spec!r} must be provider:model with provider one of {PROVIDERS}")
+        if sep:
+            hint = did_you_mean(provider, PROVIDERS)
+        else:
+            guess = next((p for prefix, p in _GUESS if provider.lower().startswith(prefix)), None)
+            hint = f" (did you mean {guess}:{spec.strip()}?)" if guess else ""
+        raise ConfigError(f"model {spec!r} must be provider:model with provider one of {', '.join(PROVIDERS)}, "
+                          f"e.g. {EXAMPLE}, openai:gpt-4o, local:smollm2-135m, sim:ideal{hint}")
     return provider, model
+
+
+def check_model(spec: str, base_url: str | None = None) -> str:
+    """`spec` stripped, or a ConfigError for what `open_model` would refuse: a malformed spec, a bad `sim:` error
+    model, a missing API key (none is needed where a base URL points at another server), a missing local model
+    or scripted-answers file. Opens nothing."""
+    provider, model = parse_spec(spec)
+    if provider == "sim":
+        from llmtamp.sim.errormodel import ErrorModel
+
+        ErrorModel.parse(model)
+    elif provider in ("openai", "gemini"):
+        import os
+
+        from llmtamp.llm.secrets import KEY_VARIABLES, api_key
+
+        url = base_url or os.environ.get(f"{provider.upper()}_BASE_URL")
+        if not url and api_key(provider, required=False) is None:
+            raise ConfigError(f"model {spec.strip()!r} needs an API key: set {' or '.join(KEY_VARIABLES[provider])} "
+                              f"in the environment (or {provider.upper()}_BASE_URL for another server)")
+    elif provider == "local":
+        from llmtamp.llm.local import resolve_model
+
+        resolve_model(model)
+    else:
+        from llmtamp.llm.scripted import load_script
+
+        load_script(model)
+    return spec.strip()
 
 
 def open_model(
@@ -50,6 +94,11 @@ def open_model(
 ) -> EngineModel:
     """Open a model; see the module docstring. A missing key is ProviderError kind `auth`."""
     provider, model = parse_spec(spec)
+    if provider == "sim":
+        from llmtamp.sim.launch import open_sim_model
+
+        return open_sim_model(spec.strip(), base_url, cache=cache, limits=limits, protocol=protocol, rate_limiter=rate_limiter,
+                              ledger=ledger, retry=retry, clock=clock, **options)
     backend = _backend(provider)
     accepted = set(inspect.signature(backend.__init__).parameters) - {"self", "model", "responder", "engine"}
     unknown = set(options) - accepted

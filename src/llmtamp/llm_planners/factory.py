@@ -57,11 +57,8 @@ def open_run_model(spec: RunSpec) -> tuple[ChatModel, bool]:
     retry = RetryPolicy(rate_limit_retries=llm.rate_limit_retries, transient_retries=llm.transient_retries,
                         base_delay_s=llm.retry_base_delay_s, max_delay_s=llm.retry_max_delay_s)
     engine: dict[str, Any] = dict(cache=cache, protocol=llm.token_protocol, ledger=TokenLedger(), rate_limiter=limiter, retry=retry)
-    if is_sim(spec.model):  # the simulated LLM: a separate server process behind the openai: backend
-        from llmtamp.sim.launch import open_sim_model
-
-        return open_sim_model(spec.model, spec.sim_url, **engine), True
-    model = open_model(spec.model, **engine)
+    # the simulated LLM is a separate server process: the sweep's (spec.sim_url) or, without one, a private one
+    model = open_model(spec.model, base_url=spec.sim_url if is_sim(spec.model) else None, **engine)
     return model, True
 
 

@@ -15,7 +15,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from llmtamp.errors import ConfigError
+from llmtamp.errors import ConfigError, did_you_mean
 from llmtamp.settings.convert import convert, describe, to_json
 from llmtamp.settings.engine import EngineSettings
 from llmtamp.settings.llm import LlmSettings
@@ -80,12 +80,18 @@ def resolve_keys(values: Mapping[str, Any]) -> dict[str, Any]:
         if key not in hints:
             matches = [k for k in hints if k.split(".", 1)[1] == key]
             if len(matches) != 1:
-                known = ", ".join(hints)
-                reason = f"ambiguous (one of {', '.join(matches)})" if matches else f"known: {known}"
+                reason = f"ambiguous (one of {', '.join(matches)})" if matches else _unknown_hint(key, hints)
                 raise ConfigError(f"unknown setting {key!r} ({reason})")
             key = matches[0]
         out[key] = value
     return out
+
+
+def _unknown_hint(key: str, hints: Mapping[str, Any]) -> str:
+    """The close keys (dotted or bare field names) and where the whole list is, not all of it (40-odd keys)."""
+    names = hints if "." in key else {k.split(".", 1)[1] for k in hints}  # dotted keys, or bare field names
+    close = did_you_mean(key, names).strip(" ()")
+    return (close + " " if close else "") + f"`llmtamp solve --help` lists all {len(hints)}"
 
 
 def _flatten(values: Mapping[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
@@ -104,7 +110,7 @@ def _build(profile: str, values: dict[str, Any]) -> RunSettings:
     hints = _hints()
     unknown = sorted(set(values) - set(hints))
     if unknown:
-        raise ConfigError(f"unknown setting {unknown[0]!r} (known: {', '.join(hints)})")
+        raise ConfigError(f"unknown setting {unknown[0]!r} ({_unknown_hint(unknown[0], hints)})")
     sections = {}
     for name, section in SECTIONS.items():
         kwargs = {
