@@ -110,3 +110,14 @@ def test_llm_ask_help_documents_its_exit_codes(capsys):
     with pytest.raises(SystemExit):
         main(["llm", "ask", "--help"])
     assert "3 provider error" in " ".join(capsys.readouterr().out.split())
+
+
+def test_a_study_resumed_under_another_set_up_names_the_option_study_has(tmp_path, capsys):
+    grid = '[[grid]]\nplanners = ["adaptive"]\ndomains = ["blocked"]\nseeds = 1\n'
+    spec = tmp_path / "s.toml"
+    spec.write_text('run_fn = "llmtamp.experiments.trivial:trivial"\n' + grid)
+    assert main(["study", str(spec), "--out", str(tmp_path / "study"), "--no-progress"]) == 0
+    capsys.readouterr()
+    spec.write_text('run_fn = "llmtamp.experiments.trivial:trivial"\ntime_limit_s = 7\n' + grid)
+    err = _refused(capsys, "study", str(spec), "--out", str(tmp_path / "study"), "--no-progress")
+    assert "study: another --out" in err
