@@ -1,31 +1,67 @@
-"""llmtamp: task and motion planning with PDDLStream, where LLMs can replace planner components."""
+"""llmtamp: task and motion planning with PDDLStream, where LLMs can replace planner components.
+
+The names below are the public API (`__all__`); each is imported on first use, so `import llmtamp` stays cheap
+and the PDDL layer does not import the engine.
+
+Solving: `PDDLStreamProblem`, `solve`, `Solution`, `PlannerPool` (warm Fast Downward for repeated solves), and the
+stream adapters `from_gen_fn`, `from_fn`, `from_test`, `StreamInfo`.
+
+LLM components on one's own problem: `open_model` (any model spec: `sim:`, `local:`, `openai:`, `gemini:`,
+`scripted:`), `check_model`, `ScriptedModel` (answers from a list or a function, for tests), `llm_components` with `LlmProblem` and `LlmSamplerSpec`/`SamplerCheck` (an LLM
+task planner, LLM samplers for chosen streams, or INTEGRATED), or the parts themselves: `LlmTaskPlanner`,
+`LlmSampler`, `IntegratedPlanner`; their counts in `FailureCounters` and `TokenLedger`. A worked example:
+`python -m llmtamp.examples.llm_components`.
+
+Benchmark runs, as `llmtamp solve` and sweeps do them: `RunSpec`, `execute`, `RunRecord`, `make_settings`.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
 
 __version__ = "0.1.0"
 
+# public name -> the module that defines it
+_EXPORTS = {
+    "PDDLStreamProblem": "llmtamp.algorithms.api",
+    "solve": "llmtamp.algorithms.api",
+    "Solution": "llmtamp.algorithms.api",
+    "PlannerPool": "llmtamp.planners.pool",
+    "from_gen_fn": "llmtamp.streams.adapters",
+    "from_fn": "llmtamp.streams.adapters",
+    "from_test": "llmtamp.streams.adapters",
+    "StreamInfo": "llmtamp.streams.info",
+    "open_model": "llmtamp.llm.models",
+    "check_model": "llmtamp.llm.models",
+    "ScriptedModel": "llmtamp.llm.scripted",
+    "TokenLedger": "llmtamp.llm.accounting",
+    "FailureCounters": "llmtamp.llm_planners.context",
+    "llm_components": "llmtamp.llm_planners.components",
+    "LlmProblem": "llmtamp.llm_planners.components",
+    "LlmComponents": "llmtamp.llm_planners.components",
+    "LlmSamplerSpec": "llmtamp.domains.base",
+    "SamplerCheck": "llmtamp.domains.base",
+    "LlmTaskPlanner": "llmtamp.llm_planners.pddl_planner",
+    "LlmSampler": "llmtamp.llm_planners.sampler",
+    "IntegratedPlanner": "llmtamp.llm_planners.integrated",
+    "RunSpec": "llmtamp.records",
+    "RunRecord": "llmtamp.records",
+    "execute": "llmtamp.runs",
+    "make_settings": "llmtamp.settings",
+}
 
-def __getattr__(name):
-    # Lazy so that `import llmtamp` stays cheap and the PDDL layer does not import the engine.
-    if name in ("PDDLStreamProblem", "solve", "Solution"):
-        from llmtamp.algorithms import api
-
-        return getattr(api, name)
-    if name == "PlannerPool":  # warm Fast Downward planners for repeated solves; the caller closes it
-        from llmtamp.planners.pool import PlannerPool
-
-        return PlannerPool
-    if name in ("RunSpec", "RunRecord"):
-        from llmtamp import records
-
-        return getattr(records, name)
-    if name == "execute":  # one benchmark run, as `llmtamp solve` and the harness do it
-        from llmtamp.runs import execute
-
-        return execute
-    if name == "make_settings":
-        from llmtamp.settings import make_settings
-
-        return make_settings
-    raise AttributeError(name)
+__all__ = [*_EXPORTS, "__version__"]
 
 
-__all__ = ["PDDLStreamProblem", "solve", "Solution", "PlannerPool", "RunSpec", "RunRecord", "execute", "make_settings", "__version__"]
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'llmtamp' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value  # imported once
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

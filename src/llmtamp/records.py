@@ -55,6 +55,9 @@ COUNTER_FIELDS = tuple(_counter_fields())
 
 @dataclass
 class RunRecord:
+    """One finished run, as `execute` returns it and the results store keeps it: identity, outcome, times,
+    every counter (`COUNTER_FIELDS`), the plan, the settings and the metrics (one row of `llmtamp export`)."""
+
     # identity
     run_id: str = ""
     sweep_id: str = ""

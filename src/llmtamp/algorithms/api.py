@@ -36,6 +36,9 @@ class PDDLStreamProblem:
 
 @dataclass
 class Solution:
+    """What `solve` returns: the plan (actions with Python values; None when none was found), its cost, the
+    certified facts it rests on, the run's counters (`stats`) and `reason` (solved, timeout, gave_up)."""
+
     plan: list[tuple[str, tuple]] | None
     cost: float = math.inf
     certificate: list[tuple] = field(default_factory=list)

@@ -72,6 +72,19 @@ class TokenLedger:
         self.cached_calls = 0
         self.log_path: Path | None = None  # a JSONL file that gets one line per call (the run's LEDGER_LOG)
 
+    def __repr__(self) -> str:
+        """Calls, seconds and tokens per role that used any, e.g. `TokenLedger(3 calls, 1.20 s LLM time,
+        pddl: 900 in / 0 thinking / 120 out)`: what a user prints after a solve."""
+        with self._lock:
+            roles = [f"{role}: {u.input} in / {u.thinking} thinking / {u.output} out"
+                     for role, u in self._usage.items() if u.total]
+            head = f"{self.llm_calls} call{'' if self.llm_calls == 1 else 's'}, {self.llm_time_s:.2f} s LLM time"
+            if self.cached_calls:
+                head += f", {self.cached_calls} cached"
+            if self.quota_wait_s:
+                head += f", {self.quota_wait_s:.2f} s quota wait"
+        return f"TokenLedger({', '.join([head, *roles])})"
+
     def add(self, spec: str, role: str, usage: Usage, latency_s: float, wall_s: float, cached: bool) -> None:
         with self._lock:
             if self.log_path is not None:  # one line per call, appended as it happens: a killed run keeps them

@@ -39,6 +39,17 @@ class FailureCounters:
         self.model = {k: 0 for k in MODEL_FAILURES}
         self.events = {k: 0 for k in LLM_EVENTS}
 
+    def __repr__(self) -> str:
+        """The counts that are not zero, by table, e.g. `FailureCounters(pddl: goal=1; sampling: collision=2)`;
+        `FailureCounters(no failures)` when every count is zero."""
+        parts = []
+        for table, counts in (("pddl", self.pddl), ("sampling", self.sampling), ("model", self.model),
+                              ("events", self.events)):
+            nonzero = [f"{k}={v}" for k, v in counts.items() if v]
+            if nonzero:
+                parts.append(f"{table}: {' '.join(nonzero)}")
+        return f"FailureCounters({'; '.join(parts) or 'no failures'})"
+
     def pddl_failure(self, kind: str, n: int = 1) -> None:
         if kind not in self.pddl:
             raise ValueError(f"unknown PDDL failure kind {kind!r}")

@@ -26,6 +26,7 @@ from __future__ import annotations
 import logging
 from collections import deque
 from collections.abc import Iterator
+from typing import TYPE_CHECKING
 
 from llmtamp.domains.base import DomainInstance, LlmSamplerSpec
 from llmtamp.llm.types import ChatModel, Reply
@@ -43,7 +44,10 @@ from llmtamp.llm_planners.templates import render
 from llmtamp.pddl.model import AndEffect, Domain, ForallEffect, Increase, Problem, When
 from llmtamp.records import SAMPLING_FAILURES
 from llmtamp.settings.protocol import ProtocolSettings
-from llmtamp.streams.adapters import StreamFn, from_list_gen_fn
+from llmtamp.streams.adapters import StreamFn, from_callable, from_list_gen_fn
+
+if TYPE_CHECKING:
+    from llmtamp.llm_planners.components import LlmProblem
 
 log = logging.getLogger(__name__)
 
@@ -71,7 +75,7 @@ class ProposalQueue:
         return sum(len(q) for q in self._items.values())
 
 
-def proposal_streams(domain: DomainInstance, queue: ProposalQueue, planner: IntegratedPlanner) -> dict[str, StreamFn]:
+def proposal_streams(domain: DomainInstance | LlmProblem, queue: ProposalQueue, planner: IntegratedPlanner) -> dict[str, StreamFn]:
     """Stream overrides for the sampler streams: queued proposals first, then (llm_then_engineered only) the
     engineered sampler."""
     fallback_allowed = planner.protocol.integrated_values == "llm_then_engineered"
@@ -79,6 +83,8 @@ def proposal_streams(domain: DomainInstance, queue: ProposalQueue, planner: Inte
     engineered_map = {k.lower(): v for k, v in domain.problem.stream_map.items()}
     for stream in domain.llm_samplers:
         engineered = engineered_map[stream]
+        if not isinstance(engineered, StreamFn):  # a user's plain callable, read as solve reads it
+            engineered = from_callable(engineered)
 
         def gen(*values, _stream=stream, _engineered=engineered) -> Iterator[list[tuple]]:
             names = planner.names(values)
@@ -136,7 +142,7 @@ class IntegratedPlanner(LlmTaskPlanner):
         self,
         model: ChatModel,
         counters: FailureCounters,
-        domain: DomainInstance,
+        domain: DomainInstance | LlmProblem,
         *,
         mode: str = "direct",
         seed: int | None = None,

@@ -33,6 +33,7 @@ import time
 from collections import Counter, deque
 from collections.abc import Iterator
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from llmtamp.domains.base import DomainInstance, LlmSamplerSpec, SamplerCheck
 from llmtamp.errors import ProviderError, TokenLimitError
@@ -43,6 +44,9 @@ from llmtamp.llm_planners.templates import render
 from llmtamp.records import SAMPLING_FAILURES
 from llmtamp.settings.protocol import ProtocolSettings
 from llmtamp.streams.adapters import StreamFn, from_gen_fn
+
+if TYPE_CHECKING:
+    from llmtamp.llm_planners.components import LlmProblem
 
 log = logging.getLogger(__name__)
 
@@ -101,7 +105,7 @@ class LlmSampler:
     def __init__(
         self,
         spec: LlmSamplerSpec,
-        domain: DomainInstance,
+        domain: DomainInstance | LlmProblem,  # what the prompts show of the scene (geometry_text)
         model: ChatModel,
         counters: FailureCounters,
         mode: str,

@@ -13,6 +13,9 @@ from typing import Any
 
 @dataclass(frozen=True)
 class StreamInfo:
+    """What the engine assumes of one stream or function before calling it (PDDLStream's StreamInfo and
+    FunctionInfo): its chance of success, cost per call, eagerness, effort and call budget."""
+
     p_success: float = 1.0 - 1e-6  # prior chance that one call yields something; 0: never assumed optimistically
     overhead: float = 1e-6  # expected seconds per call
     eager: bool | None = None  # evaluate on real facts every iteration (default: True for functions only)
