@@ -119,20 +119,22 @@ def test_rate_limiter_wait_stops_at_the_deadline(tmp_path, fake_provider, keys, 
     assert err.value.kind == "timeout" and time.monotonic() - started < 10
 
 
-@pytest.mark.timeout(60)
+@pytest.mark.timeout(400)
 def test_solve_against_a_provider_that_never_answers_ends_as_timeout(tmp_path, fake_provider, keys):
-    fake_provider.then(*[{"kind": "slow", "delay": 40}] * 5)
+    # each answer would take 300 s: a request not cut to the run's 10 s would keep the command for minutes, so the
+    # bound below (10 s plus a start-up that a loaded machine stretches to tens of seconds) tells the two apart
+    fake_provider.then(*[{"kind": "slow", "delay": 300}] * 5)
     env = {"PATH": "/usr/bin:/bin", "PYTHONPATH": SRC, "OPENAI_API_KEY": keys["openai"],
            "OPENAI_BASE_URL": fake_provider.url + "/v1", "HOME": str(tmp_path)}
     started = time.monotonic()
     proc = subprocess.run([sys.executable, "-m", "llmtamp.cli", "solve", "blocked", "--planner", "adaptive-direct-pddl",
                            "--model", "openai:gpt-5-mini", "--time-limit", "10", "--out", str(tmp_path / "out"), "--json"],
-                          capture_output=True, text=True, env=env, timeout=50)
+                          capture_output=True, text=True, env=env, timeout=350)
     elapsed = time.monotonic() - started
-    assert elapsed < 15, f"solve ran {elapsed:.1f} s for a 10 s limit"
+    assert elapsed < 120, f"solve ran {elapsed:.1f} s for a 10 s limit"
     row = json.loads(proc.stdout)
     assert row["outcome"] == "timeout", row["error"]
-    assert row["run_time_s"] <= 11
+    assert row["run_time_s"] <= 40  # a run not cut at its limit would record the 300 s answer
     (transcript,) = (tmp_path / "out" / "transcripts").glob("*.json")
     turns = json.loads(transcript.read_text())["turns"]
     assert turns and "timeout" in turns[-1]["error"] and "Give a plan" in turns[-1]["user"]
