@@ -70,6 +70,9 @@ class RunKey(NamedTuple):
 
 @dataclass
 class RunRecord:
+    """One finished run, as `execute` returns it and the results store keeps it: identity, outcome, times,
+    every counter (`COUNTER_FIELDS`), the plan, the settings and the metrics (one row of `llmtamp export`)."""
+
     # identity
     run_id: str = ""
     sweep_id: str = ""

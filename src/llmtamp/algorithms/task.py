@@ -22,7 +22,7 @@ from llmtamp.algorithms.effort import stream_effort
 from llmtamp.algorithms.exogenous import compile_exogenous
 from llmtamp.algorithms.instances import Fact
 from llmtamp.algorithms.objects import ObjectTable
-from llmtamp.errors import ConfigError, ValidationError
+from llmtamp.errors import ConfigError, ValidationError, did_you_mean
 from llmtamp.pddl.model import AddEffect, And, AndEffect, Atom, DelEffect, Domain, Exists, Forall, Formula, Imply, Not, Or, Param
 from llmtamp.pddl.parser import parse_domain
 from llmtamp.pddl.walk import effect_leaves, formula_nodes, map_effect
@@ -137,9 +137,11 @@ def _bind_callables(streams: dict[str, StreamDef], declared: tuple[StreamDef, ..
     for label, m in (("stream_map", stream_map), ("stream_overrides", overrides)):
         if not isinstance(m, dict):
             raise ConfigError(f"{label} must be a dict of stream name -> callable, got {type(m).__name__}")
-        unknown_fns = {str(k).lower() for k in m} - {d.name for d in declared}
+        names = [d.name for d in declared]
+        unknown_fns = {str(k).lower() for k in m} - set(names)
         if unknown_fns and label == "stream_map":  # PDDLStream ignores them too (one map for several files)
-            log.debug("stream_map keys the stream files do not declare are ignored: %s", ", ".join(sorted(unknown_fns)))
+            log.warning("stream_map keys that no stream file declares are ignored: %s",
+                        ", ".join(k + did_you_mean(k, names) for k in sorted(unknown_fns)))
         elif unknown_fns:
             raise ConfigError(f"{label} names streams the stream file does not declare: {', '.join(sorted(unknown_fns))}")
     given = {**{k.lower(): v for k, v in stream_map.items()}, **{k.lower(): v for k, v in overrides.items()}}

@@ -1,6 +1,7 @@
 """`llmtamp llm ask`: one question to any backend, for checking keys, servers, caches and models.
 
-Exit codes: 0 answered, 2 bad arguments, 3 provider error (one classified line on stderr). The whole question
+Exit codes: 0 answered, 2 bad arguments (a malformed model spec, a missing API key), 3 the provider failed
+after its retries (one classified line on stderr: `provider error: KIND: ...`). The whole question
 (opening the model, every attempt, retry and rate-limit wait) is bounded by `--time-limit`: by default
 HOSTED_TIME_LIMIT_S for openai:/gemini: models, so a server that drips its answer or asks to wait without end
 gives a `timeout` line then, and LOCAL_TIME_LIMIT_S for in-process models, whose time is their own compute.
@@ -25,9 +26,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     llm = subparsers.add_parser("llm", help="talk to LLM backends")
     llm_sub = llm.add_subparsers(dest="llm_command", metavar="ACTION")
     llm.set_defaults(handler=lambda args: (llm.print_help(), 2)[1])
-    ask = llm_sub.add_parser("ask", help="send one prompt and print the answer")
+    ask = llm_sub.add_parser("ask", help="send one prompt and print the answer",
+                             epilog="exit codes: 0 answered, 2 bad arguments (model spec, missing API key), "
+                                    "3 provider error (one line: provider error: KIND: ...)")
     ask.add_argument("prompt", metavar="PROMPT", help="the user message")
-    ask.add_argument("--model", required=True, help="provider:model, e.g. gemini:gemini-2.5-flash, openai:gpt-5-mini, local:smollm2-135m, scripted:answers.json")
+    ask.add_argument("--model", required=True, help="provider:model, e.g. gemini:gemini-2.5-flash, openai:gpt-5-mini, local:smollm2-135m, scripted:answers.json, sim:ideal")
     ask.add_argument("--mode", choices=names(Mode), default="direct")
     ask.add_argument("--system", default="", help="system prompt")
     ask.add_argument("--cache", type=path, metavar="FILE", help="SQLite record/replay cache")
@@ -49,6 +52,7 @@ def _ask(args: argparse.Namespace) -> int:
     from llmtamp.errors import ConfigError, ProviderError, TokenLimitError
     from llmtamp.experiments.spec import MAX_SECONDS
     from llmtamp.llm import ResponseCache, open_model
+    from llmtamp.llm.models import check_model
     from llmtamp.llm.secrets import redact
 
     started = time.monotonic()
@@ -57,6 +61,8 @@ def _ask(args: argparse.Namespace) -> int:
         args.time_limit = HOSTED_TIME_LIMIT_S if hosted else LOCAL_TIME_LIMIT_S
     if not (math.isfinite(args.time_limit) and 0 < args.time_limit <= MAX_SECONDS):
         raise ConfigError(f"--time-limit must be positive and at most {MAX_SECONDS:g} s, got {args.time_limit}")
+    check_model(args.model, args.base_url)  # a malformed spec or a missing key is bad input (exit 2)
+
     if args.cache_mode not in (None, "off") and not args.cache:
         raise ConfigError(f"--cache-mode {args.cache_mode} needs --cache FILE")
     if args.max_output_tokens is not None and args.max_output_tokens < 1:
