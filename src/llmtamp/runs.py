@@ -73,9 +73,12 @@ def _cpu_seconds() -> float:
     return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
 
 
-def execute(spec: RunSpec, planners: PlannerPool | None = None) -> RunRecord:
+def execute(spec: RunSpec, planners: PlannerPool | None = None,
+            on_progress: Callable[[Any, RunRecord], None] | None = None) -> RunRecord:
     """Run `spec` in this process and return its finished record (a run-ending error becomes its outcome).
 
+    `on_progress(stats, record)` is called with the engine's stats and the partial record (LLM counters and
+    run time filled in) whenever the engine reports progress (e.g. `llmtamp.progress.ProgressLines`).
     `planners`: where the run's solves (MODEL's probes included) borrow Fast Downward; a caller that executes
     many specs in one process passes one pool, which it closes, to keep the planner warm across runs. Without
     one the run holds a pool of its own and closes it at the end, so no planner process outlives the run."""
@@ -86,7 +89,7 @@ def execute(spec: RunSpec, planners: PlannerPool | None = None) -> RunRecord:
         return finish(outcomes.failed(f"ConfigError: {exc}"), spec)
     record = RunRecord(base=pid.base, llm=pid.llm, mode=pid.mode, k=did.k)
     with PlannerPool() if planners is None else nullcontext(planners) as pool:
-        _run(spec, pid, did, record, pool)
+        _run(spec, pid, did, record, pool, on_progress)
     # measured after the run's own pool is closed: its translator is then reaped, so its CPU counts (a caller's
     # pool keeps its translator, whose CPU is then counted when that pool closes, i.e. nowhere)
     record.cpu_time_s = _cpu_seconds() - cpu0
@@ -102,7 +105,8 @@ def _clear_previous(artifacts: Path) -> None:
         path.unlink(missing_ok=True)
 
 
-def _run(spec: RunSpec, pid: PlannerId, did: DomainId, record: RunRecord, planners: PlannerPool) -> None:
+def _run(spec: RunSpec, pid: PlannerId, did: DomainId, record: RunRecord, planners: PlannerPool,
+         on_progress: Callable[[Any, RunRecord], None] | None = None) -> None:
     artifacts = Path(spec.artifacts_dir) if spec.artifacts_dir else None
     if artifacts:
         artifacts.mkdir(parents=True, exist_ok=True)
@@ -119,6 +123,8 @@ def _run(spec: RunSpec, pid: PlannerId, did: DomainId, record: RunRecord, planne
             llm.fill(record)
         record.run_time_s = time.perf_counter() - t0
         heartbeat.beat(record)
+        if on_progress is not None:
+            on_progress(stats, record)
 
     try:
         domain = make_domain(did.name, spec.seed, pid.base)

@@ -69,3 +69,44 @@ def test_study_runs_the_sweep_and_writes_the_report(tmp_path, spec_file):
                  "--run-fn", "llmtamp.experiments.trivial:trivial"]) == 0
     assert (out / "results.sqlite").exists()
     assert (out / "report" / "report.md").exists() and (out / "report" / "stats.json").exists()
+
+
+def test_study_and_sweep_say_on_stdout_where_results_and_report_are(tmp_path, spec_file, capsys):
+    out = tmp_path / "study"
+    assert main(["study", str(spec_file), "--out", str(out), "--no-progress",
+                 "--run-fn", "llmtamp.experiments.trivial:trivial"]) == 0
+    stdout = capsys.readouterr().out
+    figures = len(list((out / "report" / "figures").glob("*.png")))
+    assert figures > 0
+    assert stdout.splitlines() == [f"results: {out / 'results.sqlite'} (6 runs)",
+                                   f"report: {out / 'report' / 'report.md'} (+ .html, {figures} figures)"]
+    db = tmp_path / "r.sqlite"
+    assert main(["sweep", str(spec_file), "--db", str(db), "--no-progress",
+                 "--run-fn", "llmtamp.experiments.trivial:trivial"]) == 0
+    assert capsys.readouterr().out.splitlines() == [f"results: {db} (6 runs)",
+                                                    f"report: llmtamp report {db} --out DIR"]
+
+
+def test_tables_off_a_terminal_are_tab_separated_and_never_wrap_names():
+    import io
+
+    from rich.console import Console
+
+    from llmtamp.experiments.display import SweepProgress, print_summary
+    from llmtamp.records import RunRecord
+
+    model = "sim:p_invalid=0.1,p_precondition=0.1,p_collide=0.2"
+    records = [RunRecord(planner="adaptive-direct-pddl+poses", model=model, domain="packing-3", seed=s,
+                         outcome="solved" if s else "timeout", run_time_s=1.0 + s) for s in range(3)]
+    buf = io.StringIO()
+    console = Console(file=buf, width=80)  # not a terminal, as a log file or a pipe
+    with SweepProgress(3, [], console=console) as progress:
+        for r in records:
+            progress.update(r)
+    print_summary(console, records, "smoke: 3 run now, 0 resumed")
+    lines = buf.getvalue().splitlines()
+    assert lines[:3] == [f"run {i + 1}/3: adaptive-direct-pddl+poses packing-3 {model} seed {i}: "
+                         f"{'solved' if i else 'timeout'} in {1.0 + i:.2f} s" for i in range(3)]
+    assert lines[3:] == ["# smoke: 3 run now, 0 resumed",
+                         "planner\tmodel\tdomain\truns\tsuccess\toutcomes\tmedian s (solved)",
+                         f"adaptive-direct-pddl+poses\t{model}\tpacking-3\t3\t67%\tsolved=2 timeout=1\t2.50"]

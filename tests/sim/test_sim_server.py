@@ -121,3 +121,25 @@ def test_a_client_that_hangs_up_before_its_answer_is_no_server_error(caplog):
         server.shutdown()
         server.server_close()
         server.planners.close()
+
+
+def test_log_requests_writes_one_line_per_request_on_stderr():
+    import os
+    import re
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen([sys.executable, "-m", "llmtamp", "sim-server", "--port", "0", "--log-requests"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=dict(os.environ))
+    try:
+        url = proc.stdout.readline().split()[-1]
+        assert _post(url, "/v1/chat/completions", {**GOOD, "seed": 1})[0] == 200
+        assert _post(url, "/v1/chat/completions", {"model": "sim:ideal"})[0] == 400
+    finally:
+        proc.terminate()
+        _, err = proc.communicate(timeout=60)
+    lines = [line for line in err.splitlines() if "POST" in line]
+    assert len(lines) == 2, err
+    assert re.match(r'^\d\d:\d\d:\d\d 127\.0\.0\.1 "POST /v1/chat/completions HTTP/1\.1" 200 - '
+                    r'sim:ideal direct \d+\+\d+ tokens stop [\d.]+ s$', lines[0]), lines[0]
+    assert '"POST /v1/chat/completions HTTP/1.1" 400 -' in lines[1] and "tokens" not in lines[1]

@@ -48,10 +48,11 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
                    help="run again the stored runs whose outcome is error (e.g. after setting a missing key)")
 
 
-def _run(args: argparse.Namespace, db: Path) -> int:
+def _run(args: argparse.Namespace, db: Path, shown: Path) -> int:
+    """Run the sweep into `db` (`shown`: the path as the user gave it, for the `results:` line on stdout)."""
     from rich.console import Console
 
-    from llmtamp.experiments.display import summary_table
+    from llmtamp.experiments.display import print_summary
     from llmtamp.experiments.spec import load_spec
     from llmtamp.experiments.store import ResultsStore
     from llmtamp.experiments.sweep import run_sweep
@@ -69,7 +70,8 @@ def _run(args: argparse.Namespace, db: Path) -> int:
     with ResultsStore(db) as store:  # not read-only: its close checkpoints the WAL and tidies the -wal/-shm files
         keys = {r.key() for r in spec.runs()}
         records = [r for r in store.records() if (r.planner, r.domain, r.model, r.seed) in keys]
-    console.print(summary_table(records, f"{spec.name}: {result.ran} run now, {result.skipped} resumed"))
+    print_summary(console, records, f"{spec.name}: {result.ran} run now, {result.skipped} resumed")
+    print(f"results: {shown} ({len(records)} runs)", flush=True)
     if result.lost:
         console.print(f"[red]{len(result.lost)} runs lost by the executor (no row written); run the sweep again")
         return 1
@@ -77,18 +79,27 @@ def _run(args: argparse.Namespace, db: Path) -> int:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    return _run(args, Path(args.db).absolute())
+    code = _run(args, Path(args.db).absolute(), Path(args.db))
+    print(f"report: llmtamp report {args.db} --out DIR")
+    return code
 
 
 def _study(args: argparse.Namespace) -> int:
     out = Path(args.out).absolute()
-    code = _run(args, out / "results.sqlite")
+    code = _run(args, out / "results.sqlite", Path(args.out) / "results.sqlite")
     try:
         from llmtamp.analysis import write_report
     except ImportError as exc:
         raise ConfigError(f"study: the report needs llmtamp.analysis.write_report ({exc})") from exc
-    write_report(out / "results.sqlite", out / "report", write_json=True)
+    md = write_report(out / "results.sqlite", out / "report", write_json=True)
+    print(f"report: {Path(args.out) / 'report' / md.name} (+ .html, {_figure_count(md.parent)} figures)")
     return code
+
+
+def _figure_count(report_dir: Path) -> int:
+    from llmtamp.analysis.report import FIGURES_DIR
+
+    return len(list((report_dir / FIGURES_DIR).glob("*.png")))
 
 
 def _status(args: argparse.Namespace) -> int:
@@ -102,11 +113,11 @@ def _status(args: argparse.Namespace) -> int:
         records = store.records()
     from rich.console import Console
 
-    from llmtamp.experiments.display import summary_table
+    from llmtamp.experiments.display import print_summary
 
     outcomes = ", ".join(f"{o} {n}" for o, n in status["by_outcome"].items()) or "none yet"
     console = Console()
-    console.print(summary_table(records, f"{args.db}"))
+    print_summary(console, records, f"{args.db}")
     console.print(f"{status['done']}/{status['total']} runs done ({outcomes})")
     return 0
 

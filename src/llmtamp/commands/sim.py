@@ -11,6 +11,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("sim-server", help="serve the simulated LLM over the OpenAI chat-completions API")
     p.add_argument("--host", default="127.0.0.1", type=host, help="address to listen on (default 127.0.0.1)")
     p.add_argument("--port", type=int, default=8765, help="port (0: any free port; the URL is printed)")
+    p.add_argument("--log-requests", action="store_true",
+                   help="one line per request on stderr: client, request, status, model, mode, tokens, seconds")
     p.add_argument("--parent", type=int, help=argparse.SUPPRESS)  # stop when this process is gone
     p.set_defaults(handler=_serve)
     register_estimate(subparsers)
@@ -23,7 +25,7 @@ def _serve(args: argparse.Namespace) -> int:
     if not 0 <= args.port < 65536:
         raise ConfigError(f"--port: expected 0..65535, got {args.port}")
     try:
-        serve(args.host, args.port, args.parent)
+        serve(args.host, args.port, args.parent, log_requests=args.log_requests)
     except OSError as exc:
         raise ConfigError(f"sim-server: cannot listen on {args.host}:{args.port}: {exc.strerror}") from None
     return 0

@@ -43,6 +43,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="override one setting, e.g. --set engine.search_sample_ratio=2 --set llm.max_rounds=3 "
                         "(repeatable; every key is listed below)")
     p.add_argument("--json", action="store_true", help="print the run as one JSON object")
+    p.add_argument("-v", "--progress", action="store_true",
+                   help="live progress on stderr: one line per engine iteration (complexity, skeletons, planner, "
+                        "stream and LLM calls, tokens, elapsed) and a heartbeat line after 10 s without one")
     p.set_defaults(handler=_solve)
 
     p = subparsers.add_parser("show", help="draw a benchmark scene as a top-down PNG")
@@ -85,7 +88,14 @@ def _solve(args: argparse.Namespace) -> int:
         run_id=f"{pid.name}-{domain}-{args.seed}", settings=settings, cache_path=args.cache,
         artifacts_dir=str(out) if out else None, pictures=bool(out),
     )
-    record = execute(spec)
+    if args.progress or getattr(args, "verbose", False):
+        from llmtamp.progress import ProgressLines
+
+        with ProgressLines(uses_llm=pid.uses_llm) as lines:
+            record = execute(spec, on_progress=lines)
+            lines.done(record)
+    else:
+        record = execute(spec)
     row = record.to_row()
     row["plan"] = json.loads(row.pop("plan_json"))
     row["cost"] = row["plan_cost"]

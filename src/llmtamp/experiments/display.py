@@ -1,5 +1,8 @@
 """What a person watching a sweep sees: a live progress bar with ETA and running success counts per
-planner, and a summary table at the end (rich; silent when disabled or not attached to a terminal).
+planner, and a summary table at the end (rich, on a terminal).
+
+Not on a terminal (a log file, a pipe, CI) nothing is drawn for a width: each finished run is one plain line
+and the summary is tab-separated values, so no planner name is ever wrapped at 80 columns.
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ class _Tally:
 
     def __rich__(self) -> Table:
         table = Table(box=None, pad_edge=False)
-        table.add_column("planner", overflow="fold")
+        table.add_column("planner", no_wrap=True)
         table.add_column("done", justify="right")
         table.add_column("solved", justify="right", style="green")
         for outcome in OUTCOMES[1:]:
@@ -57,40 +60,64 @@ class SweepProgress:
                          transient=False)
 
     def __enter__(self) -> "SweepProgress":
-        if self.enabled:
+        if self.enabled and self.console.is_terminal:
             self.live.start()
         return self
 
     def __exit__(self, *exc) -> None:
-        if self.enabled:
+        if self.live.is_started:
             self.live.stop()
 
     def update(self, record: RunRecord) -> None:
         self.tally.add(record)
         solved = self.progress.tasks[0].fields["solved"] + (record.outcome == "solved")
         self.progress.update(self.task, advance=1, solved=solved)
+        if self.enabled and not self.console.is_terminal:
+            task = self.progress.tasks[0]
+            self.console.file.write(
+                f"run {task.completed:g}/{task.total:g}: {record.planner} {record.domain} {record.model} "
+                f"seed {record.seed}: {record.outcome} in {record.run_time_s:.2f} s\n")
+            self.console.file.flush()
 
 
-def summary_table(records: list[RunRecord], title: str = "sweep summary") -> Table:
+SUMMARY_HEADER = ("planner", "model", "domain", "runs", "success", "outcomes", "median s (solved)")
+
+
+def summary_rows(records: list[RunRecord]) -> list[list[str]]:
     """Per (planner, model, domain): runs, success rate, outcome counts and the median time of solved runs."""
     groups: dict[tuple[str, str, str], list[RunRecord]] = defaultdict(list)
     for r in records:
         groups[(r.planner, r.model, r.domain)].append(r)
-    table = Table(title=title)
-    for name in ("planner", "model", "domain"):
-        table.add_column(name, overflow="fold")
-    table.add_column("runs", justify="right")
-    table.add_column("success", justify="right")
-    table.add_column("outcomes", overflow="fold")
-    table.add_column("median s (solved)", justify="right")
+    rows = []
     for (planner, model, domain), rs in sorted(groups.items()):
         solved = [r.run_time_s for r in rs if r.outcome == "solved"]
         outcomes: defaultdict[str, int] = defaultdict(int)
         for r in rs:
             outcomes[r.outcome] += 1
-        table.add_row(
+        rows.append([
             planner, model, domain, str(len(rs)), f"{len(solved) / len(rs):.0%}",
             " ".join(f"{o}={n}" for o, n in sorted(outcomes.items())),
             f"{statistics.median(solved):.2f}" if solved else "-",
-        )
+        ])
+    return rows
+
+
+def summary_table(records: list[RunRecord], title: str = "sweep summary") -> Table:
+    """The summary as a rich table (for a terminal; `print_summary` chooses)."""
+    table = Table(title=title)
+    for name in SUMMARY_HEADER:
+        table.add_column(name, justify="right" if name in ("runs", "success", "median s (solved)") else "left",
+                         no_wrap=name in ("planner", "model", "domain"))
+    for row in summary_rows(records):
+        table.add_row(*row)
     return table
+
+
+def print_summary(console: Console, records: list[RunRecord], title: str) -> None:
+    """The summary on `console`: a table on a terminal, else `# title` and tab-separated values (never wrapped)."""
+    if console.is_terminal:
+        console.print(summary_table(records, title))
+        return
+    lines = [f"# {title}", "\t".join(SUMMARY_HEADER), *("\t".join(row) for row in summary_rows(records))]
+    console.file.write("\n".join(lines) + "\n")
+    console.file.flush()

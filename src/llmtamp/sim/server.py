@@ -9,7 +9,9 @@ model's latency (less the time the answer took to compute). `GET /health` and `G
 
 Malformed requests get a 400 with an OpenAI-style error body, unknown paths a 404, a failure while answering a
 500; none of them stops the server. The server stops on SIGTERM/SIGINT, or when the process named by
-`--parent` is gone (so a crashed harness leaves no server behind).
+`--parent` is gone (so a crashed harness leaves no server behind). With `log_requests` (`--log-requests`) every
+request is one line on stderr: time, client, request line, status, and for an answer its model, mode, tokens
+(prompt + completion), finish reason and seconds.
 """
 
 from __future__ import annotations
@@ -114,11 +116,20 @@ def complete(body: Any, planners: PlannerPool) -> dict:
 
 class Handler(BaseHTTPRequestHandler):
     protocol_version = "HTTP/1.1"
+    _note = ""  # what the request log line adds about the answer being sent
 
     def log_message(self, format: str, *args: Any) -> None:  # noqa: A002 - the base class's name
-        log.debug("%s " + format, self.address_string(), *args)
+        if getattr(self.server, "log_requests", False):
+            sys.stderr.write(f"{time.strftime('%H:%M:%S')} {self.address_string()} {format % args}{self._note}\n")
+            sys.stderr.flush()
+        else:
+            log.debug("%s " + format, self.address_string(), *args)
 
     def _send(self, status: int, payload: dict) -> None:
+        usage = payload.get("usage")
+        if usage and getattr(self, "_started", None) is not None:
+            self._note = (f" {payload['model']} {self._mode} {usage['prompt_tokens']}+{usage['completion_tokens']} "
+                          f"tokens {payload['choices'][0]['finish_reason']} {time.perf_counter() - self._started:.2f} s")
         data = json.dumps(payload).encode("utf-8")
         self.send_response(status)
         self.send_header("Content-Type", "application/json")
@@ -151,8 +162,10 @@ class Handler(BaseHTTPRequestHandler):
         if self.path.rstrip("/") not in ("/v1/chat/completions", "/chat/completions"):
             self._error(404, f"no such path {self.path}")
             return
+        self._started, self._note = time.perf_counter(), ""
         try:
             body = json.loads(raw.decode("utf-8"))
+            self._mode = "direct" if isinstance(body, dict) and body.get("reasoning_effort") in DIRECT_EFFORTS else "thinking"
             assert isinstance(self.server, SimHTTPServer)
             self._send(200, complete(body, self.server.planners))
         except (BrokenPipeError, ConnectionResetError):  # the client gave up waiting (e.g. its run's deadline)
@@ -172,14 +185,15 @@ class SimHTTPServer(ThreadingHTTPServer):
 
     daemon_threads = True
 
-    def __init__(self, address: tuple[str, int], handler: type[BaseHTTPRequestHandler]):
+    def __init__(self, address: tuple[str, int], handler: type[BaseHTTPRequestHandler], log_requests: bool = False):
         super().__init__(address, handler)
         self.planners = PlannerPool()
+        self.log_requests = log_requests
 
 
-def serve(host: str = "127.0.0.1", port: int = 0, parent: int | None = None) -> None:
+def serve(host: str = "127.0.0.1", port: int = 0, parent: int | None = None, log_requests: bool = False) -> None:
     """Serve until SIGTERM/SIGINT or until `parent` exits; prints `listening on URL` once ready."""
-    server = SimHTTPServer((host, port), Handler)
+    server = SimHTTPServer((host, port), Handler, log_requests)
     tokens.count("warm up")  # load the vocabulary before the first request
     print(f"listening on http://{host}:{server.server_address[1]}", flush=True)
 
