@@ -116,6 +116,12 @@ METRICS = {
                tuple(f"tokens_{r}_{k}" for r in TOKEN_ROLES for k in TOKEN_KINDS)),
     "flops": ("~FLOPs used", True, ("flops_estimate",)),
 }
+# What "~FLOPs" counts (llmtamp.metrics), said wherever the numbers are shown (Usage tables, the heatmap)
+FLOPS_NOTE = ("~FLOPs is the paper's approximation, not a measurement: for LLM planners 2 x tokens x 1e10 (1e10 "
+              "active parameters assumed for every model, so on the simulated LLM or SmolLM2 it is a token count in "
+              "FLOP units, not the compute of the model that answered); for engineered planners the run's CPU "
+              "seconds x 5e10 (one core's peak rate, a ceiling).")
+FLOPS_SHORT = "~FLOPs: LLM planners 2 x tokens x 1e10, engineered planners CPU s x 5e10 (estimates, not measured)"
 # Metrics an older store (schema_version < 3) cannot give under the paper's definitions: its samples_used
 # counted every stream output, and it has no MODEL / INTEGRATED / refinement-feedback counters.
 NOT_IN_OLD_STORES = ("samples_used", "model_failures", "integrated_values_used")

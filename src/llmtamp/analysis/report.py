@@ -7,7 +7,7 @@ import logging
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from llmtamp.analysis.analyze import METRICS, Analysis, Group, PairTest, analyze
+from llmtamp.analysis.analyze import FLOPS_NOTE, METRICS, Analysis, Group, PairTest, analyze
 from llmtamp.analysis.document import Block, Bullets, Details, Heading, Image, Paragraph, Table, to_html, to_markdown
 from llmtamp.analysis.load import load_runs
 from llmtamp.records import OUTCOMES
@@ -33,9 +33,12 @@ def write_report(source: str | Path, out_dir: str | Path, *, write_json: bool = 
     table = load_runs(source)
     analysis = analyze(table)
     figures = write_figures(analysis, out / FIGURES_DIR)
+    from llmtamp.analysis.provenance import what_ran
     from llmtamp.analysis.sensitivity import sensitivity_blocks
 
-    blocks = report_blocks(analysis, figures) + sensitivity_blocks(table.records, out / FIGURES_DIR, FIGURES_DIR)
+    sensitivity = sensitivity_blocks(table.records, out / FIGURES_DIR, FIGURES_DIR)
+    blocks = report_blocks(analysis, figures, what_ran(table, out)) + sensitivity
+    _remove_stale_figures(out / FIGURES_DIR, blocks)
     md = out / "report.md"
     md.write_text(to_markdown(blocks), encoding="utf-8")
     (out / "report.html").write_text(to_html(blocks, "llmtamp report"), encoding="utf-8")
@@ -43,6 +46,24 @@ def write_report(source: str | Path, out_dir: str | Path, *, write_json: bool = 
         (out / "stats.json").write_text(json.dumps(stats_json(analysis), indent=1) + "\n", encoding="utf-8")
     log.info("report of %d runs written to %s", len(table.records), out)
     return md
+
+
+def _remove_stale_figures(figures_dir: Path, blocks: list[Block]) -> None:
+    """Delete figures an earlier report left in the folder that this one does not show (another domain, a
+    metric no longer there), so the folder and `N figures` hold only this report's."""
+    shown: set[str] = set()
+
+    def walk(items: list[Block]) -> None:
+        for b in items:
+            if isinstance(b, Image):
+                shown.update(Path(p).name for p in (b.src, b.link) if p)
+            elif isinstance(b, Details):
+                walk(b.blocks)
+
+    walk(blocks)
+    for path in list(figures_dir.glob("*.png")) + list(figures_dir.glob("*.pdf")):
+        if path.name not in shown:
+            path.unlink(missing_ok=True)
 
 
 def stats_json(analysis: Analysis) -> dict[str, list[dict[str, Any]]]:
@@ -144,6 +165,7 @@ def _group_blocks(analysis: Analysis, group: Group) -> list[Block]:
     if analysis.available_metrics:
         blocks += [
             Heading(4, "Usage (mean per run)"),
+            *([Paragraph(FLOPS_NOTE)] if "flops" in analysis.available_metrics else []),
             Table(["planner", *[METRICS[m][0] for m in analysis.available_metrics]],
                   [[r.planner, *[fmt_metric(r.values[m]) for m in analysis.available_metrics]] for r in metrics],
                   [False] + [True] * len(analysis.available_metrics)),
@@ -155,17 +177,19 @@ def _image(figure: FigureFile) -> Image:
     return Image(f"{FIGURES_DIR}/{figure.png.name}", figure.title, f"{FIGURES_DIR}/{figure.pdf.name}")
 
 
-def report_blocks(analysis: Analysis, figures: list[FigureFile]) -> list[Block]:
-    """The report as a document; figures are linked from the figures/ folder next to it."""
+def report_blocks(analysis: Analysis, figures: list[FigureFile], header: list[Block] | None = None) -> list[Block]:
+    """The report as a document; figures are linked from the figures/ folder next to it. `header`: the "What
+    was run" section (provenance.what_ran), placed after the one-line summary."""
     table = analysis.table
     planners = sorted({r.planner for r in table.records})
     blocks: list[Block] = [
         Heading(1, "llmtamp report"),
-        Paragraph(f"Source: {table.source} ({'results store' if table.kind == 'sqlite' else 'CSV'}), "
-                  f"{len(table.records)} runs, {len(analysis.domains())} domain(s), {len(planners)} planner(s), "
+        Paragraph(f"{len(table.records)} runs, {len(analysis.domains())} domain(s), {len(planners)} planner(s), "
                   f"models: {', '.join(analysis.models())}."),
+        *(header or []),
+        Heading(2, "Method"),
         Paragraph(
-            "Method: every recorded run counts, a run that ended in an error as a failure; "
+            "Every recorded run counts, a run that ended in an error as a failure; "
             "success rates with Wilson 95% intervals; for every pair of planners within a (domain, model), "
             "the exact two-sided McNemar test on the runs paired by seed (p = 1 without discordant pairs); "
             f"times are over successful runs, compared by the paired Wilcoxon signed-rank test on the seeds both "
@@ -191,4 +215,6 @@ def report_blocks(analysis: Analysis, figures: list[FigureFile]) -> list[Block]:
     if heatmaps:
         blocks.append(Heading(2, "Heatmaps"))
         blocks += [_image(f) for f in heatmaps]
+        if any(f.key == "flops" for f in heatmaps):
+            blocks.append(Paragraph(FLOPS_NOTE))
     return blocks

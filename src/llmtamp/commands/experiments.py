@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import signal
+import time
 from pathlib import Path
 
 from llmtamp.commands.arguments import path
@@ -65,8 +66,13 @@ def _run(args: argparse.Namespace, db: Path, shown: Path) -> int:
     # a polite kill (SIGTERM) stops the runs and leaves the store as consistent as a SIGKILL does
     signal.signal(signal.SIGTERM, signal.default_int_handler)
     console = Console(stderr=True)
+    started = time.time()
     result = run_sweep(spec, db, args.executor, args.workers, args.scheduler, not args.no_progress, console,
                        retry_errors=args.retry_errors)
+    from llmtamp.analysis.provenance import log_sweep  # what the report's "What was run" reads
+
+    log_sweep(db, args.spec, started, time.time(), workers=args.workers or spec.workers, executor=args.executor,
+              ran=result.ran, resumed=result.skipped)
     with ResultsStore(db) as store:  # not read-only: its close checkpoints the WAL and tidies the -wal/-shm files
         keys = {r.key() for r in spec.runs()}
         records = [r for r in store.records() if (r.planner, r.domain, r.model, r.seed) in keys]
