@@ -42,3 +42,46 @@ def test_gif_has_every_frame(tmp_path):
         write_gif(tmp_path / "b.gif", [])
     with pytest.raises(ValueError):
         Canvas((0, 0, 0, 1))
+
+
+def _ink_columns(img: Image.Image, top: int, bottom: int) -> list[int]:
+    """x of every column holding a non-white pixel between rows top and bottom."""
+    a = np.asarray(img.convert("RGB"))[top:bottom]
+    return [int(x) for x in np.nonzero((a < 250).any(axis=2).any(axis=0))[0]]
+
+
+def test_a_long_caption_wraps_inside_the_canvas_and_ends_in_dots():
+    c = Canvas((0.0, 0.0, 1.0, 1.0), width_px=300, title="t")
+    c.caption("posts/lander block sight lines; walls, divider, mounds (0.1 m) do not")
+    c.caption("move(v0, q(v0: 1.80, -1.70, -3.06), t(v0: 4 wps, 2.76 m), q(v0: 1.14, 0.98, 2.06)) " * 3)
+    img = c.image()
+    cols = _ink_columns(img, 22, 70)  # the caption lines, between the title and the drawing
+    assert cols and max(cols) < 300 - 20  # nothing cut at the right edge: it wrapped
+    assert _ink_columns(img, 52, 70)  # a third line was used
+
+
+def test_legend_adds_a_band_with_swatches_and_labels():
+    c = Canvas((0.0, 0.0, 1.0, 1.0), width_px=300)
+    height = c.image().height
+    c.legend([("box", "goal region: plate", "limegreen", "dimgray"), ("line", "base path", "royalblue"),
+              ("dot", "base stop", "navy"), ("box", "final pose", None, "darkorange")])
+    img = c.image().convert("RGB")
+    assert img.height > height + 30  # two rows: the four entries do not fit in 300 px
+    band = np.asarray(img)[height:]
+    assert ((band == (50, 205, 50)).all(axis=2)).any()  # the limegreen swatch is drawn
+    assert max(_ink_columns(img, height, img.height)) < 300 - 20
+
+
+def test_plan_picture_has_a_legend_and_draws_green1_green(tmp_path):
+    from llmtamp.domains import make_domain
+    from llmtamp.domains.pick_place.render import block_fill
+
+    domain = make_domain("blocked", 0)
+    scene = domain.scene
+    assert block_fill(scene.blocks["green1"]) == "seagreen" and block_fill(scene.blocks["red"]) == "firebrick"
+    plain = Image.open(domain.render(tmp_path / "scene.png"))
+    assert plain.height > 0
+    canvas_height = Canvas(scene.view, width_px=1000, title="x").image().height
+    img = np.asarray(plain.convert("RGB"))
+    band = img[canvas_height:canvas_height + 60]  # the legend band under the main view
+    assert ((band == (46, 139, 87)).all(axis=2)).any()  # seagreen swatch for green1, green2

@@ -10,7 +10,10 @@ API:
   - ``disc(Disc, ...)``, ``polygon(Polygon or (N, 2) array, ...)``, ``shape(any of those, ...)``
   - ``polyline(points (N, 2), color, width=2, label=None, arrow=False)``: paths, trajectories
   - ``point(x, y, color, radius_px=4, label=None)``, ``heading(x, y, yaw, length, color)``: base poses
-  - ``text(x, y, text, color="black")``, ``caption(text)``: a line under the title
+  - ``text(x, y, text, color="black")``, ``caption(text)``: text under the title, wrapped to the width (at most
+    three lines; what does not fit ends in "...")
+  - ``legend(entries)``: a key in a band added under the drawing, each entry ``(kind, label, colour)`` or
+    ``(kind, label, fill, outline)`` with kind ``box`` (a swatch), ``line`` (a path) or ``dot`` (a point)
   - ``image() -> PIL.Image.Image``, ``save(path) -> Path`` (PNG)
 
 - ``write_gif(path, frames, duration_ms=500) -> Path``: an animated GIF from PIL images (e.g. one Canvas per
@@ -32,6 +35,11 @@ Color = str | tuple[int, ...]
 
 _TITLE_PX = 40
 _PAD_PX = 34
+_CAPTION_LINES = 3  # caption lines fit between the title and the drawing (the title band plus the top padding)
+
+
+def _caption_y(line: int) -> int:
+    return 24 + 15 * line
 
 
 def _rgba(color: Color, alpha: float = 1.0) -> tuple[int, int, int, int]:
@@ -69,6 +77,7 @@ class Canvas:
         self._font = _font(13)
         self._small = _font(10)
         self._caption_x = float(_PAD_PX)
+        self._caption_line = 0
         if title:
             self._draw.text((_PAD_PX, 6), title, fill="black", font=_font(16))
         self._grid()
@@ -177,9 +186,54 @@ class Canvas:
                         font=self._font)
 
     def caption(self, text: str) -> None:
-        """Text in the line under the title; successive captions continue that line."""
-        self._draw.text((self._caption_x, 24), text, fill="dimgray", font=self._font)
-        self._caption_x += self._draw.textlength(text, font=self._font) + 18
+        """Text under the title; successive captions continue the line, wrapping at words onto at most
+        _CAPTION_LINES lines (the space above the drawing); the rest is cut with "..."."""
+        right = self._img.width - _PAD_PX
+        for word in text.split(" "):
+            if not word:
+                continue
+            width = self._draw.textlength(word, font=self._font)
+            if self._caption_x + width > right and self._caption_x > _PAD_PX:
+                if self._caption_line + 1 >= _CAPTION_LINES:
+                    self._draw.text((min(self._caption_x, right - 16), _caption_y(self._caption_line)), "...",
+                                    fill="dimgray", font=self._font)
+                    self._caption_x = float(right)  # full: later captions add nothing
+                    return
+                self._caption_line += 1
+                self._caption_x = float(_PAD_PX)
+            while width > right - self._caption_x and len(word) > 1:  # one word wider than the canvas
+                word = word[:-2] + "\u2026"
+                width = self._draw.textlength(word, font=self._font)
+            self._draw.text((self._caption_x, _caption_y(self._caption_line)), word, fill="dimgray", font=self._font)
+            self._caption_x += width + self._draw.textlength(" ", font=self._font)
+        self._caption_x += 14
+
+    def legend(self, entries: Sequence[tuple]) -> None:
+        """A key under the drawing: the image grows by a band of rows of swatches with their labels."""
+        swatch, gap, row_h = 22, 16, 20
+        right = self._img.width - _PAD_PX
+        placed, x, row = [], float(_PAD_PX), 0
+        for entry in entries:
+            width = swatch + 6 + self._draw.textlength(entry[1], font=self._font)
+            if x + width > right and x > _PAD_PX:
+                x, row = float(_PAD_PX), row + 1
+            placed.append((x, row, entry))
+            x += width + gap
+        top = self._img.height
+        grown = Image.new("RGB", (self._img.width, top + (row + 1) * row_h + 12), "white")
+        grown.paste(self._img, (0, 0))
+        self._img, self._draw = grown, ImageDraw.Draw(grown, "RGBA")
+        for x, row, (kind, label, *colours) in placed:
+            y = top + 4 + row * row_h
+            fill, outline = colours[0], colours[1] if len(colours) > 1 else "black"
+            if kind == "line":
+                self._draw.line([(x, y + 8), (x + swatch, y + 8)], fill=_rgba(fill), width=3)
+            elif kind == "dot":
+                self._draw.ellipse([x + swatch / 2 - 4, y + 4, x + swatch / 2 + 4, y + 12], fill=_rgba(fill))
+            else:
+                self._draw.rectangle([x, y + 1, x + swatch, y + 15], fill=None if fill is None else _rgba(fill),
+                                     outline=None if outline is None else _rgba(outline), width=2 if fill is None else 1)
+            self._draw.text((x + swatch + 6, y + 1), label, fill="black", font=self._font)
 
     # -------------------------------------------------------------------- output
     def image(self) -> Image.Image:

@@ -14,6 +14,28 @@ from llmtamp.domains.pick_place.simulate import PlanState, PlanViolation, Simula
 from llmtamp.geometry.motion import interpolate_path
 
 _WIDTH_PX = 1000
+# a block whose type is a colour is drawn in it (the scene's own colour names what the reference drew)
+_TYPE_FILLS = {"green": "seagreen", "red": "firebrick", "blue": "royalblue"}
+_START, _PATH, _STOP, _FINAL = ("lightsteelblue", "navy"), "royalblue", "navy", "darkorange"
+
+
+def block_fill(block) -> str:
+    return _TYPE_FILLS.get(block.type or "", block.color)
+
+
+def _legend(canvas: Canvas, scene: Scene, plan: list[tuple[str, tuple]] | None) -> None:
+    """Say what each mark is: the start, the goal region, the blocks by colour and, with a plan, its marks."""
+    entries: list[tuple] = [("box", "robot base at the start (arrow: heading)", *_START)]
+    if "plate" in scene.surfaces:
+        entries.append(("box", "goal region: plate", scene.surfaces["plate"].color, "dimgray"))
+    by_fill: dict[str, list[str]] = {}
+    for name, block in scene.blocks.items():
+        by_fill.setdefault(block_fill(block), []).append(name)
+    entries += [("box", ", ".join(names), fill) for fill, names in by_fill.items()]
+    if plan is not None:
+        entries += [("line", "base path", _PATH), ("dot", "base stop (plan step)", _STOP),
+                    ("box", "final pose of a placed block", None, _FINAL)]
+    canvas.legend(entries)
 
 
 def _bounds(scene: Scene, plan: list[tuple[str, tuple]] | None) -> tuple[float, float, float, float]:
@@ -39,12 +61,12 @@ def _draw_world(canvas: Canvas, scene: Scene, poses: dict[str, Pose | None], bas
     for body, pose in poses.items():
         if pose is not None:
             block = scene.blocks[body]
-            canvas.box(scene.block_box(body, pose), fill=block.color, outline="black", label=body)
-    canvas.box(robot.footprint_at(base)[0], fill="lightsteelblue", outline="navy", alpha=0.45)
+            canvas.box(scene.block_box(body, pose), fill=block_fill(block), outline="black", label=body)
+    canvas.box(robot.footprint_at(base)[0], fill=_START[0], outline=_START[1], alpha=0.45)
     canvas.heading(base.x, base.y, base.yaw, 0.3, "navy")
     if held is not None and held_pose is not None:
         block = scene.blocks[held[0]]
-        canvas.box(scene.block_box(held[0], held_pose), fill=block.color, outline="gold", width=3, label=held[0])
+        canvas.box(scene.block_box(held[0], held_pose), fill=block_fill(block), outline="gold", width=3, label=held[0])
 
 
 def _stack(images: list[Image.Image]) -> Image.Image:
@@ -81,10 +103,14 @@ def render_scene(scene: Scene, path: str | Path, plan: list[tuple[str, tuple]] |
                 canvas.caption(f"{len(plan)} steps")
         for i, (name, args) in enumerate(plan or []):
             if name == "move_base" and isinstance(args[2], BaseTraj):
-                canvas.polyline(args[2].path[:, :2], "royalblue", width=2, arrow=True)
-                canvas.point(args[1].x, args[1].y, "navy", radius_px=3, label=str(i))
+                canvas.polyline(args[2].path[:, :2], _PATH, width=2, arrow=True)
+                canvas.point(args[1].x, args[1].y, _STOP, radius_px=3, label=str(i))
             elif name == "place" and isinstance(args[2], Pose):
-                canvas.box(scene.block_box(args[1], args[2]), fill=None, outline="darkorange", width=2)
+                named = not main or scene.zoom is None  # where the picture is large enough to name it
+                canvas.box(scene.block_box(args[1], args[2]), fill=None, outline=_FINAL, width=2,
+                           label=args[1] if named else None)
+        if main:
+            _legend(canvas, scene, plan)
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

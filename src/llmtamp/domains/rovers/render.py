@@ -73,6 +73,18 @@ def _hull(points: np.ndarray) -> np.ndarray:
     return np.array(lower[:-1] + upper[:-1])
 
 
+def _legend(canvas: Canvas, scene: S.RoverScene, plan: list[tuple[str, tuple]] | None) -> None:
+    """Say what each mark is: the rovers' starts, the scene's bodies and, with a plan, its marks."""
+    entries: list[tuple] = [("box", f"{v} at the start", ROVER_COLORS.get(v, "purple")) for v in scene.starts]
+    entries += [("box", "objective (to image)", "royalblue", "navy"), ("box", "stone", "black"),
+                ("box", "soil", "saddlebrown"), ("box", "lander (to send to)", "orange"),
+                ("box", "post (blocks sight)", "dimgray"), ("box", "mound", "tan", "peru")]
+    if plan is not None:
+        entries += [("line", "drive path (rover's colour)", "dimgray"),
+                    ("box", "camera view / sight line", (128, 128, 128, 90), "gray")]
+    canvas.legend(entries)
+
+
 def _step_text(step: tuple[str, tuple]) -> str:
     name, args = step
     return f"{name}({', '.join(a if isinstance(a, str) else repr(a) for a in args)})"
@@ -91,6 +103,7 @@ def render_scene(scene: S.RoverScene, path: str | Path, plan: list[tuple[str, tu
     for v, q in scene.starts.items():
         _rover(canvas, v, q)
         canvas.text(q[0], q[1] - 0.3, v, color=ROVER_COLORS.get(v, "purple"))
+    _legend(canvas, scene, plan)
     return canvas.save(path)
 
 
@@ -102,7 +115,7 @@ def render_plan_gif(scene: S.RoverScene, path: str | Path, plan: list[tuple[str,
     def frame(title: str, step: tuple[str, tuple] | None) -> None:
         canvas = _scene_canvas(scene, title, GIF_WIDTH_PX)
         if step is not None:
-            canvas.caption(_step_text(step)[:110])
+            canvas.caption(_step_text(step))
             for a in step[1]:
                 if isinstance(a, Trajectory):
                     canvas.polyline(densify(a.waypoints, 0.05, 10.0)[:, :2], ROVER_COLORS.get(a.rover, "purple"), arrow=True)
