@@ -2,6 +2,12 @@
 
 Figures are built on `matplotlib.figure.Figure` directly, never through pyplot, so no GUI backend is
 touched and nothing global changes in the calling process (PNG is drawn by Agg).
+
+Every planner has one colour and line style in every figure (`line_style`): the hue is its LLM component (the
+paper's bar colours), the shade its base (ADAPTIVE dark, BILEVEL light), and THINKING is hatched or dashed.
+Before a figure is saved, `save_figure` wraps titles that would run past their axes and `layout_problems`
+checks that every text and legend lies inside the canvas and no legend covers a title (a figure that still
+fails is written, with a warning naming what does not fit).
 """
 
 from __future__ import annotations
@@ -14,10 +20,9 @@ from pathlib import Path
 from matplotlib import colormaps
 from matplotlib.colors import LogNorm, Normalize
 from matplotlib.figure import Figure
-from matplotlib.layout_engine import ConstrainedLayoutEngine
 from matplotlib.patches import Patch
 
-from llmtamp.analysis.analyze import METRICS, Analysis, Group, planner_sort_key
+from llmtamp.analysis.analyze import FLOPS_SHORT, METRICS, Analysis, Group, planner_sort_key
 from llmtamp.errors import ConfigError
 from llmtamp.identity import LLM_COMPONENTS, PlannerId
 from llmtamp.records import OUTCOMES
@@ -33,6 +38,17 @@ COMPONENT_COLOURS = {
     "model": "#9467bd",
     "other": "#8c8c8c",
 }
+# (ADAPTIVE, BILEVEL) shades of each component's hue; other bases (FOCUSED, INCREMENTAL) take BILEVEL's
+PLANNER_SHADES = {
+    "none": ("#262626", "#8c8c8c"),
+    "pddl": ("#1f77b4", "#74b3e0"),
+    "poses": ("#e6720b", "#fdb56b"),
+    "pddl+poses": ("#2ca02c", "#8fd17f"),
+    "integrated": ("#d62728", "#f59090"),
+    "model": ("#9467bd", "#c4aee0"),
+}
+ENGINEERED_STYLES = {"adaptive": ("#262626", "-"), "bilevel": ("#8c8c8c", "-."), "focused": ("#555555", "--"),
+                     "incremental": ("#b5b5b5", ":")}
 COMPONENT_ABBREV = {"none": "No", "pddl": "Pd", "poses": "Ps", "pddl+poses": "PP", "integrated": "In", "model": "Mo"}
 OUTCOME_COLOURS = {
     "solved": "#4daf4a",
@@ -58,6 +74,7 @@ class FigureFile:
     title: str
     png: Path
     pdf: Path
+    problems: tuple[str, ...] = ()  # what layout_problems found (empty: everything fits)
 
 
 @dataclass(frozen=True)
@@ -126,7 +143,7 @@ def _style_axis(ax, bars: list[_Bar]) -> None:
 
 def _draw_bars(ax, bars: list[_Bar], heights: list[float], alphas: list[float] | None = None) -> None:
     for i, (b, h) in enumerate(zip(bars, heights)):
-        colour = COMPONENT_COLOURS[b.component]
+        colour = line_style(b.planner)[0]
         ax.bar(b.x, h, width=0.8, color=colour, alpha=alphas[i] if alphas else 1.0,
                hatch="////" if b.thinking else None, edgecolor="white" if b.thinking else colour, linewidth=0.0)
 
@@ -139,24 +156,115 @@ def _component_legend(fig: Figure, bars_by_axis: list[list[_Bar]]) -> None:
         handles.append(Patch(color=COMPONENT_COLOURS["other"], label="other planner"))
     if any(b.thinking for bars in bars_by_axis for b in bars):
         handles.append(Patch(facecolor="#bbbbbb", hatch="////", edgecolor="white", label="THINKING"))
-    fig.legend(handles=handles, loc="upper center", ncol=min(len(handles), 7), fontsize=7, frameon=False)
+    if any(_cluster(b.planner)[0] not in ("ADAPTIVE", "OTHER") for bars in bars_by_axis for b in bars):
+        handles.append(Patch(color=PLANNER_SHADES["none"][1], label="lighter shade = BILEVEL"))
+    top_legend(fig, handles)
 
 
-def _layout(fig: Figure) -> ConstrainedLayoutEngine:
-    """The figure's layout engine (every figure here is made with layout="constrained")."""
-    engine = fig.get_layout_engine()
-    if not isinstance(engine, ConstrainedLayoutEngine):
-        raise ValueError("figure has no constrained layout")
-    return engine
+def top_legend(fig: Figure, handles: list) -> None:
+    """A legend above the axes, as many columns as fit the figure's width (constrained layout makes room)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    renderer = FigureCanvasAgg(fig).get_renderer()
+    width = fig.bbox.width
+    for ncol in range(len(handles), 0, -1):
+        rows = -(-len(handles) // ncol)  # matplotlib fills columns: order them so that the rows read in order
+        ordered = [handles[j + k * ncol] for j in range(ncol) for k in range(rows) if j + k * ncol < len(handles)]
+        legend = fig.legend(handles=ordered, loc="outside upper center", ncol=ncol, fontsize=7, frameon=False)
+        if ncol == 1 or legend.get_window_extent(renderer).width <= 0.98 * width:
+            return
+        legend.remove()
+
+
+def _wrap(text: str, chars: int) -> str:
+    """`text` on lines of at most about `chars` characters, broken after spaces and commas (model names)."""
+    lines, line = [], ""
+    for token in re.split(r"(?<=[ ,])", text):
+        if line and len(line) + len(token) > chars:
+            lines.append(line.rstrip())
+            line = ""
+        line += token
+    return "\n".join(lines + [line.rstrip()])
+
+
+def _fit_titles(fig: Figure, renderer) -> bool:
+    """Wrap every axes title that runs past its axes (or the canvas) and a suptitle wider than the canvas;
+    True if one changed (the layout must then be drawn again)."""
+    changed = False
+    for ax in fig.axes:
+        for title in (ax.title, ax._left_title):
+            text = title.get_text()
+            if not text:
+                continue
+            box = title.get_window_extent(renderer)
+            room = min(ax.get_window_extent(renderer).x1, fig.bbox.x1) - box.x0
+            if box.width > room + 1 and room > 0:
+                flat = text.replace("\n", "")
+                title.set_text(_wrap(flat, max(8, int(len(flat) * room / box.width) - 1)))
+                changed = True
+    suptitle = fig._suptitle
+    if suptitle is not None and suptitle.get_window_extent(renderer).width > fig.bbox.width:
+        flat = suptitle.get_text().replace("\n", "")
+        suptitle.set_text(_wrap(flat, int(len(flat) * fig.bbox.width / suptitle.get_window_extent(renderer).width) - 2))
+        changed = True
+    return changed
+
+
+def layout_problems(fig: Figure, drawn: bool = False) -> list[str]:
+    """What does not fit: a text or legend outside the canvas, or a legend over a title or an axes (`drawn`:
+    the figure's Agg canvas holds its current layout, no need to draw it again)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.text import Text
+
+    if not drawn or not isinstance(fig.canvas, FigureCanvasAgg):
+        FigureCanvasAgg(fig).draw()
+    renderer = fig.canvas.get_renderer()
+    frame = fig.bbox.padded(1.0)
+    problems = []
+
+    def outside(box) -> bool:
+        return box.x0 < frame.x0 or box.x1 > frame.x1 or box.y0 < frame.y0 or box.y1 > frame.y1
+
+    for ax in fig.axes:  # its tight box holds what it draws: ticks and their labels, titles, texts, annotations
+        if ax.get_visible() and outside(ax.get_tightbbox(renderer)):
+            problems.append(f"the axes {ax.get_title(loc='left') or ax.get_title()!r} (its labels) runs past the canvas")
+    for text in [*fig.texts, fig._suptitle, fig._supxlabel, *(t for lg in fig.legends for t in lg.get_texts())]:
+        if isinstance(text, Text) and text.get_text().strip() and outside(text.get_window_extent(renderer)):
+            problems.append(f"text {text.get_text()!r} outside the canvas")
+    titles = [t for ax in fig.axes for t in (ax.title, ax._left_title) if t.get_text()]
+    titles += [fig._suptitle] if fig._suptitle is not None else []
+    for legend in fig.legends:
+        box = legend.get_window_extent(renderer)
+        if outside(box):
+            problems.append("a legend runs past the canvas")
+        for t in titles:
+            if box.overlaps(t.get_window_extent(renderer)):
+                problems.append(f"a legend covers the title {t.get_text()!r}")
+        for ax in fig.axes:
+            if box.overlaps(ax.get_window_extent(renderer)):
+                problems.append("a legend covers an axes")
+    return problems
 
 
 def save_figure(fig: Figure, out_dir: Path, name: str, kind: str, key: str, title: str) -> FigureFile:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    canvas = FigureCanvasAgg(fig)
+    drawn = False
+    for _ in range(3):  # wrapping a title changes the layout: draw again
+        canvas.draw()
+        drawn = not _fit_titles(fig, canvas.get_renderer())
+        if drawn:
+            break
+    problems = layout_problems(fig, drawn)
+    if problems:
+        log.warning("figure %s: %s", name, "; ".join(problems))
     png, pdf = out_dir / f"{name}.png", out_dir / f"{name}.pdf"
     fig.savefig(png, dpi=130)
     fig.set_layout_engine("none")  # keep the layout just computed: the PDF needs no second pass
     fig.savefig(pdf)
     log.debug("wrote %s and %s", png, pdf)
-    return FigureFile(kind, key, title, png, pdf)
+    return FigureFile(kind, key, title, png, pdf, tuple(problems))
 
 
 def _domain_figure(groups: list[Group], analysis: Analysis) -> tuple[Figure, list]:
@@ -184,7 +292,6 @@ def success_figure(analysis: Analysis, domain: str, out_dir: Path) -> FigureFile
         _style_axis(ax, bars)
         all_bars.append(bars)
     _component_legend(fig, all_bars)
-    _layout(fig).set(rect=(0, 0, 1, 0.93))
     return save_figure(fig, out_dir, f"success_{slug(domain)}", "success", domain,
                  f"Success rate with Wilson 95% intervals and compact letter display: {domain}")
 
@@ -210,7 +317,6 @@ def time_figure(analysis: Analysis, domain: str, out_dir: Path) -> FigureFile:
         _style_axis(ax, bars)
         all_bars.append(bars)
     _component_legend(fig, all_bars)
-    _layout(fig).set(rect=(0, 0, 1, 0.93))
     return save_figure(fig, out_dir, f"time_{slug(domain)}", "time", domain,
                  f"Mean time to solve over successes ({EXCLUDED_MARK}: below {analysis.min_success:.0%} success, "
                  f"not tested; {NONE_SOLVED_MARK}: none solved): {domain}")
@@ -232,50 +338,73 @@ def failures_figure(analysis: Analysis, domain: str, out_dir: Path) -> FigureFil
         ax.set_ylabel("fraction of runs", fontsize=8)
         ax.set_title(f"{domain} \u00b7 {group.label}", fontsize=9, loc="left")
         _style_axis(ax, bars)
-    fig.legend(handles=[Patch(color=OUTCOME_COLOURS[o], label=OUTCOME_LABELS[o]) for o in OUTCOMES],
-               loc="upper center", ncol=len(OUTCOMES), fontsize=7, frameon=False)
-    _layout(fig).set(rect=(0, 0, 1, 0.93))
+    top_legend(fig, [Patch(color=OUTCOME_COLOURS[o], label=OUTCOME_LABELS[o]) for o in OUTCOMES])
     return save_figure(fig, out_dir, f"failures_{slug(domain)}", "failures", domain, f"Outcome of every run: {domain}")
 
 
 def line_style(planner: str) -> tuple[str, str]:
+    """(colour, line style) of a planner, the same in every figure: hue = component, shade = base, dashes =
+    THINKING (and BILEVEL dash-dots, so the two bases differ without colour too)."""
     pid = _parse(planner)
     if pid is None:
         return COMPONENT_COLOURS["other"], "-"
     styles = {("adaptive", False): "-", ("adaptive", True): "--", ("bilevel", False): "-.", ("bilevel", True): ":"}
     thinking = pid.uses_llm and pid.mode == "thinking"
-    return COMPONENT_COLOURS[pid.llm], styles.get((pid.base, thinking), "-" if not thinking else "--")
+    if not pid.uses_llm:
+        return ENGINEERED_STYLES.get(pid.base, (COMPONENT_COLOURS["other"], "-"))
+    colour = PLANNER_SHADES[pid.llm][0 if pid.base == "adaptive" else 1]
+    return colour, styles.get((pid.base, thinking), "-" if not thinking else "--")
+
+
+CURVE_COLUMNS = 3  # panels per row of the time-to-solve figure
+LOG_TIME_SPAN = 20.0  # a time axis spanning more than this ratio (horizon / fastest solve) is drawn log-scaled
 
 
 def curves_figure(analysis: Analysis, domain: str, out_dir: Path) -> FigureFile:
     groups = [g for g in analysis.groups if g.domain == domain]
-    fig = Figure(figsize=(4.2 * len(groups) + 2.2, 3.4), layout="constrained")
-    axes = fig.subplots(1, len(groups), squeeze=False)[0]
+    cols = min(len(groups), CURVE_COLUMNS)
+    rows = -(-len(groups) // cols)
+    n_planners = len({p for g in groups for p in analysis.runs[g]})
+    fig = Figure(figsize=(3.9 * cols + 2.4, max(3.0 * rows + 0.3, 0.17 * n_planners + 0.5)), layout="constrained")
+    axes = list(fig.subplots(rows, cols, squeeze=False).flat)
+    for ax in axes[len(groups):]:
+        ax.set_visible(False)
+    log_axes = False
     for ax, group in zip(axes, groups):
         by_planner = analysis.runs[group]
         horizon = max(max(r.time_limit_s, r.run_time_s) for seeds in by_planner.values() for r in seeds.values())
+        solved = [r.run_time_s for seeds in by_planner.values() for r in seeds.values()
+                  if r.outcome == "solved" and r.run_time_s > 0]
+        start = 0.0
+        if solved and horizon / min(solved) > LOG_TIME_SPAN:  # times span decades: a linear axis crowds them
+            start, log_axes = min(solved) / 1.5, True
+            ax.set_xscale("log")
         for planner, seeds in by_planner.items():
-            times = sorted(r.run_time_s for r in seeds.values() if r.outcome == "solved")
-            xs = [0.0] + [t for t in times for _ in (0, 1)] + [horizon]
+            times = sorted(max(r.run_time_s, start) for r in seeds.values() if r.outcome == "solved")
+            xs = [start] + [t for t in times for _ in (0, 1)] + [horizon]
             ys = [0.0] + [v for i in range(len(times)) for v in (i / len(seeds), (i + 1) / len(seeds))]
             ys.append(ys[-1])
             colour, style = line_style(planner)
-            ax.plot(xs, ys, color=colour, linestyle=style, linewidth=1.2, label=planner)
-        ax.set_xlim(0, horizon or 1.0)
+            ax.plot(xs, ys, color=colour, linestyle=style, linewidth=1.3, label=planner)
+        ax.set_xlim(start, horizon or 1.0)
         ax.set_ylim(0, 1.02)
-        ax.set_xlabel("time (s)", fontsize=8)
+        ax.set_xlabel("time (s, log scale)" if ax.get_xscale() == "log" else "time (s)", fontsize=8)
         ax.set_ylabel("fraction solved", fontsize=8)
-        ax.set_title(f"{domain} \u00b7 {group.label}", fontsize=9, loc="left")
+        ax.tick_params(labelsize=7)
+        ax.set_title(f"{domain} \u00b7 {group.label}", fontsize=8, loc="left")
         ax.spines[["top", "right"]].set_visible(False)
-    handles, labels = axes[0].get_legend_handles_labels()
-    for ax in axes[1:]:
+    handles, labels = [], []
+    for ax in axes[:len(groups)]:
         for h, lab in zip(*ax.get_legend_handles_labels()):
             if lab not in labels:
                 handles.append(h)
                 labels.append(lab)
-    fig.legend(handles, labels, loc="outside right upper", fontsize=6, frameon=False)
+    order = sorted(range(len(labels)), key=lambda i: planner_sort_key(labels[i]))
+    fig.legend([handles[i] for i in order], [labels[i] for i in order], loc="outside right upper", fontsize=7,
+               frameon=False)
     return save_figure(fig, out_dir, f"curves_{slug(domain)}", "curves", domain,
-                 f"Time to solve: fraction of runs solved within t seconds: {domain}")
+                       f"Time to solve: fraction of runs solved within t seconds"
+                       f"{' (log time axis where times span decades)' if log_axes else ''}: {domain}")
 
 
 def _compact(value: float) -> str:
@@ -326,6 +455,8 @@ def heatmap_figure(analysis: Analysis, metric: str, out_dir: Path) -> FigureFile
         ax.set_yticklabels(planners, fontsize=6)
         ax.set_title(f"{title} \u00b7 {Group('', model).label}", fontsize=8, loc="left")
         fig.colorbar(image, ax=ax, shrink=0.9).ax.tick_params(which="both", labelsize=6)
+    if metric == "flops":  # what the number counts, on the figure itself
+        fig.supxlabel(FLOPS_SHORT, fontsize=6, color="#444444")
     return save_figure(fig, out_dir, f"heatmap_{metric}", "heatmap", metric,
                  f"{title}, mean per run{' (log colour scale)' if log_scale else ''}; the engineered planners "
                  "(no LLM) are the same runs in every model's panel, shown there as that model's baselines")
