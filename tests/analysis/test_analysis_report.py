@@ -210,3 +210,18 @@ def test_cli_compare_and_errors(tmp_path, capsys):
     assert "no such file" in capsys.readouterr().err
     assert main(["compare", str(store), "adaptive", "nope"]) == 2
     assert "planner 'nope' is not in" in capsys.readouterr().err
+
+
+def test_embedded_model_runs_are_an_integration_check_left_out_of_comparisons(tmp_path):
+    recs = [run(p, "packing-3", s, "solved", 1.0 + s) for p in ("adaptive", "bilevel") for s in range(2)]
+    recs.append(run("adaptive-direct-poses", "packing-3", 0, "timeout", 45.0, "local:smollm2-135m", llm_calls=1,
+                    counters={"tokens_sampling_input": 900, "tokens_sampling_output": 64}))
+    store = write_store(tmp_path / "s.sqlite", recs)
+    analysis = analyze(load_runs(store))
+    assert [g.model for g in analysis.groups] == ["none"] and not analysis.notes
+    assert [r.planner for r in analysis.checks] == ["adaptive-direct-poses"]
+    text = write_report(store, tmp_path / "report").read_text()
+    assert "## Integration check (not compared)" in text
+    assert "| adaptive-direct-poses | packing-3 | local:smollm2-135m | 0 | timeout | 1 | 964 | 45.00 |" in text
+    assert "local:smollm2-135m" not in text.split("## Integration check")[1].split("## Domain")[1]
+    assert not list((tmp_path / "report" / "figures").glob("*smollm*"))

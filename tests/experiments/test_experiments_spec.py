@@ -138,3 +138,17 @@ def test_smoke_grid_is_offline_and_small():
     simulated = {r.planner.rsplit("-", 1)[-1] for r in runs if r.model.startswith("sim:")}
     assert {"pddl", "poses", "pddl+poses", "integrated", "model"} <= simulated  # every LLM component
     assert 0 < len(runs) <= 45
+
+
+def test_smoke_grid_compares_on_the_same_seeds_and_checks_the_local_model_briefly():
+    from llmtamp.analysis.analyze import INTEGRATION_CHECK_MODELS
+
+    runs = load_spec(CONFIGS / "smoke.toml").runs()
+    compared = [r for r in runs if r.model not in INTEGRATION_CHECK_MODELS]
+    assert {r.seed for r in compared} == {0, 1}
+    cells: dict = {}
+    for r in compared:
+        cells.setdefault((r.planner, r.domain, r.model), set()).add(r.seed)
+    assert all(seeds == {0, 1} for seeds in cells.values())  # no "planners ran different seeds" note
+    checks = [r for r in runs if r.model in INTEGRATION_CHECK_MODELS]
+    assert len(checks) == 1 and checks[0].time_limit_s <= 60  # a short check, not most of the wall time

@@ -30,6 +30,10 @@ from llmtamp.records import (
 log = logging.getLogger(__name__)
 
 NO_MODEL = "none"
+# Models whose runs are an integration check, not results: the embedded SmolLM2-135M ships so that every LLM code
+# path runs offline, and writes coherent text, not plans. Their runs are listed apart and left out of every
+# comparison, note and figure (a study of such a model proper names its GGUF file as local:/path/model.gguf).
+INTEGRATION_CHECK_MODELS = {"local:smollm2-135m": "the embedded SmolLM2-135M (llama.cpp)"}
 ALPHA = 0.05
 MIN_SUCCESS_FOR_TIME = 0.30
 
@@ -147,6 +151,7 @@ class Analysis:
     metrics: list[MetricRow] = field(default_factory=list)
     available_metrics: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    checks: list[RunRecord] = field(default_factory=list)  # runs of INTEGRATION_CHECK_MODELS, not compared
     alpha: float = ALPHA
     min_success: float = MIN_SUCCESS_FOR_TIME
 
@@ -192,8 +197,9 @@ def analyze(table: RunTable, *, alpha: float = ALPHA, min_success: float = MIN_S
     """Every table and test of the report, computed from the run table."""
     if not 0 < alpha < 1 or not 0 <= min_success <= 1:
         raise ConfigError(f"alpha must be in (0, 1) and min_success in [0, 1] (got {alpha}, {min_success})")
-    runs = _group_runs(table.records)
-    result = Analysis(table, list(runs), runs, alpha=alpha, min_success=min_success)
+    checks = [r for r in table.records if r.model in INTEGRATION_CHECK_MODELS]
+    runs = _group_runs([r for r in table.records if r.model not in INTEGRATION_CHECK_MODELS])
+    result = Analysis(table, list(runs), runs, alpha=alpha, min_success=min_success, checks=checks)
     result.available_metrics = [m for m, (_, _, cols) in METRICS.items() if any(c in table.present for c in cols)]
     for name in table.missing():
         log.debug("column %s missing from %s: counted as 0", name, table.source)

@@ -7,10 +7,11 @@ import logging
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from llmtamp.analysis.analyze import FLOPS_NOTE, METRICS, Analysis, Group, PairTest, analyze
+from llmtamp.analysis.analyze import FLOPS_NOTE, INTEGRATION_CHECK_MODELS, METRICS, Analysis, Group, PairTest, analyze
 from llmtamp.analysis.document import Block, Bullets, Details, Heading, Image, Paragraph, Table, to_html, to_markdown
 from llmtamp.analysis.load import load_runs
-from llmtamp.records import OUTCOMES
+from llmtamp.metrics import total_tokens
+from llmtamp.records import OUTCOMES, RunRecord
 
 if TYPE_CHECKING:  # figures imports matplotlib: only load it when drawing
     from llmtamp.analysis.figures import FigureFile
@@ -173,6 +174,22 @@ def _group_blocks(analysis: Analysis, group: Group) -> list[Block]:
     return blocks
 
 
+def _check_blocks(checks: list[RunRecord]) -> list[Block]:
+    """The integration-check runs, one row each: did the model load, answer, and how did the run end."""
+    models = sorted({r.model for r in checks})
+    return [
+        Heading(2, "Integration check (not compared)"),
+        Paragraph(f"Runs on {', '.join(f'{m} ({INTEGRATION_CHECK_MODELS[m]})' for m in models)} check that the LLM "
+                  "components run end to end on a model in this process: it loads, reads the prompts and answers. "
+                  "This model writes coherent text, not plans, so these runs are no result and are left out of "
+                  "every comparison, note and figure below."),
+        Table(["planner", "domain", "model", "seed", "outcome", "LLM calls", "tokens", "run time (s)", "error"],
+              [[r.planner, r.domain, r.model, str(r.seed), r.outcome, str(r.llm_calls), str(total_tokens(r)),
+                fmt_seconds(r.run_time_s), r.error[:120]] for r in sorted(checks, key=lambda r: r.run_id)],
+              [False, False, False, True, False, True, True, True, False]),
+    ]
+
+
 def _image(figure: FigureFile) -> Image:
     return Image(f"{FIGURES_DIR}/{figure.png.name}", figure.title, f"{FIGURES_DIR}/{figure.pdf.name}")
 
@@ -205,6 +222,8 @@ def report_blocks(analysis: Analysis, figures: list[FigureFile], header: list[Bl
             "planners do with such answers; they are not results of any real language model."))
     if analysis.notes:
         blocks += [Heading(2, "Notes"), Bullets(list(analysis.notes))]
+    if analysis.checks:
+        blocks += _check_blocks(analysis.checks)
     for domain in analysis.domains():
         blocks.append(Heading(2, f"Domain {domain}"))
         for group in (g for g in analysis.groups if g.domain == domain):
