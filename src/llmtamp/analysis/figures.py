@@ -187,22 +187,33 @@ def _wrap(text: str, chars: int) -> str:
     return "\n".join(lines + [line.rstrip()])
 
 
+def _axes_titles(ax) -> list:
+    """The title artists of an axes that hold text (left, centre or right)."""
+    from matplotlib.text import Text
+
+    texts = {ax.get_title(loc) for loc in ("left", "center", "right")} - {""}
+    return [c for c in ax.get_children() if isinstance(c, Text) and c.get_text() in texts]
+
+
+def _suptitle(fig: Figure):
+    """The artist of the figure's suptitle, or None (suptitles are among the figure's texts)."""
+    return next((t for t in fig.texts if fig.get_suptitle() and t.get_text() == fig.get_suptitle()), None)
+
+
 def _fit_titles(fig: Figure, renderer) -> bool:
     """Wrap every axes title that runs past its axes (or the canvas) and a suptitle wider than the canvas;
     True if one changed (the layout must then be drawn again)."""
     changed = False
     for ax in fig.axes:
-        for title in (ax.title, ax._left_title):
+        for title in _axes_titles(ax):
             text = title.get_text()
-            if not text:
-                continue
             box = title.get_window_extent(renderer)
             room = min(ax.get_window_extent(renderer).x1, fig.bbox.x1) - box.x0
             if box.width > room + 1 and room > 0:
                 flat = text.replace("\n", "")
                 title.set_text(_wrap(flat, max(8, int(len(flat) * room / box.width) - 1)))
                 changed = True
-    suptitle = fig._suptitle
+    suptitle = _suptitle(fig)
     if suptitle is not None and suptitle.get_window_extent(renderer).width > fig.bbox.width:
         flat = suptitle.get_text().replace("\n", "")
         suptitle.set_text(_wrap(flat, int(len(flat) * fig.bbox.width / suptitle.get_window_extent(renderer).width) - 2))
@@ -216,9 +227,11 @@ def layout_problems(fig: Figure, drawn: bool = False) -> list[str]:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.text import Text
 
-    if not drawn or not isinstance(fig.canvas, FigureCanvasAgg):
-        FigureCanvasAgg(fig).draw()
-    renderer = fig.canvas.get_renderer()
+    canvas = fig.canvas
+    if not drawn or not isinstance(canvas, FigureCanvasAgg):
+        canvas = FigureCanvasAgg(fig)
+        canvas.draw()
+    renderer = canvas.get_renderer()
     frame = fig.bbox.padded(1.0)
     problems = []
 
@@ -228,11 +241,11 @@ def layout_problems(fig: Figure, drawn: bool = False) -> list[str]:
     for ax in fig.axes:  # its tight box holds what it draws: ticks and their labels, titles, texts, annotations
         if ax.get_visible() and outside(ax.get_tightbbox(renderer)):
             problems.append(f"the axes {ax.get_title(loc='left') or ax.get_title()!r} (its labels) runs past the canvas")
-    for text in [*fig.texts, fig._suptitle, fig._supxlabel, *(t for lg in fig.legends for t in lg.get_texts())]:
+    for text in [*fig.texts, *(t for lg in fig.legends for t in lg.get_texts())]:  # suptitle, supxlabel too
         if isinstance(text, Text) and text.get_text().strip() and outside(text.get_window_extent(renderer)):
             problems.append(f"text {text.get_text()!r} outside the canvas")
-    titles = [t for ax in fig.axes for t in (ax.title, ax._left_title) if t.get_text()]
-    titles += [fig._suptitle] if fig._suptitle is not None else []
+    titles = [t for ax in fig.axes for t in _axes_titles(ax)]
+    titles += [t for t in (_suptitle(fig),) if t is not None]
     for legend in fig.legends:
         box = legend.get_window_extent(renderer)
         if outside(box):
