@@ -66,3 +66,20 @@ def test_report_of_a_csv_says_the_sweep_log_is_missing(tmp_path):
     assert "- Source: runs.csv (CSV, 3 runs;" in text and "No sweep log" in text
     assert "profile llmtamp (3 runs): every setting at the profile's value" in text
     assert json.loads((tmp_path / "report" / "stats.json").read_text())["success"][0]["n"] == 3
+
+
+def test_grid_rows_are_full_products_and_far_paths_are_file_names(tmp_path):
+    from analysis_fixtures import run, write_csv
+
+    from llmtamp.analysis.load import load_runs
+    from llmtamp.analysis.provenance import shown_path, what_ran
+
+    recs = [run(p, d, s, "solved", 1.0, time_limit_s=60) for p in ("adaptive", "bilevel") for d in ("blocked", "packing-3")
+            for s in (0, 1)]
+    recs += [run("adaptive", "rovers-2", s, "solved", 1.0, time_limit_s=60) for s in (0, 1)]
+    table = load_runs(write_csv(tmp_path / "runs.csv", recs))
+    grid = what_ran(table, tmp_path / "report")[-1]
+    assert grid.rows == [["adaptive, bilevel", "blocked, packing-3", "none", "0, 1", "60", "8"],
+                         ["adaptive", "rovers-2", "none", "0, 1", "60", "2"]]
+    assert shown_path("/somewhere/else/configs/smoke.toml", tmp_path / "study" / "report") == "smoke.toml"
+    assert shown_path(tmp_path / "specs" / "a.toml", tmp_path / "study" / "report") == "../specs/a.toml"

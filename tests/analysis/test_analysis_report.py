@@ -142,7 +142,7 @@ def test_time_numbers_equal_the_store(study):
 
 def _tiny(tmp_path):
     """Hand-built: adaptive solves all 10 seeds; adaptive-direct-pddl solves seeds 0-2 (30%), poses seeds 0-1."""
-    m = "local:smollm2-135m"
+    m = "local:/models/small.gguf"  # (local:smollm2-135m is an integration check, never compared)
     recs = [run("adaptive", "blocked", s, "solved", 1.0 + s) for s in range(10)]
     recs += [run("adaptive-direct-pddl", "blocked", s, "solved" if s < 3 else "gave_up", 10.0 * (s + 1), m)
              for s in range(10)]

@@ -98,8 +98,14 @@ def _iso(t: float) -> str:
 
 
 def shown_path(path: str | Path, report_dir: Path) -> str:
-    """A path as the report names it: relative to the folder the report sits in (a study's DIR), never absolute."""
-    return os.path.relpath(Path(path).absolute(), report_dir.absolute().parent)
+    """A path as the report names it, never absolute: relative to the folder the report sits in (a study's DIR)
+    when it is inside it or beside it, else its file name (a spec elsewhere: its hash and text are in the log)."""
+    relative = os.path.relpath(Path(path).absolute(), report_dir.absolute().parent)
+    return Path(path).name if relative.startswith(os.pardir + os.sep + os.pardir) else relative
+
+
+def _runs(n: int) -> str:
+    return f"{n} run" + ("" if n == 1 else "s")
 
 
 def _model_kind(model: str) -> str:
@@ -119,20 +125,25 @@ def _grids(records: list[RunRecord]) -> Table:
     cells: dict[tuple[str, str, str], list[RunRecord]] = defaultdict(list)
     for r in records:
         cells[(r.planner, r.domain, r.model)].append(r)
-    rows: dict[tuple, dict[str, set]] = {}
-    for (planner, domain, model), rs in cells.items():
-        key = (model, tuple(sorted({r.time_limit_s for r in rs})), tuple(sorted({r.seed for r in rs})))
-        row = rows.setdefault(key, {"planners": set(), "domains": set(), "runs": set()})
-        row["planners"].add(planner)
-        row["domains"].add(domain)
-        row["runs"].update(r.run_id or id(r) for r in rs)
     from llmtamp.analysis.analyze import domain_sort_key, planner_sort_key
 
+    # per (model, limits, seeds, domain): its planners; then domains with the same planners share a row, so a
+    # row is a full product (planners x domains x seeds), as a grid of the spec is
+    planners: dict[tuple, set[str]] = defaultdict(set)
+    for (planner, domain, model), rs in cells.items():
+        key = (model, tuple(sorted({r.time_limit_s for r in rs})), tuple(sorted({r.seed for r in rs})), domain)
+        planners[key].add(planner)
+    rows: dict[tuple, list[str]] = defaultdict(list)
+    for (model, limits, seeds, domain), names in planners.items():
+        rows[(model, limits, seeds, tuple(sorted(names, key=planner_sort_key)))].append(domain)
     body = []
-    for (model, limits, seeds), row in sorted(rows.items(), key=lambda kv: (kv[0][0] != "none", kv[0])):
-        body.append([", ".join(sorted(row["planners"], key=planner_sort_key)),
-                     ", ".join(sorted(row["domains"], key=domain_sort_key)), model,
-                     _seeds_text(seeds), ", ".join(f"{t:g}" for t in limits), str(len(row["runs"]))])
+    def order(kv: tuple) -> tuple:  # baselines first, then by model, limit, seeds and the first domain
+        (model, limits, seeds, _), domains = kv
+        return (model != "none", model, limits, seeds, min(domain_sort_key(d) for d in domains))
+
+    for (model, limits, seeds, names), domains in sorted(rows.items(), key=order):
+        body.append([", ".join(names), ", ".join(sorted(domains, key=domain_sort_key)), model, _seeds_text(seeds),
+                     ", ".join(f"{t:g}" for t in limits), str(len(names) * len(domains) * len(seeds))])
     return Table(["planners", "domains", "model", "seeds", "time limit (s)", "runs"], body,
                  [False, False, False, False, True, True])
 
@@ -156,7 +167,7 @@ def _settings_lines(records: list[RunRecord]) -> list[str]:
         try:
             defaults = make_settings(profile, {}).as_flat_dict()
         except LlmTampError:
-            lines.append(f"profile {profile!r} ({len(rs)} runs): not a profile of this code version")
+            lines.append(f"profile {profile!r} ({_runs(len(rs))}): not a profile of this code version")
             continue
         changed: dict[str, dict[str, int]] = defaultdict(lambda: defaultdict(int))
         for r in rs:
@@ -167,9 +178,9 @@ def _settings_lines(records: list[RunRecord]) -> list[str]:
             for key, value in settings.items():
                 if key in defaults and value != defaults[key]:
                     changed[key][json.dumps(value)] += 1
-        diff = "; ".join(f"{k} = {', '.join(f'{v} ({n} runs)' for v, n in sorted(vs.items()))}"
+        diff = "; ".join(f"{k} = {', '.join(f'{v} ({_runs(n)})' for v, n in sorted(vs.items()))}"
                          for k, vs in sorted(changed.items()))
-        lines.append(f"profile {profile} ({len(rs)} runs): "
+        lines.append(f"profile {profile} ({_runs(len(rs))}): "
                      + (f"settings other than the profile's: {diff}" if diff else "every setting at the profile's value"))
     return lines
 
