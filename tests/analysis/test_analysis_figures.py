@@ -70,3 +70,11 @@ def test_no_log_axis_when_times_do_not_span_decades(tmp_path):
     figures = write_figures(analyze(load_runs(write_store(tmp_path / "s.sqlite", recs))), tmp_path / "f")
     (curves,) = [f for f in figures if f.kind == "curves"]
     assert "log" not in curves.title and not curves.problems
+
+
+def test_log_time_axis_labels_do_not_overlap(tmp_path):
+    # 1.6 s to a 60 s limit: under two decades, where matplotlib's default log labels crowd each other
+    recs = [run(p, "blocked", s, "solved", 1.6 + 10 * s, time_limit_s=60) for p in ("adaptive", "bilevel") for s in range(2)]
+    figures = write_figures(analyze(load_runs(write_store(tmp_path / "s.sqlite", recs))), tmp_path / "f")
+    (curves,) = [f for f in figures if f.kind == "curves"]
+    assert "log time axis" in curves.title and not curves.problems, curves.problems

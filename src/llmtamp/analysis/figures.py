@@ -21,6 +21,7 @@ from matplotlib import colormaps
 from matplotlib.colors import LogNorm, Normalize
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from llmtamp.analysis.analyze import FLOPS_SHORT, METRICS, Analysis, Group, planner_sort_key
 from llmtamp.errors import ConfigError
@@ -241,6 +242,12 @@ def layout_problems(fig: Figure, drawn: bool = False) -> list[str]:
     for ax in fig.axes:  # its tight box holds what it draws: ticks and their labels, titles, texts, annotations
         if ax.get_visible() and outside(ax.get_tightbbox(renderer)):
             problems.append(f"the axes {ax.get_title(loc='left') or ax.get_title()!r} (its labels) runs past the canvas")
+        low, high = sorted(ax.get_xlim())
+        ticks = [t.get_window_extent(renderer) for t in ax.xaxis.get_ticklabels(which="both")
+                 if ax.get_visible() and t.get_visible() and t.get_text() and low <= t.get_position()[0] <= high]
+        ticks.sort(key=lambda b: b.x0)
+        if any(a.x1 > b.x0 for a, b in zip(ticks, ticks[1:])):
+            problems.append(f"tick labels of the axes {ax.get_title(loc='left')!r} overlap")
     for text in [*fig.texts, *(t for lg in fig.legends for t in lg.get_texts())]:  # suptitle, supxlabel too
         if isinstance(text, Text) and text.get_text().strip() and outside(text.get_window_extent(renderer)):
             problems.append(f"text {text.get_text()!r} outside the canvas")
@@ -392,6 +399,9 @@ def curves_figure(analysis: Analysis, domain: str, out_dir: Path) -> FigureFile:
         if solved and horizon / min(solved) > LOG_TIME_SPAN:  # times span decades: a linear axis crowds them
             start, log_axes = min(solved) / 1.5, True
             ax.set_xscale("log")
+            ax.xaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))  # 1 2 5 10 20 50 ... seconds
+            ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+            ax.xaxis.set_minor_formatter(NullFormatter())
         for planner, seeds in by_planner.items():
             times = sorted(max(r.run_time_s, start) for r in seeds.values() if r.outcome == "solved")
             xs = [start] + [t for t in times for _ in (0, 1)] + [horizon]
