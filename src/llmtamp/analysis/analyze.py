@@ -30,6 +30,10 @@ from llmtamp.records import (
 log = logging.getLogger(__name__)
 
 NO_MODEL = "none"
+# Models whose runs are an integration check, not results: the embedded SmolLM2-135M ships so that every LLM code
+# path runs offline, and writes coherent text, not plans. Their runs are listed apart and left out of every
+# comparison, note and figure (a study of such a model proper names its GGUF file as local:/path/model.gguf).
+INTEGRATION_CHECK_MODELS = {"local:smollm2-135m": "the embedded SmolLM2-135M (llama.cpp)"}
 ALPHA = 0.05
 MIN_SUCCESS_FOR_TIME = 0.30
 
@@ -116,6 +120,12 @@ METRICS = {
                tuple(f"tokens_{r}_{k}" for r in TOKEN_ROLES for k in TOKEN_KINDS)),
     "flops": ("~FLOPs used", True, ("flops_estimate",)),
 }
+# What "~FLOPs" counts (llmtamp.metrics), said wherever the numbers are shown (Usage tables, the heatmap)
+FLOPS_NOTE = ("~FLOPs is the paper's approximation, not a measurement: for LLM planners 2 x tokens x 1e10 (1e10 "
+              "active parameters assumed for every model, so on the simulated LLM or SmolLM2 it is a token count in "
+              "FLOP units, not the compute of the model that answered); for engineered planners the run's CPU "
+              "seconds x 5e10 (one core's peak rate, a ceiling).")
+FLOPS_SHORT = "~FLOPs: LLM planners 2 x tokens x 1e10, engineered planners CPU s x 5e10 (estimates, not measured)"
 # Metrics an older store (schema_version < 3) cannot give under the paper's definitions: its samples_used
 # counted every stream output, and it has no MODEL / INTEGRATED / refinement-feedback counters.
 NOT_IN_OLD_STORES = ("samples_used", "model_failures", "integrated_values_used")
@@ -141,6 +151,7 @@ class Analysis:
     metrics: list[MetricRow] = field(default_factory=list)
     available_metrics: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    checks: list[RunRecord] = field(default_factory=list)  # runs of INTEGRATION_CHECK_MODELS, not compared
     alpha: float = ALPHA
     min_success: float = MIN_SUCCESS_FOR_TIME
 
@@ -186,8 +197,9 @@ def analyze(table: RunTable, *, alpha: float = ALPHA, min_success: float = MIN_S
     """Every table and test of the report, computed from the run table."""
     if not 0 < alpha < 1 or not 0 <= min_success <= 1:
         raise ConfigError(f"alpha must be in (0, 1) and min_success in [0, 1] (got {alpha}, {min_success})")
-    runs = _group_runs(table.records)
-    result = Analysis(table, list(runs), runs, alpha=alpha, min_success=min_success)
+    checks = [r for r in table.records if r.model in INTEGRATION_CHECK_MODELS]
+    runs = _group_runs([r for r in table.records if r.model not in INTEGRATION_CHECK_MODELS])
+    result = Analysis(table, list(runs), runs, alpha=alpha, min_success=min_success, checks=checks)
     result.available_metrics = [m for m, (_, _, cols) in METRICS.items() if any(c in table.present for c in cols)]
     for name in table.missing():
         log.debug("column %s missing from %s: counted as 0", name, table.source)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import signal
+import time
 from pathlib import Path
 
 from llmtamp.commands.arguments import path
@@ -55,10 +56,11 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
                    help="run again the stored runs whose outcome is error (e.g. after setting a missing key)")
 
 
-def _run(args: argparse.Namespace, db: Path) -> int:
+def _run(args: argparse.Namespace, db: Path, shown: Path) -> int:
+    """Run the sweep into `db` (`shown`: the path as the user gave it, for the `results:` line on stdout)."""
     from rich.console import Console
 
-    from llmtamp.experiments.display import summary_table
+    from llmtamp.experiments.display import print_summary
     from llmtamp.experiments.spec import load_spec
     from llmtamp.experiments.sweep import run_sweep
 
@@ -70,10 +72,16 @@ def _run(args: argparse.Namespace, db: Path) -> int:
     # a polite kill (SIGTERM) stops the runs and leaves the store as consistent as a SIGKILL does
     signal.signal(signal.SIGTERM, signal.default_int_handler)
     console = Console(stderr=True)
+    started = time.time()
     result = run_sweep(spec, db, args.executor, args.workers, args.scheduler, not args.no_progress, console,
                        retry_errors=args.retry_errors)
+    from llmtamp.analysis.provenance import log_sweep  # what the report's "What was run" reads
+
+    log_sweep(db, args.spec, started, time.time(), workers=args.workers or spec.workers, executor=args.executor,
+              ran=result.ran, resumed=result.skipped)
     records = result.records
-    console.print(summary_table(records, f"{spec.name}: {result.ran} run now, {result.skipped} resumed"))
+    print_summary(console, records, f"{spec.name}: {result.ran} run now, {result.skipped} resumed")
+    print(f"results: {shown} ({len(records)} runs)", flush=True)
     errors = sum(r.outcome == "error" for r in records)
     if errors:  # a crash, a kill by the kernel or an exception: the sweep did not measure what it was asked to
         console.print(f"[red]{errors} of {len(records)} runs ended in error (their `error` column says why); "
@@ -84,18 +92,27 @@ def _run(args: argparse.Namespace, db: Path) -> int:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    return _run(args, Path(args.db).absolute())
+    code = _run(args, Path(args.db).absolute(), Path(args.db))
+    print(f"report: llmtamp report {args.db} --out DIR")
+    return code
 
 
 def _study(args: argparse.Namespace) -> int:
     out = Path(args.out).absolute()
-    code = _run(args, out / "results.sqlite")
+    code = _run(args, out / "results.sqlite", Path(args.out) / "results.sqlite")
     try:
         from llmtamp.analysis import write_report
     except ImportError as exc:
         raise ConfigError(f"study: the report needs llmtamp.analysis.write_report ({exc})") from exc
-    write_report(out / "results.sqlite", out / "report", write_json=True)
+    md = write_report(out / "results.sqlite", out / "report", write_json=True)
+    print(f"report: {Path(args.out) / 'report' / md.name} (+ .html, {_figure_count(md.parent)} figures)")
     return code
+
+
+def _figure_count(report_dir: Path) -> int:
+    from llmtamp.analysis.report import FIGURES_DIR
+
+    return len(list((report_dir / FIGURES_DIR).glob("*.png")))
 
 
 def _status(args: argparse.Namespace) -> int:
@@ -109,11 +126,11 @@ def _status(args: argparse.Namespace) -> int:
         records = store.records()
     from rich.console import Console
 
-    from llmtamp.experiments.display import summary_table
+    from llmtamp.experiments.display import print_summary
 
     outcomes = ", ".join(f"{o} {n}" for o, n in status["by_outcome"].items()) or "none yet"
     console = Console()
-    console.print(summary_table(records, f"{args.db}"))
+    print_summary(console, records, f"{args.db}")
     console.print(f"{status['done']}/{status['total']} runs done ({outcomes})")
     return 0
 
