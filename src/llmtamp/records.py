@@ -37,8 +37,10 @@ SAMPLING_FAILURES = (
 )
 MODEL_FAILURES = ("refused", "format", "probe", "conditional_effects")
 # LLM events that are not failures of an answer: refinement-failure texts given to the planner (the reference's
-# num_backtracking_failures) and INTEGRATED values that bound a '#' object / were rejected by the local checks
-LLM_EVENTS = ("backtracking_feedback", "integrated_values_used", "integrated_values_rejected")
+# num_backtracking_failures), INTEGRATED values that bound a '#' object / were rejected by the local checks, and
+# values the engineered sampler gave for '#' objects an accepted INTEGRATED answer left out
+LLM_EVENTS = ("backtracking_feedback", "integrated_values_used", "integrated_values_rejected",
+              "integrated_values_engineered")
 
 
 def _counter_fields() -> list[str]:

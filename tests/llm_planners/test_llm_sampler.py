@@ -239,9 +239,13 @@ def test_a_rover_target_out_of_reach_is_exhausted_without_a_request(profile):
     domain = make_domain("rovers-2", 1)  # v0 starts in the other room from o1 (the issue-15 starvation case)
     assert out_of_reach(domain.streams.geometry, "v0", "o1", IMAGE_RANGE)
     assert list(domain.streams.stream_map()["obj-inv-visible"].fn("v0", "o1")) == []  # the engineered sampler
-    model = ScriptedModel([f"{HEADER}\nnone"])
+    model = ScriptedModel([f"{HEADER}\nnone"] * 2)
     sampler = LlmSampler(domain.llm_samplers["obj-inv-visible"], domain, model, FailureCounters(), "direct", 0,
-                         protocol=make_settings(profile).protocol)
+                         protocol=make_settings(profile, {"protocol.sight_facts": "named"}).protocol)
+    if profile == "paper":  # protocol.sight_requests = 1: asked once, as the reference's one batch, then exhausted
+        assert list(sampler.generate("v0", "o1")) == [None]
+        assert len(model.chats[0].turns) == 1
+        return
     assert list(sampler.generate("v0", "o1")) == []
     assert model.chats == []
     assert next(sampler.generate("v0", "o0")) is None  # a reachable target is asked (the script says none)

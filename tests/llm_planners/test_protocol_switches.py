@@ -180,11 +180,12 @@ def test_rover_requests_ask_the_reference_numbers_and_read_positions(stream, cou
     inst = make_domain("rovers-2", 0, "adaptive")
     rover = sorted(inst.scene.starts)[0]
     target = "lander" if stream == "com-inv-visible" else sorted(inst.scene.objectives)[0]
-    sampler, model, counters = _sampler("rovers-2", stream, "paper", ["Positions:\n(0.1 0.2)\n(9.0 9.0)"])
+    sampler, model, counters = _sampler("rovers-2", stream, "paper", ["Positions:\n(0.1 0.2)\n(9.0 9.0)"],
+                                        **{"protocol.sight_facts": "named"})
     next(sampler.generate(rover, target))
     chat = model.chats[0]
     assert f"Give {count} " in chat.system and "Positions:" in chat.system and "Fixed obstacles" in chat.system
-    assert "Target point: (" in chat.turns[0]["user"]  # the reference's {target_point} bug stays fixed
+    assert "Target point: (" in chat.turns[0]["user"]  # sight_facts = named: the {target_point} bug fixed
     assert counters.sampling["format"] == 0 and sum(counters.sampling.values()) >= 1  # (9, 9) is off the floor
 
 

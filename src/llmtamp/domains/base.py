@@ -49,6 +49,10 @@ class LlmSamplerSpec:
     # part of its system prompt (the fixed obstacles' AABBs on Rovers, nothing for placements).
     reference_request: Callable[[tuple], str] | None = None
     reference_scene: str = ""
+    # The reference's request and scene text with its bugs (protocol.sight_facts = reference): Rovers' literal
+    # `{target_point}` placeholder and its unnamed obstacle boxes. None: the domain's sampler had none.
+    verbatim_request: Callable[[tuple], str] | None = None
+    verbatim_scene: str = ""
     request_size: str = "placements_per_request"  # the ProtocolSettings field: candidates asked per request
     # True for inputs that provably have no value (the engineered sampler exhausts them at once): the LLM
     # sampler's generator then ends without a request. None: every instance is asked.

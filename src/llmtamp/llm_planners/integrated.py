@@ -10,7 +10,11 @@ pass wait in a `ProposalQueue` until the engine evaluates their stream instance:
 the engineered streams so that they yield queued proposals first (newest first), so the engine binds the plan's
 '#' objects to the LLM's values; under `protocol.integrated_values = llm_then_engineered` they fall back to the
 engineered sampler when no proposal is queued, under `llm_only` (the reference, which substituted the LLM's
-values into the task) they never do. Values used and rejected are counted (`llm_integrated_values_*`).
+values into the task) they never do. A '#' value the plan uses but the answer leaves out is a `no_samples`
+rejection under `protocol.unlisted_values = reject`; under `engineered` (the reference, whose reader accepted a
+plan without a `--Poses--:` section, or with a one-line one, which it skipped) it stays optimistic and the
+engineered sampler binds it. Values used, rejected and engineered for left-out objects are counted
+(`llm_integrated_values_*`).
 
 Answer formats (`protocol.answer_format`; each is read whichever was asked for), after `--Plan--:` with one
 ground action per line:
@@ -85,21 +89,28 @@ def proposal_streams(domain: DomainInstance, queue: ProposalQueue, planner: Inte
             fallback = None
             while True:
                 item = queue.pop(_stream, names)
-                if not fallback_allowed:
+                # an instance an accepted answer left without a value is the engineered sampler's under
+                # unlisted_values = engineered, whatever integrated_values says
+                unlisted = (_stream, names) in planner.unlisted
+                if not (fallback_allowed or unlisted):
                     planner.keep_optimistic(_stream, names)
                 if item is not None:
                     planner.counters.llm_count("integrated_values_used")
                     yield [item]
                     continue
-                if not fallback_allowed:
+                if not (fallback_allowed or unlisted):
                     yield []  # only the LLM gives these values: wait for its next proposal
                     continue
                 if fallback is None:
                     fallback = _engineered.make(*values)
                 try:
-                    yield next(fallback)
+                    batch = next(fallback)
                 except StopIteration:
                     yield []  # engineered sampler exhausted: only new proposals can still come
+                    continue
+                if batch:
+                    planner.counters.llm_count("integrated_values_engineered", len(batch))
+                yield batch
 
         out[stream] = from_list_gen_fn(gen)
     return out
@@ -152,6 +163,8 @@ class IntegratedPlanner(LlmTaskPlanner):
         self.specs: dict[str, LlmSamplerSpec] = dict(domain.llm_samplers)
         self.queue = ProposalQueue()
         self._pending: list[tuple[str, tuple[str, ...], tuple]] = []
+        self._pending_unlisted: set[tuple[str, tuple[str, ...]]] = set()
+        self.unlisted: set[tuple[str, tuple[str, ...]]] = set()  # (stream, inputs) the engineered sampler binds
 
     def stream_overrides(self) -> dict[str, StreamFn]:
         return proposal_streams(self.instance, self.queue, self)
@@ -242,7 +255,7 @@ class IntegratedPlanner(LlmTaskPlanner):
 
     def initial_prompt(self, domain: Domain, problem: Problem, ground: list[str]) -> str:
         return render(
-            "integrated_problem", previous=self.previous_failures(), geometry=self.instance.geometry_text(),
+            "integrated_problem", previous=self.previous_failures("integrated_previous_failure"), geometry=self.instance.geometry_text(),
             values=self._real_values_text(problem), open_values=self._open_values_text(problem),
             **task_text.problem_fields(problem, ground),
         )
@@ -262,13 +275,20 @@ class IntegratedPlanner(LlmTaskPlanner):
         accepted: dict[tuple, tuple] = {}
         answered: set[tuple] = set()  # value lines given (accepted or not) per stream result
         items, format_errors, has_section = read_values(reply.text)
-        if not has_section and needed:
+        engineered = self.protocol.unlisted_values == "engineered"
+        if engineered and len(items) + len(format_errors) <= 1:
+            # the reference's reader skips a values section of one line (and has none to read without one):
+            # every '#' value of the plan is left to the engineered sampler
+            if needed:
+                self.counters.sampling_failure("no_samples")  # its num_no_samples_returned
+            items, format_errors, has_section = [], [], False
+        if not has_section and needed and not engineered:
             used = ", ".join(r.outputs[0] for r in needed.values())
             failures.append(("no_samples", f"the answer has no {self.values_header()} section, but the plan uses {used}"))
         failures += [("format", e) for e in format_errors]
         for names, nums in items:
             self._check_value(names, nums, accepted, answered, failures)
-        if has_section:
+        if has_section and not engineered:
             for outs, r in needed.items():
                 if outs not in answered:
                     failures.append(("no_samples", f"no acceptable value for {outs[0]} = {r.instance.stream.name}({' '.join(r.instance.inputs)})"))
@@ -278,7 +298,10 @@ class IntegratedPlanner(LlmTaskPlanner):
             self.counters.llm_count("integrated_values_rejected", len(failures))
             text = "\n".join(f"- {m}" for _, m in failures)
             return PlanCheck("values", verdict.plan, feedback=render("integrated_feedback_values", failures=text))
-        self._pending = [(needed[o].instance.stream.name, needed[o].instance.inputs, accepted[o]) for o in needed]
+        self._pending = [(needed[o].instance.stream.name, needed[o].instance.inputs, accepted[o]) for o in needed
+                         if o in accepted]
+        self._pending_unlisted = {(r.instance.stream.name, r.instance.inputs) for o, r in needed.items()
+                                  if o not in accepted}  # empty unless unlisted_values = engineered
         return verdict
 
     def values_header(self) -> str:
@@ -326,7 +349,9 @@ class IntegratedPlanner(LlmTaskPlanner):
     def accepted(self, check: PlanCheck) -> None:
         for stream, inputs, outputs in self._pending:
             self.queue.put(stream, inputs, outputs)
+        self.unlisted |= self._pending_unlisted
         self._pending = []
+        self._pending_unlisted = set()
 
 
 def read_values(text: str) -> tuple[list[tuple[tuple[str, ...], tuple[float, ...]]], list[str], bool]:

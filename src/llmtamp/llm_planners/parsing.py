@@ -3,7 +3,8 @@
 Answers are free text with reasoning, then one or more sections introduced by a header line
 (`--Plan--:`, `--Poses--:`, `Placements:` ...). Headers are matched by their letters only, so markdown
 decoration (`**--Plan--:**`, `### Plan:`) does not matter; the *last* occurrence of a header wins, because
-models often quote the header while reasoning before the final answer. A section runs until the next
+models often quote the header while reasoning before the final answer (samplers may read every occurrence
+instead: `protocol.sampler_drafts`). A section runs until the next
 header line or the end of the text; code fences and blank lines inside it are skipped.
 
 Nothing here raises anything but `MissingSection` (a ParseError: the header is absent, which the
@@ -62,20 +63,27 @@ def quote(line: str) -> str:
     return s if len(s) <= _MAX_LINE else s[: _MAX_LINE - 3] + "..."
 
 
-def section_lines(text: str, header: str) -> list[str]:
-    """The non-empty lines of the last `header` section of `text` (raises MissingSection)."""
+def section_lines(text: str, header: str, every: bool = False) -> list[str]:
+    """The non-empty lines of the last `header` section of `text` (raises MissingSection); `every`: of all
+    its sections, in order (several drafts in one answer, which the reference's sampler reader all read)."""
     if not isinstance(text, str):
         raise MissingSection(header)
     want = _key(header)
     lines = text.splitlines()
-    start = None
-    first_rest = ""
+    starts: list[tuple[int, str]] = []
     for i, line in enumerate(lines):
         h = _header_of(line)
         if h is not None and h[0] == want:
-            start, first_rest = i, h[1]
-    if start is None:
+            starts.append((i, h[1]))
+    if not starts:
         raise MissingSection(header)
+    out: list[str] = []
+    for start, first_rest in starts if every else starts[-1:]:
+        out += _section_body(lines, start, first_rest)
+    return out
+
+
+def _section_body(lines: list[str], start: int, first_rest: str) -> list[str]:
     out = [first_rest] if first_rest else []
     for line in lines[start + 1:]:
         h = _header_of(line)
@@ -140,12 +148,13 @@ def parse_numbers(text: str) -> tuple[float, ...] | None:
     return tuple(values)
 
 
-def parse_number_tuples(text: str, header: str, n_fields: int) -> tuple[list[tuple[float, ...]], list[str]]:
-    """Tuples of exactly `n_fields` numbers, one per line of the last `header` section, and one
-    format-error message per line that is not such a tuple. Raises MissingSection without the header."""
+def parse_number_tuples(text: str, header: str, n_fields: int, every: bool = False) -> tuple[list[tuple[float, ...]], list[str]]:
+    """Tuples of exactly `n_fields` numbers, one per line of the last `header` section (`every`: of all of
+    them), and one format-error message per line that is not such a tuple. Raises MissingSection without the
+    header."""
     values: list[tuple[float, ...]] = []
     errors: list[str] = []
-    for line in section_lines(text, header):
+    for line in section_lines(text, header, every):
         item = _strip_item(line)
         nums = parse_numbers(item)
         if nums is None:

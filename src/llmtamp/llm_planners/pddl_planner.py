@@ -2,7 +2,9 @@
 
 Each planning call opens a new chat (system prompt: the compiled domain and the rules; first message: objects,
 initial state, goal literals and the translator's ground actions, plus the refinement failures the algorithm
-reported since the last call, if the protocol passes them on). When the translator finds no reachable action
+reported since the last call, if the protocol passes them on; under `protocol.repeat_refinement_failure`, as
+the reference's `error_str_backtracking`, the latest failure instead opens every later chat until a new one
+replaces it). When the translator finds no reachable action
 instance the call ends without asking the model (a relaxed-reachability proof, as the reference's
 `instantiate_task` returning None). Every answer is checked (invalid action, then `validate_plan` on the
 optimistic task) and the failure is fed back in the same chat, for up to `llm.max_rounds` answers (0: until the
@@ -141,7 +143,10 @@ class LlmTaskPlanner(TaskPlanner):
             text += "\nThe plan that failed:\n" + "\n".join(task_text.action_text(*a) for a in self.last_plan)
         if self.protocol.culprit_hint:
             text += "\n" + CULPRIT_HINT
-        self.pending_failures = (self.pending_failures + [text])[-MAX_CARRIED_FAILURES:]
+        if self.protocol.repeat_refinement_failure:
+            self.pending_failures = [text]  # the latest failure replaces the one before (and stays)
+        else:
+            self.pending_failures = (self.pending_failures + [text])[-MAX_CARRIED_FAILURES:]
 
     def close(self) -> None:
         self.grounder.close()
@@ -151,11 +156,16 @@ class LlmTaskPlanner(TaskPlanner):
         return render("pddl_system", give_up=give_up_text(self.protocol),
                       **task_text.domain_fields(domain, notes=self.protocol.prompt_hints))
 
-    def previous_failures(self) -> str:
+    def previous_failures(self, more: str = "") -> str:
+        """The refinement failures this chat opens with (counted once per chat); `more`: a template the
+        component adds under protocol.repeat_refinement_failure (INTEGRATED: new '#' values may be given)."""
         if not self.pending_failures:
             return ""
         self.counters.llm_count("backtracking_feedback")
-        return render("pddl_previous_failure", failures="\n".join(f"- {t}" for t in self.pending_failures))
+        text = render("pddl_previous_failure", failures="\n".join(f"- {t}" for t in self.pending_failures))
+        if more and self.protocol.repeat_refinement_failure:
+            text += render(more)
+        return text
 
     def initial_prompt(self, domain: Domain, problem: Problem, ground: list[str]) -> str:
         return render("pddl_problem", previous=self.previous_failures(), **task_text.problem_fields(problem, ground))
@@ -192,7 +202,8 @@ class LlmTaskPlanner(TaskPlanner):
             max_output_tokens=self.max_output_tokens,
         )
         text = self.initial_prompt(domain, problem, ground)
-        self.pending_failures = []
+        if not self.protocol.repeat_refinement_failure:
+            self.pending_failures = []  # told once; under repeat_refinement_failure every later chat opens with it
         answers = 0
         while True:
             if left() <= 0:

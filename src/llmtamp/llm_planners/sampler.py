@@ -8,9 +8,12 @@ the inputs (the spec's own description: object or target with its position, the 
 limits, target point and range), together with the values accepted and rejected since the previous request,
 and asks for `protocol.placements_per_request` (imaging_/communication_per_request on Rovers) candidates. Every
 candidate passes the engineered sampler's local checks (`LlmSamplerSpec.check`); each failure is counted by
-its reason. The generator never ends by itself (the reference stopped after one batch, see
-background/llm_planners.md §9.2): it keeps asking while the engine keeps calling, and stops asking once the
-run's deadline has passed; an instance the domain proves has no value (`LlmSamplerSpec.exhausted`: on Rovers a
+its reason. The successes reported back are the previous answer's candidates that passed (`protocol.
+sampler_successes = candidates`) or, as the reference, the running list of every value the engine has taken
+from this chat so far, for every input (`consumed`: where earlier objects were actually put). The generator keeps asking while the engine keeps calling, and stops asking once the run's deadline has
+passed (under `protocol.sight_requests = N` a Rovers instance ends after N requests: the reference's ended
+after one, background/llm_planners.md §9.2; `protocol.sight_facts = reference` sends its request text with the
+`{target_point}` placeholder unfilled and the obstacles unnamed); an instance the domain proves has no value (`LlmSamplerSpec.exhausted`: on Rovers a
 target out of the rover's reach, the engineered sampler's own test) ends at once, without a request. A provider that failed for good (ProviderError after the retries, TokenLimitError)
 ends the run at once: the error goes up through the engine, which passes LLM failures on.
 
@@ -20,6 +23,9 @@ Answer formats (`protocol.answer_format`; an answer in either format is read, wh
   of the asked fields: `(x, y, yaw)` for placements, `(x, y)` for rover positions (the heading faces the target);
 - `reference`: placements under `Placements:` as `(surface_index, yaw, x, y)`, the index into the request's
   numbered surface list (always 0: one surface per request); rover positions under `Positions:` as `(x y)`.
+
+An answer with several sections under the header (drafts) is read from its last one
+(`protocol.sampler_drafts = last`) or from all of them, in order (`all`, the reference).
 
 `none` alone under the header means "no value exists" (counted as sampling failure `refused`). No header
 or an empty section is `no_samples`; an unreadable line is `format`.
@@ -91,6 +97,7 @@ class Verdict:
     """What one answer gave: the locally valid outputs and the feedback lines for the next request."""
 
     outputs: list[tuple] = field(default_factory=list)
+    shown: list[str] = field(default_factory=list)  # each output as the model wrote it, with its input
     feedback: list[str] = field(default_factory=list)
     refused: bool = False
 
@@ -131,8 +138,13 @@ class LlmSampler:
         self.layout = layouts[0]
         self.fields = self.layout.fields
         self.reference_prompts = not self.protocol.prompt_hints and spec.reference_request is not None
+        sight = self.task == "sight"
+        self.verbatim = sight and self.protocol.sight_facts == "reference" and spec.verbatim_request is not None
+        self.max_requests = self.protocol.sight_requests if sight else 0  # per instance; 0: no limit
         self.chat: Chat | None = None  # started on the first request
         self.feedback: list[str] = []
+        self.consumed: list[str] = []  # values the engine took so far (sampler_successes = consumed)
+        self.report_candidates = self.protocol.sampler_successes == "candidates"
         self.requests = 0
         self.per_input: Counter[str] = Counter()
 
@@ -142,7 +154,8 @@ class LlmSampler:
         common = dict(header=self.layout.header, n=len(self.fields), fields=", ".join(self.fields), example=example,
                       count=self.candidates)
         if self.reference_prompts:
-            return render(f"sampler_system_reference_{self.task}", scene=self.spec.reference_scene, **common)
+            scene = self.spec.verbatim_scene if self.verbatim else self.spec.reference_scene
+            return render(f"sampler_system_reference_{self.task}", scene=scene, **common)
         task = self.task  # the domain says which prompt its values need
         return render(
             "sampler_system",
@@ -159,11 +172,14 @@ class LlmSampler:
         earlier = self.per_input[key] - 1
         feedback = self.feedback[-MAX_FEEDBACK:]
         skipped = len(self.feedback) - len(feedback)
+        block = ""
+        if self.consumed:
+            block = "\n".join(["Values the planner has used so far (input: value):",
+                               *("- " + line for line in self.consumed)]) + "\n"
         if feedback:
-            head = "Results since the previous request" + (f" (the {skipped} oldest left out)" if skipped else "") + ":"
-            block = "\n".join([head, *("- " + line for line in feedback)]) + "\n"
-        else:
-            block = ""
+            head = ("Results since the previous request" if self.report_candidates else "Rejected in the previous answer")
+            head += (f" (the {skipped} oldest left out)" if skipped else "") + ":"
+            block += "\n".join([head, *("- " + line for line in feedback)]) + "\n"
         repeat = (
             f"This input was requested {earlier} time(s) before: the values accepted for it then failed later "
             "in planning, so propose different ones.\n"
@@ -173,6 +189,8 @@ class LlmSampler:
         self.feedback = []
         reference = self.spec.reference_request  # not None whenever reference_prompts is set
         describe = reference if self.reference_prompts and reference is not None else self.spec.describe_request
+        if self.verbatim and self.spec.verbatim_request is not None:
+            describe = self.spec.verbatim_request
         return render(
             "sampler_request",
             feedback=block,
@@ -196,9 +214,10 @@ class LlmSampler:
         verdict = Verdict()
         label = _label(inputs)
         header = self.layout.header
+        every = self.protocol.sampler_drafts == "all"
         for layout in self.layouts:
             try:
-                lines = section_lines(text, layout.header)
+                lines = section_lines(text, layout.header, every)
                 break
             except MissingSection:
                 continue
@@ -211,7 +230,7 @@ class LlmSampler:
             verdict.refused = True
             verdict.feedback.append(f"for {label}: you answered that no value exists; the planner still needs one, try other regions")
             return verdict
-        values, errors = parse_number_tuples(text, layout.header, len(layout.fields))
+        values, errors = parse_number_tuples(text, layout.header, len(layout.fields), every)
         if not values and not errors:
             self.counters.sampling_failure("no_samples")
             verdict.feedback.append(f"for {label}: your '{header}' section was empty")
@@ -244,14 +263,17 @@ class LlmSampler:
             self._fail(verdict, reason, f"for {label}: {shown} rejected: {reason.replace('_', ' ')}: {quote(message)}")
             return
         verdict.outputs.append(tuple(outputs))
-        verdict.feedback.append(f"for {label}: {shown} accepted locally")
+        verdict.shown.append(f"{label}: {shown}")
+        if self.report_candidates:
+            verdict.feedback.append(f"for {label}: {shown} accepted locally")
 
     # ---- the dialog -------------------------------------------------------------------------------------
     def out_of_time(self) -> bool:
         return self.deadline is not None and time.monotonic() >= self.deadline
 
-    def ask(self, inputs: tuple) -> list[tuple]:
-        """One request for `inputs`; the locally valid outputs of the answer (possibly none)."""
+    def ask(self, inputs: tuple) -> list[tuple[tuple, str]]:
+        """One request for `inputs`; the locally valid outputs of the answer (possibly none), each with its
+        text for the consumed-values list."""
         if self.chat is None:
             self.chat = self.model.start_chat(self.system_prompt(), mode=self.mode, seed=self.seed, role="sampling",
                                               max_output_tokens=self.max_output_tokens)
@@ -263,18 +285,28 @@ class LlmSampler:
             raise
         verdict = self.evaluate(inputs, reply.text)
         self.feedback.extend(verdict.feedback)
-        return verdict.outputs
+        return list(zip(verdict.outputs, verdict.shown))
 
     def generate(self, *inputs) -> Iterator[tuple | None]:
         """The stream generator: one valid value per call, a new request whenever the queue is empty; nothing
         at all (no request) for an instance the spec proves has no value (`LlmSamplerSpec.exhausted`)."""
-        if self.spec.exhausted is not None and self.spec.exhausted(tuple(inputs)):
-            return
-        queue: deque[tuple] = deque()
+        if not self.max_requests and self.spec.exhausted is not None and self.spec.exhausted(tuple(inputs)):
+            return  # (a bounded sampler asks its requests anyway, as the reference's one batch did)
+        queue: deque[tuple[tuple, str]] = deque()
+        asked = 0
         while True:
             if not queue and not self.out_of_time():
+                if self.max_requests and asked >= self.max_requests:
+                    return  # protocol.sight_requests: the instance is exhausted for good (the reference: 1)
+                asked += 1
                 queue.extend(self.ask(tuple(inputs)))
-            yield queue.popleft() if queue else None
+            if not queue:
+                yield None
+                continue
+            value, shown = queue.popleft()
+            if not self.report_candidates:
+                self.consumed.append(shown)
+            yield value
 
     def stream_fn(self) -> StreamFn:
         return from_gen_fn(self.generate)

@@ -25,8 +25,14 @@ PAPER: dict[str, Any] = {
     "protocol.relist_actions": True,
     "protocol.answer_format": "reference",
     "protocol.integrated_values": "llm_only",
+    "protocol.unlisted_values": "engineered",  # a '#' pose the answer leaves out stays optimistic (plan_streams.py)
     "protocol.refinement_feedback": "bilevel",
+    "protocol.repeat_refinement_failure": True,  # error_str_backtracking stays until replaced (focused.py)
     "protocol.culprit_hint": False,
+    "protocol.sampler_successes": "consumed",  # the running list of placements used (chat_0_sampling.txt)
+    "protocol.sampler_drafts": "all",  # every Placements: block of an answer is read
+    "protocol.sight_facts": "reference",  # '{target_point}' unfilled, obstacles by index (turtlebot_rovers/streams.py)
+    "protocol.sight_requests": 1,  # the rover sampler's generator ended after one batch (turtlebot_rovers/streams.py)
     "protocol.placements_per_request": 50,
     "protocol.imaging_per_request": 3,
     "protocol.communication_per_request": 25,

@@ -39,6 +39,34 @@ class IntegratedValues(StrEnum):
     LLM_THEN_ENGINEERED = "llm_then_engineered"  # the LLM's values first, then the engineered sampler
 
 
+class UnlistedValues(StrEnum):
+    """What an INTEGRATED plan's '#' values that the answer gives no value for mean."""
+
+    ENGINEERED = "engineered"  # they stay optimistic and the engineered sampler binds them (the reference)
+    REJECT = "reject"  # the answer is rejected (no_samples feedback): every value the plan uses must be given
+
+
+class SamplerSuccesses(StrEnum):
+    """Which successes a POSES request reports back."""
+
+    CONSUMED = "consumed"  # every value the engine has used so far, for every input (the reference)
+    CANDIDATES = "candidates"  # the previous request's candidates that passed the local checks
+
+
+class SightFacts(StrEnum):
+    """What a Rovers POSES request tells the model."""
+
+    REFERENCE = "reference"  # as the reference's code sent it: `{target_point}` unfilled, obstacles unnamed
+    NAMED = "named"  # the target point, where the rover starts and the obstacles' names
+
+
+class SamplerDrafts(StrEnum):
+    """Which `Placements:`/`Candidates:` sections of one POSES answer are read."""
+
+    ALL = "all"  # every section, in order (the reference's reader)
+    LAST = "last"  # the last one: earlier ones are drafts the model revised
+
+
 class RefinementFeedback(StrEnum):
     """Which bases tell the LLM planner why its plan could not be refined."""
 
@@ -71,8 +99,14 @@ class ProtocolSettings:
     relist_actions: bool = False  # invalid-action feedback repeats the list of valid instances (reference)
     answer_format: AnswerFormat = AnswerFormat.LLMTAMP
     integrated_values: IntegratedValues = IntegratedValues.LLM_THEN_ENGINEERED
+    unlisted_values: UnlistedValues = UnlistedValues.REJECT  # INTEGRATED values the answer leaves out
     refinement_feedback: RefinementFeedback = RefinementFeedback.ALL
+    repeat_refinement_failure: bool = False  # the latest refinement failure opens every later chat (reference)
     culprit_hint: bool = True  # refinement feedback adds "first move the objects that are in the way"
+    sampler_successes: SamplerSuccesses = SamplerSuccesses.CANDIDATES  # POSES feedback: which values passed
+    sampler_drafts: SamplerDrafts = SamplerDrafts.LAST  # POSES answers with several candidate sections
+    sight_facts: SightFacts = SightFacts.NAMED  # Rovers POSES requests: the reference's bugs or our facts
+    sight_requests: int = 0  # requests per Rovers POSES instance; 0: while the engine asks (reference: 1)
     placements_per_request: int = 5  # Blocked/Packing placements per sampler request (reference: 50)
     imaging_per_request: int = 5  # Rovers imaging configurations per request (reference: 3)
     communication_per_request: int = 5  # Rovers communication configurations per request (reference: 25)
@@ -84,6 +118,7 @@ class ProtocolSettings:
     def __post_init__(self) -> None:
         for name in ("placements_per_request", "imaging_per_request", "communication_per_request"):
             require(getattr(self, name) >= 1, f"protocol.{name}", "must be >= 1")
+        require(self.sight_requests >= 0, "protocol.sight_requests", "must be >= 0 (0: no limit)")
 
     def is_token_limit(self, exc: BaseException) -> bool:
         """An emulated token limit, or (quota_error = token_limit) a provider quota error after the retries."""
@@ -93,4 +128,4 @@ class ProtocolSettings:
 
 
 __all__ = ["AnswerFormat", "IntegratedValues", "LlmFailure", "ModelInvalid", "ProtocolSettings", "QuotaError",
-           "RefinementFeedback"]
+           "RefinementFeedback", "SamplerDrafts", "SamplerSuccesses", "SightFacts", "UnlistedValues"]

@@ -136,6 +136,27 @@ def _reference_request(scene: S.RoverScene, max_range: float):
     return describe
 
 
+def verbatim_scene(scene: S.RoverScene, max_range: float) -> str:
+    """The reference's system-prompt scene as its code sent it: the fixed obstacles' AABBs by index, unnamed."""
+    lines = [f"Maximum distance from the rover to the target: {max_range:g}.",
+             "Fixed obstacles ((lower_x, lower_y), (upper_x, upper_y)):"]
+    lines += ["  " + _aabb_text(str(i), b) for i, b in enumerate(scene.fixed)]
+    return "\n".join(lines)
+
+
+def _verbatim_request(max_range: float):
+    """The reference's request as its code sent it: the base limits and the range, the target left as the
+    literal placeholder `{target_point}` (a plain string where an f-string was meant), no rover and no start."""
+    def describe(inputs: tuple) -> str:
+        return (
+            f"The base can only be placed within x in [-{S.LIMIT}, {S.LIMIT}], y in [-{S.LIMIT}, {S.LIMIT}], "
+            "theta in [-pi, pi].\n"
+            "Target point: {target_point}; the base must be within " f"{max_range:g} of it"
+        )
+
+    return describe
+
+
 def _exhausted(geometry: RoverGeometry, max_range: float):
     """The engineered sampler's own test: a target out of the rover's reach has no value to ask for."""
     def exhausted(inputs: tuple) -> bool:
@@ -158,6 +179,8 @@ def llm_samplers(geometry: RoverGeometry) -> dict[str, LlmSamplerSpec]:
             task="sight",
             reference_request=_reference_request(scene, reach),
             reference_scene=reference_scene(scene, reach),
+            verbatim_request=_verbatim_request(reach),
+            verbatim_scene=verbatim_scene(scene, reach),
             request_size=size,
             exhausted=_exhausted(geometry, reach),
         )
