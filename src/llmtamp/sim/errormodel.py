@@ -6,6 +6,9 @@ A simulated model is named `sim:` plus comma-separated `key=value` settings (or 
 - `p_precondition`: the plan breaks a precondition (a step is dropped where that breaks the next one);
 - `p_refuse`: the answer refuses (no plan / `none` / `--Cannot--:`);
 - `p_format`: the answer is malformed (unreadable plan lines or numbers, a missing section);
+- `p_goal`: the plan stops short of the goal (its last step is dropped);
+- `p_omit_values`: an INTEGRATED answer gives its plan without a values section (the reference's reader left
+  such values to the engineered sampler);
 - `p_collide`: a proposed continuous value collides (a placement on another block's spot or over an edge,
   a rover position inside an obstacle);
 - `latency`: seconds each answer takes (a real wait on the server), THINKING answers take `thinking_latency`
@@ -28,7 +31,7 @@ from typing import Any, TypeGuard
 
 from llmtamp.errors import ConfigError
 
-PROBABILITIES = ("p_invalid", "p_precondition", "p_refuse", "p_format", "p_collide")
+PROBABILITIES = ("p_invalid", "p_precondition", "p_refuse", "p_format", "p_collide", "p_goal", "p_omit_values")
 PREFIX = "sim:"
 
 
@@ -39,6 +42,8 @@ class ErrorModel:
     p_refuse: float = 0.0
     p_format: float = 0.0
     p_collide: float = 0.0
+    p_goal: float = 0.0
+    p_omit_values: float = 0.0
     latency: float = 0.0
     thinking_factor: float = 0.5
     thinking_latency: float = 2.0
@@ -72,7 +77,7 @@ class ErrorModel:
         return cls(**values)
 
     def rates(self, mode: str) -> dict[str, float]:
-        """The five probabilities for one answer mode (THINKING scaled by thinking_factor)."""
+        """The probabilities for one answer mode (THINKING scaled by thinking_factor)."""
         scale = self.thinking_factor if mode == "thinking" else 1.0
         return {p: min(1.0, getattr(self, p) * scale) for p in PROBABILITIES}
 
