@@ -23,6 +23,7 @@ from llmtamp.identity import PlannerId
 from llmtamp.llm.accounting import LEDGER_LOG
 from llmtamp.settings.protocol import ProtocolSettings
 from llmtamp.llm.types import ChatModel
+from llmtamp.llm_planners import templates
 from llmtamp.llm_planners.context import LlmContext
 from llmtamp.records import RunSpec
 from llmtamp.vocabulary import Component
@@ -154,5 +155,6 @@ def wire(ctx: LlmContext, pid: PlannerId, domain: DomainInstance, spec: RunSpec,
     if builder is None:
         raise ConfigError(f"planner {pid.name} uses no LLM")
     llm = spec.settings.llm
+    templates.select(llm.prompts)  # the run's prompt set (llm.prompts; None: ours)
     builder(ctx, Wiring(domain, spec, pid.mode, deadline, llm.max_rounds, llm.output_tokens_for(ctx.model.provider),
                         pid.base, planners))

@@ -32,7 +32,7 @@ from llmtamp.examples import pick_place_1d
 from llmtamp.llm.types import ChatModel
 from llmtamp.llm_planners.parsing import MissingSection, parse_action, quote, section_lines
 from llmtamp.llm_planners.context import FailureCounters
-from llmtamp.llm_planners.templates import PROMPT_DIR, render
+from llmtamp.llm_planners.templates import render, text as template_text
 from llmtamp.pddl.model import AndEffect, Domain, ForallEffect, When
 from llmtamp.planners.pool import PlannerPool
 from llmtamp.settings.protocol import ProtocolSettings
@@ -113,7 +113,7 @@ class Design:
 # ---- the catalog of the real domain ------------------------------------------------------------------------
 def _descriptions() -> dict[str, str]:
     out: dict[str, str] = {}
-    for line in (PROMPT_DIR / "model_functions.txt").read_text(encoding="utf-8").splitlines():
+    for line in template_text("model_functions").splitlines():
         if line.strip() and not line.startswith("#"):
             key, _, text = line.partition(":")
             out[key.strip()] = text.strip()

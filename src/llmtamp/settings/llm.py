@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 from llmtamp.settings.convert import require
 from llmtamp.vocabulary import CacheMode, TokenProtocol
@@ -23,6 +24,9 @@ class LlmSettings:
     transient_retries: int = 3  # retries of a server or network failure
     retry_base_delay_s: float = 1.0  # exponential backoff: base * 2**attempt ...
     retry_max_delay_s: float = 60.0  # ... capped here
+    # a folder of prompt templates (NAME.txt, llm_planners/prompts/ lists them) replacing ours where it has one;
+    # None: the package's own set
+    prompts: str | None = None
 
     def __post_init__(self) -> None:
         require(self.max_rounds >= 0, "llm.max_rounds", "must be >= 0 (0: repair until the deadline)")
@@ -34,6 +38,8 @@ class LlmSettings:
         require(self.retry_base_delay_s >= 0, "llm.retry_base_delay_s", "must be >= 0")
         require(self.retry_max_delay_s >= self.retry_base_delay_s, "llm.retry_max_delay_s",
                 "must be >= llm.retry_base_delay_s")
+        require(self.prompts is None or Path(self.prompts).is_dir(), "llm.prompts",
+                f"must be a folder of prompt templates ({self.prompts!r} is not one)")
 
     def output_tokens_for(self, provider: str) -> int | None:
         """The output-token bound of a call on `provider` (see max_output_tokens)."""
