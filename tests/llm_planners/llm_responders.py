@@ -67,9 +67,10 @@ class FdResponder:
         lines = ["Here is my plan.", "--Plan--:"] + [f"({' '.join((n,) + a)})" for n, a in result.plan]
         if role == "integrated":
             values = self.values(first, result.plan)
-            if self.reference:  # (#p b s): (x y yaw) -> (x y z theta), z ignored by the reader
+            reference = self.reference or "--Poses--:" in system  # the header the prompt asks for
+            if reference:  # (#p b s): (x y yaw) -> (x y z theta), z ignored by the reader
                 values = [re.sub(r": \(([^ ]+) ([^ ]+) ([^ )]+)\)$", r": (\1 \2 0.5 \3)", v) for v in values]
-            lines += ["--Poses--:" if self.reference else "--Values--:"] + values
+            lines += ["--Poses--:" if reference else "--Values--:"] + values
         answer = "\n".join(lines)
         return self.mangles.pop(0)(answer) if self.mangles else answer
 
@@ -105,7 +106,8 @@ def numbers_of(value: tuple, fields: list[str]) -> list[float]:
     first = value[0]
     if hasattr(first, "q"):
         return list(first.q)[: len(fields)]
-    return [float(getattr(first, f)) for f in fields]
+    aliases = {"theta": "yaw"}  # the reference format's (x y z theta): z is ignored by the reader
+    return [0.0 if f == "z" else float(getattr(first, aliases.get(f, f))) for f in fields]
 
 
 def placements(request: str) -> str:

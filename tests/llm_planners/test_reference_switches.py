@@ -145,3 +145,18 @@ def test_our_rover_sampler_names_its_target_and_keeps_asking():
     chat = model.chats[0]
     assert len(chat.turns) == 3 and "{target_point}" not in chat.turns[0]["user"]
     assert "Target point: (" in chat.turns[0]["user"]
+
+
+# --- protocol.prompt_hints and protocol.answer_format in INTEGRATED's problem prompt -----------------------------------
+@pytest.mark.parametrize("profile", ["paper", "llmtamp"])
+def test_integrated_prompt_carries_no_geometry_hints_and_lists_the_asked_fields_under_paper(tmp_path, profile):
+    record = run("adaptive-direct-integrated", "packing-3", fd("packing-3"), profile=profile, tmp_path=tmp_path)
+    assert record.outcome == "solved", record.error
+    first = _requests(tmp_path, "integrated")[0]
+    hints = ("finger", "arm reach", "clearance")
+    if profile == "paper":
+        assert not any(h in first for h in hints)
+        assert "= sample-pose(" in first and ": (x y z theta)" in first and ": (x y yaw)" not in first
+        assert "Surfaces ((lower_x, lower_y), (upper_x, upper_y))" in first  # the reference samplers' facts
+    else:
+        assert all(h in first for h in hints) and ": (x y yaw)" in first

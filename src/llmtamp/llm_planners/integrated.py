@@ -233,29 +233,52 @@ class IntegratedPlanner(LlmTaskPlanner):
             lines.append(f"{p.name}: {self.instance.describe_value(value)}")
         return "\n".join(lines) or "(none)"
 
+    def asked_fields(self, stream: str) -> tuple[str, ...]:
+        """The numbers a value of `stream` is asked as: the reference format's (x y z theta) / (x y), or ours."""
+        if self.protocol.answer_format == "reference":
+            return ("x", "y", "z", "theta") if stream in PLACEMENT_STREAMS else ("x", "y")
+        return self.specs[stream].answer_fields
+
     def _open_values_text(self, problem: Problem) -> str:
+        """The open '#' values with the numbers each needs, then what a value means: our description of one
+        request per stream, or (protocol.prompt_hints = false) the facts the reference's samplers were given
+        (surface and object AABBs; obstacle AABBs and the range), once per stream inputs."""
         lines, examples = [], {}
+        hints = self.protocol.prompt_hints
         for p in problem.objects:
             r = self._origin(p.name)
             if r is None or p.name != r.outputs[0]:
                 continue
             stream = r.instance.stream.name
             spec = self.specs[stream]
-            lines.append(f"{p.name} = {stream}({' '.join(r.instance.inputs)}): ({' '.join(spec.answer_fields)})")
-            if stream not in examples:
+            lines.append(f"{p.name} = {stream}({' '.join(r.instance.inputs)}): ({' '.join(self.asked_fields(stream))})")
+            key = stream if hints else (stream, r.instance.inputs)
+            describe = spec.describe_request if hints or spec.reference_request is None else spec.reference_request
+            if key not in examples:
                 try:
-                    examples[stream] = spec.describe_request(self._values(r.instance.inputs))
+                    examples[key] = (stream, r.instance.inputs, describe(self._values(r.instance.inputs)))
                 except Exception as exc:  # noqa: BLE001 - a domain's description must not stop planning
                     log.warning("describe_request of %s failed: %s", stream, exc)
         if not lines:
             return "(none)"
-        for stream, text in examples.items():
-            lines.append(f"What a value of {stream} means, e.g.: {text}")
+        for stream, inputs, text in examples.values():
+            if hints:
+                lines.append(f"What a value of {stream} means, e.g.: {text}")
+            else:
+                lines.append(f"Facts for {stream}({' '.join(inputs)}): {text}")
         return "\n".join(lines)
+
+    def _geometry_text(self) -> str:
+        """The scene for the prompt: our geometry text (with its hints), or under protocol.prompt_hints = false
+        only the fixed facts the reference's samplers had (obstacle AABBs; nothing more for placements)."""
+        if self.protocol.prompt_hints:
+            return self.instance.geometry_text()
+        scenes = dict.fromkeys(spec.reference_scene for spec in self.specs.values() if spec.reference_scene)
+        return "\n".join(scenes) or "(see the facts given with the open values)"
 
     def initial_prompt(self, domain: Domain, problem: Problem, ground: list[str]) -> str:
         return render(
-            "integrated_problem", previous=self.previous_failures("integrated_previous_failure"), geometry=self.instance.geometry_text(),
+            "integrated_problem", previous=self.previous_failures("integrated_previous_failure"), geometry=self._geometry_text(),
             values=self._real_values_text(problem), open_values=self._open_values_text(problem),
             **task_text.problem_fields(problem, ground),
         )
