@@ -5,8 +5,13 @@ variants that refuse first, repair several times, or give colliding INTEGRATED v
 `llmtamp` profiles, and prints the outcome, LLM calls, seconds and the counters that changed. Usage:
 
     python benchmarks/protocol_dynamics.py [--seeds N] [--time-limit S]
+    python benchmarks/protocol_dynamics.py --switches [--seeds N] [--time-limit S]
 
-Results: benchmarks/RESULTS.md ("Protocol dynamics (issue 11)").
+`--switches` prints one table per issue-22 switch instead: the `paper` profile against `paper` with that one
+switch at its `llmtamp` value, on the simulated LLM (`sim:`, a server process answering from the prompts):
+runs solved, mean LLM calls, mean characters of the component's first prompt, mean input tokens per call.
+
+Results: benchmarks/RESULTS.md ("Protocol dynamics (issue 11)", "Reference switches (issue 22)").
 """
 
 from __future__ import annotations
@@ -69,11 +74,62 @@ CASES = [
 SHOWN = ("pddl_fail_no_plan", "pddl_fail_invalid_action", "llm_backtracking_feedback", "llm_integrated_values_used")
 
 
+# (switch, its llmtamp value, planner, domain, sim model, role whose first prompt is measured)
+SWITCHES = [
+    ("protocol.unlisted_values", "reject", "adaptive-direct-integrated", "packing-3", "sim:p_omit_values=1", "integrated"),
+    ("protocol.unlisted_values", "reject", "adaptive-direct-integrated", "blocked", "sim:p_omit_values=1", "integrated"),
+    ("protocol.sampler_successes", "candidates", "adaptive-direct-poses", "packing-3", "sim:ideal", "sampling"),
+    ("protocol.repeat_refinement_failure", False, "bilevel-direct-pddl", "blocked", "sim:ideal", "pddl"),
+    ("protocol.sight_facts", "named", "adaptive-direct-poses", "rovers-2", "sim:ideal", "sampling"),
+    ("protocol.sight_requests", 0, "adaptive-direct-poses", "rovers-2", "sim:ideal", "sampling"),
+    ("protocol.prompt_hints", True, "adaptive-direct-integrated", "packing-3", "sim:ideal", "integrated"),
+]
+
+
+def _first_prompt_chars(artifacts: Path, role: str) -> int:
+    import json
+
+    for path in sorted((artifacts / "transcripts").glob("chat_*.json")):
+        chat = json.loads(path.read_text())
+        if chat["role"] == role and chat["turns"]:
+            return len(chat["system"]) + len(chat["turns"][0]["user"])
+    return 0
+
+
+def switches(seeds: int, time_limit: float) -> None:
+    import tempfile
+
+    from llmtamp.sim.launch import SimServer
+
+    with SimServer() as server, PlannerPool() as planners, tempfile.TemporaryDirectory() as tmp:
+        for key, ours, planner, domain, model, role in SWITCHES:
+            print(f"\n{key}: {planner} on {domain}, {model}, seeds 0-{seeds - 1}, {time_limit:g} s")
+            print(f"  {'setting':44} {'solved':>7} {'calls':>6} {'1st prompt chars':>17} {'input tok/call':>15}")
+            for label, overrides in (("paper", {}), (f"paper, {key}={ours}", {key: ours})):
+                solved, calls, chars, per_call = 0, [], [], []
+                for seed in range(seeds):
+                    artifacts = Path(tmp) / f"{key}-{ours}-{domain}-{label}-{seed}"
+                    rec = execute(RunSpec(planner=planner, domain=domain, seed=seed, time_limit_s=time_limit,
+                                          model=model, sim_url=server.url, artifacts_dir=str(artifacts),
+                                          settings=make_settings("paper", overrides)), planners=planners)
+                    solved += rec.outcome == "solved"
+                    calls.append(rec.llm_calls)
+                    chars.append(_first_prompt_chars(artifacts, role))
+                    tokens = sum(v for k, v in rec.counters.items() if k.startswith("tokens_") and k.endswith("_input"))
+                    per_call.append(tokens / rec.llm_calls if rec.llm_calls else 0.0)
+                print(f"  {label:44} {solved:>4}/{seeds:<2} {statistics.fmean(calls):6.1f} "
+                      f"{statistics.fmean(chars):17.0f} {statistics.fmean(per_call):15.0f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--time-limit", type=float, default=30.0)
+    ap.add_argument("--switches", action="store_true", help="one table per issue-22 switch, on the simulated LLM")
     args = ap.parse_args()
+    if args.switches:
+        switches(args.seeds, args.time_limit)
+        return
     print(f"{'case':28} {'planner':28} {'domain':10} {'profile':8} {'solved':>7} {'calls':>6} {'time s':>7}  counters (mean)")
     with PlannerPool() as planners:  # one warm Fast Downward for every run in this process
         for label, planner, domain, make in CASES:

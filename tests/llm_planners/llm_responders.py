@@ -12,6 +12,7 @@ import re
 
 from llmtamp.pddl.parser import parse_domain, parse_problem
 from llmtamp.planners.fast_downward import FastDownwardPlanner
+from llmtamp.sim.pddl_task import atom_form
 
 _COST = re.compile(r"\(increase \(total-cost\) (?:\([^()]*\)|[-0-9.e]+)\)")
 _REQ = ":strips :typing :equality :negative-preconditions :disjunctive-preconditions :existential-preconditions :derived-predicates :conditional-effects"
@@ -32,9 +33,10 @@ def rebuild_task(system: str, prompt: str):
     name = re.search(r"Domain: (\S+)", system).group(1)
     domain_text = f"(define (domain {name}) (:requirements {_REQ}) (:predicates {preds}) {axioms} {_COST.sub('', actions)})"
     domain = parse_domain(domain_text, "prompt-domain")
-    objects = section(prompt, "Objects:", r"\nInitial state:")
-    init = section(prompt, "Initial state:", r"\nGoal")
-    goal = section(prompt, "Goal", r"\nValid ground action")
+    objects = section(prompt, "Objects:", r"\nInitial state:").replace(": object", "")
+    init = "\n".join(atom_form(line) for line in section(prompt, "Initial state:", r"\nGoal").splitlines())
+    goal = "\n".join(atom_form(line) for line in section(prompt, "Goal", r"\nValid ground action").splitlines()
+                     if line.strip() != "Conjunction")
     problem_text = (
         f"(define (problem p) (:domain {name}) (:objects {'' if objects == '(none)' else objects}) "
         f"(:init {'' if init == '(none)' else init}) (:goal (and {goal})))"

@@ -160,3 +160,26 @@ def test_integrated_prompt_carries_no_geometry_hints_and_lists_the_asked_fields_
         assert "Surfaces ((lower_x, lower_y), (upper_x, upper_y))" in first  # the reference samplers' facts
     else:
         assert all(h in first for h in hints) and ": (x y yaw)" in first
+
+
+# --- protocol.task_rendering --------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("rendering", ["atoms", "pddl"])
+def test_the_task_is_written_as_the_reference_did_under_paper(tmp_path, rendering):
+    record = run("adaptive-direct-pddl", "packing-3", fd("packing-3"), tmp_path=tmp_path,
+                 **{"protocol.task_rendering": rendering})
+    assert record.outcome == "solved", record.error  # the responder (and the simulator) read either rendering
+    first = _requests(tmp_path, "pddl")[-1]
+    if rendering == "atoms":
+        assert "\nAtom atpose(" in first and "Conjunction\n    Atom on(" in first and "\n((pick " in first
+        assert ": object\n" in first and "\n(atpose " not in first
+    else:
+        assert "\n(atpose " in first and "Atom " not in first and "\n((pick " not in first
+
+
+def test_the_simulator_reads_the_reference_rendering():
+    from llmtamp.sim.pddl_task import atom_form
+
+    assert atom_form("Atom on(v8, v16)") == "(on v8 v16)"
+    assert atom_form("  NegatedAtom clear(v3)") == "(not (clear v3))"
+    assert atom_form("Atom canmove()") == "(canmove)"
+    assert atom_form("(on a b)") == "(on a b)"

@@ -280,7 +280,7 @@ class IntegratedPlanner(LlmTaskPlanner):
         return render(
             "integrated_problem", previous=self.previous_failures("integrated_previous_failure"), geometry=self._geometry_text(),
             values=self._real_values_text(problem), open_values=self._open_values_text(problem),
-            **task_text.problem_fields(problem, ground),
+            **task_text.problem_fields(problem, ground, self.protocol.task_rendering),
         )
 
     # --- checking ----------------------------------------------------------------------------------------------

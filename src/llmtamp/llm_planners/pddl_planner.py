@@ -168,7 +168,7 @@ class LlmTaskPlanner(TaskPlanner):
         return text
 
     def initial_prompt(self, domain: Domain, problem: Problem, ground: list[str]) -> str:
-        return render("pddl_problem", previous=self.previous_failures(), **task_text.problem_fields(problem, ground))
+        return render("pddl_problem", previous=self.previous_failures(), **task_text.problem_fields(problem, ground, self.protocol.task_rendering))
 
     def relist(self, ground: list[str]) -> list[str] | None:
         return ground if self.protocol.relist_actions else None

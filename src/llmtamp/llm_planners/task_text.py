@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from llmtamp.algorithms.compile import FAILED_PREFIX
 from llmtamp.algorithms.failure_constraints import BLOCKS_PREFIX
-from llmtamp.pddl.model import And, Atom, Domain, Formula, Problem
+from llmtamp.pddl.model import And, Atom, Domain, Formula, Not, Problem
 from llmtamp.pddl.writer import write_action, write_axiom, write_formula, write_params
 
 
@@ -54,16 +54,49 @@ def goal_literals(goal: Formula) -> list[str]:
     return [write_formula(p) for p in parts]
 
 
-def atoms(problem: Problem) -> list[str]:
-    return sorted(str(f) for f in problem.init if isinstance(f, Atom))
+def atoms(problem: Problem, style: str = "pddl") -> list[str]:
+    """The initial facts as prompt lines: `(pred a b)`, or (style "atoms") `Atom pred(a, b)`, the rendering of
+    PDDLStream's translator that the reference's prompts showed."""
+    facts = [f for f in problem.init if isinstance(f, Atom)]
+    if style == "atoms":
+        return sorted(atom_text(f) for f in facts)
+    return sorted(str(f) for f in facts)
+
+
+def atom_text(atom: Atom) -> str:
+    return f"Atom {atom.pred}({', '.join(atom.args)})"
+
+
+def _goal_atoms_text(goal: Formula) -> str:
+    """The goal as the reference's prompts showed it: `Conjunction` over `Atom` / `NegatedAtom` lines."""
+    parts = goal.parts if isinstance(goal, And) else (goal,)
+    lines = []
+    for p in parts:
+        if isinstance(p, Atom):
+            lines.append("    " + atom_text(p))
+        elif isinstance(p, Not) and isinstance(p.arg, Atom):
+            lines.append("    Negated" + atom_text(p.arg))
+        else:
+            lines.append("    " + write_formula(p))
+    return "\n".join(["Conjunction", *lines]) if len(parts) > 1 else lines[0].strip()
 
 
 def action_text(name: str, args: tuple[str, ...]) -> str:
     return "(" + " ".join((name,) + tuple(args)) + ")"
 
 
-def problem_fields(problem: Problem, ground_actions: list[str]) -> dict[str, str]:
-    """Fields of pddl_problem: objects, init, goal, n_actions, actions."""
+def problem_fields(problem: Problem, ground_actions: list[str], style: str = "pddl") -> dict[str, str]:
+    """Fields of pddl_problem: objects, init, goal, n_actions, actions. `style` (protocol.task_rendering):
+    "pddl" (ours) or "atoms" (the reference's: `NAME: object` lines, `Atom pred(a, b)` facts, a `Conjunction`
+    goal, instances in doubled parentheses)."""
+    if style == "atoms":
+        return {
+            "objects": "\n".join(f"{p.name}: object" for p in sorted(problem.objects, key=lambda o: o.name)) or "(none)",
+            "init": "\n".join(atoms(problem, style)) or "(none)",
+            "goal": _goal_atoms_text(problem.goal),
+            "n_actions": str(len(ground_actions)),
+            "actions": "\n".join(f"({a})" for a in ground_actions) or "(none)",
+        }
     return {
         "objects": " ".join(p.name for p in problem.objects) or "(none)",
         "init": "\n".join(atoms(problem)) or "(none)",

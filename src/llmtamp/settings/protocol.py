@@ -67,6 +67,13 @@ class SamplerDrafts(StrEnum):
     LAST = "last"  # the last one: earlier ones are drafts the model revised
 
 
+class TaskRendering(StrEnum):
+    """How PDDL and INTEGRATED prompts write the task's objects, facts, goal and ground actions."""
+
+    ATOMS = "atoms"  # the reference's: `v8: object`, `Atom pred(v8, v9)`, a `Conjunction` goal, `((pick ...))`
+    PDDL = "pddl"  # ours: PDDL literals `(pred v8 v9)`, the goal as literals
+
+
 class RefinementFeedback(StrEnum):
     """Which bases tell the LLM planner why its plan could not be refined."""
 
@@ -96,6 +103,7 @@ class ProtocolSettings:
     llm_failure: LlmFailure = LlmFailure.INFEASIBLE  # a planning call without a valid plan
     never_give_up: bool = False  # PDDL/INTEGRATED system prompts tell the model to keep trying (reference wording)
     prompt_hints: bool = True  # our extra prompt text: failed-test/blocking-fact notes, sampler geometry hints
+    task_rendering: TaskRendering = TaskRendering.PDDL  # facts as PDDL literals or the reference's Atom lines
     relist_actions: bool = False  # invalid-action feedback repeats the list of valid instances (reference)
     answer_format: AnswerFormat = AnswerFormat.LLMTAMP
     integrated_values: IntegratedValues = IntegratedValues.LLM_THEN_ENGINEERED
@@ -128,4 +136,4 @@ class ProtocolSettings:
 
 
 __all__ = ["AnswerFormat", "IntegratedValues", "LlmFailure", "ModelInvalid", "ProtocolSettings", "QuotaError",
-           "RefinementFeedback", "SamplerDrafts", "SamplerSuccesses", "SightFacts", "UnlistedValues"]
+           "RefinementFeedback", "SamplerDrafts", "SamplerSuccesses", "SightFacts", "TaskRendering", "UnlistedValues"]

@@ -77,11 +77,25 @@ def sections(text: str) -> dict[str, list[str]]:
     return out
 
 
+def atom_form(line: str) -> str:
+    """A fact line in the reference's rendering (`Atom pred(a, b)`, `NegatedAtom pred(a)`) as a PDDL literal;
+    any other line unchanged."""
+    s = line.strip()
+    negated = s.startswith("NegatedAtom ")
+    if not (negated or s.startswith("Atom ")):
+        return line
+    pred, _, rest = s.split(" ", 1)[1].partition("(")
+    args = " ".join(a.strip() for a in rest.rstrip().rstrip(")").split(",") if a.strip())
+    form = f"({' '.join(t for t in (pred.strip(), args) if t)})"
+    return f"(not {form})" if negated else form
+
+
 def line_forms(lines: list[str]) -> list[str]:
-    """The top-level parenthesised forms in `lines` (doubled parentheses of one action unwrapped)."""
+    """The top-level parenthesised forms in `lines` (doubled parentheses of one action unwrapped; facts in the
+    reference's `Atom pred(a, b)` rendering read as literals)."""
     out = []
     for line in lines:
-        s = line.split(";", 1)[0].strip()
+        s = atom_form(line).split(";", 1)[0].strip()
         depth, begin = 0, None
         for i, c in enumerate(s):
             if c == "(":
