@@ -80,9 +80,11 @@ SWITCHES = [
     ("protocol.unlisted_values", "reject", "adaptive-direct-integrated", "blocked", "sim:p_omit_values=1", "integrated"),
     ("protocol.sampler_successes", "candidates", "adaptive-direct-poses", "packing-3", "sim:ideal", "sampling"),
     ("protocol.repeat_refinement_failure", False, "bilevel-direct-pddl", "blocked", "sim:ideal", "pddl"),
+    ("protocol.repeat_refinement_failure", False, "bilevel-direct-pddl", "blocked", "sim:p_refuse=0.5", "pddl"),
     ("protocol.sight_facts", "named", "adaptive-direct-poses", "rovers-2", "sim:ideal", "sampling"),
     ("protocol.sight_requests", 0, "adaptive-direct-poses", "rovers-2", "sim:ideal", "sampling"),
     ("protocol.prompt_hints", True, "adaptive-direct-integrated", "packing-3", "sim:ideal", "integrated"),
+    ("protocol.task_rendering", "pddl", "adaptive-direct-pddl", "packing-3", "sim:ideal", "pddl"),
 ]
 
 
