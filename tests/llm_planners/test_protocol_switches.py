@@ -44,6 +44,9 @@ class Refuses:
 
 
 def run(planner, domain, responder, profile="paper", time_limit=40.0, tmp_path=None, **overrides):
+    if planner.endswith("-integrated") and isinstance(responder, FdResponder):
+        # the scripted responder draws INTEGRATED values from the engineered sampler by the scene's names
+        overrides = {"protocol.object_names": "readable", **overrides}
     try:
         return execute(RunSpec(planner=planner, domain=domain, seed=0, time_limit_s=time_limit,
                                llm_model=ScriptedModel(responder), settings=make_settings(profile, overrides),

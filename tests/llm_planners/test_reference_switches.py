@@ -183,3 +183,32 @@ def test_the_simulator_reads_the_reference_rendering():
     assert atom_form("  NegatedAtom clear(v3)") == "(not (clear v3))"
     assert atom_form("Atom canmove()") == "(canmove)"
     assert atom_form("(on a b)") == "(on a b)"
+
+
+# --- protocol.object_names ------------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("names", ["opaque", "readable"])
+def test_pddl_prompts_name_objects_as_pddlstream_did_under_paper(tmp_path, names):
+    record = run("bilevel-direct-pddl", "blocked", RefuseSecondChat(fd("blocked", "bilevel")), tmp_path=tmp_path,
+                 **{"protocol.object_names": names})
+    assert record.outcome == "solved", record.error  # answers in aliases are read back into the scene's names
+    prompts = _requests(tmp_path, "pddl")
+    scene = ("green1", "table1", "plate", "left")
+    if names == "opaque":
+        assert not any(n in p for p in prompts for n in scene)
+        assert "Atom handempty(v" in prompts[0] and any("could not be refined" in p for p in prompts)
+    else:
+        assert all(n in prompts[0] for n in scene)
+
+
+def test_aliases_translate_both_ways_and_stay_stable():
+    from llmtamp.llm_planners.names import Aliases
+
+    a = Aliases()
+    a.add(["plate", "b1", "#p0", "v0"])
+    assert a.shown("(place left b1 #p0 plate) (atpose b1 v0)").count("#p0") == 1
+    shown = a.shown("(on b1 plate) (atpose b1 v0)")
+    assert "b1" not in shown and "plate" not in shown and a.read(shown) == "(on b1 plate) (atpose b1 v0)"
+    before = dict(a.forward)
+    a.add(["b2", "plate"])
+    assert {k: a.forward[k] for k in before} == before and a.forward["b2"] not in before.values()
+    assert a.shown_in_parens("the plate (on b1 plate)").startswith("the plate (")  # English outside () kept

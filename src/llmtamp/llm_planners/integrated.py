@@ -278,9 +278,11 @@ class IntegratedPlanner(LlmTaskPlanner):
 
     def initial_prompt(self, domain: Domain, problem: Problem, ground: list[str]) -> str:
         return render(
-            "integrated_problem", previous=self.previous_failures("integrated_previous_failure"), geometry=self._geometry_text(),
-            values=self._real_values_text(problem), open_values=self._open_values_text(problem),
-            **task_text.problem_fields(problem, ground, self.protocol.task_rendering),
+            "integrated_problem",
+            **self.shown_fields(
+                previous=self.previous_failures("integrated_previous_failure"), geometry=self._geometry_text(),
+                values=self._real_values_text(problem), open_values=self._open_values_text(problem),
+                **task_text.problem_fields(problem, ground, self.protocol.task_rendering)),
         )
 
     # --- checking ----------------------------------------------------------------------------------------------

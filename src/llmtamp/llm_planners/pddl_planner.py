@@ -22,11 +22,12 @@ from __future__ import annotations
 import logging
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from llmtamp.llm.types import ChatModel, Reply
 from llmtamp.llm_planners import task_text
 from llmtamp.llm_planners.grounding import Grounder
+from llmtamp.llm_planners.names import Aliases
 from llmtamp.llm_planners.parsing import (
     MissingSection,
     parse_action,
@@ -127,6 +128,7 @@ class LlmTaskPlanner(TaskPlanner):
         self.state = None
         self.pending_failures: list[str] = []
         self.last_plan: list[tuple[str, tuple[str, ...]]] | None = None
+        self.aliases = Aliases() if self.protocol.object_names == "opaque" else None
 
     # --- engine hooks ------------------------------------------------------------------------------------
     def attach(self, state) -> None:
@@ -168,10 +170,21 @@ class LlmTaskPlanner(TaskPlanner):
         return text
 
     def initial_prompt(self, domain: Domain, problem: Problem, ground: list[str]) -> str:
-        return render("pddl_problem", previous=self.previous_failures(), **task_text.problem_fields(problem, ground, self.protocol.task_rendering))
+        return render("pddl_problem", **self.shown_fields(previous=self.previous_failures(),
+                                                         **task_text.problem_fields(problem, ground, self.protocol.task_rendering)))
+
+    def shown_fields(self, **fields: str) -> dict[str, str]:
+        """Template fields of task data, with scene names replaced by their aliases under object_names = opaque."""
+        if self.aliases is None:
+            return fields
+        return {k: self.aliases.shown(v) for k, v in fields.items()}
 
     def relist(self, ground: list[str]) -> list[str] | None:
-        return ground if self.protocol.relist_actions else None
+        """The instances the invalid-action feedback repeats (relist_actions), written as the first prompt
+        wrote them."""
+        if not self.protocol.relist_actions:
+            return None
+        return task_text.problem_fields_actions(ground, self.protocol.task_rendering)
 
     def check(self, reply: Reply, ground: list[str], domain: Domain, problem: Problem) -> PlanCheck:
         return check_plan_answer(reply.text, set(ground), domain, problem, self.relist(ground))
@@ -201,6 +214,8 @@ class LlmTaskPlanner(TaskPlanner):
             self.system_prompt(domain), mode=self.mode, seed=self.seed, role=self.role,
             max_output_tokens=self.max_output_tokens,
         )
+        if self.aliases is not None:
+            self.aliases.add(p.name for p in problem.objects)
         text = self.initial_prompt(domain, problem, ground)
         if not self.protocol.repeat_refinement_failure:
             self.pending_failures = []  # told once; under repeat_refinement_failure every later chat opens with it
@@ -210,6 +225,8 @@ class LlmTaskPlanner(TaskPlanner):
                 return PlanResult("timeout", time_s=time.perf_counter() - start)
             reply = chat.send(text)
             answers += 1
+            if self.aliases is not None:  # the answer in the scene's names (the engine never sees an alias)
+                reply = replace(reply, text=self.aliases.read(reply.text))
             check = self.check(reply, ground, domain, problem)
             log.debug("%s answer %d of a planning call: %s", self.role, answers, check.kind)
             if check.kind == "ok":
@@ -224,7 +241,7 @@ class LlmTaskPlanner(TaskPlanner):
                 return self.no_plan(start, "the model gave no plan")
             if self.max_rounds and answers >= self.max_rounds:
                 return self.no_plan(start, f"no valid plan in {answers} answers")
-            text = check.feedback
+            text = check.feedback if self.aliases is None else self.aliases.shown_in_parens(check.feedback)
 
     def no_plan(self, start: float, message: str) -> PlanResult:
         """The end of a call without a plan: a proof under `llm_failure = infeasible`, else a plain failure."""

@@ -85,6 +85,11 @@ def action_text(name: str, args: tuple[str, ...]) -> str:
     return "(" + " ".join((name,) + tuple(args)) + ")"
 
 
+def problem_fields_actions(ground_actions: list[str], style: str = "pddl") -> list[str]:
+    """The ground instances as listed: one per line, doubled parentheses in the reference's rendering."""
+    return [f"({a})" for a in ground_actions] if style == "atoms" else list(ground_actions)
+
+
 def problem_fields(problem: Problem, ground_actions: list[str], style: str = "pddl") -> dict[str, str]:
     """Fields of pddl_problem: objects, init, goal, n_actions, actions. `style` (protocol.task_rendering):
     "pddl" (ours) or "atoms" (the reference's: `NAME: object` lines, `Atom pred(a, b)` facts, a `Conjunction`
@@ -95,7 +100,7 @@ def problem_fields(problem: Problem, ground_actions: list[str], style: str = "pd
             "init": "\n".join(atoms(problem, style)) or "(none)",
             "goal": _goal_atoms_text(problem.goal),
             "n_actions": str(len(ground_actions)),
-            "actions": "\n".join(f"({a})" for a in ground_actions) or "(none)",
+            "actions": "\n".join(problem_fields_actions(ground_actions, style)) or "(none)",
         }
     return {
         "objects": " ".join(p.name for p in problem.objects) or "(none)",

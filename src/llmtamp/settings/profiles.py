@@ -23,6 +23,7 @@ PAPER: dict[str, Any] = {
     "protocol.never_give_up": True,
     "protocol.prompt_hints": False,
     "protocol.relist_actions": True,
+    "protocol.object_names": "opaque",  # PDDLStream's v<k> names (the reference's prompts)
     "protocol.task_rendering": "atoms",  # Atom pred(v8, v9) facts, a Conjunction goal (get_llm_prompts_from_pddl)
     "protocol.answer_format": "reference",
     "protocol.integrated_values": "llm_only",

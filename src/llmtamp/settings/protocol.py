@@ -74,6 +74,13 @@ class TaskRendering(StrEnum):
     PDDL = "pddl"  # ours: PDDL literals `(pred v8 v9)`, the goal as literals
 
 
+class ObjectNames(StrEnum):
+    """How PDDL and INTEGRATED prompts name the scene's objects."""
+
+    OPAQUE = "opaque"  # v<k>, as PDDLStream named every object in the reference's prompts
+    READABLE = "readable"  # the scene's own names (b1, plate, left)
+
+
 class RefinementFeedback(StrEnum):
     """Which bases tell the LLM planner why its plan could not be refined."""
 
@@ -103,6 +110,7 @@ class ProtocolSettings:
     llm_failure: LlmFailure = LlmFailure.INFEASIBLE  # a planning call without a valid plan
     never_give_up: bool = False  # PDDL/INTEGRATED system prompts tell the model to keep trying (reference wording)
     prompt_hints: bool = True  # our extra prompt text: failed-test/blocking-fact notes, sampler geometry hints
+    object_names: ObjectNames = ObjectNames.READABLE  # PDDL/INTEGRATED prompts: scene names or v<k> aliases
     task_rendering: TaskRendering = TaskRendering.PDDL  # facts as PDDL literals or the reference's Atom lines
     relist_actions: bool = False  # invalid-action feedback repeats the list of valid instances (reference)
     answer_format: AnswerFormat = AnswerFormat.LLMTAMP
@@ -135,5 +143,5 @@ class ProtocolSettings:
         return isinstance(exc, ProviderError) and exc.kind == "rate_limit" and self.quota_error == QuotaError.TOKEN_LIMIT
 
 
-__all__ = ["AnswerFormat", "IntegratedValues", "LlmFailure", "ModelInvalid", "ProtocolSettings", "QuotaError",
+__all__ = ["AnswerFormat", "IntegratedValues", "LlmFailure", "ModelInvalid", "ObjectNames", "ProtocolSettings", "QuotaError",
            "RefinementFeedback", "SamplerDrafts", "SamplerSuccesses", "SightFacts", "TaskRendering", "UnlistedValues"]
