@@ -70,8 +70,8 @@ def prompts(tmp_path, role=None) -> list[str]:
 
 # --- llm.max_rounds and protocol.llm_failure -------------------------------------------------------------------
 @pytest.mark.parametrize("domain", ["packing-3", "blocked"])
-def test_a_refusal_then_a_plan_solves_under_paper_but_gives_up_under_a_round_cap(domain):
-    paper = run("adaptive-direct-pddl", domain, Refuses(fd(domain)))
+def test_a_refusal_then_a_plan_solves_under_raise_limit_but_gives_up_under_a_round_cap(domain):
+    paper = run("adaptive-direct-pddl", domain, Refuses(fd(domain)), **{"protocol.llm_failure": "raise_limit"})
     assert paper.outcome == "solved", paper.error
     assert paper.counters["pddl_fail_no_plan"] == 1 and paper.llm_calls >= 2  # counted, then asked again
     capped = run("adaptive-direct-pddl", domain, Refuses(fd(domain)), **{"llm.max_rounds": 1, "protocol.llm_failure": "infeasible"})
@@ -90,8 +90,9 @@ def test_repairs_continue_past_four_answers_in_one_chat_under_paper():
     assert capped.outcome == "gave_up" and capped.counters["pddl_fail_invalid_action"] == 4
 
 
-def test_bilevel_a_refusal_is_not_the_end_under_paper():
-    assert run("bilevel-direct-pddl", "packing-3", Refuses(fd("packing-3", "bilevel"))).outcome == "solved"
+def test_bilevel_a_refusal_is_not_the_end_under_raise_limit():
+    assert run("bilevel-direct-pddl", "packing-3", Refuses(fd("packing-3", "bilevel")),
+               **{"protocol.llm_failure": "raise_limit"}).outcome == "solved"
     assert run("bilevel-direct-pddl", "packing-3", Refuses(fd("packing-3", "bilevel")), profile="llmtamp").outcome == "gave_up"
 
 

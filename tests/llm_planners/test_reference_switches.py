@@ -103,7 +103,7 @@ def _chat_openings(tmp_path) -> list[bool]:
 @pytest.mark.parametrize("repeat,openings", [(True, [False, True, True]), (False, [False, True, False])])
 def test_bilevel_repeats_the_last_refinement_failure_in_every_later_chat_under_paper(tmp_path, repeat, openings):
     record = run("bilevel-direct-pddl", "blocked", RefuseSecondChat(fd("blocked", "bilevel")), tmp_path=tmp_path,
-                 **{"protocol.repeat_refinement_failure": repeat})
+                 **{"protocol.repeat_refinement_failure": repeat, "protocol.llm_failure": "raise_limit"})
     assert record.outcome == "solved", record.error
     assert _chat_openings(tmp_path) == openings
     assert record.counters["llm_backtracking_feedback"] == sum(openings)  # once per chat opened with it
@@ -189,7 +189,7 @@ def test_the_simulator_reads_the_reference_rendering():
 @pytest.mark.parametrize("names", ["opaque", "readable"])
 def test_pddl_prompts_name_objects_as_pddlstream_did_under_paper(tmp_path, names):
     record = run("bilevel-direct-pddl", "blocked", RefuseSecondChat(fd("blocked", "bilevel")), tmp_path=tmp_path,
-                 **{"protocol.object_names": names})
+                 **{"protocol.object_names": names, "protocol.llm_failure": "raise_limit"})
     assert record.outcome == "solved", record.error  # answers in aliases are read back into the scene's names
     prompts = _requests(tmp_path, "pddl")
     scene = ("green1", "table1", "plate", "left")
@@ -212,3 +212,21 @@ def test_aliases_translate_both_ways_and_stay_stable():
     a.add(["b2", "plate"])
     assert {k: a.forward[k] for k in before} == before and a.forward["b2"] not in before.values()
     assert a.shown_in_parens("the plate (on b1 plate)").startswith("the plate (")  # English outside () kept
+
+
+# --- protocol.llm_failure = exhausted ---------------------------------------------------------------------------------
+class AlwaysRefuses:
+    def __call__(self, role, system, messages):
+        return REFUSAL
+
+    def close(self):
+        pass
+
+
+@pytest.mark.parametrize("failure,outcome", [("exhausted", "gave_up"), ("raise_limit", "timeout")])
+def test_refusals_end_the_run_once_the_optimistic_space_is_exhausted_under_paper(failure, outcome):
+    record = run("adaptive-direct-pddl", "blocked", AlwaysRefuses(), time_limit=15, **{"protocol.llm_failure": failure})
+    assert record.outcome == outcome, record.error
+    assert record.counters["pddl_fail_no_plan"] == record.llm_calls >= 1
+    if failure == "raise_limit":
+        assert record.llm_calls >= 3  # the limit rises and the model is asked again, until the deadline

@@ -244,9 +244,11 @@ class LlmTaskPlanner(TaskPlanner):
             text = check.feedback if self.aliases is None else self.aliases.shown_in_parens(check.feedback)
 
     def no_plan(self, start: float, message: str) -> PlanResult:
-        """The end of a call without a plan: a proof under `llm_failure = infeasible`, else a plain failure."""
+        """The end of a call without a plan: a proof under `llm_failure = infeasible`, else a plain failure
+        (under `exhausted` one that ends the run once the optimistic space is exhausted)."""
         outcome = "unsolvable" if self.protocol.llm_failure == "infeasible" else "failed"
-        return PlanResult(outcome, time_s=time.perf_counter() - start, message=message)
+        return PlanResult(outcome, time_s=time.perf_counter() - start, message=message,
+                          final_when_exhausted=self.protocol.llm_failure == "exhausted")
 
 
 def give_up_text(protocol: ProtocolSettings) -> str:

@@ -25,6 +25,9 @@ class PlanResult:
     translate_s: float = 0.0
     search_s: float = 0.0
     ground_actions: list[str] = field(default_factory=list)  # filled when requested
+    # a "failed" call that still ends the run once the optimistic space is exhausted and nothing is queued (the
+    # reference's LLM failure: PDDLStream turns FAILED into INFEASIBLE when no stream instance is left to add)
+    final_when_exhausted: bool = False
 
     @property
     def solved(self) -> bool:
@@ -38,8 +41,9 @@ class PlanResult:
 
     @property
     def proves_unsolvable(self) -> bool:
-        """False for a "failed" call: it proves nothing, so it must never end a run by itself."""
-        return self.outcome != "failed"
+        """False for a "failed" call: it proves nothing, so it must never end a run by itself (unless
+        `final_when_exhausted`: the algorithms ask this only once nothing is pending beyond the limit)."""
+        return self.outcome != "failed" or self.final_when_exhausted
 
 
 class TaskPlanner(abc.ABC):

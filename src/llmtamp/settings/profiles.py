@@ -19,7 +19,8 @@ PAPER: dict[str, Any] = {
     "engine.reenable_disabled": False,  # BILEVEL gives up once its retired instances leave nothing to plan with
     "engine.unit_efforts": True,  # solve(..., unit_efforts=True, effort_weight=1): tamp/run.py, turtlebot_rovers/run.py
     "engine.effort_weight": 1.0,
-    "protocol.llm_failure": "raise_limit",  # the LLM solver returns FAILED, never INFEASIBLE (plan_streams.py)
+    # the LLM solver returns FAILED (plan_streams.py:1837), INFEASIBLE once instantiation is exhausted (refinement.py:223)
+    "protocol.llm_failure": "exhausted",
     "protocol.never_give_up": True,
     "protocol.prompt_hints": False,
     "protocol.relist_actions": True,

@@ -28,7 +28,10 @@ class AnswerFormat(StrEnum):
 class LlmFailure(StrEnum):
     """What a planning call that ends without a valid LLM plan means to the algorithm."""
 
-    RAISE_LIMIT = "raise_limit"  # nothing: the complexity limit rises and the LLM is asked again (reference)
+    RAISE_LIMIT = "raise_limit"  # nothing: the complexity limit rises and the LLM is asked again
+    # the reference: the limit rises, but once no stream instance is left to add and nothing is queued the run
+    # ends (PDDLStream's iterative_plan_streams turns FAILED into INFEASIBLE when instantiation is exhausted)
+    EXHAUSTED = "exhausted"
     INFEASIBLE = "infeasible"  # a proof, as Fast Downward's: the run may give up when nothing else is pending
 
 
