@@ -113,7 +113,8 @@ def _plan_answer(
         broken = pddl_task.breaks_precondition(task, plan)
         if broken is not None:
             lines = [pddl_task.action_text(s) for s in broken]
-    if rng.random() < rates["p_goal"] and len(lines) > 1:
+    # the rates added later draw only when set, so that every earlier spec replays the same random stream
+    if rates["p_goal"] and rng.random() < rates["p_goal"] and len(lines) > 1:
         lines = lines[:-1]
     if rng.random() < rates["p_invalid"] and lines:
         i = rng.randrange(len(lines))
@@ -121,7 +122,7 @@ def _plan_answer(
     if rng.random() < rates["p_format"]:
         lines = [f"Step {i + 1}: {line.strip('()')}" for i, line in enumerate(lines)]
     text = ["Here is the plan.", PLAN, *lines]
-    if kind == "integrated" and not rng.random() < rates["p_omit_values"]:
+    if kind == "integrated" and not (rates["p_omit_values"] and rng.random() < rates["p_omit_values"]):
         text += values
     return Answer("\n".join(text), thoughts)
 
