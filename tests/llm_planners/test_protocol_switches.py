@@ -314,7 +314,8 @@ def test_planners_run_under_both_profiles_with_integrated_and_pddl_poses():
     for planner in ("adaptive-direct-pddl+poses", "bilevel-direct-integrated"):
         base = PlannerId.parse(planner).base
         for profile in ("paper", "llmtamp"):
-            record = run(planner, "packing-3", fd("packing-3", base), profile=profile)
+            # BILEVEL-INTEGRATED under paper re-plans after each refinement failure (13 LLM calls, ~40 s here)
+            record = run(planner, "packing-3", fd("packing-3", base), profile=profile, time_limit=120)
             assert record.outcome == "solved", (planner, profile, record.error)
 
 
