@@ -12,6 +12,7 @@ import re
 
 from llmtamp.pddl.parser import parse_domain, parse_problem
 from llmtamp.planners.fast_downward import FastDownwardPlanner
+from llmtamp.sim.pddl_task import atom_form
 
 _COST = re.compile(r"\(increase \(total-cost\) (?:\([^()]*\)|[-0-9.e]+)\)")
 _REQ = ":strips :typing :equality :negative-preconditions :disjunctive-preconditions :existential-preconditions :derived-predicates :conditional-effects"
@@ -32,9 +33,10 @@ def rebuild_task(system: str, prompt: str):
     name = re.search(r"Domain: (\S+)", system).group(1)
     domain_text = f"(define (domain {name}) (:requirements {_REQ}) (:predicates {preds}) {axioms} {_COST.sub('', actions)})"
     domain = parse_domain(domain_text, "prompt-domain")
-    objects = section(prompt, "Objects:", r"\nInitial state:")
-    init = section(prompt, "Initial state:", r"\nGoal")
-    goal = section(prompt, "Goal", r"\nValid ground action")
+    objects = section(prompt, "Objects:", r"\nInitial state:").replace(": object", "")
+    init = "\n".join(atom_form(line) for line in section(prompt, "Initial state:", r"\nGoal").splitlines())
+    goal = "\n".join(atom_form(line) for line in section(prompt, "Goal", r"\nValid ground action").splitlines()
+                     if line.strip() != "Conjunction")
     problem_text = (
         f"(define (problem p) (:domain {name}) (:objects {'' if objects == '(none)' else objects}) "
         f"(:init {'' if init == '(none)' else init}) (:goal (and {goal})))"
@@ -67,9 +69,10 @@ class FdResponder:
         lines = ["Here is my plan.", "--Plan--:"] + [f"({' '.join((n,) + a)})" for n, a in result.plan]
         if role == "integrated":
             values = self.values(first, result.plan)
-            if self.reference:  # (#p b s): (x y yaw) -> (x y z theta), z ignored by the reader
+            reference = self.reference or "--Poses--:" in system  # the header the prompt asks for
+            if reference:  # (#p b s): (x y yaw) -> (x y z theta), z ignored by the reader
                 values = [re.sub(r": \(([^ ]+) ([^ ]+) ([^ )]+)\)$", r": (\1 \2 0.5 \3)", v) for v in values]
-            lines += ["--Poses--:" if self.reference else "--Values--:"] + values
+            lines += ["--Poses--:" if reference else "--Values--:"] + values
         answer = "\n".join(lines)
         return self.mangles.pop(0)(answer) if self.mangles else answer
 
@@ -105,7 +108,8 @@ def numbers_of(value: tuple, fields: list[str]) -> list[float]:
     first = value[0]
     if hasattr(first, "q"):
         return list(first.q)[: len(fields)]
-    return [float(getattr(first, f)) for f in fields]
+    aliases = {"theta": "yaw"}  # the reference format's (x y z theta): z is ignored by the reader
+    return [0.0 if f == "z" else float(getattr(first, aliases.get(f, f))) for f in fields]
 
 
 def placements(request: str) -> str:

@@ -44,6 +44,9 @@ class Refuses:
 
 
 def run(planner, domain, responder, profile="paper", time_limit=40.0, tmp_path=None, **overrides):
+    if planner.endswith("-integrated") and isinstance(responder, FdResponder):
+        # the scripted responder draws INTEGRATED values from the engineered sampler by the scene's names
+        overrides = {"protocol.object_names": "readable", **overrides}
     try:
         return execute(RunSpec(planner=planner, domain=domain, seed=0, time_limit_s=time_limit,
                                llm_model=ScriptedModel(responder), settings=make_settings(profile, overrides),
@@ -67,8 +70,8 @@ def prompts(tmp_path, role=None) -> list[str]:
 
 # --- llm.max_rounds and protocol.llm_failure -------------------------------------------------------------------
 @pytest.mark.parametrize("domain", ["packing-3", "blocked"])
-def test_a_refusal_then_a_plan_solves_under_paper_but_gives_up_under_a_round_cap(domain):
-    paper = run("adaptive-direct-pddl", domain, Refuses(fd(domain)))
+def test_a_refusal_then_a_plan_solves_under_raise_limit_but_gives_up_under_a_round_cap(domain):
+    paper = run("adaptive-direct-pddl", domain, Refuses(fd(domain)), **{"protocol.llm_failure": "raise_limit"})
     assert paper.outcome == "solved", paper.error
     assert paper.counters["pddl_fail_no_plan"] == 1 and paper.llm_calls >= 2  # counted, then asked again
     capped = run("adaptive-direct-pddl", domain, Refuses(fd(domain)), **{"llm.max_rounds": 1, "protocol.llm_failure": "infeasible"})
@@ -87,8 +90,9 @@ def test_repairs_continue_past_four_answers_in_one_chat_under_paper():
     assert capped.outcome == "gave_up" and capped.counters["pddl_fail_invalid_action"] == 4
 
 
-def test_bilevel_a_refusal_is_not_the_end_under_paper():
-    assert run("bilevel-direct-pddl", "packing-3", Refuses(fd("packing-3", "bilevel"))).outcome == "solved"
+def test_bilevel_a_refusal_is_not_the_end_under_raise_limit():
+    assert run("bilevel-direct-pddl", "packing-3", Refuses(fd("packing-3", "bilevel")),
+               **{"protocol.llm_failure": "raise_limit"}).outcome == "solved"
     assert run("bilevel-direct-pddl", "packing-3", Refuses(fd("packing-3", "bilevel")), profile="llmtamp").outcome == "gave_up"
 
 
@@ -180,11 +184,12 @@ def test_rover_requests_ask_the_reference_numbers_and_read_positions(stream, cou
     inst = make_domain("rovers-2", 0, "adaptive")
     rover = sorted(inst.scene.starts)[0]
     target = "lander" if stream == "com-inv-visible" else sorted(inst.scene.objectives)[0]
-    sampler, model, counters = _sampler("rovers-2", stream, "paper", ["Positions:\n(0.1 0.2)\n(9.0 9.0)"])
+    sampler, model, counters = _sampler("rovers-2", stream, "paper", ["Positions:\n(0.1 0.2)\n(9.0 9.0)"],
+                                        **{"protocol.sight_facts": "named"})
     next(sampler.generate(rover, target))
     chat = model.chats[0]
     assert f"Give {count} " in chat.system and "Positions:" in chat.system and "Fixed obstacles" in chat.system
-    assert "Target point: (" in chat.turns[0]["user"]  # the reference's {target_point} bug stays fixed
+    assert "Target point: (" in chat.turns[0]["user"]  # sight_facts = named: the {target_point} bug fixed
     assert counters.sampling["format"] == 0 and sum(counters.sampling.values()) >= 1  # (9, 9) is off the floor
 
 
@@ -309,7 +314,8 @@ def test_planners_run_under_both_profiles_with_integrated_and_pddl_poses():
     for planner in ("adaptive-direct-pddl+poses", "bilevel-direct-integrated"):
         base = PlannerId.parse(planner).base
         for profile in ("paper", "llmtamp"):
-            record = run(planner, "packing-3", fd("packing-3", base), profile=profile)
+            # BILEVEL-INTEGRATED under paper re-plans after each refinement failure (13 LLM calls, ~40 s here)
+            record = run(planner, "packing-3", fd("packing-3", base), profile=profile, time_limit=120)
             assert record.outcome == "solved", (planner, profile, record.error)
 
 

@@ -10,7 +10,11 @@ pass wait in a `ProposalQueue` until the engine evaluates their stream instance:
 the engineered streams so that they yield queued proposals first (newest first), so the engine binds the plan's
 '#' objects to the LLM's values; under `protocol.integrated_values = llm_then_engineered` they fall back to the
 engineered sampler when no proposal is queued, under `llm_only` (the reference, which substituted the LLM's
-values into the task) they never do. Values used and rejected are counted (`llm_integrated_values_*`).
+values into the task) they never do. A '#' value the plan uses but the answer leaves out is a `no_samples`
+rejection under `protocol.unlisted_values = reject`; under `engineered` (the reference, whose reader accepted a
+plan without a `--Poses--:` section, or with a one-line one, which it skipped) it stays optimistic and the
+engineered sampler binds it. Values used, rejected and engineered for left-out objects are counted
+(`llm_integrated_values_*`).
 
 Answer formats (`protocol.answer_format`; each is read whichever was asked for), after `--Plan--:` with one
 ground action per line:
@@ -92,21 +96,28 @@ def proposal_streams(domain: DomainInstance | LlmProblem, queue: ProposalQueue, 
             fallback = None
             while True:
                 item = queue.pop(_stream, names)
-                if not fallback_allowed:
+                # an instance an accepted answer left without a value is the engineered sampler's under
+                # unlisted_values = engineered, whatever integrated_values says
+                unlisted = (_stream, names) in planner.unlisted
+                if not (fallback_allowed or unlisted):
                     planner.keep_optimistic(_stream, names)
                 if item is not None:
                     planner.counters.llm_count("integrated_values_used")
                     yield [item]
                     continue
-                if not fallback_allowed:
+                if not (fallback_allowed or unlisted):
                     yield []  # only the LLM gives these values: wait for its next proposal
                     continue
                 if fallback is None:
                     fallback = _engineered.make(*values)
                 try:
-                    yield next(fallback)
+                    batch = next(fallback)
                 except StopIteration:
                     yield []  # engineered sampler exhausted: only new proposals can still come
+                    continue
+                if batch:
+                    planner.counters.llm_count("integrated_values_engineered", len(batch))
+                yield batch
 
         out[stream] = from_list_gen_fn(gen)
     return out
@@ -148,6 +159,8 @@ class IntegratedPlanner(LlmTaskPlanner):
         self.specs: dict[str, LlmSamplerSpec] = dict(domain.llm_samplers)
         self.queue = ProposalQueue()
         self._pending: list[tuple[str, tuple[str, ...], tuple]] = []
+        self._pending_unlisted: set[tuple[str, tuple[str, ...]]] = set()
+        self.unlisted: set[tuple[str, tuple[str, ...]]] = set()  # (stream, inputs) the engineered sampler binds
 
     def stream_overrides(self) -> dict[str, StreamFn]:
         return proposal_streams(self.instance, self.queue, self)
@@ -216,31 +229,56 @@ class IntegratedPlanner(LlmTaskPlanner):
             lines.append(f"{p.name}: {self.instance.describe_value(value)}")
         return "\n".join(lines) or "(none)"
 
+    def asked_fields(self, stream: str) -> tuple[str, ...]:
+        """The numbers a value of `stream` is asked as: the reference format's (x y z theta) / (x y), or ours."""
+        if self.protocol.answer_format == "reference":
+            return ("x", "y", "z", "theta") if stream in PLACEMENT_STREAMS else ("x", "y")
+        return self.specs[stream].answer_fields
+
     def _open_values_text(self, problem: Problem) -> str:
+        """The open '#' values with the numbers each needs, then what a value means: our description of one
+        request per stream, or (protocol.prompt_hints = false) the facts the reference's samplers were given
+        (surface and object AABBs; obstacle AABBs and the range), once per stream inputs."""
         lines, examples = [], {}
+        hints = self.protocol.prompt_hints
         for p in problem.objects:
             r = self._origin(p.name)
             if r is None or p.name != r.outputs[0]:
                 continue
             stream = r.instance.stream.name
             spec = self.specs[stream]
-            lines.append(f"{p.name} = {stream}({' '.join(r.instance.inputs)}): ({' '.join(spec.answer_fields)})")
-            if stream not in examples:
+            lines.append(f"{p.name} = {stream}({' '.join(r.instance.inputs)}): ({' '.join(self.asked_fields(stream))})")
+            key = stream if hints else (stream, r.instance.inputs)
+            describe = spec.describe_request if hints or spec.reference_request is None else spec.reference_request
+            if key not in examples:
                 try:
-                    examples[stream] = spec.describe_request(self._values(r.instance.inputs))
+                    examples[key] = (stream, r.instance.inputs, describe(self._values(r.instance.inputs)))
                 except Exception as exc:  # noqa: BLE001 - a domain's description must not stop planning
                     log.warning("describe_request of %s failed: %s", stream, exc)
         if not lines:
             return "(none)"
-        for stream, text in examples.items():
-            lines.append(f"What a value of {stream} means, e.g.: {text}")
+        for stream, inputs, text in examples.values():
+            if hints:
+                lines.append(f"What a value of {stream} means, e.g.: {text}")
+            else:
+                lines.append(f"Facts for {stream}({' '.join(inputs)}): {text}")
         return "\n".join(lines)
+
+    def _geometry_text(self) -> str:
+        """The scene for the prompt: our geometry text (with its hints), or under protocol.prompt_hints = false
+        only the fixed facts the reference's samplers had (obstacle AABBs; nothing more for placements)."""
+        if self.protocol.prompt_hints:
+            return self.instance.geometry_text()
+        scenes = dict.fromkeys(spec.reference_scene for spec in self.specs.values() if spec.reference_scene)
+        return "\n".join(scenes) or "(see the facts given with the open values)"
 
     def initial_prompt(self, domain: Domain, problem: Problem, ground: list[str]) -> str:
         return render(
-            "integrated_problem", previous=self.previous_failures(), geometry=self.instance.geometry_text(),
-            values=self._real_values_text(problem), open_values=self._open_values_text(problem),
-            **task_text.problem_fields(problem, ground),
+            "integrated_problem",
+            **self.shown_fields(
+                previous=self.previous_failures("integrated_previous_failure"), geometry=self._geometry_text(),
+                values=self._real_values_text(problem), open_values=self._open_values_text(problem),
+                **task_text.problem_fields(problem, ground, self.protocol.task_rendering)),
         )
 
     # --- checking ----------------------------------------------------------------------------------------------
@@ -258,13 +296,20 @@ class IntegratedPlanner(LlmTaskPlanner):
         accepted: dict[tuple, tuple] = {}
         answered: set[tuple] = set()  # value lines given (accepted or not) per stream result
         items, format_errors, has_section = read_values(reply.text)
-        if not has_section and needed:
+        engineered = self.protocol.unlisted_values == "engineered"
+        if engineered and len(items) + len(format_errors) <= 1:
+            # the reference's reader skips a values section of one line (and has none to read without one):
+            # every '#' value of the plan is left to the engineered sampler
+            if needed:
+                self.counters.sampling_failure("no_samples")  # its num_no_samples_returned
+            items, format_errors, has_section = [], [], False
+        if not has_section and needed and not engineered:
             used = ", ".join(r.outputs[0] for r in needed.values())
             failures.append(("no_samples", f"the answer has no {self.values_header()} section, but the plan uses {used}"))
         failures += [("format", e) for e in format_errors]
         for names, nums in items:
             self._check_value(names, nums, accepted, answered, failures)
-        if has_section:
+        if has_section and not engineered:
             for outs, r in needed.items():
                 if outs not in answered:
                     failures.append(("no_samples", f"no acceptable value for {outs[0]} = {r.instance.stream.name}({' '.join(r.instance.inputs)})"))
@@ -274,7 +319,10 @@ class IntegratedPlanner(LlmTaskPlanner):
             self.counters.llm_count("integrated_values_rejected", len(failures))
             text = "\n".join(f"- {m}" for _, m in failures)
             return PlanCheck("values", verdict.plan, feedback=render("integrated_feedback_values", failures=text))
-        self._pending = [(needed[o].instance.stream.name, needed[o].instance.inputs, accepted[o]) for o in needed]
+        self._pending = [(needed[o].instance.stream.name, needed[o].instance.inputs, accepted[o]) for o in needed
+                         if o in accepted]
+        self._pending_unlisted = {(r.instance.stream.name, r.instance.inputs) for o, r in needed.items()
+                                  if o not in accepted}  # empty unless unlisted_values = engineered
         return verdict
 
     def values_header(self) -> str:
@@ -322,7 +370,9 @@ class IntegratedPlanner(LlmTaskPlanner):
     def accepted(self, check: PlanCheck) -> None:
         for stream, inputs, outputs in self._pending:
             self.queue.put(stream, inputs, outputs)
+        self.unlisted |= self._pending_unlisted
         self._pending = []
+        self._pending_unlisted = set()
 
 
 def read_values(text: str) -> tuple[list[tuple[tuple[str, ...], tuple[float, ...]]], list[str], bool]:

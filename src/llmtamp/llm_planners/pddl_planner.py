@@ -2,7 +2,9 @@
 
 Each planning call opens a new chat (system prompt: the compiled domain and the rules; first message: objects,
 initial state, goal literals and the translator's ground actions, plus the refinement failures the algorithm
-reported since the last call, if the protocol passes them on). When the translator finds no reachable action
+reported since the last call, if the protocol passes them on; under `protocol.repeat_refinement_failure`, as
+the reference's `error_str_backtracking`, the latest failure instead opens every later chat until a new one
+replaces it). When the translator finds no reachable action
 instance the call ends without asking the model (a relaxed-reachability proof, as the reference's
 `instantiate_task` returning None). Every answer is checked (invalid action, then `validate_plan` on the
 optimistic task) and the failure is fed back in the same chat, for up to `llm.max_rounds` answers (0: until the
@@ -20,11 +22,12 @@ from __future__ import annotations
 import logging
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from llmtamp.llm.types import ChatModel, Reply
 from llmtamp.llm_planners import task_text
 from llmtamp.llm_planners.grounding import Grounder
+from llmtamp.llm_planners.names import Aliases
 from llmtamp.llm_planners.parsing import (
     MissingSection,
     parse_action,
@@ -125,6 +128,7 @@ class LlmTaskPlanner(TaskPlanner):
         self.state = None
         self.pending_failures: list[str] = []
         self.last_plan: list[tuple[str, tuple[str, ...]]] | None = None
+        self.aliases = Aliases() if self.protocol.object_names == "opaque" else None
 
     # --- engine hooks ------------------------------------------------------------------------------------
     def attach(self, state) -> None:
@@ -141,7 +145,10 @@ class LlmTaskPlanner(TaskPlanner):
             text += "\nThe plan that failed:\n" + "\n".join(task_text.action_text(*a) for a in self.last_plan)
         if self.protocol.culprit_hint:
             text += "\n" + CULPRIT_HINT
-        self.pending_failures = (self.pending_failures + [text])[-MAX_CARRIED_FAILURES:]
+        if self.protocol.repeat_refinement_failure:
+            self.pending_failures = [text]  # the latest failure replaces the one before (and stays)
+        else:
+            self.pending_failures = (self.pending_failures + [text])[-MAX_CARRIED_FAILURES:]
 
     def close(self) -> None:
         self.grounder.close()
@@ -151,17 +158,33 @@ class LlmTaskPlanner(TaskPlanner):
         return render("pddl_system", give_up=give_up_text(self.protocol),
                       **task_text.domain_fields(domain, notes=self.protocol.prompt_hints))
 
-    def previous_failures(self) -> str:
+    def previous_failures(self, more: str = "") -> str:
+        """The refinement failures this chat opens with (counted once per chat); `more`: a template the
+        component adds under protocol.repeat_refinement_failure (INTEGRATED: new '#' values may be given)."""
         if not self.pending_failures:
             return ""
         self.counters.llm_count("backtracking_feedback")
-        return render("pddl_previous_failure", failures="\n".join(f"- {t}" for t in self.pending_failures))
+        text = render("pddl_previous_failure", failures="\n".join(f"- {t}" for t in self.pending_failures))
+        if more and self.protocol.repeat_refinement_failure:
+            text += render(more)
+        return text
 
     def initial_prompt(self, domain: Domain, problem: Problem, ground: list[str]) -> str:
-        return render("pddl_problem", previous=self.previous_failures(), **task_text.problem_fields(problem, ground))
+        return render("pddl_problem", **self.shown_fields(previous=self.previous_failures(),
+                                                         **task_text.problem_fields(problem, ground, self.protocol.task_rendering)))
+
+    def shown_fields(self, **fields: str) -> dict[str, str]:
+        """Template fields of task data, with scene names replaced by their aliases under object_names = opaque."""
+        if self.aliases is None:
+            return fields
+        return {k: self.aliases.shown(v) for k, v in fields.items()}
 
     def relist(self, ground: list[str]) -> list[str] | None:
-        return ground if self.protocol.relist_actions else None
+        """The instances the invalid-action feedback repeats (relist_actions), written as the first prompt
+        wrote them."""
+        if not self.protocol.relist_actions:
+            return None
+        return task_text.problem_fields_actions(ground, self.protocol.task_rendering)
 
     def check(self, reply: Reply, ground: list[str], domain: Domain, problem: Problem) -> PlanCheck:
         return check_plan_answer(reply.text, set(ground), domain, problem, self.relist(ground))
@@ -191,14 +214,19 @@ class LlmTaskPlanner(TaskPlanner):
             self.system_prompt(domain), mode=self.mode, seed=self.seed, role=self.role,
             max_output_tokens=self.max_output_tokens,
         )
+        if self.aliases is not None:
+            self.aliases.add(p.name for p in problem.objects)
         text = self.initial_prompt(domain, problem, ground)
-        self.pending_failures = []
+        if not self.protocol.repeat_refinement_failure:
+            self.pending_failures = []  # told once; under repeat_refinement_failure every later chat opens with it
         answers = 0
         while True:
             if left() <= 0:
                 return PlanResult("timeout", time_s=time.perf_counter() - start)
             reply = chat.send(text)
             answers += 1
+            if self.aliases is not None:  # the answer in the scene's names (the engine never sees an alias)
+                reply = replace(reply, text=self.aliases.read(reply.text))
             check = self.check(reply, ground, domain, problem)
             log.debug("%s answer %d of a planning call: %s", self.role, answers, check.kind)
             if check.kind == "ok":
@@ -213,12 +241,14 @@ class LlmTaskPlanner(TaskPlanner):
                 return self.no_plan(start, "the model gave no plan")
             if self.max_rounds and answers >= self.max_rounds:
                 return self.no_plan(start, f"no valid plan in {answers} answers")
-            text = check.feedback
+            text = check.feedback if self.aliases is None else self.aliases.shown_in_parens(check.feedback)
 
     def no_plan(self, start: float, message: str) -> PlanResult:
-        """The end of a call without a plan: a proof under `llm_failure = infeasible`, else a plain failure."""
+        """The end of a call without a plan: a proof under `llm_failure = infeasible`, else a plain failure
+        (under `exhausted` one that ends the run once the optimistic space is exhausted)."""
         outcome = "unsolvable" if self.protocol.llm_failure == "infeasible" else "failed"
-        return PlanResult(outcome, time_s=time.perf_counter() - start, message=message)
+        return PlanResult(outcome, time_s=time.perf_counter() - start, message=message,
+                          final_when_exhausted=self.protocol.llm_failure == "exhausted")
 
 
 def give_up_text(protocol: ProtocolSettings) -> str:

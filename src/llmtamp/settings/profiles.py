@@ -19,14 +19,23 @@ PAPER: dict[str, Any] = {
     "engine.reenable_disabled": False,  # BILEVEL gives up once its retired instances leave nothing to plan with
     "engine.unit_efforts": True,  # solve(..., unit_efforts=True, effort_weight=1): tamp/run.py, turtlebot_rovers/run.py
     "engine.effort_weight": 1.0,
-    "protocol.llm_failure": "raise_limit",  # the LLM solver returns FAILED, never INFEASIBLE (plan_streams.py)
+    # the LLM solver returns FAILED (plan_streams.py:1837), INFEASIBLE once instantiation is exhausted (refinement.py:223)
+    "protocol.llm_failure": "exhausted",
     "protocol.never_give_up": True,
     "protocol.prompt_hints": False,
     "protocol.relist_actions": True,
+    "protocol.object_names": "opaque",  # PDDLStream's v<k> names (the reference's prompts)
+    "protocol.task_rendering": "atoms",  # Atom pred(v8, v9) facts, a Conjunction goal (get_llm_prompts_from_pddl)
     "protocol.answer_format": "reference",
     "protocol.integrated_values": "llm_only",
+    "protocol.unlisted_values": "engineered",  # a '#' pose the answer leaves out stays optimistic (plan_streams.py)
     "protocol.refinement_feedback": "bilevel",
+    "protocol.repeat_refinement_failure": True,  # error_str_backtracking stays until replaced (focused.py)
     "protocol.culprit_hint": False,
+    "protocol.sampler_successes": "consumed",  # the running list of placements used (chat_0_sampling.txt)
+    "protocol.sampler_drafts": "all",  # every Placements: block of an answer is read
+    "protocol.sight_facts": "reference",  # '{target_point}' unfilled, obstacles by index (turtlebot_rovers/streams.py)
+    "protocol.sight_requests": 1,  # the rover sampler's generator ended after one batch (turtlebot_rovers/streams.py)
     "protocol.placements_per_request": 50,
     "protocol.imaging_per_request": 3,
     "protocol.communication_per_request": 25,

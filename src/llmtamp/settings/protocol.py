@@ -28,7 +28,10 @@ class AnswerFormat(StrEnum):
 class LlmFailure(StrEnum):
     """What a planning call that ends without a valid LLM plan means to the algorithm."""
 
-    RAISE_LIMIT = "raise_limit"  # nothing: the complexity limit rises and the LLM is asked again (reference)
+    RAISE_LIMIT = "raise_limit"  # nothing: the complexity limit rises and the LLM is asked again
+    # the reference: the limit rises, but once no stream instance is left to add and nothing is queued the run
+    # ends (PDDLStream's iterative_plan_streams turns FAILED into INFEASIBLE when instantiation is exhausted)
+    EXHAUSTED = "exhausted"
     INFEASIBLE = "infeasible"  # a proof, as Fast Downward's: the run may give up when nothing else is pending
 
 
@@ -37,6 +40,48 @@ class IntegratedValues(StrEnum):
 
     LLM_ONLY = "llm_only"  # only the LLM's checked values (the reference substituted them into the task)
     LLM_THEN_ENGINEERED = "llm_then_engineered"  # the LLM's values first, then the engineered sampler
+
+
+class UnlistedValues(StrEnum):
+    """What an INTEGRATED plan's '#' values that the answer gives no value for mean."""
+
+    ENGINEERED = "engineered"  # they stay optimistic and the engineered sampler binds them (the reference)
+    REJECT = "reject"  # the answer is rejected (no_samples feedback): every value the plan uses must be given
+
+
+class SamplerSuccesses(StrEnum):
+    """Which successes a POSES request reports back."""
+
+    CONSUMED = "consumed"  # every value the engine has used so far, for every input (the reference)
+    CANDIDATES = "candidates"  # the previous request's candidates that passed the local checks
+
+
+class SightFacts(StrEnum):
+    """What a Rovers POSES request tells the model."""
+
+    REFERENCE = "reference"  # as the reference's code sent it: `{target_point}` unfilled, obstacles unnamed
+    NAMED = "named"  # the target point, where the rover starts and the obstacles' names
+
+
+class SamplerDrafts(StrEnum):
+    """Which `Placements:`/`Candidates:` sections of one POSES answer are read."""
+
+    ALL = "all"  # every section, in order (the reference's reader)
+    LAST = "last"  # the last one: earlier ones are drafts the model revised
+
+
+class TaskRendering(StrEnum):
+    """How PDDL and INTEGRATED prompts write the task's objects, facts, goal and ground actions."""
+
+    ATOMS = "atoms"  # the reference's: `v8: object`, `Atom pred(v8, v9)`, a `Conjunction` goal, `((pick ...))`
+    PDDL = "pddl"  # ours: PDDL literals `(pred v8 v9)`, the goal as literals
+
+
+class ObjectNames(StrEnum):
+    """How PDDL and INTEGRATED prompts name the scene's objects."""
+
+    OPAQUE = "opaque"  # v<k>, as PDDLStream named every object in the reference's prompts
+    READABLE = "readable"  # the scene's own names (b1, plate, left)
 
 
 class RefinementFeedback(StrEnum):
@@ -68,11 +113,19 @@ class ProtocolSettings:
     llm_failure: LlmFailure = LlmFailure.INFEASIBLE  # a planning call without a valid plan
     never_give_up: bool = False  # PDDL/INTEGRATED system prompts tell the model to keep trying (reference wording)
     prompt_hints: bool = True  # our extra prompt text: failed-test/blocking-fact notes, sampler geometry hints
+    object_names: ObjectNames = ObjectNames.READABLE  # PDDL/INTEGRATED prompts: scene names or v<k> aliases
+    task_rendering: TaskRendering = TaskRendering.PDDL  # facts as PDDL literals or the reference's Atom lines
     relist_actions: bool = False  # invalid-action feedback repeats the list of valid instances (reference)
     answer_format: AnswerFormat = AnswerFormat.LLMTAMP
     integrated_values: IntegratedValues = IntegratedValues.LLM_THEN_ENGINEERED
+    unlisted_values: UnlistedValues = UnlistedValues.REJECT  # INTEGRATED values the answer leaves out
     refinement_feedback: RefinementFeedback = RefinementFeedback.ALL
+    repeat_refinement_failure: bool = False  # the latest refinement failure opens every later chat (reference)
     culprit_hint: bool = True  # refinement feedback adds "first move the objects that are in the way"
+    sampler_successes: SamplerSuccesses = SamplerSuccesses.CANDIDATES  # POSES feedback: which values passed
+    sampler_drafts: SamplerDrafts = SamplerDrafts.LAST  # POSES answers with several candidate sections
+    sight_facts: SightFacts = SightFacts.NAMED  # Rovers POSES requests: the reference's bugs or our facts
+    sight_requests: int = 0  # requests per Rovers POSES instance; 0: while the engine asks (reference: 1)
     placements_per_request: int = 5  # Blocked/Packing placements per sampler request (reference: 50)
     imaging_per_request: int = 5  # Rovers imaging configurations per request (reference: 3)
     communication_per_request: int = 5  # Rovers communication configurations per request (reference: 25)
@@ -84,6 +137,7 @@ class ProtocolSettings:
     def __post_init__(self) -> None:
         for name in ("placements_per_request", "imaging_per_request", "communication_per_request"):
             require(getattr(self, name) >= 1, f"protocol.{name}", "must be >= 1")
+        require(self.sight_requests >= 0, "protocol.sight_requests", "must be >= 0 (0: no limit)")
 
     def is_token_limit(self, exc: BaseException) -> bool:
         """An emulated token limit, or (quota_error = token_limit) a provider quota error after the retries."""
@@ -92,5 +146,5 @@ class ProtocolSettings:
         return isinstance(exc, ProviderError) and exc.kind == "rate_limit" and self.quota_error == QuotaError.TOKEN_LIMIT
 
 
-__all__ = ["AnswerFormat", "IntegratedValues", "LlmFailure", "ModelInvalid", "ProtocolSettings", "QuotaError",
-           "RefinementFeedback"]
+__all__ = ["AnswerFormat", "IntegratedValues", "LlmFailure", "ModelInvalid", "ObjectNames", "ProtocolSettings", "QuotaError",
+           "RefinementFeedback", "SamplerDrafts", "SamplerSuccesses", "SightFacts", "TaskRendering", "UnlistedValues"]
