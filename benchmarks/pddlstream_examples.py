@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import importlib.util
 import math
 import os
 import statistics
@@ -123,6 +124,28 @@ def _motion():
     regions = {'env': viewer.create_box((.5, .5), (1, 1)), 'green': viewer.create_box((.8, .8), (.4, .4))}
     problem, _samples, _roadmap = run.create_problem('green', obstacles, regions, max_distance=0.25)
     return problem
+
+
+def _cashpoint(optimize: bool):
+    """examples/cashpoint/run.py get_problem(optimize): it builds its Gurobi optimizer for the stream map even for
+    the stream.pddl variant, whose stream file never names it; without gurobipy that raises ImportError. For the
+    stream.pddl variant the optimizer is replaced, while building only, by a function that says why it cannot run
+    (it is never called: no stream of stream.pddl is `gurobi`)."""
+    def build():
+        run = importlib.import_module("examples.cashpoint.run")
+        if optimize or importlib.util.find_spec("gurobipy") is not None:
+            return run.get_problem(optimize)
+        original = run.create_optimizer
+        run.create_optimizer = lambda *args, **kwargs: _no_gurobi
+        try:
+            return run.get_problem(optimize)
+        finally:
+            run.create_optimizer = original
+    return build
+
+
+def _no_gurobi(*args, **kwargs):
+    raise RuntimeError("cashpoint's Gurobi optimizer is not installed here (the stream.pddl variant never calls it)")
 
 
 def _cashpoint_info():
@@ -235,10 +258,10 @@ CASES = [
     ("discrete_tamp/shift_one", _discrete("examples.discrete_tamp.run", "get_shift_one_problem"), _shift_info),
     ("discrete_tamp/shift_all", _discrete("examples.discrete_tamp.run", "get_shift_all_problem"), _shift_info),
     ("discrete_tamp/push", _discrete("examples.discrete_tamp.push.run", "get_shift_one_problem"), None),
-    ("cashpoint", _call("examples.cashpoint.run", "get_problem", False), _cashpoint_info),
+    ("cashpoint", _cashpoint(False), _cashpoint_info),
     # examples/cashpoint/run.py solve_pddlstream(): get_problem(optimize=True), its optimizer.pddl (:optimizer gurobi);
     # llmtamp refuses :optimizer by name, and the replay could not check a plan of it (same stream parser)
-    ("cashpoint/optimizer", _call("examples.cashpoint.run", "get_problem", True), _cashpoint_info),
+    ("cashpoint/optimizer", _cashpoint(True), _cashpoint_info),
     ("motion", _motion, None),
     ("blocksworld", _call("examples.blocksworld.run", "get_problem"), None),
     ("blocksworld_derived", _call("examples.blocksworld.run_derived", "get_problem"), None),

@@ -14,13 +14,16 @@ folder into the working directory: the process works in a fresh temporary direct
 to stderr; stdout carries exactly one JSON line (the last line printed), read back by `parse_peer_output`:
 
     {"peer": 1, "case": ..., "algorithm": ..., "seconds": float | null, "solved": bool, "status": str,
-     "plan_length": int | null, "cost": float | null, "valid": bool | null, "replay": str}
+     "plan_length": int | null, "deferred": int, "cost": float | null, "valid": bool | null, "replay": str,
+     "check_seconds": float}
 
 The plan is checked by the harness's independent replay (pddlstream_replay.replay) in this process, after the
-timed call, with the plan as (action name, argument values) and the solution's certificate facts.
+timed call, with the plan's actions as (action name, argument values), its deferred stream evaluations
+(StreamAction / FunctionAction) as the replay's StreamSteps, and the solution's certificate facts. The check is
+timed apart (check_seconds) and bounded by --check-time (past it: valid null, "not checked").
 
     python benchmarks/pddlstream_peer.py --pddlstream DIR --case NAME [--algorithm adaptive] [--max-time 60]
-        [--no-main-options] [--no-warmup] [--preload FILE]
+        [--no-main-options] [--no-warmup] [--preload FILE] [--check-time 60]
 """
 
 from __future__ import annotations
@@ -37,6 +40,9 @@ import time
 import traceback
 from pathlib import Path
 from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from pddlstream_replay import StreamStep  # noqa: E402
 
 MARK = "peer"  # key that marks the result line
 
@@ -77,24 +83,52 @@ def parse_peer_output(stdout: str) -> dict | None:
     return None
 
 
-def plan_steps(plan: Any) -> list[tuple[str, tuple]]:
-    """PDDLStream's plan (Action / StreamAction namedtuples or (name, args) tuples) as (name, args) pairs."""
-    steps = []
+def plan_steps(plan: Any) -> list:
+    """PDDLStream's plan as the replay's steps. PDDLStream's solve returns Action(name, args) and
+    DurativeAction(name, args, start, duration) for actions, and, where a stream was deferred (defer_fn, exogenous
+    streams), StreamAction(name, inputs, outputs) / FunctionAction(name, inputs) among them, whose outputs are the
+    names of optimistic objects the later actions use: those become StreamSteps, evaluated by the replay in place."""
+    steps: list = []
     for action in plan:
-        name, args = (action.name, action.args) if hasattr(action, "name") else (action[0], action[1])
-        steps.append((str(name), tuple(args)))
+        if hasattr(action, "outputs") and hasattr(action, "inputs"):
+            steps.append(StreamStep(str(action.name), tuple(action.inputs), tuple(action.outputs)))
+        elif hasattr(action, "inputs"):
+            steps.append(StreamStep(str(action.name), tuple(action.inputs)))
+        elif hasattr(action, "args"):
+            steps.append((str(action.name), tuple(action.args)))
+        else:
+            steps.append((str(action[0]), tuple(action[1])))
     return steps
 
 
-def certificate_facts(certificate: Any) -> list:
+def certificate_facts(certificate: Any, placeholder_types: tuple = ()) -> list:
     """The facts PDDLStream's solution claims for its plan: its certificate's preimage facts (the facts the plan
-    uses; Certificate(all_facts, preimage_facts)), all its facts when it has no preimage, or a plain list."""
+    uses; Certificate(all_facts, preimage_facts)), all its facts when it has no preimage, or a plain list. Facts
+    about an optimistic value (`placeholder_types`: PDDLStream's UniqueOptValue/SharedOptValue, which its
+    preimage keeps for a deferred stream's outputs) are left out: the replay makes the deferred call itself and
+    takes the facts that call certifies."""
     if certificate is None:
         return []
     facts = getattr(certificate, "preimage_facts", None) or getattr(certificate, "all_facts", None)
     if facts is None:
         facts = certificate if isinstance(certificate, (list, tuple, set)) else []
-    return list(facts)
+    return [f for f in facts if not (placeholder_types and _mentions(f, placeholder_types))]
+
+
+def _mentions(fact: Any, types: tuple) -> bool:
+    return any(isinstance(a, types) or (isinstance(a, tuple) and not hasattr(a, "_fields") and _mentions(a, types))
+               for a in (fact[1:] if isinstance(fact, tuple) else ()))
+
+
+def _placeholder_types() -> tuple:
+    """PDDLStream's optimistic value classes, from the checkout this process imported (none in a tree without
+    them)."""
+    try:
+        import pddlstream.language.object as objects
+    except ImportError:
+        return ()
+    return tuple(getattr(objects, n) for n in ("UniqueOptValue", "SharedOptValue", "SharedDebugValue")
+                 if hasattr(objects, n))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -104,6 +138,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--algorithm", default="adaptive")
     ap.add_argument("--max-time", type=float, default=60.0)
     ap.add_argument("--no-main-options", action="store_true")
+    ap.add_argument("--check-time", type=float, default=60.0,
+                    help="seconds the replay of the plan may take (timed apart from the solve)")
     ap.add_argument("--no-warmup", action="store_true")
     ap.add_argument("--preload", default=None,
                     help="a Python file run before PDDLStream is imported (adapters for a translator that is not "
@@ -115,9 +151,8 @@ def main(argv: list[str] | None = None) -> int:
         print(result_line(case=args.case, algorithm=args.algorithm, seconds=None, solved=False,
                           status=f"no peer: {problem_text}", plan_length=None, cost=None, valid=None, replay=""))
         return 2
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
     import pddlstream_examples as px  # the harness's case table (problem builders, stream_info, main() options)
-    from pddlstream_replay import replay
+    from pddlstream_replay import ReplayUnsupported, replay
 
     from llmtamp.errors import LlmTampError
 
@@ -158,13 +193,20 @@ def main(argv: list[str] | None = None) -> int:
                 fields["status"] = "no plan" if fields["seconds"] < args.max_time else "timeout"
             else:
                 steps = plan_steps(plan)
-                fields.update(solved=True, status="solved", plan_length=len(steps),
+                fields.update(solved=True, status="solved",
+                              plan_length=sum(not isinstance(step, StreamStep) for step in steps),
+                              deferred=sum(isinstance(step, StreamStep) for step in steps),
                               cost=None if cost is None or not math.isfinite(float(cost)) else float(cost))
+                t0 = time.perf_counter()
                 try:
-                    r = replay(problem, steps, certificate_facts(certificate))
+                    r = replay(problem, steps, certificate_facts(certificate, _placeholder_types()),
+                               deadline=time.monotonic() + args.check_time)
                     fields.update(valid=r.valid, replay=r.message)
                 except LlmTampError as exc:  # the replay reads the stream file with llmtamp's parser
                     fields.update(valid=None, replay=f"not checked: the replay cannot read this program ({exc})"[:300])
+                except ReplayUnsupported as exc:
+                    fields.update(valid=None, replay=f"not checked: {exc}"[:300])
+                fields["check_seconds"] = time.perf_counter() - t0
     except Exception as exc:  # reported as the cell's reason, with the traceback on stderr
         traceback.print_exc()
         fields["status"] = f"error: {type(exc).__name__}: {exc}"[:300]

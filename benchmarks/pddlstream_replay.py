@@ -8,16 +8,26 @@ except the plan and the certificate's list of candidate facts:
 * every predicate a test certifies is decided by calling that test, for every input tuple over the plan's and
   the initial values whose domain facts hold (closed world, as PDDLStream's test semantics);
 * a stream with `:fluents` is called with the fluent facts of the state where its fact is used;
+* a stream evaluation inside the plan (PDDLStream's deferred streams: a StreamAction / FunctionAction among the
+  actions, `StreamStep` here) is made when the replay reaches it, and the values it gives replace its output
+  placeholders in the later steps and in the claimed facts;
 * the plan is then simulated step by step in PDDL semantics (llmtamp.pddl.semantics, the same evaluator the
   corpus validator uses) from the initial state, action costs taken from the program's own functions.
 
 The stream functions are called through PDDLStream's calling contract, implemented here (not llmtamp's
 adapters), so an adapter bug cannot hide itself.
+
+The work is bounded by what the plan names: facts are indexed by predicate, a join is seeded by what a claim
+binds, every stream instance is called (and decided) once, and the test fixpoint is semi-naive (a round only
+joins bindings that use a fact new since the round before), so a certificate of a few hundred facts is checked
+in well under a second rather than re-joining every test over all values on every round.
 """
 
 from __future__ import annotations
 
 import itertools
+import time
+from collections import defaultdict
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
@@ -28,6 +38,16 @@ from llmtamp.pddl.semantics import Evaluator, Universe, apply_action
 from llmtamp.streams.parser import parse_stream_files
 
 SAMPLE_DRAWS = 30  # draws of a generator stream tried when re-deriving one of its facts
+
+
+@dataclass(frozen=True)
+class StreamStep:
+    """A stream evaluated inside a plan (PDDLStream's StreamAction(name, inputs, outputs) for a deferred stream,
+    FunctionAction(name, inputs) for a deferred function): `outputs` are the placeholders later steps use."""
+
+    name: str
+    inputs: tuple
+    outputs: tuple = ()
 
 
 @dataclass
@@ -97,20 +117,77 @@ def _batches(fn: Any, inputs: list, fluents: list | None) -> Iterator[tuple[list
             yield [tuple(t) for t in batch], []
 
 
-def _join(atoms, inputs: tuple, facts: set[tuple], objects: set[str],
-          seed: dict[str, str] | None = None) -> list[dict[str, str]]:
+class ReplayUnsupported(Exception):
+    """A plan the replay cannot check (not a verdict on the plan)."""
+
+
+class _Facts:
+    """Ground facts indexed by predicate, in the order they were added (a mark of the order lets a join take only
+    the facts added since)."""
+
+    def __init__(self, facts=()):
+        self.all: set[tuple] = set()
+        self.by_pred: dict[str, list[tuple]] = defaultdict(list)
+        self.update(facts)
+
+    def __contains__(self, fact: object) -> bool:
+        return fact in self.all
+
+    def __len__(self) -> int:
+        return len(self.all)
+
+    def __iter__(self) -> Iterator[tuple]:
+        return iter(self.all)
+
+    def add(self, fact: tuple) -> None:
+        if fact not in self.all:
+            self.all.add(fact)
+            self.by_pred[fact[0]].append(fact)
+
+    def update(self, facts) -> None:
+        for f in facts:
+            self.add(f)
+
+    def mark(self) -> dict[str, int]:
+        return {p: len(fs) for p, fs in self.by_pred.items()}
+
+
+def _join(atoms, inputs: tuple, facts: _Facts, objects: set[str], seed: dict[str, str] | None = None,
+          since: dict[str, int] | None = None) -> list[dict[str, str]]:
     """Bindings of `inputs` extending `seed` under which every atom of `atoms` is among `facts` (inputs no atom
-    mentions range over `objects`). Each atom is matched against the facts of its predicate only, and the seed's
-    values prune from the first atom on (a continuous_tamp plan's claims made the unseeded join run for minutes)."""
-    bindings: list[dict[str, str]] = [dict(seed or {})]
-    for atom in atoms:
-        of_pred = [f for f in facts if f[0] == atom.pred]
+    mentions range over `objects`). With `since` (a `_Facts.mark`), only the bindings that use a fact added after
+    it: the k-th atom matches a new fact, the atoms before it old ones (semi-naive evaluation)."""
+    atoms = list(atoms)
+    free = [i for i in inputs if not any(i in a.args for a in atoms) and i not in (seed or {})]
+    start = [dict(seed or {})]
+    if since is None or free:
+        found = _match(atoms, facts, start, [(0, None)] * len(atoms))
+    else:
+        found = []
+        for k in range(len(atoms)):
+            cuts = [since.get(a.pred, 0) for a in atoms]
+            found += _match(atoms, facts, start, [(0, c) if j < k else (c, None) if j == k else (0, None)
+                                                  for j, c in enumerate(cuts)])
+    for i in free:
+        found = [{**b, i: o} for b in found for o in sorted(objects)]
+    return found
+
+
+def _match(atoms, facts: _Facts, bindings: list[dict[str, str]], ranges) -> list[dict[str, str]]:
+    """`bindings` extended atom by atom; atom j matches the facts of its predicate in the index range ranges[j]
+    (an atom whose arguments are all bound, over the whole range, is a set lookup)."""
+    for atom, (lo, hi) in zip(atoms, ranges):
+        if lo == 0 and hi is None:
+            bound = [b for b in bindings if all(not a.startswith("?") or a in b for a in atom.args)]
+            if len(bound) == len(bindings):
+                bindings = [b for b in bindings if _ground(atom, b) in facts]
+                if not bindings:
+                    return []
+                continue
+        of_pred = facts.by_pred.get(atom.pred, [])[lo:hi]
         bindings = [nb for b in bindings for f in of_pred for nb in [_unify(atom, f, b)] if nb is not None]
         if not bindings:
             return []
-    free = [i for i in inputs if i not in bindings[0] and not any(i in a.args for a in atoms)]
-    for i in free:
-        bindings = [{**b, i: o} for b in bindings for o in sorted(objects)]
     return bindings
 
 
@@ -131,8 +208,14 @@ def _ground(atom: Atom, b: dict[str, str]) -> tuple:
     return (atom.pred,) + tuple(b.get(a, a.lower()) for a in atom.args)
 
 
-def replay(problem: Any, plan: list[tuple[str, tuple]], certificate: list[tuple]) -> Replay:
-    """Replay `plan` (action name, argument values) of a PDDLStream `problem` (its 6 fields)."""
+def replay(problem: Any, plan: list, certificate: list[tuple], deadline: float | None = None) -> Replay:
+    """Replay `plan` of a PDDLStream `problem` (its 6 fields): steps (action name, argument values), and
+    `StreamStep`s where the solver left a stream to be evaluated during the plan. Raises ReplayUnsupported for a
+    plan it cannot check, and when time.monotonic() passes `deadline` (a bound on checking, not a verdict)."""
+    def on_time() -> None:
+        if deadline is not None and time.monotonic() > deadline:
+            raise ReplayUnsupported("the replay ran past its time bound")
+
     domain_pddl, constant_map, stream_pddl, stream_map, init, goal = problem
     unbound = parse_stream_files(stream_pddl)
     domain = parse_domain(domain_pddl, "domain.pddl", pddlstream=True, extra_predicates=dict(unbound.undeclared),
@@ -145,7 +228,7 @@ def replay(problem: Any, plan: list[tuple[str, tuple]], certificate: list[tuple]
     def fact_names(f: tuple) -> tuple:
         return (str(f[0]).lower(),) + tuple(names.name(v) for v in f[1:])
 
-    static: set[tuple] = set()
+    static = _Facts()
     state: set[tuple] = set()
     numeric: dict[tuple, float] = {}
     fluent_preds: set[str] = set()
@@ -154,35 +237,47 @@ def replay(problem: Any, plan: list[tuple[str, tuple]], certificate: list[tuple]
     for f in init:
         if f[0] == "=":
             numeric[fact_names(f[1])] = float(f[2])
+        elif str(f[0]).lower() in fluent_preds:
+            state.add(fact_names(f))
         else:
-            (state if str(f[0]).lower() in fluent_preds else static).add(fact_names(f))
-    steps = [(name.lower(), tuple(names.name(v) for v in args)) for name, args in plan]
-    claimed = [fact_names(f) for f in certificate if f[0] != "=" and not str(f[0]).startswith(("_", "~"))]
+            static.add(fact_names(f))
+    call = _Calls(fns, names)
+    steps, rename, step_facts, why = _stream_steps(plan, streams, call, names)
+    if why:
+        return Replay(False, why, notes=out.notes)
+    claimed = [tuple(rename.get(a, a) for a in fact_names(f)) for f in certificate
+               if f[0] != "=" and not str(f[0]).startswith(("_", "~"))] + step_facts
 
     test_preds = {a.pred for s in streams if s.is_test and s.kind != "rule" for a in s.certified}
     generators = [s for s in streams if s.kind == "stream" and not s.fluents]
     fluent_certified = {a.pred for s in streams if s.fluents for a in s.certified}
-    call = _Calls(fns, names)
+    tests = [s for s in streams if s.is_test and not s.fluents]
 
-    # one fixpoint: claimed facts of generator streams re-derived by calls, rules applied, tests decided
+    # one fixpoint: claimed facts of generator streams re-derived by calls, rules applied, tests decided; each
+    # round joins the tests only over bindings that use a fact new since the round before
     pending = [f for f in claimed if f not in static and f[0] not in test_preds | fluent_preds | fluent_certified]
-    objects = set(names.values) | {o for f in static | state for o in f[1:]}
-    size = -1
-    while len(static) != size:
+    objects = set(names.values) | {o for f in list(static) + list(state) for o in f[1:]}
+    decided: set[tuple] = set()
+    since: dict[str, int] | None = None
+    while True:
         size = len(static)
         # claims that name all of a call's inputs first (cashpoint's (withdraw w p1 p2 m1 m2) gives its (pcash p2)
         # too); a claim that leaves inputs open is searched over the domain's join only if still missing
         for bound_only in (True, False):
             for f in list(pending):
+                on_time()
                 if f in static or _derive_claim(f, generators, static, objects, call, names, test_preds, out,
                                                 bound_only):
                     pending.remove(f)
         objects |= {o for f in static for o in f[1:]}
-        for s in streams:
-            if s.fluents or not s.is_test:
-                continue
-            for b in _join(s.domain, s.inputs, static, objects):
+        mark = static.mark()
+        for s in tests:
+            for b in _join(s.domain, s.inputs, static, objects, since=since):
                 combo = tuple(b[i] for i in s.inputs)
+                if (s.name, combo) in decided:
+                    continue
+                on_time()
+                decided.add((s.name, combo))
                 if s.kind == "rule":
                     ok = True
                 elif s.kind == "test":
@@ -191,7 +286,10 @@ def replay(problem: Any, plan: list[tuple[str, tuple]], certificate: list[tuple]
                     ok = bool(fns[s.name](*[names.values[n] for n in combo]))
                 out.checked += s.kind != "rule"
                 if ok:
-                    static |= {_ground(c, b) for c in s.certified}
+                    static.update(_ground(c, b) for c in s.certified)
+        since = mark
+        if len(static) == size:
+            break
     for f in pending:
         out.notes.append(f"claimed fact not re-derived: ({' '.join(map(str, f))})")
 
@@ -199,10 +297,11 @@ def replay(problem: Any, plan: list[tuple[str, tuple]], certificate: list[tuple]
     actions = {a.name: a for a in domain.actions}
     fluent_streams = [s for s in streams if s.fluents]
     for i, (name, args) in enumerate(steps):
+        on_time()
         action = actions.get(name)
         if action is None or len(action.params) != len(args):
             return Replay(False, f"step {i + 1}: no action {name}/{len(args)}", out.cost, out.checked, out.samples, out.notes)
-        local = static | state | _fluent_facts(fluent_streams, claimed, static, state, call, names, out)
+        local = static.all | state | _fluent_facts(fluent_streams, claimed, static, state, call, names, out)
         ev = Evaluator(domain, universe, local)
         binding = dict(zip([p.name for p in action.params], args))
         if not ev.holds(action.precondition, binding):
@@ -216,15 +315,49 @@ def replay(problem: Any, plan: list[tuple[str, tuple]], certificate: list[tuple]
                               out.samples, out.notes)
             out.cost += value
         state = {f for f in new_local if f[0] in fluent_preds}
-    ev = Evaluator(domain, universe, static | state | _fluent_facts(fluent_streams, claimed, static, state, call, names, out))
-    if not ev.holds(_formula(goal, names), {}):
+    final = static.all | state | _fluent_facts(fluent_streams, claimed, static, state, call, names, out)
+    if not Evaluator(domain, universe, final).holds(_formula(goal, names), {}):
         return Replay(False, "goal not reached", out.cost, out.checked, out.samples, out.notes)
     return out
 
 
-def _derive_claim(f, generators, static, objects, call, names, test_preds, out: Replay, bound_only: bool = False) -> bool:
+def _stream_steps(plan: list, streams, call: _Calls, names: _Names) -> tuple[list, dict, list, str]:
+    """The plan's actions with object names, each StreamStep made in plan order: (the actions, where the values
+    its calls gave replace their output placeholders; the placeholder renaming; the facts those calls certify, to be
+    re-derived like the certificate's claims; why a stream step cannot be made, or "")."""
+    by_name = {s.name: s for s in streams}
+    rename: dict[str, str] = {}
+    actions: list[tuple[str, tuple]] = []
+    certified: list[tuple] = []
+    for i, step in enumerate(plan):
+        if not isinstance(step, StreamStep):
+            name, args = step
+            actions.append((str(name).lower(), tuple(rename.get(n, n) for n in map(names.name, args))))
+            continue
+        s = by_name.get(step.name.lower())
+        if s is None:
+            return actions, rename, certified, f"plan step {i + 1}: no stream {step.name}"
+        if s.fluents:
+            raise ReplayUnsupported(f"a deferred stream with :fluents ({s.name}) is not replayed")
+        if s.kind == "function":  # a deferred cost: its value is taken where an action's cost uses it
+            continue
+        inputs = tuple(rename.get(n, n) for n in map(names.name, step.inputs))
+        outs = next((t for batch, _ in call.first(s, inputs) for t in batch if len(t) == len(s.outputs)), None)
+        if outs is None or len(step.outputs) != len(s.outputs):
+            return actions, rename, certified, (f"plan step {i + 1}: stream {s.name} gives no output for "
+                                                f"({' '.join(inputs)})")
+        b = dict(zip(s.inputs, inputs))
+        b.update(zip(s.outputs, map(names.name, outs)))
+        rename.update(zip(map(names.name, step.outputs), map(names.name, outs)))
+        certified += [_ground(c, b) for c in s.certified]
+    return actions, rename, certified, ""
+
+
+def _derive_claim(f, generators, static: _Facts, objects, call, names, test_preds, out: Replay,
+                  bound_only: bool = False) -> bool:
     """Add to `static` the facts of a generator call whose domain holds and that gives the claimed fact `f`
-    (`bound_only`: only calls whose inputs `f` names)."""
+    (`bound_only`: only calls whose inputs `f` names). Facts of a test's predicate count when the call gave them;
+    a draw accepted as a sample certifies none."""
     for s in generators:
         for c in s.certified:
             b0 = _unify(c, f, {})
@@ -241,7 +374,7 @@ def _derive_claim(f, generators, static, objects, call, names, test_preds, out: 
                 derived, sampled = _rederive(s, b, tuple(b[i] for i in s.inputs), call, names, f)
                 if derived is None:
                     continue
-                static |= {g for g in derived if g[0] not in test_preds}
+                static.update(g for g in derived if not (sampled and g[0] in test_preds))
                 out.checked += not sampled
                 out.samples += sampled
                 return True
@@ -249,25 +382,35 @@ def _derive_claim(f, generators, static, objects, call, names, test_preds, out: 
 
 
 class _Calls:
-    """Calls of the program's stream functions; the first draws of each instance are kept."""
+    """Calls of the program's stream functions: each instance is called once and its draws kept in order (later
+    draws come from the same call), and whether it repeats is found once."""
 
     def __init__(self, fns: dict, names: _Names):
-        self.fns, self.names, self.kept = fns, names, {}
+        self.fns, self.names = fns, names
+        self.kept: dict[tuple, tuple[list, Iterator]] = {}
+        self._repeats: dict[tuple, bool] = {}
 
-    def fresh(self, s, inputs: tuple, fluents: list | None = None, draws: int = 1) -> list[tuple[list, list]]:
+    def _call(self, s, inputs: tuple, fluents: list | None) -> Iterator[tuple[list, list]]:
         values = [self.names.values[n] for n in inputs]
         fl = None if fluents is None else [(f[0],) + tuple(self.names.values[a] for a in f[1:]) for f in fluents]
-        return list(itertools.islice(_batches(self.fns[s.name], values, fl), draws))
+        return _batches(self.fns[s.name], values, fl)
 
     def first(self, s, inputs: tuple, fluents: list | None = None, draws: int = 1) -> list[tuple[list, list]]:
         key = (s.name, inputs, None if fluents is None else tuple(sorted(fluents)))
-        if len(self.kept.get(key, ())) < draws:
-            self.kept[key] = self.fresh(s, inputs, fluents, draws)
-        return self.kept[key]
+        if key not in self.kept:
+            self.kept[key] = ([], self._call(s, inputs, fluents))
+        got, it = self.kept[key]
+        if len(got) < draws:
+            got.extend(itertools.islice(it, draws - len(got)))
+        return got[:draws]
 
     def repeats(self, s, inputs: tuple) -> bool:
         """Whether a fresh call of the instance gives what the first did (a sampler does not)."""
-        return _batch_keys(self.fresh(s, inputs)) == _batch_keys(self.first(s, inputs))
+        key = (s.name, inputs)
+        if key not in self._repeats:
+            fresh = list(itertools.islice(self._call(s, inputs, None), 1))
+            self._repeats[key] = _batch_keys(fresh) == _batch_keys(self.first(s, inputs))
+        return self._repeats[key]
 
 
 def _batch_keys(batches: list[tuple[list, list]]) -> list:
@@ -306,15 +449,16 @@ def _function_value(term: tuple, streams, fns: dict, names: _Names, numeric: dic
     return float(fn(*[names.values[a] for a in term[1:]]))
 
 
-def _fluent_facts(fluent_streams, claimed, static, state, call: _Calls, names: _Names, out: Replay) -> set[tuple]:
+def _fluent_facts(fluent_streams, claimed, static: _Facts, state, call: _Calls, names: _Names,
+                  out: Replay) -> set[tuple]:
     """Facts of `:fluents` streams in this state: tests decided and generator facts re-derived, each called with
     the state's facts of its fluent predicates."""
     facts: set[tuple] = set()
-    objects = sorted({o for f in static | state for o in f[1:]})
+    objects = {o for f in list(static) + list(state) for o in f[1:]}
     for s in fluent_streams:
         fluents = sorted(f for f in state if f[0] in {p.lower() for p in s.fluents})
         if s.is_test:
-            for b in _join(s.domain, s.inputs, static, set(objects)):
+            for b in _join(s.domain, s.inputs, static, objects):
                 out.checked += 1
                 if any(o for o, _ in call.first(s, tuple(b[i] for i in s.inputs), fluents)):
                     facts |= {_ground(c, b) for c in s.certified}

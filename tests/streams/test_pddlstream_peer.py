@@ -24,6 +24,7 @@ from pddlstream_peer import (  # noqa: E402
     plan_steps,
     result_line,
 )
+from pddlstream_replay import StreamStep  # noqa: E402
 
 DOMAIN = """(define (domain toy)
   (:predicates (Clear ?x) (Held ?x))
@@ -92,6 +93,18 @@ def test_plans_and_certificates_of_pddlstream_are_converted():
     assert certificate_facts(Certificate([("at", 1), ("at", 3)], [("at", 3)])) == [("at", 3)]
     assert certificate_facts([("at", 2)]) == [("at", 2)]
     assert certificate_facts(None) == []
+
+
+def test_deferred_stream_and_function_actions_become_stream_steps():
+    Action = namedtuple("Action", ["name", "args"])
+    StreamAction = namedtuple("StreamAction", ["name", "inputs", "outputs"])
+    FunctionAction = namedtuple("FunctionAction", ["name", "inputs"])
+    plan = [StreamAction("motion", (0, 8), ("#t0",)), Action("move", (0, "#t0", 8)), FunctionAction("Dist", (0, 8))]
+    assert plan_steps(plan) == [StreamStep("motion", (0, 8), ("#t0",)), ("move", (0, "#t0", 8)),
+                                StreamStep("Dist", (0, 8))]
+    Opt = namedtuple("Opt", ["instance", "output"])
+    facts = [("motion", 0, Opt(1, "?t"), 8), ("conf", 8)]
+    assert certificate_facts(facts, (Opt,)) == [("conf", 8)]
 
 
 def test_a_tree_without_algorithms_or_fast_downward_is_named(tmp_path):

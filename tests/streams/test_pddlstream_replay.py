@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import random
 import sys
+import time
 from pathlib import Path
+
+import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
 
-from pddlstream_replay import replay  # noqa: E402
+from pddlstream_replay import ReplayUnsupported, StreamStep, replay  # noqa: E402
 
 DOMAIN = """
 (define (domain hop)
@@ -62,3 +65,64 @@ def test_a_sampler_draw_is_accepted_as_a_sample():
     r = replay(_problem(goal=("At", 0.5), nxt=lambda x: iter([[(rng.random(),)] for _ in range(99)])),
                [("hop", (0, 0.5))], [("num", 0.5), ("next", 0, 0.5)])
     assert r.valid and r.samples == 1
+
+
+DEFER_DOMAIN = """
+(define (domain place)
+  (:predicates (Region ?r) (Pose ?p) (Contain ?p ?r) (Conf ?q) (Kin ?q ?p) (Motion ?a ?t ?b) (AtConf ?q)
+               (Placed ?p))
+  (:action move :parameters (?a ?t ?b) :precondition (and (AtConf ?a) (Motion ?a ?t ?b))
+    :effect (and (AtConf ?b) (not (AtConf ?a))))
+  (:action place :parameters (?p ?r ?q) :precondition (and (Contain ?p ?r) (Kin ?q ?p) (AtConf ?q))
+    :effect (Placed ?p)))
+"""
+DEFER_STREAMS = """
+(define (stream place)
+  (:stream test-pose :inputs (?p ?r) :domain (and (Pose ?p) (Region ?r)) :certified (Contain ?p ?r))
+  (:stream sample-pose :inputs (?r) :domain (Region ?r) :outputs (?p) :certified (and (Pose ?p) (Contain ?p ?r)))
+  (:stream inv-kin :inputs (?p) :domain (Pose ?p) :outputs (?q) :certified (and (Conf ?q) (Kin ?q ?p)))
+  (:stream motion :inputs (?a ?b) :domain (and (Conf ?a) (Conf ?b)) :outputs (?t) :certified (Motion ?a ?t ?b)))
+"""
+
+
+def _defer_problem(motion=lambda a, b: iter([[((a, b),)]])):
+    stream_map = {"test-pose": lambda p, r: False, "sample-pose": lambda r: iter([[(7,)]]),
+                  "inv-kin": lambda p: iter([[(p + 1,)]]), "motion": motion}
+    return (DEFER_DOMAIN, {}, DEFER_STREAMS, stream_map, [("Region", "r"), ("Conf", 0), ("AtConf", 0)],
+            ("Placed", 7))
+
+
+DEFER_CERT = [("region", "r"), ("pose", 7), ("contain", 7, "r"), ("conf", 8), ("kin", 8, 7), ("conf", 0)]
+
+
+def test_a_fact_of_a_test_predicate_that_a_generator_gave_counts():
+    # (Contain 7 r) comes from sample-pose; test-pose would say no, but a stream's fact holds whoever certifies it
+    r = replay(_defer_problem(), [("move", (0, (0, 8), 8)), ("place", (7, "r", 8))],
+               DEFER_CERT + [("motion", 0, (0, 8), 8)])
+    assert r.valid, (r.message, r.notes)
+
+
+def test_a_deferred_stream_step_is_made_and_its_outputs_replace_the_placeholders():
+    plan = [StreamStep("motion", (0, 8), ("#t0",)), ("move", (0, "#t0", 8)), ("place", (7, "r", 8))]
+    r = replay(_defer_problem(), plan, DEFER_CERT)
+    assert r.valid, (r.message, r.notes)
+    refused = replay(_defer_problem(motion=lambda a, b: iter([[]])), plan, DEFER_CERT)
+    assert not refused.valid and "plan step 1: stream motion gives no output" in refused.message
+    wrong = replay(_defer_problem(), [StreamStep("motion", (0, 7), ("#t0",)), ("move", (0, "#t0", 8))], DEFER_CERT)
+    assert not wrong.valid and "step 1" in wrong.message  # the call's trajectory goes 0 -> 7, not 0 -> 8
+
+
+def test_tests_over_facts_of_other_tests_reach_their_fixpoint():
+    streams = STREAMS.replace("(:stream big :inputs (?x) :domain (Num ?x)", "(:stream big :inputs (?x) :domain (Num ?x)")
+    streams = streams.replace(":certified (Free ?x ?y))", ":certified (Free ?x ?y))\n  (:stream big2 :inputs (?x) "
+                              ":domain (Big ?x) :certified (Blocked ?x))")
+    problem = list(_problem(goal=("At", 2)))
+    problem[2] = streams
+    problem[3] = {**problem[3], "big2": lambda x: True}
+    r = replay(tuple(problem), [("hop", (0, 1)), ("hop", (1, 2))], CERT)
+    assert not r.valid and "step 2" in r.message  # (Big 2) from one test, then (Blocked 2) from another
+
+
+def test_checking_is_bounded_in_time():
+    with pytest.raises(ReplayUnsupported, match="time bound"):
+        replay(_problem(), [("hop", (0, 1)), ("hop", (1, 2))], CERT, deadline=time.monotonic() - 1)
