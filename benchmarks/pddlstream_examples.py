@@ -2,34 +2,41 @@
 
 For each example the harness imports the example's module from a PDDLStream checkout, calls the example's own
 problem-building function (its `PDDLProblem`: domain, constant_map, stream files, stream_map, init, goal) and
-builds the stream_info its `main()` passes, with PDDLStream's own StreamInfo/FunctionInfo classes. It hands
-both to `llmtamp.solve` (60 s limit, median of 3, one process holding one warm `llmtamp.PlannerPool`), with the
-solve options its `main()` passes where llmtamp has them (MAIN_OPTIONS; `--no-main-options` leaves them out),
-and checks every plan by an independent replay
-in the example's own semantics (benchmarks/pddlstream_replay.py: stream facts re-derived by calling the
-example's stream functions, tests decided by calling its tests, then PDDL simulation). A cell is the median
-seconds, or the reason there is no plan; `!` marks a plan the replay rejects.
+builds a stream_info with PDDLStream's own StreamInfo/FunctionInfo classes. It hands both to `llmtamp.solve`
+(60 s limit, median of 3) and checks every plan by an independent replay in the example's own semantics
+(benchmarks/pddlstream_replay.py: stream facts re-derived by calling the example's stream functions, tests decided
+by calling its tests, then PDDL simulation; timed apart from the solve and bounded by --check-time). A cell is the
+median seconds, or the reason there is no plan; `!` marks a plan the replay rejects.
+
+Two settings (`--settings harness,main` runs both, interleaved, a row each):
+* `harness` (default): CASES' stream_info and the solve options of MAIN_OPTIONS (`--no-main-options` leaves them
+  out), the same on both sides;
+* `main`: each example's own main() at the checkout's commit (OWN_MAIN: its stream_info, planner, effort weights,
+  ...). PDDLStream gets all of it; llmtamp the keywords it takes, and defer_fn entries it refuses as never_defer
+  (both listed under the table).
 
 Keys of an example's stream_info that name no stream of its stream files (stale entries PDDLStream ignores,
 e.g. continuous_tamp's 'distance') are dropped and listed under the table.
 
     PYTHONPATH=src python benchmarks/pddlstream_examples.py [--pddlstream DIR] [--only NAME[,NAME...]] [--repeats 3]
-        [--max-time 60] [--algorithms adaptive,bilevel] [--no-main-options] [--no-record]
-        [--peer [--peer-pddlstream DIR2] [--peer-preload FILE]]
+        [--max-time 60] [--check-time 60] [--algorithms adaptive,bilevel] [--settings harness,main]
+        [--no-main-options] [--fresh] [--no-record] [--peer [--peer-pddlstream DIR2] [--peer-preload FILE]]
 
-DIR (default: $PDDLSTREAM_DIR, else /work/peer/pddlstream; benchmarks/PDDLSTREAM_CHECKOUT.md says how the one
-behind RESULTS.md was assembled) is a checkout of caelan/pddlstream: its `examples`
-and `pddlstream` packages are imported from it. Without it the harness says so and exits 2.
+DIR (default: $PDDLSTREAM_DIR, else /work/peer/pddlstream-git) is a git checkout of caelan/pddlstream with its
+downward submodule built (benchmarks/PDDLSTREAM_CHECKOUT.md names the commit and the build command): its
+`examples` and `pddlstream` packages are imported from it, unchanged. Without it the harness says so and exits 2.
+Without --fresh, llmtamp's solves run in this process on one warm `llmtamp.PlannerPool`; with it each runs in a
+fresh process of benchmarks/pddlstream_peer.py (imports, one untimed warm-up solve, then the timed solve).
 
-`--peer` also runs PDDLStream's own ADAPTIVE side by side: for every example and repeat, right after llmtamp's
-ADAPTIVE solve, one process of benchmarks/pddlstream_peer.py solves the same problem (same stream_info, same
-main() options) with PDDLStream's `solve(..., algorithm='adaptive')` from DIR2 (default: $PDDLSTREAM_PEER_DIR,
-else DIR), which needs PDDLStream's algorithms and its Fast Downward (DIR2/downward/builds/release/bin/{downward,
-translate}); FILE (default: $PDDLSTREAM_PEER_PRELOAD) is an optional Python file the peer process runs before
-importing PDDLStream (adapters for a translator that is not PDDLStream's fork). Both sides are timed the same
-way: time.perf_counter around the one solve call, inside its process, after imports, problem building and one
-untimed warm-up solve. Without a usable DIR2 the harness says why and exits 2. The table then gains
-PDDLStream's median and the ratio llmtamp / PDDLStream.
+`--peer` (implies --fresh) also runs PDDLStream's own ADAPTIVE side by side: for every example, setting and
+repeat, right after llmtamp's ADAPTIVE solve, one fresh process of benchmarks/pddlstream_peer.py solves the same
+problem under the same setting with PDDLStream's `solve(..., algorithm='adaptive')` from DIR2 (default:
+$PDDLSTREAM_PEER_DIR, else DIR), which needs PDDLStream's algorithms and its Fast Downward
+(DIR2/downward/builds/release/bin/{downward,translate}); FILE (default: $PDDLSTREAM_PEER_PRELOAD) is an optional
+Python file the peer process runs before importing PDDLStream. Both sides are timed the same way:
+time.perf_counter around the one solve call, inside its process, after imports, problem building and one untimed
+warm-up solve. Without a usable DIR2 the harness says why and exits 2. The table then gains PDDLStream's median
+and the ratio llmtamp / PDDLStream.
 """
 
 from __future__ import annotations
@@ -51,7 +58,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from harness import append_results, command_line, machine, utc_stamp  # noqa: E402
 from pddlstream_peer import fd_problem, parse_peer_output  # noqa: E402
-from pddlstream_replay import replay  # noqa: E402
+from pddlstream_replay import ReplayUnsupported, replay  # noqa: E402
 
 from llmtamp import PlannerPool, solve  # noqa: E402
 from llmtamp.algorithms.api import ALGORITHMS  # noqa: E402
@@ -251,6 +258,125 @@ MAIN_OPTIONS: dict[str, dict] = {
     # rounding for Fast Downward); table_belief's main() gives only unit_costs=args.unit (False, the default).
 }
 
+# Each example's own main() at caelan/pddlstream 2c7d6f5 (benchmarks/PDDLSTREAM_CHECKOUT.md): the stream_info it
+# builds and the solve keywords it passes, for `--settings main`. PDDLStream gets them all; llmtamp gets those that
+# are EngineSettings fields with a value it takes (own_llmtamp_options), and the stream_info without the defer_fn
+# entries it refuses (listed under the table). On both sides: max_time is the harness's --max-time (multi_cost's
+# main() gives 1 s, discrete_belief's 30 s), and success_cost=0 (motion, discrete_belief: PDDLStream optimises
+# until the time limit, so its time would be the limit) is left out; debug/verbose/visualize are output only.
+def _own_ctamp_info():
+    from examples.continuous_tamp.primitives import MOVE_COST
+    from pddlstream.language.external import defer_shared, get_defer_all_unbound, get_defer_any_unbound
+    from pddlstream.language.function import FunctionInfo
+    from pddlstream.language.stream import StreamInfo
+    return {  # examples/continuous_tamp/run.py main()
+        's-region': StreamInfo(defer_fn=defer_shared), 's-grasp': StreamInfo(defer_fn=defer_shared),
+        's-ik': StreamInfo(defer_fn=get_defer_all_unbound(inputs='?g')),
+        's-motion': StreamInfo(defer_fn=get_defer_any_unbound()),
+        't-cfree': StreamInfo(defer_fn=get_defer_any_unbound(), eager=False, verbose=False),
+        't-region': StreamInfo(eager=True, p_success=0),
+        'dist': FunctionInfo(eager=False, defer_fn=get_defer_any_unbound(), opt_fn=lambda q1, q2: MOVE_COST),
+        'gurobi-cfree': StreamInfo(eager=False, negate=True),
+    }
+
+
+def _own_ctamp_options():
+    from pddlstream.algorithms.constraints import PlanConstraints
+    from pddlstream.algorithms.downward import get_cost_scale
+    return {"constraints": PlanConstraints(exact=True), "planner": "max-astar", "max_planner_time": 10,
+            "unit_efforts": True, "effort_weight": 1. / get_cost_scale(), "search_sample_ratio": 1}
+
+
+def _own_defer_info():
+    from pddlstream.language.external import defer_unique
+    from pddlstream.language.stream import StreamInfo
+    return {'motion': StreamInfo(defer_fn=defer_unique)}  # examples/advanced/defer/run.py main(defer=True)
+
+
+def _own_exogenous_info():
+    from pddlstream.language.external import never_defer
+    from pddlstream.language.stream import StreamInfo
+    return {'motion': StreamInfo(defer_fn=never_defer)}  # examples/advanced/exogenous/run.py main(defer=False)
+
+
+def _own_motion_options():
+    from pddlstream.algorithms.constraints import PlanConstraints
+    return {"constraints": PlanConstraints(max_cost=1.25)}  # examples/motion/run.py main() (solve_incremental)
+
+
+def _fixed(**options):
+    return lambda: options
+
+
+# name -> (stream_info builder or None, solve keywords builder); an example absent here: main() passes nothing
+OWN_MAIN: dict[str, tuple] = {
+    **{f"continuous_tamp/{v}": (_own_ctamp_info, _own_ctamp_options)
+       for v in ("tight", "blocked", "mirror", "cook", "dual")},
+    "continuous_tamp/idtmp": (_idtmp_info, _fixed(planner="max-astar", max_planner_time=10, unit_efforts=False,
+                                                  effort_weight=0)),
+    "cashpoint": (_cashpoint_info, _fixed(planner="max-astar", initial_complexity=3)),
+    "cashpoint/optimizer": (_cashpoint_info, _fixed(planner="max-astar", initial_complexity=3)),
+    "motion": (None, _own_motion_options),
+    "blocksworld": (None, _fixed(planner="lmcut-astar")),  # solve_pddlstream()
+    "blocksworld_derived": (None, _fixed(unit_costs=True)),  # solve_pddlstream(): solve_incremental
+    "storage": (None, _fixed(planner="ff-wastar1")),
+    "counting": (_counting_info, _fixed(planner="max-astar", effort_weight=1)),
+    "wild": (_wild_info, _fixed(planner="max-astar", effort_weight=1)),
+    "defer": (_own_defer_info, _fixed(replan_actions={'pick'})),
+    "exogenous": (_own_exogenous_info, _fixed(planner="max-astar")),
+    "multi_cost": (lambda: _multi_cost_parts()[1], _fixed(planner="max-astar")),
+    "discrete_belief": (_discrete_belief_info, _fixed(planner="ff-wastar1")),
+    "table_belief": (None, _fixed(planner="max-astar")),
+    "temporal": (_temporal_info, _fixed(planner="dijkstra", initial_complexity=math.inf, effort_weight=None)),
+}
+SETTINGS = ("harness", "main")
+
+
+def own_llmtamp_options(options: dict) -> tuple[dict, list[str]]:
+    """The keywords of an example's main() that llmtamp's solve takes, and the names of those it does not."""
+    import dataclasses
+
+    from llmtamp.settings.engine import EngineSettings
+
+    fields = {f.name for f in dataclasses.fields(EngineSettings)}
+    kept = {k: v for k, v in options.items() if k in fields and not (isinstance(v, float) and math.isinf(v))}
+    return kept, sorted(set(options) - set(kept))
+
+
+def settings_for(name: str, setting: str, make_info, side: str, no_main_options: bool = False):
+    """(stream_info builder, solve keywords, notes) of example `name` under `setting` for `side` ('llmtamp' or
+    'pddlstream'): the harness's (CASES' info and MAIN_OPTIONS, the same on both sides) or its main()'s (OWN_MAIN)."""
+    if setting == "harness":
+        return make_info, ({} if no_main_options else dict(MAIN_OPTIONS.get(name, {}))), []
+    own_info, own_options = OWN_MAIN.get(name, (None, _fixed()))
+    options = dict(own_options())
+    if side == "pddlstream":
+        return own_info, options, []
+    kept, left = own_llmtamp_options(options)
+    return own_info, kept, ([f"{name} (main settings): llmtamp does not take {', '.join(left)}"] if left else [])
+
+
+def llmtamp_info(info: dict, name: str, notes: list[str]) -> dict:
+    """`info` with the defer_fn of each entry llmtamp refuses for it replaced by PDDLStream's never_defer (noted)."""
+    import copy
+
+    from llmtamp.streams.info import as_stream_info
+
+    out = {}
+    for key, value in info.items():
+        try:
+            as_stream_info(key, value)
+        except ValueError as exc:
+            if "defer_fn" not in str(exc):
+                raise
+            from pddlstream.language.external import never_defer
+            value = copy.copy(value)
+            value.defer_fn = never_defer
+            notes.append(f"{name}: llmtamp refuses defer_fn; run with never_defer for {key}")
+        out[key] = value
+    return out
+
+
 # name, problem builder, stream_info builder (None: main() passes none)
 CASES = [
     *[(f"continuous_tamp/{v}", _ctamp(v), _ctamp_info) for v in ("tight", "blocked", "mirror", "cook", "dual")],
@@ -294,116 +420,162 @@ def _stream_info(problem, make_info, dropped: list[str], name: str) -> dict:
     return {k: v for k, v in info.items() if k.lower() in declared}
 
 
+class _Series:
+    """The repeats of one cell: seconds of the solves, the reason there is no plan, the replay's rejection, and
+    the seconds each replay took (timed apart from the solve)."""
+
+    def __init__(self) -> None:
+        self.times: list[float] = []
+        self.checks: list[float] = []
+        self.reason = ""
+        self.invalid = ""
+
+    @property
+    def done(self) -> bool:  # a repeat of a timeout, give-up or rejected plan says nothing new
+        return bool(self.reason or self.invalid)
+
+    def cell(self) -> tuple[str, float | None]:
+        median = statistics.median(self.times) if self.times and not self.reason else None
+        return _cell(self.times, self.reason, self.invalid), None if self.invalid else median
+
+
+def run_case(name, build, make_info, args, dropped: list[str], failures: dict,
+             planners: PlannerPool) -> dict[tuple[str, str], _Series]:
+    """Series of one example, keyed (settings, algorithm) and, with --peer, (settings, "peer") for PDDLStream's own
+    ADAPTIVE. Repeat by repeat, every algorithm under every setting, PDDLStream's solve right after llmtamp's
+    ADAPTIVE one: interleaved, so that a change of the machine's load reaches both sides alike."""
+    series = {(st, col): _Series() for st in args.settings
+              for col in args.algorithms + (["peer"] if args.peer else [])}
+    for _ in range(args.repeats):
+        for alg in args.algorithms:
+            for setting in args.settings:
+                ours = series[(setting, alg)]
+                if not ours.done:
+                    _ours(name, build, make_info, alg, setting, args, dropped, failures, planners, ours)
+                theirs = series.get((setting, "peer"))
+                if theirs is not None and alg == "adaptive" and not theirs.done:
+                    _fresh("pddlstream", name, alg, setting, args, dropped, failures, theirs)
+        if all(x.done for x in series.values()):
+            break
+    return series
+
+
 def _cell(times: list[float], reason: str, invalid: str) -> str:
     text = f"{statistics.median(times):.2f}" if not reason else reason
     return ("! " + text + f" ({invalid})") if invalid else text
 
 
-def run_case(name, build, make_info, args, dropped: list[str], failures: dict,
-             planners: PlannerPool) -> dict[str, tuple[str, float | None]]:
-    """Cells of one example: per algorithm, and under "peer" PDDLStream's own ADAPTIVE when --peer (its solves
-    interleaved with llmtamp's ADAPTIVE ones, repeat by repeat)."""
-    cells: dict[str, tuple[str, float | None]] = {}
-    for alg in args.algorithms:
-        times: list[float] = []
-        peer_times: list[float] = []
-        reason = invalid = ""
-        peer_reason = peer_invalid = ""
-        with_peer = bool(args.peer) and alg == "adaptive"
-        for _ in range(args.repeats):
-            if not (reason or invalid):
-                reason, invalid = _ours(name, build, make_info, alg, args, dropped if alg == args.algorithms[0]
-                                        and not times else [], failures, planners, times)
-            if with_peer and not (peer_reason or peer_invalid):
-                peer_reason, peer_invalid = _peer(name, args, failures, peer_times)
-            if (reason or invalid) and (not with_peer or peer_reason or peer_invalid):
-                break  # a repeat of a timeout or give-up says nothing new
-        median = statistics.median(times) if times and not reason else None
-        cells[alg] = (_cell(times, reason, invalid), None if invalid else median)
-        if with_peer:
-            peer_median = statistics.median(peer_times) if peer_times and not peer_reason else None
-            cells["peer"] = (_cell(peer_times, peer_reason, peer_invalid), None if peer_invalid else peer_median)
-    return cells
-
-
-def _ours(name, build, make_info, alg, args, dropped: list[str], failures: dict, planners: PlannerPool,
-          times: list[float]) -> tuple[str, str]:
-    """One llmtamp solve, its time appended to `times`; (reason there is no plan, replay's rejection)."""
+def _ours(name, build, make_info, alg, setting, args, dropped: list[str], failures: dict, planners: PlannerPool,
+          out: _Series) -> None:
+    """One llmtamp solve: in a fresh process (--fresh, implied by --peer) or in this one on its warm pool."""
+    if args.fresh:
+        _fresh("llmtamp", name, alg, setting, args, dropped, failures, out)
+        return
+    key = (f"{name} [{setting}]" if len(args.settings) > 1 else name, alg)
     try:
+        make_info, options, notes = settings_for(name, setting, make_info, "llmtamp", args.no_main_options)
+        dropped += notes
         problem = build()
-        info = _stream_info(problem, make_info, dropped, name)
-        options = {} if args.no_main_options else MAIN_OPTIONS.get(name, {})
+        info = llmtamp_info(_stream_info(problem, make_info, dropped, name), name, dropped)
         t0 = time.perf_counter()
         s = solve(problem, algorithm=alg, max_time=args.max_time, stream_info=info, planners=planners, **options)
-        times.append(time.perf_counter() - t0)
+        out.times.append(time.perf_counter() - t0)
     except Exception as exc:
-        failures[(name, alg)] = f"{type(exc).__name__}: {exc}"
+        failures[key] = f"{type(exc).__name__}: {exc}"
         if args.verbose:
             traceback.print_exc()
-        return f"error: {type(exc).__name__}", ""
+        out.reason = f"error: {type(exc).__name__}"
+        return
     if not s.solved:
-        return s.reason, ""
-    r = replay(problem, s.plan, s.certificate)
+        out.reason = s.reason
+        return
+    t0 = time.perf_counter()
+    try:
+        r = replay(problem, s.plan, s.certificate, deadline=time.monotonic() + args.check_time)
+    except ReplayUnsupported as exc:
+        failures[key] = f"plan not checked: {exc}"
+        return
+    finally:
+        out.checks.append(time.perf_counter() - t0)
     if not r.valid:
-        failures[(name, alg)] = f"invalid plan: {r.message}; plan={s.plan}"[:600]
-        return "", r.message
-    return "", ""
+        failures[key] = f"invalid plan: {r.message}; plan={s.plan}"[:600]
+        out.invalid = r.message
 
 
-def peer_command(name: str, args: argparse.Namespace) -> list[str]:
-    """The command line of one PDDLStream solve (benchmarks/pddlstream_peer.py) for example `name`."""
-    cmd = [sys.executable, str(ROOT / "benchmarks" / "pddlstream_peer.py"), "--pddlstream", str(args.peer_pddlstream),
-           "--case", name, "--max-time", str(args.max_time)]
+def peer_command(name: str, args: argparse.Namespace, side: str = "pddlstream", algorithm: str = "adaptive",
+                 setting: str = "harness") -> list[str]:
+    """The command line of one solve in a fresh process (benchmarks/pddlstream_peer.py) for example `name`."""
+    tree = args.peer_pddlstream if side == "pddlstream" else args.pddlstream
+    cmd = [sys.executable, str(ROOT / "benchmarks" / "pddlstream_peer.py"), "--pddlstream", str(tree),
+           "--case", name, "--side", side, "--algorithm", algorithm, "--settings", setting,
+           "--max-time", str(args.max_time), "--check-time", str(args.check_time)]
     if args.no_main_options:
         cmd.append("--no-main-options")
-    if args.peer_preload:
+    if args.peer_preload and side == "pddlstream":
         cmd += ["--preload", str(args.peer_preload)]
     return cmd
 
 
-def _peer(name: str, args: argparse.Namespace, failures: dict, times: list[float]) -> tuple[str, str]:
-    """One PDDLStream ADAPTIVE solve in its own process, its time appended to `times`; (reason there is no
-    plan, replay's rejection)."""
+def _fresh(side: str, name: str, alg: str, setting: str, args: argparse.Namespace, dropped: list[str],
+           failures: dict, out: _Series) -> None:
+    """One solve by `side` in its own process (benchmarks/pddlstream_peer.py), recorded in `out`."""
+    who = "PDDLStream" if side == "pddlstream" else alg
+    key = (f"{name} [{setting}]" if len(args.settings) > 1 else name, who)
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT / "src"),
                                                                      os.environ.get("PYTHONPATH", "")]))}
     try:
-        proc = subprocess.run(peer_command(name, args), capture_output=True, text=True, env=env,
-                              timeout=args.max_time + PEER_SLACK_S)
+        proc = subprocess.run(peer_command(name, args, side, alg, setting), capture_output=True, text=True, env=env,
+                              timeout=args.max_time + args.check_time + PEER_SLACK_S)
     except subprocess.TimeoutExpired:
-        return "timeout (killed)", ""
+        out.reason = "timeout (killed)"
+        return
     result = parse_peer_output(proc.stdout)
     if result is None:
-        failures[(name, "PDDLStream")] = f"peer process exited {proc.returncode}: {proc.stderr.strip()[-400:]}"
-        return "error: peer process", ""
+        failures[key] = f"process exited {proc.returncode}: {proc.stderr.strip()[-400:]}"
+        out.reason = "error: process"
+        return
+    dropped += [str(n) for n in result.get("notes") or []]
+    if result.get("check_seconds") is not None:
+        out.checks.append(float(result["check_seconds"]))
     if result.get("status") != "solved":
         status = str(result.get("status") or "no plan")
         if status.startswith("error"):
-            failures[(name, "PDDLStream")] = status + (f"; {proc.stderr.strip()[-300:]}" if args.verbose else "")
-            return ": ".join(status.split(": ")[:2]), ""  # "error: ExceptionName" in the cell, the rest below
-        return status, ""
-    times.append(float(result["seconds"]))
+            failures[key] = status + (f"; {proc.stderr.strip()[-300:]}" if args.verbose else "")
+            out.reason = ": ".join(status.split(": ")[:2])  # "error: ExceptionName" in the cell, the rest below
+        else:
+            out.reason = status
+        return
+    out.times.append(float(result["seconds"]))
     if result.get("valid") is False:
-        failures[(name, "PDDLStream")] = f"invalid plan: {result.get('replay')}"
-        return "", str(result.get("replay"))
-    if result.get("valid") is None:
-        failures[(name, "PDDLStream")] = f"plan {result.get('replay')}"
-    return "", ""
+        failures[key] = f"invalid plan: {result.get('replay')}"
+        out.invalid = str(result.get("replay"))
+    elif result.get("valid") is None:
+        failures[key] = f"plan {result.get('replay')}"
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--pddlstream", default=os.environ.get("PDDLSTREAM_DIR", "/work/peer/pddlstream"),
-                    help="a checkout of caelan/pddlstream (default: $PDDLSTREAM_DIR or /work/peer/pddlstream)")
+    ap.add_argument("--pddlstream", default=os.environ.get("PDDLSTREAM_DIR", "/work/peer/pddlstream-git"),
+                    help="a checkout of caelan/pddlstream (default: $PDDLSTREAM_DIR or /work/peer/pddlstream-git)")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--max-time", type=float, default=60.0)
+    ap.add_argument("--check-time", type=float, default=60.0,
+                    help="seconds one replay of a plan may take (timed apart from the solve; past it: not checked)")
     ap.add_argument("--only", default=None,
                     help="run only examples whose name contains this (comma-separated: any of these)")
     ap.add_argument("--algorithms", default=",".join(ALGORITHMS),
                     help=f"comma-separated algorithms to run (default: {','.join(ALGORITHMS)})")
+    ap.add_argument("--settings", default="harness",
+                    help="comma-separated: harness (CASES' stream_info and MAIN_OPTIONS, the same on both sides), "
+                         "main (each example's own main() at the checkout's commit, OWN_MAIN); several: "
+                         "interleaved, a row each")
     ap.add_argument("--verbose", action="store_true", help="print tracebacks of errors")
     ap.add_argument("--no-main-options", action="store_true",
-                    help="leave out the solve options the examples' main() pass (MAIN_OPTIONS: initial_complexity, unit_costs, unit_efforts, effort_weight)")
+                    help="harness settings: leave out the solve options of MAIN_OPTIONS (initial_complexity, "
+                         "unit_costs, unit_efforts, effort_weight)")
     ap.add_argument("--no-record", action="store_true", help="do not append to benchmarks/RESULTS.md")
+    ap.add_argument("--fresh", action="store_true",
+                    help="every llmtamp solve in a fresh process of its own, as PDDLStream's (implied by --peer)")
     ap.add_argument("--peer", action="store_true",
                     help="also time PDDLStream's own ADAPTIVE side by side (one process per solve)")
     ap.add_argument("--peer-pddlstream", default=os.environ.get("PDDLSTREAM_PEER_DIR"),
@@ -417,6 +589,10 @@ def main(argv: list[str] | None = None) -> int:
     unknown = [a for a in args.algorithms if a not in ALGORITHMS]
     if unknown or not args.algorithms:
         ap.error(f"--algorithms: unknown {', '.join(unknown) or '(none given)'}; choose from {', '.join(ALGORITHMS)}")
+    args.settings = [x.strip().lower() for x in args.settings.split(",") if x.strip()]
+    if not args.settings or any(x not in SETTINGS for x in args.settings):
+        ap.error(f"--settings: choose from {', '.join(SETTINGS)} (comma-separated)")
+    args.fresh = args.fresh or args.peer
     peer = Path(args.pddlstream)
     if not (peer / "examples").is_dir() or not (peer / "pddlstream").is_dir():
         print(f"no PDDLStream checkout at {peer} (needs its examples/ and pddlstream/ packages); "
@@ -438,60 +614,93 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run(args: argparse.Namespace, peer: Path, planners: PlannerPool) -> int:
-    solve(_call("examples.blocksworld.run", "get_problem")(), algorithm="focused", max_time=60, planners=planners)
-    extra = (["PDDLStream ADAPTIVE (side by side)", "adaptive / PDDLStream", "PDDLStream ADAPTIVE (quoted)"]
-             if args.peer else ["PDDLStream ADAPTIVE (quoted)", "adaptive / quoted"])
-    header = "| example | " + " | ".join(args.algorithms + extra) + " |"
-    lines = [header, "| --- |" + " ---: |" * (len(args.algorithms) + len(extra))]
+    if not args.fresh:
+        solve(_call("examples.blocksworld.run", "get_problem")(), algorithm="focused", max_time=60, planners=planners)
+    several = len(args.settings) > 1
+    extra = (["PDDLStream ADAPTIVE (side by side)", "adaptive / PDDLStream"] if args.peer
+             else ["PDDLStream ADAPTIVE (quoted)", "adaptive / quoted"])
+    header = ("| example | " + ("settings | " if several else "") + " | ".join(args.algorithms + extra)
+              + " | replay s (max) |")
+    lines = [header, "| --- |" + (" --- |" if several else "") + " ---: |" * (len(args.algorithms) + len(extra) + 1)]
     print(header, flush=True)
     dropped: list[str] = []
     failures: dict = {}
-    ratios = []
+    ratios: dict[str, list[float]] = {st: [] for st in args.settings}
     for name, build, make_info in CASES:
         if not _selected(name, args.only):
             continue
-        cells = run_case(name, build, make_info, args, dropped, failures, planners)
-        quoted = QUOTED_ADAPTIVE.get(name)
-        q = f"{quoted:.2f}" if quoted else (SMALL_QUOTED if name in _SMALL else "")
-        ours = cells.get("adaptive", ("", None))[1]
-        theirs = cells["peer"][1] if args.peer else quoted
-        ratio = (f"{ours / theirs:.2f}x" if args.peer else f"{ours / theirs:.1f}x") if theirs and ours else ""
-        if theirs and ours:
-            ratios.append(ours / theirs)
-        tail = [cells["peer"][0], ratio, q] if args.peer else [q, ratio]
-        line = f"| {name} | " + " | ".join([cells[a][0] for a in args.algorithms] + tail) + " |"
-        lines.append(line)
-        print(line, flush=True)
-    if ratios:
-        gm = math.exp(sum(math.log(r) for r in ratios) / len(ratios))
+        series = run_case(name, build, make_info, args, dropped, failures, planners)
+        for setting in args.settings:
+            cells = {col: x.cell() for (st, col), x in series.items() if st == setting}
+            quoted = QUOTED_ADAPTIVE.get(name)
+            ours = cells.get("adaptive", ("", None))[1]
+            if args.peer:
+                theirs = cells["peer"][1]
+                ratio = f"{ours / theirs:.2f}x" if theirs and ours else ""
+                tail = [cells["peer"][0], ratio]
+            else:
+                theirs = quoted if setting == "harness" else None
+                ratio = f"{ours / theirs:.1f}x" if theirs and ours else ""
+                tail = [f"{quoted:.2f}" if quoted else (SMALL_QUOTED if name in _SMALL else ""), ratio]
+            if theirs and ours:
+                ratios[setting].append(ours / theirs)
+            checks = [c for (st, _), x in series.items() if st == setting for c in x.checks]
+            check = f"{max(checks):.2f}" if checks else ""
+            line = (f"| {name} | " + (f"{setting} | " if several else "")
+                    + " | ".join([cells[a][0] for a in args.algorithms] + tail + [check]) + " |")
+            lines.append(line)
+            print(line, flush=True)
+    for setting, rs in ratios.items():
+        if not rs:
+            continue
+        gm = math.exp(sum(math.log(r) for r in rs) / len(rs))
+        label = f" under the {setting} settings" if several else ""
         if args.peer:
-            lines.append(f"\nGeometric mean of adaptive / PDDLStream over the {len(ratios)} examples both solved "
+            lines.append(f"\nGeometric mean of adaptive / PDDLStream{label} over the {len(rs)} examples both solved "
                          f"validly: {gm:.2f}x (PDDLStream's ADAPTIVE measured side by side, in this run).")
         else:
-            lines.append(f"\nGeometric mean of adaptive / quoted over the {len(ratios)} examples with a quoted time "
+            lines.append(f"\nGeometric mean of adaptive / quoted over the {len(rs)} examples with a quoted time "
                          f"that ADAPTIVE solved validly: {gm:.1f}x (against the issue's quoted numbers, not side by "
                          "side).")
-    passed = [] if args.no_main_options else [f"{n}: solve options of its main(): "
-                                              + ", ".join(f"{k}={v}" for k, v in o.items())
-                                              for n, o in MAIN_OPTIONS.items() if _selected(n, args.only)]
+    passed = [] if args.no_main_options or "harness" not in args.settings else [
+        f"{n} (harness settings): solve options: " + ", ".join(f"{k}={v}" for k, v in o.items())
+        for n, o in MAIN_OPTIONS.items() if _selected(n, args.only)]
     notes = passed + sorted(set(dropped)) + [f"{n} / {a}: {m}" for (n, a), m in sorted(failures.items())]
     table = "\n".join(lines) + ("\n\n" + "\n".join(f"- {n}" for n in notes) if notes else "")
     print(table.split("\n", len(lines))[-1] if notes else "", flush=True)
     if not args.no_record:
+        where = ("each solve in a fresh process (benchmarks/pddlstream_peer.py), after its imports, problem building "
+                 "and one untimed warm-up solve" if args.fresh else
+                 "llmtamp's solves in this one process on one warm PlannerPool, after one untimed warm-up solve")
         if args.peer:
             how = (f"The PDDLStream column is PDDLStream's own `solve(algorithm='adaptive')` from "
-                   f"{args.peer_pddlstream}, run side by side in this run: per example and repeat, one process of "
-                   "benchmarks/pddlstream_peer.py right after llmtamp's ADAPTIVE solve. Both sides: seconds of "
-                   "time.perf_counter around the one solve call inside its process (after imports, problem "
-                   "building and one untimed warm-up solve), same stream_info and main() options; PDDLStream's "
-                   "plans are checked by the same replay. The quoted column is the issue filer's run.")
+                   f"{args.peer_pddlstream}, run side by side in this run, interleaved repeat by repeat with "
+                   f"llmtamp's solves; {where}; both timed by time.perf_counter around the one solve call. "
+                   "PDDLStream's plans are checked by the same replay.")
         else:
-            how = "The PDDLStream column is quoted from issue 16 (the filer's run), not measured side by side."
+            how = (f"Timing: {where}. The PDDLStream column is quoted from issue 16 (the filer's run), not measured "
+                   "side by side.")
         append_results(f"\n## PDDLStream's own examples through llmtamp.solve: seconds, median of {args.repeats} "
                        f"({utc_stamp()})\n\nMachine: {machine()}  \nCommand: `{command_line()}`  \n"
-                       f"PDDLStream tree: {peer} (reconstructed from stored files, see the issue-16 note); `!` = plan "
-                       f"rejected by the independent replay. {how}\n\n{table}\n")
+                       f"PDDLStream tree: {peer} ({_tree_label(peer)}); settings: {', '.join(args.settings)}; "
+                       f"`!` = plan rejected by the independent replay; replay s = the longest replay of the row "
+                       f"(bounded by --check-time {args.check_time:g} s, not part of the solve times). {how}\n\n"
+                       f"{table}\n")
     return 0
+
+
+def _tree_label(tree: Path) -> str:
+    """The commit of a git checkout (and whether its tracked files are changed), or why there is none."""
+    try:
+        head = subprocess.run(["git", "-C", str(tree), "rev-parse", "HEAD"], capture_output=True, text=True,
+                              timeout=30).stdout.strip()
+        changed = subprocess.run(["git", "-C", str(tree), "status", "--porcelain", "--untracked-files=no"],
+                                 capture_output=True, text=True, timeout=30).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        head, changed = "", ""
+    if not head:
+        return "not a git checkout"
+    return f"git checkout at {head}" + (", with changed tracked files" if changed else ", unchanged")
 
 
 def _selected(name: str, only: str | None) -> bool:

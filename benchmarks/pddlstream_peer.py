@@ -1,29 +1,31 @@
-"""One solve of one PDDLStream example by PDDLStream itself (its own `solve`), in a process of its own.
+"""One solve of one PDDLStream example, by PDDLStream itself (its own `solve`) or by llmtamp, in a process of its own.
 
-benchmarks/pddlstream_examples.py `--peer` runs this once per example and repeat, interleaved with llmtamp's
-solves, to time PDDLStream's ADAPTIVE side by side with llmtamp's on the same machine in the same run. It is a
-separate process so that PDDLStream's module state (and the Fast Downward translator it imports) never enters
-llmtamp's process, and so that a time limit can be enforced from outside.
+benchmarks/pddlstream_examples.py `--peer` runs this once per example, side, settings and repeat, interleaved, to
+time PDDLStream's ADAPTIVE side by side with llmtamp's on the same machine in the same run. Every solve gets a
+fresh process: PDDLStream's module state (and the Fast Downward translator it imports) never enters llmtamp's
+process, neither side profits from the other's caches, and a time limit can be enforced from outside.
 
-The process imports the example from a PDDLStream checkout, builds the problem and the stream_info exactly as
-the harness does for llmtamp (pddlstream_examples.CASES, with the same solve options of the example's main(),
-MAIN_OPTIONS), makes one untimed warm-up solve (blocksworld, as the harness does for llmtamp), then times
-`pddlstream.algorithms.meta.solve(problem, algorithm=..., stream_info=..., max_time=..., **options)` with
-time.perf_counter around that one call, as the harness times `llmtamp.solve`. PDDLStream writes its temp/
-folder into the working directory: the process works in a fresh temporary directory. PDDLStream's own prints go
-to stderr; stdout carries exactly one JSON line (the last line printed), read back by `parse_peer_output`:
+The process imports the example from a PDDLStream checkout, builds the problem and the stream_info as the
+harness says for `--settings` (`harness`: pddlstream_examples.CASES with MAIN_OPTIONS, the same on both sides;
+`main`: the example's own main() at the checkout's commit, OWN_MAIN: PDDLStream gets all of it, llmtamp what it
+takes), makes one untimed warm-up solve (blocksworld), then times the one solve call with time.perf_counter:
+`pddlstream.algorithms.meta.solve(problem, algorithm=..., stream_info=..., max_time=..., **options)` or
+`llmtamp.solve(...)` on a warm PlannerPool. PDDLStream writes its temp/ folder into the working directory: the
+process works in a fresh temporary directory. PDDLStream's own prints go to stderr; stdout carries exactly one
+JSON line (the last line printed), read back by `parse_peer_output`:
 
-    {"peer": 1, "case": ..., "algorithm": ..., "seconds": float | null, "solved": bool, "status": str,
-     "plan_length": int | null, "deferred": int, "cost": float | null, "valid": bool | null, "replay": str,
-     "check_seconds": float}
+    {"peer": 1, "case": ..., "side": ..., "algorithm": ..., "settings": ..., "seconds": float | null,
+     "solved": bool, "status": str, "plan_length": int | null, "deferred": int, "cost": float | null,
+     "valid": bool | null, "replay": str, "check_seconds": float, "notes": [str]}
 
 The plan is checked by the harness's independent replay (pddlstream_replay.replay) in this process, after the
-timed call, with the plan's actions as (action name, argument values), its deferred stream evaluations
+timed call, with the plan's actions as (action name, argument values), PDDLStream's deferred stream evaluations
 (StreamAction / FunctionAction) as the replay's StreamSteps, and the solution's certificate facts. The check is
 timed apart (check_seconds) and bounded by --check-time (past it: valid null, "not checked").
 
-    python benchmarks/pddlstream_peer.py --pddlstream DIR --case NAME [--algorithm adaptive] [--max-time 60]
-        [--no-main-options] [--no-warmup] [--preload FILE] [--check-time 60]
+    python benchmarks/pddlstream_peer.py --pddlstream DIR --case NAME [--side pddlstream|llmtamp]
+        [--algorithm adaptive] [--settings harness|main] [--max-time 60] [--check-time 60]
+        [--no-main-options] [--no-warmup] [--preload FILE]
 """
 
 from __future__ import annotations
@@ -135,7 +137,11 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--pddlstream", required=True, help="a checkout of caelan/pddlstream with its Fast Downward")
     ap.add_argument("--case", required=True, help="an example name of pddlstream_examples.CASES")
+    ap.add_argument("--side", choices=("pddlstream", "llmtamp"), default="pddlstream",
+                    help="whose solve: PDDLStream's own (default) or llmtamp's")
     ap.add_argument("--algorithm", default="adaptive")
+    ap.add_argument("--settings", choices=("harness", "main"), default="harness",
+                    help="the harness's stream_info and options, or the example's own main()'s (OWN_MAIN)")
     ap.add_argument("--max-time", type=float, default=60.0)
     ap.add_argument("--no-main-options", action="store_true")
     ap.add_argument("--check-time", type=float, default=60.0,
@@ -146,72 +152,109 @@ def main(argv: list[str] | None = None) -> int:
                          "PDDLStream's fork, kept outside this repository)")
     args = ap.parse_args(argv)
     checkout = Path(args.pddlstream).resolve()
-    problem_text = fd_problem(checkout)
+    base = {"case": args.case, "side": args.side, "algorithm": args.algorithm, "settings": args.settings}
+    problem_text = fd_problem(checkout) if args.side == "pddlstream" else None
     if problem_text:
-        print(result_line(case=args.case, algorithm=args.algorithm, seconds=None, solved=False,
-                          status=f"no peer: {problem_text}", plan_length=None, cost=None, valid=None, replay=""))
+        print(result_line(**base, seconds=None, solved=False, status=f"no peer: {problem_text}", plan_length=None,
+                          cost=None, valid=None, replay=""))
         return 2
     import pddlstream_examples as px  # the harness's case table (problem builders, stream_info, main() options)
-    from pddlstream_replay import ReplayUnsupported, replay
-
-    from llmtamp.errors import LlmTampError
 
     sys.path.insert(0, str(checkout))  # first: benchmarks/ has an examples.py of its own
 
     cases = {name: (build, make_info) for name, build, make_info in px.CASES}
     if args.case not in cases:
-        print(result_line(case=args.case, algorithm=args.algorithm, seconds=None, solved=False,
-                          status="error: unknown case", plan_length=None, cost=None, valid=None, replay=""))
+        print(result_line(**base, seconds=None, solved=False, status="error: unknown case", plan_length=None,
+                          cost=None, valid=None, replay=""))
         return 2
     stdout = sys.stdout
-    fields: dict[str, Any] = {"case": args.case, "algorithm": args.algorithm, "seconds": None, "solved": False,
-                              "status": "", "plan_length": None, "cost": None, "valid": None, "replay": ""}
+    fields: dict[str, Any] = {**base, "seconds": None, "solved": False, "status": "", "plan_length": None,
+                              "cost": None, "valid": None, "replay": "", "notes": []}
     workdir = tempfile.mkdtemp(prefix="pddlstream_peer_")
     os.chdir(workdir)  # PDDLStream writes temp/ (and statistics/) into the working directory
     try:
         with contextlib.redirect_stdout(sys.stderr):  # PDDLStream prints; stdout carries only the result
             if args.preload:
                 runpy.run_path(args.preload, run_name="pddlstream_peer_preload")
-            from pddlstream.algorithms.meta import solve
-
-            if not args.no_warmup:
-                solve(px._call("examples.blocksworld.run", "get_problem")(), algorithm="focused", max_time=60,
-                      verbose=False)
-            build, make_info = cases[args.case]
-            problem = build()
-            try:
-                info = px._stream_info(problem, make_info, [], args.case)
-            except LlmTampError:  # a stream file llmtamp refuses (e.g. :optimizer): PDDLStream gets the whole info
-                info = make_info() if make_info is not None else {}
-            options = {} if args.no_main_options else px.MAIN_OPTIONS.get(args.case, {})
-            t0 = time.perf_counter()
-            solution = solve(problem, algorithm=args.algorithm, stream_info=info, max_time=args.max_time,
-                             verbose=False, **options)
-            fields["seconds"] = time.perf_counter() - t0
-            plan, cost, certificate = solution
-            if plan is None:
-                fields["status"] = "no plan" if fields["seconds"] < args.max_time else "timeout"
-            else:
-                steps = plan_steps(plan)
-                fields.update(solved=True, status="solved",
-                              plan_length=sum(not isinstance(step, StreamStep) for step in steps),
-                              deferred=sum(isinstance(step, StreamStep) for step in steps),
-                              cost=None if cost is None or not math.isfinite(float(cost)) else float(cost))
-                t0 = time.perf_counter()
-                try:
-                    r = replay(problem, steps, certificate_facts(certificate, _placeholder_types()),
-                               deadline=time.monotonic() + args.check_time)
-                    fields.update(valid=r.valid, replay=r.message)
-                except LlmTampError as exc:  # the replay reads the stream file with llmtamp's parser
-                    fields.update(valid=None, replay=f"not checked: the replay cannot read this program ({exc})"[:300])
-                except ReplayUnsupported as exc:
-                    fields.update(valid=None, replay=f"not checked: {exc}"[:300])
-                fields["check_seconds"] = time.perf_counter() - t0
+            run = _solve_pddlstream if args.side == "pddlstream" else _solve_llmtamp
+            run(px, cases[args.case], args, fields)
     except Exception as exc:  # reported as the cell's reason, with the traceback on stderr
         traceback.print_exc()
         fields["status"] = f"error: {type(exc).__name__}: {exc}"[:300]
     print(result_line(**fields), file=stdout, flush=True)
     return 0
+
+
+def _solve_pddlstream(px, case: tuple, args: argparse.Namespace, fields: dict) -> None:
+    """PDDLStream's `solve` of the case, timed, and its plan replayed."""
+    from pddlstream.algorithms.meta import solve
+
+    from llmtamp.errors import LlmTampError
+
+    if not args.no_warmup:
+        solve(px._call("examples.blocksworld.run", "get_problem")(), algorithm="focused", max_time=60, verbose=False)
+    build, make_info = case
+    make_info, options, _ = px.settings_for(args.case, args.settings, make_info, "pddlstream", args.no_main_options)
+    problem = build()
+    try:
+        info = px._stream_info(problem, make_info, fields["notes"], args.case)
+    except LlmTampError:  # a stream file llmtamp refuses (e.g. :optimizer): PDDLStream gets the whole info
+        info = make_info() if make_info is not None else {}
+    t0 = time.perf_counter()
+    plan, cost, certificate = solve(problem, algorithm=args.algorithm, stream_info=info, max_time=args.max_time,
+                                    verbose=False, **options)
+    fields["seconds"] = time.perf_counter() - t0
+    if plan is None:
+        fields["status"] = "no plan" if fields["seconds"] < args.max_time else "timeout"
+        return
+    steps = plan_steps(plan)
+    fields.update(solved=True, status="solved", plan_length=sum(not isinstance(step, StreamStep) for step in steps),
+                  deferred=sum(isinstance(step, StreamStep) for step in steps),
+                  cost=None if cost is None or not math.isfinite(float(cost)) else float(cost))
+    _check(problem, steps, certificate_facts(certificate, _placeholder_types()), args, fields)
+
+
+def _solve_llmtamp(px, case: tuple, args: argparse.Namespace, fields: dict) -> None:
+    """llmtamp's `solve` of the case (a warm PlannerPool, as the harness holds), timed, and its plan replayed."""
+    from llmtamp import PlannerPool, solve
+
+    build, make_info = case
+    make_info, options, notes = px.settings_for(args.case, args.settings, make_info, "llmtamp", args.no_main_options)
+    fields["notes"] += notes
+    with PlannerPool() as planners:
+        if not args.no_warmup:
+            solve(px._call("examples.blocksworld.run", "get_problem")(), algorithm="focused", max_time=60,
+                  planners=planners)
+        problem = build()
+        info = px.llmtamp_info(px._stream_info(problem, make_info, fields["notes"], args.case), args.case,
+                               fields["notes"])
+        t0 = time.perf_counter()
+        s = solve(problem, algorithm=args.algorithm, max_time=args.max_time, stream_info=info, planners=planners,
+                  **options)
+        fields["seconds"] = time.perf_counter() - t0
+    if not s.solved:
+        fields["status"] = s.reason or "no plan"
+        return
+    fields.update(solved=True, status="solved", plan_length=len(s.plan),
+                  cost=float(s.cost) if math.isfinite(s.cost) else None)
+    _check(problem, s.plan, s.certificate, args, fields)
+
+
+def _check(problem, steps: list, facts: list, args: argparse.Namespace, fields: dict) -> None:
+    """The replay's verdict on a plan, timed apart from the solve and bounded by --check-time."""
+    from pddlstream_replay import ReplayUnsupported, replay
+
+    from llmtamp.errors import LlmTampError
+
+    t0 = time.perf_counter()
+    try:
+        r = replay(problem, steps, facts, deadline=time.monotonic() + args.check_time)
+        fields.update(valid=r.valid, replay=r.message)
+    except LlmTampError as exc:  # the replay reads the stream file with llmtamp's parser
+        fields.update(valid=None, replay=f"not checked: the replay cannot read this program ({exc})"[:300])
+    except ReplayUnsupported as exc:
+        fields.update(valid=None, replay=f"not checked: {exc}"[:300])
+    fields["check_seconds"] = time.perf_counter() - t0
 
 
 if __name__ == "__main__":
