@@ -43,7 +43,7 @@ def open_run_model(spec: RunSpec) -> tuple[ChatModel, bool]:
         raise ConfigError("an LLM planner needs --model provider:model (e.g. local:smollm2-135m)")
     from llmtamp.llm import ResponseCache, TokenLedger, open_model
     from llmtamp.llm.retry import RetryPolicy
-    from llmtamp.sim.errormodel import is_sim
+    from llmtamp.sim.errormodel import bind, is_sim
 
     llm = spec.settings.llm
     if llm.cache_mode != "off" and not spec.cache_path:
