@@ -74,6 +74,26 @@ QUOTED_ADAPTIVE = {
 SMALL_QUOTED = "0.04-0.1"  # the issue: "small examples cost ... against 0.04-0.1 s" (one range for all of them)
 
 
+# Names numpy 2 removed that examples of the checkout use as numpy 1 had them (motion/run.py: np.product;
+# discrete_belief/dist.py, also imported by table_belief: `from numpy import mat`). Restored as aliases in the
+# processes that import the examples, so the checkout's files run unchanged on this interpreter's numpy.
+NUMPY_ALIASES = {"product": "prod", "mat": "asmatrix"}
+
+
+def restore_numpy_aliases() -> list[str]:
+    """Give numpy back the NUMPY_ALIASES it lacks; the names restored."""
+    import numpy
+
+    restored = []
+    for old, new in NUMPY_ALIASES.items():
+        try:
+            getattr(numpy, old)
+        except AttributeError:
+            setattr(numpy, old, getattr(numpy, new))
+            restored.append(f"numpy.{old} = numpy.{new}")
+    return restored
+
+
 def _ctamp(variant: str):
     def build():
         run = importlib.import_module("examples.continuous_tamp.run")
@@ -108,10 +128,12 @@ def _idtmp_info():
             'distance': FunctionInfo(opt_fn=lambda q1, q2: MOVE_COST)}
 
 
-def _discrete(module: str, problem: str):
+def _discrete(module: str, problem: str, problem_module: str | None = None):
+    """`module`'s pddlstream_from_tamp of the TAMP problem `problem` (a function of `problem_module`, default the
+    same module) builds."""
     def build():
         m = importlib.import_module(module)
-        return m.pddlstream_from_tamp(getattr(m, problem)())
+        return m.pddlstream_from_tamp(getattr(importlib.import_module(problem_module or module), problem)())
     return build
 
 
@@ -382,7 +404,8 @@ CASES = [
     *[(f"continuous_tamp/{v}", _ctamp(v), _ctamp_info) for v in ("tight", "blocked", "mirror", "cook", "dual")],
     ("continuous_tamp/idtmp", _idtmp, _idtmp_info),
     ("discrete_tamp/shift_one", _discrete("examples.discrete_tamp.run", "get_shift_one_problem"), _shift_info),
-    ("discrete_tamp/shift_all", _discrete("examples.discrete_tamp.run", "get_shift_all_problem"), _shift_info),
+    ("discrete_tamp/shift_all", _discrete("examples.discrete_tamp.run", "get_shift_all_problem",
+                                                      "examples.discrete_tamp.primitives"), _shift_info),
     ("discrete_tamp/push", _discrete("examples.discrete_tamp.push.run", "get_shift_one_problem"), None),
     ("cashpoint", _cashpoint(False), _cashpoint_info),
     # examples/cashpoint/run.py solve_pddlstream(): get_problem(optimize=True), its optimizer.pddl (:optimizer gurobi);
@@ -609,6 +632,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"--peer: cannot run PDDLStream side by side: {why}", file=sys.stderr)
             return 2
     sys.path.insert(0, str(peer))
+    args.numpy_aliases = restore_numpy_aliases()
     with PlannerPool() as planners:  # one warm planner for every solve, stopped at the end
         return _run(args, peer, planners)
 
@@ -665,7 +689,9 @@ def _run(args: argparse.Namespace, peer: Path, planners: PlannerPool) -> int:
     passed = [] if args.no_main_options or "harness" not in args.settings else [
         f"{n} (harness settings): solve options: " + ", ".join(f"{k}={v}" for k, v in o.items())
         for n, o in MAIN_OPTIONS.items() if _selected(n, args.only)]
-    notes = passed + sorted(set(dropped)) + [f"{n} / {a}: {m}" for (n, a), m in sorted(failures.items())]
+    aliases = [f"numpy aliases restored for the examples (numpy 2 removed them): {', '.join(args.numpy_aliases)}"
+               ] if args.numpy_aliases else []
+    notes = aliases + passed + sorted(set(dropped)) + [f"{n} / {a}: {m}" for (n, a), m in sorted(failures.items())]
     table = "\n".join(lines) + ("\n\n" + "\n".join(f"- {n}" for n in notes) if notes else "")
     print(table.split("\n", len(lines))[-1] if notes else "", flush=True)
     if not args.no_record:

@@ -161,6 +161,7 @@ def main(argv: list[str] | None = None) -> int:
     import pddlstream_examples as px  # the harness's case table (problem builders, stream_info, main() options)
 
     sys.path.insert(0, str(checkout))  # first: benchmarks/ has an examples.py of its own
+    px.restore_numpy_aliases()
 
     cases = {name: (build, make_info) for name, build, make_info in px.CASES}
     if args.case not in cases:

@@ -257,18 +257,29 @@ def replay(problem: Any, plan: list, certificate: list[tuple], deadline: float |
     # round joins the tests only over bindings that use a fact new since the round before
     pending = [f for f in claimed if f not in static and f[0] not in test_preds | fluent_preds | fluent_certified]
     objects = set(names.values) | {o for f in list(static) + list(state) for o in f[1:]}
+    claims = _Facts(claimed)
+    searched: dict[tuple, dict[str, int]] = {}  # claim -> the mark of `static` at its last domain search
     decided: set[tuple] = set()
     since: dict[str, int] | None = None
     while True:
         size = len(static)
-        # claims that name all of a call's inputs first (cashpoint's (withdraw w p1 p2 m1 m2) gives its (pcash p2)
-        # too); a claim that leaves inputs open is searched over the domain's join only if still missing
-        for bound_only in (True, False):
+        # claims that name all of a call's inputs first, to their own fixpoint (cashpoint's (withdraw w p1 p2 m1 m2)
+        # gives its (pcash p2) too, once (pcash p1) is in); a claim that leaves inputs open is then bound through
+        # the claims of the same call's other facts, and only failing that searched over the domain's join, each
+        # time over the bindings that use a fact new since its last search
+        progress = True
+        while progress:
+            progress = False
             for f in list(pending):
                 on_time()
-                if f in static or _derive_claim(f, generators, static, objects, call, names, test_preds, out,
-                                                bound_only):
+                if f in static or _derive_claim(f, generators, static, objects, call, names, test_preds, out, claims):
                     pending.remove(f)
+                    progress = True
+        for f in list(pending):
+            on_time()
+            if f in static or _derive_claim(f, generators, static, objects, call, names, test_preds, out, claims,
+                                            searched):
+                pending.remove(f)
         objects |= {o for f in static for o in f[1:]}
         mark = static.mark()
         for s in tests:
@@ -353,20 +364,27 @@ def _stream_steps(plan: list, streams, call: _Calls, names: _Names) -> tuple[lis
     return actions, rename, certified, ""
 
 
-def _derive_claim(f, generators, static: _Facts, objects, call, names, test_preds, out: Replay,
-                  bound_only: bool = False) -> bool:
-    """Add to `static` the facts of a generator call whose domain holds and that gives the claimed fact `f`
-    (`bound_only`: only calls whose inputs `f` names). Facts of a test's predicate count when the call gave them;
-    a draw accepted as a sample certifies none."""
+def _derive_claim(f, generators, static: _Facts, objects, call, names, test_preds, out: Replay, claims: _Facts,
+                  searched: dict | None = None) -> bool:
+    """Add to `static` the facts of a generator call whose domain holds and that gives the claimed fact `f`. Without
+    `searched`: only calls whose inputs `f` names. With it: also calls whose inputs the claims of the call's other
+    certified facts name, then calls found by joining the stream's domain over `static` (only bindings that use a
+    fact new since `searched[f]`, the mark of the last search for `f`). Facts of a test's predicate count when the
+    call gave them; a draw accepted as a sample certifies none."""
     for s in generators:
         for c in s.certified:
             b0 = _unify(c, f, {})
             if b0 is None:
                 continue
             unbound = [i for i in s.inputs if i not in b0]
-            if unbound and bound_only:
+            if unbound and searched is None:
                 continue
-            candidates = [b0] if not unbound else _join(s.domain, s.inputs, static, objects, seed=b0)
+            candidates: Iterator[dict[str, str]] = iter([b0])
+            if unbound:
+                others = [a for a in s.certified if a is not c]
+                named = (b for b in _join(others, (), claims, objects, seed=b0) if all(i in b for i in s.inputs))
+                candidates = itertools.chain(named, _lazy(lambda: _join(s.domain, s.inputs, static, objects, seed=b0,
+                                                                       since=(searched or {}).get(f))))
             for b in candidates:
                 b = {**b0, **b}
                 if not all(_ground(d, b) in static for d in s.domain):
@@ -378,7 +396,14 @@ def _derive_claim(f, generators, static: _Facts, objects, call, names, test_pred
                 out.checked += not sampled
                 out.samples += sampled
                 return True
+    if searched is not None:
+        searched[f] = static.mark()
     return False
+
+
+def _lazy(make) -> Iterator:
+    """The items of make(), made only when the first is asked for."""
+    yield from make()
 
 
 class _Calls:
