@@ -383,8 +383,8 @@ def _derive_claim(f, generators, static: _Facts, objects, call, names, test_pred
             if unbound:
                 others = [a for a in s.certified if a is not c]
                 named = (b for b in _join(others, (), claims, objects, seed=b0) if all(i in b for i in s.inputs))
-                candidates = itertools.chain(named, _lazy(lambda: _join(s.domain, s.inputs, static, objects, seed=b0,
-                                                                       since=(searched or {}).get(f))))
+                candidates = itertools.chain(named, _lazy(_join, s.domain, s.inputs, static, objects, seed=b0,
+                                                                   since=(searched or {}).get(f)))
             for b in candidates:
                 b = {**b0, **b}
                 if not all(_ground(d, b) in static for d in s.domain):
@@ -401,9 +401,9 @@ def _derive_claim(f, generators, static: _Facts, objects, call, names, test_pred
     return False
 
 
-def _lazy(make) -> Iterator:
-    """The items of make(), made only when the first is asked for."""
-    yield from make()
+def _lazy(make, *args, **kwargs) -> Iterator:
+    """The items of make(*args, **kwargs), made only when the first is asked for."""
+    yield from make(*args, **kwargs)
 
 
 class _Calls:
