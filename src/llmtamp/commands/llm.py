@@ -51,8 +51,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def _ask(args: argparse.Namespace) -> int:
     from llmtamp.errors import ConfigError, ProviderError, TokenLimitError
     from llmtamp.experiments.spec import MAX_SECONDS
-    from llmtamp.llm import ResponseCache, open_model
-    from llmtamp.llm.models import check_model
+    from llmtamp.llm import ResponseCache
+    from llmtamp.model_specs import check_model, open_model
     from llmtamp.llm.secrets import redact
 
     started = time.monotonic()

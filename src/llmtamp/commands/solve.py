@@ -78,7 +78,7 @@ def _solve(args: argparse.Namespace) -> int:
     if pid.uses_llm and args.model in ("", "none"):
         raise ConfigError(f"planner {pid.name} needs --model (e.g. local:smollm2-135m)")
     if pid.uses_llm:  # a malformed spec, a missing key or model file ends here, not as the run's error
-        from llmtamp.llm.models import check_model
+        from llmtamp.model_specs import check_model
 
         check_model(args.model)
     settings = _settings(args)

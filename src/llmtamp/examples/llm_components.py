@@ -92,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
     from llmtamp.errors import ConfigError, LlmTampError
-    from llmtamp.llm.models import check_model
+    from llmtamp.model_specs import check_model
 
     try:
         check_model(args.model)

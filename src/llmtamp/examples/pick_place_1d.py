@@ -10,46 +10,13 @@ from __future__ import annotations
 import numpy as np
 
 from llmtamp.algorithms.api import PDDLStreamProblem
+from llmtamp.llm_planners.templates import PROMPT_DIR
 from llmtamp.streams import StreamInfo, from_fn, from_gen_fn, from_test
 
-DOMAIN = """
-(define (domain pick-place-1d)
-  (:requirements :strips :derived-predicates :negative-preconditions :equality :action-costs)
-  (:predicates (Block ?b) (Region ?r) (Pose ?b ?p) (Conf ?q) (Kin ?b ?q ?p) (Contained ?b ?p ?r)
-               (CFree ?b1 ?p1 ?b2 ?p2) (AtPose ?b ?p) (AtConf ?q) (HandEmpty) (Holding ?b)
-               (In ?b ?r) (Unsafe ?b ?p))
-  (:functions (total-cost) (Distance ?q1 ?q2))
-  (:derived (In ?b ?r) (exists (?p) (and (Contained ?b ?p ?r) (AtPose ?b ?p))))
-  (:derived (Unsafe ?b ?p)
-    (exists (?b2 ?p2) (and (Pose ?b ?p) (Pose ?b2 ?p2) (AtPose ?b2 ?p2) (not (= ?b ?b2))
-                           (not (CFree ?b ?p ?b2 ?p2)))))
-  (:action move
-    :parameters (?q1 ?q2)
-    :precondition (and (Conf ?q1) (Conf ?q2) (AtConf ?q1))
-    :effect (and (AtConf ?q2) (not (AtConf ?q1)) (increase (total-cost) (Distance ?q1 ?q2))))
-  (:action pick
-    :parameters (?b ?p ?q)
-    :precondition (and (Kin ?b ?q ?p) (AtPose ?b ?p) (HandEmpty) (AtConf ?q))
-    :effect (and (Holding ?b) (not (AtPose ?b ?p)) (not (HandEmpty)) (increase (total-cost) 1)))
-  (:action place
-    :parameters (?b ?p ?q)
-    :precondition (and (Kin ?b ?q ?p) (Holding ?b) (AtConf ?q) (not (Unsafe ?b ?p)))
-    :effect (and (AtPose ?b ?p) (HandEmpty) (not (Holding ?b)) (increase (total-cost) 1))))
-"""
-
-STREAMS = """
-(define (stream pick-place-1d)
-  (:stream sample-region
-    :inputs (?b ?r) :domain (and (Block ?b) (Region ?r))
-    :outputs (?p) :certified (and (Pose ?b ?p) (Contained ?b ?p ?r)))
-  (:stream inverse-kinematics
-    :inputs (?b ?p) :domain (Pose ?b ?p)
-    :outputs (?q) :certified (and (Conf ?q) (Kin ?b ?q ?p)))
-  (:stream test-cfree
-    :inputs (?b1 ?p1 ?b2 ?p2) :domain (and (Pose ?b1 ?p1) (Pose ?b2 ?p2))
-    :certified (CFree ?b1 ?p1 ?b2 ?p2))
-  (:function (Distance ?q1 ?q2) (and (Conf ?q1) (Conf ?q2))))
-"""
+# The toy is also MODEL's worked example: its domain and stream files ship with the prompt set, where a prompt
+# folder (`llm.prompts`) can replace them; the program below uses ours.
+DOMAIN = (PROMPT_DIR / "model_example_domain.txt").read_text(encoding="utf-8")
+STREAMS = (PROMPT_DIR / "model_example_streams.txt").read_text(encoding="utf-8")
 
 WIDTH = 1.0
 

@@ -218,7 +218,7 @@ def check_runnable(spec: SweepSpec) -> None:
     every model can be opened (scripted files read and valid, API keys set, local models present), and
     every domain's scene can be built for its grid's first seed (e.g. packing-99 does not fit the table)."""
     from llmtamp.domains import make_domain
-    from llmtamp.llm.models import check_model
+    from llmtamp.model_specs import check_model
 
     checked: set = set()
     for gi, grid in enumerate(spec.grids):

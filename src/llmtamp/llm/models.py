@@ -1,10 +1,10 @@
 """`open_model`: a model string `provider:model` to a ready ChatModel.
 
 Providers: `gemini:<model>`, `openai:<model>`, `local:smollm2-135m` | `local:<path>.gguf` (bare
-`local` means the bundled default), `scripted:<file.json>` and the simulated LLM `sim:<error model>`
-(llmtamp.sim: a separate server process behind the `openai:` backend; `base_url` is then the simulator's
-own address, default a server private to this process). Keyword options beyond the shared ones go to the
-backend (e.g. `timeout_s`, `thinking_effort`, `n_ctx`).
+`local` means the bundled default), `scripted:<file.json>`. The simulated LLM `sim:<error model>` is parsed
+here but opened by `llmtamp.model_specs` (a server of llmtamp.sim, which sits above this layer, behind the
+`openai:` backend). Keyword options beyond the shared ones go to the backend (e.g. `timeout_s`,
+`thinking_effort`, `n_ctx`).
 
 `check_model(spec)` finds, without opening anything, what opening would refuse (a malformed spec, a bad
 error model, a missing API key, a missing model or script file), so a command can refuse it before a run.
@@ -50,16 +50,19 @@ def parse_spec(spec: str) -> tuple[str, str]:
     return provider, model
 
 
+def _sim_here(spec: str) -> ConfigError:
+    return ConfigError(f"model {spec.strip()!r} is the simulated LLM: open and check it with llmtamp.open_model / "
+                       "llmtamp.check_model (llmtamp.model_specs), which start its server")
+
+
 def check_model(spec: str, base_url: str | None = None) -> str:
-    """`spec` stripped, or a ConfigError for what `open_model` would refuse: a malformed spec, a bad `sim:` error
-    model, a missing API key (none is needed where a base URL points at another server), a missing local model
-    or scripted-answers file. Opens nothing."""
+    """`spec` stripped, or a ConfigError for what `open_model` would refuse: a malformed spec, a `sim:` spec
+    (llmtamp.model_specs checks those), a missing API key (none is needed where a base URL points at another
+    server), a missing local model or scripted-answers file. Opens nothing."""
     provider, model = parse_spec(spec)
     if provider == "sim":
-        from llmtamp.sim.errormodel import ErrorModel
-
-        ErrorModel.parse(model)
-    elif provider in ("openai", "gemini"):
+        raise _sim_here(spec)
+    if provider in ("openai", "gemini"):
         import os
 
         from llmtamp.llm.secrets import KEY_VARIABLES, api_key
@@ -95,10 +98,7 @@ def open_model(
     """Open a model; see the module docstring. A missing key is ProviderError kind `auth`."""
     provider, model = parse_spec(spec)
     if provider == "sim":
-        from llmtamp.sim.launch import open_sim_model
-
-        return open_sim_model(spec.strip(), base_url, cache=cache, limits=limits, protocol=protocol, rate_limiter=rate_limiter,
-                              ledger=ledger, retry=retry, clock=clock, **options)
+        raise _sim_here(spec)
     backend = _backend(provider)
     accepted = set(inspect.signature(backend.__init__).parameters) - {"self", "model", "responder", "engine"}
     unknown = set(options) - accepted

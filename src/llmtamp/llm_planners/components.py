@@ -112,7 +112,7 @@ def llm_components(
     counters = counters if counters is not None else FailureCounters()
     owns = isinstance(model, str)
     if isinstance(model, str):
-        from llmtamp.llm.models import open_model
+        from llmtamp.model_specs import open_model
 
         model = open_model(model, protocol=settings.llm.token_protocol)
     llm = settings.llm

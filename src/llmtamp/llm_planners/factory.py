@@ -41,8 +41,9 @@ def open_run_model(spec: RunSpec) -> tuple[ChatModel, bool]:
         return injected, False
     if not spec.model or spec.model == "none":
         raise ConfigError("an LLM planner needs --model provider:model (e.g. local:smollm2-135m)")
-    from llmtamp.llm import ResponseCache, TokenLedger, open_model
+    from llmtamp.llm import ResponseCache, TokenLedger
     from llmtamp.llm.retry import RetryPolicy
+    from llmtamp.model_specs import open_model
     from llmtamp.sim.errormodel import bind, is_sim
 
     llm = spec.settings.llm

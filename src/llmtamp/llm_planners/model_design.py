@@ -4,7 +4,7 @@ init and goal) and ADAPTIVE plans in it; the domain's ground-truth simulator jud
 `design(domain, model, counters, mode, seed, deadline) -> (problem, stream_info)` (and `run_design`, which also
 reports rounds and failures) holds one chat (role "model"). The system prompt
 explains PDDLStream and shows one worked example (the 1D pick-and-place toy of `llmtamp.examples`, not a
-benchmark domain); the first user prompt gives the goal in words, the scene geometry, the symbols, named
+benchmark domain; its domain and stream files are in the prompt set, prompts/model_example_*.txt); the first user prompt gives the goal in words, the scene geometry, the symbols, named
 initial values (`p0`, `q0`, ...: every continuous value of the initial state), the available functions (the
 domain's own stream callables, by name, with their argument order) and the actions the simulator executes.
 The answer (prompts/model_system.txt) has the sections `--Domain--:`, `--Streams--:`, `--Mapping--:`,
@@ -28,7 +28,6 @@ from typing import Any
 from llmtamp.algorithms.api import PDDLStreamProblem, solve
 from llmtamp.domains.base import DomainInstance
 from llmtamp.errors import GaveUpError, LlmTampError, ParseError, ProviderError
-from llmtamp.examples import pick_place_1d
 from llmtamp.llm.types import ChatModel
 from llmtamp.llm_planners.parsing import MissingSection, parse_action, quote, section_lines
 from llmtamp.llm_planners.context import FailureCounters
@@ -177,7 +176,8 @@ def _sexpr(t: Any) -> str:
 # ---- prompts --------------------------------------------------------------------------------------------------
 def system_prompt(conditional_effects: bool = True) -> str:
     """The MODEL system prompt; without `conditional_effects` it says they are not supported (as the paper's)."""
-    example = render("model_example", domain=pick_place_1d.DOMAIN.strip(), streams=pick_place_1d.STREAMS.strip())
+    example = render("model_example", domain=template_text("model_example_domain").strip(),
+                     streams=template_text("model_example_streams").strip())
     note = "" if conditional_effects else "\n- Conditional effects (when ...) are not supported: write separate actions instead."
     return render("model_system", example=example, conditional=note)
 
