@@ -43,7 +43,8 @@ def test_study_with_a_relative_out_keeps_events_pictures_and_transcripts(tmp_pat
     (tmp_path / "tiny.toml").write_text(SPEC.format(script=script))
     monkeypatch.chdir(tmp_path)
     assert main(["study", "tiny.toml", "--out", "out/tiny", "--no-progress"]) in (0, 1)
-    runs = {p.name.split("__")[0]: p for p in (tmp_path / "out/tiny/results.artifacts").iterdir()}
+    runs = {p.name.split("__")[0]: p for p in (tmp_path / "out/tiny/results.artifacts").iterdir() if p.is_dir()}
+    assert (tmp_path / "out/tiny/results.artifacts/sweeps.jsonl").is_file()  # the sweep log, beside the runs
     assert set(runs) == {"adaptive", "adaptive-direct-pddl"}
     for run in runs.values():
         events = (run / "events.jsonl").read_text().splitlines()
