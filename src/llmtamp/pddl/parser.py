@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
+from typing import Any
 
 from llmtamp.errors import ParseError, ValidationError
 from llmtamp.pddl.model import (
@@ -34,7 +36,7 @@ from llmtamp.pddl.model import (
     is_var,
 )
 from llmtamp.pddl.semantics import stratify
-from llmtamp.pddl.sexpr import SList, Sym, keyword_values, read_sexprs, where
+from llmtamp.pddl.sexpr import SExpr, SList, Sym, keyword_values, read_sexprs, where
 
 SUPPORTED_REQUIREMENTS = {
     ":strips",
@@ -60,7 +62,7 @@ class _Reader:
     """Carries the file name for located errors and the declared symbols for semantic checks."""
 
     def __init__(self, file: str | None, pddlstream: bool = False, extra_predicates: dict[str, int] | None = None,
-                 extra_functions: dict[str, int] | None = None):
+                 extra_functions: dict[str, int] | None = None) -> None:
         self.file = file
         self.pddlstream = pddlstream  # PDDLStream's reader: implicit total-cost, repeated identical predicates
         self.extra_predicates = dict(extra_predicates or {})  # declared elsewhere (a stream file's certified facts)
@@ -73,29 +75,31 @@ class _Reader:
         self.objects: set[str] | None = None  # names a ground term may use; None = unchecked
         self.check_symbols = True
 
-    def error(self, msg: str, node) -> ParseError:
+    def error(self, msg: str, node: object) -> ParseError:
         line, col = where(node)
         return ParseError(msg, self.file, line, col)
 
     # ---- small pieces --------------------------------------------------------------------------------------
-    def sym(self, node, what: str) -> str:
+    def sym(self, node: object, what: str) -> str:
         if not isinstance(node, Sym):
             raise self.error(f"expected {what}, got a list", node)
         return node.lower()
 
-    def name(self, node, what: str) -> str:
+    def name(self, node: SExpr, what: str) -> str:
         """A symbol that names something (domain, action, predicate, function): never a ?variable."""
         text = self.sym(node, what)
         if is_var(text):
             raise self.error(f"expected {what}, got the variable {text!r}", node)
         return text
 
-    def lst(self, node, what: str) -> SList:
+    def lst(self, node: object, what: str) -> SList:
         if not isinstance(node, SList):
             raise self.error(f"expected {what} in parentheses, got {node!r}", node)
         return node
 
-    def typed_list(self, node, variables: bool, repeats: bool = False, either: bool = False) -> tuple[Param, ...]:
+    def typed_list(
+        self, node: SExpr, variables: bool, repeats: bool = False, either: bool = False
+    ) -> tuple[Param, ...]:
         """`a b - t c` as Params. `repeats`: a name may occur twice (Fast Downward allows it where names are only
         placeholders: predicate and function declarations, and the :types list, where a repeated type gets both
         parents). `either`: a type may be `(either t1 t2 ...)`, which Fast Downward reads only in predicate
@@ -128,7 +132,7 @@ class _Reader:
         out.extend(Param(p.lower(), "object") for p in pending)
         return tuple(out)
 
-    def _type_name(self, tnode, either: bool) -> str:
+    def _type_name(self, tnode: SExpr, either: bool) -> str:
         if isinstance(tnode, SList):
             if not tnode or not isinstance(tnode[0], Sym) or tnode[0].lower() != "either":
                 raise self.error("expected a type name or (either TYPE ...)", tnode)
@@ -142,7 +146,7 @@ class _Reader:
             raise self.error(f"unknown type {tname!r}", tnode)
         return tname
 
-    def term(self, node, scope: set[str]) -> str:
+    def term(self, node: SExpr, scope: set[str]) -> str:
         name = self.sym(node, "a term")
         if is_var(name):
             if name not in scope:
@@ -151,7 +155,7 @@ class _Reader:
             raise self.error(f"unknown object {name!r}", node)
         return name
 
-    def quantified(self, node, scope: set[str]) -> tuple[Param, ...]:
+    def quantified(self, node: SExpr, scope: set[str]) -> tuple[Param, ...]:
         """The variable list of forall/exists; a name already bound outside would be ambiguous, so it is refused."""
         params = self.typed_list(node, variables=True)
         for p in params:
@@ -160,7 +164,7 @@ class _Reader:
         return params
 
     # ---- formulas --------------------------------------------------------------------------------------------
-    def atom(self, node, scope: set[str], allow_derived: bool = True) -> Atom:
+    def atom(self, node: SExpr, scope: set[str], allow_derived: bool = True) -> Atom:
         items = self.lst(node, "an atom")
         if not items:
             raise self.error("empty atom", node)
@@ -183,7 +187,7 @@ class _Reader:
             raise self.error(f"predicate {pred!r} takes {self.predicates[pred]} arguments, got {len(args)}", node)
         return Atom(pred, args)
 
-    def formula(self, node, scope: set[str]) -> Formula:
+    def formula(self, node: SExpr, scope: set[str]) -> Formula:
         items = self.lst(node, "a formula")
         if not items:
             return TRUE
@@ -210,7 +214,7 @@ class _Reader:
         return self.atom(node, scope)
 
     # ---- effects ---------------------------------------------------------------------------------------------
-    def effect(self, node, scope: set[str], derived: frozenset[str]) -> Effect:
+    def effect(self, node: SExpr, scope: set[str], derived: frozenset[str]) -> Effect:
         items = self.lst(node, "an effect")
         if not items:
             return AndEffect(())
@@ -245,13 +249,13 @@ class _Reader:
         self._check_effect_atom(atom, node, derived)
         return AddEffect(atom)
 
-    def _check_effect_atom(self, atom: Atom, node, derived: frozenset[str]) -> None:
+    def _check_effect_atom(self, atom: Atom, node: SExpr, derived: frozenset[str]) -> None:
         if atom.pred == "=":
             raise self.error("an effect cannot change equality", node)
         if atom.pred in derived:
             raise self.error(f"derived predicate {atom.pred!r} cannot appear in an effect", node)
 
-    def func_term(self, node, scope: set[str]) -> FuncTerm:
+    def func_term(self, node: SExpr, scope: set[str]) -> FuncTerm:
         items = self.lst(node, "a function term")
         if not items:
             raise self.error("empty function term", node)
@@ -268,7 +272,7 @@ class _Reader:
             raise self.error(f"function {name!r} takes {self.functions[name]} arguments, got {len(args)}", node)
         return FuncTerm(name, args)
 
-    def number(self, node) -> float:
+    def number(self, node: SExpr) -> float:
         text = self.sym(node, "a number")
         try:
             value = float(text)
@@ -278,12 +282,12 @@ class _Reader:
             raise self.error(f"expected a finite number, got {text!r}", node)
         return value
 
-    def numeric_value(self, node, scope: set[str]) -> float | FuncTerm:
+    def numeric_value(self, node: SExpr, scope: set[str]) -> float | FuncTerm:
         if isinstance(node, SList):
             return self.func_term(node, scope)
         return self.cost(node)
 
-    def cost(self, node) -> float:
+    def cost(self, node: SExpr) -> float:
         """A number used as an action cost (the only numeric fluents supported): PDDL requires it >= 0."""
         value = self.number(node)
         if value < 0:
@@ -294,7 +298,7 @@ class _Reader:
     def domain(self, text: str) -> Domain:
         body = self._define(text, "domain")
         name = self._header(body, "domain")
-        sections: dict[str, list] = {}
+        sections: dict[str, Any] = {}  # an SList per section, but a list of SLists for :action and :derived
         for sec in body[2:]:
             sec = self.lst(sec, "a domain section")
             if not sec or not isinstance(sec[0], Sym):
@@ -349,7 +353,7 @@ class _Reader:
             raise self.error(f"expected ({kind} NAME)", head)
         return self.name(head[1], f"a {kind} name")
 
-    def _requirements(self, sec) -> tuple[str, ...]:
+    def _requirements(self, sec: SList | None) -> tuple[str, ...]:
         if sec is None:
             return ()
         out = []
@@ -360,7 +364,7 @@ class _Reader:
             out.append(req)
         return tuple(out)
 
-    def _types(self, sec) -> tuple[tuple[str, str], ...]:
+    def _types(self, sec: SList | None) -> tuple[tuple[str, str], ...]:
         if sec is None:
             return ()
         items = sec[1:]
@@ -397,7 +401,7 @@ class _Reader:
                 visit(t)
         return out
 
-    def _predicates(self, sec) -> tuple[PredicateDef, ...]:
+    def _predicates(self, sec: SList | None) -> tuple[PredicateDef, ...]:
         out = []
         for item in (sec or [None])[1:] if sec is not None else []:
             item = self.lst(item, "a predicate declaration")
@@ -419,7 +423,7 @@ class _Reader:
             out.append(PredicateDef(name, params))
         return tuple(out)
 
-    def _functions(self, sec) -> tuple[FunctionDef, ...]:
+    def _functions(self, sec: SList | None) -> tuple[FunctionDef, ...]:
         if sec is None:
             return ()
         out = []
@@ -534,7 +538,7 @@ class _Reader:
             metric = (sec[1].lower(), self.func_term(sec[2], set()))
         return Problem(name, domain_name, objects, init, goal, metric, reqs)
 
-    def _init(self, items) -> tuple[Atom | NumericFact, ...]:
+    def _init(self, items: Iterable[SExpr]) -> tuple[Atom | NumericFact, ...]:
         out: list[Atom | NumericFact] = []
         values: dict[tuple[str, ...], float] = {}
         for item in items:

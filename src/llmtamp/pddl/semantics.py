@@ -19,8 +19,10 @@ from llmtamp.pddl.model import (
     AddEffect,
     And,
     Atom,
+    Axiom,
     DelEffect,
     Domain,
+    Effect,
     Exists,
     Forall,
     Formula,
@@ -450,7 +452,7 @@ class Evaluator:
         for key in sorted(keyed):
             self._explain(f.body.then, keyed[key], True, out, seen)
 
-    def _axiom_matches(self, ax, g: GroundAtom) -> bool:
+    def _axiom_matches(self, ax: Axiom, g: GroundAtom) -> bool:
         b = self.why[g]
         return all(b.get(p.name) == v for p, v in zip(ax.params, g[1:]))
 
@@ -520,14 +522,14 @@ def recursive_predicates(domain: Domain) -> frozenset[str]:
     return frozenset(out)
 
 
-def stratify(domain: Domain) -> list[list]:
+def stratify(domain: Domain) -> list[list[Axiom]]:
     """Group axioms into strata so a predicate used negatively is complete before it is read."""
     derived = domain.derived_names
     if not derived:
         return []
     level = {d: 0 for d in derived}
 
-    def deps(f: Formula, neg: bool, acc: list):
+    def deps(f: Formula, neg: bool, acc: list[tuple[str, bool]]) -> None:
         if isinstance(f, Atom):
             if f.pred in derived:
                 acc.append((f.pred, neg))
@@ -547,7 +549,7 @@ def stratify(domain: Domain) -> list[list]:
 
     edges = []
     for ax in domain.axioms:
-        acc: list = []
+        acc: list[tuple[str, bool]] = []
         deps(ax.body, False, acc)
         edges += [(ax.name, d, neg) for d, neg in acc]
     n = len(derived)
@@ -564,7 +566,7 @@ def stratify(domain: Domain) -> list[list]:
         raise ValidationError("derived predicates are not stratifiable (negation through recursion)")
     if any(v > n for v in level.values()):
         raise ValidationError("derived predicates are not stratifiable (negation through recursion)")
-    strata: dict[int, list] = defaultdict(list)
+    strata: dict[int, list[Axiom]] = defaultdict(list)
     for ax in domain.axioms:
         strata[level[ax.name]].append(ax)
     return [strata[k] for k in sorted(strata)]
@@ -577,7 +579,7 @@ class StepEffects:
     cost_terms: list[float | tuple]  # numbers, or ground function terms (name, args...)
 
 
-def collect_effects(ev: Evaluator, eff, b: Binding, out: StepEffects) -> None:
+def collect_effects(ev: Evaluator, eff: Effect, b: Binding, out: StepEffects) -> None:
     """Ground effects of an action under binding `b`, with conditions evaluated in the pre-state `ev`."""
     for leaf, conditions, params in effect_leaves(eff):
         for nb in ev._enumerate(params, b):

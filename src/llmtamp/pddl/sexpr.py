@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+from typing import Union
+
 from llmtamp.errors import ParseError
 from llmtamp.text import without_bom
 
@@ -16,7 +19,7 @@ class Sym(str):
     line: int
     col: int
 
-    def __new__(cls, text: str, line: int = 0, col: int = 0):
+    def __new__(cls, text: str, line: int = 0, col: int = 0) -> Sym:
         obj = super().__new__(cls, text)
         obj.line = line
         obj.col = col
@@ -26,7 +29,7 @@ class Sym(str):
 class SList(list):
     """A parenthesised list with the position of its opening parenthesis."""
 
-    def __init__(self, items=(), line: int = 0, col: int = 0):
+    def __init__(self, items: Iterable[object] = (), line: int = 0, col: int = 0) -> None:
         super().__init__(items)
         self.line = line
         self.col = col
@@ -36,11 +39,14 @@ class SList(list):
         return SList(self[start:], self.line, self.col)
 
 
-def read_sexprs(text: str, file: str | None = None) -> list:
+SExpr = Union[Sym, SList]  # what the reader produces: an atom or a parenthesised list of SExprs
+
+
+def read_sexprs(text: str, file: str | None = None) -> list[SExpr]:
     """Parse every top-level s-expression in `text`; `;` starts a comment to end of line."""
     text = without_bom(text)
     stack: list[SList] = []
-    top: list = []
+    top: list[SExpr] = []
     line, col = 1, 1
     i, n = 0, len(text)
     # For the error message only: the first list that is still open when a later line starts at or left of its
@@ -104,13 +110,13 @@ def read_sexprs(text: str, file: str | None = None) -> list:
     return top
 
 
-def where(node) -> tuple[int | None, int | None]:
+def where(node: object) -> tuple[int | None, int | None]:
     return getattr(node, "line", None), getattr(node, "col", None)
 
 
-def keyword_values(node: SList, start: int, allowed: tuple[str, ...], file: str | None) -> dict[str, object]:
+def keyword_values(node: SList, start: int, allowed: tuple[str, ...], file: str | None) -> dict[str, SExpr]:
     """The `:key value` pairs of node[start:], each key one of `allowed` and given once (lower-cased keys)."""
-    out: dict[str, object] = {}
+    out: dict[str, SExpr] = {}
     i = start
     while i < len(node):
         tok = node[i]
