@@ -27,6 +27,7 @@ import heapq
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.spatial import cKDTree
 
 from llmtamp.geometry.shapes import Box, BoxSet, box_box_overlap, obb_overlap, z_overlap
@@ -36,7 +37,7 @@ EDGE_STEP = 0.02  # edges are checked at this resolution (m, rad); replays must 
 EDGE_YAW_STEP = 0.05
 
 
-def _wrap(angle):
+def _wrap(angle: ArrayLike) -> np.ndarray:
     return (np.asarray(angle) + math.pi) % (2 * math.pi) - math.pi
 
 
@@ -186,7 +187,9 @@ class FootprintPlanner:
                 adj[j] = adj[j] + [(n + e, float(d))]
         return adj
 
-    def _shortest(self, adj, src: int, dst: int, confs: np.ndarray) -> list[int] | None:
+    def _shortest(
+        self, adj: dict[int, list[tuple[int, float]]], src: int, dst: int, confs: np.ndarray
+    ) -> list[int] | None:
         """A* (straight-line heuristic in the embedding, admissible for these edge weights) with lazy edge
         checks: verify the found path, drop its bad edges, search again."""
         emb = self._embed(confs)

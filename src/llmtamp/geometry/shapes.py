@@ -34,7 +34,7 @@ Array kernels (broadcasting over leading dimensions, for callers that keep their
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import overload
 
@@ -104,7 +104,7 @@ class Polygon:
     z0: float
     z1: float
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         v = np.asarray(self.vertices, dtype=float)
         if v.ndim != 2 or v.shape[1] != 2 or v.shape[0] < 3:
             raise ValueError(f"a polygon needs (N>=3, 2) vertices, got shape {v.shape}")
@@ -339,7 +339,7 @@ class BoxSet:
         (x, y), (hx, hy), (z0, z1) = self.centers[i], self.halves[i], self.zs[i]
         return Box(float(x), float(y), float(self.yaws[i]), float(hx), float(hy), float(z0), float(z1))
 
-    def __iter__(self):
+    def __iter__(self) -> Iterator[Box]:
         return (self[i] for i in range(len(self)))
 
     def rows(self) -> list[Box]:
@@ -348,7 +348,7 @@ class BoxSet:
             self._rows = list(self)
         return self._rows
 
-    def subset(self, index) -> "BoxSet":
+    def subset(self, index: NDArray[np.bool_] | NDArray[np.integer]) -> "BoxSet":
         """Boxes selected by a boolean mask or an index array."""
         idx = np.arange(len(self))[index]
         return BoxSet(self.centers[idx], self.halves[idx], self.yaws[idx], self.zs[idx], [self.names[i] for i in idx])

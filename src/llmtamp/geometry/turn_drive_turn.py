@@ -72,7 +72,8 @@ def drive_heading(p1: np.ndarray, p2: np.ndarray, backwards: bool) -> float:
     return float(wrap(heading + math.pi)) if backwards else heading
 
 
-def turn_drive_turn(q1: np.ndarray, q2: np.ndarray, backwards: bool = False, directions=(0, 0)) -> np.ndarray:
+def turn_drive_turn(q1: np.ndarray, q2: np.ndarray, backwards: bool = False,
+                    directions: tuple[int, int] = (0, 0)) -> np.ndarray:
     """Waypoints of the three-leg path from q1 to q2."""
     q1, q2 = np.asarray(q1, dtype=float), np.asarray(q2, dtype=float)
     if math.hypot(q2[0] - q1[0], q2[1] - q1[1]) < 1e-9:
