@@ -13,12 +13,22 @@ from llmtamp.algorithms.api import PDDLStreamProblem
 from llmtamp.domains.base import DomainInstance, LlmSamplerSpec, SamplerCheck
 from llmtamp.domains.pick_place import robot
 from llmtamp.domains.pick_place.checks import SceneChecks
-from llmtamp.domains.pick_place.model import POSE_LIFT, ArmTraj, BaseConf, BaseTraj, Grasp, Pose, Scene
+from llmtamp.domains.pick_place.model import (
+    POSE_LIFT,
+    ArmTraj,
+    BaseConf,
+    BaseTraj,
+    Block,
+    Grasp,
+    Pose,
+    Scene,
+    Surface,
+)
 from llmtamp.domains.pick_place.render import render_plan_gif, render_scene
 from llmtamp.domains.pick_place.simulate import PlanState, Simulator
 from llmtamp.domains.pick_place.streams import STREAM_INFO, PickPlaceStreams
 from llmtamp.errors import ConfigError
-from llmtamp.geometry.shapes import box_box_overlap, rotated_half_extent
+from llmtamp.geometry.shapes import Box, box_box_overlap, rotated_half_extent
 
 ARM = "left"
 
@@ -93,7 +103,7 @@ def geometry_text(scene: Scene) -> str:
     return "\n".join(lines)
 
 
-def describe_value(value) -> str:
+def describe_value(value: object) -> str:
     """Compact text for a continuous value (trajectories by their endpoints and length)."""
     if isinstance(value, Pose):
         where = f" on {value.surface}" if value.surface else ""
@@ -205,7 +215,8 @@ def streams_of(instance: DomainInstance) -> PickPlaceStreams:
 
 
 def sample_initial_poses(
-    scene_blocks: list, surface, obstacles: list, rng: np.random.Generator, clearance: float, tries: int = 2000
+    scene_blocks: list[Block], surface: Surface, obstacles: list[Box], rng: np.random.Generator, clearance: float,
+    tries: int = 2000,
 ) -> list[Pose]:
     """Place blocks one by one on `surface` (uniform yaw and xy as in sample-pose), each at least `clearance`
     (planar) from the obstacles and the blocks placed before it."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -9,7 +10,7 @@ from PIL import Image
 
 from llmtamp.domains.drawing import Canvas, write_gif
 from llmtamp.domains.pick_place import robot
-from llmtamp.domains.pick_place.model import BaseConf, BaseTraj, Pose, Scene
+from llmtamp.domains.pick_place.model import BaseConf, BaseTraj, Block, Pose, Scene
 from llmtamp.domains.pick_place.simulate import PlanState, PlanViolation, Simulator
 from llmtamp.geometry.motion import interpolate_path
 
@@ -19,7 +20,7 @@ _TYPE_FILLS = {"green": "seagreen", "red": "firebrick", "blue": "royalblue"}
 _START, _PATH, _STOP, _FINAL = ("lightsteelblue", "navy"), "royalblue", "navy", "darkorange"
 
 
-def block_fill(block) -> str:
+def block_fill(block: Block) -> str:
     return _TYPE_FILLS.get(block.type or "", block.color)
 
 
@@ -78,7 +79,8 @@ def _stack(images: list[Image.Image]) -> Image.Image:
     return out
 
 
-def _picture(scene: Scene, bounds, title: str, draw) -> Image.Image:
+def _picture(scene: Scene, bounds: tuple[float, float, float, float], title: str,
+             draw: Callable[[Canvas, bool], None]) -> Image.Image:
     """The main view, plus the scene's detail view under it; `draw(canvas)` paints one view."""
     canvas = Canvas(bounds, width_px=_WIDTH_PX, title=title)
     draw(canvas, True)

@@ -9,14 +9,14 @@ from __future__ import annotations
 from typing import Any
 
 from llmtamp.domains.pick_place.instance import ARM
-from llmtamp.domains.pick_place.model import BaseConf, Grasp, Pose
+from llmtamp.domains.pick_place.model import ArmTraj, BaseConf, BaseTraj, Grasp, Pose
 from llmtamp.domains.pick_place.streams import PickPlaceStreams, distance
 
 Plan = list[tuple[str, tuple]]
 
 
-def _clear(streams: PickPlaceStreams, poses: dict[str, Pose | None], body: str, pose: Pose, grasp: Grasp, traj,
-           placing: bool) -> bool:
+def _clear(streams: PickPlaceStreams, poses: dict[str, Pose | None], body: str, pose: Pose, grasp: Grasp,
+           traj: ArmTraj, placing: bool) -> bool:
     for other, p2 in poses.items():
         if other == body or p2 is None:
             continue
@@ -27,8 +27,8 @@ def _clear(streams: PickPlaceStreams, poses: dict[str, Pose | None], body: str, 
     return True
 
 
-def _reach(streams: PickPlaceStreams, poses, body: str, pose: Pose, grasps: list[Grasp], base: BaseConf,
-           placing: bool, tries: int):
+def _reach(streams: PickPlaceStreams, poses: dict[str, Pose | None], body: str, pose: Pose, grasps: list[Grasp],
+           base: BaseConf, placing: bool, tries: int) -> tuple[Grasp, BaseConf, ArmTraj, BaseTraj] | None:
     """A (grasp, conf, arm traj, base traj) that manipulates `body` at `pose` from a base reached from `base`."""
     for grasp in grasps:
         gen = streams.inverse_kinematics(ARM, body, pose, grasp)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
 
@@ -19,6 +20,7 @@ from llmtamp.domains.pick_place.model import ArmTraj, BaseConf, BaseTraj, Grasp,
 from llmtamp.geometry.motion import EDGE_STEP, EDGE_YAW_STEP, footprint_free, interpolate_path
 
 _TOL = 1e-6
+_T = TypeVar("_T")
 
 
 @dataclass
@@ -54,7 +56,7 @@ def _same_grasp(a: Grasp, b: Grasp) -> bool:
     return a.body == b.body and a.kind == b.kind and abs(wrap(a.yaw - b.yaw)) < _TOL and abs(a.tool_z - b.tool_z) < _TOL
 
 
-def _expect(kind: type, value, what: str):
+def _expect(kind: type[_T], value: object, what: str) -> _T:
     if not isinstance(value, kind):
         raise PlanViolation("invalid_action", f"{what} should be a {kind.__name__}, got {value!r}")
     return value
@@ -95,7 +97,7 @@ class Simulator:
         else:
             raise PlanViolation("invalid_action", f"unknown action {name} with {len(args)} arguments")
 
-    def _move(self, state: PlanState, q1, q2, traj) -> None:
+    def _move(self, state: PlanState, q1: object, q2: object, traj: object) -> None:
         q1, q2 = _expect(BaseConf, q1, "q1"), _expect(BaseConf, q2, "q2")
         traj = _expect(BaseTraj, traj, "the base trajectory")
         if not state.can_move:
@@ -119,7 +121,8 @@ class Simulator:
         state.base = q2
         state.can_move = False
 
-    def _manipulate(self, state: PlanState, name: str, arm, body, pose, grasp, base, traj) -> None:
+    def _manipulate(self, state: PlanState, name: str, arm: object, body: object, pose: object, grasp: object,
+                    base: object, traj: object) -> None:
         if body not in self.scene.blocks:
             raise PlanViolation("invalid_action", f"unknown block {body!r}")
         pose, grasp = _expect(Pose, pose, "the pose"), _expect(Grasp, grasp, "the grasp")
@@ -186,7 +189,7 @@ class Simulator:
         state.can_move = True
 
 
-def _fmt(step) -> str:
+def _fmt(step: tuple[str, tuple]) -> str:
     try:
         name, args = step
         return f"{name}({', '.join(repr(a) for a in args)})"

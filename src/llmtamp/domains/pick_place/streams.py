@@ -8,13 +8,14 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from llmtamp.domains.pick_place import robot
 from llmtamp.domains.pick_place.checks import SceneChecks
-from llmtamp.domains.pick_place.model import POSE_LIFT, BaseConf, BaseTraj, Grasp, Pose, Scene
+from llmtamp.domains.pick_place.model import POSE_LIFT, ArmTraj, BaseConf, BaseTraj, Grasp, Pose, Scene
 from llmtamp.errors import ConfigError
 from llmtamp.geometry.motion import FootprintPlanner
 from llmtamp.geometry.shapes import Box, collide, obb_overlap, rotated_half_extent, z_overlap
@@ -66,7 +67,7 @@ class PickPlaceStreams:
     planner: FootprintPlanner = field(init=False)
     checks: SceneChecks = field(init=False)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if self.algorithm not in BASES:
             raise ConfigError(f"unknown algorithm {self.algorithm!r}: expected one of {', '.join(BASES)}")
         (planner_seed,) = self.rng.spawn(1)
@@ -74,7 +75,7 @@ class PickPlaceStreams:
         self.checks = SceneChecks(self.scene)
 
     # ------------------------------------------------------------------ streams
-    def sample_pose(self, body: str, surface: str):
+    def sample_pose(self, body: str, surface: str) -> Iterator[tuple[Pose] | None]:
         """Infinite: each call makes up to 50 placement tries (vectorized) and yields one pose or nothing."""
         block = self.scene.blocks[body]
         surf = self.scene.surfaces[surface]
@@ -98,10 +99,12 @@ class PickPlaceStreams:
         order = self.rng.permutation(len(grasps))
         return [(grasps[i],) for i in order]
 
-    def grasp_gen(self, body: str):
+    def grasp_gen(self, body: str) -> Iterator[tuple[Grasp]]:
         yield from self.grasp_list(body)
 
-    def inverse_kinematics(self, arm: str, body: str, pose: Pose, grasp: Grasp):
+    def inverse_kinematics(
+        self, arm: str, body: str, pose: Pose, grasp: Grasp
+    ) -> Iterator[tuple[BaseConf, ArmTraj] | None]:
         """Infinite per (o, p, g) unless the approach hits a fixed body (then it ends at once).
 
         Each attempt draws base confs from the reach annulus until one stands clear of the fixed bodies (at most
@@ -149,7 +152,7 @@ class PickPlaceStreams:
             return True
         return not self.checks.approach_sweep(p1, g1).any_hit(self.checks.box_of(p2))
 
-    def cfree_traj_pose(self, traj, o2: str, p2: Pose) -> bool:
+    def cfree_traj_pose(self, traj: ArmTraj, o2: str, p2: Pose) -> bool:
         if o2 == traj.body:
             return True
         box = self.checks.box_of(p2)

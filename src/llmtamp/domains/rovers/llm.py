@@ -8,6 +8,7 @@ the target. The check is the engineered sampler's own (`RoverGeometry.check_conf
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -16,9 +17,10 @@ from llmtamp.domains.rovers import scene as S
 from llmtamp.domains.rovers.checks import RoverGeometry
 from llmtamp.domains.rovers.streams import IMAGE_RANGE, facing_conf, out_of_reach
 from llmtamp.domains.rovers.values import Conf, Ray
+from llmtamp.geometry.shapes import Box
 
 
-def _box_text(name: str, box) -> str:
+def _box_text(name: str, box: Box) -> str:
     return (
         f"{name}: centre ({box.x:.3f}, {box.y:.3f}), size {2 * box.hx:.3f} x {2 * box.hy:.3f}, yaw {box.yaw:.2f}, "
         f"z {box.z0:.2f}-{box.z1:.2f}"
@@ -48,7 +50,7 @@ def geometry_text(scene: S.RoverScene) -> str:
     return "\n".join(lines)
 
 
-def _request(geometry: RoverGeometry, stream: str):
+def _request(geometry: RoverGeometry, stream: str) -> Callable[[tuple], str]:
     scene = geometry.scene
 
     def describe(inputs: tuple) -> str:
@@ -77,7 +79,7 @@ def _request(geometry: RoverGeometry, stream: str):
     return describe
 
 
-def _make_value(geometry: RoverGeometry, kind: str):
+def _make_value(geometry: RoverGeometry, kind: str) -> Callable[[tuple, dict[str, float]], tuple]:
     def make(inputs: tuple, answer: dict[str, float]) -> tuple:
         rover, target = inputs
         box = geometry.scene.target_box(target)
@@ -92,7 +94,7 @@ def _make_value(geometry: RoverGeometry, kind: str):
     return make
 
 
-def _check(geometry: RoverGeometry):
+def _check(geometry: RoverGeometry) -> Callable[[tuple, tuple], SamplerCheck]:
     def check(inputs: tuple, outputs: tuple) -> SamplerCheck:
         rover, target = inputs
         if len(outputs) != 2 or not isinstance(outputs[0], Conf) or not isinstance(outputs[1], Ray):
@@ -105,7 +107,7 @@ def _check(geometry: RoverGeometry):
     return check
 
 
-def _aabb_text(name: str, box) -> str:
+def _aabb_text(name: str, box: Box) -> str:
     x0, y0, x1, y1 = box.aabb()
     return f"{name}: (({x0:.3f}, {y0:.3f}), ({x1:.3f}, {y1:.3f}))"
 
@@ -118,7 +120,7 @@ def reference_scene(scene: S.RoverScene, max_range: float) -> str:
     return "\n".join(lines)
 
 
-def _reference_request(scene: S.RoverScene, max_range: float):
+def _reference_request(scene: S.RoverScene, max_range: float) -> Callable[[tuple], str]:
     """The reference's request facts (base limits, target point, range), plus where the rover starts: as with the
     target (which the reference's `{target_point}` bug never told), a position's room is otherwise a guess."""
     def describe(inputs: tuple) -> str:
@@ -144,7 +146,7 @@ def verbatim_scene(scene: S.RoverScene, max_range: float) -> str:
     return "\n".join(lines)
 
 
-def _verbatim_request(max_range: float):
+def _verbatim_request(max_range: float) -> Callable[[tuple], str]:
     """The reference's request as its code sent it: the base limits and the range, the target left as the
     literal placeholder `{target_point}` (a plain string where an f-string was meant), no rover and no start."""
     def describe(inputs: tuple) -> str:
@@ -157,7 +159,7 @@ def _verbatim_request(max_range: float):
     return describe
 
 
-def _exhausted(geometry: RoverGeometry, max_range: float):
+def _exhausted(geometry: RoverGeometry, max_range: float) -> Callable[[tuple], bool]:
     """The engineered sampler's own test: a target out of the rover's reach has no value to ask for."""
     def exhausted(inputs: tuple) -> bool:
         rover, target = inputs

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
@@ -61,8 +62,8 @@ def _hull(points: np.ndarray) -> np.ndarray:
     if len(pts) < 3:
         return np.array(pts)
 
-    def half(seq):
-        out = []
+    def half(seq: Iterable[tuple[float, ...]]) -> list[tuple[float, ...]]:
+        out: list[tuple[float, ...]] = []
         for p in seq:
             while len(out) >= 2 and (out[-1][0] - out[-2][0]) * (p[1] - out[-2][1]) - (out[-1][1] - out[-2][1]) * (p[0] - out[-2][0]) <= 0:
                 out.pop()

@@ -91,7 +91,7 @@ class RoverSimulator:
             raise PlanViolation("precondition", f"camera {c!r} is not on board {v}")
 
     # -------------------------------------------------------------------------------------- actions
-    def _move(self, state, v, q1, t, q2):
+    def _move(self, state: RoverState, v: str, q1: Conf, t: Trajectory, q2: Conf) -> None:
         self._at(state, v, q1)
         if not isinstance(t, Trajectory) or t.rover != v or not isinstance(q2, Conf) or q2.rover != v:
             raise PlanViolation("invalid_action", f"{t!r} is not a trajectory of {v} to a conf of {v}")
@@ -111,13 +111,13 @@ class RoverSimulator:
             raise PlanViolation("collision", f"{v} hits {', '.join(names) or 'the floor limits'} at {_fmt(q)}")
         state.confs[v] = q2.q.copy()
 
-    def _calibrate(self, state, v, q, y, o, c):
+    def _calibrate(self, state: RoverState, v: str, q: Conf, y: Ray, o: str, c: str) -> None:
         self._at(state, v, q)
         self._camera(v, c)
         self._sight(state, v, q, y, o, "image")
         state.calibrated.add(v)
 
-    def _take_image(self, state, v, q, y, o, c, m):
+    def _take_image(self, state: RoverState, v: str, q: Conf, y: Ray, o: str, c: str, m: str) -> None:
         self._at(state, v, q)
         self._camera(v, c)
         if m not in MODES:
@@ -128,14 +128,14 @@ class RoverSimulator:
         state.images.add((v, o, m))
         state.calibrated.discard(v)
 
-    def _send_image(self, state, v, q, y, l, o, m):  # noqa: E741 - the action's parameter names
+    def _send_image(self, state: RoverState, v: str, q: Conf, y: Ray, l: str, o: str, m: str) -> None:  # noqa: E741 - the action's parameter names
         self._at(state, v, q)
         if (v, o, m) not in state.images:
             raise PlanViolation("precondition", f"{v} has no {m} image of {o}")
         self._sight(state, v, q, y, l, "com")
         state.received_images.add((o, m))
 
-    def _sample_rock(self, state, v, q, r, s):
+    def _sample_rock(self, state: RoverState, v: str, q: Conf, r: str, s: str) -> None:
         self._at(state, v, q)
         if s != self.store:
             raise PlanViolation("invalid_action", f"{s!r} is not a store")
@@ -149,14 +149,14 @@ class RoverSimulator:
         state.full.add(v)
         state.analyzed.add((v, r))
 
-    def _send_analysis(self, state, v, q, y, l, r):  # noqa: E741
+    def _send_analysis(self, state: RoverState, v: str, q: Conf, y: Ray, l: str, r: str) -> None:  # noqa: E741
         self._at(state, v, q)
         if (v, r) not in state.analyzed:
             raise PlanViolation("precondition", f"{v} has not analyzed {r}")
         self._sight(state, v, q, y, l, "com")
         state.received_analysis.add(r)
 
-    def _drop_rock(self, state, v, s):
+    def _drop_rock(self, state: RoverState, v: str, s: str) -> None:
         self._rover(v)
         if s != self.store or v not in state.full:
             raise PlanViolation("precondition", f"the store {s!r} of {v} is not full")
@@ -187,7 +187,7 @@ def _fmt(q: np.ndarray) -> str:
     return f"({q[0]:.2f}, {q[1]:.2f}, {q[2]:.2f})"
 
 
-def _show(step) -> str:
+def _show(step: tuple[str, tuple]) -> str:
     try:
         name, args = step
         return f"{name}({', '.join(map(repr, args))})"

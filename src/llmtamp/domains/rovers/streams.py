@@ -9,6 +9,8 @@ reach (for example an outer-mound objective from the other room) is exhausted at
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterator
+from typing import TypeVar
 
 import numpy as np
 
@@ -19,6 +21,7 @@ from llmtamp.streams import StreamFn, StreamInfo, from_fn, from_gen_fn, from_tes
 
 IMAGE_TRIES, COM_TRIES, ABOVE_TRIES = 3, 25, 1
 IMAGE_RANGE = S.CAMERA_DEPTH
+_Out = TypeVar("_Out")  # what a sampler returns
 
 
 def out_of_reach(geometry: RoverGeometry, rover: str, target: str, max_range: float) -> bool:
@@ -76,11 +79,11 @@ class RoverStreams:
         """True when rover at conf leaves the ray clear (always for the ray's own rover)."""
         return rover == ray.rover or not self.geometry.ray_hits_rover(ray, conf.q)
 
-    def _repeat(self, sample, max_range: float):
+    def _repeat(self, sample: Callable[[str, str], _Out], max_range: float) -> Callable[[str, str], Iterator[_Out]]:
         """A generator function: `sample(rover, target)` on every request, or nothing at all when the target is
         `out_of_reach`, so the engine learns at once that the instance is dead."""
 
-        def gen(rover: str, target: str):
+        def gen(rover: str, target: str) -> Iterator[_Out]:
             if out_of_reach(self.geometry, rover, target, max_range):
                 return
             while True:

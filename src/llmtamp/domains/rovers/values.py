@@ -21,7 +21,7 @@ class Conf:
     rover: str
     q: np.ndarray
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         self.q = np.asarray(self.q, dtype=float).reshape(3)
 
     def __repr__(self) -> str:
