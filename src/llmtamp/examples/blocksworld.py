@@ -9,6 +9,7 @@ one-shot tests), so INCREMENTAL can enumerate it and an unreachable goal must en
 from __future__ import annotations
 
 import itertools
+from collections.abc import Iterator
 
 from llmtamp.algorithms.api import PDDLStreamProblem
 from llmtamp.streams import from_gen_fn, from_test
@@ -52,10 +53,10 @@ def _problem(sizes: dict[str, int], tower: list[str], goal: tuple, spots: int) -
     """`tower` is the initial stack, bottom first, standing on spot `s0`; the other blocks stand on their own spots."""
     names = [f"s{i}" for i in range(spots)]
 
-    def find_spot(block):
+    def find_spot(block: str) -> Iterator[tuple[str]]:
         yield from ((s,) for s in names)  # finite: the generator is exhausted after the last spot
 
-    def stackable(a, b):
+    def stackable(a: str, b: str) -> bool:
         return a != b and sizes[a] < sizes[b]
 
     init: list[tuple] = [("HandEmpty",)]

@@ -7,6 +7,8 @@ away first. `n` blocks in all (n >= 2).
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import numpy as np
 
 from llmtamp.algorithms.api import PDDLStreamProblem
@@ -65,18 +67,18 @@ def make_problem(n: int = 2, seed: int = 0, goal_lo: float = 6.0) -> PDDLStreamP
         poses[f"b{i}"] = -2.0 * i
     q0 = 0.0
 
-    def sample_region(block, region):
+    def sample_region(block: str, region: str) -> Iterator[tuple[float]]:
         lo, hi = regions[region]
         while True:
             yield (float(rng.uniform(lo + WIDTH / 2, hi - WIDTH / 2)),)
 
-    def inverse_kinematics(block, pose):
+    def inverse_kinematics(block: str, pose: float) -> tuple[float]:
         return (float(pose),)
 
-    def cfree(b1, p1, b2, p2):
+    def cfree(b1: str, p1: float, b2: str, p2: float) -> bool:
         return abs(p1 - p2) >= WIDTH
 
-    def distance(q1, q2):
+    def distance(q1: float, q2: float) -> float:
         return 1.0 + abs(q2 - q1)
 
     init = [("AtConf", q0), ("Conf", q0), ("HandEmpty",)]

@@ -15,6 +15,7 @@ Variants (`make_problem(variant)`):
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -76,8 +77,11 @@ GRASP_HEIGHT = 0.5  # the gripper sits this far above the block's centre
 VARIANTS = ("basic", "blocked", "tight", "pack")
 STREAM_INFO = {"test-cfree": StreamInfo(p_success=1e-3), "test-contain": StreamInfo(p_success=0.1)}
 
+Point = tuple[float, float]  # a pose, grasp offset or configuration
+Rect = tuple[float, float, float, float]  # a region (x_lo, y_lo, x_hi, y_hi)
 
-def _scene(variant: str):
+
+def _scene(variant: str) -> tuple[dict[str, Rect], dict[str, Point], list[str]]:
     """Regions (x_lo, y_lo, x_hi, y_hi), initial poses, goal blocks."""
     table = (-8.0, -2.0, 3.0, 2.0)
     if variant == "basic":
@@ -92,14 +96,14 @@ def _scene(variant: str):
     raise ValueError(f"unknown variant {variant!r}; choose from {', '.join(VARIANTS)}")
 
 
-def contained(pose, region) -> bool:
+def contained(pose: Point, region: Rect) -> bool:
     x, y = pose
     x0, y0, x1, y1 = region
     h = WIDTH / 2
     return x0 <= x - h and x + h <= x1 and y0 <= y - h and y + h <= y1
 
 
-def collides(p1, p2) -> bool:
+def collides(p1: Point, p2: Point) -> bool:
     return abs(p1[0] - p2[0]) < WIDTH and abs(p1[1] - p2[1]) < WIDTH
 
 
@@ -107,7 +111,7 @@ def collides(p1, p2) -> bool:
 class PlanarProblem(PDDLStreamProblem):
     """The PDDLStream problem plus the scene's regions, which check_plan needs (the engine ignores them)."""
 
-    regions: dict[str, tuple[float, float, float, float]] = field(default_factory=dict)
+    regions: dict[str, Rect] = field(default_factory=dict)
 
 
 def make_problem(variant: str = "blocked", seed: int = 0) -> PlanarProblem:
@@ -115,22 +119,22 @@ def make_problem(variant: str = "blocked", seed: int = 0) -> PlanarProblem:
     rng = np.random.default_rng(seed)
     q0 = (0.0, 3.0)
 
-    def sample_pose(block, region):
+    def sample_pose(block: str, region: str) -> Iterator[tuple[Point]]:
         x0, y0, x1, y1 = regions[region]
         h = WIDTH / 2
         while True:
             yield ((round(float(rng.uniform(x0 + h, x1 - h)), 3), round(float(rng.uniform(y0 + h, y1 - h)), 3)),)
 
-    def grasp(block):
+    def grasp(block: str) -> tuple[Point]:
         return ((0.0, GRASP_HEIGHT),)
 
-    def inverse_kinematics(block, pose, g):
+    def inverse_kinematics(block: str, pose: Point, g: Point) -> tuple[Point]:
         return ((pose[0] + g[0], pose[1] + g[1]),)
 
-    def plan_motion(q1, q2):
+    def plan_motion(q1: Point, q2: Point) -> tuple[tuple[Point, Point]]:
         return ((q1, q2),)  # a straight line, as its two endpoints
 
-    def dist(q1, q2):
+    def dist(q1: Point, q2: Point) -> float:
         return round(math.dist(q1, q2), 3) + 0.1
 
     init = [("AtConf", q0), ("Conf", q0), ("HandEmpty",), ("CanMove",)]
@@ -150,7 +154,7 @@ def make_problem(variant: str = "blocked", seed: int = 0) -> PlanarProblem:
     return PlanarProblem(DOMAIN, STREAMS, stream_map, init, goal, regions=regions)
 
 
-def check_plan(problem: PlanarProblem, plan) -> float:
+def check_plan(problem: PlanarProblem, plan: list[tuple[str, tuple]]) -> float:
     """Independent replay with the scene's own geometry; returns the plan's cost."""
     poses = {f[1]: f[2] for f in problem.init if f[0] == "AtPose"}
     conf = next(f[1] for f in problem.init if f[0] == "AtConf")

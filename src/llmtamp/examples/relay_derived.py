@@ -8,6 +8,7 @@ deploy relays at sampled sites that bridge the gap from the base to the target (
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 
 import numpy as np
 
@@ -48,7 +49,7 @@ def make_problem(gap: float = 5.0, relays: int = 3, seed: int = 0) -> PDDLStream
     rng = np.random.default_rng(seed)
     base, target = (0.0, 0.0), (float(gap), 0.0)
 
-    def sample_site(relay):
+    def sample_site(relay: str) -> Iterator[tuple[tuple[float, float]]]:
         while True:
             yield ((round(float(rng.uniform(0.0, gap)), 3), round(float(rng.uniform(-1.0, 1.0)), 3)),)
 
@@ -60,7 +61,7 @@ def make_problem(gap: float = 5.0, relays: int = 3, seed: int = 0) -> PDDLStream
     return PDDLStreamProblem(DOMAIN, STREAMS, stream_map, init, ("Connected",))
 
 
-def check_plan(problem: PDDLStreamProblem, plan) -> None:
+def check_plan(problem: PDDLStreamProblem, plan: list[tuple[str, tuple]]) -> None:
     """Independent replay: each relay deployed once, on a free site, and the hops link base to target."""
     base = next(f[1] for f in problem.init if f[0] == "Base")
     target = next(f[1] for f in problem.init if f[0] == "Target")

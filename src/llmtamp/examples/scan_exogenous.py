@@ -7,6 +7,8 @@ unscanned; the goal asks to hold some of them in turn (stowing in between).
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 from llmtamp.algorithms.api import PDDLStreamProblem
 from llmtamp.streams import from_gen_fn
 
@@ -41,7 +43,7 @@ def make_problem(n: int = 2) -> PDDLStreamProblem:
     """`n` unscanned blocks; goal: all stowed."""
     poses = {f"b{i}": (float(i), 0.0) for i in range(n)}
 
-    def plan_grasp(block, pose):
+    def plan_grasp(block: str, pose: tuple[float, float]) -> Iterator[tuple[tuple[str, str, tuple[float, float]]]]:
         for side in ("top", "front"):
             yield ((side, block, pose),)
 
@@ -52,7 +54,7 @@ def make_problem(n: int = 2) -> PDDLStreamProblem:
     return PDDLStreamProblem(DOMAIN, STREAMS, {"plan-grasp": from_gen_fn(plan_grasp)}, init, goal)
 
 
-def check_plan(problem: PDDLStreamProblem, plan) -> None:
+def check_plan(problem: PDDLStreamProblem, plan: list[tuple[str, tuple]]) -> None:
     """Independent replay: a block is picked only after its scan, with a grasp for its pose; all get stowed."""
     poses = {f[1]: f[2] for f in problem.init if f[0] == "AtPose"}
     scanned, stowed, held = set(), set(), None

@@ -8,6 +8,8 @@ stow the blocks in front first. The goal asks to hold the deepest block.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+
 from llmtamp.algorithms.api import PDDLStreamProblem
 from llmtamp.streams import from_fn, from_test
 
@@ -44,10 +46,10 @@ def make_problem(n: int = 3) -> PDDLStreamProblem:
         raise ValueError("the shelf needs at least one block")
     depths = {f"b{i}": 1.0 + i for i in range(n)}
 
-    def plan_grasp(block, depth):
+    def plan_grasp(block: str, depth: float) -> tuple[tuple[str, str, float]]:
         return (("grasp", block, depth),)  # a grasp approaching from the front, to that depth
 
-    def reachable(block, fluents=()):
+    def reachable(block: str, fluents: Iterable[tuple] = ()) -> bool:
         here = depths[block]
         return not any(f[0] == "atpose" and f[1] != block and f[2] < here for f in fluents)
 
@@ -58,7 +60,7 @@ def make_problem(n: int = 3) -> PDDLStreamProblem:
     return PDDLStreamProblem(DOMAIN, STREAMS, stream_map, init, ("exists", ["?g"], ("Holding", f"b{n - 1}", "?g")))
 
 
-def check_plan(problem: PDDLStreamProblem, plan) -> None:
+def check_plan(problem: PDDLStreamProblem, plan: list[tuple[str, tuple]]) -> None:
     """Independent replay with the shelf's own physics: every pick reaches past no block; the goal holds."""
     poses = {f[1]: f[2] for f in problem.init if f[0] == "AtPose"}
     held = None
