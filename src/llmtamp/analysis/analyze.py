@@ -11,6 +11,7 @@ import logging
 import statistics
 from dataclasses import dataclass, field
 from itertools import combinations
+from typing import TypeVar
 
 from llmtamp.analysis.cld import compact_letters, letters_text
 from llmtamp.analysis.load import RunTable
@@ -139,6 +140,9 @@ class MetricRow:
     values: dict[str, float | None]  # metric -> mean per run (None: no run counts, e.g. only token-limit runs)
 
 
+_Row = TypeVar("_Row", SuccessRow, TimeRow, FailureRow, MetricRow)
+
+
 @dataclass
 class Analysis:
     table: RunTable
@@ -164,11 +168,18 @@ class Analysis:
     def models(self) -> list[str]:
         return sorted({g.model for g in self.groups}, key=lambda m: (m == NO_MODEL, m))
 
-    def find(self, rows: list, group: Group, planner: str):
+    def find(self, rows: list[_Row], group: Group, planner: str) -> _Row | None:
         for row in rows:
             if row.domain == group.domain and row.model == group.model and row.planner == planner:
                 return row
         return None
+
+    def row(self, rows: list[_Row], group: Group, planner: str) -> _Row:
+        """`find` for a planner the group ran: every planner of `planners(group)` has a row in each table."""
+        found = self.find(rows, group, planner)
+        if found is None:
+            raise KeyError(f"no row for {planner} in {group.domain} / {group.model}")
+        return found
 
     def group_pairs(self, group: Group, metric: str) -> list[PairTest]:
         return [p for p in self.pairs if p.metric == metric and p.domain == group.domain and p.model == group.model]

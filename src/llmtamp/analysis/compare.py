@@ -40,8 +40,8 @@ def compare_text(analysis: Analysis, a: str, b: str, domains: list[str] | None =
     width = max(len(a), len(b), 22)
     lines: list[str] = []
     for group in groups:
-        sa, sb = (analysis.find(analysis.success, group, p) for p in (a, b))
-        ta, tb = (analysis.find(analysis.time, group, p) for p in (a, b))
+        sa, sb = (analysis.row(analysis.success, group, p) for p in (a, b))
+        ta, tb = (analysis.row(analysis.time, group, p) for p in (a, b))
 
         def row(label: str, x: str, y: str) -> str:
             return f"  {label:<18}{x:<{width + 2}}{y}"

@@ -16,6 +16,7 @@ import logging
 import re
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from matplotlib import colormaps
 from matplotlib.colors import LogNorm, Normalize
@@ -27,6 +28,12 @@ from llmtamp.analysis.analyze import FLOPS_SHORT, METRICS, Analysis, Group, plan
 from llmtamp.errors import ConfigError
 from llmtamp.identity import LLM_COMPONENTS, PlannerId
 from llmtamp.records import OUTCOMES
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.backend_bases import RendererBase
+    from matplotlib.text import Text
+    from matplotlib.transforms import Bbox
 
 log = logging.getLogger(__name__)
 
@@ -124,7 +131,7 @@ def _bars(planners: list[str]) -> list[_Bar]:
     return bars
 
 
-def _style_axis(ax, bars: list[_Bar]) -> None:
+def _style_axis(ax: Axes, bars: list[_Bar]) -> None:
     ax.set_xticks([b.x for b in bars])
     ax.set_xticklabels([b.tick for b in bars], fontsize=7, rotation=0 if all(len(b.tick) <= 3 for b in bars) else 60)
     ax.set_xlim(bars[0].x - 0.8, bars[-1].x + 0.8)
@@ -142,7 +149,7 @@ def _style_axis(ax, bars: list[_Bar]) -> None:
                     textcoords="offset points", ha="center", va="top", fontsize=7, fontweight="bold")
 
 
-def _draw_bars(ax, bars: list[_Bar], heights: list[float], alphas: list[float] | None = None) -> None:
+def _draw_bars(ax: Axes, bars: list[_Bar], heights: list[float], alphas: list[float] | None = None) -> None:
     for i, (b, h) in enumerate(zip(bars, heights)):
         colour = line_style(b.planner)[0]
         ax.bar(b.x, h, width=0.8, color=colour, alpha=alphas[i] if alphas else 1.0,
@@ -188,7 +195,7 @@ def _wrap(text: str, chars: int) -> str:
     return "\n".join(lines + [line.rstrip()])
 
 
-def _axes_titles(ax) -> list:
+def _axes_titles(ax: Axes) -> list[Text]:
     """The title artists of an axes that hold text (left, centre or right)."""
     from matplotlib.text import Text
 
@@ -196,12 +203,12 @@ def _axes_titles(ax) -> list:
     return [c for c in ax.get_children() if isinstance(c, Text) and c.get_text() in texts]
 
 
-def _suptitle(fig: Figure):
+def _suptitle(fig: Figure) -> Text | None:
     """The artist of the figure's suptitle, or None (suptitles are among the figure's texts)."""
     return next((t for t in fig.texts if fig.get_suptitle() and t.get_text() == fig.get_suptitle()), None)
 
 
-def _fit_titles(fig: Figure, renderer) -> bool:
+def _fit_titles(fig: Figure, renderer: RendererBase) -> bool:
     """Wrap every axes title that runs past its axes (or the canvas) and a suptitle wider than the canvas;
     True if one changed (the layout must then be drawn again)."""
     changed = False
@@ -236,8 +243,8 @@ def layout_problems(fig: Figure, drawn: bool = False) -> list[str]:
     frame = fig.bbox.padded(1.0)
     problems = []
 
-    def outside(box) -> bool:
-        return box.x0 < frame.x0 or box.x1 > frame.x1 or box.y0 < frame.y0 or box.y1 > frame.y1
+    def outside(box: Bbox | None) -> bool:  # None: an axes that draws nothing
+        return box is not None and (box.x0 < frame.x0 or box.x1 > frame.x1 or box.y0 < frame.y0 or box.y1 > frame.y1)
 
     for ax in fig.axes:  # its tight box holds what it draws: ticks and their labels, titles, texts, annotations
         if ax.get_visible() and outside(ax.get_tightbbox(renderer)):
@@ -299,7 +306,7 @@ def success_figure(analysis: Analysis, domain: str, out_dir: Path) -> FigureFile
     fig, axes = _domain_figure(groups, analysis)
     all_bars = []
     for ax, group in zip(axes, groups):
-        rows = [analysis.find(analysis.success, group, p) for p in analysis.planners(group)]
+        rows = [analysis.row(analysis.success, group, p) for p in analysis.planners(group)]
         bars = _bars([r.planner for r in rows])
         _draw_bars(ax, bars, [r.rate for r in rows])
         for b, r in zip(bars, rows):
@@ -321,12 +328,12 @@ def time_figure(analysis: Analysis, domain: str, out_dir: Path) -> FigureFile:
     fig, axes = _domain_figure(groups, analysis)
     all_bars = []
     for ax, group in zip(axes, groups):
-        rows = [analysis.find(analysis.time, group, p) for p in analysis.planners(group)]
+        rows = [analysis.row(analysis.time, group, p) for p in analysis.planners(group)]
         bars = _bars([r.planner for r in rows])
         top = max([r.mean_s for r in rows if r.mean_s is not None] or [1.0])
         _draw_bars(ax, bars, [r.mean_s or 0.0 for r in rows], [1.0 if r.in_test else 0.45 for r in rows])
         for b, r in zip(bars, rows):
-            if r.n_solved == 0:
+            if r.mean_s is None:  # no run solved (n_solved == 0)
                 ax.text(b.x, 0.02 * top, NONE_SOLVED_MARK, ha="center", va="bottom", fontsize=9, color="#d62728")
             else:
                 ax.text(b.x, r.mean_s + 0.03 * top, r.letters if r.in_test else EXCLUDED_MARK,
@@ -346,7 +353,7 @@ def failures_figure(analysis: Analysis, domain: str, out_dir: Path) -> FigureFil
     groups = [g for g in analysis.groups if g.domain == domain]
     fig, axes = _domain_figure(groups, analysis)
     for ax, group in zip(axes, groups):
-        rows = [analysis.find(analysis.failures, group, p) for p in analysis.planners(group)]
+        rows = [analysis.row(analysis.failures, group, p) for p in analysis.planners(group)]
         bars = _bars([r.planner for r in rows])
         bottom = [0.0] * len(rows)
         for outcome in OUTCOMES:

@@ -139,10 +139,10 @@ def _tests_blocks(analysis: Analysis, tests: list[PairTest], metric: str, name: 
 
 def _group_blocks(analysis: Analysis, group: Group) -> list[Block]:
     planners = analysis.planners(group)
-    success = [analysis.find(analysis.success, group, p) for p in planners]
-    time = [analysis.find(analysis.time, group, p) for p in planners]
-    failures = [analysis.find(analysis.failures, group, p) for p in planners]
-    metrics = [analysis.find(analysis.metrics, group, p) for p in planners]
+    success = [analysis.row(analysis.success, group, p) for p in planners]
+    time = [analysis.row(analysis.time, group, p) for p in planners]
+    failures = [analysis.row(analysis.failures, group, p) for p in planners]
+    metrics = [analysis.row(analysis.metrics, group, p) for p in planners]
     blocks: list[Block] = [
         Heading(3, f"{group.domain} · {group.label}"),
         Heading(4, "Success rate"),

@@ -11,11 +11,15 @@ from __future__ import annotations
 from collections import defaultdict
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from llmtamp.analysis.document import Block, Heading, Image, Paragraph, Table
 from llmtamp.analysis.stats import wilson_interval
 from llmtamp.errors import ConfigError
 from llmtamp.records import RunRecord
+
+if TYPE_CHECKING:  # figures imports matplotlib: only load it when drawing
+    from llmtamp.analysis.figures import FigureFile
 
 KINDS = {"pddl": ("p_invalid", "p_precondition"), "collide": ("p_collide",)}
 KIND_TITLES = {"pddl": "PDDL errors (invalid action / broken precondition)", "collide": "pose collisions"}
@@ -67,7 +71,7 @@ def points(records: list[RunRecord]) -> list[Point]:
     return out
 
 
-def _figure(pts: list[Point], domain: str, kind: str, out_dir: Path):
+def _figure(pts: list[Point], domain: str, kind: str, out_dir: Path) -> FigureFile:
     from matplotlib.figure import Figure
 
     from llmtamp.analysis.figures import line_style, save_figure, slug

@@ -60,7 +60,7 @@ def _estimate(args: argparse.Namespace) -> int:
     from rich.console import Console
     from rich.table import Table
 
-    def money(v):
+    def money(v: float | None) -> str:
         return "unknown price" if v is None else f"${v:,.2f}"
 
     table = Table(title=f"Estimate for {args.model} (sample answered by {result.sim}, {args.latency:g} s a call)")
