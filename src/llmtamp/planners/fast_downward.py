@@ -33,6 +33,7 @@ from typing import Any, Callable
 
 from llmtamp.errors import PlanningError
 from llmtamp.pddl.model import (
+    Action,
     And,
     AndEffect,
     Atom,
@@ -197,7 +198,7 @@ def fd_task(domain: Domain, problem: Problem, cost_scale: int | None = None) -> 
     return dataclasses.replace(domain, actions=actions), dataclasses.replace(problem, init=scaled), scale
 
 
-def guard_foralls(action, derived: frozenset[str]):
+def guard_foralls(action: Action, derived: frozenset[str]) -> Action:
     """`action` with each precondition conjunct `forall X (C -> T)` given, in C, the precondition's other base
     atoms that share its free variables. The precondition is equivalent (the action needs those atoms anyway),
     but FD's translator turns the forall into an axiom over its free variables, and without an atom binding them
@@ -292,7 +293,7 @@ class FastDownwardPlanner(TaskPlanner):
         proc = self._worker.proc
         return proc.pid if proc is not None and proc.poll() is None else None
 
-    def __del__(self):  # best effort: do not leave translator processes behind
+    def __del__(self) -> None:  # best effort: do not leave translator processes behind
         try:
             self.close()
         except Exception:
@@ -316,7 +317,8 @@ class FastDownwardPlanner(TaskPlanner):
         with self._lock:
             return self._solve(domain, problem, time_limit, max_cost, want_ground_actions, action_costs)
 
-    def _solve(self, domain, problem, time_limit, max_cost, want_ground_actions, action_costs=None) -> PlanResult:
+    def _solve(self, domain: Domain, problem: Problem, time_limit: float, max_cost: float, want_ground_actions: bool,
+               action_costs: Callable[[str, tuple[str, ...]], float] | None = None) -> PlanResult:
         start = time.perf_counter()
         time_limit = min(time_limit, MAX_TIME_LIMIT)
         try:

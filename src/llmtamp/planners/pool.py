@@ -88,7 +88,7 @@ class PlannerPool:
     def __enter__(self) -> PlannerPool:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
     def _forget_if_forked(self) -> None:
