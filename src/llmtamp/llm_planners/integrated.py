@@ -52,6 +52,7 @@ from llmtamp.settings.protocol import ProtocolSettings
 from llmtamp.streams.adapters import StreamFn, from_callable, from_list_gen_fn
 
 if TYPE_CHECKING:
+    from llmtamp.algorithms.instances import StreamResult
     from llmtamp.llm_planners.components import LlmProblem
 
 log = logging.getLogger(__name__)
@@ -91,7 +92,7 @@ def proposal_streams(domain: DomainInstance | LlmProblem, queue: ProposalQueue, 
         if not isinstance(engineered, StreamFn):  # a user's plain callable, read as solve reads it
             engineered = from_callable(engineered)
 
-        def gen(*values, _stream=stream, _engineered=engineered) -> Iterator[list[tuple]]:
+        def gen(*values: object, _stream: str = stream, _engineered: StreamFn = engineered) -> Iterator[list[tuple]]:
             names = planner.names(values)
             fallback = None
             while True:
@@ -181,7 +182,7 @@ class IntegratedPlanner(LlmTaskPlanner):
         return tuple(self.state.table.name(v) for v in values)
 
     # --- prompts -------------------------------------------------------------------------------------------
-    def _origin(self, name: str):
+    def _origin(self, name: str) -> StreamResult | None:
         if self.state is None or not name.startswith("#"):
             return None
         r = self.state.facts.opt_origin.get(name)
@@ -392,7 +393,7 @@ def read_values(text: str) -> tuple[list[tuple[tuple[str, ...], tuple[float, ...
     return [(names + ((header,) if header != VALUES_HEADER else ()), nums) for names, nums, header in items], errors, present
 
 
-def _reference_layout(r, names: tuple[str, ...], nums: tuple[float, ...]) -> tuple[tuple[str, ...], tuple[float, ...]]:
+def _reference_layout(r: StreamResult, names: tuple[str, ...], nums: tuple[float, ...]) -> tuple[tuple[str, ...], tuple[float, ...]]:
     """Names and numbers of a reference-format line in our layout: (#OBJ INPUTS...) and the spec's fields.
 
     `--Poses--:` (x y z theta) drops z; `--Configurations--:` (#conf rover #ray target) becomes

@@ -23,6 +23,7 @@ import logging
 import math
 import time
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 from llmtamp.llm.types import ChatModel, Reply
 from llmtamp.llm_planners import task_text
@@ -40,6 +41,9 @@ from llmtamp.pddl.model import Domain, Problem
 from llmtamp.pddl.validate import validate_plan
 from llmtamp.planners.base import PlanResult, TaskPlanner
 from llmtamp.settings.protocol import ProtocolSettings
+
+if TYPE_CHECKING:
+    from llmtamp.algorithms.run_state import RunState
 
 log = logging.getLogger(__name__)
 
@@ -125,13 +129,13 @@ class LlmTaskPlanner(TaskPlanner):
         self.protocol = protocol or ProtocolSettings()
         self.base = base
         self.grounder = grounder or Grounder()
-        self.state = None
+        self.state: RunState | None = None
         self.pending_failures: list[str] = []
         self.last_plan: list[tuple[str, tuple[str, ...]]] | None = None
         self.aliases = Aliases() if self.protocol.object_names == "opaque" else None
 
     # --- engine hooks ------------------------------------------------------------------------------------
-    def attach(self, state) -> None:
+    def attach(self, state: RunState) -> None:
         self.state = state
 
     def feedback(self, text: str) -> None:

@@ -291,7 +291,7 @@ class LlmSampler:
         self.feedback.extend(verdict.feedback)
         return list(zip(verdict.outputs, verdict.shown))
 
-    def generate(self, *inputs) -> Iterator[tuple | None]:
+    def generate(self, *inputs: object) -> Iterator[tuple | None]:
         """The stream generator: one valid value per call, a new request whenever the queue is empty; nothing
         at all (no request) for an instance the spec proves has no value (`LlmSamplerSpec.exhausted`)."""
         if not self.max_requests and self.spec.exhausted is not None and self.spec.exhausted(tuple(inputs)):

@@ -9,11 +9,11 @@ from __future__ import annotations
 
 from llmtamp.algorithms.compile import FAILED_PREFIX
 from llmtamp.algorithms.failure_constraints import BLOCKS_PREFIX
-from llmtamp.pddl.model import And, Atom, Domain, Formula, Not, Problem
+from llmtamp.pddl.model import And, Atom, Domain, Formula, Not, Param, Problem
 from llmtamp.pddl.writer import write_action, write_axiom, write_formula, write_params
 
 
-def _head(name: str, params) -> str:
+def _head(name: str, params: tuple[Param, ...]) -> str:
     return f"({' '.join([name] + ([write_params(params)] if params else []))})"
 
 
