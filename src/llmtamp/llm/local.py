@@ -106,7 +106,7 @@ class LocalModel(EngineModel):
         so a long prompt's evaluation (which no Python code can interrupt) ends within milliseconds of it."""
         import llama_cpp
 
-        def past_deadline(_data) -> bool:
+        def past_deadline(_data: object) -> bool:
             return self.deadline is not None and time.monotonic() >= self.deadline
 
         self._abort = llama_cpp.ggml_abort_callback(past_deadline)  # kept: the C side holds only a pointer
