@@ -64,7 +64,7 @@ class SweepProgress:
             self.live.start()
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         if self.live.is_started:
             self.live.stop()
 
