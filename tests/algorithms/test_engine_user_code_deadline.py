@@ -13,7 +13,7 @@ import pytest
 from llmtamp import solve
 from llmtamp.examples import pick_place_1d
 from llmtamp.streams import from_fn, from_gen_fn, from_test
-from llmtamp.streams.deadline import Overrun, call_user, user_code_deadline
+from llmtamp.streams.deadline import Overrun, call_user, minding_deadline, user_code_deadline
 
 BASE = pick_place_1d.make_problem(2)
 STUCK_S = 30.0
@@ -111,3 +111,24 @@ def test_call_user_is_interrupted_at_the_deadline_and_returns_values_before_it()
         with pytest.raises(Overrun):
             call_user(time.sleep, STUCK_S)
     assert time.perf_counter() - t0 < STUCK_S - 10
+
+
+def test_a_stream_that_keeps_the_deadline_itself_runs_as_engine_code():
+    """An LLM sampler's step (minding_deadline) is not interrupted past the deadline: it ends on its own, and the
+    alarm that repeats after the deadline cannot land in its clean-up or in a finalizer."""
+    finished = []
+
+    def patient_gen(*args):
+        time.sleep(6.0)  # past the solve's deadline: a provider call that ends by itself
+        finished.append(True)
+        yield None
+
+    wrapped = from_gen_fn(patient_gen)
+    fn = dataclasses.replace(wrapped, make=minding_deadline(wrapped.make))
+    problem = dataclasses.replace(BASE, stream_map={**BASE.stream_map, "sample-region": fn})
+    s = solve(problem, algorithm="adaptive", max_time=5, stream_info=pick_place_1d.STREAM_INFO)
+    assert s.reason == "timeout" and finished == [True]
+    with user_code_deadline(0.2):  # the same generator without the wrapper is interrupted
+        with pytest.raises(Overrun):
+            call_user(next, wrapped.make())
+    assert finished == [True]

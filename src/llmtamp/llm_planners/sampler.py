@@ -38,7 +38,7 @@ import math
 import time
 from collections import Counter, deque
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 from llmtamp.domains.base import DomainInstance, LlmSamplerSpec, SamplerCheck
@@ -50,6 +50,7 @@ from llmtamp.llm_planners.templates import render
 from llmtamp.records import SAMPLING_FAILURES
 from llmtamp.settings.protocol import ProtocolSettings
 from llmtamp.streams.adapters import StreamFn, from_gen_fn
+from llmtamp.streams.deadline import minding_deadline
 
 if TYPE_CHECKING:
     from llmtamp.llm_planners.components import LlmProblem
@@ -313,7 +314,9 @@ class LlmSampler:
             yield value
 
     def stream_fn(self) -> StreamFn:
-        return from_gen_fn(self.generate)
+        """The stream; it keeps the run's deadline itself (the model's), so the solve's alarm leaves it alone."""
+        wrapped = from_gen_fn(self.generate)
+        return replace(wrapped, make=minding_deadline(wrapped.make))
 
 
 def build_samplers(

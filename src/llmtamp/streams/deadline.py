@@ -16,7 +16,8 @@ this way is closed (the solve is over anyway). Blocking system calls (sleep, soc
 interrupted. A solve running in another thread than the main one runs without the timer (Python delivers
 signals to the main thread only), and so does one whose deadline is later than an alarm the program itself
 has armed (its alarm comes first and is left alone). The program's own SIGALRM handler and timer are given
-back when the solve ends, the time left on the timer shortened by the solve.
+back when the solve ends, the time left on the timer shortened by the solve. A stream that keeps the deadline
+itself (`minding_deadline`: the LLM samplers) runs as engine code.
 """
 
 from __future__ import annotations
@@ -59,6 +60,31 @@ def call_user(fn: Callable[..., Any], *args: Any) -> Any:
         return fn(*args)
     finally:
         clock.inside = False
+
+
+def minding_deadline(make: Callable[..., Iterator[Any]]) -> Callable[..., Iterator[Any]]:
+    """`make` for a stream whose own code keeps the run's deadline (an LLM sampler: its provider call ends at the
+    deadline by itself, and a local model's native call could not be interrupted anyway): each step of its
+    iterator runs as engine code, so the repeating alarm never lands in its clean-up or in a finalizer that clean-up
+    sets off (Python can only print an exception raised there as 'ignored')."""
+
+    def steps(*args: Any, **kwargs: Any) -> Iterator[Any]:
+        inner = make(*args, **kwargs)
+        while True:
+            clock = _clocks[-1] if _clocks else None
+            was = clock.inside if clock else False
+            if clock:
+                clock.inside = False
+            try:
+                item = next(inner)
+            except StopIteration:
+                return
+            finally:
+                if clock:
+                    clock.inside = was
+            yield item
+
+    return steps
 
 
 @contextlib.contextmanager
