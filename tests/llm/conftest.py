@@ -29,8 +29,8 @@ class FakeProvider:
     Each request pops the next scripted behaviour (or answers normally when none is left):
     {"kind": "ok", "text": ..., "thoughts": ...}, {"kind": "status", "code": 429, "headers": {...},
     "body": {...}}, {"kind": "malformed"}, {"kind": "truncated"}, {"kind": "slow", "delay": s},
-    {"kind": "blocked"}, and the stalling kinds {"kind": "drip"} (headers, then one body byte every 0.2 s for
-    at most 60 s), {"kind": "drip_headers"} (the status line, then one header byte every 0.2 s) and
+    {"kind": "blocked"}, and the stalling kinds {"kind": "drip", "delay": s} (headers, then one body byte every
+    0.2 s for `delay` s, default 60), {"kind": "drip_headers"} (the status line, then one header byte every 0.2 s) and
     {"kind": "endless"} (a 64 MiB body of blanks without Content-Length). The normal answer is
     "echo: <last user text>". Every request is recorded.
     """
@@ -82,7 +82,7 @@ class FakeProvider:
             kind = "ok"
         try:
             if kind in ("drip", "drip_headers", "endless"):
-                self._stall(h, kind)
+                self._stall(h, kind, step.get("delay", 60.0))
             elif kind == "status":
                 self._send(h, step["code"], json.dumps(step.get("body") or self._error_body(gemini, step["code"])).encode(), step.get("headers", {}))
             elif kind == "malformed":
@@ -106,8 +106,9 @@ class FakeProvider:
             pass  # the client gave up (timeout tests)
 
     @staticmethod
-    def _stall(h: BaseHTTPRequestHandler, kind: str) -> None:
-        """Answers that never finish in time; each gives up after 60 s so a failing test cannot hang."""
+    def _stall(h: BaseHTTPRequestHandler, kind: str, drip_s: float) -> None:
+        """Answers that never finish in time; each gives up after 60 s (a drip after `drip_s`) so a failing test
+        cannot hang."""
         h.close_connection = True
         if kind == "drip_headers":
             h.wfile.write(b"HTTP/1.1 200 OK\r\n")
@@ -120,7 +121,7 @@ class FakeProvider:
         h.send_header("Content-Type", "application/json")
         h.end_headers()
         if kind == "drip":
-            for _ in range(300):
+            for _ in range(int(drip_s / 0.2)):
                 h.wfile.write(b" ")
                 h.wfile.flush()
                 time.sleep(0.2)

@@ -126,26 +126,27 @@ def test_rate_limiter_wait_stops_at_the_deadline(tmp_path, fake_provider, keys, 
     assert err.value.kind == "timeout" and time.monotonic() - started < 10
 
 
-@pytest.mark.timeout(150)
+@pytest.mark.timeout(250)
 @pytest.mark.parametrize("kind", ["slow", "drip"])
 def test_solve_against_a_provider_that_never_answers_ends_as_timeout(tmp_path, fake_provider, keys, kind):
     """The run ends at its limit plus RUN_GRACE_S whether the server is silent or drips its body (N20: a drip
     run ended its process at 15.8 s; its run took 10.0 s, the rest is start-up and exit, outside the limit)."""
-    fake_provider.then(*[{"kind": kind, "delay": 300}] * 5)  # a slow answer takes 300 s, a drip 60 s
+    fake_provider.then(*[{"kind": kind, "delay": 600}] * 5)  # one unbounded call would last 600 s
     env = {"PATH": "/usr/bin:/bin", "PYTHONPATH": SRC, "OPENAI_API_KEY": keys["openai"],
            "OPENAI_BASE_URL": fake_provider.url + "/v1", "HOME": str(tmp_path)}
     started = time.monotonic()
     proc = subprocess.run([sys.executable, "-m", "llmtamp.cli", "solve", "blocked", "--planner", "adaptive-direct-pddl",
-                           "--model", "openai:gpt-5-mini", "--time-limit", "10", "--out", str(tmp_path / "out"), "--json"],
-                          capture_output=True, text=True, env=env, timeout=140)
+                           "--model", "openai:gpt-5-mini", "--time-limit", "20", "--out", str(tmp_path / "out"), "--json"],
+                          capture_output=True, text=True, env=env, timeout=240)
     elapsed = time.monotonic() - started
     # the process adds start-up and exit to the run (4-6 s on 2 loaded cores, tens of seconds on a crowded
-    # machine): a loose bound on it, below what one unbounded call lasts (300 s slow, 60 s drip); the run's own
-    # bound is checked on run_time_s below
-    assert elapsed < 55, f"solve ran {elapsed:.1f} s for a 10 s limit"
+    # machine): a loose bound on it, far from what one unbounded call lasts (600 s); the run's own bound is
+    # checked on run_time_s below. The 20 s limit leaves a crowded machine time to send the first request.
+    assert elapsed < 200, f"solve ran {elapsed:.1f} s for a 20 s limit"
     row = json.loads(proc.stdout)
     assert row["outcome"] == "timeout", row["error"]
-    assert row["run_time_s"] <= 10 + RUN_GRACE_S
+    assert row["run_time_s"] <= 20 + RUN_GRACE_S
+    assert fake_provider.requests, "no request reached the provider within the 20 s limit"
     (transcript,) = (tmp_path / "out" / "transcripts").glob("*.json")
     turns = json.loads(transcript.read_text())["turns"]
     assert turns and "timeout" in turns[-1]["error"] and "Give a plan" in turns[-1]["user"]
