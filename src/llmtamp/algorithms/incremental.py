@@ -60,7 +60,7 @@ def solve_incremental(state: RunState, max_complexity: float = math.inf, success
     return best
 
 
-def _negated_tests_fail(state: RunState, plan) -> bool:
+def _negated_tests_fail(state: RunState, plan: list[tuple[str, tuple[str, ...]]]) -> bool:
     """Run the negated tests the plan assumes to pass (the planner treats an untested one as passed)."""
     active = ActiveSet(math.inf, dict(state.facts.evaluations), {})
     try:

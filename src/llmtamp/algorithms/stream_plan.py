@@ -16,7 +16,7 @@ from llmtamp.algorithms.levels import ActiveSet
 from llmtamp.algorithms.run_state import RunState
 from llmtamp.errors import ConfigError, ValidationError
 from llmtamp.pddl.model import Param
-from llmtamp.pddl.semantics import Evaluator, StateIndex, Universe, apply_action
+from llmtamp.pddl.semantics import Evaluator, Literal, StateIndex, Universe, apply_action
 from llmtamp.streams.definitions import StreamDef
 from llmtamp.streams.info import StreamInfo
 
@@ -78,7 +78,7 @@ def extract_stream_plan(state: RunState, plan: list[tuple[str, tuple[str, ...]]]
     targets: list[Fact] = []
     tests: list[tuple[Fact, tuple]] = []
 
-    def collect(literals, state_facts) -> None:
+    def collect(literals: list[Literal], state_facts: set[Fact]) -> None:
         for atom, truth in literals:
             if truth and atom[0] in state.facts.static_preds:
                 targets.append(atom)

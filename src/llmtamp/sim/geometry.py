@@ -17,6 +17,7 @@ Nothing here knows the domain's Python objects: a prompt that leaves a fact out 
 from __future__ import annotations
 
 import math
+import random
 import re
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -173,7 +174,8 @@ def _spread(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
     return order
 
 
-def placements(scene: Scene, block: str, surface: str, count: int, attempt: int, rng, p_collide: float) -> list[tuple]:
+def placements(scene: Scene, block: str, surface: str, count: int, attempt: int, rng: random.Random,
+               p_collide: float) -> list[tuple]:
     """`count` (x, y, yaw) placements of `block` on `surface`; each collides with probability `p_collide`."""
     slots = _slots(scene, block, surface)
     if not slots:
@@ -202,7 +204,8 @@ def placements(scene: Scene, block: str, surface: str, count: int, attempt: int,
     return out
 
 
-def _collision(scene: Scene, block: str, surface: str, slots: list, index: int, rng) -> tuple[float, float]:
+def _collision(scene: Scene, block: str, surface: str, slots: list, index: int,
+               rng: random.Random) -> tuple[float, float]:
     """A placement that overlaps another block's slot (fails later) or hangs over the edge (fails locally)."""
     others = [i for i in range(len(slots)) if i != index % len(slots)]
     if others and rng.random() < 0.5:
@@ -244,7 +247,7 @@ def _reachable(text: str, start: tuple[float, float], margin: float) -> tuple[np
 
 
 def sight_positions(text: str, rover: str, target: tuple[float, float], band: tuple[float, float], margin: float,
-                    count: int, attempt: int, rng, p_collide: float) -> list[tuple]:
+                    count: int, attempt: int, rng: random.Random, p_collide: float) -> list[tuple]:
     """`count` (x, y, theta) rover positions seeing `target` from a distance in `band`, reachable from the start."""
     scene = read_scene(text)
     start = scene.starts.get(rover)
@@ -304,7 +307,7 @@ def _without_heights(text: str) -> str:
     return text + "\n" + LOW_OBSTACLES
 
 
-def _segment_point_distance(a, b, p) -> float:
+def _segment_point_distance(a: tuple[float, float], b: tuple[float, float], p: tuple[float, float]) -> float:
     ax, ay = a
     bx, by = b
     px, py = p

@@ -19,10 +19,13 @@ import sys
 import threading
 import time
 from dataclasses import replace
-from typing import Any, Iterator
+from typing import TYPE_CHECKING, Any, Iterator
 
 from llmtamp.errors import ConfigError, ProviderError
 from llmtamp.sim.errormodel import ErrorModel, is_sim
+
+if TYPE_CHECKING:
+    from llmtamp.llm.base import EngineModel
 
 START_TIMEOUT_S = 60.0
 
@@ -89,7 +92,7 @@ def private_url() -> str:
         return _private.url
 
 
-def open_sim_model(name: str, base_url: str | None = None, **engine: Any):
+def open_sim_model(name: str, base_url: str | None = None, **engine: Any) -> EngineModel:
     """An EngineModel for the `sim:` model `name` (ConfigError for a bad error-model spec)."""
     from llmtamp.llm.models import open_model
 

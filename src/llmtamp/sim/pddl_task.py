@@ -17,7 +17,7 @@ from dataclasses import dataclass, replace
 from llmtamp.errors import LlmTampError
 from llmtamp.pddl.model import Atom, Domain, Problem
 from llmtamp.pddl.parser import parse_domain, parse_problem
-from llmtamp.pddl.sexpr import SList, read_sexprs
+from llmtamp.pddl.sexpr import SExpr, SList, read_sexprs
 from llmtamp.pddl.validate import validate_plan
 from llmtamp.planners.pool import PlannerPool
 
@@ -119,7 +119,7 @@ def _find(secs: dict[str, list[str]], *words: str) -> list[str] | None:
     return None
 
 
-def _atoms(node, out: dict[str, int]) -> None:
+def _atoms(node: SExpr, out: dict[str, int]) -> None:
     """Collect predicate arities from a formula s-expression (variables lists of quantifiers skipped)."""
     if not isinstance(node, SList) or not node or isinstance(node[0], SList):
         if isinstance(node, SList):

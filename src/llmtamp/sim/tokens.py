@@ -10,6 +10,7 @@ import atexit
 import os
 import threading
 from functools import cache
+from typing import Any
 
 from llmtamp.llm.types import estimate_tokens
 
@@ -18,7 +19,7 @@ _lock = threading.Lock()
 
 
 @cache
-def _vocab():
+def _vocab() -> Any:
     try:
         from llama_cpp import Llama
 

@@ -64,7 +64,7 @@ def _as_tuple(value: Any) -> tuple:
 def from_list_gen_fn(fn: Callable[..., Iterable[Iterable[tuple] | None]]) -> StreamFn:
     """`fn(*inputs)` is a generator of lists of output tuples."""
 
-    def make(*inputs, **kw):
+    def make(*inputs: Any, **kw: Any) -> Iterator[Any]:
         for batch in fn(*inputs, **kw):
             yield _as_batch(batch)
 
@@ -74,7 +74,7 @@ def from_list_gen_fn(fn: Callable[..., Iterable[Iterable[tuple] | None]]) -> Str
 def from_gen_fn(fn: Callable[..., Iterable[tuple | None]]) -> StreamFn:
     """`fn(*inputs)` is a generator of output tuples (``None`` = this call produced nothing)."""
 
-    def make(*inputs, **kw):
+    def make(*inputs: Any, **kw: Any) -> Iterator[Any]:
         for item in fn(*inputs, **kw):
             wild = as_wild(item)
             if wild is not None:
@@ -91,7 +91,7 @@ def from_sampler(fn: Callable[..., tuple | None], max_attempts: int | None = Non
     With `max_attempts`, the instance is exhausted after that many calls.
     """
 
-    def make(*inputs, **kw):
+    def make(*inputs: Any, **kw: Any) -> Iterator[Any]:
         calls = 0
         while max_attempts is None or calls < max_attempts:
             calls += 1
@@ -104,7 +104,7 @@ def from_sampler(fn: Callable[..., tuple | None], max_attempts: int | None = Non
 def from_list_fn(fn: Callable[..., Iterable[tuple] | None]) -> StreamFn:
     """`fn(*inputs)` returns the complete list of outputs in one call."""
 
-    def make(*inputs, **kw):
+    def make(*inputs: Any, **kw: Any) -> Iterator[Any]:
         out = fn(*inputs, **kw)
         yield [] if out is None else [_as_tuple(t) for t in out]
 
@@ -114,7 +114,7 @@ def from_list_fn(fn: Callable[..., Iterable[tuple] | None]) -> StreamFn:
 def from_fn(fn: Callable[..., tuple | None]) -> StreamFn:
     """`fn(*inputs)` returns one output tuple, or ``None`` when there is none; called once per input."""
 
-    def make(*inputs, **kw):
+    def make(*inputs: Any, **kw: Any) -> Iterator[Any]:
         out = fn(*inputs, **kw)
         yield [] if out is None else [_as_tuple(out)]
 
@@ -128,7 +128,7 @@ def from_callable(fn: Callable[..., Any]) -> StreamFn:
     bounded generator) is exhausted after that call.
     """
 
-    def make(*inputs, **kw):
+    def make(*inputs: Any, **kw: Any) -> Iterator[Any]:
         out = fn(*inputs, **kw)
         if isinstance(out, bool):
             yield LastBatch([()] if out else [])
@@ -167,7 +167,7 @@ def _as_batch(batch: Any) -> Any:
 def from_test(fn: Callable[..., bool]) -> StreamFn:
     """`fn(*inputs)` returns a bool; a test is evaluated once per input."""
 
-    def make(*inputs, **kw):
+    def make(*inputs: Any, **kw: Any) -> Iterator[Any]:
         yield [()] if fn(*inputs, **kw) else []
 
     return StreamFn(make, "test", fn)

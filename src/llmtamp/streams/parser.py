@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 from llmtamp.errors import ParseError
 from llmtamp.pddl.model import Atom, Domain, FuncTerm
-from llmtamp.pddl.sexpr import SList, Sym, keyword_values, read_sexprs, where
+from llmtamp.pddl.sexpr import SExpr, SList, Sym, keyword_values, read_sexprs, where
 from llmtamp.streams.definitions import StreamDef, StreamFile
 
 
@@ -23,16 +25,16 @@ class _StreamReader:
         self.undeclared: dict[str, int] = {}  # predicates the domain does not declare -> arity (PDDLStream allows them)
         self.atom_uses: list[tuple[str, int, str | None, int | None, int | None]] = []
 
-    def error(self, msg: str, node) -> ParseError:
+    def error(self, msg: str, node: SExpr) -> ParseError:
         line, col = where(node)
         return ParseError(msg, self.file, line, col)
 
-    def sym(self, node, what: str) -> str:
+    def sym(self, node: SExpr, what: str) -> str:
         if not isinstance(node, Sym):
             raise self.error(f"expected {what}, got a list", node)
         return node.lower()
 
-    def params(self, node, what: str) -> tuple[str, ...]:
+    def params(self, node: SExpr, what: str) -> tuple[str, ...]:
         if not isinstance(node, SList):
             raise self.error(f"{what} must be a list of ?variables", node)
         out = []
@@ -47,7 +49,7 @@ class _StreamReader:
             out.append(name)
         return tuple(out)
 
-    def conjunction(self, node, allowed: set[str], what: str) -> tuple[Atom, ...]:
+    def conjunction(self, node: SExpr, allowed: set[str], what: str) -> tuple[Atom, ...]:
         """A plain conjunction of atoms (or one atom, or ()) over `allowed` variables."""
         if not isinstance(node, SList):
             raise self.error(f"{what} must be a conjunction of atoms", node)
@@ -166,7 +168,7 @@ def parse_streams(text: str, domain: Domain | None = None, file: str | None = No
     return _StreamReader(file, domain).read(text)
 
 
-def parse_stream_files(texts, domain: Domain | None = None) -> StreamFile:
+def parse_stream_files(texts: str | Sequence[str] | None, domain: Domain | None = None) -> StreamFile:
     """One or several stream files (PDDLStream accepts a list, or None for none) read as one."""
     if texts is None:
         return StreamFile("none", ())
