@@ -7,7 +7,9 @@ paper's per-domain figures and the target (mean <= 1/4 of the paper's), writes t
 and appends the table to benchmarks/RESULTS.md.
 
     python benchmarks/domains.py [--seeds 50] [--time-limit 300] [--workers 2] [--out benchmarks/results]
-        [--profile llmtamp|paper] [--set KEY=VALUE ...]
+        [--profile llmtamp|paper] [--optimistic-objects pddlstream|unique] [--set KEY=VALUE ...]
+
+The table also sums the planner calls, stream calls and samples used over each row's runs.
 """
 
 from __future__ import annotations
@@ -52,10 +54,14 @@ def main() -> None:
     ap.add_argument("--profile", default="llmtamp", help="settings profile of every run (llmtamp or paper)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="a setting override for every run, e.g. engine.effort_weight=1 (repeatable)")
+    ap.add_argument("--optimistic-objects", choices=("pddlstream", "unique"), default=None,
+                    help="engine.optimistic_objects of every run (default: the profile's)")
     args = ap.parse_args()
     overrides = dict(item.split("=", 1) for item in args.set if "=" in item)
     if len(overrides) != len(args.set):
         ap.error("--set takes KEY=VALUE")
+    if args.optimistic_objects:
+        overrides["engine.optimistic_objects"] = args.optimistic_objects
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -85,8 +91,9 @@ def main() -> None:
                         r.planner_calls, r.stream_evaluations, r.samples_used])
 
     lines = [
-        "| planner | domain | runs | success | mean s | median s | paper success | paper mean s | target mean s | met |",
-        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |",
+        "| planner | domain | runs | success | mean s | median s | paper success | paper mean s | target mean s | met "
+        "| planner calls | stream calls | samples |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- | ---: | ---: | ---: |",
     ]
     for (planner, domain), (p_rate, p_mean) in PAPER.items():
         rs = [r for r in records if r.planner == planner and r.domain == domain]
@@ -99,7 +106,8 @@ def main() -> None:
         target = p_mean / 4
         met = "yes" if times and mean <= target and rate >= min(p_rate, 0.98 if planner == "bilevel" else 1.0) else "no"
         lines.append(f"| {planner} | {domain} | {len(rs)} | {rate:.2f} | {mean:.2f} | {median:.2f} | {p_rate:.2f} | "
-                     f"{p_mean:.1f} | {target:.2f} | {met} |")
+                     f"{p_mean:.1f} | {target:.2f} | {met} | {sum(r.planner_calls for r in rs)} | "
+                     f"{sum(r.stream_evaluations for r in rs)} | {sum(r.samples_used for r in rs)} |")
     table = "\n".join(lines)
     print(table)
     print(f"\n{len(records)} runs, sweep wall time {wall / 60:.1f} min; per-run CSV: {csv_path}")
@@ -110,6 +118,7 @@ def main() -> None:
                   f"--seeds {args.seeds} --time-limit {args.time_limit:g} --workers {args.workers}"
                   f"{' --domains ' + args.domains if args.domains else ''}"
                   f"{' --profile ' + args.profile if args.profile != 'llmtamp' else ''}"
+                  f"{' --optimistic-objects ' + args.optimistic_objects if args.optimistic_objects else ''}"
                   f"{''.join(' --set ' + item for item in args.set)}`. Sweep wall time {wall / 60:.1f} min "
                   f"for {len(records)} runs. Per-run CSV: `{csv_path}`.\n\n")
         with open(Path(__file__).with_name("RESULTS.md"), "a") as fh:

@@ -92,7 +92,7 @@ def test_a_called_samplers_optimistic_facts_stop_joining(retract):
         for limit in range(3):
             state.facts.expand(limit)
         sampler = state.facts.instance(state.task.streams["sample-amount"], ())
-        stale = _resting_on(state, set(sampler.optimistic_result.outputs))
+        stale = _resting_on(state, set(sampler.optimistic_results[0].outputs))
         assert len(stale) >= 5  # the amount, and the balances after one and two withdrawals of it
         before = set(state.facts.instantiator.instances)
         state.facts.call(sampler, disable=True)  # the first real amount, 26
@@ -117,7 +117,7 @@ def test_facts_join_again_when_their_instance_is_enabled_again():
         for limit in range(3):
             state.facts.expand(limit)
         sampler = state.facts.instance(state.task.streams["sample-amount"], ())
-        amount = sampler.optimistic_result.outputs[0]
+        amount = sampler.optimistic_results[0].outputs[0]
         state.facts.call(sampler, disable=True)
         state.facts.expand(3)
         assert ("amount", amount) not in state.facts.instantiator.facts

@@ -48,12 +48,12 @@ def test_pending_beyond_sees_levels_raised_by_calls():
         for limit in range(4):
             state.facts.expand(limit)
         spot = state.facts.instance(state.task.streams["sample-spot"], ())
-        opt_spot = spot.optimistic_result.outputs[0]
+        opt_spot = spot.optimistic_results[0].outputs[0]
         assert any(f[0] == "path" for f in active_set(state.facts, 3).complexity)  # spot 1, reach 2, path 3
         state.facts.call(spot)  # the real spot 1; the optimistic spot now stands for the next one, a level up
         state.facts.expand(3)
         reach = state.facts.instance(state.task.streams["reach"], (opt_spot,))
-        opt_conf = reach.optimistic_result.outputs[0]
+        opt_conf = reach.optimistic_results[0].outputs[0]
 
         def paths_from(limit):
             return {f for f in active_set(state.facts, limit).complexity if f[0] == "path" and f[1] == opt_conf}

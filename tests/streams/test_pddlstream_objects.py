@@ -15,7 +15,7 @@ from llmtamp.algorithms.api import as_problem
 from llmtamp.errors import ConfigError
 from llmtamp.streams import StreamInfo
 from llmtamp.streams.adapters import WildOutput, from_callable
-from llmtamp.streams.info import as_stream_info
+from llmtamp.streams.info import PartialInputs, as_stream_info
 
 DOMAIN = """
 (define (domain hop)
@@ -85,7 +85,7 @@ def test_pddlstream_info_objects_become_stream_info():
 
 
 @pytest.mark.parametrize("fields, message", [
-    ({"opt_gen_fn": _PartialInputs("?x")}, "opt_gen_fn"),
+    ({"opt_gen_fn": object()}, "neither a PartialInputs nor a callable"),
     ({"defer_fn": lambda result, *a: result.is_refined()}, "defer_fn"),
     ({"effort": lambda *xs: 1.0}, "effort function"),
     ({"eager_skeleton": True}, "eager_skeleton"),
@@ -97,13 +97,21 @@ def test_info_fields_we_do_not_implement_are_refused_by_name(fields, message):
         as_stream_info("next", _Info(**fields))
 
 
-def test_a_refused_callable_is_named_without_its_address():
-    def belief_update(*args):
-        return None
+def test_a_refused_value_is_named_without_its_address():
+    class BeliefUpdate:
+        pass
 
     with pytest.raises(ValueError) as info:
-        as_stream_info("GE", _Info(opt_gen_fn=belief_update))
-    assert "opt_gen_fn=" in str(info.value) and "belief_update" in str(info.value) and " at 0x" not in str(info.value)
+        as_stream_info("GE", _Info(opt_gen_fn=BeliefUpdate()))
+    assert "opt_gen_fn=BeliefUpdate" in str(info.value) and " at 0x" not in str(info.value)
+
+
+def test_pddlstream_opt_gen_fns_are_read():
+    def belief_update(*args):
+        return iter([])
+
+    assert as_stream_info("GE", _Info(opt_gen_fn=belief_update)).opt_gen_fn is belief_update
+    assert as_stream_info("GE", _Info(opt_gen_fn=_PartialInputs("?x", unique=True))).opt_gen_fn == PartialInputs("?x", True)
 
 
 def test_pddlstream_wild_outputs_are_read():

@@ -26,9 +26,9 @@ def test_an_exogenous_stream_certifying_a_fluent_predicate_is_refused():
         solve(dataclasses.replace(p, stream_pddl=streams), max_time=10)
 
 
-def test_optimistic_generators_are_refused():
-    with pytest.raises(ValueError, match="opt_gen_fn"):
-        StreamInfo(opt_gen_fn=lambda *args: iter([]))
+def test_an_optimistic_generator_must_be_callable():
+    with pytest.raises(ConfigError, match="opt_gen_fn"):
+        StreamInfo(opt_gen_fn="?r")
 
 
 def test_pddlstream_info_keywords_are_accepted():

@@ -6,6 +6,12 @@ over optimistic objects. Facts join into instances lazily, as far as the complex
 (`release`); optimistic facts whose every achiever is retired are retracted (`retract_stale`). The store also
 holds the domain as the run constrains it (fluent failures, BILEVEL's failure constraints). levels.py reads
 it to build the optimistic task of a complexity limit.
+
+Optimistic objects come at PDDLStream's two levels (`engine.optimistic_objects = pddlstream`): an instance of a
+stream with outputs first offers objects shared by all instances of its stream that agree on the inputs its
+`PartialInputs` selects (`#o<k>`, one per output), and a plan resting on them refines the instances it used to
+objects of their own (`refine`); a shared result costs SEARCH_OVERHEAD more effort. With `unique`, every
+instance starts with its own objects.
 """
 
 from __future__ import annotations
@@ -16,22 +22,26 @@ import itertools
 import logging
 import math
 import time
+from collections.abc import Sequence
 from typing import Any, Callable
 
 from llmtamp.algorithms.clock import Clock, Deadline
 from llmtamp.algorithms.compile import failed_predicate
-from llmtamp.algorithms.instances import Fact, Instantiator, StreamInstance, StreamResult
+from llmtamp.algorithms.effort import SEARCH_OVERHEAD
+from llmtamp.algorithms.instances import Fact, Instantiator, StreamInstance, StreamResult, substitute
 from llmtamp.algorithms.instrumentation import EventLog, Stats
 from llmtamp.algorithms.objects import ObjectTable
 from llmtamp.algorithms.task import NumericInit, Task, fluent_predicates
-from llmtamp.errors import RunEndingError
+from llmtamp.errors import ConfigError, RunEndingError
 from llmtamp.pddl.model import And, Atom, Axiom, Domain, Exists, FuncTerm, Formula, Increase, Param, PredicateDef
 from llmtamp.pddl.walk import effect_leaves
 from llmtamp.planners.fast_downward import FD_MAX_COST
 from llmtamp.streams.adapters import LastBatch, WildOutput
 from llmtamp.streams.deadline import Overrun, call_user
 from llmtamp.streams.definitions import StreamDef
-from llmtamp.streams.info import StreamInfo
+from llmtamp.streams.info import PartialInputs, StreamInfo
+
+OPTIMISTIC_OBJECTS = ("pddlstream", "unique")  # engine.optimistic_objects
 
 log = logging.getLogger(__name__)
 
@@ -39,7 +49,11 @@ log = logging.getLogger(__name__)
 class FactStore:
     def __init__(self, task: Task, table: ObjectTable, *, clock: Clock, stats: Stats, events: EventLog,
                  progress: Callable[[Stats], None] | None = None, max_effort: float = math.inf,
-                 uses_effort: bool = False, retract_stale: bool = True):
+                 uses_effort: bool = False, retract_stale: bool = True, optimistic_objects: str = "unique",
+                 unit_efforts: bool = False):
+        if optimistic_objects not in OPTIMISTIC_OBJECTS:
+            raise ConfigError(f"engine.optimistic_objects: unknown value {optimistic_objects!r} "
+                              f"(expected one of {', '.join(OPTIMISTIC_OBJECTS)})")
         self.task = task
         self.table = table
         self.clock = clock
@@ -50,6 +64,10 @@ class FactStore:
         # drops those at max_effort or above (effort.py)
         self.max_effort = max_effort
         self.uses_effort = uses_effort
+        self.shared_objects = optimistic_objects == "pddlstream"
+        # a shared result's extra effort: one more planning round (PDDLStream's opt_index * search_overhead;
+        # unit efforts count every finite effort 1, that too)
+        self.replan_effort = 0.0 if unit_efforts else SEARCH_OVERHEAD
         self.fluent_instances: dict[tuple, StreamInstance] = {}
         self.fluent_failures = 0
         self.constraint_facts: set[Fact] = set()  # initial facts of learned failure constraints (bilevel)
@@ -164,8 +182,8 @@ class FactStore:
             if real:
                 for f in result.certified():
                     self.add_real_fact(f, c, result)
-            elif inst.optimistic_result is None:
-                inst.optimistic_result = result
+            elif not inst.optimistic_results:
+                inst.optimistic_results = [result]
                 self._add_optimistic(result, c)
 
     def _evaluate_function(self, inst: StreamInstance, key: tuple) -> None:
@@ -267,8 +285,8 @@ class FactStore:
         return stream.name in self.task.negated
 
     def result_effort(self, r: StreamResult) -> float:
-        """The effort of an optimistic result (one per instance here, so its stream's effort)."""
-        return self.task.effort[r.stream.name]
+        """The effort of an optimistic result: its stream's, plus a planning round if its objects are shared."""
+        return self.task.effort[r.stream.name] + r.opt_level * self.replan_effort
 
     def is_real(self, name: str) -> bool:
         return not self.table.is_optimistic(name)
@@ -297,16 +315,125 @@ class FactStore:
                 continue
             if effort >= self.max_effort:
                 continue  # never assumed optimistically (p_success=0: only a real evaluation certifies its facts)
-            if inst.optimistic_result is None:
-                outs = tuple(self.table.new_optimistic(s.name, p) for p in s.outputs)
-                r = StreamResult(inst, outs, True)
-                inst.optimistic_result = r
-                for o in outs:
-                    self.opt_origin[o] = r
-                c = max((self.complexity_of(f) for f in inst.domain_facts()), default=0) + 1
-                self._add_optimistic(r, c)
+            if not inst.optimistic_results:
+                self._offer(inst)
                 n += 1
         return n
+
+    # ---- optimistic levels (PDDLStream's opt_index, module docstring) ------------------------------------------
+    def _opt_gen(self, stream: StreamDef) -> PartialInputs | Callable[..., Any]:
+        info = self.task.info.get(stream.name)
+        return info.opt_gen_fn if info is not None and info.opt_gen_fn is not None else PartialInputs()
+
+    def level(self, inst: StreamInstance) -> int:
+        """The instance's optimistic level: 1 while it offers shared objects, 0 once it offers its own."""
+        if inst.opt_level is None:
+            s = inst.stream
+            gen = self._opt_gen(s)
+            shared = self.shared_objects and s.outputs and not s.fluents and not self.is_negated(s) \
+                and not (isinstance(gen, PartialInputs) and gen.unique)
+            inst.opt_level = 1 if shared else 0
+        return inst.opt_level
+
+    def offers(self, r: StreamResult) -> bool:
+        """Whether optimistic result `r` is still offered: its instance is live and has not been refined since."""
+        inst = r.instance
+        return not (inst.disabled or inst.enumerated) and any(x is r for x in inst.optimistic_results)
+
+    def _offer(self, inst: StreamInstance) -> list[StreamResult]:
+        """Make `inst`'s optimistic results at its level (they replace those of an earlier level) and add them."""
+        s = inst.stream
+        level = self.level(inst)
+        gen = self._opt_gen(s)
+        if isinstance(gen, PartialInputs):
+            if level == 0:
+                tuples = [tuple(self.table.new_optimistic(s.name, p) for p in s.outputs)]
+            else:
+                by_param = dict(zip(s.inputs, inst.inputs))
+                selected = tuple((p, by_param[p]) for p in gen.inputs)
+                tuples = [tuple(self.table.shared_optimistic(("partial", s.name, selected, p), s.name, p)
+                                for p in s.outputs)]
+        else:
+            values = self._custom_optimistic(inst, gen)
+            if level == 0:
+                tuples = [tuple(self.table.new_optimistic(s.name, p) for p in s.outputs) for _ in values]
+            else:  # interned by value, as PDDLStream's OptimisticObject.from_opt
+                tuples = list(dict.fromkeys(
+                    tuple(self.table.shared_optimistic(("value", ObjectTable.key_of(v)), s.name, p)
+                          for v, p in zip(t, s.outputs)) for t in values))
+        c = max((self.complexity_of(f) for f in inst.domain_facts()), default=0) + 1
+        results = [StreamResult(inst, outs, True, opt_level=level) for outs in tuples]
+        inst.optimistic_results = results
+        for r in results:
+            for o in r.outputs:
+                self.opt_origin.setdefault(o, r)
+            self._add_optimistic(r, c)
+        return results
+
+    def _custom_optimistic(self, inst: StreamInstance, gen: Callable[..., Any]) -> list[tuple]:
+        """The output tuples a custom opt_gen_fn gives for `inst`'s input values (it yields lists of tuples); a
+        failing one offers nothing, reported as a stream error."""
+        s = inst.stream
+        values = [self.table.value(n) for n in inst.inputs]
+        try:
+            batches = call_user(lambda: [list(b) for b in gen(*values)])
+        except Overrun:
+            raise Deadline() from None
+        except RunEndingError:
+            raise
+        except Exception as exc:
+            self._stream_error(s.name, inst.inputs, f"opt_gen_fn: {type(exc).__name__}: {exc}")
+            return []
+        out = []
+        for tup in (t for b in batches for t in b):
+            if not isinstance(tup, (tuple, list)) or len(tup) != len(s.outputs):
+                self._stream_error(s.name, inst.inputs, f"opt_gen_fn gave {tup!r}; expected a tuple of {len(s.outputs)} values")
+                continue
+            out.append(tuple(tup))
+        return out
+
+    def refine(self, steps: Sequence[Any], limit: float) -> bool:
+        """Refine a stream plan that rests on shared objects (PDDLStream's optimistic_stream_evaluation); returns
+        whether it did, and then the caller plans again.
+
+        Walking the plan in order, each step's instance, and those it stands for once the shared objects of
+        earlier steps are bound to the objects their refined instances now offer, drops one level (if its domain
+        holds on the real facts within `limit` and the facts offered so far in this walk) and offers its own
+        objects. Only a plan whose objects are all an instance's own is bound.
+        """
+        if not any(self.table.is_shared(o) for st in steps for o in st.outputs):
+            return False
+        bindings: dict[str, list[str]] = {}
+        offered: set[Fact] = set()
+        changed = 0
+        for st in steps:
+            s = st.stream
+            if st.planned or st.fluent_facts or self.is_negated(s) or s.kind == "function":
+                continue
+            for combo in itertools.product(*[bindings.get(a, [a]) for a in st.inputs]):
+                mapping = dict(zip(s.inputs, combo))
+                domain = substitute(s.domain, mapping)
+                if not all(f in offered or self.evaluations.get(f, math.inf) <= limit for f in domain):
+                    continue
+                if s.kind == "rule":  # holds once its domain does
+                    offered.update(substitute(s.certified, mapping))
+                    continue
+                inst = self.instantiator.get(s, combo)
+                if inst.disabled or inst.enumerated:
+                    continue
+                if self.level(inst) > 0:
+                    inst.opt_level = self.level(inst) - 1
+                    changed += 1
+                results = inst.optimistic_results
+                if not results or results[0].opt_level != inst.opt_level:
+                    results = self._offer(inst)
+                for r in results:
+                    offered.update(r.certified())
+                    for opt, obj in zip(st.outputs, r.outputs):
+                        bindings.setdefault(opt, []).append(obj)
+        self.stats.refinements += 1
+        self.events.emit("refine", steps=len(steps), instances=changed)
+        return changed > 0
 
     def _add_optimistic(self, r: StreamResult, c: int) -> None:
         self.opt_results.append(r)
@@ -324,8 +451,7 @@ class FactStore:
 
     # ---- retraction -----------------------------------------------------------------------------------------
     def _stale(self, r: StreamResult) -> bool:
-        inst = r.instance
-        return inst.disabled or inst.enumerated or any(f in self.retracted for f in inst.domain_facts())
+        return not self.offers(r) or any(f in self.retracted for f in r.instance.domain_facts())
 
     def _retract_from(self, r: StreamResult, real: set[Fact]) -> None:
         """`r`'s instance was just disabled or enumerated: retract its optimistic facts and all that rest on them
@@ -350,7 +476,7 @@ class FactStore:
         PDDLStream rebuilds its optimistic layer every iteration from the live instances; this keeps the real
         joins incremental and changes only the optimistic facts whose liveness changed."""
         live: set[Fact] = set()
-        todo = [r for r in self.opt_results if not (r.instance.disabled or r.instance.enumerated)]
+        todo = [r for r in self.opt_results if self.offers(r)]
         while todo:  # results in creation order: one pass unless a fact has a later live achiever
             rest = []
             for r in todo:
@@ -420,8 +546,10 @@ class FactStore:
             if s.outputs:
                 self.stats.samples_used += len(results)
                 self.stats.outputs_by_stream[s.name] += len(results)
-        if self.retract_stale and inst.optimistic_result is not None and (inst.disabled or inst.enumerated):
-            self._retract_from(inst.optimistic_result, {f for r in results for f in r.certified()})
+        if self.retract_stale and inst.optimistic_results and (inst.disabled or inst.enumerated):
+            real = {f for r in results for f in r.certified()}
+            for opt in inst.optimistic_results:
+                self._retract_from(opt, real)
         if s.fluents:
             if not results:
                 self._block_in_state(inst)

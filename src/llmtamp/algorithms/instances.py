@@ -25,6 +25,7 @@ class StreamResult:
     optimistic: bool
     call_index: int = 0
     complexity: int = 0  # for real results, fixed at creation
+    opt_level: int = 0  # an optimistic result: its instance's level when made (1: shared objects, facts.py)
 
     @property
     def stream(self) -> StreamDef:
@@ -56,7 +57,10 @@ class StreamInstance:
     disabled: bool = False  # no longer offers optimistic outputs
     generator: Iterator | None = None
     results: list[list[StreamResult]] = field(default_factory=list)  # per call
-    optimistic_result: StreamResult | None = None
+    # what the instance offers the optimistic task before (and between) its calls: one result, or those of its
+    # custom opt_gen_fn; replaced when the instance is refined from the shared level (facts.FactStore.refine)
+    optimistic_results: list[StreamResult] = field(default_factory=list)
+    opt_level: int | None = None  # PDDLStream's opt_index: 1 shared objects, 0 its own; None: not decided yet
     successes: int = 0
     creation_complexity: int = 0
     fluent_facts: tuple = ()  # a fluent test's instance is per state: the facts of its :fluents predicates

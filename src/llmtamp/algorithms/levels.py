@@ -40,9 +40,9 @@ def _levels(facts: FactStore, limit: float) -> tuple[dict[Fact, int], dict[Fact,
     achiever: dict[Fact, StreamResult] = {}
     levels: list[tuple[StreamResult, int]] = []
     for r in facts.opt_results:
-        inst = r.instance
-        if inst.disabled or inst.enumerated:
+        if not facts.offers(r):
             continue
+        inst = r.instance
         dc = 0
         ok = True
         for f in inst.domain_facts():

@@ -1,7 +1,9 @@
 """Per-run table between Python values and PDDL object names (no global registries).
 
 Real objects are named `v<n>` (or keep a readable name for plain identifier strings); optimistic objects,
-which stand for stream outputs not computed yet, are named `#<letter><n>` after their output parameter.
+which stand for stream outputs not computed yet, are named `#<letter><n>` after their output parameter when
+they belong to one stream instance, and `#o<n>` when several instances share them (PDDLStream's shared level,
+facts.py). One counter numbers both, so the names never clash.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ class OptimisticObject:
     name: str
     stream: str
     param: str  # the output parameter it stands for, e.g. "?p"
+    shared: bool = False  # stands for that output of every instance agreeing on its key (`shared_optimistic`)
 
     def __repr__(self) -> str:
         return self.name
@@ -31,6 +34,7 @@ class ObjectTable:
         self.optimistic: dict[str, OptimisticObject] = {}
         self._counter = 0
         self._opt_counter = 0
+        self._shared: dict[Any, str] = {}
         for name in constant_names:
             self.value_of[name] = name
             self._by_key[("str", name)] = name
@@ -50,6 +54,8 @@ class ObjectTable:
         if isinstance(value, float) and value != value:  # NaN never equals itself
             return ("id", id(value))
         return ("val", type(value).__name__, value)
+
+    key_of = _key  # the key a value is interned by (also for values that name shared objects, facts.py)
 
     def name(self, value: Any) -> str:
         """The PDDL name of a real value, interning it on first sight."""
@@ -74,6 +80,19 @@ class ObjectTable:
         self._opt_counter += 1
         self.optimistic[name] = OptimisticObject(name, stream, param)
         return name
+
+    def shared_optimistic(self, key: Any, stream: str, param: str) -> str:
+        """The shared optimistic object of `key` (e.g. stream, selected inputs, output), made on first sight."""
+        name = self._shared.get(key)
+        if name is None:
+            name = self._shared[key] = f"#o{self._opt_counter}"
+            self._opt_counter += 1
+            self.optimistic[name] = OptimisticObject(name, stream, param, shared=True)
+        return name
+
+    def is_shared(self, name: str) -> bool:
+        obj = self.optimistic.get(name)
+        return obj is not None and obj.shared
 
     def is_optimistic(self, name: str) -> bool:
         return is_optimistic_name(name)

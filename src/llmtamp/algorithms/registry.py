@@ -1,7 +1,8 @@
 """The algorithms by name, each with the EngineSettings fields it reads: one line per algorithm (as pyperplan's
 SEARCHES table), so which setting reaches which algorithm is read here and checked by mypy, not looked up by
 string. Every algorithm also honours, through the RunState, unit_costs and retract_stale, and the focused family
-unit_efforts, max_effort and effort_weight."""
+unit_efforts, max_effort, effort_weight and optimistic_objects (a plan on shared objects is refined, then
+planned again)."""
 
 from __future__ import annotations
 

@@ -28,7 +28,7 @@ from llmtamp.pddl.parser import parse_domain
 from llmtamp.pddl.walk import effect_leaves, formula_nodes, map_effect
 from llmtamp.streams.adapters import StreamFn, from_callable
 from llmtamp.streams.definitions import StreamDef
-from llmtamp.streams.info import StreamInfo
+from llmtamp.streams.info import PartialInputs, StreamInfo
 from llmtamp.streams.parser import check_arities, parse_stream_files
 
 log = logging.getLogger(__name__)
@@ -129,6 +129,14 @@ def _stream_info(streams: dict[str, StreamDef], stream_info: dict[str, StreamInf
     unknown = set(info) - set(streams)
     if unknown:
         raise ConfigError(f"stream_info names unknown streams: {', '.join(sorted(unknown))}")
+    for name, i in info.items():
+        gen, s = i.opt_gen_fn, streams[name]
+        if isinstance(gen, PartialInputs) and not set(gen.inputs) <= set(s.inputs):
+            extra = sorted(set(gen.inputs) - set(s.inputs))
+            raise ConfigError(f"stream_info[{name!r}]: PartialInputs names {', '.join(extra)}, which are not inputs "
+                              f"of the stream (its inputs: {' '.join(s.inputs) or 'none'})")
+        if gen is not None and s.kind in ("function", "predicate"):
+            raise ConfigError(f"stream_info[{name!r}]: opt_gen_fn is for streams; {name!r} is a {s.kind}")
     return info, {name: stream_effort(info.get(name), unit_efforts) for name in streams}
 
 

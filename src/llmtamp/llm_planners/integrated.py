@@ -182,7 +182,9 @@ class IntegratedPlanner(LlmTaskPlanner):
 
     # --- prompts -------------------------------------------------------------------------------------------
     def _origin(self, name: str):
-        if self.state is None or not name.startswith("#"):
+        """The stream result a '#' value of the task stands for; none for a shared one (engine.optimistic_objects
+        = pddlstream): it stands for many instances, and the engine refines a plan using it before binding."""
+        if self.state is None or not name.startswith("#") or self.state.table.is_shared(name):
             return None
         r = self.state.facts.opt_origin.get(name)
         if r is None or r.instance.stream.name not in self.specs:

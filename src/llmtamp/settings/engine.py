@@ -23,13 +23,20 @@ class StreamOrder(StrEnum):
     FAIL_FIRST = "fail_first"  # ties between samplers: the one completing the least likely pairwise tests first
 
 
+class OptimisticObjects(StrEnum):
+    """What stands for a stream output not computed yet (algorithms/facts.py)."""
+
+    PDDLSTREAM = "pddlstream"  # PDDLStream's two levels: objects shared per stream (PartialInputs), refined per plan
+    UNIQUE = "unique"  # every instance its own objects from the start (PartialInputs(unique=True) for every stream)
+
+
 @dataclass(frozen=True)
 class EngineSettings:
     """Which field an algorithm reads: adaptive (search_sample_ratio, balance, results_per_visit, initial_complexity,
     max_complexity, reachieve),
     bilevel (max_step_calls, initial_complexity, reenable_disabled), focused and incremental (max_complexity);
     adaptive, bilevel and focused (stream_order, and through the optimistic task unit_efforts, max_effort,
-    effort_weight); all of them (unit_costs, success_cost, retract_stale)."""
+    effort_weight); all of them (unit_costs, success_cost, retract_stale, optimistic_objects)."""
 
     # ADAPTIVE: search time granted per unit of sampling time (packing-5, 8 seeds: 1 -> 20 s mean, 2 -> 9.3 s,
     # 4 -> 6.5 s; benchmarks/RESULTS.md)
@@ -54,6 +61,10 @@ class EngineSettings:
     # them, stop joining into new instances until an achiever is live again (as PDDLStream rebuilds its
     # optimistic layer per iteration); false: they keep joining (cashpoint: ~10^5 instances, timeout)
     retract_stale: bool = True
+    # what stands for an output not sampled yet: pddlstream shares one object per stream output (per the inputs a
+    # stream's PartialInputs selects) until a plan uses it, then refines the instances it used (the reference,
+    # paper); unique gives every instance its own objects at once
+    optimistic_objects: OptimisticObjects = OptimisticObjects.UNIQUE
     success_cost: float = math.inf  # stop at the first plan cheaper than this (inf: the first plan)
     # ADAPTIVE: a skeleton's stream plan also holds the real stream results its plan rests on, bound as planned,
     # and drawn again once planning at a limit finds nothing new (PDDLStream's reachieve); false: real facts stay

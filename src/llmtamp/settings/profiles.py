@@ -19,6 +19,9 @@ PAPER: dict[str, Any] = {
     "engine.reenable_disabled": False,  # BILEVEL gives up once its retired instances leave nothing to plan with
     "engine.unit_efforts": True,  # solve(..., unit_efforts=True, effort_weight=1): tamp/run.py, turtlebot_rovers/run.py
     "engine.effort_weight": 1.0,
+    # StreamInfo's default opt_gen_fn PartialInputs(unique=False): one shared '#o<k>' per stream output, refined
+    # per plan (language/stream.py: PartialInputs, StreamInstance.next_optimistic; algorithms/refinement.py)
+    "engine.optimistic_objects": "pddlstream",
     # the LLM solver returns FAILED (plan_streams.py:1837), INFEASIBLE once instantiation is exhausted (refinement.py:223)
     "protocol.llm_failure": "exhausted",
     "protocol.never_give_up": True,

@@ -11,11 +11,12 @@ from llmtamp.streams.adapters import (
     from_sampler,
     from_test,
 )
-from llmtamp.streams.info import FunctionInfo, StreamInfo
+from llmtamp.streams.info import FunctionInfo, PartialInputs, StreamInfo
 
 __all__ = [
     "StreamFn",
     "FunctionInfo",
+    "PartialInputs",
     "StreamInfo",
     "WildOutput",
     "from_callable",

@@ -1,7 +1,8 @@
 """Per-stream priors that steer ordering and effort (the reference's `stream_info`).
 
 Accepts the keyword names PDDLStream programs pass (`StreamInfo(p_success=..., overhead=..., eager=...)`,
-`FunctionInfo(opt_fn=...)`, `negate=True`); the ones whose behaviour we do not implement are refused by name.
+`FunctionInfo(opt_fn=...)`, `negate=True`, `opt_gen_fn=PartialInputs(...)`); the ones whose behaviour we do not
+implement are refused by name.
 """
 
 from __future__ import annotations
@@ -9,6 +10,30 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
+
+from llmtamp.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class PartialInputs:
+    """Which optimistic objects a stream's instances share before they are refined (PDDLStream's PartialInputs).
+
+    Under `engine.optimistic_objects = pddlstream` an instance of a stream with outputs first offers, for each
+    output parameter, one object shared by every instance of the stream that agrees on the `inputs` named here
+    (`''`: all its instances share it, `#o<k>`); a plan using it refines the instances it used to objects of their
+    own. `unique=True` skips the shared level (PDDLStream's `PartialInputs(unique=True)`).
+    """
+
+    inputs: str | tuple[str, ...] = ""  # space-separated input parameters, e.g. "?r" (or a tuple of them)
+    unique: bool = False
+
+    def __post_init__(self):
+        names = self.inputs.split() if isinstance(self.inputs, str) else self.inputs
+        if not isinstance(names, (tuple, list)) or not all(isinstance(n, str) and n.startswith("?") for n in names):
+            raise ConfigError(f"PartialInputs(inputs=...) takes '?parameter' names, got {self.inputs!r}")
+        object.__setattr__(self, "inputs", tuple(n.lower() for n in names))
+        if not isinstance(self.unique, bool):
+            raise ConfigError(f"PartialInputs(unique=...) must be true or false, got {self.unique!r}")
 
 
 @dataclass(frozen=True)
@@ -24,7 +49,10 @@ class StreamInfo:
     opt_value: float = 1.0  # optimistic value of a :function (a lower bound)
     opt_fn: Callable[..., Any] | None = None  # optimistic value of a :function from its (optimistic) inputs
     negate: bool = False  # PDDLStream's negated test; here every test that is only used negated is one
-    opt_gen_fn: Any = None  # PDDLStream's optimistic output generator: not implemented (refused)
+    # the optimistic outputs of an instance before its real call (PDDLStream's opt_gen_fn): a PartialInputs
+    # (None: PartialInputs(), PDDLStream's default), or a callable of the input values that yields lists of
+    # output tuples, each tuple one optimistic result whose values name its objects at the shared level
+    opt_gen_fn: PartialInputs | Callable[..., Any] | None = None
     simultaneous: bool = False  # accepted, no effect (PDDLStream: evaluate together with the plan's other steps)
     verbose: bool = True  # accepted, no effect
 
@@ -39,9 +67,9 @@ class StreamInfo:
             raise ValueError(f"overhead must be >= 0, got {self.overhead}")
         if self.effort is not None and not self.effort >= 0:
             raise ValueError(f"effort must be a number >= 0 (inf: never optimistic), got {self.effort}")
-        if self.opt_gen_fn is not None:
-            raise ValueError("StreamInfo(opt_gen_fn=...) is not supported: llmtamp gives every stream instance one "
-                             "optimistic output tuple")
+        if self.opt_gen_fn is not None and not isinstance(self.opt_gen_fn, PartialInputs) and not callable(self.opt_gen_fn):
+            raise ConfigError(f"StreamInfo(opt_gen_fn=...) must be a PartialInputs or a callable, got "
+                              f"{type(self.opt_gen_fn).__name__}")
 
     def optimistic_value(self, input_values: list) -> float:
         """The value a :function takes before its real evaluation."""
@@ -78,9 +106,8 @@ def as_stream_info(name: str, info: Any) -> StreamInfo:
     if effort is not None:
         kept["effort"] = float(effort)
     opt_gen = fields.pop("opt_gen_fn", None)
-    if opt_gen is not None and not _per_instance_optimism(opt_gen):
-        raise ValueError(f"stream_info[{name!r}]: opt_gen_fn={_describe(opt_gen)} is not supported: llmtamp gives every stream "
-                         "instance its own optimistic output tuple (PDDLStream's PartialInputs(unique=True))")
+    if opt_gen is not None:
+        kept["opt_gen_fn"] = _as_opt_gen_fn(name, opt_gen)
     defer = fields.pop("defer_fn", None)
     if defer is not None and not _never_defers(defer):
         raise ValueError(f"stream_info[{name!r}]: defer_fn (PDDLStream's deferred stream evaluation) is not supported")
@@ -102,15 +129,28 @@ def _describe(value: Any) -> str:
     return name if isinstance(name, str) else type(value).__name__
 
 
-def _per_instance_optimism(opt_gen: Any) -> bool:
-    """PDDLStream's PartialInputs with no partial inputs and no test: unique=True is what llmtamp does (one
-    optimistic output tuple per instance); unique=False is the default every PDDLStream info carries, read as no
-    preference. Partial inputs, a test or a custom generator are not implemented."""
+def _as_opt_gen_fn(name: str, opt_gen: Any) -> PartialInputs | Callable[..., Any]:
+    """A PDDLStream opt_gen_fn as ours: its PartialInputs (duck-typed by `inputs` and `unique`; a `test` other
+    than the always-true default is refused), or a custom generator function as it is."""
+    if isinstance(opt_gen, PartialInputs):
+        return opt_gen
     fields = vars(opt_gen) if hasattr(opt_gen, "__dict__") else {}
-    if not {"inputs", "unique", "test"} <= set(fields) or tuple(fields["inputs"]) != ():
+    if {"inputs", "unique"} <= set(fields):
+        test = fields.get("test")
+        if test is not None and not (callable(test) and _always_true(test)):
+            raise ValueError(f"stream_info[{name!r}]: PartialInputs(test=...) is not supported")
+        inputs = fields["inputs"]
+        return PartialInputs(inputs if isinstance(inputs, str) else tuple(inputs), bool(fields["unique"]))
+    if callable(opt_gen):
+        return opt_gen
+    raise ValueError(f"stream_info[{name!r}]: opt_gen_fn={_describe(opt_gen)} is neither a PartialInputs nor a callable")
+
+
+def _always_true(test: Callable[..., Any]) -> bool:
+    try:
+        return test() is True
+    except Exception:
         return False
-    test = fields["test"]
-    return callable(test) and test() is True
 
 
 def _never_defers(defer_fn: Callable[..., Any]) -> bool:
