@@ -18,6 +18,8 @@ from llmtamp.algorithms.levels import active_set
 from llmtamp.algorithms.run_state import RunState
 from llmtamp.errors import ConfigError
 from llmtamp.planners import FastDownwardPlanner
+from llmtamp.records import RunSpec
+from llmtamp.runs import execute
 from llmtamp.settings import make_settings
 from llmtamp.settings.engine import EngineSettings
 from llmtamp.streams import from_fn, from_gen_fn
@@ -132,3 +134,14 @@ def test_profiles_and_bad_values():
         PartialInputs("r")
     with pytest.raises(ConfigError, match="PartialInputs or a callable"):
         StreamInfo(opt_gen_fn=3)
+
+
+@pytest.mark.parametrize("planner", ["adaptive", "bilevel"])
+def test_the_paper_profile_refines_shared_objects_on_packing(planner):
+    """packing-3 under `paper`: every block's pose is one `#o` and its IK conf another, so the first plan needs
+    refinement; an IK instance made after the walk offers the shared conf again, and that fact must join (base
+    motions to it) at once, or the replan at the same limit found nothing and ADAPTIVE gave up."""
+    settings = make_settings("paper", {"engine.balance": "work_units"})
+    record = execute(RunSpec(planner=planner, domain="packing-3", seed=0, time_limit_s=60, settings=settings))
+    assert record.outcome == "solved", (record.outcome, record.error)
+    assert record.planner_calls > 4  # the refinements' replans on top of the four limits of the unique run

@@ -445,8 +445,15 @@ class FactStore:
                 if f not in self.evaluations:
                     self.opt_achievers.setdefault(f, []).append(r)
         for f in r.certified():
-            if f not in self.evaluations and f not in self.opt_complexity:
+            if f in self.evaluations:
+                continue
+            if f not in self.opt_complexity:
                 self.opt_complexity[f] = c
+                self._join(f)
+            elif f in self.retracted:
+                # a live achiever again: a shared object (`#o<k>`) offered by an instance made after the refined
+                # ones it stood for had retired the fact; without this it joins nothing until the next expand
+                self.retracted.pop(f)
                 self._join(f)
 
     # ---- retraction -----------------------------------------------------------------------------------------
