@@ -63,7 +63,8 @@ class EngineSettings:
     retract_stale: bool = True
     # what stands for an output not sampled yet: pddlstream shares one object per stream output (per the inputs a
     # stream's PartialInputs selects) until a plan uses it, then refines the instances it used (the reference,
-    # paper); unique gives every instance its own objects at once
+    # paper); unique gives every instance its own objects at once (llmtamp: 179 against 420 planner calls on the
+    # 7 domains, 3 seeds, and fewer LLM calls; benchmarks/RESULTS.md)
     optimistic_objects: OptimisticObjects = OptimisticObjects.UNIQUE
     success_cost: float = math.inf  # stop at the first plan cheaper than this (inf: the first plan)
     # ADAPTIVE: a skeleton's stream plan also holds the real stream results its plan rests on, bound as planned,
