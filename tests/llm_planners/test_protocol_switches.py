@@ -149,7 +149,9 @@ def test_adaptive_sends_no_refinement_text_under_paper(tmp_path):
 
 
 def test_bilevel_feedback_shows_the_failed_plan_without_the_culprit_hint_under_paper(tmp_path):
-    record = run("bilevel-direct-pddl", "blocked", fd("blocked", "bilevel"), tmp_path=tmp_path)
+    # on unique objects the first skeleton fails to bind (on paper's shared ones this run solved with no failure)
+    record = run("bilevel-direct-pddl", "blocked", fd("blocked", "bilevel"), tmp_path=tmp_path,
+                 **{"engine.optimistic_objects": "unique"})
     assert record.outcome == "solved", record.error
     told = [p for p in prompts(tmp_path, "pddl") if "could not be refined" in p]
     assert told and "The plan that failed:" in told[0] and "in the way" not in told[0]

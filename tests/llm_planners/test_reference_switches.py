@@ -7,7 +7,16 @@ from __future__ import annotations
 import json
 
 import pytest
-from test_protocol_switches import REFUSAL, _sampler, fd, run
+from test_protocol_switches import REFUSAL, _sampler, fd
+from test_protocol_switches import run as _run
+
+
+def run(*args, **overrides):
+    """A run on unique optimistic objects: these scripted dynamics (LLM calls, refinement failures, the value
+    list INTEGRATED is asked for) were written before paper took PDDLStream's shared objects (issue 22 item 1),
+    under which the refinement replans add calls and INTEGRATED's list leaves the shared `#o` values out; the
+    shared task's prompts are checked in tests/sim/test_sim_first_prompt.py."""
+    return _run(*args, **{"engine.optimistic_objects": "unique", **overrides})
 
 
 def _omit_values(answer: str) -> str:
