@@ -5,7 +5,7 @@ from __future__ import annotations
 import heapq
 import itertools
 from collections import defaultdict
-from collections.abc import Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 
 from llmtamp.pddl.model import Atom
@@ -108,7 +108,7 @@ class Instantiator:
 
     TICK_EVERY = 512  # joined bindings between two deadline checks
 
-    def __init__(self, streams: list[StreamDef], tick=None):
+    def __init__(self, streams: list[StreamDef], tick: Callable[[], None] | None = None) -> None:
         self.streams = streams
         self.tick = tick  # called now and then while joining (the run's deadline check); may raise
         self._joined = 0
@@ -128,7 +128,7 @@ class Instantiator:
         out = [self._instance(s, (), 0) for s in self.streams if not s.domain]
         return [i for i in out if i is not None]
 
-    def add_fact(self, fact: Fact, complexity_of, with_outputs: bool = True) -> list[StreamInstance]:
+    def add_fact(self, fact: Fact, complexity_of: Callable[[Fact], int], with_outputs: bool = True) -> list[StreamInstance]:
         """Register `fact` with the streams without outputs, and with the others too if `with_outputs`; returns
         the instances it completes (new ones only)."""
         joined = self.facts.get(fact)  # None: not yet; False: with the streams without outputs; True: all
@@ -192,7 +192,7 @@ class Instantiator:
     def _join(self, stream: StreamDef, fixed: int, binding: dict[str, str],
               extra: dict[tuple[str, int], list[dict[str, str]]] | None = None) -> Iterator[dict[str, str]]:
         """The full bindings of `stream`'s domain with atom `fixed` bound, from the seen facts (and `extra`)."""
-        def candidates(i: int):
+        def candidates(i: int) -> Iterable[dict[str, str]]:
             seen = self.seen[(stream.name, i)].values()
             more = extra.get((stream.name, i), ()) if extra else ()
             return itertools.chain(seen, more) if more else seen
@@ -201,7 +201,7 @@ class Instantiator:
         # most constrained first: fewest seen facts
         others.sort(key=lambda i: len(self.seen[(stream.name, i)]) + (len(extra.get((stream.name, i), ())) if extra else 0))
 
-        def rec(k: int, b: dict[str, str]):
+        def rec(k: int, b: dict[str, str]) -> Iterator[dict[str, str]]:
             if k == len(others):
                 yield b
                 return

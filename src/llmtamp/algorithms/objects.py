@@ -44,7 +44,7 @@ class ObjectTable:
             self._by_key[self._key(value)] = name
 
     @staticmethod
-    def _key(value: Any):
+    def _key(value: Any) -> tuple:
         if isinstance(value, str):
             return ("str", value.lower())
         try:

@@ -27,7 +27,7 @@ from llmtamp.pddl.model import AddEffect, And, AndEffect, Atom, DelEffect, Domai
 from llmtamp.pddl.parser import parse_domain
 from llmtamp.pddl.walk import effect_leaves, formula_nodes, map_effect
 from llmtamp.streams.adapters import StreamFn, from_callable
-from llmtamp.streams.definitions import StreamDef
+from llmtamp.streams.definitions import StreamDef, StreamFile
 from llmtamp.streams.info import PartialInputs, StreamInfo
 from llmtamp.streams.parser import check_arities, parse_stream_files
 
@@ -91,7 +91,7 @@ def fluent_predicates(domain: Domain) -> set[str]:
 
 
 # ---- stages ---------------------------------------------------------------------------------------------------
-def _parse(problem: Any):
+def _parse(problem: Any) -> tuple[Domain, StreamFile]:
     """The stream files, then the domain (as PDDLStream reads a program: predicates only the stream files use,
     and functions they define, need no declaration in the domain), each read once."""
     stream_file = parse_stream_files(problem.stream_pddl)

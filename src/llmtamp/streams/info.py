@@ -27,7 +27,7 @@ class PartialInputs:
     inputs: str | tuple[str, ...] = ""  # space-separated input parameters, e.g. "?r" (or a tuple of them)
     unique: bool = False
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         names = self.inputs.split() if isinstance(self.inputs, str) else self.inputs
         if not isinstance(names, (tuple, list)) or not all(isinstance(n, str) and n.startswith("?") for n in names):
             raise ConfigError(f"PartialInputs(inputs=...) takes '?parameter' names, got {self.inputs!r}")
@@ -56,7 +56,7 @@ class StreamInfo:
     simultaneous: bool = False  # accepted, no effect (PDDLStream: evaluate together with the plan's other steps)
     verbose: bool = True  # accepted, no effect
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if self.p_success is None:
             object.__setattr__(self, "p_success", 1.0 - 1e-6)  # PDDLStream's "unknown"
         if self.overhead is None:
