@@ -27,7 +27,7 @@ def finish(record: RunRecord, spec: RunSpec) -> RunRecord:
     # the store resumes by RunRecord.key(), so the record's key fields are the spec's (RunSpec.key())
     record.planner, record.domain, record.model, record.seed = spec.key()
     record.base, record.llm, record.mode, record.k = spec.planner.base, spec.planner.llm, spec.planner.mode, spec.domain.k
-    record.time_limit_s = spec.time_limit_s
+    record.time_limit_s, record.clock = spec.time_limit_s, spec.clock
     record.profile, record.settings_json = spec.settings.profile, json.dumps(spec.settings.as_flat_dict())
     record.code_version = code_version()
     outcomes.within_limit(record, spec.time_limit_s)

@@ -21,8 +21,10 @@ if TYPE_CHECKING:
 # (docs/PROTOCOL.md): sampler refusals are sampling failures (`sample_fail_refused`), MODEL has counters of its
 # own, INTEGRATED counts the LLM values used and rejected, refinement feedback to the LLM is counted,
 # `samples_used` counts pose and configuration samples only (the reference's num_samples_used), and the outcome
-# `invalid_abstraction` exists. The analysis reads stores of every version (analysis/load.py).
-SCHEMA_VERSION = 3
+# `invalid_abstraction` exists. 4: the run's `clock` (llm.clock: `virtual` runs counted simulated LLM latency
+# without waiting it; stores before the column ran on the wall clock, `real`). The analysis reads stores of every
+# version (analysis/load.py).
+SCHEMA_VERSION = 4
 OUTCOMES = names(Outcome)
 TOKEN_ROLES = names(Role)
 TOKEN_KINDS = ("input", "thinking", "output")
@@ -95,7 +97,9 @@ class RunRecord:
     # outcome
     outcome: str = "error"
     error: str = ""
-    # times (run_time_s is wall time including LLM latency: the paper's measure)
+    # times (run_time_s is wall time including LLM latency: the paper's measure; on the virtual clock the
+    # simulated latency counts in place of the wait, see `clock`)
+    clock: str = "real"  # the run's clock: real, or virtual (RunSpec.clock)
     run_time_s: float = 0.0
     search_time_s: float = 0.0
     sampling_time_s: float = 0.0
@@ -200,6 +204,11 @@ class RunSpec:
             object.__setattr__(self, "planner", PlannerId.parse(self.planner))
         if isinstance(self.domain, str):
             object.__setattr__(self, "domain", DomainId.parse(self.domain))
+
+    @property
+    def clock(self) -> str:
+        """The clock the run runs on: llm.clock for an LLM planner; planners without an LLM run on the wall clock."""
+        return str(self.settings.llm.clock) if self.planner.uses_llm else "real"
 
     @property
     def label(self) -> str:

@@ -2,9 +2,9 @@
 RunSpec, execute`) call `execute`, the harness its default run function `llmtamp.runs:run`; both run here.
 
 `run(spec)`: take the planner and domain identities the spec holds (parsed where the names entered: the CLI, the
-sweep spec, RunSpec itself); take the run's deadline on the monotonic clock; build the domain instance once
-(`domains.make_domain`); wire the LLM components (`llm_planners.factory.open_context` -> LlmContext, then
-`factory.wire`); call `llmtamp.solve` with the spec's engine settings; replay the plan in the domain's
+sweep spec, RunSpec itself); take the run's deadline on its time base (`timebase`: the monotonic clock plus the
+simulated LLM latency a virtual clock adds); build the domain instance once (`domains.make_domain`); wire the
+LLM components (`llm_planners.factory.open_context` -> LlmContext, then `factory.wire`); call `llmtamp.solve` with the spec's engine settings; replay the plan in the domain's
 ground-truth simulator (a plan that fails there is `invalid_plan`, never `solved`). Errors that end a run are
 typed (`errors.RunEndingError` for provider failures and token limits, any other `LlmTampError`) and propagate
 to this one place; `outcomes.py` turns them, and everything else, into the outcome.
@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import json
 import resource
-import time
 from contextlib import nullcontext
 from pathlib import Path
 from typing import Any, Callable
@@ -28,7 +27,7 @@ from typing import Any, Callable
 import llmtamp.domains.blocked  # noqa: F401
 import llmtamp.domains.packing  # noqa: F401
 import llmtamp.domains.rovers  # noqa: F401
-from llmtamp import outcomes
+from llmtamp import outcomes, timebase
 from llmtamp.algorithms.api import solve
 from llmtamp.algorithms.instrumentation import Stats
 from llmtamp.domains import make_domain
@@ -111,15 +110,15 @@ def _lifecycle(spec: RunSpec, record: RunRecord, planners: PlannerPool,
         _clear_previous(artifacts)
     heartbeat = Heartbeat.for_spec(spec)
     llm: LlmContext | None = None
-    t0 = time.perf_counter()
-    deadline = time.monotonic() + spec.time_limit_s  # replaced once the scene is built
+    t0 = timebase.perf_counter()
+    deadline = timebase.monotonic() + spec.time_limit_s  # replaced once the scene is built
     sample_streams: tuple[str, ...] = ()
 
     def progress(stats: Stats) -> None:
         _fill_stats(record, stats, sample_streams)
         if llm is not None:
             llm.fill(record)
-        record.run_time_s = time.perf_counter() - t0
+        record.run_time_s = timebase.perf_counter() - t0
         heartbeat.beat(record)
         if on_progress is not None:
             on_progress(stats, record)
@@ -130,10 +129,10 @@ def _lifecycle(spec: RunSpec, record: RunRecord, planners: PlannerPool,
         if artifacts and spec.pictures:
             domain.render(artifacts / "scene.png")
         # the clock measures planning, as the paper's run time does: scene generation is not part of it, nor
-        # of the limit. The run's own deadline on the monotonic clock: LLM components stop calling (and local
+        # of the limit. The run's own deadline on its time base: LLM components stop calling (and local
         # models stop evaluating) before the harness's hard kill at the limit plus its grace
-        t0 = time.perf_counter()
-        deadline = time.monotonic() + spec.time_limit_s
+        t0 = timebase.perf_counter()
+        deadline = timebase.monotonic() + spec.time_limit_s
         problem, planner, overrides, stream_info = domain.problem, None, None, domain.stream_info
         if pid.uses_llm:
             from llmtamp.llm_planners.factory import open_context, wire
@@ -143,7 +142,7 @@ def _lifecycle(spec: RunSpec, record: RunRecord, planners: PlannerPool,
             problem = llm.problem or problem
             planner, overrides = llm.task_planner, llm.stream_overrides
             stream_info = llm.stream_info if llm.stream_info is not None else stream_info
-        remaining = spec.time_limit_s - (time.perf_counter() - t0)  # LLM set-up (MODEL design) is planning time
+        remaining = spec.time_limit_s - (timebase.perf_counter() - t0)  # LLM set-up (MODEL design) is planning time
         solution = solve(
             problem, algorithm=pid.base, max_time=max(remaining, 0.01), seed=spec.seed, planner=planner,
             stream_info=stream_info, stream_overrides=overrides,
@@ -162,20 +161,20 @@ def _lifecycle(spec: RunSpec, record: RunRecord, planners: PlannerPool,
             sim = domain.simulate(solution.plan)
             record.valid = bool(sim.valid)
             outcomes.replayed(record, record.valid, sim.message)
-            record.run_time_s = time.perf_counter() - t0  # pictures below are not planning time
+            record.run_time_s = timebase.perf_counter() - t0  # pictures below are not planning time
             if artifacts and spec.pictures:
                 domain.render(artifacts / "plan.png", solution.plan)
                 domain.render_gif(artifacts / "plan.gif", solution.plan)
     except LlmTampError as exc:
         # a provider call cut off by the run's own deadline counts as the run running out of time
-        outcomes.ended_by(record, exc, out_of_time=time.monotonic() >= deadline - 0.01 * spec.time_limit_s,
+        outcomes.ended_by(record, exc, out_of_time=timebase.monotonic() >= deadline - 0.01 * spec.time_limit_s,
                           quota_is_token_limit=spec.settings.protocol.quota_error == "token_limit")
     finally:
         if llm is not None:
             llm.fill(record)
             llm.close()
     if not record.run_time_s or record.outcome not in ("solved", "invalid_plan"):
-        record.run_time_s = time.perf_counter() - t0
+        record.run_time_s = timebase.perf_counter() - t0
 
 
 def _no_abstraction(llm: LlmContext) -> bool:

@@ -61,6 +61,14 @@ class TokenProtocol(StrEnum):
     PATIENT = "patient"
 
 
+class LlmClock(StrEnum):
+    """What a run's clock counts of an LLM answer: REAL, the time it took; VIRTUAL, the latency a simulated model
+    drew, added without waiting it (llmtamp.timebase)."""
+
+    REAL = "real"
+    VIRTUAL = "virtual"
+
+
 class Outcome(StrEnum):
     """How a run ended (DESIGN.md run record)."""
 

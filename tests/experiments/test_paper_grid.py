@@ -71,3 +71,19 @@ def test_a_variant_grid_repeats_runs_under_another_label(tmp_path):
     assert [r.key() for r in runs] == [("adaptive", "blocked", "none", 0), ("adaptive", "blocked", "none", 1),
                                        ("adaptive@ratio=2", "blocked", "none", 0), ("adaptive@ratio=2", "blocked", "none", 1)]
     assert len({r.run_id for r in runs}) == 4 and json.loads(runs[2].to_json())["variant"] == "ratio=2"
+
+
+def test_the_replica_runs_the_references_cells_on_the_calibrated_model_and_the_virtual_clock():
+    """configs/paper-replica.toml: the paper's Gemini 2.5 Flash cells (99: what import-reference reads), 50 seeds,
+    the paper profile, the calibrated simulated model, the virtual clock; the small companion the same on 2 seeds."""
+    paper = {(r.planner.name, r.domain.name) for r in load_spec(CONFIGS / "paper.toml").runs()
+             if r.model in ("none", "gemini:gemini-2.5-flash")}
+    assert len(paper) == 99
+    for name, seeds in (("paper-replica.toml", 50), ("paper-replica-small.toml", 2)):
+        spec = load_spec(CONFIGS / name)
+        runs = spec.runs()
+        assert {(r.planner.name, r.domain.name) for r in runs} == paper and len(runs) == 99 * seeds
+        assert {r.seed for r in runs} == set(range(seeds)) and spec.workers == 2
+        llm = [r for r in runs if r.planner.uses_llm]
+        assert {r.model for r in llm} == {"sim:gemini-2.5-flash"} and {r.clock for r in llm} == {"virtual"}
+        assert {r.settings.profile for r in runs} == {"paper"} and {r.time_limit_s for r in runs} == {300}

@@ -70,6 +70,28 @@ def test_cells_pool_the_rows_of_their_component_and_the_pddl_poses_rows_give_no_
     assert thinking.latency_p10 < thinking.latency_p50 < thinking.latency_p90
 
 
+def _no_plan_rate(rows: list[dict[str, str]], component: str) -> float:
+    return sum(int(r["num_no_plans_returned"]) for r in rows) / sum(int(r[f"{component}_answers"]) for r in rows)
+
+
+def test_the_refusal_rate_comes_from_bilevel_rows_where_every_task_has_a_plan():
+    rows = _table()
+    # ADAPTIVE's rows hold its structural no-plan answers (about two per packing run, whatever the mode); BILEVEL's
+    # optimistic tasks always have a plan, so its rows count refusals alone, and the cell's p_refuse is their rate
+    for component, mode, domain in (("pddl", "direct", "packing-4"), ("integrated", "thinking", "blocked")):
+        suffix = r"(\+poses)?" if component == "pddl" else ""
+        bilevel = [r for r in rows if r["domain"] == domain and re.fullmatch(rf"bilevel-{mode}-{component}{suffix}", r["planner"])]
+        adaptive = [r for r in rows if r["domain"] == domain and re.fullmatch(rf"adaptive-{mode}-{component}{suffix}", r["planner"])]
+        c = calibration.cell(NAME, component, mode, domain)
+        assert c.rates["p_refuse"] == pytest.approx(_no_plan_rate(bilevel, component))
+        assert c.rates["p_refuse"] < _no_plan_rate(adaptive, component) / 4 < c.frequencies["p_refuse"]
+    # rovers has no BILEVEL rows: the BILEVEL rate of the component and mode over every domain
+    every = [r for r in rows if re.fullmatch(r"bilevel-thinking-pddl(\+poses)?", r["planner"])]
+    assert calibration.cell(NAME, "pddl", "thinking", "rovers-3").rates["p_refuse"] == pytest.approx(_no_plan_rate(every, "pddl"))
+    assert calibration.cell(NAME, "sampling", "direct", "rovers-2").rates["p_refuse"] == pytest.approx(
+        calibration.cell(NAME, "sampling", "direct", "rovers-2").frequencies["p_refuse"])  # samplers: their own rows
+
+
 def test_drawn_latencies_have_the_cells_percentiles():
     c = calibration.cell(NAME, "sampling", "thinking", "rovers-2")
     rng = random.Random(1)
@@ -109,8 +131,10 @@ def test_a_long_run_of_pddl_answers_reproduces_the_tables_frequencies(planners):
     for seed in range(n):
         text = respond(f"sim:{NAME}@blocked", "direct", seed, messages, planners).text
         kinds[check_plan_answer(text, set(task.ground), task.domain, task.problem).kind] += 1
-    f = c.frequencies
-    want = [f["p_refuse"], f["p_invalid"], f["p_precondition"]]
+    f, refuse = c.frequencies, c.rates["p_refuse"]
+    # refusals at the BILEVEL rate; the answers with a plan at the table's kinds per answer with a plan
+    planned = 1 - f["p_refuse"]
+    want = [refuse, (1 - refuse) * f["p_invalid"] / planned, (1 - refuse) * f["p_precondition"] / planned]
     expected = [n * p for p in want] + [n * (1 - sum(want))]
     got = [kinds["no_plan"], kinds["invalid_action"], kinds["precondition"], kinds["ok"]]
     assert stats.chisquare(got, expected).pvalue > P_MIN, (got, expected)

@@ -8,6 +8,7 @@ import time
 from urllib.parse import urlparse
 
 import pytest
+from test_sim_calibration import PDDL_SYSTEM, PDDL_USER
 
 from llmtamp.errors import ConfigError, ProviderError
 from llmtamp.llm import open_model
@@ -86,6 +87,36 @@ def test_openai_backend_reads_usage_mode_and_latency(sim_url):
     assert time.perf_counter() - start >= 0.3
     assert reply.usage.input > 0 and reply.usage.output > 0 and reply.response_id.startswith("chatcmpl-sim-")
     model.close()
+
+
+REFUSING = "openai:sim:p_refuse=0.5"
+
+
+def _asks(sim_url: str, times: int) -> list[str]:
+    """The answers to one prompt asked `times` times in fresh chats of one model (as a planner re-asks a level)."""
+    model = open_model(REFUSING, base_url=sim_url + "/v1", reasoning=True)
+    try:
+        return [model.start_chat(PDDL_SYSTEM, seed=4).send(PDDL_USER).text for _ in range(times)]
+    finally:
+        model.close()
+
+
+def test_a_prompt_asked_again_draws_a_fresh_answer_and_replays_the_same_ones(sim_url):
+    answers = _asks(sim_url, 12)
+    refused = ["--Plan--:" not in a for a in answers]
+    assert any(refused) and not all(refused), refused  # a refused prompt is not refused forever
+    assert _asks(sim_url, 12) == answers  # the same seed replays the same answers, in order
+
+
+def test_a_first_ask_draws_as_before_repeats_counted(planners):
+    messages = [{"role": "system", "content": PDDL_SYSTEM}, {"role": "user", "content": PDDL_USER}]
+    first = [respond("sim:p_refuse=0.5,p_invalid=0.5", "direct", seed, messages, planners).text for seed in range(8)]
+    again = [respond("sim:p_refuse=0.5,p_invalid=0.5", "direct", seed, messages, planners, repeat=0).text
+             for seed in range(8)]
+    assert first == again
+    repeats = {respond("sim:p_refuse=0.5,p_invalid=0.5", "direct", 0, messages, planners, repeat=r).text
+               for r in range(8)}
+    assert len(repeats) > 1
 
 
 def test_error_model_names():

@@ -20,8 +20,8 @@ from __future__ import annotations
 import heapq
 import itertools
 import math
-import time
 
+from llmtamp import timebase
 from llmtamp.algorithms.bindings import Binding, Skeleton, finish
 from llmtamp.algorithms.feedback import refinement_failure, tell_planner
 from llmtamp.algorithms.levels import active_set, pending_beyond
@@ -175,10 +175,10 @@ class SkeletonQueue:
             self.state.clock.check()
             _, _, b = heapq.heappop(self.heap)
             calls, created = self.state.stats.stream_evaluations, self.state.facts.instantiator.created
-            t0 = time.perf_counter()
+            t0 = timebase.perf_counter()
             cand = self.process(b, resample_planned)
             if self.wall_clock:
-                self.sample_units += time.perf_counter() - t0
+                self.sample_units += timebase.perf_counter() - t0
             else:
                 self.sample_units += (BOOKKEEPING_UNITS + CALL_UNITS * (self.state.stats.stream_evaluations - calls)
                                       + INSTANCE_UNITS * (self.state.facts.instantiator.created - created))

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import contextlib
 import math
-import time
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
+from llmtamp import timebase
 from llmtamp.algorithms.instrumentation import Stats
 from llmtamp.settings import RunSettings
 from llmtamp.settings.engine import EngineSettings
@@ -151,7 +151,7 @@ def _solve(problem, algorithm, max_time, seed, planner, stream_info, event_log, 
     from llmtamp.algorithms.registry import RUNNERS
     from llmtamp.algorithms.run_state import RunState
 
-    t_start = time.perf_counter()
+    t_start = timebase.perf_counter()
     events = event_log if isinstance(event_log, EventLog) else EventLog(event_log)
     try:
         state = RunState(problem, planner=planner, engine=engine, stream_info=stream_info, max_time=max_time,
@@ -160,7 +160,7 @@ def _solve(problem, algorithm, max_time, seed, planner, stream_info, event_log, 
         events.emit("end", reason="timeout")
         if not isinstance(event_log, EventLog):
             events.close()
-        return Solution(None, math.inf, [], {"run_time_s": time.perf_counter() - t_start, "algorithm": algorithm, "seed": seed}, "timeout")
+        return Solution(None, math.inf, [], {"run_time_s": timebase.perf_counter() - t_start, "algorithm": algorithm, "seed": seed}, "timeout")
     planner.attach(state)  # planners that need the run's objects and values (LLM planners)
     events.emit("start", algorithm=algorithm, seed=seed, negated_tests=sorted(state.task.negated))
     reason = "gave_up"

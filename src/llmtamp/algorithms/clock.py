@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import math
-import time
+
+from llmtamp import timebase
 
 
 class Deadline(Exception):
@@ -14,11 +15,11 @@ class Clock:
     """Started when the run starts (before the task is compiled: compiling and instantiating count too)."""
 
     def __init__(self, max_time: float = math.inf):
-        self.start = time.perf_counter()
+        self.start = timebase.perf_counter()
         self.max_time = max_time
 
     def elapsed(self) -> float:
-        return time.perf_counter() - self.start
+        return timebase.perf_counter() - self.start
 
     def remaining(self) -> float:
         return self.max_time - self.elapsed()

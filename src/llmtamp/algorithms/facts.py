@@ -18,6 +18,7 @@ import math
 import time
 from typing import Any, Callable
 
+from llmtamp import timebase
 from llmtamp.algorithms.clock import Clock, Deadline
 from llmtamp.algorithms.compile import failed_predicate
 from llmtamp.algorithms.instances import Fact, Instantiator, StreamInstance, StreamResult
@@ -172,7 +173,7 @@ class FactStore:
         """A cost function on real inputs; one that fails or is negative makes its instance fail (no action
         may use it), reported as a stream error, not a dead run."""
         values = [self.table.value(n) for n in inst.inputs]
-        t0 = time.perf_counter()
+        t0 = timebase.perf_counter()
         error = None
         try:
             raw = call_user(self.task.fns[inst.stream.name], *values)
@@ -187,7 +188,7 @@ class FactStore:
             raise  # a provider failure or limit ends the run, wherever the LLM was called from
         except Exception as exc:  # a user function failing must not crash the run
             error = f"{type(exc).__name__}: {exc}"
-        self.stats.sampling_time_s += time.perf_counter() - t0
+        self.stats.sampling_time_s += timebase.perf_counter() - t0
         if error is not None:
             self._stream_error(inst.stream.name, inst.inputs, error, "function_error")
             value = math.inf
@@ -446,7 +447,7 @@ class FactStore:
         s = inst.stream
         values = [self.table.value(n) for n in inst.inputs]
         fn = self.task.fns[s.name]  # every stream but a rule has a callable (task._bind_callables)
-        t0 = time.perf_counter()
+        t0 = timebase.perf_counter()
         error = None
         batch: Any = []
         try:
@@ -470,7 +471,7 @@ class FactStore:
             error = f"{type(exc).__name__}: {exc}"
             inst.enumerated = True
             self._stream_error(s.name, inst.inputs, error)
-        dt = time.perf_counter() - t0
+        dt = timebase.perf_counter() - t0
         wild: list = []
         if isinstance(batch, WildOutput):
             batch, wild = list(batch.values or []), list(batch.facts or [])

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import json
-import time
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+from llmtamp import timebase
 
 
 @dataclass
@@ -42,7 +42,7 @@ class EventLog:
 
     def __init__(self, path: str | Path | None = None, start: float | None = None):
         self.path = Path(path) if path else None
-        self.start = start if start is not None else time.perf_counter()
+        self.start = start if start is not None else timebase.perf_counter()
         self._fh = open(self.path, "a", encoding="utf-8") if self.path else None
         self.counts: Counter = Counter()
 
@@ -50,7 +50,7 @@ class EventLog:
         self.counts[kind] += 1
         if self._fh is None:
             return
-        record = {"t": round(time.perf_counter() - self.start, 6), "event": kind}
+        record = {"t": round(timebase.perf_counter() - self.start, 6), "event": kind}
         record.update(data)
         self._fh.write(json.dumps(record, default=str) + "\n")
         self._fh.flush()

@@ -11,9 +11,9 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
-import time
 from typing import Any, Callable
 
+from llmtamp import timebase
 from llmtamp.algorithms.clock import Clock
 from llmtamp.algorithms.effort import ActionEffort
 from llmtamp.algorithms.facts import FactStore
@@ -85,7 +85,7 @@ class RunState:
         """One planner call; for an optimistic task (`active`) with an effort_weight, a planner that takes
         `action_costs` (Fast Downward) charges each ground action its stream effort too (effort.py)."""
         self.clock.check()
-        t0 = time.perf_counter()
+        t0 = timebase.perf_counter()
         domain = domain or self.facts.domain
         extra: dict[str, Any] = {}
         if self.effort_weight and active is not None and self.planner.takes_action_costs:
@@ -93,7 +93,7 @@ class RunState:
         result = self.planner.solve(domain, problem, time_limit=max(self.clock.remaining(), 0.01), **extra)
         self.stats.planner_calls += 1
         self.stats.planner_outcomes[result.outcome] += 1
-        self.stats.search_time_s += time.perf_counter() - t0
+        self.stats.search_time_s += timebase.perf_counter() - t0
         if self.progress is not None:
             self.progress(self.stats)
         self.events.emit(

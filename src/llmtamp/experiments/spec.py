@@ -215,15 +215,21 @@ def _absolute_script(model: str, base: Path) -> str:
 
 def check_runnable(spec: SweepSpec) -> None:
     """What only the environment can say, checked before any run (a ConfigError naming the key):
-    every model can be opened (scripted files read and valid, API keys set, local models present), and
-    every domain's scene can be built for its grid's first seed (e.g. packing-99 does not fit the table)."""
+    every model can be opened (scripted files read and valid, API keys set, local models present) and runs on its
+    grid's clock (llm.clock = virtual needs a simulated model), and every domain's scene can be built for its
+    grid's first seed (e.g. packing-99 does not fit the table)."""
     from llmtamp.domains import make_domain
     from llmtamp.llm.models import check_model
+    from llmtamp.llm_planners.factory import check_clock
 
     checked: set = set()
     for gi, grid in enumerate(spec.grids):
         where = f"{spec.source}: grid[{gi}]."
         for model in grid.models if any(p.uses_llm for p in grid.planners) else []:
+            try:
+                check_clock(str(grid.settings.llm.clock), model)  # the grid's own settings: checked per grid
+            except ConfigError as exc:
+                raise ConfigError(f"{where}models: {exc}") from None
             if model in checked:
                 continue
             checked.add(model)

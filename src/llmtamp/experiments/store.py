@@ -27,6 +27,9 @@ from llmtamp.records import SCHEMA_VERSION, RunKey, RunRecord, RunSpec, columns
 
 _KEY_MATCH = " AND ".join(f"{c} = ?" for c in RunKey._fields)  # the run key's columns in SQL
 _SQL_TYPES = {"str": "TEXT", "int": "INTEGER", "float": "REAL", "bool": "INTEGER", "float | None": "REAL"}
+# columns a later schema added, with the value the runs of a store without them had: such a store is read as if it
+# held them, and opening it to write adds them (a sweep resumes an older store rather than refusing it)
+ADDED_COLUMNS = {"clock": "'real'"}  # schema 4: every run before it ran on the wall clock
 
 
 def column_types() -> dict[str, str]:
@@ -95,6 +98,7 @@ class ResultsStore:
                     self._check_integrity()  # before any write: a corrupt file is refused, never rewritten
                     if not readonly:
                         self._check_text()
+                        self._upgrade()
                 if not readonly:
                     self.conn.execute("PRAGMA journal_mode=WAL")
                     self.conn.execute("PRAGMA synchronous=FULL")  # per connection: a committed run survives power loss
@@ -170,7 +174,8 @@ class ResultsStore:
             yield
 
     def _check_columns(self, missing_ok: bool) -> bool:
-        """True if the file already holds a store of this schema; refuses (never touches) anything else."""
+        """True if the file already holds a store of this schema, or of an older one that lacks only some
+        ADDED_COLUMNS (`_upgrade` adds them); refuses (never touches) anything else."""
         try:
             have = [r[1] for r in self.conn.execute("PRAGMA table_info(runs)")]
         except sqlite3.DatabaseError as exc:
@@ -183,12 +188,21 @@ class ResultsStore:
             self.conn.close()
             held = f"; it holds other tables ({', '.join(others[:5])}) and was left untouched" if others else ""
             raise ConfigError(f"{self.path}: not a results store (no 'runs' table){held}")
-        if have != columns():
-            missing, extra = sorted(set(columns()) - set(have)), sorted(set(have) - set(columns()))
+        missing, extra = sorted(set(columns()) - set(have)), sorted(set(have) - set(columns()))
+        if extra or not set(missing) <= set(ADDED_COLUMNS):
             self.conn.close()
             raise ConfigError(f"{self.path}: runs table does not match this version's record "
                               f"(missing {missing}, unexpected {extra})")
         return True
+
+    def _upgrade(self) -> None:
+        """Add the ADDED_COLUMNS an older store lacks, each holding the value its runs had."""
+        types = column_types()
+        with self._transaction():  # read inside the write lock: another process may have added them meanwhile
+            have = {r[1] for r in self.conn.execute("PRAGMA table_info(runs)")}
+            for name in [c for c in ADDED_COLUMNS if c not in have]:
+                self.conn.execute(f'ALTER TABLE runs ADD COLUMN "{name}" {_SQL_TYPES[types[name]]} '
+                                  f"NOT NULL DEFAULT {ADDED_COLUMNS[name]}")
 
     # writing (driver only)
 

@@ -10,12 +10,16 @@ happens here, identically for all providers.
 from __future__ import annotations
 
 import abc
+import dataclasses
 import logging
 import re
+import threading
 import time
+from collections import Counter
 from pathlib import Path
 from typing import Any, Callable, Protocol
 
+from llmtamp import timebase
 from llmtamp.errors import ConfigError, ProviderError, TokenLimitError
 from llmtamp.llm.accounting import TokenLedger
 from llmtamp.llm.cache import ResponseCache
@@ -50,9 +54,13 @@ class EngineModel(abc.ABC):
     """Base of all backends; implements the ChatModel protocol (backends supply the two abstract hooks)."""
 
     provider = ""
-    # The run's end on time.monotonic(), set by the run: no call starts after it, no retry waits past it,
+    # The run's end on timebase.monotonic(), set by the run: no call starts after it, no retry waits past it,
     # HTTP timeouts are cut to the time left and in-process models stop evaluating at it. None: no deadline.
     deadline: float | None = None
+    # The run's clock (llm.clock), set by the run: "virtual" only for a simulated model, whose backend then adds
+    # each answer's drawn latency to the time base instead of waiting it (timebase.py); a replayed answer adds
+    # its recorded latency the same way.
+    clock: str = "real"
     # Where every chat rewrites its transcript after each message (set by the run), so a killed run keeps them.
     transcript_dir: Path | None = None
 
@@ -66,7 +74,7 @@ class EngineModel(abc.ABC):
         rate_limiter: RateLimiter | None = None,
         ledger: TokenLedger | None = None,
         retry: RetryPolicy | None = None,
-        clock: Callable[[], float] = time.monotonic,
+        clock: Callable[[], float] = timebase.monotonic,
     ):
         self.model = model
         self.spec = f"{self.provider}:{model}"
@@ -77,6 +85,8 @@ class EngineModel(abc.ABC):
         self.ledger = ledger if ledger is not None else TokenLedger()
         self.retry = retry if retry is not None else RetryPolicy()
         self.chats: list[EngineChat] = []
+        self._asked: Counter[str] = Counter()  # request key -> how often it was asked (Request.repeat)
+        self._asked_lock = threading.Lock()
         install_log_filter()
 
     # --- backend hooks -------------------------------------------------------------------------
@@ -130,7 +140,7 @@ class EngineModel(abc.ABC):
         """A backend's per-request timeout cut to the run's time left; ProviderError `timeout` when none is left."""
         if self.deadline is None:
             return timeout_s
-        left = self.deadline - time.monotonic()
+        left = self.deadline - timebase.monotonic()
         if left <= 0:
             raise ProviderError("timeout", "the run's time is up; no request sent")
         return min(timeout_s, left)
@@ -153,7 +163,7 @@ class EngineModel(abc.ABC):
 
     def _acquire(self, tokens: int) -> float:
         """Wait for the shared rate limiter, at most until the run's deadline."""
-        left = None if self.deadline is None else max(0.0, self.deadline - time.monotonic())
+        left = None if self.deadline is None else max(0.0, self.deadline - timebase.monotonic())
         if self.rate_limiter is None:
             return 0.0
         try:
@@ -161,8 +171,27 @@ class EngineModel(abc.ABC):
         except TimeoutError as exc:
             raise ProviderError("timeout", f"the run's time ran out waiting for the rate limit ({exc})") from None
 
+    @property
+    def simulated(self) -> bool:
+        """A model of the simulated LLM (llmtamp.sim, behind the `openai:` backend): its answer is a pure function
+        of the request, so a request asked again must say so (`_numbered`) to get a fresh draw."""
+        return self.model.startswith("sim:")
+
+    def _numbered(self, request: Request) -> Request:
+        """`request` with its repeat: how many times this model asked the same request before (a sampler asking
+        again, a planner re-asking a refused prompt; a call that failed counts too), so that a simulated model
+        draws a fresh answer for each, the same ones on every replay of the run's seed, and a cache keeps each."""
+        if not self.simulated:  # a real model answers afresh anyway, and an `auto` cache reuses its first answer
+            return request
+        key = request.key()
+        with self._asked_lock:
+            repeat = self._asked[key]
+            self._asked[key] += 1
+        return dataclasses.replace(request, repeat=repeat) if repeat else request
+
     def answer(self, request: Request, role: str) -> Reply:
         """Answer a request through the cache, limiter, retries and emulated limits; account it."""
+        request = self._numbered(request)
         cache = self.cache if self.cache is not None and self.cache.mode != "off" else None
         hit = cache.get(request) if cache is not None else None
         if cache is not None and cache.mode == "replay" and hit is None:
@@ -174,7 +203,11 @@ class EngineModel(abc.ABC):
         if hit is not None:
             completion, latency, quota_wait = hit
             wall = time.perf_counter() - start
-            self.window.advance(latency + quota_wait - wall)  # emulated time passes as it did when recorded
+            if self.clock == "virtual":  # the run's time passes as it did when recorded (the window reads it too)
+                timebase.advance(latency - wall)
+                self.window.advance(quota_wait)
+            else:
+                self.window.advance(latency + quota_wait - wall)  # emulated time passes as it did when recorded
         else:
             self.request_timeout(0.0)  # raises once the run's time is up
             reserved = estimate_tokens(request.text_chars())

@@ -14,10 +14,10 @@ import importlib.util
 import logging
 import os
 import threading
-import time
 from pathlib import Path
 from typing import Any
 
+from llmtamp import timebase
 from llmtamp.errors import ConfigError, ProviderError, TokenLimitError
 from llmtamp.llm.base import EngineModel, split_thoughts
 from llmtamp.llm.types import ChatOptions, Completion, Request, Usage
@@ -107,7 +107,7 @@ class LocalModel(EngineModel):
         import llama_cpp
 
         def past_deadline(_data) -> bool:
-            return self.deadline is not None and time.monotonic() >= self.deadline
+            return self.deadline is not None and timebase.monotonic() >= self.deadline
 
         self._abort = llama_cpp.ggml_abort_callback(past_deadline)  # kept: the C side holds only a pointer
         llama_cpp.llama_set_abort_callback(self._llama._ctx.ctx, self._abort, None)
@@ -131,7 +131,7 @@ class LocalModel(EngineModel):
             try:
                 resp = llama.create_chat_completion(**kwargs)
             except RuntimeError as exc:  # llama_decode returned an error: aborted at the deadline, or failed
-                if self.deadline is not None and time.monotonic() >= self.deadline:
+                if self.deadline is not None and timebase.monotonic() >= self.deadline:
                     raise ProviderError("timeout", "the run's time ran out during local evaluation") from None
                 raise ProviderError("model_error", str(exc)) from None
             except ValueError as exc:

@@ -6,6 +6,12 @@ backend at vLLM, Ollama or the llama.cpp server; such servers need no key, and a
 is sent to them as the `grammar` field (llama.cpp server). `reasoning=True` sends the effort to a server whose
 model name does not say it reasons (the simulator, `llmtamp.sim`, reads the mode from it). Reasoning text that a server returns
 (`reasoning_content` or `reasoning`, or a leading <think> block) is kept as thoughts.
+
+To the simulator (a `sim:` model) a request also says how often the run asked it before (`sim_repeat`, see
+`Request.repeat`) and, under the virtual clock (`clock = "virtual"`), not to wait (`sim_clock`). Its answer
+then carries the latency it drew (`sim_latency_s`); the part of it the exchange did not take is added to the run's
+time base (timebase.py), and an answer that drew more than the request's timeout (cut to the run's time left)
+is a timeout after that timeout's seconds, as a real wait would have been.
 """
 
 from __future__ import annotations
@@ -13,8 +19,10 @@ from __future__ import annotations
 import json
 import os
 import re
+import time
 from typing import Any
 
+from llmtamp import timebase
 from llmtamp.errors import ConfigError, ProviderError, TokenLimitError
 from llmtamp.llm.base import EngineModel, split_thoughts
 from llmtamp.llm.retry import TransientError, parse_retry_after
@@ -93,14 +101,23 @@ class OpenAIModel(EngineModel):
                 "type": "json_schema",
                 "json_schema": {"name": "answer", "schema": s["json_schema"]},
             }
+        extra: dict[str, Any] = {}
         if s["grammar"] is not None:
-            kwargs["extra_body"] = {"grammar": s["grammar"]}
+            extra["grammar"] = s["grammar"]
+        if self.simulated and request.repeat:
+            extra["sim_repeat"] = request.repeat
+        if self.simulated and self.clock == "virtual":
+            extra["sim_clock"] = "virtual"
+        if extra:
+            kwargs["extra_body"] = extra
         return kwargs
 
     def complete(self, request: Request) -> Completion:
         oa = self._openai
+        timeout = self.request_timeout(self.timeout_s)
+        started = time.perf_counter()
         try:
-            resp = self._client.chat.completions.create(**self._call_kwargs(request), timeout=self.request_timeout(self.timeout_s))
+            resp = self._client.chat.completions.create(**self._call_kwargs(request), timeout=timeout)
         except oa.APITimeoutError:
             raise TransientError("timeout", "request timed out") from None
         except oa.APIConnectionError as exc:
@@ -113,7 +130,21 @@ class OpenAIModel(EngineModel):
             raise self._status_error(exc) from None
         except (json.JSONDecodeError, ValueError) as exc:
             raise TransientError("bad_response", f"malformed response: {exc}") from None
+        if self.simulated and self.clock == "virtual":
+            self._pass_virtual_time(resp, timeout, time.perf_counter() - started)
         return self._parse(resp, request)
+
+    def _pass_virtual_time(self, resp: Any, timeout: float, wall: float) -> None:
+        """Add the simulated answer's latency, less the `wall` seconds the exchange took, to the run's time base;
+        past `timeout` the answer is lost, as it would have been had the server waited."""
+        drawn = (resp.model_extra or {}).get("sim_latency_s")
+        if not isinstance(drawn, (int, float)) or isinstance(drawn, bool) or not 0 <= drawn < float("inf"):
+            raise TransientError("bad_response", f"the simulator's answer has no latency (sim_latency_s={drawn!r})")
+        if drawn > timeout:
+            timebase.advance(timeout - wall)
+            raise TransientError("timeout", f"request timed out (the simulated answer took {drawn:.1f} s, "
+                                            f"over the {timeout:.1f} s left)")
+        timebase.advance(drawn - wall)
 
     def _status_error(self, exc: Any) -> Exception:
         status, code = exc.status_code, getattr(exc, "code", None)

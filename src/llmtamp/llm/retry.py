@@ -18,6 +18,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Callable, TypeVar
 
+from llmtamp import timebase
 from llmtamp.errors import ProviderError
 from llmtamp.llm.secrets import redact
 
@@ -94,19 +95,19 @@ class RetryPolicy:
     def run(self, call: Callable[[], T], outcome: RetryOutcome, deadline: float | None = None) -> T:
         """Call until success or the budget for the failure's kind is spent; fills `outcome`.
 
-        `deadline` (time.monotonic()) is the run's end: no wait goes past it; the call then fails as `timeout`.
+        `deadline` (timebase.monotonic()) is the run's end: no wait goes past it; the call then fails as `timeout`.
         """
         rate_failures = other_failures = 0
         while True:
             outcome.attempts += 1
             failure: TransientError | None = None
-            started = time.perf_counter()
+            started = timebase.perf_counter()
             try:
                 result = call()
             except TransientError as exc:
                 failure = exc
             finally:
-                outcome.call_s += time.perf_counter() - started
+                outcome.call_s += timebase.perf_counter() - started
             if failure is None:
                 return result
             limited = failure.kind == "rate_limit"
@@ -121,7 +122,7 @@ class RetryPolicy:
                     f"{failure} (the server asks to retry after {failure.retry_after:.0f} s, over the "
                     f"{self.max_retry_after_s:g} s cap)"), failure.status) from None
             wait = self.delay(tries, failure.retry_after)
-            if deadline is not None and time.monotonic() + wait >= deadline:
+            if deadline is not None and timebase.monotonic() + wait >= deadline:
                 raise ProviderError("timeout", redact(
                     f"{failure} ({failure.kind}; no time left for a retry in {wait:.1f} s before the run's deadline)"),
                     failure.status) from None

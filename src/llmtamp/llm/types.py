@@ -113,9 +113,12 @@ class Request:
     seed: int | None
     system: str
     messages: tuple[tuple[str, str], ...]  # (role, content) with role "user" | "assistant"
+    # how many times the run asked this same request before (EngineModel numbers them): a simulated model's answer
+    # draws on it, and the cache keeps one answer per repeat; 0 leaves the key as it was before repeats counted
+    repeat: int = 0
 
     def canonical(self) -> str:
-        body = {
+        body: dict[str, Any] = {
             "provider": self.provider,
             "model": self.model,
             "mode": self.mode,
@@ -124,6 +127,8 @@ class Request:
             "system": self.system,
             "messages": [{"role": r, "content": c} for r, c in self.messages],
         }
+        if self.repeat:
+            body["repeat"] = self.repeat
         return json.dumps(body, sort_keys=True, separators=(",", ":"), ensure_ascii=False)
 
     def key(self) -> str:
@@ -154,14 +159,16 @@ class Chat(Protocol):
 class ChatModel(Protocol):
     """A model behind one provider; every chat it starts shares its ledger, cache and limits.
 
-    `deadline` (time.monotonic(), None: none) is the run's end: in-process models stop generating there,
-    hosted ones ignore it (their requests have timeouts). `close()` releases connections or the loaded model.
+    `deadline` (timebase.monotonic(), None: none) is the run's end: in-process models stop generating there,
+    hosted ones ignore it (their requests have timeouts). `clock` is the run's llm.clock ("virtual": a simulated
+    model's latency is added to the time base, not waited). `close()` releases connections or the loaded model.
     """
 
     spec: str
     provider: str
     ledger: "TokenLedger"
     deadline: float | None
+    clock: str
     transcript_dir: Path | None  # where chats rewrite their transcripts after each message (None: nowhere)
 
     def start_chat(

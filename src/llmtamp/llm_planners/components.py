@@ -99,7 +99,7 @@ def llm_components(
     """The LLM components `component` names (COMPONENTS) for `problem`, talking to `model` (a ChatModel, or a spec
     opened here and closed by `close()`). `mode`: direct or thinking. `base`: the algorithm `solve` runs (which
     refinement failures the planner hears depends on it: `protocol.refinement_feedback`). `deadline`: a
-    time.monotonic() instant after which samplers stop asking (the solve's `max_time` ends everything else).
+    timebase.monotonic() instant after which samplers stop asking (the solve's `max_time` ends everything else).
     A stream of `llm_samplers` the problem's stream file does not declare, or a `poses`/`integrated` component
     without samplers, is a ConfigError naming it."""
     if component not in COMPONENTS:

@@ -133,10 +133,27 @@ BUILDERS: dict[Component, Callable[[LlmContext, Wiring], None]] = {
 }
 
 
+def check_clock(clock: str, model: str, injected: ChatModel | None = None) -> None:
+    """ConfigError for a virtual clock (llm.clock) with a model whose time cannot be skipped: anything but a
+    simulated (`sim:`) model, or an injected model that is not one."""
+    if clock != "virtual":
+        return
+    from llmtamp.sim.errormodel import is_sim
+
+    simulated = bool(getattr(injected, "simulated", False)) if injected is not None else is_sim(model)
+    if not simulated:
+        what = "the injected model" if injected is not None else f"model {model!r}"
+        raise ConfigError(f"setting 'llm.clock' = 'virtual' needs a simulated model (sim:...), not {what}: "
+                          "a real model's answers take the time they take")
+
+
 def open_context(spec: RunSpec, artifacts: Path | None, deadline: float) -> LlmContext:
-    """The run's model, opened (or injected) and bound to the run: its deadline (no call starts, waits or
-    evaluates past it) and, with artifacts, transcripts and the call ledger written as they happen."""
+    """The run's model, opened (or injected) and bound to the run: its clock (llm.clock) and deadline (no call
+    starts, waits or evaluates past it) and, with artifacts, transcripts and the call ledger written as they
+    happen."""
+    check_clock(spec.clock, spec.model, spec.llm_model)
     model, owned = open_run_model(spec)
+    model.clock = spec.clock
     model.deadline = deadline
     if artifacts is not None:  # evidence as it happens: a killed run keeps its transcripts and ledger
         model.transcript_dir = artifacts / "transcripts"

@@ -25,6 +25,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
+from llmtamp import timebase
 from llmtamp.algorithms.api import PDDLStreamProblem, solve
 from llmtamp.domains.base import DomainInstance
 from llmtamp.errors import GaveUpError, LlmTampError, ParseError, ProviderError
@@ -423,7 +424,7 @@ def run_design(
     max_refusals: int = 0,
 ) -> DesignResult:
     """Ask for an abstraction until one parses, maps and survives a short planning probe, or `deadline`
-    (a `time.monotonic()` instant) passes; without an accepted answer the problem is NO_ABSTRACTION.
+    (a `timebase.monotonic()` instant) passes; without an accepted answer the problem is NO_ABSTRACTION.
     `max_refusals` (the run's llm.max_rounds; 0: no bound) refusals (`--Cannot--:`) in a row end the design
     with GaveUpError: the model declined the task, and asking it again until the deadline would only burn the
     run's time. ProviderError and TokenLimitError propagate (the run is then an error or token_limit). A request in
@@ -440,11 +441,11 @@ def run_design(
     text = problem_prompt(domain, cat)
     result = DesignResult(NO_ABSTRACTION, names={n: domain.describe_value(v) for n, v in cat.values.items()})
     refusals = 0  # in a row
-    while time.monotonic() < deadline:
+    while timebase.monotonic() < deadline:
         try:
             reply = chat.send(text)
         except ProviderError as exc:
-            if exc.kind == "timeout" and time.monotonic() >= deadline:
+            if exc.kind == "timeout" and timebase.monotonic() >= deadline:
                 break  # the answer was cut off by the deadline: no abstraction in time
             raise
         result.rounds += 1
@@ -461,7 +462,7 @@ def run_design(
             text = render("model_feedback", problems="\n".join(f"- {p}" for p in problems[:MAX_PROBLEMS]))
             continue
         refusals = 0
-        left = deadline - time.monotonic()
+        left = deadline - timebase.monotonic()
         failure = probe(d, min(probe_s, left / 4) if math.isfinite(left) else probe_s, planners)
         if failure:
             counters.model_failure("probe")

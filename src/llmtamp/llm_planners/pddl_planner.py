@@ -21,9 +21,9 @@ from __future__ import annotations
 
 import logging
 import math
-import time
 from dataclasses import dataclass, replace
 
+from llmtamp import timebase
 from llmtamp.llm.types import ChatModel, Reply
 from llmtamp.llm_planners import task_text
 from llmtamp.llm_planners.grounding import Grounder
@@ -194,22 +194,22 @@ class LlmTaskPlanner(TaskPlanner):
 
     # --- TaskPlanner -------------------------------------------------------------------------------------
     def solve(self, domain: Domain, problem: Problem, time_limit: float, max_cost: float = math.inf) -> PlanResult:
-        start = time.perf_counter()
+        start = timebase.perf_counter()
 
         def left() -> float:
-            return time_limit - (time.perf_counter() - start)
+            return time_limit - (timebase.perf_counter() - start)
 
         status, ground = self.grounder.ground(domain, problem, max(left(), 0.01))
         if status == "timeout" or left() <= 0:
-            return PlanResult("timeout", time_s=time.perf_counter() - start)
+            return PlanResult("timeout", time_s=timebase.perf_counter() - start)
         if status != "ok":
-            return PlanResult(status if status == "out_of_memory" else "error", time_s=time.perf_counter() - start,
+            return PlanResult(status if status == "out_of_memory" else "error", time_s=timebase.perf_counter() - start,
                               message="; ".join(ground))
         if not ground:  # the translator proved no action reachable: nothing to ask the model
             trivial = validate_plan(domain, problem, [])
             if trivial.valid:
-                return PlanResult("solved", [], trivial.cost, time.perf_counter() - start)
-            return PlanResult("unsolvable", time_s=time.perf_counter() - start, message="no reachable action instance")
+                return PlanResult("solved", [], trivial.cost, timebase.perf_counter() - start)
+            return PlanResult("unsolvable", time_s=timebase.perf_counter() - start, message="no reachable action instance")
         chat = self.model.start_chat(
             self.system_prompt(domain), mode=self.mode, seed=self.seed, role=self.role,
             max_output_tokens=self.max_output_tokens,
@@ -222,7 +222,7 @@ class LlmTaskPlanner(TaskPlanner):
         answers = 0
         while True:
             if left() <= 0:
-                return PlanResult("timeout", time_s=time.perf_counter() - start)
+                return PlanResult("timeout", time_s=timebase.perf_counter() - start)
             reply = chat.send(text)
             answers += 1
             if self.aliases is not None:  # the answer in the scene's names (the engine never sees an alias)
@@ -234,7 +234,7 @@ class LlmTaskPlanner(TaskPlanner):
                     return self.no_plan(start, "plan not under the cost bound")
                 self.accepted(check)
                 self.last_plan = check.plan
-                return PlanResult("solved", check.plan, check.cost, time.perf_counter() - start)
+                return PlanResult("solved", check.plan, check.cost, timebase.perf_counter() - start)
             if check.kind in self.counters.pddl:
                 self.counters.pddl_failure(check.kind)  # value failures were counted by reason while checking
             if check.kind == "no_plan":
@@ -247,7 +247,7 @@ class LlmTaskPlanner(TaskPlanner):
         """The end of a call without a plan: a proof under `llm_failure = infeasible`, else a plain failure
         (under `exhausted` one that ends the run once the optimistic space is exhausted)."""
         outcome = "unsolvable" if self.protocol.llm_failure == "infeasible" else "failed"
-        return PlanResult(outcome, time_s=time.perf_counter() - start, message=message,
+        return PlanResult(outcome, time_s=timebase.perf_counter() - start, message=message,
                           final_when_exhausted=self.protocol.llm_failure == "exhausted")
 
 

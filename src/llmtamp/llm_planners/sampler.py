@@ -35,12 +35,12 @@ from __future__ import annotations
 
 import logging
 import math
-import time
 from collections import Counter, deque
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
+from llmtamp import timebase
 from llmtamp.domains.base import DomainInstance, LlmSamplerSpec, SamplerCheck
 from llmtamp.errors import ProviderError, TokenLimitError
 from llmtamp.llm.types import Chat, ChatModel
@@ -273,7 +273,7 @@ class LlmSampler:
 
     # ---- the dialog -------------------------------------------------------------------------------------
     def out_of_time(self) -> bool:
-        return self.deadline is not None and time.monotonic() >= self.deadline
+        return self.deadline is not None and timebase.monotonic() >= self.deadline
 
     def ask(self, inputs: tuple) -> list[tuple[tuple, str]]:
         """One request for `inputs`; the locally valid outputs of the answer (possibly none), each with its
@@ -329,7 +329,7 @@ def build_samplers(
 ) -> dict[str, StreamFn]:
     """Stream overrides replacing every stream of `domain.llm_samplers` by an LLM sampler (one chat each).
 
-    `deadline` is a `time.monotonic()` instant after which no request is sent. Provider failures
+    `deadline` is a `timebase.monotonic()` instant after which no request is sent. Provider failures
     (ProviderError, TokenLimitError) propagate and end the run, classified by the run function.
     `max_output_tokens` bounds each answer (small local models may otherwise write until the context is full).
     """

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from llmtamp.settings.convert import require
-from llmtamp.vocabulary import CacheMode, TokenProtocol
+from llmtamp.vocabulary import CacheMode, LlmClock, TokenProtocol
 
 
 @dataclass(frozen=True)
@@ -24,6 +24,12 @@ class LlmSettings:
     transient_retries: int = 3  # retries of a server or network failure
     retry_base_delay_s: float = 1.0  # exponential backoff: base * 2**attempt ...
     retry_max_delay_s: float = 60.0  # ... capped here
+    # real: an answer takes the time it takes. virtual: a simulated (`sim:`) model's answer is not waited; its
+    # drawn latency is added to the run's clock (time limit, deadlines, ADAPTIVE's balance, LLM time; engine time
+    # still as measured), so a 300 s run of a model that "thinks" 250 s takes seconds. An LLM planner with any
+    # other model under virtual is a ConfigError (a real model's time cannot be skipped); planners without an LLM
+    # run on the wall clock whatever this says (the record's `clock` says which clock a run ran on)
+    clock: LlmClock = LlmClock.REAL
     # a folder of prompt templates (NAME.txt, llm_planners/prompts/ lists them) replacing ours where it has one;
     # None: the package's own set
     prompts: str | None = None

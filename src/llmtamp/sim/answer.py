@@ -56,10 +56,11 @@ def _header(system: str, choices: tuple[str, ...]) -> str:
     return max(choices, key=lambda h: system.rfind(h))
 
 
-def respond(model: str, mode: str, seed: int | None, messages: list[dict], planners: PlannerPool) -> Answer:
-    """The answer to the last user turn of `messages` (OpenAI message dicts, system first if any); plans come
-    from Fast Downward planners borrowed from `planners`."""
-    rng = request_rng(seed, model, messages)
+def respond(model: str, mode: str, seed: int | None, messages: list[dict], planners: PlannerPool,
+            repeat: int = 0) -> Answer:
+    """The answer to the last user turn of `messages` (OpenAI message dicts, system first if any), asked for the
+    `repeat`-th time before; plans come from Fast Downward planners borrowed from `planners`."""
+    rng = request_rng(seed, model, messages, repeat)
     system = "\n".join(m["content"] for m in messages if m["role"] == "system")
     users = [m["content"] for m in messages if m["role"] == "user"]
     kind = component(system)

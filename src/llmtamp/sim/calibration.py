@@ -13,8 +13,16 @@ component add nothing: the `*-pddl+poses` rows kept only their PDDL chats, so th
 
 Table counters -> the sim's answer kinds (errormodel.py), per answer of the component unless said:
 
-- `num_no_plans_returned` -> `p_refuse` (PDDL, INTEGRATED); for samplers `num_no_samples_returned` (an answer
-  with no values, the sim's "none");
+- `num_no_plans_returned` -> `p_refuse` (PDDL, INTEGRATED), read from the BILEVEL rows only (`_refusal`); for
+  samplers `num_no_samples_returned` (an answer with no values, the sim's "none"). The counter mixes two kinds
+  of answer: a refusal of a task that has a plan, and the right answer to one that has none. ADAPTIVE asks at
+  levels where no plan exists yet (about two such answers per packing or blocked run, one per rovers run: its
+  rows' counts sit near 100 per 50 runs whatever the answers), and the sim already answers those from Fast
+  Downward's verdict, so an ADAPTIVE row's no-plan rate would count them twice. BILEVEL asks for the optimistic
+  task, which has a plan, so its rows measure refusals alone: the cell's `p_refuse` is the BILEVEL rows' rate of
+  its component, mode and domain, else (rovers: the reference ran no BILEVEL there) of its component and mode
+  over every domain. `frequencies["p_refuse"]` keeps the pooled table rate all the same, as the condition of
+  the later kinds: an answer without a plan can be neither invalid nor break a precondition;
 - `num_invalid_actions` -> `p_invalid`;
 - `num_preimages_not_achieved + num_axioms_not_achieved` -> `p_precondition` (the sim breaks a precondition;
   a failed goal or derived condition is folded in until the sim has answer kinds of its own for them);
@@ -28,7 +36,8 @@ Table counters -> the sim's answer kinds (errormodel.py), per answer of the comp
 
 The sim draws an answer's kinds one after another (refusal, then a broken precondition, then an invalid action,
 then a malformed answer) and the planner's check reports the first that fails, so the fitted probabilities are
-the table's frequencies conditioned on the earlier kinds not having happened (`_sequential`).
+the table's frequencies conditioned on the earlier kinds not having happened (`_sequential`): per answer that
+carries a plan, whether its task had one or not, since the sim only draws them for a task with a plan.
 
 Not mapped (they need answer kinds the sim does not have yet, or are the engine's doing): INTEGRATED's
 `num_no_samples_returned` ('#' values left out of an answer), INTEGRATED's
@@ -76,7 +85,7 @@ class Cell:
 
     answers: int  # the table's answers behind the fit
     frequencies: dict[str, float]  # the table's kind frequencies per answer (per value for p_collide)
-    rates: dict[str, float]  # the error model's probabilities that reproduce them
+    rates: dict[str, float]  # the error model's probabilities that reproduce them (p_refuse: refusals, `_refusal`)
     latency_p10: float
     latency_p50: float
     latency_p90: float
@@ -144,19 +153,34 @@ def _num(row: dict[str, str], key: str) -> float:
     return float(raw) if raw not in ("", None) else 0.0
 
 
+def _matching(name: str, component: str, mode: str, base: str | None, domain: str | None) -> list[dict[str, str]]:
+    """The table's rows with answers of `component` in `mode` (of one base and domain where given)."""
+    out = []
+    for row in _rows(name):
+        m = _PLANNER.fullmatch(row["planner"])
+        if not m or m.group(2) != mode or m.group(3) not in PLANNER_COMPONENTS[component]:
+            continue
+        if (base is None or m.group(1) == base) and (domain is None or row["domain"] == domain) \
+                and _num(row, f"{component}_answers") > 0:
+            out.append(row)
+    return out
+
+
+def _refusal(name: str, component: str, mode: str, domain: str) -> float | None:
+    """Refusals per answer of a task with a plan: the BILEVEL rows' no-plan rate (see the module's docstring),
+    of `domain`, else of every domain; None where the table has no BILEVEL answers of the component and mode."""
+    rows = _matching(name, component, mode, "bilevel", domain) or _matching(name, component, mode, "bilevel", None)
+    answers = sum(_num(r, f"{component}_answers") for r in rows)
+    return sum(_num(r, "num_no_plans_returned") for r in rows) / answers if answers else None
+
+
 @cache
 def cell(name: str, component: str, mode: str, domain: str) -> Cell | None:
     """The fitted cell, or None where the table has no answers of `component` (MODEL, other prompts)."""
     if component not in COMPONENTS:
         return None
     where = table_domain(name, domain)
-    rows = []
-    for row in _rows(name):
-        m = _PLANNER.fullmatch(row["planner"])
-        if not m or m.group(2) != mode or row["domain"] != where or _num(row, f"{component}_answers") <= 0:
-            continue
-        if m.group(3) in PLANNER_COMPONENTS[component]:
-            rows.append(row)
+    rows = _matching(name, component, mode, None, where)
     if not rows:
         return None
     total = lambda key: sum(_num(r, key) for r in rows)  # noqa: E731 - a local shorthand
@@ -179,7 +203,11 @@ def cell(name: str, component: str, mode: str, domain: str) -> Cell | None:
     weight = sum(_num(r, f"{component}_answers") for r in timed)
     pct = {q: sum(_num(r, f"{component}_answers") * _num(r, f"{component}_s_per_answer_{q}") for r in timed) / weight
            if weight else 0.0 for q in ("p10", "p50", "p90")}
-    return Cell(int(answers), freq, _sequential(freq), pct["p10"], pct["p50"], pct["p90"],
+    rates = _sequential(freq)
+    refusal = _refusal(name, component, mode, where) if plans else None
+    if refusal is not None:
+        rates["p_refuse"] = min(1.0, refusal)
+    return Cell(int(answers), freq, rates, pct["p10"], pct["p50"], pct["p90"],
                 round(total(f"{component}_output_tokens") / answers), round(total(f"{component}_thinking_tokens") / answers))
 
 

@@ -23,8 +23,10 @@ Every value must be a finite number within its bounds (`BOUNDS`; probabilities i
 10,000), and each key may appear once: anything else is a ConfigError naming the key.
 
 Each answer draws its random numbers from a generator seeded by SHA-256 of (the request's seed, the model
-name, the whole conversation), so the same run seed replays the same answers exactly whatever else runs
-beside it, and a repaired conversation (different history) draws fresh numbers.
+name, the whole conversation, and the request's repeat: how often the run asked that same request before, which
+the client sends as `sim_repeat`), so the same run seed replays the same answers exactly whatever else runs
+beside it, a repaired conversation (different history) draws fresh numbers, and so does a request asked again
+(a refused prompt is not refused forever). A first ask (repeat 0) draws as before repeats counted.
 """
 
 from __future__ import annotations
@@ -117,9 +119,10 @@ def is_sim(model: object) -> TypeGuard[str]:
     return isinstance(model, str) and model.startswith(PREFIX)
 
 
-def request_rng(seed: int | None, model: str, messages: list[dict]) -> random.Random:
-    """The random stream of one answer: a pure function of seed, model name and conversation."""
-    body = json.dumps([seed, model, messages], sort_keys=True, ensure_ascii=False)
+def request_rng(seed: int | None, model: str, messages: list[dict], repeat: int = 0) -> random.Random:
+    """The random stream of one answer: a pure function of seed, model name, conversation and repeat."""
+    key: list[Any] = [seed, model, messages] + ([repeat] if repeat else [])
+    body = json.dumps(key, sort_keys=True, ensure_ascii=False)
     return random.Random(int.from_bytes(hashlib.sha256(body.encode("utf-8")).digest()[:8], "big"))
 
 

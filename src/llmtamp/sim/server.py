@@ -6,7 +6,11 @@ model), `seed` and messages; the mode is THINKING when `reasoning_effort` is any
 (tokens.py); THINKING answers return their reasoning as `reasoning_content` and count it as reasoning tokens.
 `max_tokens` / `max_completion_tokens` cut the answer (finish reason `length`). Each answer waits the error
 model's latency (less the time the answer took to compute); a calibrated model's answers wait and bill what
-its calibration draws (calibration.py). `GET /health` and `GET /v1/models` help clients.
+its calibration draws (calibration.py). Every answer says the latency it drew (`sim_latency_s`, a top-level
+field of the body); a request with `sim_clock: "virtual"` is answered without the wait, and its client adds that
+latency to its run's clock instead (llm.clock, `llmtamp.timebase`). `sim_repeat` (a whole number, default 0)
+says how often the client asked this same request before: it joins the answer's random draw (errormodel.py).
+`GET /health` and `GET /v1/models` help clients.
 
 Malformed requests get a 400 with an OpenAI-style error body, unknown paths a 404, a failure while answering a
 500; none of them stops the server. A body over `MAX_BODY` (4 MiB: above gpt-5-mini's 272,000-token prompt limit,
@@ -89,10 +93,16 @@ def complete(body: Any, planners: PlannerPool) -> dict:
     limit = body.get("max_completion_tokens", body.get("max_tokens"))
     if limit is not None and (not isinstance(limit, int) or isinstance(limit, bool) or limit < 1):
         raise BadRequest("'max_tokens' must be a positive integer")
+    repeat = body.get("sim_repeat", 0)
+    if not isinstance(repeat, int) or isinstance(repeat, bool) or repeat < 0:
+        raise BadRequest("'sim_repeat' must be a whole number >= 0")
+    clock = body.get("sim_clock", "real")
+    if clock not in ("real", "virtual"):
+        raise BadRequest("'sim_clock' must be 'real' or 'virtual'")
     messages = _messages(body)
     mode = "direct" if body.get("reasoning_effort") in DIRECT_EFFORTS else "thinking"
     started = time.perf_counter()
-    answer = respond(model, mode, seed, messages, planners)
+    answer = respond(model, mode, seed, messages, planners, repeat)
     text, thoughts, finish = answer.text, answer.thoughts, "stop"
     thinking, output = tokens.count(thoughts), tokens.count(text)
     if limit is not None and thinking + output > limit:
@@ -101,15 +111,15 @@ def complete(body: Any, planners: PlannerPool) -> dict:
         output, finish = tokens.count(text), "length"
     delay = em.delay(mode)
     drawn = calibration.draw(em, component("\n".join(m["content"] for m in messages if m["role"] == "system")), mode,
-                             request_rng(seed, f"{model}#usage", messages))
+                             request_rng(seed, f"{model}#usage", messages, repeat))
     if drawn is not None:  # a calibrated model: its latency and token counts per answer, not the text's
         delay, output, thinking = drawn
         if limit is not None and thinking + output > limit:
             output = max(0, limit - thinking)
     wait = delay - (time.perf_counter() - started)
-    if wait > 0:
+    if wait > 0 and clock == "real":
         time.sleep(wait)
-    digest = hashlib.sha256(json.dumps([model, seed, mode, messages], sort_keys=True).encode()).hexdigest()[:24]
+    digest = hashlib.sha256(json.dumps([model, seed, mode, messages] + ([repeat] if repeat else []), sort_keys=True).encode()).hexdigest()[:24]
     message: dict[str, Any] = {"role": "assistant", "content": text}
     if thoughts:
         message["reasoning_content"] = thoughts
@@ -126,6 +136,7 @@ def complete(body: Any, planners: PlannerPool) -> dict:
             "total_tokens": prompt + thinking + output,
             "completion_tokens_details": {"reasoning_tokens": thinking},
         },
+        "sim_latency_s": delay,
     }
 
 
