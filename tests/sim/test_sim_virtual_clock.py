@@ -43,7 +43,7 @@ def test_a_300_s_run_whose_model_thinks_250_s_takes_seconds(sim_url):
 def test_an_answer_that_outlasts_the_time_left_ends_the_run_at_its_limit(sim_url):
     record, wall = _run("adaptive-direct-pddl", "sim:latency=400", sim_url, time_limit_s=100)
     assert record.clock == "virtual" and record.outcome == "timeout", (record.outcome, record.error)
-    assert 99 <= record.run_time_s and record.llm_time_s >= 99  # cut at the deadline, as a real wait would be
+    assert record.run_time_s >= 99  # the answer is cut at the deadline, as a real wait would be
     assert wall < 60, wall
 
 

@@ -15,7 +15,6 @@ import heapq
 import itertools
 import logging
 import math
-import time
 from typing import Any, Callable
 
 from llmtamp import timebase

@@ -11,12 +11,16 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from llmtamp.commands.arguments import path
 from llmtamp.errors import ConfigError
 from llmtamp.settings import RunSettings, known_keys, make_settings
 from llmtamp.settings.profiles import DEFAULT_PROFILE, PROFILES
 from llmtamp.vocabulary import CacheMode, TokenProtocol, names
+
+if TYPE_CHECKING:
+    from llmtamp.identity import DomainId
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -78,7 +82,11 @@ def _solve(args: argparse.Namespace) -> int:
 
         check_model(args.model)
     settings = _settings(args)
-    _check_domain(domain, args.seed)
+    if pid.uses_llm:  # a virtual clock with a real model is bad input too
+        from llmtamp.llm_planners.factory import check_clock
+
+        check_clock(str(settings.llm.clock), args.model)
+    _check_domain(did, args.seed)
     if settings.llm.cache_mode != "off" and not args.cache:
         raise ConfigError(f"setting 'llm.cache_mode' = {settings.llm.cache_mode.value!r} needs a cache file (--cache FILE)")
     if args.cache and settings.llm.cache_mode != "off":
@@ -140,7 +148,7 @@ def _check_seed(seed: int) -> None:
         raise ConfigError(f"--seed must be an integer from 0 to {MAX_SEED}, got {seed}")
 
 
-def _check_domain(domain: str, seed: int) -> None:
+def _check_domain(domain: DomainId, seed: int) -> None:
     """A scene that cannot be built (packing-99 does not fit the table) is bad input, not the run's error."""
     from llmtamp.domains import make_domain
     from llmtamp.errors import LlmTampError
@@ -148,7 +156,7 @@ def _check_domain(domain: str, seed: int) -> None:
     try:
         make_domain(domain, seed)
     except LlmTampError as exc:
-        raise ConfigError(f"domain {domain!r} cannot be built (seed {seed}): {exc}") from None
+        raise ConfigError(f"domain {domain.name!r} cannot be built (seed {seed}): {exc}") from None
 
 
 def _show(args: argparse.Namespace) -> int:
