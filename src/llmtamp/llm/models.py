@@ -13,9 +13,9 @@ error model, a missing API key, a missing model or script file), so a command ca
 from __future__ import annotations
 
 import inspect
-import time
 from typing import Any, Callable
 
+from llmtamp import timebase
 from llmtamp.errors import ConfigError, did_you_mean
 from llmtamp.llm.accounting import TokenLedger
 from llmtamp.llm.base import EngineModel, RateLimiter
@@ -89,7 +89,7 @@ def open_model(
     rate_limiter: RateLimiter | None = None,
     ledger: TokenLedger | None = None,
     retry: RetryPolicy | None = None,
-    clock: Callable[[], float] = time.monotonic,
+    clock: Callable[[], float] = timebase.monotonic,  # the token window's clock: the run's time base
     **options: Any,
 ) -> EngineModel:
     """Open a model; see the module docstring. A missing key is ProviderError kind `auth`."""
