@@ -20,30 +20,41 @@ from llmtamp.settings import make_settings
 from llmtamp.sim.server import BadRequest, complete
 
 VIRTUAL = make_settings("llmtamp", {"llm.clock": "virtual"})
+# the paper's protocol: ADAPTIVE balances sampling against search in seconds, LLM time counting as search time
+PAPER_VIRTUAL = make_settings("paper", {"llm.clock": "virtual"})
 PDDL_SYSTEM = "Write a plan.\n--Plan--:\n(one action per line)"
 
 
-def _run(planner: str, model: str, sim_url: str, time_limit_s: float = 300.0) -> tuple[RunRecord, float]:
+def _run(planner: str, model: str, sim_url: str, time_limit_s: float = 300.0,
+         settings=VIRTUAL) -> tuple[RunRecord, float]:
     started = time.perf_counter()
-    record = execute(RunSpec(planner, "blocked", 0, time_limit_s=time_limit_s, model=model, settings=VIRTUAL,
+    record = execute(RunSpec(planner, "blocked", 0, time_limit_s=time_limit_s, model=model, settings=settings,
                              sim_url=sim_url))
     return record, time.perf_counter() - started
 
 
 def test_a_300_s_run_whose_model_thinks_250_s_takes_seconds(sim_url):
-    record, wall = _run("adaptive-direct-pddl", "sim:latency=250", sim_url)
-    assert record.clock == "virtual" and record.llm_calls >= 1, record.error
-    assert record.outcome in ("solved", "timeout"), record.error  # a second 250 s answer does not fit in 300 s
-    # every reading of the run's time sees the 250 s: LLM time, run time, and the search time it counts in
-    # (ADAPTIVE's wall-clock balance reads the same), while the run took a fraction of it
-    assert record.llm_time_s >= 250 and record.run_time_s >= 250 and record.search_time_s >= 250
-    assert wall < 150, wall
+    record, wall = _run("adaptive-direct-pddl", "sim:latency=250", sim_url, settings=PAPER_VIRTUAL)
+    assert record.clock == "virtual" and record.settings().engine.balance == "wall_clock", record.error
+    assert record.llm_calls == 1, (record.llm_calls, record.error)  # a second 250 s answer does not fit in 300 s
+    # the recorded LLM time is the drawn latency (the exchange's own milliseconds are part of it, not added)
+    assert record.llm_time_s == pytest.approx(250, abs=2.5)
+    # every reading of the run's time sees it: the run time, and the search time that ADAPTIVE's wall-clock balance
+    # reads (the LLM planner's time counts as search), so the engine's sampling allowance grew by 2 x 250 s
+    assert record.run_time_s >= 250 and record.search_time_s >= 250
+    # the run asked again after its first answer and ran out of time waiting for the second: its limit is the
+    # virtual clock's, so the run ends at 300 s of it (the second answer cut there, as a real wait would be)
+    assert record.outcome in ("solved", "timeout"), record.error
+    if record.outcome == "timeout":
+        assert record.run_time_s == pytest.approx(300, abs=15)
+    assert wall < 150, wall  # seconds of work on a loaded machine, against 250-300 s of virtual time
 
 
 def test_an_answer_that_outlasts_the_time_left_ends_the_run_at_its_limit(sim_url):
     record, wall = _run("adaptive-direct-pddl", "sim:latency=400", sim_url, time_limit_s=100)
     assert record.clock == "virtual" and record.outcome == "timeout", (record.outcome, record.error)
-    assert record.run_time_s >= 99  # the answer is cut at the deadline, as a real wait would be
+    assert record.llm_calls == 0 and record.llm_time_s == 0  # the answer never came
+    assert record.run_time_s == pytest.approx(100, abs=10)  # cut at the deadline, as a real wait would be
     assert wall < 60, wall
 
 
