@@ -75,11 +75,11 @@ def test_a_variant_grid_repeats_runs_under_another_label(tmp_path):
 
 def test_the_replica_runs_the_references_cells_on_the_calibrated_model_and_the_virtual_clock():
     """configs/paper-replica.toml: the paper's Gemini 2.5 Flash cells (99: what import-reference reads), 50 seeds,
-    the paper profile, the calibrated simulated model, the virtual clock; the small companion the same on 2 seeds."""
+    the paper profile, the calibrated simulated model, the virtual clock; the small companion the same on seed 0."""
     paper = {(r.planner.name, r.domain.name) for r in load_spec(CONFIGS / "paper.toml").runs()
              if r.model in ("none", "gemini:gemini-2.5-flash")}
     assert len(paper) == 99
-    for name, seeds in (("paper-replica.toml", 50), ("paper-replica-small.toml", 2)):
+    for name, seeds in (("paper-replica.toml", 50), ("paper-replica-small.toml", 1)):
         spec = load_spec(CONFIGS / name)
         runs = spec.runs()
         assert {(r.planner.name, r.domain.name) for r in runs} == paper and len(runs) == 99 * seeds

@@ -87,12 +87,12 @@ def test_a_virtual_clock_with_a_real_model_is_refused():
 
 
 def test_the_server_answers_a_virtual_request_at_once_and_says_its_latency():
-    body = {"model": "sim:latency=30", "seed": 1, "sim_clock": "virtual",
+    body = {"model": "sim:latency=300", "seed": 1, "sim_clock": "virtual",
             "messages": [{"role": "system", "content": "Say hello."}, {"role": "user", "content": "hello"}]}
     started = time.perf_counter()
     with PlannerPool() as planners:
         answer = complete(body, planners)
-        assert answer["sim_latency_s"] == 30 and time.perf_counter() - started < 20
+        assert answer["sim_latency_s"] == 300 and time.perf_counter() - started < 100  # far from the 300 s
         for bad in ({"sim_clock": "fast"}, {"sim_repeat": -1}, {"sim_repeat": 1.5}):
             with pytest.raises(BadRequest):
                 complete({**body, **bad}, planners)
