@@ -219,8 +219,8 @@ def check_runnable(spec: SweepSpec) -> None:
     grid's clock (llm.clock = virtual needs a simulated model), and every domain's scene can be built for its
     grid's first seed (e.g. packing-99 does not fit the table)."""
     from llmtamp.domains import make_domain
-    from llmtamp.llm.models import check_model
     from llmtamp.llm_planners.factory import check_clock
+    from llmtamp.model_specs import check_model
 
     checked: set = set()
     for gi, grid in enumerate(spec.grids):

@@ -37,7 +37,7 @@ import logging
 import math
 from collections import Counter, deque
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 from llmtamp import timebase
@@ -50,6 +50,7 @@ from llmtamp.llm_planners.templates import render
 from llmtamp.records import SAMPLING_FAILURES
 from llmtamp.settings.protocol import ProtocolSettings
 from llmtamp.streams.adapters import StreamFn, from_gen_fn
+from llmtamp.streams.deadline import minding_deadline
 
 if TYPE_CHECKING:
     from llmtamp.llm_planners.components import LlmProblem
@@ -291,7 +292,7 @@ class LlmSampler:
         self.feedback.extend(verdict.feedback)
         return list(zip(verdict.outputs, verdict.shown))
 
-    def generate(self, *inputs) -> Iterator[tuple | None]:
+    def generate(self, *inputs: object) -> Iterator[tuple | None]:
         """The stream generator: one valid value per call, a new request whenever the queue is empty; nothing
         at all (no request) for an instance the spec proves has no value (`LlmSamplerSpec.exhausted`)."""
         if not self.max_requests and self.spec.exhausted is not None and self.spec.exhausted(tuple(inputs)):
@@ -313,7 +314,9 @@ class LlmSampler:
             yield value
 
     def stream_fn(self) -> StreamFn:
-        return from_gen_fn(self.generate)
+        """The stream; it keeps the run's deadline itself (the model's), so the solve's alarm leaves it alone."""
+        wrapped = from_gen_fn(self.generate)
+        return replace(wrapped, make=minding_deadline(wrapped.make))
 
 
 def build_samplers(
