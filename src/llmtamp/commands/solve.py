@@ -82,6 +82,10 @@ def _solve(args: argparse.Namespace) -> int:
 
         check_model(args.model)
     settings = _settings(args)
+    if pid.uses_llm:  # a virtual clock with a real model is bad input too
+        from llmtamp.llm_planners.factory import check_clock
+
+        check_clock(str(settings.llm.clock), args.model)
     _check_domain(did, args.seed)
     if settings.llm.cache_mode != "off" and not args.cache:
         raise ConfigError(f"setting 'llm.cache_mode' = {settings.llm.cache_mode.value!r} needs a cache file (--cache FILE)")
