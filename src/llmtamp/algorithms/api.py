@@ -5,10 +5,11 @@ from __future__ import annotations
 import contextlib
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Callable
 
 from llmtamp import timebase
-from llmtamp.algorithms.instrumentation import Stats
+from llmtamp.algorithms.instrumentation import EventLog, Stats
 from llmtamp.settings import RunSettings
 from llmtamp.settings.engine import EngineSettings
 from llmtamp.streams.adapters import StreamFn
@@ -16,7 +17,9 @@ from llmtamp.streams.deadline import user_code_deadline
 from llmtamp.vocabulary import Base, names
 
 if TYPE_CHECKING:
+    from llmtamp.planners.base import TaskPlanner
     from llmtamp.planners.pool import PlannerPool
+    from llmtamp.streams.info import StreamInfo
 
 
 @dataclass
@@ -92,11 +95,11 @@ def solve(
     algorithm: str = "adaptive",
     max_time: float = 300.0,
     seed: int | None = None,
-    planner=None,
+    planner: TaskPlanner | None = None,
     stream_info: dict | None = None,
-    event_log=None,
+    event_log: EventLog | str | Path | None = None,
     stream_overrides: dict | None = None,
-    progress=None,
+    progress: Callable[[Stats], None] | None = None,
     settings: EngineSettings | None = None,
     planners: PlannerPool | None = None,
     **overrides: Any,
@@ -144,10 +147,10 @@ def solve(
                               stream_overrides, progress, engine)
 
 
-def _solve(problem, algorithm, max_time, seed, planner, stream_info, event_log, stream_overrides, progress,
-           engine: EngineSettings) -> Solution:
+def _solve(problem: PDDLStreamProblem, algorithm: str, max_time: float, seed: int | None, planner: TaskPlanner,
+           stream_info: dict[str, StreamInfo], event_log: EventLog | str | Path | None,
+           stream_overrides: dict | None, progress: Callable[[Stats], None] | None, engine: EngineSettings) -> Solution:
     from llmtamp.algorithms.clock import Deadline
-    from llmtamp.algorithms.instrumentation import EventLog
     from llmtamp.algorithms.registry import RUNNERS
     from llmtamp.algorithms.run_state import RunState
 

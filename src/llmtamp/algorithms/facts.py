@@ -22,7 +22,7 @@ import itertools
 import logging
 import math
 from collections.abc import Sequence
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 from llmtamp import timebase
 from llmtamp.algorithms.clock import Clock, Deadline
@@ -40,6 +40,9 @@ from llmtamp.streams.adapters import LastBatch, WildOutput
 from llmtamp.streams.deadline import Overrun, call_user
 from llmtamp.streams.definitions import StreamDef
 from llmtamp.streams.info import PartialInputs, StreamInfo
+
+if TYPE_CHECKING:
+    from llmtamp.algorithms.stream_plan import Step
 
 OPTIMISTIC_OBJECTS = ("pddlstream", "unique")  # engine.optimistic_objects
 
@@ -243,7 +246,7 @@ class FactStore:
     def instance(self, stream: StreamDef, inputs: tuple[str, ...]) -> StreamInstance:
         return self.instantiator.get(stream, inputs)
 
-    def instance_for(self, step, mapping: dict[str, str]) -> StreamInstance:
+    def instance_for(self, step: Step, mapping: dict[str, str]) -> StreamInstance:
         """The instance a stream-plan step stands for under `mapping` (per state for a fluent test)."""
         inputs = tuple(mapping.get(a, a) for a in step.inputs)
         if not step.fluent_facts:

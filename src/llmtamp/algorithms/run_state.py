@@ -11,12 +11,14 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
+from collections.abc import Iterable
 from typing import Any, Callable
 
 from llmtamp import timebase
 from llmtamp.algorithms.clock import Clock
 from llmtamp.algorithms.effort import ActionEffort
 from llmtamp.algorithms.facts import FactStore
+from llmtamp.algorithms.instances import Fact
 from llmtamp.algorithms.instrumentation import EventLog, Stats
 from llmtamp.algorithms.levels import ActiveSet
 from llmtamp.algorithms.task import build_task
@@ -61,7 +63,7 @@ class RunState:
             unit_efforts=engine.unit_efforts)
 
     # ---- tasks and planner calls ------------------------------------------------------------------------------
-    def build_problem(self, facts, real_only: bool = False) -> Problem:
+    def build_problem(self, facts: Iterable[Fact], real_only: bool = False) -> Problem:
         store = self.facts
         atoms = sorted(set(facts) | store.failed | store.constraint_facts)
         names: set[str] = set(self.task.goal_objects)

@@ -9,6 +9,7 @@ abstraction), then applies the error model with the conversation's own random st
 
 from __future__ import annotations
 
+import random
 import re
 from dataclasses import dataclass
 
@@ -88,7 +89,7 @@ def _thoughts(plan: list, em: ErrorModel, mode: str) -> str:
 
 
 def _plan_answer(
-    kind: str, system: str, users: list[str], rates: dict, rng, em: ErrorModel, mode: str, planners: PlannerPool
+    kind: str, system: str, users: list[str], rates: dict, rng: random.Random, em: ErrorModel, mode: str, planners: PlannerPool
 ) -> Answer:
     try:
         task = pddl_task.read_task(system, users[0])
@@ -139,7 +140,7 @@ def _invalid(line: str, ground: set[str]) -> str:
     return "(" + " ".join([parts[0] + "-fast"] + parts[1:]) + ")"
 
 
-def _values(system: str, prompt: str, plan: list, rates: dict, rng, attempt: int) -> tuple[list[str], set[str]]:
+def _values(system: str, prompt: str, plan: list, rates: dict, rng: random.Random, attempt: int) -> tuple[list[str], set[str]]:
     """The values section(s): one line per '#' object of the plan that the prompt lists as still to be given,
     and the '#' objects for which no value satisfies the prompt.
 
@@ -176,7 +177,8 @@ def _values(system: str, prompt: str, plan: list, rates: dict, rng, attempt: int
     return [line for header, lines in sections.items() for line in (header, *lines)], missing
 
 
-def _propose(prompt: str, scene, stream: str, inputs: list[str], count: int, attempt: int, rng, p_collide: float):
+def _propose(prompt: str, scene: geometry.Scene, stream: str, inputs: list[str], count: int, attempt: int,
+             rng: random.Random, p_collide: float) -> list[tuple]:
     if len(inputs) >= 2 and inputs[0] in scene.blocks and inputs[1] in scene.surfaces:
         return geometry.placements(scene, inputs[0], inputs[1], count, attempt, rng, p_collide)
     if len(inputs) >= 2 and inputs[0] in scene.starts:
@@ -188,7 +190,7 @@ def _propose(prompt: str, scene, stream: str, inputs: list[str], count: int, att
     return []
 
 
-def _band(text: str, stream: str, scene) -> tuple[float, float]:
+def _band(text: str, stream: str, scene: geometry.Scene) -> tuple[float, float]:
     """The distance band a sight request states (imaging 'about A-B m', communication 'within B m')."""
     about = text.find(f"value of {stream} means")
     part = text[about:] if about >= 0 else text
@@ -221,7 +223,7 @@ def _fmt(v: float) -> str:
 
 
 # ---- POSES --------------------------------------------------------------------------------------------------
-def _request_inputs(request: str, scene) -> tuple[str, list[str], tuple[float, float] | None]:
+def _request_inputs(request: str, scene: geometry.Scene) -> tuple[str, list[str], tuple[float, float] | None]:
     """(stream kind, inputs, target position) of one sampler request, read from its words."""
     words = re.findall(r"[\w#-]+", request)
     block = next((w for w in words if w in scene.blocks), None)
@@ -249,7 +251,7 @@ def _field_names(text: str) -> list[str]:
     return []
 
 
-def _sampler_answer(system: str, users: list[str], rates: dict, rng) -> Answer:
+def _sampler_answer(system: str, users: list[str], rates: dict, rng: random.Random) -> Answer:
     header = _header(system, SAMPLER_HEADERS)
     scene = geometry.read_scene(system + "\n" + "\n".join(users))  # objects in the order the chat names them
     request = users[-1]
@@ -279,7 +281,7 @@ def _sampler_answer(system: str, users: list[str], rates: dict, rng) -> Answer:
 
 
 # ---- MODEL --------------------------------------------------------------------------------------------------
-def _model_answer(prompt: str, rates: dict, rng) -> Answer:
+def _model_answer(prompt: str, rates: dict, rng: random.Random) -> Answer:
     if rng.random() < rates["p_refuse"]:
         return Answer("--Cannot--:\nThe given functions do not seem enough to model this problem.")
     text = write_abstraction(prompt)
