@@ -50,7 +50,7 @@ def test_new_records_carry_their_schema_and_its_counters():
     rec.counters = {"sample_fail_refused": 2, "llm_backtracking_feedback": 1, "llm_integrated_values_used": 4,
                     "model_fail_conditional_effects": 0, "pddl_fail_no_plan": 3}
     row = rec.to_row()
-    assert row["schema_version"] == SCHEMA_VERSION == 3 and set(columns()) >= set(row)
+    assert row["schema_version"] == SCHEMA_VERSION == 4 and set(columns()) >= set(row)
     back = RunRecord.from_row(row)
     assert metric_value(back, "sampling_failures") == 3 and metric_value(back, "integrated_values_used") == 4
     assert metric_value(back, "pddl_failures") == 0 and metric_value(back, "samples_used") == 3
