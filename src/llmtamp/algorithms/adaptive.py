@@ -228,7 +228,7 @@ def solve_adaptive(
                     state.events.emit("unsupported_plan", reason=str(exc))
                     tell_planner(state, f"The plan is not executable: {exc}")
                     sp = None
-                if sp is not None and state.facts.refine(sp.steps, limit):
+                if sp is not None and state.facts.levels.refine(sp.steps, limit):
                     continue  # on shared objects: re-plan on the refined instances before sampling (PDDLStream)
                 if sp is not None:  # steps bound as planned (reachieve) first, in dependency order
                     sp.steps = [s for s in sp.steps if s.planned] + order_stream_plan(

@@ -130,7 +130,7 @@ def solve_bilevel(
         except PlanNotSupported as exc:
             tell_planner(state, f"The plan is not executable: {exc}")
             continue
-        if state.facts.refine(sp.steps, limit):
+        if state.facts.levels.refine(sp.steps, limit):
             continue  # the plan rested on shared objects: re-plan on the refined instances
         sp.steps = order_stream_plan(sp.steps, state.task.info, stream_order)
         state.stats.skeletons += 1

@@ -3,15 +3,13 @@
 Real facts carry their complexity (the initial facts 0, a stream's results one more than its domain, and
 more for later calls of the same instance); optimistic facts are what an uncalled instance would certify,
 over optimistic objects. Facts join into instances lazily, as far as the complexity limit reached so far
-(`release`); optimistic facts whose every achiever is retired are retracted (`retract_stale`). The store also
+(`release`); optimistic facts whose every achiever is retired are retracted (`retract_stale`, optimistic.py). The store also
 holds the domain as the run constrains it (fluent failures, BILEVEL's failure constraints). levels.py reads
 it to build the optimistic task of a complexity limit.
 
-Optimistic objects come at PDDLStream's two levels (`engine.optimistic_objects = pddlstream`): an instance of a
-stream with outputs first offers objects shared by all instances of its stream that agree on the inputs its
-`PartialInputs` selects (`#o<k>`, one per output), and a plan resting on them refines the instances it used to
-objects of their own (`refine`); a shared result costs SEARCH_OVERHEAD more effort. With `unique`, every
-instance starts with its own objects.
+Optimistic objects come at PDDLStream's two levels (`engine.optimistic_objects = pddlstream`; optimistic.py
+makes them and refines a plan on shared ones, `levels.refine`); a shared result costs SEARCH_OVERHEAD more
+effort. With `unique`, every instance starts with its own objects.
 """
 
 from __future__ import annotations
@@ -21,16 +19,16 @@ import heapq
 import itertools
 import logging
 import math
-from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, Callable
 
 from llmtamp import timebase
 from llmtamp.algorithms.clock import Clock, Deadline
 from llmtamp.algorithms.compile import failed_predicate
 from llmtamp.algorithms.effort import SEARCH_OVERHEAD
-from llmtamp.algorithms.instances import Fact, Instantiator, StreamInstance, StreamResult, substitute
+from llmtamp.algorithms.instances import Fact, Instantiator, StreamInstance, StreamResult
 from llmtamp.algorithms.instrumentation import EventLog, Stats
 from llmtamp.algorithms.objects import ObjectTable
+from llmtamp.algorithms.optimistic import OptimisticLevels
 from llmtamp.algorithms.task import NumericInit, Task, fluent_predicates
 from llmtamp.errors import ConfigError, RunEndingError
 from llmtamp.pddl.model import And, Atom, Axiom, Domain, Exists, FuncTerm, Formula, Increase, Param, PredicateDef
@@ -39,7 +37,7 @@ from llmtamp.planners.fast_downward import FD_MAX_COST
 from llmtamp.streams.adapters import LastBatch, WildOutput
 from llmtamp.streams.deadline import Overrun, call_user
 from llmtamp.streams.definitions import StreamDef
-from llmtamp.streams.info import PartialInputs, StreamInfo
+from llmtamp.streams.info import StreamInfo
 
 if TYPE_CHECKING:
     from llmtamp.algorithms.stream_plan import Step
@@ -71,6 +69,7 @@ class FactStore:
         # a shared result's extra effort: one more planning round (PDDLStream's opt_index * search_overhead;
         # unit efforts count every finite effort 1, that too)
         self.replan_effort = 0.0 if unit_efforts else SEARCH_OVERHEAD
+        self.levels = OptimisticLevels(self)  # which objects an uncalled instance offers (optimistic.py)
         self.fluent_instances: dict[tuple, StreamInstance] = {}
         self.fluent_failures = 0
         self.constraint_facts: set[Fact] = set()  # initial facts of learned failure constraints (bilevel)
@@ -127,9 +126,9 @@ class FactStore:
         self.retracted.pop(fact, None)
         for inst in self.waiting.pop(fact, ()):  # instances that were optimistic only through this fact
             self._on_new_instance(inst)
-        self._join(fact)
+        self.join(fact)
 
-    def _join(self, fact: Fact) -> None:
+    def join(self, fact: Fact) -> None:
         """Join `fact` as far as the limit reached so far allows; the rest of it waits in `deferred`.
 
         A fact at complexity c completes instances at c (streams without outputs) and at c + 1 (streams with
@@ -152,7 +151,7 @@ class FactStore:
         while self.deferred and self.deferred[0][0] <= limit:
             _, _, fact = heapq.heappop(self.deferred)
             if (fact in self.evaluations or fact in self.opt_complexity) and fact not in self.retracted:
-                self._join(fact)
+                self.join(fact)
 
     def _wait_for_real(self, inst: StreamInstance) -> bool:
         """Whether some domain fact of `inst` is still only optimistic; if so, `inst` is revisited when it is real.
@@ -187,7 +186,7 @@ class FactStore:
                     self.add_real_fact(f, c, result)
             elif not inst.optimistic_results:
                 inst.optimistic_results = [result]
-                self._add_optimistic(result, c)
+                self.add_optimistic(result, c)
 
     def _evaluate_function(self, inst: StreamInstance, key: tuple) -> None:
         """A cost function on real inputs; one that fails or is negative makes its instance fail (no action
@@ -210,7 +209,7 @@ class FactStore:
             error = f"{type(exc).__name__}: {exc}"
         self.stats.sampling_time_s += timebase.perf_counter() - t0
         if error is not None:
-            self._stream_error(inst.stream.name, inst.inputs, error, "function_error")
+            self.stream_error(inst.stream.name, inst.inputs, error, "function_error")
             value = math.inf
         self.numeric[key] = value
         self.numeric_real.add(key)
@@ -234,7 +233,7 @@ class FactStore:
                 if all(f in self.evaluations for f in inst.domain_facts()):
                     self._evaluate_function(inst, key)
 
-    def _stream_error(self, name: str, inputs: tuple, error: str, event: str = "stream_error") -> None:
+    def stream_error(self, name: str, inputs: tuple, error: str, event: str = "stream_error") -> None:
         """Count and surface a failing user callable: a warning the first time per stream, an event each time."""
         self.stats.stream_errors += 1
         if name not in self.stats.first_errors:
@@ -301,7 +300,7 @@ class FactStore:
         """
         n = 0
         if self.retract_stale:
-            self._reconcile_stale()
+            self.levels.reconcile_stale()
         self.release(limit)
         for inst in self.instantiator.pop_pending(limit):
             s = inst.stream
@@ -319,126 +318,12 @@ class FactStore:
             if effort >= self.max_effort:
                 continue  # never assumed optimistically (p_success=0: only a real evaluation certifies its facts)
             if not inst.optimistic_results:
-                self._offer(inst)
+                self.levels.offer(inst)
                 n += 1
         return n
 
-    # ---- optimistic levels (PDDLStream's opt_index, module docstring) ------------------------------------------
-    def _opt_gen(self, stream: StreamDef) -> PartialInputs | Callable[..., Any]:
-        info = self.task.info.get(stream.name)
-        return info.opt_gen_fn if info is not None and info.opt_gen_fn is not None else PartialInputs()
-
-    def level(self, inst: StreamInstance) -> int:
-        """The instance's optimistic level: 1 while it offers shared objects, 0 once it offers its own."""
-        if inst.opt_level is None:
-            s = inst.stream
-            gen = self._opt_gen(s)
-            shared = self.shared_objects and s.outputs and not s.fluents and not self.is_negated(s) \
-                and not (isinstance(gen, PartialInputs) and gen.unique)
-            inst.opt_level = 1 if shared else 0
-        return inst.opt_level
-
-    def offers(self, r: StreamResult) -> bool:
-        """Whether optimistic result `r` is still offered: its instance is live and has not been refined since."""
-        inst = r.instance
-        return not (inst.disabled or inst.enumerated) and any(x is r for x in inst.optimistic_results)
-
-    def _offer(self, inst: StreamInstance) -> list[StreamResult]:
-        """Make `inst`'s optimistic results at its level (they replace those of an earlier level) and add them."""
-        s = inst.stream
-        level = self.level(inst)
-        gen = self._opt_gen(s)
-        if isinstance(gen, PartialInputs):
-            if level == 0:
-                tuples = [tuple(self.table.new_optimistic(s.name, p) for p in s.outputs)]
-            else:
-                by_param = dict(zip(s.inputs, inst.inputs))
-                selected = tuple((p, by_param[p]) for p in gen.inputs)
-                tuples = [tuple(self.table.shared_optimistic(("partial", s.name, selected, p), s.name, p)
-                                for p in s.outputs)]
-        else:
-            values = self._custom_optimistic(inst, gen)
-            if level == 0:
-                tuples = [tuple(self.table.new_optimistic(s.name, p) for p in s.outputs) for _ in values]
-            else:  # interned by value, as PDDLStream's OptimisticObject.from_opt
-                tuples = list(dict.fromkeys(
-                    tuple(self.table.shared_optimistic(("value", ObjectTable.key_of(v)), s.name, p)
-                          for v, p in zip(t, s.outputs)) for t in values))
-        c = max((self.complexity_of(f) for f in inst.domain_facts()), default=0) + 1
-        results = [StreamResult(inst, outs, True, opt_level=level) for outs in tuples]
-        inst.optimistic_results = results
-        for r in results:
-            for o in r.outputs:
-                self.opt_origin.setdefault(o, r)
-            self._add_optimistic(r, c)
-        return results
-
-    def _custom_optimistic(self, inst: StreamInstance, gen: Callable[..., Any]) -> list[tuple]:
-        """The output tuples a custom opt_gen_fn gives for `inst`'s input values (it yields lists of tuples); a
-        failing one offers nothing, reported as a stream error."""
-        s = inst.stream
-        values = [self.table.value(n) for n in inst.inputs]
-        try:
-            batches = call_user(lambda: [list(b) for b in gen(*values)])
-        except Overrun:
-            raise Deadline() from None
-        except RunEndingError:
-            raise
-        except Exception as exc:
-            self._stream_error(s.name, inst.inputs, f"opt_gen_fn: {type(exc).__name__}: {exc}")
-            return []
-        out = []
-        for tup in (t for b in batches for t in b):
-            if not isinstance(tup, (tuple, list)) or len(tup) != len(s.outputs):
-                self._stream_error(s.name, inst.inputs, f"opt_gen_fn gave {tup!r}; expected a tuple of {len(s.outputs)} values")
-                continue
-            out.append(tuple(tup))
-        return out
-
-    def refine(self, steps: Sequence[Any], limit: float) -> bool:
-        """Refine a stream plan that rests on shared objects (PDDLStream's optimistic_stream_evaluation); returns
-        whether it did, and then the caller plans again.
-
-        Walking the plan in order, each step's instance, and those it stands for once the shared objects of
-        earlier steps are bound to the objects their refined instances now offer, drops one level (if its domain
-        holds on the real facts within `limit` and the facts offered so far in this walk) and offers its own
-        objects. Only a plan whose objects are all an instance's own is bound.
-        """
-        if not any(self.table.is_shared(o) for st in steps for o in st.outputs):
-            return False
-        bindings: dict[str, list[str]] = {}
-        offered: set[Fact] = set()
-        changed = 0
-        for st in steps:
-            s = st.stream
-            if st.planned or st.fluent_facts or self.is_negated(s) or s.kind == "function":
-                continue
-            for combo in itertools.product(*[bindings.get(a, [a]) for a in st.inputs]):
-                mapping = dict(zip(s.inputs, combo))
-                domain = substitute(s.domain, mapping)
-                if not all(f in offered or self.evaluations.get(f, math.inf) <= limit for f in domain):
-                    continue
-                if s.kind == "rule":  # holds once its domain does
-                    offered.update(substitute(s.certified, mapping))
-                    continue
-                inst = self.instantiator.get(s, combo)
-                if inst.disabled or inst.enumerated:
-                    continue
-                if self.level(inst) > 0:
-                    inst.opt_level = self.level(inst) - 1
-                    changed += 1
-                results = inst.optimistic_results
-                if not results or results[0].opt_level != inst.opt_level:
-                    results = self._offer(inst)
-                for r in results:
-                    offered.update(r.certified())
-                    for opt, obj in zip(st.outputs, r.outputs):
-                        bindings.setdefault(opt, []).append(obj)
-        self.stats.refinements += 1
-        self.events.emit("refine", steps=len(steps), instances=changed)
-        return changed > 0
-
-    def _add_optimistic(self, r: StreamResult, c: int) -> None:
+    def add_optimistic(self, r: StreamResult, c: int) -> None:
+        """Add optimistic result `r` (its facts at complexity `c`) and join the facts that are new or live again."""
         self.opt_results.append(r)
         if self.retract_stale:
             for f in r.domain_facts():
@@ -452,59 +337,12 @@ class FactStore:
                 continue
             if f not in self.opt_complexity:
                 self.opt_complexity[f] = c
-                self._join(f)
+                self.join(f)
             elif f in self.retracted:
                 # a live achiever again: a shared object (`#o<k>`) offered by an instance made after the refined
                 # ones it stood for had retired the fact; without this it joins nothing until the next expand
                 self.retracted.pop(f)
-                self._join(f)
-
-    # ---- retraction -----------------------------------------------------------------------------------------
-    def _stale(self, r: StreamResult) -> bool:
-        return not self.offers(r) or any(f in self.retracted for f in r.instance.domain_facts())
-
-    def _retract_from(self, r: StreamResult, real: set[Fact]) -> None:
-        """`r`'s instance was just disabled or enumerated: retract its optimistic facts and all that rest on them
-        before its new real facts (`real`, kept) join: a real sample must not pair with the optimistic facts it
-        replaces."""
-        work = [r]
-        while work:
-            x = work.pop()
-            for f in x.certified():
-                if f in self.evaluations or f in self.retracted or f in real:
-                    continue
-                if any(a is not x and not self._stale(a) for a in self.opt_achievers.get(f, ())):
-                    continue
-                self.retracted[f] = None
-                self.instantiator.retract(f)
-                work.extend(self.opt_dependents.get(f, ()))
-
-    def _reconcile_stale(self) -> None:
-        """Bring `retracted` up to date with every instance's flags (set anywhere: algorithms re-enable and
-        disable instances directly): retract the stale facts, join again the facts live again.
-
-        PDDLStream rebuilds its optimistic layer every iteration from the live instances; this keeps the real
-        joins incremental and changes only the optimistic facts whose liveness changed."""
-        live: set[Fact] = set()
-        todo = [r for r in self.opt_results if self.offers(r)]
-        while todo:  # results in creation order: one pass unless a fact has a later live achiever
-            rest = []
-            for r in todo:
-                if all(f in self.evaluations or f in live for f in r.domain_facts()):
-                    live.update(f for f in r.certified() if f not in self.evaluations)
-                else:
-                    rest.append(r)
-            if len(rest) == len(todo):
-                break
-            todo = rest
-        for f in list(self.retracted):
-            if f in live:
-                self.retracted.pop(f, None)
-                self._join(f)
-        for f in self.opt_achievers:
-            if f not in live and f not in self.evaluations and f not in self.retracted:
-                self.retracted[f] = None
-                self.instantiator.retract(f)
+                self.join(f)
 
     # ---- stream calls ---------------------------------------------------------------------------------------
     def call(self, inst: StreamInstance, disable: bool = False) -> list[StreamResult]:
@@ -542,7 +380,7 @@ class FactStore:
         for tup in batch:
             if not isinstance(tup, tuple) or len(tup) != len(s.outputs):
                 error = f"returned {tup!r}; expected a tuple of {len(s.outputs)} values"
-                self._stream_error(s.name, inst.inputs, error)
+                self.stream_error(s.name, inst.inputs, error)
                 continue
             names = tuple(self.table.name(v) for v in tup)
             if names in known or names in fresh:
@@ -559,7 +397,7 @@ class FactStore:
         if self.retract_stale and inst.optimistic_results and (inst.disabled or inst.enumerated):
             real = {f for r in results for f in r.certified()}
             for opt in inst.optimistic_results:
-                self._retract_from(opt, real)
+                self.levels.retract_from(opt, real)
         if s.fluents:
             if not results:
                 self._block_in_state(inst)
@@ -607,7 +445,7 @@ class FactStore:
         except Exception as exc:  # user stream code failing is a failed call, reported, not a crash
             error = f"{type(exc).__name__}: {exc}"
             inst.enumerated = True
-            self._stream_error(s.name, inst.inputs, error)
+            self.stream_error(s.name, inst.inputs, error)
         dt = timebase.perf_counter() - t0
         wild: list = []
         if isinstance(batch, WildOutput):
@@ -618,7 +456,7 @@ class FactStore:
         """A fact a wild stream reported beside its outputs: a real fact over a declared predicate."""
         decl = self.domain.predicate(str(fact[0]).lower()) if isinstance(fact, (tuple, list)) and fact else None
         if decl is None or len(decl.params) != len(fact) - 1 or decl.name in self.domain.derived_names:
-            self._stream_error(stream, inputs, f"wild fact {fact!r} is not an atom over a declared, non-derived predicate")
+            self.stream_error(stream, inputs, f"wild fact {fact!r} is not an atom over a declared, non-derived predicate")
             return
         self.add_real_fact((decl.name,) + tuple(self.table.name(v) for v in fact[1:]), complexity, None)
 

@@ -46,7 +46,7 @@ def solve_focused(state: RunState, stream_order: str = "fail_first", max_complex
             tell_planner(state, f"The plan is not executable: {exc}")
             limit += 1
             continue
-        if state.facts.refine(sp.steps, limit):
+        if state.facts.levels.refine(sp.steps, limit):
             continue  # the plan rested on shared objects: re-plan on the refined instances
         sp.steps = order_stream_plan(sp.steps, state.task.info, stream_order)
         mapping: dict[str, str] = {}

@@ -58,7 +58,7 @@ class StreamInstance:
     generator: Iterator | None = None
     results: list[list[StreamResult]] = field(default_factory=list)  # per call
     # what the instance offers the optimistic task before (and between) its calls: one result, or those of its
-    # custom opt_gen_fn; replaced when the instance is refined from the shared level (facts.FactStore.refine)
+    # custom opt_gen_fn; replaced when the instance is refined from the shared level (optimistic.OptimisticLevels.refine)
     optimistic_results: list[StreamResult] = field(default_factory=list)
     opt_level: int | None = None  # PDDLStream's opt_index: 1 shared objects, 0 its own; None: not decided yet
     successes: int = 0

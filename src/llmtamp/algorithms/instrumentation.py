@@ -20,7 +20,7 @@ class Stats:
     samples_used: int = 0  # real output tuples produced by streams with outputs
     backtrack_failures: int = 0
     skeletons: int = 0
-    refinements: int = 0  # plans on shared optimistic objects refined and planned again (facts.FactStore.refine)
+    refinements: int = 0  # plans on shared optimistic objects refined and planned again (optimistic.OptimisticLevels.refine)
     complexity: int = 0
     stream_errors: int = 0
     first_errors: dict = field(default_factory=dict)  # stream -> its first error message

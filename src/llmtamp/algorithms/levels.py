@@ -11,6 +11,7 @@ import math
 from llmtamp.algorithms.effort import least_effort
 from llmtamp.algorithms.facts import FactStore
 from llmtamp.algorithms.instances import Fact, StreamResult
+from llmtamp.algorithms.optimistic import offers
 
 
 @dataclasses.dataclass
@@ -40,7 +41,7 @@ def _levels(facts: FactStore, limit: float) -> tuple[dict[Fact, int], dict[Fact,
     achiever: dict[Fact, StreamResult] = {}
     levels: list[tuple[StreamResult, int]] = []
     for r in facts.opt_results:
-        if not facts.offers(r):
+        if not offers(r):
             continue
         inst = r.instance
         dc = 0
@@ -79,7 +80,7 @@ def pending_beyond(facts: FactStore, limit: float) -> bool:
     parts = []
     for _, _, fact in facts.deferred:
         if fact in facts.retracted or not (fact in facts.evaluations or fact in facts.opt_complexity):
-            continue  # dead, or rejoined by _reconcile_stale itself when live again
+            continue  # dead, or rejoined by optimistic.reconcile_stale itself when live again
         joined = facts.instantiator.facts.get(fact)
         if joined is None:
             return True  # a whole fact beyond the join limit
