@@ -254,6 +254,9 @@ def write_gif(path: str | Path, frames: Sequence[Image.Image], duration_ms: int 
     path.parent.mkdir(parents=True, exist_ok=True)
     size = frames[0].size
     images = [f.convert("RGB").resize(size) if f.size != size else f.convert("RGB") for f in frames]
+    # to GIF's palette by octree: the default (median cut) took 5.7 of a packing-3 solve's 12.7 s (37 frames);
+    # the drawings are flat colours, which 256 octree colours keep
+    images = [im.quantize(colors=256, method=Image.Quantize.FASTOCTREE) for im in images]
     durations = [duration_ms] * (len(images) - 1) + [3 * duration_ms]
     images[0].save(path, format="GIF", save_all=True, append_images=images[1:], duration=durations, loop=0)
     return path
