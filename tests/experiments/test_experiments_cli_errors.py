@@ -36,14 +36,6 @@ def spec(tmp_path):
     return path
 
 
-@pytest.fixture
-def store(tmp_path, spec, capsys):
-    db = tmp_path / "r.sqlite"
-    assert main(["sweep", str(spec), "--db", str(db), "--no-progress"]) == 0
-    capsys.readouterr()
-    return db
-
-
 def test_bad_output_paths(tmp_path, spec, store, capsys):
     a_file = tmp_path / "a_file"
     a_file.write_text("x")

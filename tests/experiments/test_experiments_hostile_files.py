@@ -47,14 +47,6 @@ def spec(tmp_path):
     return path
 
 
-@pytest.fixture
-def store(tmp_path, spec, capsys):
-    db = tmp_path / "r.sqlite"
-    assert main(["sweep", str(spec), "--db", str(db), "--no-progress"]) == 0
-    capsys.readouterr()
-    return db
-
-
 def test_export_through_a_symlink_writes_its_target_and_keeps_the_link(tmp_path, store, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "out").mkdir()
