@@ -24,8 +24,7 @@ class Aliases:
         self.forward: dict[str, str] = {}
         self.back: dict[str, str] = {}
         self._next = 0
-        self._pattern: re.Pattern[str] | None = None
-        self._back_pattern: re.Pattern[str] | None = None
+        self._patterns: dict[str, re.Pattern[str] | None] = {}  # "forward"/"back" -> its names, compiled once
 
     def add(self, names: Iterable[str]) -> None:
         for n in sorted(names):
@@ -34,7 +33,7 @@ class Aliases:
             alias = f"v{self._next}"
             self._next += 1
             self.forward[n], self.back[alias] = alias, n
-            self._pattern = self._back_pattern = None
+            self._patterns.clear()
 
     @staticmethod
     def _compile(keys: Iterable[str]) -> re.Pattern[str] | None:
@@ -43,13 +42,18 @@ class Aliases:
             return None
         return re.compile(r"(?<![\w#?-])(" + "|".join(re.escape(k) for k in keys) + r")(?![\w-])", re.IGNORECASE)
 
+    def _rewrite(self, text: str, direction: str) -> str:
+        mapping = self.forward if direction == "forward" else self.back
+        if direction not in self._patterns:
+            self._patterns[direction] = self._compile(mapping)
+        pattern = self._patterns[direction]
+        if pattern is None:
+            return text
+        return pattern.sub(lambda m: mapping.get(m.group(1).lower(), m.group(1)), text)
+
     def shown(self, text: str) -> str:
         """`text` (task data: facts, actions, value descriptions) with every scene name replaced by its alias."""
-        if self._pattern is None:
-            self._pattern = self._compile(self.forward)
-        if self._pattern is None:
-            return text
-        return self._pattern.sub(lambda m: self.forward.get(m.group(1).lower(), m.group(1)), text)
+        return self._rewrite(text, "forward")
 
     def shown_in_parens(self, text: str) -> str:
         """`text` (a prompt with English around its literals) with the names inside parentheses replaced."""
@@ -57,8 +61,4 @@ class Aliases:
 
     def read(self, text: str) -> str:
         """An answer with every alias replaced by the scene name it stands for."""
-        if self._back_pattern is None:
-            self._back_pattern = self._compile(self.back)
-        if self._back_pattern is None:
-            return text
-        return self._back_pattern.sub(lambda m: self.back.get(m.group(1).lower(), m.group(1)), text)
+        return self._rewrite(text, "back")
