@@ -85,6 +85,10 @@ SWITCHES = [
     ("protocol.sight_requests", 0, "adaptive-direct-poses", "rovers-2", "sim:ideal", "sampling"),
     ("protocol.prompt_hints", True, "adaptive-direct-integrated", "packing-3", "sim:ideal", "integrated"),
     ("protocol.task_rendering", "pddl", "adaptive-direct-pddl", "packing-3", "sim:ideal", "pddl"),
+    ("engine.complexity_pass", False, "adaptive-direct-poses", "packing-3", "sim:gemini-2.5-flash", "sampling"),
+    ("engine.complexity_pass", False, "adaptive-direct-poses", "rovers-2", "sim:gemini-2.5-flash", "sampling"),
+    ("engine.complexity_pass", False, "adaptive-direct-pddl", "blocked", "sim:gemini-2.5-flash", "pddl"),
+    ("engine.results_per_visit", 1, "adaptive-direct-poses", "packing-3", "sim:gemini-2.5-flash", "sampling"),
 ]
 
 
@@ -98,13 +102,15 @@ def _first_prompt_chars(artifacts: Path, role: str) -> int:
     return 0
 
 
-def switches(seeds: int, time_limit: float) -> None:
+def switches(seeds: int, time_limit: float, only: str | None) -> None:
     import tempfile
 
     from llmtamp.sim.launch import SimServer
 
     with SimServer() as server, PlannerPool() as planners, tempfile.TemporaryDirectory() as tmp:
         for key, ours, planner, domain, model, role in SWITCHES:
+            if only and key != only:
+                continue
             print(f"\n{key}: {planner} on {domain}, {model}, seeds 0-{seeds - 1}, {time_limit:g} s")
             print(f"  {'setting':44} {'solved':>7} {'calls':>6} {'1st prompt chars':>17} {'input tok/call':>15}")
             for label, overrides in (("paper", {}), (f"paper, {key}={ours}", {key: ours})):
@@ -113,7 +119,8 @@ def switches(seeds: int, time_limit: float) -> None:
                     artifacts = Path(tmp) / f"{key}-{ours}-{domain}-{label}-{seed}"
                     rec = execute(RunSpec(planner=planner, domain=domain, seed=seed, time_limit_s=time_limit,
                                           model=model, sim_url=server.url, artifacts_dir=str(artifacts),
-                                          settings=make_settings("paper", overrides)), planners=planners)
+                                          settings=make_settings("paper", {"llm.clock": "virtual", **overrides})),
+                                  planners=planners)
                     solved += rec.outcome == "solved"
                     calls.append(rec.llm_calls)
                     chars.append(_first_prompt_chars(artifacts, role))
@@ -127,10 +134,12 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--time-limit", type=float, default=30.0)
-    ap.add_argument("--switches", action="store_true", help="one table per issue-22 switch, on the simulated LLM")
+    ap.add_argument("--switches", action="store_true",
+                    help="one table per issue-22 switch, on the simulated LLM (its latency on the virtual clock)")
+    ap.add_argument("--only", metavar="KEY", help="with --switches: only this switch, e.g. engine.complexity_pass")
     args = ap.parse_args()
     if args.switches:
-        switches(args.seeds, args.time_limit)
+        switches(args.seeds, args.time_limit, args.only)
         return
     print(f"{'case':28} {'planner':28} {'domain':10} {'profile':8} {'solved':>7} {'calls':>6} {'time s':>7}  counters (mean)")
     with PlannerPool() as planners:  # one warm Fast Downward for every run in this process

@@ -7,16 +7,13 @@ from __future__ import annotations
 import json
 
 import pytest
-from test_protocol_switches import REFUSAL, _sampler, fd
-from test_protocol_switches import run as _run
+from test_protocol_switches import REFUSAL, _sampler, fd, run
 
 
-def run(*args, **overrides):
-    """A run on unique optimistic objects: these scripted dynamics (LLM calls, refinement failures, the value
-    list INTEGRATED is asked for) were written before paper took PDDLStream's shared objects (issue 22 item 1),
-    under which the refinement replans add calls and INTEGRATED's list leaves the shared `#o` values out; the
-    shared task's prompts are checked in tests/sim/test_sim_first_prompt.py."""
-    return _run(*args, **{"engine.optimistic_objects": "unique", **overrides})
+def run_unique(*args, **overrides):
+    """A run on unique optimistic objects, for the dynamics that need BILEVEL's first skeleton on blocked to fail
+    to bind: on paper's shared objects the refined plan binds at once, so no refinement failure is fed back."""
+    return run(*args, **{"engine.optimistic_objects": "unique", **overrides})
 
 
 def _omit_values(answer: str) -> str:
@@ -111,15 +108,15 @@ def _chat_openings(tmp_path) -> list[bool]:
 
 @pytest.mark.parametrize("repeat,openings", [(True, [False, True, True]), (False, [False, True, False])])
 def test_bilevel_repeats_the_last_refinement_failure_in_every_later_chat_under_paper(tmp_path, repeat, openings):
-    record = run("bilevel-direct-pddl", "blocked", RefuseSecondChat(fd("blocked", "bilevel")), tmp_path=tmp_path,
-                 **{"protocol.repeat_refinement_failure": repeat, "protocol.llm_failure": "raise_limit"})
+    record = run_unique("bilevel-direct-pddl", "blocked", RefuseSecondChat(fd("blocked", "bilevel")), tmp_path=tmp_path,
+                        **{"protocol.repeat_refinement_failure": repeat, "protocol.llm_failure": "raise_limit"})
     assert record.outcome == "solved", record.error
     assert _chat_openings(tmp_path) == openings
     assert record.counters["llm_backtracking_feedback"] == sum(openings)  # once per chat opened with it
 
 
 def test_integrated_is_told_it_may_choose_other_values_after_a_refinement_failure(tmp_path):
-    record = run("bilevel-direct-integrated", "blocked", fd("blocked", "bilevel"), tmp_path=tmp_path)
+    record = run_unique("bilevel-direct-integrated", "blocked", fd("blocked", "bilevel"), tmp_path=tmp_path)
     assert record.outcome == "solved", record.error
     told = [p for p in _requests(tmp_path, "integrated") if "could not be refined" in p]
     assert told and all("choose other '#' objects" in p for p in told)
@@ -197,8 +194,8 @@ def test_the_simulator_reads_the_reference_rendering():
 # --- protocol.object_names ------------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("names", ["opaque", "readable"])
 def test_pddl_prompts_name_objects_as_pddlstream_did_under_paper(tmp_path, names):
-    record = run("bilevel-direct-pddl", "blocked", RefuseSecondChat(fd("blocked", "bilevel")), tmp_path=tmp_path,
-                 **{"protocol.object_names": names, "protocol.llm_failure": "raise_limit"})
+    record = run_unique("bilevel-direct-pddl", "blocked", RefuseSecondChat(fd("blocked", "bilevel")), tmp_path=tmp_path,
+                        **{"protocol.object_names": names, "protocol.llm_failure": "raise_limit"})
     assert record.outcome == "solved", record.error  # answers in aliases are read back into the scene's names
     prompts = _requests(tmp_path, "pddl")
     scene = ("green1", "table1", "plate", "left")

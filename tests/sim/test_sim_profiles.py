@@ -25,18 +25,9 @@ CASES = [
 NAMED_TARGET = {"protocol.sight_facts": "named", "protocol.sight_requests": 0}
 
 
-# under paper's shared optimistic objects the simulator's INTEGRATED answer on rovers-2 refuses after two
-# refinements (the refined '#q' values left in its task cannot all be satisfied: a rover across the divider from
-# its target; removing them leaves no plan), and `exhausted` ends the run gave_up; the drift guard reads the
-# prompts of the unique task, which it solves (issue 22 item 1: open whether the reference did the same)
-UNIQUE_OBJECTS = {"engine.optimistic_objects": "unique"}
-
-
 def _settings(profile, planner, domain):
     rover_poses = domain.startswith("rovers") and planner.endswith("-poses")
-    rover_integrated = domain.startswith("rovers") and planner.endswith("-integrated")
-    overrides = NAMED_TARGET if rover_poses else UNIQUE_OBJECTS if rover_integrated else {}
-    return make_settings(profile, overrides if profile == "paper" else {})
+    return make_settings(profile, NAMED_TARGET if rover_poses and profile == "paper" else {})
 
 
 @pytest.mark.parametrize("profile", sorted(PROFILES))

@@ -66,6 +66,7 @@ class SkeletonQueue:
         heapq.heappush(self.heap, (priority, next(self.tie), b))
 
     def add(self, skeleton: Skeleton) -> Candidate | None:
+        skeleton.rest_on(self.state.facts.evaluations.get)
         self.skeletons.append(skeleton)
         self.state.stats.skeletons += 1
         b = Binding(skeleton, 0)
@@ -77,7 +78,7 @@ class SkeletonQueue:
                 break  # (cannot happen: a planned step's instance holds its result) bind it as any step
             b.visits = b.calls = 1
             child = Binding(skeleton, b.depth + 1, {**b.mapping, **dict(zip(step.outputs, step.outputs))},
-                            attempts=b.attempts, parent=b)
+                            attempts=b.attempts, parent=b, history=b.history + (results[0].call_index,))
             b.children.append(child)
             self.standby.append(b)
             b = child
@@ -135,7 +136,8 @@ class SkeletonQueue:
             # the value a real step (reachieve) was planned with costs no attempt: the first dive binds the
             # plan as planned, at the priority it had when real facts were no steps
             drawn = 0 if step.planned and r.outputs == step.outputs else r.call_index
-            child = Binding(b.skeleton, b.depth + 1, mapping, attempts=b.attempts + drawn, parent=b)
+            child = Binding(b.skeleton, b.depth + 1, mapping, attempts=b.attempts + drawn, parent=b,
+                            history=b.history + (r.call_index,))
             b.children.append(child)
             if child.done:
                 cand = finish(state, child.skeleton.plan, child.mapping)
@@ -174,17 +176,40 @@ class SkeletonQueue:
         while self.heap and self.sample_units < end:
             self.state.clock.check()
             _, _, b = heapq.heappop(self.heap)
-            calls, created = self.state.stats.stream_evaluations, self.state.facts.instantiator.created
-            t0 = timebase.perf_counter()
-            cand = self.process(b, resample_planned)
-            if self.wall_clock:
-                self.sample_units += timebase.perf_counter() - t0
-            else:
-                self.sample_units += (BOOKKEEPING_UNITS + CALL_UNITS * (self.state.stats.stream_evaluations - calls)
-                                      + INSTANCE_UNITS * (self.state.facts.instantiator.created - created))
+            cand = self._visit(b, resample_planned)
             if cand is not None:
                 return cand
         return None
+
+    def complexity_pass(self, limit: int, resample_planned: bool = True) -> Candidate | None:
+        """Process every queued binding within complexity `limit`, again and again, until its complexity
+        (Binding.complexity, which grows with each call it draws) passes the limit; new children within it
+        too. PDDLStream's `process_complexity` (skeleton.py:382-397), run after each planning call's timed
+        sampling (`process`, :437-445); its time counts as sampling."""
+        beyond: list[Binding] = []
+        cand = None
+        while self.heap and cand is None:
+            self.state.clock.check()
+            _, _, b = heapq.heappop(self.heap)
+            if b.complexity() > limit:
+                beyond.append(b)
+            else:
+                cand = self._visit(b, resample_planned)
+        for b in beyond:
+            self.push(b)
+        return cand
+
+    def _visit(self, b: Binding, resample_planned: bool) -> Candidate | None:
+        """`process` with its cost added to the sampling effort (see WORK_UNITS)."""
+        calls, created = self.state.stats.stream_evaluations, self.state.facts.instantiator.created
+        t0 = timebase.perf_counter()
+        cand = self.process(b, resample_planned)
+        if self.wall_clock:
+            self.sample_units += timebase.perf_counter() - t0
+        else:
+            self.sample_units += (BOOKKEEPING_UNITS + CALL_UNITS * (self.state.stats.stream_evaluations - calls)
+                                  + INSTANCE_UNITS * (self.state.facts.instantiator.created - created))
+        return cand
 
 
 def solve_adaptive(
@@ -197,6 +222,7 @@ def solve_adaptive(
     results_per_visit: int = 1,
     stream_order: str = "fail_first",
     reachieve: bool = False,
+    complexity_pass: bool = False,
 ) -> Candidate | None:
     if balance not in BALANCES:
         raise ConfigError(f"adaptive: unknown balance {balance!r} (expected one of {', '.join(BALANCES)})")
@@ -204,54 +230,48 @@ def solve_adaptive(
     queue = SkeletonQueue(state, wall_clock, results_per_visit)
     limit = initial_complexity
     best: Candidate | None = None
-    stale_key = None  # (limit, #facts) at which planning last failed: replanning then is pointless
     search_units = 0.0
     while limit <= max_complexity:
         state.clock.check()
         state.stats.iterations += 1
         state.stats.complexity = limit
         state.facts.expand(limit)
-        key = (limit, len(state.facts.evaluations), len(state.facts.failed), len(state.facts.opt_results), _disabled(state))
         cand = None
-        if key != stale_key:
-            active = active_set(state.facts, limit)
-            problem = state.build_problem(active.complexity)
-            result = state.plan(problem, active=active)
-            search_units = state.stats.search_time_s if wall_clock else search_units + PLAN_UNITS + len(problem.init) / FACTS_PER_UNIT
-            state.events.emit("iteration", iteration=state.stats.iterations, complexity=limit, skeletons=len(queue.skeletons), queue=len(queue))
-            if result.outcome == "error":
-                raise PlanningError(f"task planner failed: {result.message}")
-            if result.solved:
-                try:
-                    sp = extract_stream_plan(state, result.solution(), active, reachieve)
-                except PlanNotSupported as exc:
-                    state.events.emit("unsupported_plan", reason=str(exc))
-                    tell_planner(state, f"The plan is not executable: {exc}")
-                    sp = None
-                if sp is not None and state.facts.levels.refine(sp.steps, limit):
-                    continue  # on shared objects: re-plan on the refined instances before sampling (PDDLStream)
-                if sp is not None:  # steps bound as planned (reachieve) first, in dependency order
-                    sp.steps = [s for s in sp.steps if s.planned] + order_stream_plan(
-                        [s for s in sp.steps if not s.planned], state.task.info, stream_order)
-                    cand = queue.add(Skeleton(sp, len(queue.skeletons), result.cost or 0.0))
-            else:
-                stale_key = key
-                if not pending_beyond(state.facts, limit) and not len(queue) and result.proves_unsolvable:
-                    return best  # the optimistic space is exhausted: nothing can be found
-                limit += 1
+        active = active_set(state.facts, limit)
+        problem = state.build_problem(active.complexity)
+        result = state.plan(problem, active=active)
+        search_units = state.stats.search_time_s if wall_clock else search_units + PLAN_UNITS + len(problem.init) / FACTS_PER_UNIT
+        state.events.emit("iteration", iteration=state.stats.iterations, complexity=limit, skeletons=len(queue.skeletons), queue=len(queue))
+        if result.outcome == "error":
+            raise PlanningError(f"task planner failed: {result.message}")
+        failed = not result.solved
+        if result.solved:
+            try:
+                sp = extract_stream_plan(state, result.solution(), active, reachieve)
+            except PlanNotSupported as exc:
+                state.events.emit("unsupported_plan", reason=str(exc))
+                tell_planner(state, f"The plan is not executable: {exc}")
+                sp = None
+            if sp is not None and state.facts.levels.refine(sp.steps, limit):
+                continue  # on shared objects: re-plan on the refined instances before sampling (PDDLStream)
+            if sp is not None:  # steps bound as planned (reachieve) first, in dependency order
+                sp.steps = [s for s in sp.steps if s.planned] + order_stream_plan(
+                    [s for s in sp.steps if not s.planned], state.task.info, stream_order)
+                cand = queue.add(Skeleton(sp, len(queue.skeletons), result.cost or 0.0))
         else:
-            if not len(queue) and not pending_beyond(state.facts, limit):
-                return best
-            if pending_beyond(state.facts, limit):
-                limit += 1
+            if not pending_beyond(state.facts, limit) and not len(queue) and result.proves_unsolvable:
+                return best  # the optimistic space is exhausted: nothing can be found
+            limit += 1
         if cand is None:
             budget = search_sample_ratio * search_units - queue.sample_units
-            if key == stale_key:
+            if failed and not complexity_pass:
                 idle = IDLE_SAMPLING_UNITS / UNITS_PER_SECOND if wall_clock else IDLE_SAMPLING_UNITS
                 budget = max(budget, idle)  # nothing new to plan with: sample
             # the real values a skeleton was planned with are drawn again only once planning at this limit
             # found nothing new: while it does, the planner picks among the values there are
-            cand = queue.run_for(max(budget, 0.0), resample_planned=key == stale_key)
+            cand = queue.run_for(max(budget, 0.0), resample_planned=failed)
+            if cand is None and complexity_pass:
+                cand = queue.complexity_pass(limit, resample_planned=failed)
         if cand is not None:
             if best is None or cand.cost < best.cost:
                 best = cand
@@ -260,6 +280,3 @@ def solve_adaptive(
                 return best
     return best
 
-
-def _disabled(state: RunState) -> int:
-    return sum(1 for r in state.facts.opt_results if r.instance.disabled or r.instance.enumerated)

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Callable
 
-from llmtamp.algorithms.instances import StreamInstance
+from llmtamp.algorithms.instances import Fact, StreamInstance, substitute
 from llmtamp.algorithms.run_state import Candidate, RunState
 from llmtamp.algorithms.stream_plan import Step, StreamPlan
 
@@ -16,6 +17,10 @@ class Skeleton:
     cost: float
     affected: list[set[int]] = field(default_factory=list)  # step -> later steps that use its outputs
     prebound: int = 0  # leading steps the plan was found with (reachieve): the first dive starts below them
+    # PDDLStream's binding complexity (see Binding.complexity): per step, the largest complexity of the real
+    # facts its domain needs, and the earlier steps whose results it needs (set by `rest_on`)
+    preimage: list[int] = field(default_factory=list)
+    incoming: list[list[int]] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         steps = self.plan.steps
@@ -33,6 +38,15 @@ class Skeleton:
             for j in users[i]:
                 acc |= self.affected[j]
             self.affected[i] = acc
+        self.incoming = [sorted(j for j in range(i) if i in users[j]) for i in range(len(steps))]
+        self.preimage = [0] * len(steps)
+
+    def rest_on(self, complexity_of: Callable[[Fact], int | None]) -> None:
+        """Record the complexity of the real facts each step's domain needs (None: not real, a plan's result)."""
+        for i, s in enumerate(self.plan.steps):
+            mapping = dict(zip(s.stream.inputs, s.inputs))
+            known = [complexity_of(f) for f in substitute(s.stream.domain, mapping)]
+            self.preimage[i] = max((c for c in known if c is not None), default=0)
 
 
 @dataclass
@@ -47,6 +61,33 @@ class Binding:
     parent: "Binding | None" = None
     flagged: bool = False  # a failure below, at a step that depends on this step's outputs, since last visit
     instance: StreamInstance | None = None  # the current step's instance under `mapping`, found on the first visit
+    history: tuple[int, ...] = ()  # per bound step, the call of its instance that gave the value bound
+
+    def complexity(self) -> int:
+        """PDDLStream's binding complexity (skeleton.py `compute_complexity`): per step, the largest complexity
+        its domain rests on (real facts, earlier steps) plus, for a stream with outputs, its calls + 1 — a bound
+        step's the call that gave its value, the current step's the calls it has drawn from, a later step's none;
+        the largest over the plan. It grows with every call a binding draws, so a pass within a limit ends."""
+        sk, steps = self.skeleton, self.skeleton.plan.steps
+        c = [0] * len(steps)
+        for i, s in enumerate(steps):
+            if i < self.depth:
+                calls = self.history[i]
+            elif i == self.depth:
+                calls = self.calls_drawn()
+            else:
+                calls = 0
+            c[i] = max([sk.preimage[i]] + [c[j] for j in sk.incoming[i]]) + (calls + 1 if s.stream.outputs else 0)
+        return max(c, default=0)
+
+    def calls_drawn(self) -> int:
+        """Calls of the current step's instance this binding has used: those whose results it took, or all of
+        them once it took every result (a call that gave nothing still counts, as PDDLStream's `calls`)."""
+        inst = self.instance
+        if inst is None:
+            return 0
+        results = inst.all_results()
+        return results[self.calls].call_index if self.calls < len(results) else inst.num_calls
 
     def worth_resampling(self) -> bool:
         """Only if something below it failed at a step that depends on this step's outputs.

@@ -34,6 +34,16 @@ def offers(r: StreamResult) -> bool:
     return not (inst.disabled or inst.enumerated) and any(x is r for x in inst.optimistic_results)
 
 
+def named_by(args: Sequence[str], inputs: Sequence[tuple[str, ...]]) -> list[int]:
+    """Which of a shared object's instances (by their inputs) an action using it stands for: those whose inputs
+    the action names all (a rover's configuration for its target), else those sharing an input with it (a
+    placement's surface is named by the goal, not by the place action). Only the engine's stream plan knows
+    exactly; this is what an LLM answer's reader can tell from the action alone."""
+    named = set(args)
+    every = [i for i, ins in enumerate(inputs) if set(ins) <= named]
+    return every or [i for i, ins in enumerate(inputs) if set(ins) & named]
+
+
 class OptimisticLevels:
     """The levels of one store's instances (`inst.opt_level`, set on first use) and the results they offer."""
 

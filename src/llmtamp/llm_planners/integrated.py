@@ -32,6 +32,7 @@ from collections import deque
 from collections.abc import Iterator
 from typing import TYPE_CHECKING
 
+from llmtamp.algorithms.optimistic import named_by, offers
 from llmtamp.domains.base import DomainInstance, LlmSamplerSpec
 from llmtamp.llm.types import ChatModel, Reply
 from llmtamp.llm_planners import task_text
@@ -162,6 +163,7 @@ class IntegratedPlanner(LlmTaskPlanner):
         self._pending: list[tuple[str, tuple[str, ...], tuple]] = []
         self._pending_unlisted: set[tuple[str, tuple[str, ...]]] = set()
         self.unlisted: set[tuple[str, tuple[str, ...]]] = set()  # (stream, inputs) the engineered sampler binds
+        self._shared_index: dict[str, list[StreamResult]] | None = None  # shared '#' object -> its live offers
 
     def stream_overrides(self) -> dict[str, StreamFn]:
         return proposal_streams(self.instance, self.queue, self)
@@ -182,15 +184,34 @@ class IntegratedPlanner(LlmTaskPlanner):
         return tuple(self.state.table.name(v) for v in values)
 
     # --- prompts -------------------------------------------------------------------------------------------
-    def _origin(self, name: str) -> StreamResult | None:
-        """The stream result a '#' value of the task stands for; none for a shared one (engine.optimistic_objects
-        = pddlstream): it stands for many instances, and the engine refines a plan using it before binding."""
-        if self.state is None or not name.startswith("#") or self.state.table.is_shared(name):
-            return None
-        r = self.state.facts.opt_origin.get(name)
-        if r is None or r.instance.stream.name not in self.specs:
-            return None
-        return r
+    def _offered(self, name: str) -> list[StreamResult]:
+        """The sampler results a '#' value of the task stands for: the one that made it, or for a shared object
+        (engine.optimistic_objects = pddlstream) every live instance offering it — the reference asked a value
+        per shared object and instance inputs, `(#o2 v8 v16): (...)` (its chat_3_integrated.txt)."""
+        if self.state is None or not name.startswith("#"):
+            return []
+        if not self.state.table.is_shared(name):
+            r = self.state.facts.opt_origin.get(name)
+            return [r] if r is not None and r.instance.stream.name in self.specs else []
+        if self._shared_index is None:
+            index: dict[str, list[StreamResult]] = {}
+            for r in self.state.facts.opt_results:
+                if r.instance.stream.name in self.specs and offers(r):
+                    for o in dict.fromkeys(r.outputs):
+                        index.setdefault(o, []).append(r)
+            self._shared_index = index
+        return self._shared_index.get(name, [])
+
+    def _origin(self, names: tuple[str, ...]) -> StreamResult | None:
+        """The result a value line names: `#obj` alone for an object of its own, `#obj INPUTS...` for a shared one."""
+        offered = self._offered(names[0])
+        if len(offered) == 1 and not self._is_shared(names[0]):
+            return offered[0]
+        return next((r for r in offered if r.instance.inputs == names[1:]), None)
+
+    def _is_shared(self, name: str) -> bool:
+        """A '#' object shared by the instances of a stream (engine.optimistic_objects = pddlstream)."""
+        return self.state is not None and self.state.table.is_shared(name)
 
     def _values(self, inputs: tuple[str, ...]) -> tuple:
         if self.state is None:  # only asked for the inputs of an _origin result, which needs the state
@@ -244,13 +265,12 @@ class IntegratedPlanner(LlmTaskPlanner):
         (surface and object AABBs; obstacle AABBs and the range), once per stream inputs."""
         lines, examples = [], {}
         hints = self.protocol.prompt_hints
-        for p in problem.objects:
-            r = self._origin(p.name)
-            if r is None or p.name != r.outputs[0]:
-                continue
+        self._shared_index = None  # the task changed since the last prompt
+        offered = [(p.name, r) for p in problem.objects for r in self._offered(p.name) if p.name == r.outputs[0]]
+        for name, r in offered:
             stream = r.instance.stream.name
             spec = self.specs[stream]
-            lines.append(f"{p.name} = {stream}({' '.join(r.instance.inputs)}): ({' '.join(self.asked_fields(stream))})")
+            lines.append(f"{name} = {stream}({' '.join(r.instance.inputs)}): ({' '.join(self.asked_fields(stream))})")
             key = stream if hints else (stream, r.instance.inputs)
             describe = spec.describe_request if hints or spec.reference_request is None else spec.reference_request
             if key not in examples:
@@ -289,12 +309,14 @@ class IntegratedPlanner(LlmTaskPlanner):
         verdict = check_plan_answer(reply.text, set(ground), domain, problem, self.relist(ground))
         if verdict.kind != "ok":
             return verdict
-        needed = {}
+        needed: dict[tuple, StreamResult] = {}  # (outputs, inputs) -> the result whose value the plan needs
         for _, args in verdict.plan or []:  # an "ok" verdict always carries its plan
             for a in args:
-                r = self._origin(a)
-                if r is not None:
-                    needed[r.outputs] = r
+                offered = self._offered(a)
+                if self._is_shared(a):  # the instances the action stands for (optimistic.named_by)
+                    offered = [offered[i] for i in named_by(args, [r.instance.inputs for r in offered])]
+                for r in offered:
+                    needed[(r.outputs, r.instance.inputs)] = r
         failures: list[tuple[str, str]] = []  # (reason, message)
         accepted: dict[tuple, tuple] = {}
         answered: set[tuple] = set()  # value lines given (accepted or not) per stream result
@@ -311,21 +333,21 @@ class IntegratedPlanner(LlmTaskPlanner):
             failures.append(("no_samples", f"the answer has no {self.values_header()} section, but the plan uses {used}"))
         failures += [("format", e) for e in format_errors]
         for names, nums in items:
-            self._check_value(names, nums, accepted, answered, failures)
+            self._check_value(names, nums, accepted, answered, failures, needed)
         if has_section and not engineered:
-            for outs, r in needed.items():
-                if outs not in answered:
-                    failures.append(("no_samples", f"no acceptable value for {outs[0]} = {r.instance.stream.name}({' '.join(r.instance.inputs)})"))
+            for key, r in needed.items():
+                if key not in answered:
+                    failures.append(("no_samples", f"no acceptable value for {key[0][0]} = {r.instance.stream.name}({' '.join(r.instance.inputs)})"))
         if failures:
             for reason, _ in failures:
                 self.counters.sampling_failure(reason)
             self.counters.llm_count("integrated_values_rejected", len(failures))
             text = "\n".join(f"- {m}" for _, m in failures)
             return PlanCheck("values", verdict.plan, feedback=render("integrated_feedback_values", failures=text))
-        self._pending = [(needed[o].instance.stream.name, needed[o].instance.inputs, accepted[o]) for o in needed
-                         if o in accepted]
-        self._pending_unlisted = {(r.instance.stream.name, r.instance.inputs) for o, r in needed.items()
-                                  if o not in accepted}  # empty unless unlisted_values = engineered
+        # every accepted value waits for its instance, also one of a shared object's the plan turns out not to use
+        self._pending = [(r.instance.stream.name, r.instance.inputs, outputs) for r, outputs in accepted.values()]
+        self._pending_unlisted = {(r.instance.stream.name, r.instance.inputs) for key, r in needed.items()
+                                  if key not in accepted}  # empty unless unlisted_values = engineered
         return verdict
 
     def values_header(self) -> str:
@@ -335,21 +357,31 @@ class IntegratedPlanner(LlmTaskPlanner):
                           if any((s in PLACEMENT_STREAMS) == streams for s in self.specs))
 
     def _check_value(
-        self, names: tuple[str, ...], nums: tuple[float, ...], accepted: dict, answered: set, failures: list
+        self, names: tuple[str, ...], nums: tuple[float, ...], accepted: dict, answered: set, failures: list,
+        needed: dict,
     ) -> None:
+        """Check one value line; a failing value of a shared object's instance the plan does not stand for is
+        dropped without holding it against the plan (a value for each instance of '#o2' may be given)."""
         marked = names[-1] in (POSES_HEADER, CONFIGURATIONS_HEADER)
         label = f"({' '.join(names[:-1] if marked else names)}): ({' '.join(f'{x:g}' for x in nums)})"
-        r = self._origin(names[0])
-        if r is None:
+        names, nums = _reference_layout(names, nums)
+        offered = self._offered(names[0])
+        if not offered:
             failures.append(("not_optimistic", f"{label}: {names[0]} is not a '#' value that needs a value from you"))
             return
-        names, nums = _reference_layout(r, names, nums)
+        r = self._origin(names)
+        if r is None and self._is_shared(names[0]):
+            owners = "; ".join(f"{o.instance.stream.name}({' '.join(o.instance.inputs)})" for o in offered)
+            failures.append(("not_optimistic", f"{label}: {names[0]} stands for several values; give the inputs of one of {owners}"))
+            return
+        r = r or offered[0]
         if len(names) > 1 and names[1:] != r.instance.inputs:
             failures.append(("not_optimistic", f"{label}: {names[0]} belongs to {r.instance.stream.name}({' '.join(r.instance.inputs)})"))
             return
-        if r.outputs in answered:
+        key = (r.outputs, r.instance.inputs)
+        if key in answered:
             return  # a repeated value for the same object: the first one counts
-        answered.add(r.outputs)
+        answered.add(key)
         spec = self.specs[r.instance.stream.name]
         fields = spec.answer_fields
         if len(nums) == len(fields) - 1 and fields[-1] in OPTIONAL_FIELDS:
@@ -365,7 +397,9 @@ class IntegratedPlanner(LlmTaskPlanner):
             failures.append(("format", f"{label}: cannot be used ({type(exc).__name__}: {exc})"))
             return
         if verdict.ok:
-            accepted[r.outputs] = outputs
+            accepted[key] = (r, outputs)
+            return
+        if self._is_shared(names[0]) and key not in needed:
             return
         reason = verdict.reason if verdict.reason in SAMPLING_FAILURES else "format"
         failures.append((reason, f"{label}: {verdict.reason.replace('_', ' ')}: {verdict.message}"))
@@ -395,7 +429,7 @@ def read_values(text: str) -> tuple[list[tuple[tuple[str, ...], tuple[float, ...
     return [(names + ((header,) if header != VALUES_HEADER else ()), nums) for names, nums, header in items], errors, present
 
 
-def _reference_layout(r: StreamResult, names: tuple[str, ...], nums: tuple[float, ...]) -> tuple[tuple[str, ...], tuple[float, ...]]:
+def _reference_layout(names: tuple[str, ...], nums: tuple[float, ...]) -> tuple[tuple[str, ...], tuple[float, ...]]:
     """Names and numbers of a reference-format line in our layout: (#OBJ INPUTS...) and the spec's fields.
 
     `--Poses--:` (x y z theta) drops z; `--Configurations--:` (#conf rover #ray target) becomes

@@ -33,7 +33,7 @@ class OptimisticObjects(StrEnum):
 @dataclass(frozen=True)
 class EngineSettings:
     """Which field an algorithm reads: adaptive (search_sample_ratio, balance, results_per_visit, initial_complexity,
-    max_complexity, reachieve),
+    max_complexity, reachieve, complexity_pass),
     bilevel (max_step_calls, initial_complexity, reenable_disabled), focused and incremental (max_complexity);
     adaptive, bilevel and focused (stream_order, and through the optimistic task unit_efforts, max_effort,
     effort_weight); all of them (unit_costs, success_cost, retract_stale, optimistic_objects)."""
@@ -71,6 +71,11 @@ class EngineSettings:
     # and drawn again once planning at a limit finds nothing new (PDDLStream's reachieve); false: real facts stay
     # fixed (PDDLStream's cashpoint and continuous_tamp/dual then time out on many draws)
     reachieve: bool = True
+    # ADAPTIVE: after each planning call's timed sampling, every queued binding within the complexity limit is
+    # processed until its complexity passes it, and a failed planning call grants no idle sampling (PDDLStream's
+    # process_complexity, the reference, paper); false: at least IDLE_SAMPLING_UNITS of sampling after a failed
+    # planning call instead (algorithms/adaptive.py)
+    complexity_pass: bool = False
     # Stream effort (algorithms/effort.py), PDDLStream's solve() keywords with its defaults:
     unit_efforts: bool = False  # every finite stream effort counts 1 (p_success=0 stays infinite)
     max_effort: float = math.inf  # optimistic results whose total effort reaches this are not used

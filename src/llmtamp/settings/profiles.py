@@ -16,6 +16,10 @@ PAPER: dict[str, Any] = {
     "engine.balance": "wall_clock",  # allocated sample time = ratio * search time - sample time (focused.py)
     "engine.search_sample_ratio": 2.0,  # tamp/run.py, turtlebot_rovers/run.py
     "engine.stream_order": "ratio",  # reorder_stream_plan's ratio rule, ties in plan order (algorithms/reorder.py)
+    # after the timed sampling, every binding within the complexity limit is processed until it passes it, and no
+    # idle sampling (skeleton.py:445 process_complexity, :382-397)
+    "engine.complexity_pass": True,
+    "engine.results_per_visit": 0,  # a visit binds every result drawn since the last (skeleton.py update_bindings)
     "engine.reenable_disabled": False,  # BILEVEL gives up once its retired instances leave nothing to plan with
     "engine.unit_efforts": True,  # solve(..., unit_efforts=True, effort_weight=1): tamp/run.py, turtlebot_rovers/run.py
     "engine.effort_weight": 1.0,

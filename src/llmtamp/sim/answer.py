@@ -13,6 +13,7 @@ import random
 import re
 from dataclasses import dataclass
 
+from llmtamp.algorithms.optimistic import named_by
 from llmtamp.planners.pool import PlannerPool
 from llmtamp.sim import geometry, pddl_task
 from llmtamp.sim.errormodel import calibrated
@@ -152,7 +153,8 @@ def _values(system: str, prompt: str, plan: list, rates: dict, rng: random.Rando
     scene = geometry.read_scene(prompt)
     sections: dict[str, list[str]] = {}
     missing: set[str] = set()
-    for name, stream, inputs, fields in _OPEN_VALUE.findall(prompt):
+    open_values = _OPEN_VALUE.findall(prompt)
+    for name, stream, inputs, fields in _stood_for(open_values, plan):
         if name not in used:
             continue
         args = inputs.split()
@@ -177,6 +179,25 @@ def _values(system: str, prompt: str, plan: list, rates: dict, rng: random.Rando
     return [line for header, lines in sections.items() for line in (header, *lines)], missing
 
 
+def _stood_for(open_values: list[tuple[str, str, str, str]], plan: list) -> list[tuple[str, str, str, str]]:
+    """The open values to answer: a shared '#' object is listed once per instance (`#o2 = sample-pose(v8 v16)`,
+    `#o2 = sample-pose(v12 v16)`); of those, only the instances the plan's actions using it stand for."""
+    by_name: dict[str, list[tuple[str, str, str, str]]] = {}
+    for line in open_values:
+        by_name.setdefault(line[0], []).append(line)
+    out = []
+    for name, lines in by_name.items():
+        if len(lines) == 1:
+            out += lines
+            continue
+        chosen: set[int] = set()
+        for _, args in plan:
+            if name in args:
+                chosen.update(named_by(args, [tuple(line[2].split()) for line in lines]))
+        out += [lines[i] for i in sorted(chosen)]
+    return out
+
+
 def _propose(prompt: str, scene: geometry.Scene, stream: str, inputs: list[str], count: int, attempt: int,
              rng: random.Random, p_collide: float) -> list[tuple]:
     if len(inputs) >= 2 and inputs[0] in scene.blocks and inputs[1] in scene.surfaces:
@@ -193,11 +214,18 @@ def _propose(prompt: str, scene: geometry.Scene, stream: str, inputs: list[str],
 def _band(text: str, stream: str, scene: geometry.Scene) -> tuple[float, float]:
     """The distance band a sight request states (imaging 'about A-B m', communication 'within B m')."""
     about = text.find(f"value of {stream} means")
-    part = text[about:] if about >= 0 else text
-    m = _BAND.search(part.split("\n", 1)[0]) or (None if about >= 0 else _BAND.search(text))
+    facts = text.find(f"Facts for {stream}(")  # the reference's facts, per instance (protocol.prompt_hints = false)
+    if about >= 0:
+        part = text[about:].split("\n", 1)[0]
+    elif facts >= 0:  # this stream's block: up to the next instance's facts
+        end = text.find("\nFacts for ", facts + 1)
+        part = text[facts:end if end >= 0 else len(text)]
+    else:
+        part = text
+    m = _BAND.search(part)
     if m:
         return float(m.group(1)), float(m.group(2))
-    m = _WITHIN.search(part.split("\n", 1)[0] if about >= 0 else text)
+    m = _WITHIN.search(part)
     if m:
         hi = float(m.group(1))
         return (0.45, hi) if "lander" in part.lower() or "send data" in part.lower() else (0.35 * hi, hi)
