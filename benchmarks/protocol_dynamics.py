@@ -89,6 +89,8 @@ SWITCHES = [
     ("engine.complexity_pass", False, "adaptive-direct-poses", "rovers-2", "sim:gemini-2.5-flash", "sampling"),
     ("engine.complexity_pass", False, "adaptive-direct-pddl", "blocked", "sim:gemini-2.5-flash", "pddl"),
     ("engine.results_per_visit", 1, "adaptive-direct-poses", "packing-3", "sim:gemini-2.5-flash", "sampling"),
+    ("engine.give_up", "empty_queue", "adaptive-direct-poses", "rovers-2", "sim:gemini-2.5-flash", "sampling"),
+    ("engine.give_up", "empty_queue", "adaptive-direct-pddl", "blocked", "sim:p_refuse=0.5", "pddl"),
 ]
 
 
@@ -112,9 +114,10 @@ def switches(seeds: int, time_limit: float, only: str | None) -> None:
             if only and key != only:
                 continue
             print(f"\n{key}: {planner} on {domain}, {model}, seeds 0-{seeds - 1}, {time_limit:g} s")
-            print(f"  {'setting':44} {'solved':>7} {'calls':>6} {'1st prompt chars':>17} {'input tok/call':>15}")
+            print(f"  {'setting':44} {'solved':>7} {'gave up':>7} {'run s':>6} {'calls':>6} {'1st prompt chars':>17} "
+                  f"{'input tok/call':>15}")
             for label, overrides in (("paper", {}), (f"paper, {key}={ours}", {key: ours})):
-                solved, calls, chars, per_call = 0, [], [], []
+                solved, gave_up, run_s, calls, chars, per_call = 0, 0, [], [], [], []
                 for seed in range(seeds):
                     artifacts = Path(tmp) / f"{key}-{ours}-{domain}-{label}-{seed}"
                     rec = execute(RunSpec(planner=planner, domain=domain, seed=seed, time_limit_s=time_limit,
@@ -122,11 +125,13 @@ def switches(seeds: int, time_limit: float, only: str | None) -> None:
                                           settings=make_settings("paper", {"llm.clock": "virtual", **overrides})),
                                   planners=planners)
                     solved += rec.outcome == "solved"
+                    gave_up += rec.outcome == "gave_up"
+                    run_s.append(rec.run_time_s or 0.0)
                     calls.append(rec.llm_calls)
                     chars.append(_first_prompt_chars(artifacts, role))
                     tokens = sum(v for k, v in rec.counters.items() if k.startswith("tokens_") and k.endswith("_input"))
                     per_call.append(tokens / rec.llm_calls if rec.llm_calls else 0.0)
-                print(f"  {label:44} {solved:>4}/{seeds:<2} {statistics.fmean(calls):6.1f} "
+                print(f"  {label:44} {solved:>4}/{seeds:<2} {gave_up:>7} {statistics.fmean(run_s):6.1f} {statistics.fmean(calls):6.1f} "
                       f"{statistics.fmean(chars):17.0f} {statistics.fmean(per_call):15.0f}")
 
 

@@ -95,6 +95,24 @@ def test_a_custom_opt_gen_fn_names_shared_objects_by_value():
     assert len(_objects("unique", by_region, limit=1)) == 12  # each of the two its own per instance
 
 
+@pytest.mark.parametrize("mode", ["pddlstream", "unique"])
+def test_a_custom_optimistic_value_is_what_later_instances_on_it_receive(mode):
+    """PDDLStream passes an optimistic object's opt_gen_fn value to the opt_gen_fns of instances on it (its
+    discrete_belief example computes optimistic beliefs from optimistic beliefs)."""
+    seen: list[object] = []
+
+    def grasp_opt(b, r, p):
+        seen.append(p)
+        yield [(f"grasp-near({p})",)]
+
+    info = {"sample-pose": StreamInfo(opt_gen_fn=lambda b, r: iter([[(f"{b}-somewhere-in-{r}",)]])),
+            "plan-grasp": StreamInfo(opt_gen_fn=grasp_opt)}
+    s = solve(make_problem(), algorithm="adaptive", max_time=30, stream_info=info,
+              settings=EngineSettings(optimistic_objects=mode))  # type: ignore[arg-type]
+    assert s.solved and s.stats["stream_errors"] == 0
+    assert seen and all(isinstance(p, str) and "-somewhere-in-" in p for p in seen)
+
+
 @pytest.mark.parametrize("algorithm", ["adaptive", "bilevel", "focused"])
 @pytest.mark.parametrize("mode", ["pddlstream", "unique"])
 def test_both_positions_solve_and_only_pddlstream_refines(algorithm, mode, tmp_path):

@@ -45,6 +45,9 @@ BOOKKEEPING_UNITS = 0.05
 IDLE_SAMPLING_UNITS = 200.0  # sampling granted when there is nothing new to plan with
 UNITS_PER_SECOND = 1000.0  # a work unit is about a millisecond: converts the idle grant for wall-clock balance
 BALANCES = ("work_units", "wall_clock")
+# when an exhausted optimistic space ends a run: once no binding is queued, or (PDDLStream's, skeleton.py
+# `process` and `process_until_new`) once a pass over the queue draws no new value
+GIVE_UP = ("empty_queue", "nothing_new")
 
 
 class SkeletonQueue:
@@ -199,6 +202,24 @@ class SkeletonQueue:
             self.push(b)
         return cand
 
+    def until_new(self) -> tuple[bool, Candidate | None]:
+        """Process queued bindings until one draws a new stream result (whether one did, and a plan if one
+        binds). The bindings not worth resampling go to standby as they come, so with none left to draw from
+        the pass ends having drawn nothing (PDDLStream's `process_until_new`, skeleton.py:358-380)."""
+        for b in self.standby:
+            self.push(b)
+        self.standby.clear()
+        while self.heap:
+            self.state.clock.check()
+            _, _, b = heapq.heappop(self.heap)
+            before = len(b.instance.all_results()) if b.instance is not None else 0
+            cand = self._visit(b, resample_planned=True)
+            if cand is not None:
+                return True, cand
+            if b.instance is not None and len(b.instance.all_results()) > before:
+                return True, None
+        return False, None
+
     def _visit(self, b: Binding, resample_planned: bool) -> Candidate | None:
         """`process` with its cost added to the sampling effort (see WORK_UNITS)."""
         calls, created = self.state.stats.stream_evaluations, self.state.facts.instantiator.created
@@ -223,9 +244,12 @@ def solve_adaptive(
     stream_order: str = "fail_first",
     reachieve: bool = False,
     complexity_pass: bool = False,
+    give_up: str = "empty_queue",
 ) -> Candidate | None:
     if balance not in BALANCES:
         raise ConfigError(f"adaptive: unknown balance {balance!r} (expected one of {', '.join(BALANCES)})")
+    if give_up not in GIVE_UP:
+        raise ConfigError(f"adaptive: unknown give_up {give_up!r} (expected one of {', '.join(GIVE_UP)})")
     wall_clock = balance == "wall_clock"
     queue = SkeletonQueue(state, wall_clock, results_per_visit)
     limit = initial_complexity
@@ -259,8 +283,13 @@ def solve_adaptive(
                     [s for s in sp.steps if not s.planned], state.task.info, stream_order)
                 cand = queue.add(Skeleton(sp, len(queue.skeletons), result.cost or 0.0))
         else:
-            if not pending_beyond(state.facts, limit) and not len(queue) and result.proves_unsolvable:
-                return best  # the optimistic space is exhausted: nothing can be found
+            if not pending_beyond(state.facts, limit) and result.proves_unsolvable:
+                if not len(queue):
+                    return best  # the optimistic space is exhausted: nothing can be found
+                if give_up == "nothing_new":
+                    drawn, cand = queue.until_new()
+                    if cand is None and not drawn:
+                        return best  # and no binding gives a new value (PDDLStream's process_until_new)
             limit += 1
         if cand is None:
             budget = search_sample_ratio * search_units - queue.sample_units

@@ -35,6 +35,7 @@ class ObjectTable:
         self._counter = 0
         self._opt_counter = 0
         self._shared: dict[Any, str] = {}
+        self._opt_values: dict[str, Any] = {}  # optimistic name -> the value a custom opt_gen_fn gave it
         for name in constant_names:
             self.value_of[name] = name
             self._by_key[("str", name)] = name
@@ -74,20 +75,25 @@ class ObjectTable:
         self.value_of[name] = value
         return name
 
-    def new_optimistic(self, stream: str, param: str) -> str:
+    def new_optimistic(self, stream: str, param: str, value: Any = None, has_value: bool = False) -> str:
+        """A new optimistic object; `has_value`: it stands for `value`, what a custom opt_gen_fn gave (`value`)."""
         letter = param.lstrip("?")[:1] or "x"
         name = f"#{letter}{self._opt_counter}"
         self._opt_counter += 1
         self.optimistic[name] = OptimisticObject(name, stream, param)
+        if has_value:
+            self._opt_values[name] = value
         return name
 
-    def shared_optimistic(self, key: Any, stream: str, param: str) -> str:
+    def shared_optimistic(self, key: Any, stream: str, param: str, value: Any = None, has_value: bool = False) -> str:
         """The shared optimistic object of `key` (e.g. stream, selected inputs, output), made on first sight."""
         name = self._shared.get(key)
         if name is None:
             name = self._shared[key] = f"#o{self._opt_counter}"
             self._opt_counter += 1
             self.optimistic[name] = OptimisticObject(name, stream, param, shared=True)
+            if has_value:
+                self._opt_values[name] = value
         return name
 
     def is_shared(self, name: str) -> bool:
@@ -98,8 +104,10 @@ class ObjectTable:
         return is_optimistic_name(name)
 
     def value(self, name: str) -> Any:
+        """A real object's value; an optimistic one's custom opt_gen_fn value (what PDDLStream passes the
+        opt_fns and opt_gen_fns of later instances on it), else its OptimisticObject."""
         if name in self.optimistic:
-            return self.optimistic[name]
+            return self._opt_values.get(name, self.optimistic[name])
         return self.value_of[name]
 
 

@@ -81,10 +81,11 @@ class OptimisticLevels:
         else:
             values = self._custom_optimistic(inst, gen)
             if level == 0:
-                tuples = [tuple(store.table.new_optimistic(s.name, p) for p in s.outputs) for _ in values]
+                tuples = [tuple(store.table.new_optimistic(s.name, p, v, has_value=True) for v, p in zip(t, s.outputs))
+                          for t in values]
             else:  # interned by value, as PDDLStream's OptimisticObject.from_opt
                 tuples = list(dict.fromkeys(
-                    tuple(store.table.shared_optimistic(("value", ObjectTable.key_of(v)), s.name, p)
+                    tuple(store.table.shared_optimistic(("value", ObjectTable.key_of(v)), s.name, p, v, has_value=True)
                           for v, p in zip(t, s.outputs)) for t in values))
         c = max((store.complexity_of(f) for f in inst.domain_facts()), default=0) + 1
         results = [StreamResult(inst, outs, True, opt_level=level) for outs in tuples]

@@ -30,10 +30,17 @@ class OptimisticObjects(StrEnum):
     UNIQUE = "unique"  # every instance its own objects from the start (PartialInputs(unique=True) for every stream)
 
 
+class GiveUp(StrEnum):
+    """When ADAPTIVE gives up on an exhausted optimistic space (algorithms/adaptive.py, GIVE_UP)."""
+
+    EMPTY_QUEUE = "empty_queue"
+    NOTHING_NEW = "nothing_new"
+
+
 @dataclass(frozen=True)
 class EngineSettings:
     """Which field an algorithm reads: adaptive (search_sample_ratio, balance, results_per_visit, initial_complexity,
-    max_complexity, reachieve, complexity_pass),
+    max_complexity, reachieve, complexity_pass, give_up),
     bilevel (max_step_calls, initial_complexity, reenable_disabled), focused and incremental (max_complexity);
     adaptive, bilevel and focused (stream_order, and through the optimistic task unit_efforts, max_effort,
     effort_weight); all of them (unit_costs, success_cost, retract_stale, optimistic_objects)."""
@@ -76,6 +83,11 @@ class EngineSettings:
     # process_complexity, the reference, paper); false: at least IDLE_SAMPLING_UNITS of sampling after a failed
     # planning call instead (algorithms/adaptive.py)
     complexity_pass: bool = False
+    # ADAPTIVE: when planning proves the optimistic space exhausted, the run gives up once no binding is queued
+    # (empty_queue: a queued binding may still draw values that open new instances), or once processing the
+    # queue until a binding draws a new value draws none (nothing_new: PDDLStream's process_until_new, the
+    # reference, paper; a binding waiting for a failure below it that never comes draws nothing)
+    give_up: GiveUp = GiveUp.EMPTY_QUEUE
     # Stream effort (algorithms/effort.py), PDDLStream's solve() keywords with its defaults:
     unit_efforts: bool = False  # every finite stream effort counts 1 (p_success=0 stays infinite)
     max_effort: float = math.inf  # optimistic results whose total effort reaches this are not used

@@ -19,6 +19,9 @@ PAPER: dict[str, Any] = {
     # after the timed sampling, every binding within the complexity limit is processed until it passes it, and no
     # idle sampling (skeleton.py:445 process_complexity, :382-397)
     "engine.complexity_pass": True,
+    # an exhausted optimistic space ends the run once the queue draws no new value (skeleton.py process ->
+    # process_until_new returning INFEASIBLE, focused.py's break)
+    "engine.give_up": "nothing_new",
     "engine.results_per_visit": 0,  # a visit binds every result drawn since the last (skeleton.py update_bindings)
     "engine.reenable_disabled": False,  # BILEVEL gives up once its retired instances leave nothing to plan with
     "engine.unit_efforts": True,  # solve(..., unit_efforts=True, effort_weight=1): tamp/run.py, turtlebot_rovers/run.py

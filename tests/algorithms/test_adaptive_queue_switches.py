@@ -1,0 +1,113 @@
+"""ADAPTIVE's complexity pass (engine.complexity_pass, PDDLStream's process_complexity) and when it gives up
+(engine.give_up, its process_until_new).
+
+After each planning call's timed sampling, the reference processes every queued binding within the complexity
+limit until its complexity passes the limit. The problem is test_adaptive_reachieve's: one sampler without
+inputs counts 1, 2, 3, ...; the goal needs two different numbers summing to at least 13, so the first plans
+use the one optimistic number twice and their bindings fail until other plans appear.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import pytest
+from test_adaptive_reachieve import make_problem
+
+from llmtamp import solve
+from llmtamp.algorithms.adaptive import SkeletonQueue
+from llmtamp.algorithms.api import PDDLStreamProblem
+from llmtamp.settings import make_settings
+from llmtamp.streams import from_gen_fn
+
+
+def _spy_passes(monkeypatch) -> list[tuple[int, list]]:
+    """Record, after every pass that found no plan, its limit and the bindings it left queued."""
+    seen: list[tuple[int, list]] = []
+    original = SkeletonQueue.complexity_pass
+
+    def spy(self, limit, resample_planned=True):
+        cand = original(self, limit, resample_planned)
+        if cand is None:
+            seen.append((limit, [b for _, _, b in self.heap]))
+        return cand
+
+    monkeypatch.setattr(SkeletonQueue, "complexity_pass", spy)
+    return seen
+
+
+def test_the_pass_leaves_no_binding_within_the_limit(monkeypatch):
+    seen = _spy_passes(monkeypatch)
+    # no timed sampling at all (ratio 0): only the greedy dives and the pass draw samples
+    s = solve(make_problem(), algorithm="adaptive", max_time=60, search_sample_ratio=0, reachieve=False,
+              complexity_pass=True)
+    assert s.solved
+    assert seen and any(left for _, left in seen)
+    for limit, left in seen:
+        for b in left:
+            assert b.complexity() > limit
+            # a sampler without inputs, then tests on its numbers: the complexity is its largest call + 1
+            assert b.complexity() == max(b.history + (b.calls_drawn(),)) + 1
+
+
+def test_without_the_pass_a_failed_planning_call_grants_idle_sampling_instead(monkeypatch):
+    seen = _spy_passes(monkeypatch)
+    off = solve(make_problem(), algorithm="adaptive", max_time=60, search_sample_ratio=0, reachieve=False)
+    assert off.solved and not seen
+    on = solve(make_problem(), algorithm="adaptive", max_time=60, search_sample_ratio=0, reachieve=False,
+               complexity_pass=True)
+    # the pass draws only what the limit allows; the idle grant draws for 200 work units whatever the limit
+    assert on.stats["evaluations_by_stream"]["sample-number"] < off.stats["evaluations_by_stream"]["sample-number"]
+
+
+@pytest.mark.parametrize("profile, expected, per_visit", [("paper", True, 0), ("llmtamp", False, 1)])
+def test_paper_runs_the_pass_as_the_reference_does(profile, expected, per_visit):
+    engine = make_settings(profile).engine
+    assert engine.complexity_pass is expected
+    # the reference's visit binds every result its instance drew since the last (skeleton.py update_bindings)
+    assert engine.results_per_visit == per_visit
+
+
+# --- engine.give_up -------------------------------------------------------------------------------------------------
+GIVE_UP_DOMAIN = """
+(define (domain two-parts)
+  (:requirements :strips)
+  (:predicates (PartA ?a) (PartB ?b) (Done))
+  (:action assemble
+    :parameters (?a ?b)
+    :precondition (and (PartA ?a) (PartB ?b))
+    :effect (Done)))
+"""
+
+GIVE_UP_STREAMS = """
+(define (stream two-parts)
+  (:stream make-a :outputs (?a) :certified (PartA ?a))
+  (:stream make-b :outputs (?b) :certified (PartB ?b)))
+"""
+
+
+def _no_part_b() -> PDDLStreamProblem:
+    """Part A comes from an endless sampler, part B from one that has none: no plan exists, and the binding
+    of make-a waits in standby (the failure below it, make-b's, does not depend on its value)."""
+    stream_map = {"make-a": from_gen_fn(lambda: ((n,) for n in itertools.count())),
+                  "make-b": from_gen_fn(lambda: iter(()))}
+    return PDDLStreamProblem(GIVE_UP_DOMAIN, GIVE_UP_STREAMS, stream_map, [], ("Done",))
+
+
+@pytest.mark.parametrize("give_up, reason", [("nothing_new", "gave_up"), ("empty_queue", "timeout")])
+def test_an_exhausted_space_ends_the_run_once_the_queue_draws_nothing_new(give_up, reason):
+    s = solve(_no_part_b(), algorithm="adaptive", max_time=5, give_up=give_up)
+    assert s.reason == reason
+    if give_up == "nothing_new":
+        assert s.stats["run_time_s"] < 5
+        # the waiting binding is looked at, not resampled: make-a was called for its one binding only
+        assert s.stats["evaluations_by_stream"]["make-a"] == 1
+
+
+def test_give_up_is_a_checked_setting_and_paper_takes_the_references():
+    from llmtamp.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="give_up"):
+        make_settings("llmtamp", {"engine.give_up": "never"})
+    assert make_settings("paper").engine.give_up == "nothing_new"
+    assert make_settings("llmtamp").engine.give_up == "empty_queue"
