@@ -73,6 +73,17 @@ def test_replace_keeps_the_other_values():
     assert (s.llm.max_rounds, s.engine.max_step_calls) == (2, 7)
 
 
+def test_replace_converts_and_checks_like_make_settings():
+    base = make_settings("paper", {"llm.max_rounds": 2})
+    overrides = {"engine.search_sample_ratio": "inf", "max_step_calls": "7", "llm": {"cache_mode": "replay"}}
+    assert base.replace(overrides) == make_settings("paper", {"llm.max_rounds": 2, **overrides})
+    assert base.replace({}) == base
+    with pytest.raises(ConfigError, match="max_step_calls"):
+        base.replace({"max_step_calls": "seven"})
+    with pytest.raises(ConfigError, match="no_such_key"):
+        base.replace({"engine.no_such_key": 1})
+
+
 def test_every_key_is_listed_with_its_values():
     keys = known_keys()
     assert "llm.cache_mode (one of off, record, replay, auto)" in keys

@@ -10,8 +10,10 @@ them back.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import typing
 from collections.abc import Mapping
+from types import MappingProxyType
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -46,8 +48,15 @@ class RunSettings:
         return _build(profile, dict(flat))
 
     def replace(self, overrides: Mapping[str, Any]) -> "RunSettings":
-        """These settings with `overrides` (dotted keys, as make_settings) applied on top."""
-        return _build(self.profile, {**self.as_flat_dict(), **resolve_keys(overrides)})
+        """These settings with `overrides` (dotted keys, as make_settings) applied on top. Only the overridden
+        fields are converted (each solve with keyword options comes here); the others are kept as they are."""
+        hints = _hints()
+        changed: dict[str, dict[str, Any]] = {}
+        for key, value in resolve_keys(overrides).items():
+            name, fname = key.split(".", 1)
+            changed.setdefault(name, {})[fname] = convert(key, value, hints[key])
+        return dataclasses.replace(self, **{name: dataclasses.replace(getattr(self, name), **fields)
+                                            for name, fields in changed.items()})
 
 
 def make_settings(profile: str = DEFAULT_PROFILE, overrides: Mapping[str, Any] | None = None) -> RunSettings:
@@ -64,12 +73,15 @@ def known_keys() -> list[str]:
     return [f"{key} ({describe(hint)})" for key, hint in _hints().items()]
 
 
-def _hints() -> dict[str, Any]:
-    return {
+@functools.cache
+def _hints() -> Mapping[str, Any]:
+    """Dotted key -> type hint. Cached: SECTIONS is constant, and resolving the hints (typing.get_type_hints
+    compiles every annotation string) cost a solve with keyword overrides ~7 ms, most of a small solve's setup."""
+    return MappingProxyType({
         f"{name}.{fname}": hint
         for name, section in SECTIONS.items()
         for fname, hint in typing.get_type_hints(section).items()
-    }
+    })
 
 
 def resolve_keys(values: Mapping[str, Any]) -> dict[str, Any]:
