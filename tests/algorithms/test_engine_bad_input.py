@@ -46,7 +46,6 @@ def _solve(problem, **kw):
         ({"init": BASE.init + [("=", "distance", 3.0)]}, ValidationError, "numeric init fact must be"),
         ({"init": BASE.init + [("=", ("Distance", 0.0, 0.0), "far")]}, ValidationError, "numeric init fact must be"),
         ({"init": BASE.init + [("=", ("Distance", 0.0), 1.0)]}, ValidationError, "takes 2 arguments"),
-        ({"init": BASE.init + [("=", ("Speed", 0.0), 1.0)]}, ValidationError, "undeclared function 'speed'"),
         ({"domain_pddl": "(define (domain x)"}, ParseError, "domain.pddl:1:"),
         ({"stream_pddl": "(define (stream x) (:stream))"}, ParseError, "stream.pddl:1:"),
     ],
@@ -56,6 +55,14 @@ def test_bad_problems_are_rejected_with_a_clear_error(changes, error, message):
         _solve(dataclasses.replace(BASE, **changes))
     assert message in str(info.value)
     assert isinstance(info.value, LlmTampError)
+
+
+def test_an_init_value_of_an_undeclared_function_is_ignored_with_a_warning(caplog):
+    # PDDLStream programs do this (continuous_tamp/idtmp sets (Cost) that its domain never declares): nothing
+    # can read the value, so it is left out, and the log says so
+    s = _solve(dataclasses.replace(BASE, init=BASE.init + [("=", ("Speed", 0.0), 1.0)]))
+    assert s.solved
+    assert "functions no domain or stream file declares are ignored: speed" in caplog.text
 
 
 def test_bad_options_are_config_errors():

@@ -233,6 +233,7 @@ def _initial(init: Any, domain: Domain, table: ObjectTable) -> tuple[Fact | Nume
     if not isinstance(init, (list, tuple)):
         raise ValidationError(f"init must be a list of fact tuples, got {type(init).__name__}")
     out: list[Fact | NumericInit] = []
+    ignored: set[str] = set()
     for fact in init:
         if not isinstance(fact, (tuple, list)) or not fact:
             raise ValidationError(f"init fact must be a tuple, got {fact!r}")
@@ -243,8 +244,9 @@ def _initial(init: Any, domain: Domain, table: ObjectTable) -> tuple[Fact | Nume
                 raise ValidationError(f"numeric init fact must be ('=', (function, args...), number), got {fact!r}")
             term, value = fact[1], fact[2]
             name = str(term[0]).lower()
-            if name not in functions:
-                raise ValidationError(f"init sets undeclared function {name!r}")
+            if name not in functions:  # no action, axiom or stream can read it (PDDLStream ignores it too)
+                ignored.add(name)
+                continue
             if len(term) - 1 != functions[name]:
                 raise ValidationError(f"init fact {fact!r}: {name} takes {functions[name]} arguments")
             out.append(NumericInit((name,) + tuple(_term(a, table) for a in term[1:]), float(value)))
@@ -258,6 +260,9 @@ def _initial(init: Any, domain: Domain, table: ObjectTable) -> tuple[Fact | Nume
         if f[0] in domain.derived_names:
             raise ValidationError(f"init fact {fact!r} sets a derived predicate")
         out.append(f)
+    if ignored:
+        log.warning("init values of functions no domain or stream file declares are ignored: %s",
+                    ", ".join(sorted(ignored)))
     return tuple(out)
 
 
