@@ -7,7 +7,7 @@ import pytest
 
 from llmtamp import solve
 from llmtamp.algorithms.api import ALGORITHMS
-from llmtamp.examples import planar_tamp, relay_derived, scan_exogenous, shelf_fluent
+from llmtamp.examples import courier_fluent, planar_tamp, relay_derived, scan_exogenous, shelf_fluent
 
 
 @pytest.mark.parametrize("algorithm", ALGORITHMS)
@@ -35,6 +35,29 @@ def test_fluent_test_gets_the_fluent_facts_of_the_state():
     assert s.solved
     assert ("b1", [("atpose", "b0", 1.0), ("atpose", "b1", 2.0)]) in seen  # first try: b0 still in front
     assert ("b1", [("atpose", "b1", 2.0)]) in seen  # after b0 was stowed
+
+
+@pytest.mark.parametrize("algorithm", ALGORITHMS)
+def test_a_fluent_stream_plans_each_drive_in_its_own_state(algorithm):
+    calls: list[tuple] = []
+    problem = courier_fluent.make_problem(calls)
+    s = solve(problem, algorithm=algorithm, max_time=60)
+    assert s.solved, s.reason
+    courier_fluent.check_plan(problem, s.plan)  # each drive's route is the one planned for its state
+    # one optimistic route s0 -> s1 stood for two drives: the route planner was asked in both states
+    assert ("s0", "s1", (("c", "s1"),)) in calls and ("s0", "s1", (("c", "s0"),)) in calls
+
+
+@pytest.mark.parametrize("algorithm", ALGORITHMS)
+def test_a_fluent_stream_failing_in_a_state_is_avoided_in_that_state(algorithm):
+    calls: list[tuple] = []
+    problem = courier_fluent.make_problem(calls, junction=True)
+    s = solve(problem, algorithm=algorithm, max_time=60)
+    assert s.solved, s.reason
+    courier_fluent.check_plan(problem, s.plan, junction=True)
+    assert ("s0", "s1", (("c", "s1"), ("d", "s2"))) in calls  # the first plan's drive, refused with d at s2
+    assert s.plan[:2] == [("drive", ("s0", "s2", ("route", "s0", "s2", (("c", "s1"), ("d", "s2"))))),
+                          ("load", ("d", "s2"))]  # so the junction is cleared first
 
 
 @pytest.mark.parametrize("algorithm", ALGORITHMS)

@@ -8,8 +8,8 @@ import pytest
 
 from llmtamp import solve
 from llmtamp.errors import ConfigError
-from llmtamp.examples import scan_exogenous, shelf_fluent
-from llmtamp.streams import StreamInfo
+from llmtamp.examples import courier_fluent, scan_exogenous, shelf_fluent
+from llmtamp.streams import StreamInfo, from_fn
 
 
 def test_a_fluent_test_whose_fact_feeds_another_stream_is_refused():
@@ -17,6 +17,29 @@ def test_a_fluent_test_whose_fact_feeds_another_stream_is_refused():
     streams = p.stream_pddl.replace(":inputs (?b ?p) :domain (Pose ?b ?p)", ":inputs (?b ?p) :domain (and (Pose ?b ?p) (Reachable ?b))")
     with pytest.raises(ConfigError, match="'test-reachable' has :fluents"):
         solve(dataclasses.replace(p, stream_pddl=streams), max_time=10)
+
+
+@pytest.mark.parametrize(
+    "old, new, message",
+    [
+        (":certified (Route ?a ?b ?r)))", ":certified (Route ?a ?b ?r))\n  (:stream check :inputs (?a ?b ?r) "
+         ":domain (Route ?a ?b ?r) :outputs (?x) :certified (Spot ?x)))", "stream 'check' takes its fact 'route'"),
+        (":certified (Route ?a ?b ?r)))", ":certified (and (Route ?a ?b ?r) (Spot ?r))))", "must name every input"),
+    ],
+)
+def test_a_fluent_stream_whose_facts_other_streams_need_is_refused(old, new, message):
+    p = courier_fluent.make_problem()
+    stream_map = {**p.stream_map, "check": from_fn(lambda a, b, r: (a,))}
+    with pytest.raises(ConfigError, match=message):
+        solve(dataclasses.replace(p, stream_pddl=p.stream_pddl.replace(old, new), stream_map=stream_map), max_time=10)
+
+
+def test_a_fluent_stream_whose_fact_an_axiom_uses_is_refused():
+    p = courier_fluent.make_problem()
+    domain = p.domain_pddl.replace("(Route ?a ?b ?r))", "(Route ?a ?b ?r) (Linked ?a))\n  (:derived (Linked ?a) "
+                                   "(exists (?b ?r) (Route ?a ?b ?r)))", 1)
+    with pytest.raises(ConfigError, match="axioms cannot use its fact 'route'"):
+        solve(dataclasses.replace(p, domain_pddl=domain), max_time=10)
 
 
 def test_an_exogenous_stream_certifying_a_fluent_predicate_is_refused():

@@ -56,6 +56,12 @@ def test_constants_are_allowed_in_conjunctions():
     assert sf.streams[0].domain[1] == Atom("region", ("goal",))
 
 
+def test_a_stream_with_fluents_and_outputs_is_read():
+    (s,) = parse_streams(_wrap("(:stream g :inputs (?a) :domain (Block ?a) :fluents (AtPose) :outputs (?p) "
+                               ":certified (Pose ?a ?p))"), DOMAIN).streams
+    assert (s.kind, s.inputs, s.outputs, s.fluents) == ("stream", ("?a",), ("?p",), ("atpose",))
+
+
 @pytest.mark.parametrize(
     "entry, message",
     [
@@ -86,8 +92,6 @@ def test_constants_are_allowed_in_conjunctions():
         ("(:optimizer o)", "':optimizer' is not supported"),
         ("(:state-stream s :inputs (?a))", "':state-stream' is not supported"),
         ("(:wonder w)", "unknown stream-file entry ':wonder'"),
-        ("(:stream g :inputs (?a) :domain (Block ?a) :fluents (AtPose) :outputs (?p) :certified (Pose ?a ?p))",
-         ":fluents on a stream with :outputs is not supported"),
         (("(:stream g :inputs (?a) :domain (Block ?a) :outputs (?p) :certified (Pose ?a ?p))\n"
           "(:stream g :inputs (?a) :domain (Block ?a) :outputs (?p) :certified (Pose ?a ?p))"), "duplicate external 'g'"),
     ],

@@ -184,7 +184,8 @@ def _solve(problem: PDDLStreamProblem, algorithm: str, max_time: float, seed: in
             events.close()
         return Solution(None, math.inf, [], stats, reason, state.stats)
     plan = state.to_values(cand.plan)
-    certificate = [tuple(state.table.value(a) if i else a for i, a in enumerate(f)) for f in sorted(state.facts.evaluations)]
+    facts = state.facts.evaluations.keys() | state.facts.state_certified.keys()
+    certificate = [tuple(state.table.value(a) if i else a for i, a in enumerate(f)) for f in sorted(facts)]
     events.emit("end", reason="solved", cost=cand.cost, length=len(plan))
     if not isinstance(event_log, EventLog):
         events.close()

@@ -138,4 +138,35 @@ def compile_negated(domain: Domain, negated: list[StreamDef]) -> Domain:
     return dataclasses.replace(domain, actions=actions, axioms=axioms, predicates=tuple(preds))
 
 
-__all__ = ["FAILED_PREFIX", "failed_predicate", "find_negated_tests", "compile_negated"]
+class _FluentBlocks(NegationCompiler):
+    """A positive use of a fluent stream's certified fact keeps the fact and adds `(not (failed--S inputs))`."""
+
+    def _replacement(self, atom: Atom, positive: bool) -> Formula:
+        if not positive:
+            return Not(atom)
+        s = self.by_pred[atom.pred]
+        mapping = dict(zip(self.templates[atom.pred].args, atom.args))
+        return And((atom, Not(Atom(failed_predicate(s), tuple(mapping[v] for v in s.inputs)))))
+
+
+def compile_fluent_blocks(domain: Domain, streams: list[StreamDef]) -> Domain:
+    """Streams with :fluents and outputs fail per state, as fluent tests do: every action condition using one's
+    certified fact also asks that `failed--S(inputs)` not hold, and the axioms that a failed call adds
+    (facts.py, _block_in_state) derive it in the states where the stream failed (PDDLStream's blocked facts)."""
+    if not streams:
+        return domain
+    comp = _FluentBlocks(streams)
+    actions = tuple(
+        dataclasses.replace(a, precondition=comp.formula(a.precondition), effect=comp.effect(a.effect))
+        for a in domain.actions
+    )
+    existing = {p.name for p in domain.predicates}
+    preds = list(domain.predicates)
+    for s in streams:
+        if failed_predicate(s) in existing:
+            raise ValidationError(f"predicate name {failed_predicate(s)!r} is reserved for the fluent stream {s.name!r}")
+        preds.append(PredicateDef(failed_predicate(s), tuple(Param(v) for v in s.inputs)))
+    return dataclasses.replace(domain, actions=actions, predicates=tuple(preds))
+
+
+__all__ = ["FAILED_PREFIX", "failed_predicate", "find_negated_tests", "compile_negated", "compile_fluent_blocks"]

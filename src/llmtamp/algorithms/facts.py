@@ -71,7 +71,10 @@ class FactStore:
         self.replan_effort = 0.0 if unit_efforts else SEARCH_OVERHEAD
         self.levels = OptimisticLevels(self)  # which objects an uncalled instance offers (optimistic.py)
         self.fluent_instances: dict[tuple, StreamInstance] = {}
-        self.fluent_failures = 0
+        # facts certified by calls of fluent streams with outputs: each holds in the state it was called for, so
+        # none joins the real facts the planner sees; a bound plan is validated with them (RunState.validate)
+        self.state_certified: dict[Fact, StreamResult] = {}
+        self.block_records: dict[tuple, str] = {}  # a fluent failure's shape -> its record predicate
         self.constraint_facts: set[Fact] = set()  # initial facts of learned failure constraints (bilevel)
         self.set_domain(task.domain)
         self.evaluations: dict[Fact, int] = {}  # real facts -> complexity
@@ -258,28 +261,34 @@ class FactStore:
         return inst
 
     def _block_in_state(self, inst: StreamInstance) -> None:
-        """A fluent test failed in a state: from now on it counts as failed in every state holding those facts.
+        """A fluent test (or a fluent stream never successful) failed in a state: from now on it counts as failed in
+        every state holding those facts.
 
-        (As in PDDLStream: a state with more facts of its predicates is assumed to fail too.) Adds the axiom
-        `failed--TEST(inputs) <- record-k(inputs, others) and the facts`, over variables, and its record fact.
+        (As in PDDLStream: a state with more facts of its predicates is assumed to fail too.) Adds the record fact
+        of the failure and, for the first failure of its shape (the facts over variables), the axiom
+        `failed--S(inputs) <- record-k(inputs, others) and the facts`. Failures of one shape share the axiom: a
+        binding that resamples a stream's inputs fails it in one state many times, and an axiom per failure
+        grew the task past what the translator can take in time.
         """
         s = inst.stream
-        record = f"{failed_predicate(s)}--{self.fluent_failures}"
-        self.fluent_failures += 1
         others = sorted({a for f in inst.fluent_facts for a in f[1:]} - set(inst.inputs))
         var = {o: f"?o{j}" for j, o in enumerate(others)}
         for j, a in reversed(list(enumerate(inst.inputs))):
             var[a] = f"?i{j}"
-        head = tuple(Param(f"?i{j}") for j in range(len(inst.inputs)))
-        extra = tuple(Param(var[o]) for o in others)
-        body: Formula = And((Atom(record, tuple(p.name for p in head + extra)),)
-                            + tuple(Atom(f[0], tuple(var[a] for a in f[1:])) for f in inst.fluent_facts))
-        if extra:
-            body = Exists(extra, body)
-        d = self.domain
-        self.set_domain(dataclasses.replace(
-            d, predicates=d.predicates + (PredicateDef(record, head + extra),),
-            axioms=d.axioms + (Axiom(failed_predicate(s), head, body),)))
+        facts = tuple(Atom(f[0], tuple(var[a] for a in f[1:])) for f in inst.fluent_facts)
+        shape = (s.name, len(inst.inputs), len(others), facts)
+        record = self.block_records.get(shape)
+        if record is None:
+            record = self.block_records[shape] = f"{failed_predicate(s)}--{len(self.block_records)}"
+            head = tuple(Param(f"?i{j}") for j in range(len(inst.inputs)))
+            extra = tuple(Param(f"?o{j}") for j in range(len(others)))
+            body: Formula = And((Atom(record, tuple(p.name for p in head + extra)),) + facts)
+            if extra:
+                body = Exists(extra, body)
+            d = self.domain
+            self.set_domain(dataclasses.replace(
+                d, predicates=d.predicates + (PredicateDef(record, head + extra),),
+                axioms=d.axioms + (Axiom(failed_predicate(s), head, body),)))
         self.constraint_facts.add((record,) + inst.inputs + tuple(others))
         self.events.emit("fluent_failure", stream=s.name, inputs=list(inst.inputs), facts=len(inst.fluent_facts))
 
@@ -398,7 +407,13 @@ class FactStore:
             real = {f for r in results for f in r.certified()}
             for opt in inst.optimistic_results:
                 self.levels.retract_from(opt, real)
-        if s.fluents:
+        if s.fluents and s.outputs:  # true in the state it was called for only: kept apart (state_certified)
+            for r in results:
+                for f in r.certified():
+                    self.state_certified.setdefault(f, r)
+            if not inst.successes and inst.num_calls == 1:  # its first call gave nothing: blocked in that state
+                self._block_in_state(inst)
+        elif s.fluents:
             if not results:
                 self._block_in_state(inst)
         elif self.is_negated(s):

@@ -1,4 +1,10 @@
-"""INCREMENTAL: evaluate streams for real, breadth-first by complexity, and plan over the real facts only."""
+"""INCREMENTAL: evaluate streams for real, breadth-first by complexity, and plan over the real facts only.
+
+A stream with :fluents and outputs cannot be called before a plan says in which state it is needed: each of its
+instances offers one optimistic result instead, the planner sees those facts beside the real ones, and a plan
+using them is bound by calling the stream in each state it drives through (PDDLStream's INCREMENTAL refuses such
+streams without pyplanners).
+"""
 
 from __future__ import annotations
 
@@ -7,12 +13,14 @@ import itertools
 import math
 
 from llmtamp.algorithms.bindings import finish
+from llmtamp.algorithms.instances import Fact, StreamInstance, StreamResult
 from llmtamp.algorithms.levels import ActiveSet
 from llmtamp.algorithms.run_state import Candidate, RunState
 from llmtamp.algorithms.stream_plan import (
     PlanNotSupported,
     StreamPlan,
     extract_stream_plan,
+    order_stream_plan,
 )
 from llmtamp.errors import PlanningError
 
@@ -22,10 +30,16 @@ def solve_incremental(state: RunState, max_complexity: float = math.inf, success
     tie = itertools.count()
     limit = 0
     best: Candidate | None = None
+    per_state: dict[Fact, StreamResult] = {}  # optimistic facts of fluent streams with outputs -> their result
 
     def take_new() -> None:
         for inst in state.facts.instantiator.pop_pending(math.inf):
             if inst.stream.kind in ("function", "rule"):
+                continue
+            if inst.stream.fluents and inst.stream.outputs:
+                r = _optimistic_result(state, inst)
+                for f in r.certified():
+                    per_state.setdefault(f, r)
                 continue
             heapq.heappush(queue, (inst.creation_complexity, next(tie), inst))
 
@@ -41,13 +55,21 @@ def solve_incremental(state: RunState, max_complexity: float = math.inf, success
             take_new()
             if not inst.enumerated:
                 heapq.heappush(queue, (c + 1, next(tie), inst))
-        result = state.plan(state.real_problem())
+        problem = state.build_problem(state.facts.evaluations.keys() | per_state.keys(), real_only=True) \
+            if per_state else state.real_problem()
+        result = state.plan(problem)
         if result.outcome == "error":
             raise PlanningError(f"task planner failed: {result.message}")
-        if result.solved and _negated_tests_fail(state, result.solution()):
+        if result.solved and per_state:
+            learned = len(state.facts.failed) + len(state.facts.constraint_facts)
+            cand = _bind_per_state(state, result.solution(), per_state)
+            if cand is None and len(state.facts.failed) + len(state.facts.constraint_facts) > learned:
+                continue  # a failure in a state (or of a negated test) is a fact now: re-plan on the same facts
+        elif result.solved and _negated_tests_fail(state, result.solution()):
             continue  # their failures are facts now: re-plan on the same facts
-        if result.solved:
+        elif result.solved:
             cand = finish(state, StreamPlan([], result.solution(), {}), {})
+        if result.solved:
             if cand is not None:
                 if best is None or cand.cost < best.cost:
                     best = cand
@@ -74,3 +96,29 @@ def _negated_tests_fail(state: RunState, plan: list[tuple[str, tuple[str, ...]]]
             state.facts.call(inst)
         failed = failed or not inst.successes
     return failed
+
+
+def _optimistic_result(state: RunState, inst: StreamInstance) -> StreamResult:
+    """The one optimistic result of a fluent stream's instance: new optimistic objects for its outputs."""
+    outputs = tuple(state.table.new_optimistic(inst.stream.name, p) for p in inst.stream.outputs)
+    return StreamResult(inst, outputs, True)
+
+
+def _bind_per_state(state: RunState, plan: list[tuple[str, tuple[str, ...]]],
+                    per_state: dict[Fact, StreamResult]) -> Candidate | None:
+    """The plan bound: each fluent stream called in the state where the plan uses it, and the negated tests the
+    plan assumes run; None when one of them fails (its failure is recorded, the search goes on)."""
+    active = ActiveSet(math.inf, {**state.facts.evaluations, **{f: 0 for f in per_state}}, dict(per_state))
+    try:
+        sp = extract_stream_plan(state, plan, active)
+    except PlanNotSupported:
+        return None
+    mapping: dict[str, str] = {}
+    for step in order_stream_plan(sp.steps, state.task.info):
+        inst = state.facts.instance_for(step, mapping)
+        previous = inst.all_results()
+        results = (state.facts.call(inst) if not inst.enumerated else []) or previous
+        if not results:
+            return None
+        mapping.update(zip(step.outputs, results[-1].outputs))
+    return finish(state, sp, mapping)

@@ -113,8 +113,11 @@ class RunState:
         return self.build_problem(self.facts.evaluations.keys(), real_only=True)
 
     def validate(self, plan: list[tuple[str, tuple[str, ...]]], domain: Domain | None = None) -> ValidationResult:
+        """The bound plan over the real facts and those fluent streams certified in the states the plan was
+        bound for (a plan can name their outputs only through its own per-state steps)."""
         self.facts.evaluate_plan_costs(plan, domain or self.facts.domain)
-        return validate_plan(domain or self.facts.domain, self.real_problem(), plan)
+        facts = self.facts.evaluations.keys() | self.facts.state_certified.keys()
+        return validate_plan(domain or self.facts.domain, self.build_problem(facts, real_only=True), plan)
 
     def to_values(self, plan: list[tuple[str, tuple[str, ...]]]) -> list[tuple[str, tuple]]:
         out = []

@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from llmtamp.algorithms.compile import FAILED_PREFIX
-from llmtamp.algorithms.instances import Fact
+from llmtamp.algorithms.instances import Fact, StreamResult
 from llmtamp.algorithms.objects import is_optimistic_name
 from llmtamp.algorithms.levels import ActiveSet
 from llmtamp.algorithms.run_state import RunState
@@ -28,7 +28,7 @@ class Step:
     stream: StreamDef
     inputs: tuple[str, ...]
     outputs: tuple[str, ...] = ()
-    fluent_facts: tuple = ()  # a fluent test: the state's facts of its :fluents predicates where the plan uses it
+    fluent_facts: tuple = ()  # a fluent stream: the state's facts of its :fluents predicates where the plan uses it
     # reachieve: a real result the plan was found with (outputs real), or a passed test on such values; a
     # skeleton starts bound to it and binds it again only when a failure below depends on it
     planned: bool = field(default=False, compare=False)
@@ -74,16 +74,19 @@ def extract_stream_plan(state: RunState, plan: list[tuple[str, tuple[str, ...]]]
     static = StateIndex([f for f in facts if f[0] not in state.facts.fluent_preds])
     fluents = {f for f in facts if f[0] in state.facts.fluent_preds}
     blocked = frozenset(FAILED_PREFIX + n for n in state.task.negated)
-    leaves = frozenset(FAILED_PREFIX + n for n in state.task.fluent_tests)  # decided per state, by evaluation
-    targets: list[Fact] = []
+    # fluent tests' and streams' failures: decided per state, by evaluation (their axioms), reported as literals
+    leaves = frozenset(FAILED_PREFIX + s.name for s in state.task.streams.values() if s.fluents)
+    targets: list[tuple[Fact, set[Fact], int]] = []  # (fact, the state it is used in, the action using it or -1)
     tests: list[tuple[Fact, tuple]] = []
 
-    def collect(literals: list[Literal], state_facts: set[Fact]) -> None:
+    def collect(literals: list[Literal], state_facts: set[Fact], index: int = -1) -> None:
         for atom, truth in literals:
             if truth and atom[0] in state.facts.static_preds:
-                targets.append(atom)
+                targets.append((atom, state_facts, index))
             elif not truth and atom[0].startswith(FAILED_PREFIX):
                 stream = state.task.streams[atom[0][len(FAILED_PREFIX):]]
+                if stream.outputs:  # a fluent stream not failed here: its step comes with its certified fact
+                    continue
                 listed = set(stream.fluents)
                 tests.append((atom, tuple(sorted(f for f in state_facts if f[0] in listed))))
 
@@ -96,7 +99,7 @@ def extract_stream_plan(state: RunState, plan: list[tuple[str, tuple[str, ...]]]
         if not ev.holds(action.precondition, binding):
             raise PlanNotSupported(f"step {i + 1}: precondition of ({name} {' '.join(args)}) does not hold")
         try:
-            collect(ev.explain(action.precondition, binding), fluents)
+            collect(ev.explain(action.precondition, binding), fluents, i)
         except ValidationError as exc:
             raise PlanNotSupported(str(exc)) from exc
         new_state, _ = apply_action(ev, action, args, fluents)
@@ -111,8 +114,32 @@ def extract_stream_plan(state: RunState, plan: list[tuple[str, tuple[str, ...]]]
     done: set[int] = set()
 
     rebound: set[str] = set()  # real objects a binding may give other values (outputs of real steps)
+    action_plan = list(plan)
+    per_state: dict[tuple[int, tuple], tuple[str, ...]] = {}  # (result, state's facts) -> its outputs there
 
-    def need(fact: Fact) -> None:
+    def need_in_state(r: StreamResult, state_facts: set[Fact], index: int) -> None:
+        """A fluent stream's result used in a state: a step per state (PDDLStream's convert_fluent_streams). Its
+        first state keeps the result's outputs; another state gets fresh ones, renamed in the action there."""
+        listed = set(r.stream.fluents)
+        facts = tuple(sorted(f for f in state_facts if f[0] in listed))
+        if (id(r), facts) in per_state:
+            outputs = per_state[(id(r), facts)]
+        else:
+            fresh = any(key[0] == id(r) for key in per_state)
+            outputs = tuple(state.table.new_optimistic(r.stream.name, p) for p in r.stream.outputs) if fresh \
+                else r.outputs
+            per_state[(id(r), facts)] = outputs
+            for d in r.domain_facts():
+                need(d)
+            steps.append(Step(r.stream, r.instance.inputs, outputs, facts))
+        if outputs != r.outputs:
+            if index < 0:
+                raise PlanNotSupported(f"the goal uses {r} in a state other than the plan's")
+            rename = dict(zip(r.outputs, outputs))
+            name, args = action_plan[index]
+            action_plan[index] = (name, tuple(rename.get(a, a) for a in args))
+
+    def need(fact: Fact, use: tuple[set[Fact], int] | None = None) -> None:
         if fact in state.facts.evaluations and state.facts.evaluations[fact] <= active.limit:
             real = state.facts.real_achiever.get(fact) if reachieve else None
             if real is None or real.stream.fluents or real.stream.kind == "rule" or id(real) in done:
@@ -128,6 +155,11 @@ def extract_stream_plan(state: RunState, plan: list[tuple[str, tuple[str, ...]]]
             if fact in state.facts.evaluations:
                 return
             raise PlanNotSupported(f"no achiever for {fact}")
+        if r.stream.fluents:
+            if use is None:  # task.py refuses such programs
+                raise PlanNotSupported(f"{fact} of the fluent stream {r.stream.name} is needed outside an action")
+            need_in_state(r, *use)
+            return
         if id(r) in done:
             return
         done.add(id(r))
@@ -135,8 +167,8 @@ def extract_stream_plan(state: RunState, plan: list[tuple[str, tuple[str, ...]]]
             need(d)
         steps.append(Step(r.stream, r.instance.inputs, r.outputs))
 
-    for t in targets:
-        need(t)
+    for fact, used_in, index in targets:
+        need(fact, (used_in, index))
     seen_tests: set = set()
     by_failed = {FAILED_PREFIX + n: state.task.streams[n] for n in state.task.negated}
     for atom, state_facts in tests:
@@ -155,11 +187,11 @@ def extract_stream_plan(state: RunState, plan: list[tuple[str, tuple[str, ...]]]
             need(f)
         steps.append(step)
     first_use: dict[str, int] = {}
-    for i, (_, args) in enumerate(plan):
+    for i, (_, args) in enumerate(action_plan):
         for a in args:
             if state.table.is_optimistic(a):
                 first_use.setdefault(a, i)
-    return StreamPlan(steps, list(plan), first_use)
+    return StreamPlan(steps, action_plan, first_use)
 
 
 def _domain_of(stream: StreamDef, inputs: tuple[str, ...]) -> list[Fact]:

@@ -17,7 +17,7 @@ import numbers
 from dataclasses import dataclass
 from typing import Any
 
-from llmtamp.algorithms.compile import compile_negated, find_negated_tests
+from llmtamp.algorithms.compile import compile_fluent_blocks, compile_negated, find_negated_tests
 from llmtamp.algorithms.effort import stream_effort
 from llmtamp.algorithms.exogenous import compile_exogenous
 from llmtamp.algorithms.instances import Fact
@@ -79,6 +79,7 @@ def build_task(problem: Any, *, stream_info: dict[str, StreamInfo] | None = None
     goal = _goal(problem.goal, domain, table)
     negated, fluent_tests = _negated_tests(domain, streams, goal, info)
     compiled = compile_negated(domain, [by_name[n] for n in sorted(negated)])
+    compiled = compile_fluent_blocks(compiled, [s for s in streams if s.fluents and s.outputs])
     init = _initial(problem.init, domain, table)
     task = Task(domain, compiled, by_name, info, effort, fns, goal, _goal_objects(goal), negated, fluent_tests, init)
     return task, table
@@ -220,12 +221,39 @@ def _negated_tests(domain: Domain, streams: list[StreamDef], goal: Formula,
                    info: dict[str, StreamInfo]) -> tuple[frozenset[str], frozenset[str]]:
     never = {n for n, i in info.items() if i.p_success == 0}  # never assumed to pass: evaluated for real
     negated = frozenset(s.name for s in find_negated_tests(domain, streams, goal) if s.name not in never or s.fluents)
-    fluent_tests = frozenset(s.name for s in streams if s.fluents)
+    fluent_tests = frozenset(s.name for s in streams if s.fluents and not s.outputs)
     for name in sorted(fluent_tests - negated):
         raise ConfigError(f"stream {name!r} has :fluents, but its certified facts are also certified by another "
                           "stream or used in stream domains; llmtamp supports fluent tests whose facts only "
                           "actions, axioms and the goal use")
+    _check_fluent_streams(domain, streams)
     return negated, fluent_tests
+
+
+def _check_fluent_streams(domain: Domain, streams: list[StreamDef]) -> None:
+    """A stream with :fluents and :outputs is called per state where the plan uses its facts, so those facts
+    must be static and used by actions only (as PDDLStream requires): not by another stream's domain, whose
+    instance would not know the state."""
+    fluent = fluent_predicates(domain)
+    in_domains = {a.pred: s.name for s in streams for a in s.domain}
+    in_axioms = {node.pred for ax in domain.axioms for node, _ in formula_nodes(ax.body) if isinstance(node, Atom)}
+    for s in streams:
+        if not (s.fluents and s.outputs):
+            continue
+        for a in s.certified:
+            if not set(s.inputs) <= set(a.args):
+                raise ConfigError(f"stream {s.name!r} has :fluents and outputs; its certified fact {a.pred!r} must "
+                                  "name every input (a failure in a state blocks those inputs there)")
+            if a.pred in in_axioms:
+                raise ConfigError(f"stream {s.name!r} has :fluents and outputs; axioms cannot use its fact "
+                                  f"{a.pred!r} (only actions, where the state of each use is known)")
+            if a.pred in fluent or a.pred in domain.derived_names:
+                raise ConfigError(f"stream {s.name!r} has :fluents and certifies {a.pred!r}, which actions change "
+                                  "or axioms derive; its certified facts must be static")
+            if a.pred in in_domains:
+                raise ConfigError(f"stream {s.name!r} has :fluents and outputs, and stream {in_domains[a.pred]!r} "
+                                  f"takes its fact {a.pred!r} in :domain; a per-state result cannot feed another "
+                                  "stream (as in PDDLStream)")
 
 
 def _initial(init: Any, domain: Domain, table: ObjectTable) -> tuple[Fact | NumericInit, ...]:

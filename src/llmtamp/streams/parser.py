@@ -100,8 +100,6 @@ class _StreamReader:
             fluents = tuple(self.sym(t, "a predicate name") for t in fl)
         if not certified:
             raise self.error(f"stream {name!r} certifies nothing", node)
-        if fluents and outputs:
-            raise self.error(f"stream {name!r}: :fluents on a stream with :outputs is not supported (only fluent tests)", kw[":fluents"])
         return StreamDef(name, "stream" if outputs else "test", inputs, domain, outputs, certified, fluents, wild=wild)
 
     def head_external(self, node: SList, kind: str) -> StreamDef:
