@@ -34,6 +34,15 @@ def test_a_fluent_stream_whose_facts_other_streams_need_is_refused(old, new, mes
         solve(dataclasses.replace(p, stream_pddl=p.stream_pddl.replace(old, new), stream_map=stream_map), max_time=10)
 
 
+@pytest.mark.parametrize("make", [courier_fluent.make_problem, shelf_fluent.make_problem])
+def test_fluents_naming_an_undeclared_predicate_are_refused(make):
+    p = make()
+    name = "CrateAt" if make is courier_fluent.make_problem else "AtPose"
+    streams = p.stream_pddl.replace(f":fluents ({name})", f":fluents ({name}x)")
+    with pytest.raises(ConfigError, match=f"names {name.lower()}x, which the domain does not declare"):
+        solve(dataclasses.replace(p, stream_pddl=streams), max_time=10)
+
+
 def test_a_fluent_stream_whose_fact_an_axiom_uses_is_refused():
     p = courier_fluent.make_problem()
     domain = p.domain_pddl.replace("(Route ?a ?b ?r))", "(Route ?a ?b ?r) (Linked ?a))\n  (:derived (Linked ?a) "

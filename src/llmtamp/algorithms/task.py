@@ -231,10 +231,15 @@ def _negated_tests(domain: Domain, streams: list[StreamDef], goal: Formula,
 
 
 def _check_fluent_streams(domain: Domain, streams: list[StreamDef]) -> None:
-    """A stream with :fluents and :outputs is called per state where the plan uses its facts, so those facts
-    must be static and used by actions only (as PDDLStream requires): not by another stream's domain, whose
-    instance would not know the state."""
+    """Every :fluents name is a declared predicate. A stream with :fluents and :outputs is called per state where
+    the plan uses its facts, so those facts must be static and used by actions only (as PDDLStream requires): not
+    by another stream's domain, whose instance would not know the state."""
     fluent = fluent_predicates(domain)
+    for s in streams:
+        unknown = [p for p in s.fluents if domain.predicate(p) is None]
+        if unknown:
+            raise ConfigError(f"stream {s.name!r}: :fluents names {', '.join(unknown)}, which the domain does not "
+                              f"declare{did_you_mean(unknown[0], [p.name for p in domain.predicates])}")
     in_domains = {a.pred: s.name for s in streams for a in s.domain}
     in_axioms = {node.pred for ax in domain.axioms for node, _ in formula_nodes(ax.body) if isinstance(node, Atom)}
     for s in streams:
