@@ -163,3 +163,12 @@ def test_the_paper_profile_refines_shared_objects_on_packing(planner):
     record = execute(RunSpec(planner=planner, domain="packing-3", seed=0, time_limit_s=60, settings=settings))
     assert record.outcome == "solved", (record.outcome, record.error)
     assert record.planner_calls > 4  # the refinements' replans on top of the four limits of the unique run
+
+
+def test_an_action_on_a_shared_object_stands_for_the_instances_it_names():
+    from llmtamp.algorithms.optimistic import named_by
+
+    poses = [("b1", "r1"), ("b1", "r2"), ("b2", "r1")]  # sample-pose instances offering one shared '#o'
+    assert named_by(("place", "b1", "#o0", "r2"), poses) == [1]  # inputs all named: that instance only
+    assert named_by(("place", "b1", "#o0"), poses) == [0, 1]  # the region comes from the goal: either of b1's
+    assert named_by(("move", "#o0"), poses) == []

@@ -344,8 +344,10 @@ class IntegratedPlanner(LlmTaskPlanner):
             self.counters.llm_count("integrated_values_rejected", len(failures))
             text = "\n".join(f"- {m}" for _, m in failures)
             return PlanCheck("values", verdict.plan, feedback=render("integrated_feedback_values", failures=text))
-        # every accepted value waits for its instance, also one of a shared object's the plan turns out not to use
-        self._pending = [(r.instance.stream.name, r.instance.inputs, outputs) for r, outputs in accepted.values()]
+        # the plan's accepted values wait for their instances; of a shared object, every instance's (which of them
+        # the plan uses only the engine's refinement tells)
+        self._pending = [(r.instance.stream.name, r.instance.inputs, outputs) for key, (r, outputs) in accepted.items()
+                         if key in needed or self._is_shared(key[0][0])]
         self._pending_unlisted = {(r.instance.stream.name, r.instance.inputs) for key, r in needed.items()
                                   if key not in accepted}  # empty unless unlisted_values = engineered
         return verdict
