@@ -143,6 +143,39 @@ def test_a_long_run_of_pddl_answers_reproduces_the_tables_frequencies(planners):
     assert check_plan_answer(ideal, set(task.ground), task.domain, task.problem).kind == "ok"
 
 
+INTEGRATED_SYSTEM = PDDL_SYSTEM + "\nThen write the header --Values--: and one line per '#' value of the plan."
+
+
+def test_a_long_run_of_integrated_answers_leaves_values_out_at_the_tables_rate(planners):
+    c = calibration.cell(NAME, "integrated", "thinking", "blocked")
+    # the table's no-samples answers per answer, as the reference counted them (capped at one per answer)
+    rows = [r for r in _table() if r["domain"] == "blocked" and r["planner"].endswith("-thinking-integrated")]
+    table = sum(int(r["num_no_samples_returned"]) for r in rows) / sum(int(r["integrated_answers"]) for r in rows)
+    assert c.rates["p_omit_values"] == pytest.approx(min(1.0, table)) and 0 < table < 1
+    messages = [{"role": "system", "content": INTEGRATED_SYSTEM}, {"role": "user", "content": PDDL_USER}]
+    n, planned, omitted = 400, 0, 0
+    for seed in range(n):
+        text = respond(f"sim:{NAME}@blocked", "thinking", seed, messages, planners).text
+        if "--Plan--:" in text:
+            planned += 1
+            omitted += "--Values--:" not in text
+    assert planned > n / 2
+    assert stats.binomtest(omitted, planned, c.rates["p_omit_values"]).pvalue > P_MIN, (omitted, planned, c.rates)
+    assert "--Values--:" in respond("sim:ideal", "thinking", 0, messages, planners).text  # the ideal model gives them
+
+
+def test_integrated_collisions_are_per_value_of_the_answers_that_gave_values():
+    rows = [r for r in _table() if r["domain"] == "packing-3" and r["planner"].endswith("-direct-integrated")]
+    total = lambda key: sum(int(r[key]) for r in rows)  # noqa: E731 - a local shorthand
+    c = calibration.cell(NAME, "integrated", "direct", "packing-3")
+    answers, omit = total("integrated_answers"), c.rates["p_omit_values"]
+    flagged = sum(total(k) for k in ("num_samples_in_collision", "num_samples_not_stable",
+                                     "num_samples_format_failures", "num_samples_not_optimistic"))
+    bad = total("num_samples_in_collision") + total("num_samples_not_stable")
+    assert c.frequencies["p_collide"] == pytest.approx(bad / max(answers * (1 - omit), flagged))
+    assert c.frequencies["p_collide"] > bad / answers  # not diluted by the answers that gave no values
+
+
 SIGHT_SYSTEM = """You are an expert in geometric reasoning: you find base positions (x y) from which a rover sees a target.
 Maximum distance from the rover to the target: 2.
 Fixed obstacles ((lower_x, lower_y), (upper_x, upper_y)):

@@ -26,11 +26,15 @@ Table counters -> the sim's answer kinds (errormodel.py), per answer of the comp
 - `num_invalid_actions` -> `p_invalid`;
 - `num_preimages_not_achieved + num_axioms_not_achieved` -> `p_precondition` (the sim breaks a precondition;
   a failed goal or derived condition is folded in until the sim has answer kinds of its own for them);
+- INTEGRATED's `num_no_samples_returned` per answer -> `p_omit_values` (capped at 1): a plan without its
+  values, which the paper profile accepts and leaves to the engineered sampler, as the reference did. The
+  reference counted a missing section twice when the plan's actions were valid, and a one-line section as no
+  values (its reader skips it), so the rate is an upper estimate of the answers that gave none;
 - `num_samples_in_collision + num_samples_not_stable` per value -> `p_collide` (the sim's colliding or
   off-surface value); a sampler answer carries `CANDIDATES` values (the reference asked for 50 placements,
-  25 rover configurations); an INTEGRATED answer at least as many as the table's per-value counters flagged
-  (collision, stability, format, not optimistic: their sum over the answers, at least one), so its rate is an
-  upper estimate;
+  25 rover configurations); the INTEGRATED answers that gave values (those not omitting them) at least one
+  each, and at least as many as the table's per-value counters flagged (collision, stability, format, not
+  optimistic: their sum), so its rate is an upper estimate; with neither, 0;
 - `num_samples_format_failures` per value -> `p_format` for samplers (the sim spoils a whole answer's values, so
   the unreadable values come in bunches but as many on average).
 
@@ -40,7 +44,6 @@ the table's frequencies conditioned on the earlier kinds not having happened (`_
 carries a plan, whether its task had one or not, since the sim only draws them for a task with a plan.
 
 Not mapped (they need answer kinds the sim does not have yet, or are the engine's doing): INTEGRATED's
-`num_no_samples_returned` ('#' values left out of an answer), INTEGRATED's
 `num_samples_format_failures` (the sim's `p_format` spoils the plan, not the values) and
 `num_samples_not_optimistic`, `local_sampling_failures`, `num_backtracking_failures`. The table has no PDDL
 format counter, so PDDL answers are never malformed.
@@ -144,7 +147,7 @@ def _sequential(freq: dict[str, float]) -> dict[str, float]:
     precondition = freq["p_precondition"] / max(1e-12, 1 - refuse - freq["p_invalid"])
     fmt = freq["p_format"] / max(1e-12, 1 - refuse)
     out = {"p_refuse": refuse, "p_invalid": invalid, "p_precondition": precondition, "p_format": fmt,
-           "p_collide": freq["p_collide"]}
+           "p_collide": freq["p_collide"], "p_omit_values": freq["p_omit_values"]}
     return {k: min(1.0, max(0.0, v)) for k, v in out.items()}
 
 
@@ -186,18 +189,20 @@ def cell(name: str, component: str, mode: str, domain: str) -> Cell | None:
     total = lambda key: sum(_num(r, key) for r in rows)  # noqa: E731 - a local shorthand
     answers = total(f"{component}_answers")
     bad = total("num_samples_in_collision") + total("num_samples_not_stable")
+    omit = min(1.0, total("num_no_samples_returned") / answers) if component == "integrated" else 0.0
     if component == "sampling":
         values = answers * CANDIDATES[DomainId.parse(where).family]
-    else:  # INTEGRATED: at least as many values per answer as the per-value counters flagged
+    else:  # INTEGRATED: one value per answer that gave any, at least as many as the per-value counters flagged
         flagged = bad + total("num_samples_format_failures") + total("num_samples_not_optimistic")
-        values = max(answers, flagged)
+        values = max(answers * (1 - omit), flagged)
     plans = component != "sampling"
     freq = {
         "p_refuse": total("num_no_plans_returned" if plans else "num_no_samples_returned") / answers,
         "p_invalid": total("num_invalid_actions") / answers if plans else 0.0,
         "p_precondition": (total("num_preimages_not_achieved") + total("num_axioms_not_achieved")) / answers if plans else 0.0,
         "p_format": total("num_samples_format_failures") / values if component == "sampling" else 0.0,
-        "p_collide": bad / values if component != "pddl" else 0.0,
+        "p_collide": bad / values if component != "pddl" and values else 0.0,
+        "p_omit_values": omit,
     }
     timed = [r for r in rows if r.get(f"{component}_s_per_answer_p50")]
     weight = sum(_num(r, f"{component}_answers") for r in timed)
