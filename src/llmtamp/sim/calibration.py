@@ -22,7 +22,9 @@ Table counters -> the sim's answer kinds (errormodel.py), per answer of the comp
   task, which has a plan, so its rows measure refusals alone: the cell's `p_refuse` is the BILEVEL rows' rate of
   its component, mode and domain, else (rovers: the reference ran no BILEVEL there) of its component and mode
   over every domain. `frequencies["p_refuse"]` keeps the pooled table rate all the same, as the condition of
-  the later kinds: an answer without a plan can be neither invalid nor break a precondition;
+  the later kinds: an answer without a plan can be neither invalid nor break a precondition. The ADAPTIVE rows'
+  counts are their structural answers almost exactly (Gemini hardly refused there), so ADAPTIVE runs refuse
+  more often in the sim than in the reference until a cell knows its planner's base (a name binds the domain only);
 - `num_invalid_actions` -> `p_invalid`;
 - `num_preimages_not_achieved + num_axioms_not_achieved` -> `p_precondition` (the sim breaks a precondition;
   a failed goal or derived condition is folded in until the sim has answer kinds of its own for them);
