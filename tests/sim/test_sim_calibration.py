@@ -29,6 +29,9 @@ def test_names_bind_and_fall_back():
     assert errormodel.bind(f"sim:{NAME}", "rovers-3") == f"sim:{NAME}@rovers-3"
     assert errormodel.bind(f"sim:{NAME}@blocked", "rovers-3") == f"sim:{NAME}@blocked"  # an explicit domain stays
     assert errormodel.bind("sim:p_invalid=0.1", "rovers-3") == "sim:p_invalid=0.1"
+    assert errormodel.bind(f"sim:{NAME}", "blocked", "adaptive") == f"sim:{NAME}@blocked/adaptive"
+    assert calibration.parse_name(f"{NAME}@blocked/bilevel") == (NAME, "blocked", "bilevel")
+    assert calibration.parse_name(f"{NAME}@blocked/focused") is None  # the table has ADAPTIVE and BILEVEL rows only
     assert calibration.table_domain(NAME, "rovers-1") == "rovers-2"  # the nearest size of the family
     assert calibration.table_domain(NAME, "packing-9") == "packing-5"
     for bad in (f"sim:{NAME}@kitchen", f"sim:{NAME},latency=1", "sim:gemini-9"):
@@ -90,6 +93,21 @@ def test_the_refusal_rate_comes_from_bilevel_rows_where_every_task_has_a_plan():
     assert calibration.cell(NAME, "pddl", "thinking", "rovers-3").rates["p_refuse"] == pytest.approx(_no_plan_rate(every, "pddl"))
     assert calibration.cell(NAME, "sampling", "direct", "rovers-2").rates["p_refuse"] == pytest.approx(
         calibration.cell(NAME, "sampling", "direct", "rovers-2").frequencies["p_refuse"])  # samplers: their own rows
+
+
+def test_an_adaptive_run_refuses_as_the_adaptive_rows_did_beyond_their_structural_answers():
+    rows = _table()
+    # every blocked ADAPTIVE-THINKING-PDDL(+POSES) run gave exactly two no-plan answers (its levels without a
+    # plan): Gemini did not refuse there, where BILEVEL's rows (the default) refuse 6.5 % of their answers
+    thinking = [r for r in rows if r["domain"] == "blocked" and re.fullmatch(r"adaptive-thinking-pddl(\+poses)?", r["planner"])]
+    assert all(int(r["num_no_plans_returned"]) == 2 * int(r["runs"]) for r in thinking)
+    assert calibration.cell(NAME, "pddl", "thinking", "blocked", "adaptive").rates["p_refuse"] == 0
+    assert calibration.cell(NAME, "pddl", "thinking", "blocked", "bilevel").rates["p_refuse"] > 0.05
+    # a row with one answer beyond two per run (adaptive-direct-pddl blocked: 101 of 50 runs) counts that one
+    direct = [r for r in rows if r["domain"] == "blocked" and re.fullmatch(r"adaptive-direct-pddl(\+poses)?", r["planner"])]
+    extra = sum(int(r["num_no_plans_returned"]) - 2 * int(r["runs"]) for r in direct)
+    answers = sum(int(r["pddl_answers"]) - 2 * int(r["runs"]) for r in direct)
+    assert calibration.cell(NAME, "pddl", "direct", "blocked", "adaptive").rates["p_refuse"] == pytest.approx(extra / answers)
 
 
 def test_drawn_latencies_have_the_cells_percentiles():

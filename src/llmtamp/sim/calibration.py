@@ -1,8 +1,8 @@
 """Calibrated simulated models: error rates, latencies and token counts per answer fitted to a real model's answers.
 
-A calibrated model is named `sim:NAME` or `sim:NAME@DOMAIN` (e.g. `sim:gemini-2.5-flash@packing-3`). NAME is a
-calibration shipped in `sim/data/` (`CALIBRATIONS`); without `@DOMAIN` a run binds its own domain (`bind`), so one
-name serves a whole grid. A domain the table lacks takes the nearest size of its family (`rovers-1` -> `rovers-2`).
+A calibrated model is named `sim:NAME`, `sim:NAME@DOMAIN` or `sim:NAME@DOMAIN/BASE` (e.g.
+`sim:gemini-2.5-flash@packing-3/adaptive`). NAME is a calibration shipped in `sim/data/` (`CALIBRATIONS`); without
+`@DOMAIN` a run binds its own domain and its planner's base (`errormodel.bind`), so one name serves a whole grid. A domain the table lacks takes the nearest size of its family (`rovers-1` -> `rovers-2`).
 
 Each answer is drawn from the cell (component, mode, domain): the component the prompt asks for (PDDL, sampling,
 INTEGRATED; MODEL and other prompts have no data and answer ideally), DIRECT or THINKING. A cell pools every table
@@ -13,18 +13,17 @@ component add nothing: the `*-pddl+poses` rows kept only their PDDL chats, so th
 
 Table counters -> the sim's answer kinds (errormodel.py), per answer of the component unless said:
 
-- `num_no_plans_returned` -> `p_refuse` (PDDL, INTEGRATED), read from the BILEVEL rows only (`_refusal`); for
-  samplers `num_no_samples_returned` (an answer with no values, the sim's "none"). The counter mixes two kinds
-  of answer: a refusal of a task that has a plan, and the right answer to one that has none. ADAPTIVE asks at
-  levels where no plan exists yet (about two such answers per packing or blocked run, one per rovers run: its
-  rows' counts sit near 100 per 50 runs whatever the answers), and the sim already answers those from Fast
-  Downward's verdict, so an ADAPTIVE row's no-plan rate would count them twice. BILEVEL asks for the optimistic
-  task, which has a plan, so its rows measure refusals alone: the cell's `p_refuse` is the BILEVEL rows' rate of
-  its component, mode and domain, else (rovers: the reference ran no BILEVEL there) of its component and mode
-  over every domain. `frequencies["p_refuse"]` keeps the pooled table rate all the same, as the condition of
-  the later kinds: an answer without a plan can be neither invalid nor break a precondition. The ADAPTIVE rows'
-  counts are their structural answers almost exactly (Gemini hardly refused there), so ADAPTIVE runs refuse
-  more often in the sim than in the reference until a cell knows its planner's base (a name binds the domain only);
+- `num_no_plans_returned` -> `p_refuse` (PDDL, INTEGRATED), per base (`_refusal`); for samplers
+  `num_no_samples_returned` (an answer with no values, the sim's "none"). The counter mixes two kinds of answer:
+  a refusal of a task that has a plan, and the right answer to one that has none, which the sim already gives
+  from Fast Downward's verdict. ADAPTIVE asks at levels where no plan exists yet: every blocked and packing run of
+  its rows gave two such answers, every rovers run one (`num_no_plans_returned` = 100 or 50 per 50 runs, or a
+  few more), so an ADAPTIVE run's cell refuses at its rows' rate beyond the whole number per run (blocked
+  THINKING PDDL: 0). BILEVEL asks for the optimistic task, which has a plan, so its rows measure refusals alone:
+  a BILEVEL (or unbound) cell refuses at the BILEVEL rows' rate of its component, mode and domain, else (rovers:
+  the reference ran no BILEVEL there) of its component and mode over every domain. `frequencies["p_refuse"]`
+  keeps the pooled table rate all the same, as the condition of the later kinds: an answer without a plan can be
+  neither invalid nor break a precondition;
 - `num_invalid_actions` -> `p_invalid`;
 - `num_preimages_not_achieved + num_axioms_not_achieved` -> `p_precondition` (the sim breaks a precondition;
   a failed goal or derived condition is folded in until the sim has answer kinds of its own for them);
@@ -63,6 +62,7 @@ import csv
 import math
 import random
 import re
+from typing import NamedTuple
 from dataclasses import dataclass
 from functools import cache
 from importlib import resources
@@ -81,7 +81,7 @@ CANDIDATES = {"blocked": 50, "packing": 50, "rovers": 25}  # values per sampler 
 Z90 = 1.2815515655446004  # the standard normal's 90th percentile
 PLANNER_COMPONENTS = {"pddl": ("pddl", "pddl+poses"), "sampling": ("poses",), "integrated": ("integrated",)}
 _PLANNER = re.compile(r"(adaptive|bilevel)-(direct|thinking)-(pddl\+poses|pddl|poses|integrated)")
-_NAME = re.compile(r"([a-z0-9][a-z0-9.-]*)(?:@([a-z0-9-]+))?")
+_NAME = re.compile(r"([a-z0-9][a-z0-9.-]*)(?:@([a-z0-9-]+)(?:/(adaptive|bilevel))?)?")
 
 
 @dataclass(frozen=True)
@@ -108,12 +108,20 @@ class Cell:
         return self.latency_p50 * math.exp(z * sigma)
 
 
-def parse_name(body: str) -> tuple[str, str | None] | None:
-    """(calibration, domain or None) for a `sim:` body that names a calibration, else None (not one)."""
+class Name(NamedTuple):
+    """A calibrated model's name: `NAME`, `NAME@DOMAIN` or `NAME@DOMAIN/BASE` (what a run binds, `bind`)."""
+
+    calibration: str
+    domain: str | None
+    base: str | None
+
+
+def parse_name(body: str) -> Name | None:
+    """The parts of a `sim:` body that names a calibration, else None (not one)."""
     m = _NAME.fullmatch(body.strip().lower())
     if not m or m.group(1) not in CALIBRATIONS:
         return None
-    return m.group(1), m.group(2)
+    return Name(m.group(1), m.group(2), m.group(3))
 
 
 def check(body: str) -> None:
@@ -121,8 +129,8 @@ def check(body: str) -> None:
     parsed = parse_name(body)
     if parsed is None:
         raise ConfigError(f"{body!r} is no calibrated model (known: {', '.join(CALIBRATIONS)})")
-    if parsed[1] is not None:
-        table_domain(parsed[0], parsed[1])
+    if parsed.domain is not None:
+        table_domain(parsed.calibration, parsed.domain)
 
 
 @cache
@@ -171,16 +179,24 @@ def _matching(name: str, component: str, mode: str, base: str | None, domain: st
     return out
 
 
-def _refusal(name: str, component: str, mode: str, domain: str) -> float | None:
-    """Refusals per answer of a task with a plan: the BILEVEL rows' no-plan rate (see the module's docstring),
-    of `domain`, else of every domain; None where the table has no BILEVEL answers of the component and mode."""
-    rows = _matching(name, component, mode, "bilevel", domain) or _matching(name, component, mode, "bilevel", None)
-    answers = sum(_num(r, f"{component}_answers") for r in rows)
-    return sum(_num(r, "num_no_plans_returned") for r in rows) / answers if answers else None
+def _refusal(name: str, component: str, mode: str, domain: str, base: str | None) -> float | None:
+    """Refusals per answer of a task with a plan (see the module's docstring). For an ADAPTIVE run, its rows'
+    no-plan answers beyond the structural ones, taken as the whole number of them every run of a row gave (its
+    levels without a plan yet); otherwise the BILEVEL rows' no-plan rate. Of `domain`, else of every domain;
+    None where the table has no such answers of the component and mode."""
+    which = "adaptive" if base == "adaptive" else "bilevel"
+    rows = _matching(name, component, mode, which, domain) or _matching(name, component, mode, which, None)
+    refused = answered = 0.0
+    for r in rows:
+        no_plans, runs = _num(r, "num_no_plans_returned"), _num(r, "runs")
+        structural = runs * math.floor(no_plans / runs) if which == "adaptive" and runs else 0.0
+        refused += no_plans - structural
+        answered += _num(r, f"{component}_answers") - structural
+    return refused / answered if answered > 0 else None
 
 
 @cache
-def cell(name: str, component: str, mode: str, domain: str) -> Cell | None:
+def cell(name: str, component: str, mode: str, domain: str, base: str | None = None) -> Cell | None:
     """The fitted cell, or None where the table has no answers of `component` (MODEL, other prompts)."""
     if component not in COMPONENTS:
         return None
@@ -211,28 +227,28 @@ def cell(name: str, component: str, mode: str, domain: str) -> Cell | None:
     pct = {q: sum(_num(r, f"{component}_answers") * _num(r, f"{component}_s_per_answer_{q}") for r in timed) / weight
            if weight else 0.0 for q in ("p10", "p50", "p90")}
     rates = _sequential(freq)
-    refusal = _refusal(name, component, mode, where) if plans else None
+    refusal = _refusal(name, component, mode, where, base) if plans else None
     if refusal is not None:
         rates["p_refuse"] = min(1.0, refusal)
     return Cell(int(answers), freq, rates, pct["p10"], pct["p50"], pct["p90"],
                 round(total(f"{component}_output_tokens") / answers), round(total(f"{component}_thinking_tokens") / answers))
 
 
-def bound(body: str) -> tuple[str, str]:
-    """(calibration, domain) of a bound name `NAME@DOMAIN`; ConfigError for an unbound or unknown one."""
+def bound(body: str) -> Name:
+    """A bound name `NAME@DOMAIN[/BASE]`; ConfigError for an unbound or unknown one."""
     parsed = parse_name(body)
     if parsed is None:
         raise ConfigError(f"{body!r} is no calibrated model")
-    name, domain = parsed
-    if domain is None:
-        raise ConfigError(f"calibrated model {body!r} needs its domain: sim:{name}@DOMAIN (a run binds its own)")
-    return name, domain
+    if parsed.domain is None:
+        raise ConfigError(f"calibrated model {body!r} needs its domain: sim:{parsed.calibration}@DOMAIN "
+                          "(a run binds its own)")
+    return parsed
 
 
 def resolve(body: str, component: str, mode: str) -> Cell | None:
     """The cell answering one request to `sim:BODY` (a bound calibration name)."""
-    name, domain = bound(body)
-    return cell(name, component, mode, domain)
+    name = bound(body)
+    return cell(name.calibration, component, mode, name.domain or "", name.base)
 
 
 def draw(em: ErrorModel, component: str, mode: str, rng: random.Random) -> tuple[float, int, int] | None:

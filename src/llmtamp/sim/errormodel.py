@@ -126,15 +126,16 @@ def request_rng(seed: int | None, model: str, messages: list[dict], repeat: int 
     return random.Random(int.from_bytes(hashlib.sha256(body.encode("utf-8")).digest()[:8], "big"))
 
 
-def bind(model: str, domain: str) -> str:
-    """`sim:NAME` -> `sim:NAME@DOMAIN` for a run on `domain`; any other model name unchanged."""
+def bind(model: str, domain: str, base: str | None = None) -> str:
+    """`sim:NAME` -> `sim:NAME@DOMAIN/BASE` for a run of a `base` planner on `domain` (the base picks the
+    refusal rate, calibration.py `_refusal`); any other model name unchanged."""
     if not model.startswith(PREFIX):
         return model
     parsed = calibration.parse_name(model[len(PREFIX):])
-    if parsed is None or parsed[1] is not None:
+    if parsed is None or parsed.domain is not None:
         return model
-    calibration.table_domain(parsed[0], domain)  # a domain the calibration cannot answer fails before the run starts
-    return f"{PREFIX}{parsed[0]}@{domain}"
+    calibration.table_domain(parsed.calibration, domain)  # a domain the calibration cannot answer fails before the run starts
+    return f"{PREFIX}{parsed.calibration}@{domain}" + (f"/{base}" if base in ("adaptive", "bilevel") else "")
 
 
 def calibrated(em: ErrorModel, component: str, mode: str) -> ErrorModel:
