@@ -121,3 +121,14 @@ def test_a_study_resumed_under_another_set_up_names_the_option_study_has(tmp_pat
     spec.write_text('run_fn = "llmtamp.experiments.trivial:trivial"\ntime_limit_s = 7\n' + grid)
     err = _refused(capsys, "study", str(spec), "--out", str(tmp_path / "study"), "--no-progress")
     assert "study: another --out" in err
+
+
+@pytest.mark.parametrize("key, guess", [("engine.reachive", "engine.reachieve"), ("engin.reachieve", "engine.reachieve"),
+                                        ("reachive", "reachieve"), ("engine.nothing_like_it", None)])
+def test_a_mistyped_setting_is_matched_within_its_section(key, guess):
+    from llmtamp.settings import make_settings
+
+    # the shared `engine.` prefix is no likeness: 'engine.nothing_like_it' once suggested engine.give_up
+    with pytest.raises(ConfigError) as exc:
+        make_settings("llmtamp", {key: 1})
+    assert (f"did you mean {guess}?" in str(exc.value)) if guess else ("did you mean" not in str(exc.value))

@@ -101,8 +101,16 @@ def resolve_keys(values: Mapping[str, Any]) -> dict[str, Any]:
 
 def _unknown_hint(key: str, hints: Mapping[str, Any]) -> str:
     """The close keys (dotted or bare field names) and where the whole list is, not all of it (40-odd keys)."""
-    names = hints if "." in key else {k.split(".", 1)[1] for k in hints}  # dotted keys, or bare field names
-    close = did_you_mean(key, names).strip(" ()")
+    if "." in key:  # a dotted key: the field names of its own section (a shared `engine.` prefix is no likeness)
+        section, field = key.split(".", 1)
+        fields = {k.split(".", 1)[1]: k for k in hints if k.split(".", 1)[0] == section}
+        if fields:
+            guess = did_you_mean(field, fields).strip(" ()").removeprefix("did you mean ").rstrip("?")
+            close = f"did you mean {fields[guess]}?" if guess in fields else ""
+        else:  # the section itself is mistyped
+            close = did_you_mean(key, hints).strip(" ()")
+    else:  # a bare field name
+        close = did_you_mean(key, {k.split(".", 1)[1] for k in hints}).strip(" ()")
     return (close + " " if close else "") + f"`llmtamp solve --help` lists all {len(hints)}"
 
 
