@@ -122,20 +122,26 @@ class NegationCompiler:
 def compile_negated(domain: Domain, negated: list[StreamDef]) -> Domain:
     if not negated:
         return domain
-    comp = NegationCompiler(negated)
+    return _with_failed_predicates(domain, NegationCompiler(negated), negated, "the failed test", axioms=True)
+
+
+def _with_failed_predicates(domain: Domain, comp: NegationCompiler, streams: list[StreamDef], role: str,
+                            axioms: bool) -> Domain:
+    """`domain` with its action conditions (and, with `axioms`, axiom bodies) rewritten by `comp` and a
+    `failed--S(inputs)` predicate declared for every stream; a name the domain already uses is an error."""
     actions = tuple(
         dataclasses.replace(a, precondition=comp.formula(a.precondition), effect=comp.effect(a.effect))
         for a in domain.actions
     )
-    axioms = tuple(dataclasses.replace(ax, body=comp.formula(ax.body)) for ax in domain.axioms)
+    bodies = tuple(dataclasses.replace(ax, body=comp.formula(ax.body)) for ax in domain.axioms) if axioms else domain.axioms
     existing = {p.name for p in domain.predicates}
     preds = list(domain.predicates)
-    for s in negated:
+    for s in streams:
         name = failed_predicate(s)
         if name in existing:
-            raise ValidationError(f"predicate name {name!r} is reserved for the failed test {s.name!r}")
+            raise ValidationError(f"predicate name {name!r} is reserved for {role} {s.name!r}")
         preds.append(PredicateDef(name, tuple(Param(v) for v in s.inputs)))
-    return dataclasses.replace(domain, actions=actions, axioms=axioms, predicates=tuple(preds))
+    return dataclasses.replace(domain, actions=actions, axioms=bodies, predicates=tuple(preds))
 
 
 class _FluentBlocks(NegationCompiler):
@@ -155,18 +161,4 @@ def compile_fluent_blocks(domain: Domain, streams: list[StreamDef]) -> Domain:
     (facts.py, _block_in_state) derive it in the states where the stream failed (PDDLStream's blocked facts)."""
     if not streams:
         return domain
-    comp = _FluentBlocks(streams)
-    actions = tuple(
-        dataclasses.replace(a, precondition=comp.formula(a.precondition), effect=comp.effect(a.effect))
-        for a in domain.actions
-    )
-    existing = {p.name for p in domain.predicates}
-    preds = list(domain.predicates)
-    for s in streams:
-        if failed_predicate(s) in existing:
-            raise ValidationError(f"predicate name {failed_predicate(s)!r} is reserved for the fluent stream {s.name!r}")
-        preds.append(PredicateDef(failed_predicate(s), tuple(Param(v) for v in s.inputs)))
-    return dataclasses.replace(domain, actions=actions, predicates=tuple(preds))
-
-
-__all__ = ["FAILED_PREFIX", "failed_predicate", "find_negated_tests", "compile_negated", "compile_fluent_blocks"]
+    return _with_failed_predicates(domain, _FluentBlocks(streams), streams, "the fluent stream", axioms=False)
