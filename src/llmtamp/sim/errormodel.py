@@ -1,7 +1,7 @@
 """The simulator's error model, read from the model name, and its per-request random stream.
 
 A simulated model is named `sim:` plus comma-separated `key=value` settings (or `sim:ideal` for none), or
-`sim:NAME[@DOMAIN]` for a model calibrated from a real one's answers (calibration.py, e.g.
+`sim:NAME[@DOMAIN[/BASE]]` for a model calibrated from a real one's answers (calibration.py, e.g.
 `sim:gemini-2.5-flash`), whose rates are the table's per component, mode and domain:
 
 - `p_invalid`: an answer's plan uses an action instance that is not in the list;
@@ -85,7 +85,7 @@ class ErrorModel:
             if not sep or key not in known:
                 raise ConfigError(
                     f"simulated model {name!r}: {item.strip()!r} is not KEY=VALUE with KEY one of {', '.join(known)}"
-                    f" (or the whole name a calibration NAME[@DOMAIN], NAME one of {', '.join(CALIBRATIONS)})"
+                    f" (or the whole name a calibration NAME[@DOMAIN[/BASE]], NAME one of {', '.join(CALIBRATIONS)})"
                 )
             if key in values:
                 raise ConfigError(f"simulated model {name!r}: {key} is given twice")
