@@ -12,8 +12,8 @@ Two settings (`--settings harness,main` runs both, interleaved, a row each):
 * `harness` (default): CASES' stream_info and the solve options of MAIN_OPTIONS (`--no-main-options` leaves them
   out), the same on both sides;
 * `main`: each example's own main() at the checkout's commit (OWN_MAIN: its stream_info, planner, effort weights,
-  ...). PDDLStream gets all of it; llmtamp the keywords it takes, and defer_fn entries it refuses as never_defer
-  (both listed under the table).
+  ...). PDDLStream gets all of it; llmtamp the keywords it takes (those it does not are listed under the table),
+  and the stream_info verbatim (defer_fn included, replan_actions taken as engine.replan_actions).
 
 Keys of an example's stream_info that name no stream of its stream files (stale entries PDDLStream ignores,
 e.g. continuous_tamp's 'distance') are dropped and listed under the table.
@@ -282,9 +282,8 @@ MAIN_OPTIONS: dict[str, dict] = {
 
 # Each example's own main() at caelan/pddlstream 2c7d6f5 (benchmarks/PDDLSTREAM_CHECKOUT.md): the stream_info it
 # builds and the solve keywords it passes, for `--settings main`. PDDLStream gets them all; llmtamp gets those that
-# are EngineSettings fields with a value it takes (own_llmtamp_options), and the stream_info without the defer_fn
-# entries it refuses (listed under the table). On both sides: max_time is the harness's --max-time (multi_cost's
-# main() gives 1 s, discrete_belief's 30 s), and success_cost=0 (motion, discrete_belief: PDDLStream optimises
+# are EngineSettings fields with a value it takes (own_llmtamp_options), and the same stream_info. On both sides:
+# max_time is the harness's --max-time (multi_cost's main() gives 1 s, discrete_belief's 30 s), and success_cost=0 (motion, discrete_belief: PDDLStream optimises
 # until the time limit, so its time would be the limit) is left out; debug/verbose/visualize are output only.
 def _own_ctamp_info():
     from examples.continuous_tamp.primitives import MOVE_COST
@@ -376,27 +375,6 @@ def settings_for(name: str, setting: str, make_info, side: str, no_main_options:
         return own_info, options, []
     kept, left = own_llmtamp_options(options)
     return own_info, kept, ([f"{name} (main settings): llmtamp does not take {', '.join(left)}"] if left else [])
-
-
-def llmtamp_info(info: dict, name: str, notes: list[str]) -> dict:
-    """`info` with the defer_fn of each entry llmtamp refuses for it replaced by PDDLStream's never_defer (noted)."""
-    import copy
-
-    from llmtamp.streams.info import as_stream_info
-
-    out = {}
-    for key, value in info.items():
-        try:
-            as_stream_info(key, value)
-        except ValueError as exc:
-            if "defer_fn" not in str(exc):
-                raise
-            from pddlstream.language.external import never_defer
-            value = copy.copy(value)
-            value.defer_fn = never_defer
-            notes.append(f"{name}: llmtamp refuses defer_fn; run with never_defer for {key}")
-        out[key] = value
-    return out
 
 
 # name, problem builder, stream_info builder (None: main() passes none)
@@ -499,7 +477,7 @@ def _ours(name, build, make_info, alg, setting, args, dropped: list[str], failur
         make_info, options, notes = settings_for(name, setting, make_info, "llmtamp", args.no_main_options)
         dropped += notes
         problem = build()
-        info = llmtamp_info(_stream_info(problem, make_info, dropped, name), name, dropped)
+        info = _stream_info(problem, make_info, dropped, name)
         t0 = time.perf_counter()
         s = solve(problem, algorithm=alg, max_time=args.max_time, stream_info=info, planners=planners, **options)
         out.times.append(time.perf_counter() - t0)

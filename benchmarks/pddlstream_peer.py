@@ -227,8 +227,7 @@ def _solve_llmtamp(px, case: tuple, args: argparse.Namespace, fields: dict) -> N
             solve(px._call("examples.blocksworld.run", "get_problem")(), algorithm="focused", max_time=60,
                   planners=planners)
         problem = build()
-        info = px.llmtamp_info(px._stream_info(problem, make_info, fields["notes"], args.case), args.case,
-                               fields["notes"])
+        info = px._stream_info(problem, make_info, fields["notes"], args.case)
         t0 = time.perf_counter()
         s = solve(problem, algorithm=args.algorithm, max_time=args.max_time, stream_info=info, planners=planners,
                   **options)
@@ -236,7 +235,7 @@ def _solve_llmtamp(px, case: tuple, args: argparse.Namespace, fields: dict) -> N
     if not s.solved:
         fields["status"] = s.reason or "no plan"
         return
-    fields.update(solved=True, status="solved", plan_length=len(s.plan),
+    fields.update(solved=True, status="solved", plan_length=len(s.actions), deferred=len(s.plan) - len(s.actions),
                   cost=float(s.cost) if math.isfinite(s.cost) else None)
     _check(problem, s.plan, s.certificate, args, fields)
 

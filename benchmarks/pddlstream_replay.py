@@ -340,7 +340,7 @@ def _stream_steps(plan: list, streams, call: _Calls, names: _Names) -> tuple[lis
     rename: dict[str, str] = {}
     actions: list[tuple[str, tuple]] = []
     certified: list[tuple] = []
-    for i, step in enumerate(plan):
+    for i, step in enumerate(map(_as_step, plan)):
         if not isinstance(step, StreamStep):
             name, args = step
             actions.append((str(name).lower(), tuple(rename.get(n, n) for n in map(names.name, args))))
@@ -362,6 +362,14 @@ def _stream_steps(plan: list, streams, call: _Calls, names: _Names) -> tuple[lis
         rename.update(zip(map(names.name, step.outputs), map(names.name, outs)))
         certified += [_ground(c, b) for c in s.certified]
     return actions, rename, certified, ""
+
+
+def _as_step(step: Any) -> Any:
+    """A plan step as the replay reads it: an object with a name and inputs (PDDLStream's StreamAction and
+    FunctionAction, llmtamp's StreamAction) as a StreamStep, anything else as (action name, argument values)."""
+    if isinstance(step, StreamStep) or not (hasattr(step, "name") and hasattr(step, "inputs")):
+        return step
+    return StreamStep(str(step.name), tuple(step.inputs), tuple(getattr(step, "outputs", ())))
 
 
 def _derive_claim(f, generators, static: _Facts, objects, call, names, test_preds, out: Replay, claims: _Facts,

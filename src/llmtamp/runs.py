@@ -155,16 +155,22 @@ def _lifecycle(spec: RunSpec, record: RunRecord, planners: PlannerPool,
         elif solution.plan is None:
             outcomes.no_plan(record, solution.reason)
         else:
-            record.plan_json = json.dumps(plan_strings(solution.plan, _short))
-            record.plan_length = len(solution.plan)
+            actions = solution.actions
+            record.plan_json = json.dumps(plan_strings(actions, _short))
+            record.plan_length = len(actions)
             record.plan_cost = solution.cost
-            sim = domain.simulate(solution.plan)
-            record.valid = bool(sim.valid)
-            outcomes.replayed(record, record.valid, sim.message)
+            if len(actions) < len(solution.plan):  # engine.replan_actions left stream evaluations in the plan
+                record.valid = False
+                outcomes.replayed(record, False, "the plan leaves stream evaluations to its executor "
+                                                 "(engine.replan_actions); the domain's simulator cannot run it")
+            else:
+                sim = domain.simulate(actions)
+                record.valid = bool(sim.valid)
+                outcomes.replayed(record, record.valid, sim.message)
             record.run_time_s = timebase.perf_counter() - t0  # pictures below are not planning time
             if artifacts and spec.pictures:
-                domain.render(artifacts / "plan.png", solution.plan)
-                domain.render_gif(artifacts / "plan.gif", solution.plan)
+                domain.render(artifacts / "plan.png", actions)
+                domain.render_gif(artifacts / "plan.gif", actions)
     except LlmTampError as exc:
         # a provider call cut off by the run's own deadline counts as the run running out of time
         outcomes.ended_by(record, exc, out_of_time=timebase.monotonic() >= deadline - 0.01 * spec.time_limit_s,

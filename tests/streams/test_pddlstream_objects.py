@@ -86,7 +86,6 @@ def test_pddlstream_info_objects_become_stream_info():
 
 @pytest.mark.parametrize("fields, message", [
     ({"opt_gen_fn": object()}, "neither a PartialInputs nor a callable"),
-    ({"defer_fn": lambda result, *a: result.is_refined()}, "defer_fn"),
     ({"effort": lambda *xs: 1.0}, "effort function"),
     ({"eager_skeleton": True}, "eager_skeleton"),
     ({"estimate": True}, "estimate is not supported"),

@@ -20,9 +20,11 @@ from __future__ import annotations
 import heapq
 import itertools
 import math
+from collections.abc import Collection
 
 from llmtamp import timebase
 from llmtamp.algorithms.bindings import Binding, Skeleton, finish
+from llmtamp.algorithms.defer import check_replan_actions, defer_results
 from llmtamp.algorithms.feedback import refinement_failure, tell_planner
 from llmtamp.algorithms.levels import active_set, pending_beyond
 from llmtamp.algorithms.run_state import Candidate, RunState
@@ -245,11 +247,13 @@ def solve_adaptive(
     reachieve: bool = False,
     complexity_pass: bool = False,
     give_up: str = "empty_queue",
+    replan_actions: Collection[str] = (),
 ) -> Candidate | None:
     if balance not in BALANCES:
         raise ConfigError(f"adaptive: unknown balance {balance!r} (expected one of {', '.join(BALANCES)})")
     if give_up not in GIVE_UP:
         raise ConfigError(f"adaptive: unknown give_up {give_up!r} (expected one of {', '.join(GIVE_UP)})")
+    replan = check_replan_actions(state, replan_actions)
     wall_clock = balance == "wall_clock"
     queue = SkeletonQueue(state, wall_clock, results_per_visit)
     limit = initial_complexity
@@ -279,6 +283,7 @@ def solve_adaptive(
             if sp is not None and state.facts.levels.refine(sp.steps, limit):
                 continue  # on shared objects: re-plan on the refined instances before sampling (PDDLStream)
             if sp is not None:  # steps bound as planned (reachieve) first, in dependency order
+                defer_results(state, sp, replan)
                 sp.steps = [s for s in sp.steps if s.planned] + order_stream_plan(
                     [s for s in sp.steps if not s.planned], state.task.info, stream_order)
                 cand = queue.add(Skeleton(sp, len(queue.skeletons), result.cost or 0.0))

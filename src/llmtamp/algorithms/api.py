@@ -17,6 +17,7 @@ from llmtamp.streams.deadline import user_code_deadline
 from llmtamp.vocabulary import Base, names
 
 if TYPE_CHECKING:
+    from llmtamp.algorithms.run_state import PlanStep
     from llmtamp.planners.base import TaskPlanner
     from llmtamp.planners.pool import PlannerPool
     from llmtamp.streams.info import StreamInfo
@@ -42,9 +43,12 @@ class PDDLStreamProblem:
 @dataclass
 class Solution:
     """What `solve` returns: the plan (actions with Python values; None when none was found), its cost, the
-    certified facts it rests on, the run's counters (`stats`) and `reason` (solved, timeout, gave_up)."""
+    certified facts it rests on, the run's counters (`stats`) and `reason` (solved, timeout, gave_up).
 
-    plan: list[tuple[str, tuple]] | None
+    With `replan_actions`, the plan may also hold `StreamAction(name, inputs, outputs)` steps (PDDLStream's):
+    stream evaluations left to the plan's executor, whose outputs (optimistic placeholders) later actions use."""
+
+    plan: list[PlanStep] | None
     cost: float = math.inf
     certificate: list[tuple] = field(default_factory=list)
     stats: dict[str, Any] = field(default_factory=dict)
@@ -54,6 +58,13 @@ class Solution:
     @property
     def solved(self) -> bool:
         return self.plan is not None
+
+    @property
+    def actions(self) -> list[tuple[str, tuple]]:
+        """The plan's actions (no StreamActions; empty without a plan)."""
+        from llmtamp.algorithms.run_state import StreamAction
+
+        return [step for step in self.plan or () if not isinstance(step, StreamAction)]
 
 
 ALGORITHMS = names(Base)
@@ -186,7 +197,7 @@ def _solve(problem: PDDLStreamProblem, algorithm: str, max_time: float, seed: in
     plan = state.to_values(cand.plan)
     facts = state.facts.evaluations.keys() | state.facts.state_certified.keys()
     certificate = [tuple(state.table.value(a) if i else a for i, a in enumerate(f)) for f in sorted(facts)]
-    events.emit("end", reason="solved", cost=cand.cost, length=len(plan))
+    events.emit("end", reason="solved", cost=cand.cost, length=len(plan))  # StreamActions count as steps
     if not isinstance(event_log, EventLog):
         events.close()
     return Solution(plan, cand.cost, certificate, stats, "solved", state.stats)

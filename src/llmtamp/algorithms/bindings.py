@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 from llmtamp.algorithms.instances import Fact, StreamInstance, substitute
-from llmtamp.algorithms.run_state import Candidate, RunState
+from llmtamp.algorithms.run_state import Candidate, PlanStep, RunState, StreamAction
 from llmtamp.algorithms.stream_plan import Step, StreamPlan
 
 
@@ -121,13 +121,29 @@ def bind_action_plan(plan: StreamPlan, mapping: dict[str, str]) -> list[tuple[st
 
 
 def finish(state: RunState, plan: StreamPlan, mapping: dict[str, str]) -> Candidate | None:
-    """Validate the fully bound plan against the real facts; None (and an event) if it does not hold."""
+    """Validate the fully bound plan against the real facts (and those its deferred results will certify, on
+    their optimistic outputs); None (and an event) if it does not hold. The deferred results go into the plan as
+    StreamActions before the first action needing them (defer.py)."""
     real_plan = bind_action_plan(plan, mapping)
-    if any(not state.facts.is_real(a) for _, args in real_plan for a in args):
+    waiting = {o for _, s in plan.deferred for o in s.outputs}
+    if any(not state.facts.is_real(a) and a not in waiting for _, args in real_plan for a in args):
         state.events.emit("unbound_plan", plan=[f"({n} {' '.join(a)})" for n, a in real_plan])
         return None
-    result = state.validate(real_plan)
+    deferred = [(at, StreamAction(s.stream.name, tuple(mapping.get(a, a) for a in s.inputs), s.outputs))
+                for at, s in plan.deferred]
+    assumed = [f for (_, s), (_, a) in zip(plan.deferred, deferred)
+               for f in substitute(s.stream.certified, dict(zip(s.stream.inputs + s.stream.outputs,
+                                                                a.inputs + a.outputs)))]
+    result = state.validate(real_plan, assumed=assumed)
     if not result.valid:
         state.events.emit("invalid_bound_plan", reason=result.message)
         return None
-    return Candidate(real_plan, result.cost if result.cost is not None else float(len(real_plan)))
+    cost = result.cost if result.cost is not None else float(len(real_plan))
+    if not deferred:
+        return Candidate(list(real_plan), cost)
+    combined: list[PlanStep] = []
+    for i, action in enumerate(real_plan + [None]):
+        combined += [step for at, step in deferred if at == i]
+        if action is not None:
+            combined.append(action)
+    return Candidate(combined, cost)

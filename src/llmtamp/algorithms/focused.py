@@ -8,8 +8,10 @@ offering optimistic outputs until the complexity limit rises, when they are re-e
 from __future__ import annotations
 
 import math
+from collections.abc import Collection
 
 from llmtamp.algorithms.bindings import finish
+from llmtamp.algorithms.defer import check_replan_actions, defer_results
 from llmtamp.algorithms.instances import StreamInstance
 from llmtamp.algorithms.feedback import refinement_failure, tell_planner
 from llmtamp.algorithms.levels import active_set, pending_beyond
@@ -19,7 +21,8 @@ from llmtamp.errors import PlanningError
 
 
 def solve_focused(state: RunState, stream_order: str = "fail_first", max_complexity: float = math.inf,
-                  success_cost: float = math.inf) -> Candidate | None:
+                  success_cost: float = math.inf, replan_actions: Collection[str] = ()) -> Candidate | None:
+    replan = check_replan_actions(state, replan_actions)
     limit = 0
     disabled: list[StreamInstance] = []
     best: Candidate | None = None
@@ -48,6 +51,7 @@ def solve_focused(state: RunState, stream_order: str = "fail_first", max_complex
             continue
         if state.facts.levels.refine(sp.steps, limit):
             continue  # the plan rested on shared objects: re-plan on the refined instances
+        defer_results(state, sp, replan)
         sp.steps = order_stream_plan(sp.steps, state.task.info, stream_order)
         mapping: dict[str, str] = {}
         failed = None

@@ -12,7 +12,7 @@ import dataclasses
 import logging
 import math
 from collections.abc import Iterable
-from typing import Any, Callable
+from typing import Any, Callable, NamedTuple
 
 from llmtamp import timebase
 from llmtamp.algorithms.clock import Clock
@@ -32,11 +32,24 @@ log = logging.getLogger(__name__)
 TOTAL_COST = FuncTerm("total-cost", ())
 
 
+class StreamAction(NamedTuple):
+    """A stream evaluation left inside a plan (PDDLStream's StreamAction; algorithms/defer.py): its stream, its
+    inputs and the optimistic outputs the later actions use, to be evaluated when the plan reaches it."""
+
+    name: str
+    inputs: tuple
+    outputs: tuple
+
+
+PlanStep = tuple[str, tuple] | StreamAction  # an action (name, args) or a StreamAction
+
+
 @dataclasses.dataclass
 class Candidate:
-    """A plan over real objects that passed validation."""
+    """A plan over real objects that passed validation (with replan_actions: also StreamActions, whose outputs
+    stay optimistic)."""
 
-    plan: list[tuple[str, tuple[str, ...]]]
+    plan: list[PlanStep]
     cost: float
 
 
@@ -112,19 +125,26 @@ class RunState:
     def real_problem(self) -> Problem:
         return self.build_problem(self.facts.evaluations.keys(), real_only=True)
 
-    def validate(self, plan: list[tuple[str, tuple[str, ...]]], domain: Domain | None = None) -> ValidationResult:
+    def validate(self, plan: list[tuple[str, tuple[str, ...]]], domain: Domain | None = None,
+                 assumed: Iterable[Fact] = ()) -> ValidationResult:
         """The bound plan over the real facts and those fluent streams certified in the states the plan was
-        bound for (a plan can name their outputs only through its own per-state steps)."""
+        bound for (a plan can name their outputs only through its own per-state steps); `assumed`: the facts of
+        the stream results the plan leaves to be evaluated in it (defer.py)."""
         self.facts.evaluate_plan_costs(plan, domain or self.facts.domain)
-        facts = self.facts.evaluations.keys() | self.facts.state_certified.keys()
+        facts = self.facts.evaluations.keys() | self.facts.state_certified.keys() | set(assumed)
         return validate_plan(domain or self.facts.domain, self.build_problem(facts, real_only=True), plan)
 
-    def to_values(self, plan: list[tuple[str, tuple[str, ...]]]) -> list[tuple[str, tuple]]:
-        out = []
-        for name, args in plan:
+    def to_values(self, plan: list[PlanStep]) -> list[PlanStep]:
+        out: list[PlanStep] = []
+        for step in plan:
+            if isinstance(step, StreamAction):
+                out.append(StreamAction(step.name, tuple(map(self.table.value, step.inputs)),
+                                        tuple(map(self.table.value, step.outputs))))
+                continue
+            name, args = step
             action = self.task.source_domain.action(name)
             out.append((action.name if action else name, tuple(self.table.value(a) for a in args)))
         return out
 
 
-__all__ = ["RunState", "Candidate"]
+__all__ = ["RunState", "Candidate", "PlanStep", "StreamAction"]

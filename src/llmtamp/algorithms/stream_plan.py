@@ -51,6 +51,11 @@ class StreamPlan:
     steps: list[Step]
     action_plan: list[tuple[str, tuple[str, ...]]]
     first_use: dict[str, int]  # optimistic object -> index of the first action using it
+    # static fact the plan uses -> index of the first action whose precondition uses it (the goal's: the plan's
+    # length); what defer.py reads to find when a result is needed
+    uses: dict[Fact, int] = field(default_factory=dict)
+    # results left unevaluated (defer.py): (index of the first action needing them, their step), in plan order
+    deferred: list[tuple[int, Step]] = field(default_factory=list)
 
     def __len__(self) -> int:
         return len(self.steps)
@@ -191,7 +196,11 @@ def extract_stream_plan(state: RunState, plan: list[tuple[str, tuple[str, ...]]]
         for a in args:
             if state.table.is_optimistic(a):
                 first_use.setdefault(a, i)
-    return StreamPlan(steps, action_plan, first_use)
+    uses: dict[Fact, int] = {}
+    for fact, _, index in targets:
+        at = index if index >= 0 else len(action_plan)
+        uses[fact] = min(at, uses.get(fact, at))
+    return StreamPlan(steps, action_plan, first_use, uses)
 
 
 def _domain_of(stream: StreamDef, inputs: tuple[str, ...]) -> list[Fact]:

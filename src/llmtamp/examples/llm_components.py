@@ -106,9 +106,9 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     print(f"{args.component} on planar_tamp/{args.variant} with {args.model}: {solution.reason}")
     if solution.plan is not None:
-        for name, values in solution.plan:
+        for name, values in solution.actions:
             print(f"  {name} {' '.join(map(str, values))}")
-        replayed = planar_tamp.check_plan(planar_tamp.make_problem(args.variant, args.seed), solution.plan)
+        replayed = planar_tamp.check_plan(planar_tamp.make_problem(args.variant, args.seed), solution.actions)
         print(f"cost {solution.cost:.3f}; replayed by planar_tamp.check_plan: cost {replayed:.3f}")
     print(parts.counters)
     print(parts.model.ledger)

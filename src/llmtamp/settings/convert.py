@@ -66,6 +66,8 @@ def _convert(value: Any, hint: Any) -> Any:
             items = [part.strip() for part in value.split(",")] if value.strip() else []
         elif isinstance(value, (list, tuple)):
             items = list(value)
+        elif isinstance(value, (set, frozenset)):  # PDDLStream's replan_actions={'pick'}: in a fixed order
+            items = sorted(value, key=str)
         else:
             raise TypeError(value)
         return tuple(_convert(v, typing.get_args(hint)[0]) for v in items)

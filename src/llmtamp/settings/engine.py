@@ -43,7 +43,8 @@ class EngineSettings:
     max_complexity, reachieve, complexity_pass, give_up),
     bilevel (max_step_calls, initial_complexity, reenable_disabled), focused and incremental (max_complexity);
     adaptive, bilevel and focused (stream_order, and through the optimistic task unit_efforts, max_effort,
-    effort_weight); all of them (unit_costs, success_cost, retract_stale, optimistic_objects)."""
+    effort_weight); adaptive and focused (replan_actions); all of them (unit_costs, success_cost, retract_stale,
+    optimistic_objects)."""
 
     # ADAPTIVE: search time granted per unit of sampling time (packing-5, 8 seeds: 1 -> 20 s mean, 2 -> 9.3 s,
     # 4 -> 6.5 s; benchmarks/RESULTS.md)
@@ -94,6 +95,10 @@ class EngineSettings:
     # effort_weight: each optimistic action also costs weight x the effort of the stream results it rests on;
     # None: efforts add nothing (the plan uses the first achiever of each fact, as before)
     effort_weight: float | None = None
+    # ADAPTIVE, FOCUSED: PDDLStream's solve(replan_actions=...): the actions after whose first occurrence in a plan
+    # the stream results its StreamInfo(defer_fn=...) lets wait, and that are needed from there on, stay
+    # unevaluated: the plan holds them as StreamAction steps (algorithms/defer.py); none: every result is evaluated
+    replan_actions: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         require(self.search_sample_ratio >= 0, "engine.search_sample_ratio", "must be >= 0 (0: greedy dives only)")

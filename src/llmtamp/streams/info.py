@@ -1,8 +1,8 @@
 """Per-stream priors that steer ordering and effort (the reference's `stream_info`).
 
 Accepts the keyword names PDDLStream programs pass (`StreamInfo(p_success=..., overhead=..., eager=...)`,
-`FunctionInfo(opt_fn=...)`, `negate=True`, `opt_gen_fn=PartialInputs(...)`); the ones whose behaviour we do not
-implement are refused by name.
+`FunctionInfo(opt_fn=...)`, `negate=True`, `opt_gen_fn=PartialInputs(...)`, `defer_fn=...`); the ones whose
+behaviour we do not implement are refused by name.
 """
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from llmtamp.errors import ConfigError
+from llmtamp.streams.defer import as_defer_fn
 
 
 @dataclass(frozen=True)
@@ -53,6 +54,10 @@ class StreamInfo:
     # (None: PartialInputs(), PDDLStream's default), or a callable of the input values that yields lists of
     # output tuples, each tuple one optimistic result whose values name its objects at the shared level
     opt_gen_fn: PartialInputs | Callable[..., Any] | None = None
+    # whether a result of the plan may stay unevaluated until the plan's first replanning action (PDDLStream's
+    # defer_fn; streams/defer.py): a callable (query, bound_objects=...) -> bool; None: never_defer. It matters
+    # only with solve(replan_actions=...), as in PDDLStream
+    defer_fn: Callable[..., Any] | None = None
     simultaneous: bool = False  # accepted, no effect (PDDLStream: evaluate together with the plan's other steps)
     verbose: bool = True  # accepted, no effect
 
@@ -70,6 +75,8 @@ class StreamInfo:
         if self.opt_gen_fn is not None and not isinstance(self.opt_gen_fn, PartialInputs) and not callable(self.opt_gen_fn):
             raise ConfigError(f"StreamInfo(opt_gen_fn=...) must be a PartialInputs or a callable, got "
                               f"{type(self.opt_gen_fn).__name__}")
+        if self.defer_fn is not None:
+            object.__setattr__(self, "defer_fn", as_defer_fn("StreamInfo(defer_fn=...)", self.defer_fn))
 
     def optimistic_value(self, input_values: list) -> float:
         """The value a :function takes before its real evaluation."""
@@ -109,8 +116,8 @@ def as_stream_info(name: str, info: Any) -> StreamInfo:
     if opt_gen is not None:
         kept["opt_gen_fn"] = _as_opt_gen_fn(name, opt_gen)
     defer = fields.pop("defer_fn", None)
-    if defer is not None and not _never_defers(defer):
-        raise ValueError(f"stream_info[{name!r}]: defer_fn (PDDLStream's deferred stream evaluation) is not supported")
+    if defer is not None:
+        kept["defer_fn"] = as_defer_fn(name, defer)
     for key, neutral in _NEUTRAL.items():
         if key in fields and fields.pop(key) != neutral:
             raise ValueError(f"stream_info[{name!r}]: {key} is not supported")
@@ -149,13 +156,5 @@ def _as_opt_gen_fn(name: str, opt_gen: Any) -> PartialInputs | Callable[..., Any
 def _always_true(test: Callable[..., Any]) -> bool:
     try:
         return test() is True
-    except Exception:
-        return False
-
-
-def _never_defers(defer_fn: Callable[..., Any]) -> bool:
-    """PDDLStream's never_defer answers False for anything; its other defer functions need a result."""
-    try:
-        return defer_fn(None) is False
     except Exception:
         return False
