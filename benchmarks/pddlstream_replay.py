@@ -9,8 +9,10 @@ except the plan and the certificate's list of candidate facts:
   the initial values whose domain facts hold (closed world, as PDDLStream's test semantics);
 * a stream with `:fluents` is called with the fluent facts of the state where its fact is used;
 * a stream evaluation inside the plan (PDDLStream's deferred streams: a StreamAction / FunctionAction among the
-  actions, `StreamStep` here) is made when the replay reaches it, and the values it gives replace its output
-  placeholders in the later steps and in the claimed facts;
+  actions, `StreamStep` here; llmtamp's StreamAction alike) is made when the replay reaches it, and the values it
+  gives replace its output placeholders in the later steps and in the claimed facts; a stream step whose domain
+  has a fluent condition (PDDLStream's exogenous streams), or whose inputs come from such a step, must find its
+  domain holding in the state where the plan makes it, and its facts hold from there on;
 * the plan is then simulated step by step in PDDL semantics (llmtamp.pddl.semantics, the same evaluator the
   corpus validator uses) from the initial state, action costs taken from the program's own functions.
 
@@ -242,11 +244,12 @@ def replay(problem: Any, plan: list, certificate: list[tuple], deadline: float |
         else:
             static.add(fact_names(f))
     call = _Calls(fns, names)
-    steps, rename, step_facts, why = _stream_steps(plan, streams, call, names)
+    steps, rename, step_facts, in_state, why = _stream_steps(plan, streams, call, names, fluent_preds)
     if why:
         return Replay(False, why, notes=out.notes)
-    claimed = [tuple(rename.get(a, a) for a in fact_names(f)) for f in certificate
-               if f[0] != "=" and not str(f[0]).startswith(("_", "~"))] + step_facts
+    made_in_state = {f for made in in_state for f in made.certified}
+    claimed = [g for g in (tuple(rename.get(a, a) for a in fact_names(f)) for f in certificate
+                           if f[0] != "=" and not str(f[0]).startswith(("_", "~"))) if g not in made_in_state] + step_facts
 
     test_preds = {a.pred for s in streams if s.is_test and s.kind != "rule" for a in s.certified}
     generators = [s for s in streams if s.kind == "stream" and not s.fluents]
@@ -307,12 +310,27 @@ def replay(problem: Any, plan: list, certificate: list[tuple], deadline: float |
     universe = Universe(domain, [Param(o) for o in sorted(objects | {o for _, args in steps for o in args})])
     actions = {a.name: a for a in domain.actions}
     fluent_streams = [s for s in streams if s.fluents]
+    made: set[tuple] = set()  # facts of the stream steps made so far in the states they needed
+
+    def make_in_state(before: int) -> str:
+        for m in in_state:
+            if m.before == before:
+                missing = [d for d in m.domain if d not in static and d not in state and d not in made]
+                if missing:
+                    return (f"plan step {m.position}: the domain of stream {m.name} does not hold there "
+                            f"(({' '.join(missing[0])}))")
+                made.update(m.certified)
+        return ""
+
     for i, (name, args) in enumerate(steps):
         on_time()
         action = actions.get(name)
         if action is None or len(action.params) != len(args):
             return Replay(False, f"step {i + 1}: no action {name}/{len(args)}", out.cost, out.checked, out.samples, out.notes)
-        local = static.all | state | _fluent_facts(fluent_streams, claimed, static, state, call, names, out)
+        why = make_in_state(i)
+        if why:
+            return Replay(False, why, out.cost, out.checked, out.samples, out.notes)
+        local = static.all | state | made | _fluent_facts(fluent_streams, claimed, static, state, call, names, out)
         ev = Evaluator(domain, universe, local)
         binding = dict(zip([p.name for p in action.params], args))
         if not ev.holds(action.precondition, binding):
@@ -326,20 +344,40 @@ def replay(problem: Any, plan: list, certificate: list[tuple], deadline: float |
                               out.samples, out.notes)
             out.cost += value
         state = {f for f in new_local if f[0] in fluent_preds}
-    final = static.all | state | _fluent_facts(fluent_streams, claimed, static, state, call, names, out)
+    why = make_in_state(len(steps))
+    if why:
+        return Replay(False, why, out.cost, out.checked, out.samples, out.notes)
+    final = static.all | state | made | _fluent_facts(fluent_streams, claimed, static, state, call, names, out)
     if not Evaluator(domain, universe, final).holds(_formula(goal, names), {}):
         return Replay(False, "goal not reached", out.cost, out.checked, out.samples, out.notes)
     return out
 
 
-def _stream_steps(plan: list, streams, call: _Calls, names: _Names) -> tuple[list, dict, list, str]:
+@dataclass(frozen=True)
+class _InState:
+    """A stream step whose domain needs the state where the plan makes it (a fluent condition, as PDDLStream's
+    exogenous streams, or inputs from such a step): its domain is checked, and its facts added, before action
+    `before`."""
+
+    name: str
+    position: int  # its place in the plan, from 1
+    before: int
+    domain: tuple[tuple, ...]
+    certified: tuple[tuple, ...]
+
+
+def _stream_steps(plan: list, streams, call: _Calls, names: _Names,
+                  fluent_preds: set[str]) -> tuple[list, dict, list, list[_InState], str]:
     """The plan's actions with object names, each StreamStep made in plan order: (the actions, where the values
     its calls gave replace their output placeholders; the placeholder renaming; the facts those calls certify, to be
-    re-derived like the certificate's claims; why a stream step cannot be made, or "")."""
+    re-derived like the certificate's claims; the steps made in their state instead (_InState); why a stream step
+    cannot be made, or "")."""
     by_name = {s.name: s for s in streams}
     rename: dict[str, str] = {}
     actions: list[tuple[str, tuple]] = []
     certified: list[tuple] = []
+    in_state: list[_InState] = []
+    from_state: set[str] = set()  # outputs of steps made in their state
     for i, step in enumerate(map(_as_step, plan)):
         if not isinstance(step, StreamStep):
             name, args = step
@@ -347,7 +385,7 @@ def _stream_steps(plan: list, streams, call: _Calls, names: _Names) -> tuple[lis
             continue
         s = by_name.get(step.name.lower())
         if s is None:
-            return actions, rename, certified, f"plan step {i + 1}: no stream {step.name}"
+            return actions, rename, certified, in_state, f"plan step {i + 1}: no stream {step.name}"
         if s.fluents:
             raise ReplayUnsupported(f"a deferred stream with :fluents ({s.name}) is not replayed")
         if s.kind == "function":  # a deferred cost: its value is taken where an action's cost uses it
@@ -355,13 +393,19 @@ def _stream_steps(plan: list, streams, call: _Calls, names: _Names) -> tuple[lis
         inputs = tuple(rename.get(n, n) for n in map(names.name, step.inputs))
         outs = next((t for batch, _ in call.first(s, inputs) for t in batch if len(t) == len(s.outputs)), None)
         if outs is None or len(step.outputs) != len(s.outputs):
-            return actions, rename, certified, (f"plan step {i + 1}: stream {s.name} gives no output for "
-                                                f"({' '.join(inputs)})")
+            return actions, rename, certified, in_state, (f"plan step {i + 1}: stream {s.name} gives no output "
+                                                          f"for ({' '.join(inputs)})")
         b = dict(zip(s.inputs, inputs))
         b.update(zip(s.outputs, map(names.name, outs)))
         rename.update(zip(map(names.name, step.outputs), map(names.name, outs)))
-        certified += [_ground(c, b) for c in s.certified]
-    return actions, rename, certified, ""
+        facts = [_ground(c, b) for c in s.certified]
+        if any(a.pred in fluent_preds for a in s.domain) or from_state & set(inputs):
+            in_state.append(_InState(s.name, i + 1, len(actions), tuple(_ground(d, b) for d in s.domain),
+                                     tuple(facts)))
+            from_state.update(b[o] for o in s.outputs)
+        else:
+            certified += facts
+    return actions, rename, certified, in_state, ""
 
 
 def _as_step(step: Any) -> Any:

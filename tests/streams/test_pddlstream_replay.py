@@ -126,3 +126,31 @@ def test_tests_over_facts_of_other_tests_reach_their_fixpoint():
 def test_checking_is_bounded_in_time():
     with pytest.raises(ReplayUnsupported, match="time bound"):
         replay(_problem(), [("hop", (0, 1)), ("hop", (1, 2))], CERT, deadline=time.monotonic() - 1)
+
+
+EXO_DOMAIN = """
+(define (domain scan)
+  (:predicates (Obj ?x) (Scanned ?x) (Grasp ?x ?g) (Lift ?x ?g ?t) (Up ?x))
+  (:action scan :parameters (?x) :precondition (Obj ?x) :effect (Scanned ?x))
+  (:action raise :parameters (?x ?g ?t) :precondition (and (Lift ?x ?g ?t) (Scanned ?x)) :effect (Up ?x)))
+"""
+EXO_STREAMS = """
+(define (stream scan)
+  (:stream grasp :inputs (?x) :domain (and (Obj ?x) (Scanned ?x)) :outputs (?g) :certified (Grasp ?x ?g))
+  (:stream lift :inputs (?x ?g) :domain (Grasp ?x ?g) :outputs (?t) :certified (Lift ?x ?g ?t)))
+"""
+
+
+def _exo_problem():
+    stream_map = {"grasp": lambda x: iter([[(x + "-g",)]]), "lift": lambda x, g: iter([[(g + "-t",)]])}
+    return (EXO_DOMAIN, {}, EXO_STREAMS, stream_map, [("Obj", "a")], ("Up", "a"))
+
+
+def test_a_stream_step_with_a_fluent_domain_is_made_in_its_state():
+    """PDDLStream's exogenous streams: the step (and one on its outputs) holds where the plan makes it, once its
+    fluent condition holds there."""
+    made = [StreamStep("grasp", ("a",), ("G",)), StreamStep("lift", ("a", "G"), ("T",))]
+    r = replay(_exo_problem(), [("scan", ("a",)), *made, ("raise", ("a", "G", "T"))], [])
+    assert r.valid, r.message
+    early = replay(_exo_problem(), [*made, ("scan", ("a",)), ("raise", ("a", "G", "T"))], [])
+    assert not early.valid and "plan step 1: the domain of stream grasp does not hold" in early.message
