@@ -172,3 +172,49 @@ def test_the_replay_evaluates_a_stream_step_on_its_own_inputs():
     wrong[2] = StreamAction("motion", (11, 13), wrong[2].outputs)  # its trajectory ends elsewhere
     r = replay(problem, wrong, s.certificate)
     assert not r.valid and "step 3" in r.message
+
+
+@pytest.mark.parametrize("algorithm", ["adaptive", "focused", "incremental", "bilevel"])
+def test_exogenous_results_are_stream_steps_where_their_conditions_first_hold(algorithm):
+    from llmtamp.examples import scan_exogenous
+
+    problem = scan_exogenous.make_problem(2)
+    s = solve(problem, algorithm=algorithm, max_time=60)
+    assert s.solved, s.reason
+    grasps = [i for i, step in enumerate(s.plan) if isinstance(step, StreamAction)]
+    assert len(grasps) == 2 and all(s.plan[i].name == "plan-grasp" for i in grasps)
+    for i in grasps:  # right after the block's scan, before the action using the grasp
+        assert s.plan[i - 1] == ("scan", (s.plan[i].inputs[0],))
+    scan_exogenous.check_plan(problem, s.plan)
+    assert len(s.actions) == len(s.plan) - 2
+    off = solve(problem, algorithm=algorithm, max_time=60, exogenous_steps=False)
+    assert off.solved and not any(isinstance(step, StreamAction) for step in off.plan)
+
+
+EXO_DOMAIN = """
+(define (domain observe)
+  (:predicates (Conf ?q) (Pose ?p) (Kin ?q ?p) (Motion ?q1 ?t ?q2) (AtConf ?q) (Seen ?p) (Held ?p))
+  (:action look :parameters (?p) :precondition (Pose ?p) :effect (Seen ?p))
+  (:action move :parameters (?q1 ?t ?q2) :precondition (and (Motion ?q1 ?t ?q2) (AtConf ?q1))
+    :effect (and (AtConf ?q2) (not (AtConf ?q1))))
+  (:action grab :parameters (?p ?q) :precondition (and (Kin ?q ?p) (AtConf ?q)) :effect (Held ?p)))
+"""
+EXO_STREAMS = """
+(define (stream observe)
+  (:stream inv-kin :inputs (?p) :domain (and (Pose ?p) (Seen ?p)) :outputs (?q) :certified (and (Conf ?q) (Kin ?q ?p)))
+  (:stream motion :inputs (?q1 ?q2) :domain (and (Conf ?q1) (Conf ?q2)) :outputs (?t)
+    :certified (Motion ?q1 ?t ?q2)))
+"""
+
+
+@pytest.mark.parametrize("algorithm", ["adaptive", "focused", "incremental"])
+def test_an_exogenous_stream_feeds_another_streams_domain(algorithm):
+    """PDDLStream's examples/advanced/exogenous: IK on a pose seen only after `look` feeds motion planning; the
+    motion to that configuration is usable only where the pose was seen, and both are stream steps there."""
+    problem = (EXO_DOMAIN, {}, EXO_STREAMS, {"inv-kin": lambda p: (p + 10,), "motion": lambda a, b: ((a, b),)},
+               [("Conf", 0), ("AtConf", 0), ("Pose", 1)], ("Held", 1))
+    s = solve(problem, algorithm=algorithm, max_time=60)
+    assert s.solved, s.reason
+    assert [getattr(step, "name", step[0]) for step in s.plan] == ["look", "inv-kin", "motion", "move", "grab"]
+    assert s.plan[1] == StreamAction("inv-kin", (1,), (11,)) and s.plan[2] == StreamAction("motion", (0, 11), ((0, 11),))
+    assert replay(problem, s.plan, s.certificate).valid

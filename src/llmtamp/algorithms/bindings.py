@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Callable
 
+from llmtamp.algorithms.defer import exogenous_steps
 from llmtamp.algorithms.instances import Fact, StreamInstance, substitute
 from llmtamp.algorithms.run_state import Candidate, PlanStep, RunState, StreamAction
 from llmtamp.algorithms.stream_plan import Step, StreamPlan
@@ -123,7 +124,8 @@ def bind_action_plan(plan: StreamPlan, mapping: dict[str, str]) -> list[tuple[st
 def finish(state: RunState, plan: StreamPlan, mapping: dict[str, str]) -> Candidate | None:
     """Validate the fully bound plan against the real facts (and those its deferred results will certify, on
     their optimistic outputs); None (and an event) if it does not hold. The deferred results go into the plan as
-    StreamActions before the first action needing them (defer.py)."""
+    StreamActions before the first action needing them, and the results of exogenous streams the plan rests on
+    before the first action where their fluent conditions hold (defer.py)."""
     real_plan = bind_action_plan(plan, mapping)
     waiting = {o for _, s in plan.deferred for o in s.outputs}
     if any(not state.facts.is_real(a) and a not in waiting for _, args in real_plan for a in args):
@@ -139,11 +141,13 @@ def finish(state: RunState, plan: StreamPlan, mapping: dict[str, str]) -> Candid
         state.events.emit("invalid_bound_plan", reason=result.message)
         return None
     cost = result.cost if result.cost is not None else float(len(real_plan))
-    if not deferred:
+    waits = {step for _, step in deferred}
+    inserted = [(at, step) for at, step in exogenous_steps(state, real_plan, assumed) if step not in waits] + deferred
+    if not inserted:
         return Candidate(list(real_plan), cost)
     combined: list[PlanStep] = []
     for i, action in enumerate(real_plan + [None]):
-        combined += [step for at, step in deferred if at == i]
+        combined += [step for at, step in inserted if at == i]
         if action is not None:
             combined.append(action)
     return Candidate(combined, cost)

@@ -17,13 +17,18 @@ evaluated (PDDLStream does not defer negated tests or functions either, and eval
 
 from __future__ import annotations
 
+import contextlib
 import math
-from collections.abc import Collection
+from collections.abc import Collection, Iterable
 
-from llmtamp.algorithms.instances import substitute
-from llmtamp.algorithms.run_state import RunState
+from llmtamp.algorithms.compile import FAILED_PREFIX
+from llmtamp.algorithms.exogenous import FUTURE_PREFIX, RECORD_PREFIX
+from llmtamp.algorithms.instances import Fact, substitute
+from llmtamp.algorithms.run_state import RunState, StreamAction
 from llmtamp.algorithms.stream_plan import Step, StreamPlan
-from llmtamp.errors import ConfigError
+from llmtamp.errors import ConfigError, ValidationError
+from llmtamp.pddl.model import Param
+from llmtamp.pddl.semantics import Evaluator, StateIndex, Universe, apply_action
 from llmtamp.streams.defer import DeferQuery
 
 
@@ -92,3 +97,72 @@ def _ancestors(i: int, steps: list[Step], producer: dict[str, int]) -> set[int]:
                 out.add(j)
                 todo.append(j)
     return out
+
+
+def exogenous_steps(state: RunState, plan: list[tuple[str, tuple[str, ...]]],
+                    assumed: Iterable[Fact] = ()) -> list[tuple[int, StreamAction]]:
+    """The results of exogenous streams (exogenous.py) a bound plan rests on, each with the index of the action
+    before which its fluent conditions first hold (and those of the results it rests on): PDDLStream's
+    `first_from_stream`, where it puts them in the plan as StreamActions. One applicable from the start comes
+    first (PDDLStream leaves those out), so the plan names every evaluation that depends on its states."""
+    if not state.task.exogenous or not state.exogenous_steps:
+        return []
+    store = state.facts
+    facts = sorted(store.evaluations.keys() | store.state_certified.keys() | set(assumed)) + sorted(store.failed)
+    names = {a for f in facts for a in f[1:]} | {a for _, args in plan for a in args}
+    universe = Universe(store.domain, [Param(n) for n in sorted(names)])
+    static = StateIndex([f for f in facts if f[0] not in store.fluent_preds])
+    fluents = {f for f in facts if f[0] in store.fluent_preds}
+    blocked = frozenset(FAILED_PREFIX + n for n in state.task.negated)
+    states: list[set[Fact]] = []
+    used: dict[Fact, None] = {}  # the records the plan's preconditions and goal rest on, in order of use
+    for name, args in plan:
+        states.append(fluents)
+        action = store.domain.action(name)
+        if action is None:
+            return []
+        ev = Evaluator(store.domain, universe, sorted(fluents), shared=static, blocked_predicates=blocked)
+        binding = dict(zip([p.name for p in action.params], args))
+        try:
+            used.update((atom, None) for atom, truth in ev.explain(action.precondition, binding)
+                        if truth and atom[0].startswith(RECORD_PREFIX))
+        except ValidationError:
+            return []
+        fluents, _ = apply_action(ev, action, args, fluents)
+    states.append(fluents)
+    ev = Evaluator(store.domain, universe, sorted(fluents), shared=static, blocked_predicates=blocked)
+    with contextlib.suppress(ValidationError):
+        used.update((atom, None) for atom, truth in ev.explain(state.task.goal, {})
+                    if truth and atom[0].startswith(RECORD_PREFIX))
+    earliest: dict[Fact, int] = {}
+
+    def first(record: Fact) -> int:
+        if record in earliest:
+            return earliest[record]
+        s = state.task.streams[record[0][len(RECORD_PREFIX):]]
+        b = dict(zip(s.inputs + s.outputs, record[1:]))
+        after = 0
+        for d in s.domain:  # the results it rests on (their fut--P facts) come first
+            if d.pred.startswith(FUTURE_PREFIX):
+                fact = (d.pred,) + tuple(b.get(t, t) for t in d.args)
+                producer = next((r for r in used if r != record and fact in _future_facts(state, r)), None)
+                if producer is not None:
+                    after = max(after, first(producer))
+        conditions = substitute(state.task.exogenous[s.name], b)
+        at = next((i for i in range(after, len(states)) if all(c in states[i] for c in conditions)), after)
+        earliest[record] = at  # set after the results it rests on: `earliest` lists producers first
+        return at
+
+    for record in used:
+        first(record)
+    out = []
+    for record, at in earliest.items():
+        n = len(state.task.streams[record[0][len(RECORD_PREFIX):]].inputs)
+        out.append((at, StreamAction(record[0][len(RECORD_PREFIX):], record[1:1 + n], record[1 + n:])))
+    return sorted(out, key=lambda pair: pair[0])  # stable: producers before their users at one step
+
+
+def _future_facts(state: RunState, record: Fact) -> list[Fact]:
+    s = state.task.streams[record[0][len(RECORD_PREFIX):]]
+    return substitute(tuple(a for a in s.certified if a.pred.startswith(FUTURE_PREFIX)),
+                      dict(zip(s.inputs + s.outputs, record[1:])))

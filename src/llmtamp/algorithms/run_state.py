@@ -59,7 +59,7 @@ class RunState:
                  events: EventLog | None = None, stream_overrides: dict[str, Any] | None = None,
                  progress: Callable[[Stats], None] | None = None):
         """`engine` gives the settings the run itself reads (unit_costs, unit_efforts, max_effort,
-        effort_weight, retract_stale, optimistic_objects); the algorithm's own are passed to the algorithm (registry.py)."""
+        effort_weight, retract_stale, optimistic_objects, exogenous_steps); the algorithm's own are passed to the algorithm (registry.py)."""
         engine = engine or EngineSettings()
         self.clock = Clock(max_time)
         self.progress = progress
@@ -67,6 +67,7 @@ class RunState:
         self.events = events or EventLog()
         self.stats = Stats()
         self.effort_weight = engine.effort_weight
+        self.exogenous_steps = engine.exogenous_steps  # bindings.finish: exogenous results as StreamActions
         self.task, self.table = build_task(problem, stream_info=stream_info, stream_overrides=stream_overrides,
                                            unit_costs=engine.unit_costs, unit_efforts=engine.unit_efforts)
         self.facts = FactStore(

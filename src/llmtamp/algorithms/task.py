@@ -55,6 +55,8 @@ class Task:
     negated: frozenset[str]  # tests compiled as negated (compile.py): evaluated on demand, never instantiated
     fluent_tests: frozenset[str]  # tests with :fluents (decided per state)
     init: tuple[Fact | NumericInit, ...]  # the initial facts, in the problem's order
+    # exogenous streams (exogenous.py) by name -> their fluent domain conditions (none: resting on another's facts)
+    exogenous: dict[str, tuple[Atom, ...]] = dataclasses.field(default_factory=dict)
 
     @property
     def init_facts(self) -> list[Fact]:
@@ -71,7 +73,7 @@ def build_task(problem: Any, *, stream_info: dict[str, StreamInfo] | None = None
     """The compiled task of `problem` (a PDDLStreamProblem), and the object table its values were named in
     (the fact store goes on naming new values there)."""
     domain, stream_file = _parse(problem)
-    domain, streams = _normalize(domain, stream_file.streams, unit_costs)
+    domain, streams, exogenous = _normalize(domain, stream_file.streams, unit_costs)
     by_name = {s.name: s for s in streams}
     info, effort = _stream_info(by_name, stream_info or {}, unit_efforts)
     fns = _bind_callables(by_name, stream_file.streams, problem.stream_map, stream_overrides or {})
@@ -81,7 +83,8 @@ def build_task(problem: Any, *, stream_info: dict[str, StreamInfo] | None = None
     compiled = compile_negated(domain, [by_name[n] for n in sorted(negated)])
     compiled = compile_fluent_blocks(compiled, [s for s in streams if s.fluents and s.outputs])
     init = _initial(problem.init, domain, table)
-    task = Task(domain, compiled, by_name, info, effort, fns, goal, _goal_objects(goal), negated, fluent_tests, init)
+    task = Task(domain, compiled, by_name, info, effort, fns, goal, _goal_objects(goal), negated, fluent_tests, init,
+                exogenous)
     return task, table
 
 
@@ -113,7 +116,8 @@ def _refuse_types(domain: Domain) -> None:
                               "problem are untyped: use unary predicates such as (Rover ?r) instead")
 
 
-def _normalize(domain: Domain, streams: tuple[StreamDef, ...], unit_costs: bool) -> tuple[Domain, list[StreamDef]]:
+def _normalize(domain: Domain, streams: tuple[StreamDef, ...],
+               unit_costs: bool) -> tuple[Domain, list[StreamDef], dict[str, tuple[Atom, ...]]]:
     """Unit costs (every action costs 1: cost effects and cost functions dropped), then exogenous streams."""
     out = list(streams)
     if unit_costs:

@@ -54,11 +54,16 @@ def make_problem(n: int = 2) -> PDDLStreamProblem:
     return PDDLStreamProblem(DOMAIN, STREAMS, {"plan-grasp": from_gen_fn(plan_grasp)}, init, goal)
 
 
-def check_plan(problem: PDDLStreamProblem, plan: list[tuple[str, tuple]]) -> None:
-    """Independent replay: a block is picked only after its scan, with a grasp for its pose; all get stowed."""
+def check_plan(problem: PDDLStreamProblem, plan: list) -> None:
+    """Independent replay: a block is picked only after its scan, with a grasp for its pose; all get stowed. A
+    grasp computation in the plan (a StreamAction, engine.exogenous_steps) comes after the block's scan."""
     poses = {f[1]: f[2] for f in problem.init if f[0] == "AtPose"}
     scanned, stowed, held = set(), set(), None
-    for name, args in plan:
+    for step in plan:
+        if len(step) == 3:  # StreamAction(name, inputs, outputs)
+            assert step[0] == "plan-grasp" and step[1][0] in scanned, f"{step} before the scan"
+            continue
+        name, args = step
         if name == "scan":
             assert held is None, "scan with a full hand"
             scanned.add(args[0])

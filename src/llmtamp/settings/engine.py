@@ -44,7 +44,7 @@ class EngineSettings:
     bilevel (max_step_calls, initial_complexity, reenable_disabled), focused and incremental (max_complexity);
     adaptive, bilevel and focused (stream_order, and through the optimistic task unit_efforts, max_effort,
     effort_weight); adaptive and focused (replan_actions); all of them (unit_costs, success_cost, retract_stale,
-    optimistic_objects)."""
+    optimistic_objects, exogenous_steps)."""
 
     # ADAPTIVE: search time granted per unit of sampling time (packing-5, 8 seeds: 1 -> 20 s mean, 2 -> 9.3 s,
     # 4 -> 6.5 s; benchmarks/RESULTS.md)
@@ -99,6 +99,11 @@ class EngineSettings:
     # the stream results its StreamInfo(defer_fn=...) lets wait, and that are needed from there on, stay
     # unevaluated: the plan holds them as StreamAction steps (algorithms/defer.py); none: every result is evaluated
     replan_actions: tuple[str, ...] = ()
+    # every algorithm: a plan resting on results of exogenous streams (a fluent condition in a stream's domain,
+    # algorithms/exogenous.py) holds each as a StreamAction before the first action where its fluent conditions
+    # hold (PDDLStream's first_from_stream), so the plan names the evaluations that depend on its states; false:
+    # the plan's actions only (llmtamp before issue 26)
+    exogenous_steps: bool = True
 
     def __post_init__(self) -> None:
         require(self.search_sample_ratio >= 0, "engine.search_sample_ratio", "must be >= 0 (0: greedy dives only)")
