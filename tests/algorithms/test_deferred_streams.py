@@ -218,3 +218,24 @@ def test_an_exogenous_stream_feeds_another_streams_domain(algorithm):
     assert [getattr(step, "name", step[0]) for step in s.plan] == ["look", "inv-kin", "motion", "move", "grab"]
     assert s.plan[1] == StreamAction("inv-kin", (1,), (11,)) and s.plan[2] == StreamAction("motion", (0, 11), ((0, 11),))
     assert replay(problem, s.plan, s.certificate).valid
+
+
+@pytest.mark.parametrize("algorithm", ["adaptive", "focused"])
+def test_an_exogenous_result_makes_a_replan_step_without_replan_actions(algorithm):
+    """PDDLStream lowers the replan step to where an exogenous result first applies: motion to the seen pose's
+    configuration, which defer_shared lets wait, is then a stream step with an optimistic output, not called."""
+    calls: list = []
+
+    def motion(a, b):
+        calls.append((a, b))
+        return ((a, b),)
+
+    problem = (EXO_DOMAIN, {}, EXO_STREAMS, {"inv-kin": lambda p: (p + 10,), "motion": motion},
+               [("Conf", 0), ("AtConf", 0), ("Pose", 1)], ("Held", 1))
+    s = solve(problem, algorithm=algorithm, max_time=60, stream_info={"motion": StreamInfo(defer_fn=defer_shared)})
+    assert s.solved, s.reason
+    assert s.plan[1] == StreamAction("inv-kin", (1,), (11,))
+    step = s.plan[2]
+    assert isinstance(step, StreamAction) and step.inputs == (0, 11) and step.outputs != ((0, 11),)
+    assert (0, 11) not in calls and s.plan[3][1] == (0, step.outputs[0], 11)
+    assert replay(problem, s.plan, s.certificate).valid

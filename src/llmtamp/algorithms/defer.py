@@ -2,7 +2,9 @@
 `replan_actions` with `StreamInfo(defer_fn=...)`, scheduling/plan_streams.py `recover_stream_plan`).
 
 The replan step is one past the plan's first action named in `replan_actions` (one past the plan when there is
-none, so nothing waits). Each result of the stream plan gets the index of the first action that needs it: of the
+none, so nothing waits), or, if earlier, the first action before which the fluent conditions of an exogenous
+result the plan rests on hold (PDDLStream's first_from_stream: there defer functions matter without replan
+actions too). Each result of the stream plan gets the index of the first action that needs it: of the
 first action whose precondition uses a fact it certifies, or that needs it through the results resting on it (the
 goal counts as the action after the last); a result its defer function does not let wait needs it at once (0).
 Then, in dependency order, a result needed at once, or whose defer function refuses it given the optimistic objects
@@ -45,13 +47,16 @@ def check_replan_actions(state: RunState, replan_actions: Collection[str]) -> fr
 
 def defer_results(state: RunState, sp: StreamPlan, replan_actions: frozenset[str]) -> None:
     """Move the results of `sp` that may wait past the replan step from `sp.steps` to `sp.deferred`."""
-    if not replan_actions or not sp.steps:
+    if not sp.steps or not (replan_actions or state.task.exogenous):
         return
     n = len(sp.action_plan)
     replan_step = min([i + 1 for i, (name, _) in enumerate(sp.action_plan) if name in replan_actions] or [n + 1])
+    steps = sp.steps
+    if state.task.exogenous:  # PDDLStream: the first step where an exogenous result applies is a replan step too
+        assumed = [f for s in steps for f in _certified(s)]
+        replan_step = min([replan_step] + [at for at, _ in _first_steps(state, sp.action_plan, assumed) if at > 0])
     if replan_step > n:
         return
-    steps = sp.steps
 
     def deferrable(s: Step, bound: Collection[str] = frozenset()) -> bool:
         info = state.task.info.get(s.stream.name)
@@ -65,8 +70,7 @@ def defer_results(state: RunState, sp: StreamPlan, replan_actions: frozenset[str
     needed_at = dict(sp.uses)
     for i in reversed(range(len(steps))):  # consumers come after their producers
         s = steps[i]
-        certified = substitute(s.stream.certified, dict(zip(s.stream.inputs + s.stream.outputs, s.inputs + s.outputs)))
-        at = min((needed_at.get(f, math.inf) for f in certified), default=math.inf)
+        at = min((needed_at.get(f, math.inf) for f in _certified(s)), default=math.inf)
         latest[i] = int(at) if math.isfinite(at) and deferrable(s) else 0
         for d in substitute(s.stream.domain, dict(zip(s.stream.inputs, s.inputs))):
             needed_at[d] = min(latest[i], needed_at.get(d, latest[i]))
@@ -87,6 +91,10 @@ def defer_results(state: RunState, sp: StreamPlan, replan_actions: frozenset[str
     state.events.emit("deferred", replan_step=replan_step, results=[f"{at}:{s!r}" for at, s in sp.deferred])
 
 
+def _certified(s: Step) -> list[Fact]:
+    return substitute(s.stream.certified, dict(zip(s.stream.inputs + s.stream.outputs, s.inputs + s.outputs)))
+
+
 def _ancestors(i: int, steps: list[Step], producer: dict[str, int]) -> set[int]:
     out: set[int] = set()
     todo = [i]
@@ -105,7 +113,15 @@ def exogenous_steps(state: RunState, plan: list[tuple[str, tuple[str, ...]]],
     before which its fluent conditions first hold (and those of the results it rests on): PDDLStream's
     `first_from_stream`, where it puts them in the plan as StreamActions. One applicable from the start comes
     first (PDDLStream leaves those out), so the plan names every evaluation that depends on its states."""
-    if not state.task.exogenous or not state.exogenous_steps:
+    if not state.exogenous_steps:
+        return []
+    return _first_steps(state, plan, assumed)
+
+
+def _first_steps(state: RunState, plan: list[tuple[str, tuple[str, ...]]],
+                 assumed: Iterable[Fact]) -> list[tuple[int, StreamAction]]:
+    """`exogenous_steps` whatever engine.exogenous_steps says (the replan step of defer_results reads it)."""
+    if not state.task.exogenous:
         return []
     store = state.facts
     facts = sorted(store.evaluations.keys() | store.state_certified.keys() | set(assumed)) + sorted(store.failed)

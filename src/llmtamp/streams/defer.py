@@ -3,7 +3,8 @@
 A stream's `StreamInfo(defer_fn=...)` is asked, for each result of a bound stream plan, whether that result may be
 left unevaluated; only results needed at or after the plan's first action named in `solve(replan_actions=...)`
 are then left out of the evaluation (algorithms/defer.py). Without replan actions no result waits, whatever the
-defer function says, as in PDDLStream (its replan step is then one past the plan).
+defer function says, as in PDDLStream (its replan step is then one past the plan), unless the plan rests on an
+exogenous stream's result that applies only after its first action (PDDLStream then replans there).
 
 A defer function is called as `defer_fn(query, bound_objects=...)`: `query` is a `DeferQuery` (the attributes
 PDDLStream's own defer functions read of its results) and `bound_objects` the optimistic objects the evaluated

@@ -56,7 +56,7 @@ class StreamInfo:
     opt_gen_fn: PartialInputs | Callable[..., Any] | None = None
     # whether a result of the plan may stay unevaluated until the plan's first replanning action (PDDLStream's
     # defer_fn; streams/defer.py): a callable (query, bound_objects=...) -> bool; None: never_defer. It matters
-    # only with solve(replan_actions=...), as in PDDLStream
+    # only with solve(replan_actions=...) or exogenous streams, as in PDDLStream
     defer_fn: Callable[..., Any] | None = None
     simultaneous: bool = False  # accepted, no effect (PDDLStream: evaluate together with the plan's other steps)
     verbose: bool = True  # accepted, no effect
