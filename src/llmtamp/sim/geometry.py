@@ -163,14 +163,21 @@ def _slots(scene: Scene, block: str, surface: str) -> list[tuple[float, float]]:
 
 
 def _spread(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
-    """The points in farthest-first order from the first, so the first k slots are as far apart as they can be."""
+    """The points in farthest-first order from the first, so the first k slots are as far apart as they can be.
+
+    Each point keeps its distance to the nearest chosen one, updated once per choice (n^2 distances, not n^3);
+    ties go to the earliest point, as a scan of the remaining points in their order would give."""
     if not points:
         return points
-    order, rest = [points[0]], points[1:]
+    order = [points[0]]
+    rest = list(points[1:])
+    nearest = [math.hypot(p[0] - points[0][0], p[1] - points[0][1]) for p in rest]
     while rest:
-        best = max(rest, key=lambda p: min(math.hypot(p[0] - q[0], p[1] - q[1]) for q in order))
+        i = max(range(len(rest)), key=nearest.__getitem__)
+        best = rest.pop(i)
+        nearest.pop(i)
         order.append(best)
-        rest.remove(best)
+        nearest = [min(d, math.hypot(p[0] - best[0], p[1] - best[1])) for d, p in zip(nearest, rest)]
     return order
 
 
