@@ -30,7 +30,11 @@ def test_names_bind_and_fall_back():
     assert errormodel.bind(f"sim:{NAME}@blocked", "rovers-3") == f"sim:{NAME}@blocked"  # an explicit domain stays
     assert errormodel.bind("sim:p_invalid=0.1", "rovers-3") == "sim:p_invalid=0.1"
     assert errormodel.bind(f"sim:{NAME}", "blocked", "adaptive") == f"sim:{NAME}@blocked/adaptive"
-    assert calibration.parse_name(f"{NAME}@blocked/bilevel") == (NAME, "blocked", "bilevel")
+    assert calibration.parse_name(f"{NAME}@blocked/bilevel") == (NAME, "blocked", "bilevel", "bilevel")
+    bound = errormodel.bind(f"sim:{NAME}", "blocked", "adaptive", "adaptive-thinking-pddl+poses")
+    assert bound == f"sim:{NAME}@blocked/adaptive-thinking-pddl+poses"
+    assert calibration.parse_name(bound[len("sim:"):]) == (NAME, "blocked", "adaptive", "adaptive-thinking-pddl+poses")
+    assert errormodel.bind(f"sim:{NAME}", "blocked", "adaptive", "bilevel-direct-pddl") == f"sim:{NAME}@blocked/adaptive"
     assert calibration.parse_name(f"{NAME}@blocked/focused") is None  # the table has ADAPTIVE and BILEVEL rows only
     assert calibration.table_domain(NAME, "rovers-1") == "rovers-2"  # the nearest size of the family
     assert calibration.table_domain(NAME, "packing-9") == "packing-5"
@@ -116,6 +120,20 @@ def test_drawn_latencies_have_the_cells_percentiles():
     draws = sorted(c.latency(rng) for _ in range(20000))
     for q, want in ((0.1, c.latency_p10), (0.5, c.latency_p50), (0.9, c.latency_p90)):
         assert draws[int(q * len(draws))] == pytest.approx(want, rel=0.05)
+
+
+def test_a_run_keeps_one_latency_level_and_runs_spread_as_the_tables_runs():
+    """The table's percentiles are over runs' mean seconds per answer: every answer of a run takes the run's level,
+    drawn from its seed and bound name, and the levels of many runs have the table's p10/p50/p90."""
+    em = ErrorModel.parse(f"sim:{NAME}@packing-4/adaptive-direct-poses")
+    first = calibration.draw(em, "sampling", "direct", 7)
+    assert first is not None and first == calibration.draw(em, "sampling", "direct", 7)  # every answer of the run
+    other = ErrorModel.parse(f"sim:{NAME}@packing-4/adaptive-direct-pddl+poses")
+    assert calibration.draw(other, "sampling", "direct", 7) != first  # another planner's run on the same seed
+    c = calibration.cell(NAME, "sampling", "direct", "packing-4", "adaptive")
+    levels = sorted(calibration.draw(em, "sampling", "direct", seed)[0] for seed in range(4000))  # type: ignore[index]
+    for q, want in ((0.1, c.latency_p10), (0.5, c.latency_p50), (0.9, c.latency_p90)):
+        assert levels[int(q * len(levels))] == pytest.approx(want, rel=0.1)
 
 
 # ---- long runs: the planner's checks on many simulated answers find the table's frequencies ----------------

@@ -60,8 +60,8 @@ def open_run_model(spec: RunSpec) -> tuple[ChatModel, bool]:
                         base_delay_s=llm.retry_base_delay_s, max_delay_s=llm.retry_max_delay_s)
     engine: dict[str, Any] = dict(cache=cache, protocol=llm.token_protocol, ledger=TokenLedger(), rate_limiter=limiter, retry=retry)
     # the simulated LLM is a separate server process: the sweep's (spec.sim_url) or, without one, a private one;
-    # a calibrated sim model is bound to the run's domain and base first
-    model = open_model(bind(spec.model, spec.domain.name, spec.planner.base),
+    # a calibrated sim model is bound to the run's domain and planner first
+    model = open_model(bind(spec.model, spec.domain.name, spec.planner.base, spec.planner.name),
                        base_url=spec.sim_url if is_sim(spec.model) else None, **engine)
     return model, True
 

@@ -1,8 +1,10 @@
 """Calibrated simulated models: error rates, latencies and token counts per answer fitted to a real model's answers.
 
-A calibrated model is named `sim:NAME`, `sim:NAME@DOMAIN` or `sim:NAME@DOMAIN/BASE` (e.g.
-`sim:gemini-2.5-flash@packing-3/adaptive`). NAME is a calibration shipped in `sim/data/` (`CALIBRATIONS`); without
-`@DOMAIN` a run binds its own domain and its planner's base (`errormodel.bind`), so one name serves a whole grid. A domain the table lacks takes the nearest size of its family (`rovers-1` -> `rovers-2`).
+A calibrated model is named `sim:NAME`, `sim:NAME@DOMAIN` or `sim:NAME@DOMAIN/PLANNER` (e.g.
+`sim:gemini-2.5-flash@packing-3/adaptive` or `.../adaptive-direct-pddl`). NAME is a calibration shipped in `sim/data/`
+(`CALIBRATIONS`); without `@DOMAIN` a run binds its own domain and planner (`errormodel.bind`), so one name serves a
+whole grid: the planner's base (adaptive, bilevel) picks the refusal rate, the whole planner name keeps two planners'
+latency levels apart. A domain the table lacks takes the nearest size of its family (`rovers-1` -> `rovers-2`).
 
 Each answer is drawn from the cell (component, mode, domain): the component the prompt asks for (PDDL, sampling,
 INTEGRATED; MODEL and other prompts have no data and answer ideally), DIRECT or THINKING. A cell pools every table
@@ -50,8 +52,11 @@ Not mapped (they need answer kinds the sim does not have yet, or are the engine'
 format counter, so PDDL answers are never malformed.
 
 Latency: a two-piece log-normal through the cell's p10, p50 and p90 (each pooled as the answer-weighted mean of
-the rows' percentiles). These are percentiles over runs of a run's mean seconds per answer, so single answers
-spread wider in reality than drawn here. Tokens: each answer reports the cell's mean output and thinking tokens
+the rows' percentiles). These are percentiles over runs of a run's mean seconds per answer, so the draw is a run's
+level, not an answer's: every answer of one run and component takes the level drawn once from the run's seed and
+bound name (`run_level`), and runs spread as the table's runs did. Drawn per answer instead, a run's mean of many
+answers would crowd the median, and no run would be as slow or as quick as the table's p10 and p90 ones. How single
+answers spread within a run the table does not say; the sim keeps them at the run's level. Tokens: each answer reports the cell's mean output and thinking tokens
 per answer (rounded) as its usage; prompt tokens are counted from the prompt itself, since they are the
 protocol's, not the model's.
 """
@@ -59,6 +64,8 @@ protocol's, not the model's.
 from __future__ import annotations
 
 import csv
+import hashlib
+import json
 import math
 import random
 import re
@@ -81,7 +88,7 @@ CANDIDATES = {"blocked": 50, "packing": 50, "rovers": 25}  # values per sampler 
 Z90 = 1.2815515655446004  # the standard normal's 90th percentile
 PLANNER_COMPONENTS = {"pddl": ("pddl", "pddl+poses"), "sampling": ("poses",), "integrated": ("integrated",)}
 _PLANNER = re.compile(r"(adaptive|bilevel)-(direct|thinking)-(pddl\+poses|pddl|poses|integrated)")
-_NAME = re.compile(r"([a-z0-9][a-z0-9.-]*)(?:@([a-z0-9-]+)(?:/(adaptive|bilevel))?)?")
+_NAME = re.compile(r"([a-z0-9][a-z0-9.-]*)(?:@([a-z0-9-]+)(?:/((adaptive|bilevel)(?:-[a-z+]+)*))?)?")
 
 
 @dataclass(frozen=True)
@@ -98,7 +105,7 @@ class Cell:
     thinking_tokens: int
 
     def latency(self, rng: random.Random) -> float:
-        """One answer's seconds: a two-piece log-normal through the cell's p10, p50 and p90 (the log spread
+        """A run's seconds per answer: a two-piece log-normal through the cell's p10, p50 and p90 (the log spread
         below the median from p10, above it from p90)."""
         if self.latency_p50 <= 0:
             return 0.0
@@ -109,11 +116,13 @@ class Cell:
 
 
 class Name(NamedTuple):
-    """A calibrated model's name: `NAME`, `NAME@DOMAIN` or `NAME@DOMAIN/BASE` (what a run binds, `bind`)."""
+    """A calibrated model's name: `NAME`, `NAME@DOMAIN` or `NAME@DOMAIN/PLANNER` (what a run binds, `bind`);
+    `base` is the planner's first part (adaptive, bilevel), `planner` the whole of it."""
 
     calibration: str
     domain: str | None
     base: str | None
+    planner: str | None = None
 
 
 def parse_name(body: str) -> Name | None:
@@ -121,7 +130,7 @@ def parse_name(body: str) -> Name | None:
     m = _NAME.fullmatch(body.strip().lower())
     if not m or m.group(1) not in CALIBRATIONS:
         return None
-    return Name(m.group(1), m.group(2), m.group(3))
+    return Name(m.group(1), m.group(2), m.group(4), m.group(3))
 
 
 def check(body: str) -> None:
@@ -235,7 +244,7 @@ def cell(name: str, component: str, mode: str, domain: str, base: str | None = N
 
 
 def bound(body: str) -> Name:
-    """A bound name `NAME@DOMAIN[/BASE]`; ConfigError for an unbound or unknown one."""
+    """A bound name `NAME@DOMAIN[/PLANNER]`; ConfigError for an unbound or unknown one."""
     parsed = parse_name(body)
     if parsed is None:
         raise ConfigError(f"{body!r} is no calibrated model")
@@ -251,12 +260,19 @@ def resolve(body: str, component: str, mode: str) -> Cell | None:
     return cell(name.calibration, component, mode, name.domain or "", name.base)
 
 
-def draw(em: ErrorModel, component: str, mode: str, rng: random.Random) -> tuple[float, int, int] | None:
-    """(seconds, output tokens, thinking tokens) of one answer of a calibrated model; None for any other model
-    or a component without data."""
+def run_level(seed: int | None, model: str, component: str, mode: str) -> random.Random:
+    """The random stream of a run's latency level: one per (seed, bound name, component, mode), so every answer of
+    a run shares it and two planners bound to one domain do not (the bound name carries the planner)."""
+    key = json.dumps([seed, model, component, mode])
+    return random.Random(int.from_bytes(hashlib.sha256(key.encode("utf-8")).digest()[:8], "big"))
+
+
+def draw(em: ErrorModel, component: str, mode: str, seed: int | None) -> tuple[float, int, int] | None:
+    """(seconds, output tokens, thinking tokens) of one answer of a calibrated model of a run with `seed`: its
+    run's latency level (`run_level`) and the cell's tokens; None for any other model or a component without data."""
     if not em.calibration:
         return None
     c = resolve(em.calibration, component, mode)
     if c is None:
         return None
-    return c.latency(rng), c.output_tokens, c.thinking_tokens
+    return c.latency(run_level(seed, em.calibration, component, mode)), c.output_tokens, c.thinking_tokens

@@ -1,7 +1,7 @@
 """The simulator's error model, read from the model name, and its per-request random stream.
 
 A simulated model is named `sim:` plus comma-separated `key=value` settings (or `sim:ideal` for none), or
-`sim:NAME[@DOMAIN[/BASE]]` for a model calibrated from a real one's answers (calibration.py, e.g.
+`sim:NAME[@DOMAIN[/PLANNER]]` for a model calibrated from a real one's answers (calibration.py, e.g.
 `sim:gemini-2.5-flash`), whose rates are the table's per component, mode and domain:
 
 - `p_invalid`: an answer's plan uses an action instance that is not in the list;
@@ -85,7 +85,7 @@ class ErrorModel:
             if not sep or key not in known:
                 raise ConfigError(
                     f"simulated model {name!r}: {item.strip()!r} is not KEY=VALUE with KEY one of {', '.join(known)}"
-                    f" (or the whole name a calibration NAME[@DOMAIN[/BASE]], NAME one of {', '.join(CALIBRATIONS)})"
+                    f" (or the whole name a calibration NAME[@DOMAIN[/PLANNER]], NAME one of {', '.join(CALIBRATIONS)})"
                 )
             if key in values:
                 raise ConfigError(f"simulated model {name!r}: {key} is given twice")
@@ -126,21 +126,25 @@ def request_rng(seed: int | None, model: str, messages: list[dict], repeat: int 
     return random.Random(int.from_bytes(hashlib.sha256(body.encode("utf-8")).digest()[:8], "big"))
 
 
-def bind(model: str, domain: str, base: str | None = None) -> str:
-    """`sim:NAME` -> `sim:NAME@DOMAIN/BASE` for a run of a `base` planner on `domain` (the base picks the
-    refusal rate, calibration.py `_refusal`); any other model name unchanged."""
+def bind(model: str, domain: str, base: str | None = None, planner: str | None = None) -> str:
+    """`sim:NAME` -> `sim:NAME@DOMAIN/PLANNER` for a run of `planner` (of `base`) on `domain`: the base picks the
+    refusal rate (calibration.py `_refusal`), the whole planner name the run's latency level (`run_level`); any
+    other model name unchanged."""
     if not model.startswith(PREFIX):
         return model
     parsed = calibration.parse_name(model[len(PREFIX):])
     if parsed is None or parsed.domain is not None:
         return model
     calibration.table_domain(parsed.calibration, domain)  # a domain the calibration cannot answer fails before the run starts
-    return f"{PREFIX}{parsed.calibration}@{domain}" + (f"/{base}" if base in ("adaptive", "bilevel") else "")
+    if base not in ("adaptive", "bilevel"):
+        return f"{PREFIX}{parsed.calibration}@{domain}"
+    tail = planner if planner and planner.startswith(f"{base}-") else base
+    return f"{PREFIX}{parsed.calibration}@{domain}/{tail}"
 
 
 def calibrated(em: ErrorModel, component: str, mode: str) -> ErrorModel:
     """`em` with the cell's rates when it names a calibration (else `em` itself); the rates are the mode's own,
-    so THINKING does not scale them again, and the latency is drawn per answer (`calibration.draw`), not fixed."""
+    so THINKING does not scale them again, and the latency is the run's level (`calibration.draw`), not fixed."""
     if not em.calibration:
         return em
     c = calibration.resolve(em.calibration, component, mode)

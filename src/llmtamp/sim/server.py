@@ -6,7 +6,7 @@ model), `seed` and messages; the mode is THINKING when `reasoning_effort` is any
 (tokens.py); THINKING answers return their reasoning as `reasoning_content` and count it as reasoning tokens.
 `max_tokens` / `max_completion_tokens` cut the answer (finish reason `length`). Each answer waits the error
 model's latency (less the time the answer took to compute); a calibrated model's answers wait and bill what
-its calibration draws (calibration.py). Every answer says the latency it drew (`sim_latency_s`, a top-level
+its calibration draws: the run's latency level, one per seed and bound name (calibration.py). Every answer says the latency it drew (`sim_latency_s`, a top-level
 field of the body); a request with `sim_clock: "virtual"` is answered without the wait, and its client adds that
 latency to its run's clock instead (llm.clock, `llmtamp.timebase`). `sim_repeat` (a whole number, default 0)
 says how often the client asked this same request before: it joins the answer's random draw (errormodel.py).
@@ -37,7 +37,7 @@ from llmtamp.errors import ConfigError
 from llmtamp.planners.pool import PlannerPool
 from llmtamp.sim import calibration, tokens
 from llmtamp.sim.answer import component, respond
-from llmtamp.sim.errormodel import ErrorModel, is_sim, request_rng
+from llmtamp.sim.errormodel import ErrorModel, is_sim
 
 log = logging.getLogger(__name__)
 
@@ -110,8 +110,7 @@ def complete(body: Any, planners: PlannerPool) -> dict:
         text = text[: len(text) * keep // max(output, 1)]
         output, finish = tokens.count(text), "length"
     delay = em.delay(mode)
-    drawn = calibration.draw(em, component("\n".join(m["content"] for m in messages if m["role"] == "system")), mode,
-                             request_rng(seed, f"{model}#usage", messages, repeat))
+    drawn = calibration.draw(em, component("\n".join(m["content"] for m in messages if m["role"] == "system")), mode, seed)
     if drawn is not None:  # a calibrated model: its latency and token counts per answer, not the text's
         delay, output, thinking = drawn
         if limit is not None and thinking + output > limit:
