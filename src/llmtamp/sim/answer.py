@@ -12,6 +12,7 @@ from __future__ import annotations
 import random
 import re
 from dataclasses import dataclass
+from functools import lru_cache
 
 from llmtamp.algorithms.optimistic import named_by
 from llmtamp.planners.pool import PlannerPool
@@ -89,14 +90,23 @@ def _thoughts(plan: list, em: ErrorModel, mode: str) -> str:
     return "\n".join(out)
 
 
+@lru_cache(maxsize=64)
+def _planned(system: str, problem: str, planners: PlannerPool) -> tuple[pddl_task.Task, tuple | None]:
+    """The task a prompt states and Fast Downward's plan for it, read and planned once per prompt: every turn of
+    a chat (feedback, repeated asks) states the same task in its first user message, and a run asks many turns."""
+    task = pddl_task.read_task(system, problem)
+    plan = pddl_task.plan(task, planners)
+    return task, (tuple(plan) if plan is not None else None)
+
+
 def _plan_answer(
     kind: str, system: str, users: list[str], rates: dict, rng: random.Random, em: ErrorModel, mode: str, planners: PlannerPool
 ) -> Answer:
     try:
-        task = pddl_task.read_task(system, users[0])
+        task, first = _planned(system, users[0], planners)
     except pddl_task.PromptError as exc:
         return Answer(f"I cannot read the task: {exc}")
-    plan = pddl_task.plan(task, planners)
+    plan = list(first) if first is not None else None
     values: list[str] = []
     for _ in range(MAX_REPLANS if kind == "integrated" else 0):
         if plan is None:
