@@ -89,7 +89,24 @@ def test_a_stream_with_fluents_and_outputs_is_read():
         ("(:function (Distance ?q1 ?q2) (Conf ?q3))", "got ?q3"),
         ("(:rule :inputs (?a) :domain (Block ?a) :outputs (?b) :certified (Block ?b))", "unexpected ':outputs'"),
         ("(:rule :inputs (?a) :domain (Block ?a))", "rule certifies nothing"),
-        ("(:optimizer o)", "':optimizer' is not supported"),
+        ("(:optimizer)", "(:optimizer NAME ...) needs a name"),
+        ("(:optimizer o)", "optimizer 'o' has no :variables and no :constraint"),
+        ("(:optimizer o (:objects ?x))", "unknown optimizer entry ':objects'"),
+        ("(:optimizer o x)", "an optimizer holds (:variables ...)"),
+        ("(:optimizer o (:variables () :graph (Ok)))", ":variables needs at least one ?variable"),
+        ("(:optimizer o (:variables (?x) :inputs (?b)))", "certify nothing (give :graph)"),
+        ("(:optimizer o (:variables (?x) :graph (Val ?x) :outputs (?y)))", "unexpected ':outputs'"),
+        ("(:optimizer o (:variables (?x) :inputs (?x) :graph (Val ?x)))", "inputs and variables overlap: ?x"),
+        ("(:optimizer o (:variables (?x) :inputs (?b) :domain (Block ?x) :graph (Val ?x)))", "got ?x"),
+        ("(:optimizer o (:variables (?x) :graph (Val ?x ?y)))", "got ?y"),
+        ("(:optimizer o (:constraint ge :necessary (Val ?a)))", ":constraint must be one atom"),
+        ("(:optimizer o (:constraint (ge ?a 5)))", "must hold ?variables, got '5'"),
+        ("(:optimizer o (:constraint (ge ?a ?b) :necessary (Val ?c)))", "got ?c"),
+        ("(:optimizer o (:constraint (ge ?a ?b)) (:constraint (ge ?b ?a)))", "duplicate external 'o-ge'"),
+        ("(:optimizer o (:constraint (ge ?a ?b)) (:objective cost))", ":objective 'cost' is not a :function"),
+        ("(:optimizer o (:constraint (ge ?a ?b)) (:objective))", "expected (:objective FUNCTION)"),
+        ("(:stream o :inputs (?a) :domain (Block ?a) :outputs (?p) :certified (Pose ?a ?p))\n"
+         "(:optimizer o (:constraint (ge ?a ?b)))", "optimizer 'o' has the name of another external"),
         ("(:state-stream s :inputs (?a))", "':state-stream' is not supported"),
         ("(:wonder w)", "unknown stream-file entry ':wonder'"),
         (("(:stream g :inputs (?a) :domain (Block ?a) :outputs (?p) :certified (Pose ?a ?p))\n"
@@ -102,6 +119,24 @@ def test_rule_violations_are_located_parse_errors(entry, message):
     assert err.file == "streams.pddl"
     assert err.line is not None and err.line >= 2 and err.col is not None  # points into the entry, not the header
     assert err.located().startswith(f"streams.pddl:{err.line}:{err.col}: ")
+
+
+def test_an_optimizer_reads_as_its_components_named_as_pddlstream_names_them():
+    sf = parse_streams(_wrap("""
+  (:function (cost ?w) (Val ?w))
+  (:optimizer gurobi
+    (:variables (?w ?p2) :inputs (?m) :domain (Machine ?m) :graph (and (Val ?w) (Val ?p2) (Step ?w ?p2)))
+    (:constraint (ge ?c1 ?c2) :necessary (and (Val ?c1) (Val ?c2)))
+    (:objective cost))"""), DOMAIN)
+    variables, constraint = sf.get("gurobi-w-p2"), sf.get("gurobi-ge")
+    assert (variables.kind, variables.inputs, variables.outputs, variables.optimizer) == ("stream", ("?m",), ("?w", "?p2"), "gurobi")
+    assert variables.domain == (Atom("machine", ("?m",)),)
+    assert variables.certified == (Atom("val", ("?w",)), Atom("val", ("?p2",)), Atom("step", ("?w", "?p2")))
+    assert (constraint.kind, constraint.inputs, constraint.certified) == ("test", ("?c1", "?c2"), (Atom("ge", ("?c1", "?c2")),))
+    assert constraint.domain == (Atom("val", ("?c1",)), Atom("val", ("?c2",))) and constraint.optimizer == "gurobi"
+    (opt,) = sf.optimizers
+    assert (opt.name, opt.components, opt.objectives) == ("gurobi", ("gurobi-w-p2", "gurobi-ge"), ("cost",))
+    assert sf.get("cost").optimizer is None
 
 
 def test_error_points_at_the_offending_token():

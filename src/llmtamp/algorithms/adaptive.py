@@ -27,6 +27,7 @@ from llmtamp.algorithms.feedback import refinement_failure, tell_planner
 from llmtamp.algorithms.levels import active_set, pending_beyond
 from llmtamp.algorithms.run_state import Candidate, RunState
 from llmtamp.algorithms.instances import StreamInstance, StreamResult
+from llmtamp.algorithms.optimizers import combine_optimizers
 from llmtamp.algorithms.stream_plan import PlanNotSupported, Step, extract_stream_plan, order_stream_plan
 from llmtamp.errors import ConfigError, PlanningError
 
@@ -279,8 +280,8 @@ def solve_adaptive(
             if sp is not None and state.facts.levels.refine(sp.steps, limit):
                 continue  # on shared objects: re-plan on the refined instances before sampling (PDDLStream)
             if sp is not None:  # steps bound as planned (reachieve) first, in dependency order
-                sp.steps = [s for s in sp.steps if s.planned] + order_stream_plan(
-                    [s for s in sp.steps if not s.planned], state.task.info, stream_order)
+                sp.steps = [s for s in sp.steps if s.planned] + order_stream_plan(combine_optimizers(
+                    state, [s for s in sp.steps if not s.planned], sp.action_plan), state.task.info, stream_order)
                 cand = queue.add(Skeleton(sp, len(queue.skeletons), result.cost or 0.0))
         else:
             if not pending_beyond(state.facts, limit) and result.proves_unsolvable:

@@ -22,6 +22,7 @@ from llmtamp.algorithms.feedback import refinement_failure, tell_planner
 from llmtamp.algorithms.instances import StreamInstance
 from llmtamp.algorithms.levels import active_set, instance_levels, pending_beyond
 from llmtamp.algorithms.run_state import Candidate, RunState
+from llmtamp.algorithms.optimizers import combine_optimizers
 from llmtamp.algorithms.stream_plan import PlanNotSupported, StreamPlan, extract_stream_plan, order_stream_plan
 from llmtamp.errors import PlanningError
 
@@ -132,7 +133,7 @@ def solve_bilevel(
             continue
         if state.facts.levels.refine(sp.steps, limit):
             continue  # the plan rested on shared objects: re-plan on the refined instances
-        sp.steps = order_stream_plan(sp.steps, state.task.info, stream_order)
+        sp.steps = order_stream_plan(combine_optimizers(state, sp.steps, sp.action_plan), state.task.info, stream_order)
         state.stats.skeletons += 1
         cand, failed, mapping = backtrack(state, sp, max_step_calls)
         if cand is not None:

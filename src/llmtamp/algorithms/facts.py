@@ -34,12 +34,13 @@ from llmtamp.errors import ConfigError, RunEndingError
 from llmtamp.pddl.model import And, Atom, Axiom, Domain, Exists, FuncTerm, Formula, Increase, Param, PredicateDef
 from llmtamp.pddl.walk import effect_leaves
 from llmtamp.planners.fast_downward import FD_MAX_COST
-from llmtamp.streams.adapters import LastBatch, WildOutput
+from llmtamp.streams.adapters import LastBatch, StreamFn, WildOutput
 from llmtamp.streams.deadline import Overrun, call_user
 from llmtamp.streams.definitions import StreamDef
 from llmtamp.streams.info import StreamInfo
 
 if TYPE_CHECKING:
+    from llmtamp.algorithms.optimizers import Cluster
     from llmtamp.algorithms.stream_plan import Step
 
 OPTIMISTIC_OBJECTS = ("pddlstream", "unique")  # engine.optimistic_objects
@@ -76,6 +77,13 @@ class FactStore:
         self.state_certified: dict[Fact, StreamResult] = {}
         self.block_records: dict[tuple, str] = {}  # a fluent failure's shape -> its record predicate
         self.constraint_facts: set[Fact] = set()  # initial facts of learned failure constraints (bilevel)
+        # optimizer clusters combined from stream plans (optimizers.py): by their components, and the callable
+        # of each cluster's stream
+        self.clusters: dict[tuple, Cluster] = {}
+        self.cluster_fns: dict[str, StreamFn] = {}
+        # conditions the optimistic task's goal gains: (not (blocked--k)) per set of optimizer facts found
+        # infeasible together (optimizers.block_together)
+        self.goal_guards: list[Formula] = []
         self.set_domain(task.domain)
         self.evaluations: dict[Fact, int] = {}  # real facts -> complexity
         self.real_achiever: dict[Fact, StreamResult | None] = {}
@@ -436,7 +444,8 @@ class FactStore:
         a failed call, reported; a run-ending error (an LLM provider's) passes through."""
         s = inst.stream
         values = [self.table.value(n) for n in inst.inputs]
-        fn = self.task.fns[s.name]  # every stream but a rule has a callable (task._bind_callables)
+        # every stream but a rule has a callable (task._bind_callables); an optimizer cluster's is made with it
+        fn: Any = self.cluster_fns.get(s.name) or self.task.fns[s.name]
         t0 = timebase.perf_counter()
         error = None
         batch: Any = []

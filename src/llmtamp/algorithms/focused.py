@@ -14,6 +14,7 @@ from llmtamp.algorithms.instances import StreamInstance
 from llmtamp.algorithms.feedback import refinement_failure, tell_planner
 from llmtamp.algorithms.levels import active_set, pending_beyond
 from llmtamp.algorithms.run_state import Candidate, RunState
+from llmtamp.algorithms.optimizers import combine_optimizers
 from llmtamp.algorithms.stream_plan import PlanNotSupported, extract_stream_plan, order_stream_plan
 from llmtamp.errors import PlanningError
 
@@ -48,7 +49,7 @@ def solve_focused(state: RunState, stream_order: str = "fail_first", max_complex
             continue
         if state.facts.levels.refine(sp.steps, limit):
             continue  # the plan rested on shared objects: re-plan on the refined instances
-        sp.steps = order_stream_plan(sp.steps, state.task.info, stream_order)
+        sp.steps = order_stream_plan(combine_optimizers(state, sp.steps, sp.action_plan), state.task.info, stream_order)
         mapping: dict[str, str] = {}
         failed = None
         for i, step in enumerate(sp.steps):

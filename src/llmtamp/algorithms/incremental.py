@@ -15,6 +15,7 @@ import math
 from llmtamp.algorithms.bindings import finish
 from llmtamp.algorithms.instances import Fact, StreamInstance, StreamResult
 from llmtamp.algorithms.levels import ActiveSet
+from llmtamp.algorithms.optimizers import refuse_optimizers
 from llmtamp.algorithms.run_state import Candidate, RunState
 from llmtamp.algorithms.stream_plan import (
     PlanNotSupported,
@@ -26,6 +27,7 @@ from llmtamp.errors import PlanningError
 
 
 def solve_incremental(state: RunState, max_complexity: float = math.inf, success_cost: float = math.inf) -> Candidate | None:
+    refuse_optimizers(state.task, "incremental")
     queue: list = []
     tie = itertools.count()
     limit = 0

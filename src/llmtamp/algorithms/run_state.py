@@ -22,7 +22,7 @@ from llmtamp.algorithms.instances import Fact
 from llmtamp.algorithms.instrumentation import EventLog, Stats
 from llmtamp.algorithms.levels import ActiveSet
 from llmtamp.algorithms.task import build_task
-from llmtamp.pddl.model import Atom, Domain, FuncTerm, NumericFact, Param, Problem
+from llmtamp.pddl.model import And, Atom, Domain, FuncTerm, NumericFact, Param, Problem
 from llmtamp.pddl.validate import ValidationResult, validate_plan
 from llmtamp.planners.base import PlanResult, TaskPlanner
 from llmtamp.settings.engine import EngineSettings
@@ -82,7 +82,8 @@ class RunState:
                     continue
                 if all(a in known for a in key[1:]) and math.isfinite(store.numeric[key]):
                     init.append(NumericFact(FuncTerm(key[0], key[1:]), store.numeric[key]))
-        return Problem("optimistic", store.domain.name, objects, tuple(init), self.task.goal, metric)
+        goal = And((self.task.goal,) + tuple(store.goal_guards)) if store.goal_guards else self.task.goal
+        return Problem("optimistic", store.domain.name, objects, tuple(init), goal, metric)
 
     def plan(self, problem: Problem, domain: Domain | None = None, active: ActiveSet | None = None) -> PlanResult:
         """One planner call; for an optimistic task (`active`) with an effort_weight, a planner that takes

@@ -22,12 +22,13 @@ from llmtamp.algorithms.effort import stream_effort
 from llmtamp.algorithms.exogenous import compile_exogenous
 from llmtamp.algorithms.instances import Fact
 from llmtamp.algorithms.objects import ObjectTable
+from llmtamp.algorithms.optimizers import bind_procedures, component_fn
 from llmtamp.errors import ConfigError, ValidationError, did_you_mean
 from llmtamp.pddl.model import AddEffect, And, AndEffect, Atom, DelEffect, Domain, Exists, Forall, Formula, Imply, Not, Or, Param
 from llmtamp.pddl.parser import parse_domain
 from llmtamp.pddl.walk import effect_leaves, formula_nodes, map_effect
 from llmtamp.streams.adapters import StreamFn, from_callable
-from llmtamp.streams.definitions import StreamDef, StreamFile
+from llmtamp.streams.definitions import OptimizerDef, StreamDef, StreamFile
 from llmtamp.streams.info import PartialInputs, StreamInfo
 from llmtamp.streams.parser import check_arities, parse_stream_files
 
@@ -55,6 +56,8 @@ class Task:
     negated: frozenset[str]  # tests compiled as negated (compile.py): evaluated on demand, never instantiated
     fluent_tests: frozenset[str]  # tests with :fluents (decided per state)
     init: tuple[Fact | NumericInit, ...]  # the initial facts, in the problem's order
+    optimizers: dict[str, OptimizerDef] = dataclasses.field(default_factory=dict)  # `(:optimizer NAME ...)` by NAME
+    procedures: dict[str, Any] = dataclasses.field(default_factory=dict)  # optimizer NAME -> its procedure
 
     @property
     def init_facts(self) -> list[Fact]:
@@ -74,14 +77,15 @@ def build_task(problem: Any, *, stream_info: dict[str, StreamInfo] | None = None
     domain, streams = _normalize(domain, stream_file.streams, unit_costs)
     by_name = {s.name: s for s in streams}
     info, effort = _stream_info(by_name, stream_info or {}, unit_efforts)
-    fns = _bind_callables(by_name, stream_file.streams, problem.stream_map, stream_overrides or {})
+    fns, procedures = _bind_callables(by_name, stream_file, problem.stream_map, stream_overrides or {})
     table = ObjectTable(problem.constant_map, tuple(c.name for c in domain.constants))
     goal = _goal(problem.goal, domain, table)
     negated, fluent_tests = _negated_tests(domain, streams, goal, info)
     compiled = compile_negated(domain, [by_name[n] for n in sorted(negated)])
     compiled = compile_fluent_blocks(compiled, [s for s in streams if s.fluents and s.outputs])
     init = _initial(problem.init, domain, table)
-    task = Task(domain, compiled, by_name, info, effort, fns, goal, _goal_objects(goal), negated, fluent_tests, init)
+    task = Task(domain, compiled, by_name, info, effort, fns, goal, _goal_objects(goal), negated, fluent_tests, init,
+                {o.name: o for o in stream_file.optimizers}, procedures)
     return task, table
 
 
@@ -138,15 +142,19 @@ def _stream_info(streams: dict[str, StreamDef], stream_info: dict[str, StreamInf
                               f"of the stream (its inputs: {' '.join(s.inputs) or 'none'})")
         if gen is not None and s.kind in ("function", "predicate"):
             raise ConfigError(f"stream_info[{name!r}]: opt_gen_fn is for streams; {name!r} is a {s.kind}")
+    for name, s in streams.items():  # an optimizer's variables: PDDLStream's VariableStream default
+        if s.optimizer is not None and s.outputs and name not in info:
+            info[name] = StreamInfo(opt_gen_fn=PartialInputs(unique=True))
     return info, {name: stream_effort(info.get(name), unit_efforts) for name in streams}
 
 
-def _bind_callables(streams: dict[str, StreamDef], declared: tuple[StreamDef, ...], stream_map: Any,
-                    overrides: Any) -> dict[str, Any]:
+def _bind_callables(streams: dict[str, StreamDef], stream_file: StreamFile, stream_map: Any,
+                    overrides: Any) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Each external's callable, and each optimizer's procedure (its components call it: optimizers.py)."""
     for label, m in (("stream_map", stream_map), ("stream_overrides", overrides)):
         if not isinstance(m, dict):
             raise ConfigError(f"{label} must be a dict of stream name -> callable, got {type(m).__name__}")
-        names = [d.name for d in declared]
+        names = [d.name for d in stream_file.streams if d.optimizer is None] + [o.name for o in stream_file.optimizers]
         unknown_fns = {str(k).lower() for k in m} - set(names)
         if unknown_fns and label == "stream_map":  # PDDLStream ignores them too (one map for several files)
             log.warning("stream_map keys that no stream file declares are ignored: %s",
@@ -154,9 +162,13 @@ def _bind_callables(streams: dict[str, StreamDef], declared: tuple[StreamDef, ..
         elif unknown_fns:
             raise ConfigError(f"{label} names streams the stream file does not declare: {', '.join(sorted(unknown_fns))}")
     given = {**{k.lower(): v for k, v in stream_map.items()}, **{k.lower(): v for k, v in overrides.items()}}
+    procedures = bind_procedures(stream_file.optimizers, given)
     out: dict[str, Any] = {}
     for name, s in streams.items():
         if s.kind == "rule":
+            continue
+        if s.optimizer is not None:
+            out[name] = component_fn(procedures[s.optimizer], s)
             continue
         fn = given.get(name)
         if fn is None:
@@ -171,7 +183,7 @@ def _bind_callables(streams: dict[str, StreamDef], declared: tuple[StreamDef, ..
             out[name] = from_callable(fn)  # PDDLStream's own adapters return plain callables
         else:
             raise ConfigError(f"stream {name!r} maps to {type(fn).__name__}, not a callable or adapter")
-    return out
+    return out, procedures
 
 
 def _term(v: Any, table: ObjectTable) -> str:

@@ -26,10 +26,23 @@ class StreamDef:
     fluents: tuple[str, ...] = ()
     head: FuncTerm | Atom | None = None  # functions and predicates
     wild: bool = False  # a :wild-stream: each call may also return facts beyond :certified
+    # a component of `(:optimizer NAME ...)`: its :variables (a stream) or one :constraint (a test); the engine
+    # never calls it alone, it combines a plan's components into one call of the optimizer (algorithms/optimizers.py)
+    optimizer: str | None = None
 
     @property
     def is_test(self) -> bool:
         return not self.outputs and self.kind in ("test", "predicate", "rule")
+
+
+@dataclass(frozen=True)
+class OptimizerDef:
+    """`(:optimizer NAME ...)`: one procedure (the stream map's NAME) that assigns the variables of its
+    components together, subject to the constraints a plan uses, minimising the plan's :objective functions."""
+
+    name: str
+    components: tuple[str, ...]  # the StreamDef names of its :variables and :constraint entries
+    objectives: tuple[str, ...] = ()  # :function names whose plan terms the procedure minimises
 
 
 @dataclass(frozen=True)
@@ -41,6 +54,7 @@ class StreamFile:
     # against the domain without reading the text again
     atom_uses: tuple[tuple[str, int, str | None, int | None, int | None], ...] = field(default=(), compare=False,
                                                                                       repr=False)
+    optimizers: tuple[OptimizerDef, ...] = ()
 
     def get(self, name: str) -> StreamDef | None:
         return next((s for s in self.streams if s.name == name), None)

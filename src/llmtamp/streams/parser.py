@@ -7,12 +7,11 @@ from collections.abc import Sequence
 from llmtamp.errors import ParseError
 from llmtamp.pddl.model import Atom, Domain, FuncTerm
 from llmtamp.pddl.sexpr import SExpr, SList, Sym, keyword_values, read_sexprs, where
-from llmtamp.streams.definitions import StreamDef, StreamFile
+from llmtamp.streams.definitions import OptimizerDef, StreamDef, StreamFile
 
 
 # PDDLStream entries we do not implement: refused by name, never ignored
 UNSUPPORTED = {
-    ":optimizer": "optimizers are not implemented; write its variables as :stream entries",
     ":state-stream": "write a :stream with :fluents instead",
 }
 
@@ -123,6 +122,57 @@ class _StreamReader:
             raise self.error("rule certifies nothing", node)
         return StreamDef(f"rule-{index}", "rule", inputs, domain, (), certified)
 
+    def optimizer(self, node: SList) -> tuple[OptimizerDef, list[StreamDef], list[tuple[str, SExpr]]]:
+        """`(:optimizer NAME ENTRY...)`: its components as streams named as PDDLStream names them (NAME-VARS for
+        `(:variables (?v...) :inputs :domain :graph)`, NAME-PRED for `(:constraint (PRED ?a...) :necessary)`),
+        and its `(:objective FUNCTION)` names with where each is written (checked against the file's functions)."""
+        if len(node) < 2:
+            raise self.error("(:optimizer NAME ...) needs a name", node)
+        name = self.sym(node[1], "an optimizer name")
+        parts: list[StreamDef] = []
+        objectives: list[tuple[str, SExpr]] = []
+        for item in node[2:]:
+            if not isinstance(item, SList) or not item or not isinstance(item[0], Sym):
+                raise self.error("an optimizer holds (:variables ...), (:constraint ...) and (:objective ...) entries", item)
+            key = item[0].lower()
+            if key == ":variables":
+                kw = keyword_values(item, 0, (":variables", ":inputs", ":domain", ":graph"), self.file)
+                variables = self.params(kw[":variables"], ":variables")
+                if not variables:
+                    raise self.error(":variables needs at least one ?variable", kw[":variables"])
+                inputs = self.params(kw[":inputs"], ":inputs") if ":inputs" in kw else ()
+                both = set(inputs) & set(variables)
+                if both:
+                    raise self.error(f"inputs and variables overlap: {', '.join(sorted(both))}", kw[":variables"])
+                domain = self.conjunction(kw[":domain"], set(inputs), ":domain") if ":domain" in kw else ()
+                graph = self.conjunction(kw[":graph"], set(inputs) | set(variables), ":graph") if ":graph" in kw else ()
+                if not graph:
+                    raise self.error(f"the variables {' '.join(variables)} of optimizer {name!r} certify nothing "
+                                     "(give :graph)", item)
+                label = f"{name}-{'-'.join(v[1:] for v in variables)}"
+                parts.append(StreamDef(label, "stream", inputs, domain, variables, graph, optimizer=name))
+            elif key == ":constraint":
+                kw = keyword_values(item, 0, (":constraint", ":necessary"), self.file)
+                head = kw[":constraint"]
+                if not isinstance(head, SList) or not head or not isinstance(head[0], Sym):
+                    raise self.error(":constraint must be one atom (PREDICATE ?arg ...)", head)
+                args = self.params(head.tail(), "a constraint's arguments")
+                certified = self.conjunction(head, set(args), ":constraint")
+                domain = self.conjunction(kw[":necessary"], set(args), ":necessary") if ":necessary" in kw else ()
+                parts.append(StreamDef(f"{name}-{certified[0].pred}", "test", args, domain, (), certified,
+                                       optimizer=name))
+            elif key == ":objective":
+                if len(item) != 2:
+                    raise self.error("expected (:objective FUNCTION)", item)
+                objectives.append((self.sym(item[1], "a function name"), item[1]))
+            else:
+                raise self.error(f"unknown optimizer entry {key!r} (expected :variables, :constraint or :objective)",
+                                 item[0])
+        if not parts:
+            raise self.error(f"optimizer {name!r} has no :variables and no :constraint", node)
+        opt = OptimizerDef(name, tuple(p.name for p in parts), tuple(o for o, _ in objectives))
+        return opt, parts, objectives
+
     def read(self, text: str) -> StreamFile:
         exprs = read_sexprs(text, self.file)
         if len(exprs) != 1 or not isinstance(exprs[0], SList):
@@ -135,10 +185,23 @@ class _StreamReader:
             raise self.error("expected (stream NAME)", head)
         name = self.sym(head[1], "a stream file name")
         streams: list[StreamDef] = []
+        optimizers: list[tuple[OptimizerDef, SList]] = []
+        objectives: list[tuple[str, SExpr]] = []
         for i, item in enumerate(body[2:]):
             if not isinstance(item, SList) or not item or not isinstance(item[0], Sym):
-                raise self.error("expected (:stream ...), (:function ...), (:predicate ...) or (:rule ...)", item)
+                raise self.error("expected (:stream ...), (:function ...), (:predicate ...), (:rule ...) or "
+                                 "(:optimizer ...)", item)
             key = item[0].lower()
+            if key == ":optimizer":
+                opt, parts, named = self.optimizer(item)
+                optimizers.append((opt, item))
+                objectives.extend(named)
+                for part in parts:
+                    if any(t.name == part.name for t in streams):
+                        raise self.error(f"duplicate external {part.name!r} (optimizer {opt.name!r} names its "
+                                         "components NAME-VARIABLES and NAME-PREDICATE)", item)
+                    streams.append(part)
+                continue
             if key in (":stream", ":wild-stream"):
                 s = self.stream(item, wild=key == ":wild-stream")
             elif key == ":function":
@@ -154,7 +217,16 @@ class _StreamReader:
             if any(t.name == s.name for t in streams):
                 raise self.error(f"duplicate external {s.name!r}", item)
             streams.append(s)
-        return StreamFile(name, tuple(streams), tuple(sorted(self.undeclared.items())), tuple(self.atom_uses))
+        functions = {s.name for s in streams if s.kind == "function"}
+        for objective, where_ in objectives:
+            if objective not in functions:
+                raise self.error(f":objective {objective!r} is not a :function of this stream file", where_)
+        for opt, item in optimizers:
+            if any(s.name == opt.name for s in streams) or sum(o.name == opt.name for o, _ in optimizers) > 1:
+                raise self.error(f"optimizer {opt.name!r} has the name of another external (the stream map's "
+                                 f"{opt.name!r} is its procedure)", item)
+        return StreamFile(name, tuple(streams), tuple(sorted(self.undeclared.items())), tuple(self.atom_uses),
+                          tuple(o for o, _ in optimizers))
 
 
 def parse_streams(text: str, domain: Domain | None = None, file: str | None = None) -> StreamFile:
@@ -185,8 +257,14 @@ def parse_stream_files(texts: str | Sequence[str] | None, domain: Domain | None 
         for pred, arity in f.undeclared:
             if undeclared.setdefault(pred, arity) != arity:
                 raise ParseError(f"predicate {pred!r} has {undeclared[pred]} and {arity} arguments in two stream files", "stream.pddl")
+    for f in files:
+        for opt in f.optimizers:
+            if opt.name in seen:
+                raise ParseError(f"optimizer {opt.name!r} has the name of another external", "stream.pddl")
+            seen[opt.name] = f.name
     return StreamFile("+".join(f.name for f in files) or "none", tuple(s for f in files for s in f.streams),
-                      tuple(sorted(undeclared.items())), tuple(u for f in files for u in f.atom_uses))
+                      tuple(sorted(undeclared.items())), tuple(u for f in files for u in f.atom_uses),
+                      tuple(o for f in files for o in f.optimizers))
 
 
 def check_arities(stream_file: StreamFile, domain: Domain) -> None:
