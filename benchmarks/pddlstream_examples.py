@@ -159,13 +159,21 @@ def _cashpoint(optimize: bool):
     """examples/cashpoint/run.py get_problem(optimize): it builds its Gurobi optimizer for the stream map even for
     the stream.pddl variant, whose stream file never names it; without gurobipy that raises ImportError. For the
     stream.pddl variant the optimizer is replaced, while building only, by a function that says why it cannot run
-    (it is never called: no stream of stream.pddl is `gurobi`)."""
+    (it is never called: no stream of stream.pddl is `gurobi`). For optimizer.pddl (`:optimizer gurobi`) it is
+    replaced by benchmarks/cashpoint_highs.py's create_optimizer: the example's model (integer cash variables,
+    ge/withdraw constraints, withdrawcost objective) written by us for HiGHS (scipy), the same object on both
+    sides; nothing else of the example changes."""
     def build():
         run = importlib.import_module("examples.cashpoint.run")
-        if optimize or importlib.util.find_spec("gurobipy") is not None:
+        if optimize:
+            from cashpoint_highs import create_optimizer
+            replacement = create_optimizer
+        elif importlib.util.find_spec("gurobipy") is not None:
             return run.get_problem(optimize)
+        else:
+            replacement = lambda *args, **kwargs: _no_gurobi  # noqa: E731
         original = run.create_optimizer
-        run.create_optimizer = lambda *args, **kwargs: _no_gurobi
+        run.create_optimizer = replacement
         try:
             return run.get_problem(optimize)
         finally:
@@ -399,6 +407,13 @@ def llmtamp_info(info: dict, name: str, notes: list[str]) -> dict:
     return out
 
 
+# examples whose build replaces a part of the example (on both sides), said under the table
+SWAPPED = {
+    "cashpoint/optimizer": "the example's Gurobi procedure (examples/cashpoint/optimizer.py, gurobipy) is swapped for "
+                           "benchmarks/cashpoint_highs.py, the same model written by us for HiGHS (scipy.optimize.milp), "
+                           "given to both sides",
+}
+
 # name, problem builder, stream_info builder (None: main() passes none)
 CASES = [
     *[(f"continuous_tamp/{v}", _ctamp(v), _ctamp_info) for v in ("tight", "blocked", "mirror", "cook", "dual")],
@@ -408,8 +423,9 @@ CASES = [
                                                       "examples.discrete_tamp.primitives"), _shift_info),
     ("discrete_tamp/push", _discrete("examples.discrete_tamp.push.run", "get_shift_one_problem"), None),
     ("cashpoint", _cashpoint(False), _cashpoint_info),
-    # examples/cashpoint/run.py solve_pddlstream(): get_problem(optimize=True), its optimizer.pddl (:optimizer gurobi);
-    # llmtamp refuses :optimizer by name, and the replay could not check a plan of it (same stream parser)
+    # examples/cashpoint/run.py solve_pddlstream(): get_problem(optimize=True), its optimizer.pddl (:optimizer gurobi)
+    # with the Gurobi procedure swapped for our HiGHS one (benchmarks/cashpoint_highs.py, on both sides); the replay
+    # checks the optimizer's claimed facts by calling that procedure on them
     ("cashpoint/optimizer", _cashpoint(True), _cashpoint_info),
     ("motion", _motion, None),
     ("blocksworld", _call("examples.blocksworld.run", "get_problem"), None),
@@ -691,7 +707,8 @@ def _run(args: argparse.Namespace, peer: Path, planners: PlannerPool) -> int:
         for n, o in MAIN_OPTIONS.items() if _selected(n, args.only)]
     aliases = [f"numpy aliases restored for the examples (numpy 2 removed them): {', '.join(args.numpy_aliases)}"
                ] if args.numpy_aliases else []
-    notes = aliases + passed + sorted(set(dropped)) + [f"{n} / {a}: {m}" for (n, a), m in sorted(failures.items())]
+    swapped = [f"{n}: {why}" for n, why in SWAPPED.items() if _selected(n, args.only)]
+    notes = aliases + swapped + passed + sorted(set(dropped)) + [f"{n} / {a}: {m}" for (n, a), m in sorted(failures.items())]
     table = "\n".join(lines) + ("\n\n" + "\n".join(f"- {n}" for n in notes) if notes else "")
     print(table.split("\n", len(lines))[-1] if notes else "", flush=True)
     if not args.no_record:

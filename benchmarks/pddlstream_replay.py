@@ -7,6 +7,9 @@ except the plan and the certificate's list of candidate facts:
   the plan's values (a sampler whose draws do not repeat is accepted as a sample, and counted);
 * every predicate a test certifies is decided by calling that test, for every input tuple over the plan's and
   the initial values whose domain facts hold (closed world, as PDDLStream's test semantics);
+* the facts claimed of an `:optimizer`'s components (its variables' graphs and its constraints) are handed, all
+  at once and over values, to the optimizer's own procedure with no output left free: they hold if it answers
+  an assignment (their :domain / :necessary facts are not checked apart);
 * a stream with `:fluents` is called with the fluent facts of the state where its fact is used;
 * a stream evaluation inside the plan (PDDLStream's deferred streams: a StreamAction / FunctionAction among the
   actions, `StreamStep` here) is made when the replay reaches it, and the values it gives replace its output
@@ -248,6 +251,21 @@ def replay(problem: Any, plan: list, certificate: list[tuple], deadline: float |
     claimed = [tuple(rename.get(a, a) for a in fact_names(f)) for f in certificate
                if f[0] != "=" and not str(f[0]).startswith(("_", "~"))] + step_facts
 
+    # an :optimizer's facts are checked together, by its own procedure, with no variable left free
+    components = [s for s in streams if s.optimizer is not None]
+    streams = [s for s in streams if s.optimizer is None]
+    for opt in sorted({s.optimizer for s in components if s.optimizer is not None}):
+        preds = {a.pred for s in components if s.optimizer == opt for a in s.certified}
+        facts = [f for f in claimed if f[0] in preds and f not in static]
+        if not facts:
+            continue
+        on_time()
+        if _optimizer_accepts(fns[opt], [(f[0],) + tuple(names.values[a] for a in f[1:]) for f in facts]):
+            static.update(facts)
+            out.checked += len(facts)
+        else:
+            out.notes.append(f"optimizer {opt} rejects the {len(facts)} facts claimed of it")
+
     test_preds = {a.pred for s in streams if s.is_test and s.kind != "rule" for a in s.certified}
     generators = [s for s in streams if s.kind == "stream" and not s.fluents]
     fluent_certified = {a.pred for s in streams if s.fluents for a in s.certified}
@@ -330,6 +348,18 @@ def replay(problem: Any, plan: list, certificate: list[tuple], deadline: float |
     if not Evaluator(domain, universe, final).holds(_formula(goal, names), {}):
         return Replay(False, "goal not reached", out.cost, out.checked, out.samples, out.notes)
     return out
+
+
+def _optimizer_accepts(procedure: Any, facts: list[tuple]) -> bool:
+    """PDDLStream's optimizer contract, `procedure(outputs, facts, hint=...)` returning a generator of answers
+    (its from_list_fn) or one answer: the facts hold if its first answer has an assignment (here of no outputs)."""
+    answer = procedure([], facts, hint={})
+    if isinstance(answer, Iterator):
+        answer = next(answer, None)
+    if answer is None:
+        return False
+    assignments = getattr(answer, "assignments", answer)
+    return bool(list(assignments))
 
 
 def _stream_steps(plan: list, streams, call: _Calls, names: _Names) -> tuple[list, dict, list, str]:

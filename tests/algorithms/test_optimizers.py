@@ -4,12 +4,17 @@ llmtamp.streams.milp), infeasible combinations kept out of later plans, INCREMEN
 from __future__ import annotations
 
 import json
+import sys
+from pathlib import Path
 
 import pytest
 
 from llmtamp import solve
 from llmtamp.errors import ConfigError
 from llmtamp.streams.milp import Lin, LinearModel, OptimizerOutput, is_parameter
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+from pddlstream_replay import replay  # noqa: E402
 
 # Fill a tank to a target from jugs (a jug's value is its capacity), each jug poured at most once; a pour costs
 # the amount poured. Shaped as PDDLStream's cashpoint/optimizer: the amounts and levels are the optimizer's.
@@ -103,6 +108,14 @@ def test_a_plan_needing_two_pours_is_found_after_the_infeasible_combinations(alg
     s = solve(problem(tank_procedure(calls)), algorithm=algorithm, max_time=60, event_log=tmp_path / "e.jsonl")
     assert s.solved, s.reason
     check_tank_plan(s.plan)
+    checked = replay(problem(tank_procedure()), s.plan, s.certificate)  # the optimizer's facts by its procedure
+    assert checked.valid and not checked.notes, (checked.message, checked.notes)
+    assert checked.cost == pytest.approx(10)
+    # one pour of 4 claimed to fill the tank to 11: the procedure rejects the claimed (fill 0 4 11)
+    wrong = replay(problem(tank_procedure()), [("pour", (4, 4, 0, 11)), ("finish", (11, 10))],
+                   [("draw", 4, 4), ("quantity", 4), ("level", 11), ("out", 4, 11), ("fill", 0, 4, 11),
+                    ("atleast", 11, 10)])
+    assert not wrong.valid and any("optimizer lp rejects" in n for n in wrong.notes)
     assert len(s.plan) == 3 and s.cost == pytest.approx(10)  # the optimizer minimised the amounts: 10 in all
     blocked = [e for e in events_of(tmp_path / "e.jsonl") if e["event"] == "optimizer_infeasible"]
     assert blocked and all("blocked" in e for e in blocked)  # (atleast 0 10), one pour of 4, one pour of 7, ...

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from scipy.optimize import Bounds, LinearConstraint, milp  # at import: a procedure's first call pays no import (seconds here)
 
 
 def is_parameter(x: Any) -> bool:
@@ -158,8 +159,6 @@ class LinearModel:
 
     def solve(self, time_limit: float | None = None) -> dict[Hashable, float] | None:
         """An optimal (or, at the time limit, the best found) assignment, integers rounded; None if there is none."""
-        from scipy.optimize import Bounds, LinearConstraint, milp
-
         if self.violated:
             self.status = "a constraint without variables does not hold"
             return None
