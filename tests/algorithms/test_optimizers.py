@@ -102,7 +102,7 @@ def check_tank_plan(plan):
     assert plan[-1] == ("finish", (level, 10)) and level >= 10
 
 
-@pytest.mark.parametrize("algorithm", ["adaptive", "focused"])
+@pytest.mark.parametrize("algorithm", ["adaptive", "focused", "bilevel"])
 def test_a_plan_needing_two_pours_is_found_after_the_infeasible_combinations(algorithm, tmp_path):
     calls: list = []
     s = solve(problem(tank_procedure(calls)), algorithm=algorithm, max_time=60, event_log=tmp_path / "e.jsonl")

@@ -22,7 +22,7 @@ from llmtamp.algorithms.feedback import refinement_failure, tell_planner
 from llmtamp.algorithms.instances import StreamInstance
 from llmtamp.algorithms.levels import active_set, instance_levels, pending_beyond
 from llmtamp.algorithms.run_state import Candidate, RunState
-from llmtamp.algorithms.optimizers import combine_optimizers
+from llmtamp.algorithms.optimizers import combine_optimizers, is_cluster
 from llmtamp.algorithms.stream_plan import PlanNotSupported, StreamPlan, extract_stream_plan, order_stream_plan
 from llmtamp.errors import PlanningError
 
@@ -145,7 +145,8 @@ def solve_bilevel(
         if not sp.steps:
             continue
         tell_planner(state, refinement_failure(state, sp, failed))
-        if not add_failure_constraint(state, sp, failed, mapping):
+        # a failed optimizer cluster has kept its infeasible facts out of later plans itself (optimizers.py)
+        if is_cluster(state, sp.steps[failed]) or not add_failure_constraint(state, sp, failed, mapping):
             inst = state.facts.instance_for(sp.steps[failed], {})
             if not inst.disabled:
                 inst.disabled = True

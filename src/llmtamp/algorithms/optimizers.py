@@ -240,6 +240,11 @@ def combine_optimizers(state: RunState, steps: list[Step], action_plan: list[tup
     return combined
 
 
+def is_cluster(state: RunState, step: Step) -> bool:
+    """Whether `step` is a combined optimizer call (its stream one of this run's clusters)."""
+    return step.stream.name in state.facts.cluster_fns
+
+
 def _connected(members: list[Step], produced: set[str]) -> list[list[int]]:
     """The members joined by the variables (`produced`) they share, each part in plan order."""
     parent = list(range(len(members)))
