@@ -64,12 +64,12 @@ class Outcome:
 
 def answers(procedure: Any, outputs: list[str], facts: list[tuple], hint: dict) -> Iterator[tuple[Outcome, bool]]:
     """The procedure's answers in turn, each with whether it is the last: an iterator it returns (PDDLStream's
-    `from_list_fn` wraps one answer in a generator), else its one return value (the last)."""
+    `from_list_fn` wraps one answer in a generator whose `enumerated` says so), else its one return value."""
     fn = procedure.fn if isinstance(procedure, StreamFn) else procedure
     out = fn(outputs, facts, hint=hint)
     if isinstance(out, Iterator):
         for item in out:
-            yield Outcome(item), False
+            yield Outcome(item), bool(getattr(out, "enumerated", False))
     else:
         yield Outcome(out), True
 
