@@ -175,3 +175,21 @@ def test_incremental_refuses_optimizers_by_name():
 def test_a_missing_procedure_is_a_config_error():
     with pytest.raises(ConfigError, match="no procedure for optimizer 'lp'"):
         solve((DOMAIN, {}, STREAMS, {"amount": lambda a: a}, INIT, ("done",)), algorithm="adaptive", max_time=10)
+
+
+def test_a_component_called_alone_hands_the_procedure_its_own_facts():
+    """PDDLStream's ComponentStream: an eager or p_success=0 component is the procedure on its own facts."""
+    from llmtamp.algorithms.optimizers import component_fn
+    from llmtamp.streams.adapters import LastBatch
+    from llmtamp.streams.parser import parse_streams
+
+    ge = parse_streams(STREAMS).get("lp-atleast")
+    seen = []
+
+    def fn(outputs, facts, hint=None):
+        seen.append((outputs, facts, hint))
+        return OptimizerOutput([()] if facts[0][1] >= facts[0][2] else [])
+
+    passed, failed = next(component_fn(fn, ge).make(12, 10)), next(component_fn(fn, ge).make(2, 10))
+    assert isinstance(passed, LastBatch) and passed == [()] and failed == []
+    assert seen[0] == ([], [("atleast", 12, 10)], {})

@@ -1,6 +1,7 @@
 """Stream files and the Python side of streams (adapters, info), see DESIGN.md."""
 
 from llmtamp.streams.adapters import (
+    OptimizerOutput,
     StreamFn,
     WildOutput,
     from_callable,
@@ -14,6 +15,7 @@ from llmtamp.streams.adapters import (
 from llmtamp.streams.info import FunctionInfo, PartialInputs, StreamInfo
 
 __all__ = [
+    "OptimizerOutput",
     "StreamFn",
     "FunctionInfo",
     "PartialInputs",

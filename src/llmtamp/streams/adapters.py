@@ -9,7 +9,7 @@ called as ``gen_fn(*input_values, fluents=[fact, ...])`` (the state's facts of t
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
 OutputList = list[tuple]
@@ -28,6 +28,20 @@ class WildOutput(NamedTuple):
 
     values: list
     facts: list
+
+
+@dataclass
+class OptimizerOutput:
+    """An `:optimizer` procedure's answer (PDDLStream's class of that name; llmtamp takes either, by these
+    attributes): `assignments` (tuples in the order of its `outputs`), extra `facts` that hold, and `infeasible`
+    sets of indices into the facts it was given that cannot hold together."""
+
+    assignments: list[tuple] = field(default_factory=list)
+    facts: list[tuple] = field(default_factory=list)
+    infeasible: list[frozenset[int]] = field(default_factory=list)
+
+    def __bool__(self) -> bool:
+        return bool(self.assignments)
 
 
 def as_wild(obj: Any) -> WildOutput | None:

@@ -9,37 +9,26 @@ that installs from PyPI:
     model.minimize(x)
     solution = model.solve()          # {key: value} or None when infeasible (or no solution in the time limit)
 
-`OptimizerOutput` is the procedure's answer in PDDLStream's shape (assignments, facts, infeasible); llmtamp also
-takes PDDLStream's own class, by its attributes.
+`OptimizerOutput` (llmtamp.streams.adapters, re-exported here) is the procedure's answer in PDDLStream's shape
+(assignments, facts, infeasible); llmtamp also takes PDDLStream's own class, by its attributes.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Hashable, Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from scipy.optimize import Bounds, LinearConstraint, milp  # at import: a procedure's first call pays no import (seconds here)
 
+from llmtamp.streams.adapters import OptimizerOutput
+
 
 def is_parameter(x: Any) -> bool:
     """A procedure's free variable: a `?name` string (the other terms of its facts are values)."""
     return isinstance(x, str) and x.startswith("?")
-
-
-@dataclass
-class OptimizerOutput:
-    """An optimizer procedure's answer: `assignments` (tuples in the order of its `outputs`), extra `facts` that
-    hold, and `infeasible` sets of indices into the facts it was given that cannot hold together."""
-
-    assignments: list[tuple] = field(default_factory=list)
-    facts: list[tuple] = field(default_factory=list)
-    infeasible: list[frozenset[int]] = field(default_factory=list)
-
-    def __bool__(self) -> bool:
-        return bool(self.assignments)
 
 
 Number = int | float
