@@ -1,6 +1,7 @@
 """Stream files and the Python side of streams (adapters, info), see DESIGN.md."""
 
 from llmtamp.streams.adapters import (
+    OptimizerOutput,
     StreamFn,
     WildOutput,
     from_callable,
@@ -23,6 +24,7 @@ from llmtamp.streams.info import FunctionInfo, PartialInputs, StreamInfo
 
 __all__ = [
     "DeferQuery",
+    "OptimizerOutput",
     "StreamFn",
     "FunctionInfo",
     "PartialInputs",
