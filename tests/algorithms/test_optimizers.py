@@ -179,7 +179,7 @@ def test_a_missing_procedure_is_a_config_error():
 
 def test_a_component_called_alone_hands_the_procedure_its_own_facts():
     """PDDLStream's ComponentStream: an eager or p_success=0 component is the procedure on its own facts."""
-    from llmtamp.algorithms.optimizers import component_fn
+    from llmtamp.streams.procedures import component_fn
     from llmtamp.streams.adapters import LastBatch
     from llmtamp.streams.parser import parse_streams
 

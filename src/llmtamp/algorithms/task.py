@@ -22,7 +22,6 @@ from llmtamp.algorithms.effort import stream_effort
 from llmtamp.algorithms.exogenous import compile_exogenous
 from llmtamp.algorithms.instances import Fact
 from llmtamp.algorithms.objects import ObjectTable
-from llmtamp.algorithms.optimizers import bind_procedures, component_fn
 from llmtamp.errors import ConfigError, ValidationError, did_you_mean
 from llmtamp.pddl.model import AddEffect, And, AndEffect, Atom, DelEffect, Domain, Exists, Forall, Formula, Imply, Not, Or, Param
 from llmtamp.pddl.parser import parse_domain
@@ -31,6 +30,7 @@ from llmtamp.streams.adapters import StreamFn, from_callable
 from llmtamp.streams.definitions import OptimizerDef, StreamDef, StreamFile
 from llmtamp.streams.info import PartialInputs, StreamInfo
 from llmtamp.streams.parser import check_arities, parse_stream_files
+from llmtamp.streams.procedures import bind_procedures, component_fn
 
 log = logging.getLogger(__name__)
 
@@ -153,7 +153,7 @@ def _stream_info(streams: dict[str, StreamDef], stream_info: dict[str, StreamInf
 
 def _bind_callables(streams: dict[str, StreamDef], stream_file: StreamFile, stream_map: Any,
                     overrides: Any) -> tuple[dict[str, Any], dict[str, Any]]:
-    """Each external's callable, and each optimizer's procedure (its components call it: optimizers.py)."""
+    """Each external's callable, and each optimizer's procedure (its components call it: streams/procedures.py)."""
     for label, m in (("stream_map", stream_map), ("stream_overrides", overrides)):
         if not isinstance(m, dict):
             raise ConfigError(f"{label} must be a dict of stream name -> callable, got {type(m).__name__}")
