@@ -200,16 +200,34 @@ def test_a_long_run_of_integrated_answers_leaves_values_out_at_the_tables_rate(p
     assert "--Values--:" in respond("sim:ideal", "thinking", 0, messages, planners).text  # the ideal model gives them
 
 
-def test_integrated_collisions_are_per_value_of_the_answers_that_gave_values():
+def _refinement_rows():
+    text = resources.files("llmtamp.sim").joinpath("data", calibration.REFINEMENT[NAME]).read_text()
+    return list(csv.DictReader(text.splitlines()))
+
+
+def test_integrated_collisions_are_per_value_the_reference_checked():
     rows = [r for r in _table() if r["domain"] == "packing-3" and r["planner"].endswith("-direct-integrated")]
     total = lambda key: sum(int(r[key]) for r in rows)  # noqa: E731 - a local shorthand
     c = calibration.cell(NAME, "integrated", "direct", "packing-3")
+    bad = total("num_samples_in_collision") + total("num_samples_not_stable")
+    # the value lines the reference's reader checked, counted in the DIRECT chats (both bases)
+    checked = sum(int(r["checked_values"]) for r in _refinement_rows() if (r["mode"], r["domain"]) == ("direct", "packing-3"))
+    assert c.frequencies["p_collide"] == pytest.approx(bad / checked) and bad < checked
+    # THINKING chats kept no answers: one value per answer that gave any, at least as many as were flagged
+    rows = [r for r in _table() if r["domain"] == "packing-3" and r["planner"].endswith("-thinking-integrated")]
+    c = calibration.cell(NAME, "integrated", "thinking", "packing-3")
     answers, omit = total("integrated_answers"), c.rates["p_omit_values"]
     flagged = sum(total(k) for k in ("num_samples_in_collision", "num_samples_not_stable",
                                      "num_samples_format_failures", "num_samples_not_optimistic"))
     bad = total("num_samples_in_collision") + total("num_samples_not_stable")
     assert c.frequencies["p_collide"] == pytest.approx(bad / max(answers * (1 - omit), flagged))
-    assert c.frequencies["p_collide"] > bad / answers  # not diluted by the answers that gave no values
+
+
+def test_integrated_answers_leave_values_out_as_the_chats_show_where_they_kept_the_answers():
+    row = next(r for r in _refinement_rows() if (r["base"], r["mode"], r["domain"]) == ("adaptive", "direct", "packing-3"))
+    c = calibration.cell(NAME, "integrated", "direct", "packing-3", "adaptive")
+    assert c.rates["p_omit_values"] == pytest.approx(int(row["hash_plans_without_values"]) / int(row["hash_plans"]))
+    assert c.rates["p_omit_values"] < 0.1  # the table's counter (its upper bound) is near 1 per answer here
 
 
 SIGHT_SYSTEM = """You are an expert in geometric reasoning: you find base positions (x y) from which a rover sees a target.

@@ -34,6 +34,8 @@ _MARGIN = re.compile(r"clear of every obstacle by ([\d.]+) m")
 _BAND = re.compile(r"about ([\d.]+)-([\d.]+) m")
 _WITHIN = re.compile(r"within ([\d.]+)(?: m)? of")
 _AT = re.compile(r"(?:objective|lander|target)\s*(\S*)\s+at \(([-\d.]+), ([-\d.]+)\)")
+_ATPOSE = re.compile(r"\batpose[( ]\s*([\w#-]+),?\s+([\w#-]+)\)")
+_POSE_TEXT = re.compile(r"^(\S+): (\S+) at x=([-\d.]+) y=([-\d.]+) \S+ \S+ on (\S+)$", re.MULTILINE)
 _TARGET = re.compile(r"Target point: \(([-\d.]+), ([-\d.]+)(?:, [-\d.]+)?\)(?: \((\S+)\))?")
 
 
@@ -151,7 +153,7 @@ def _values(system: str, prompt: str, plan: list, rates: dict, rng: random.Rando
     used = {a for _, args in plan for a in args}
     alias = dict(_ALIAS.findall(prompt))
     scene = geometry.read_scene(prompt)
-    sections: dict[str, list[str]] = {}
+    entries: list[_Entry] = []
     missing: set[str] = set()
     open_values = _OPEN_VALUE.findall(prompt)
     for name, stream, inputs, fields in _stood_for(open_values, plan):
@@ -172,11 +174,69 @@ def _values(system: str, prompt: str, plan: list, rates: dict, rng: random.Rando
             header, names, args = "--Configurations--:", ["x", "y"], [args[0], ray, *args[1:]]
         else:
             header = "--Values--:"
-        sections.setdefault(header, []).append(
-            f"({' '.join([name] + args)}): ({' '.join(_fmt(v) for v in _ordered(value[0], names))})")
+        entries.append(_Entry(header, name, args, names, value[0], placement))
+    # the rates added later draw only when set, so that every earlier spec replays the same random stream
+    if rates["p_conflict"] and rng.random() < rates["p_conflict"]:
+        _conflict(entries, prompt, plan, rng)
+    sections: dict[str, list[str]] = {}
+    for e in entries:
+        sections.setdefault(e.header, []).append(
+            f"({' '.join([e.name] + e.args)}): ({' '.join(_fmt(v) for v in _ordered(e.value, e.fields))})")
     if not sections:
         return [_header(system, VALUE_HEADERS)], missing
     return [line for header, lines in sections.items() for line in (header, *lines)], missing
+
+
+@dataclass
+class _Entry:
+    """One value line of an INTEGRATED answer, before it is written."""
+
+    header: str
+    name: str
+    args: list[str]  # the line's inputs as the prompt names them (block and surface for a placement)
+    fields: list[str]
+    value: tuple
+    placement: bool
+
+
+def _standing(prompt: str) -> dict[str, tuple[str, float, float]]:
+    """Where each block stands at the prompt's state: block -> (surface, x, y), read from its `atpose` fact and
+    the description of that pose (`v10: v2 at x=4.500 y=0.300 ... on v7`)."""
+    described = {m.group(1): m.groups()[1:] for m in _POSE_TEXT.finditer(prompt)}
+    out = {}
+    for block, pose in _ATPOSE.findall(prompt):
+        d = described.get(pose)
+        if d is not None and d[0] == block:
+            out[block] = (d[3], float(d[1]), float(d[2]))
+    return out
+
+
+def _conflict(entries: list[_Entry], prompt: str, plan: list, rng: random.Random) -> None:
+    """Make the answer's placements unrefinable together while each still passes its local checks (on its
+    surface, clear of fixed bodies): on each surface, a block takes the spot another block of the answer is given
+    there, else the spot where another block stands on that surface while it is placed (the plan does not
+    pick that block before). Every surface, since a shared '#' object gets a value per surface and only the
+    engine's refinement tells which one the plan uses. A surface that offers neither (one block, no neighbour
+    standing on it) keeps its values."""
+    places = [e for e in entries if e.placement and len(e.args) >= 2]
+    standing = _standing(prompt)
+    for surface in dict.fromkeys(e.args[1] for e in places):  # every surface: the answer may give a shared '#'
+        on = [e for e in places if e.args[1] == surface]  # object a value per surface, the plan uses one of them
+        pairs = [(a, b) for i, a in enumerate(on) for b in on[i + 1:] if a.args[0] != b.args[0]]
+        if pairs:
+            a, b = pairs[rng.randrange(len(pairs))]
+            b.value = (a.value[0], a.value[1], b.value[2])
+            continue
+        spots = []
+        for e in on:
+            step = next((i for i, (_, args) in enumerate(plan) if e.name in args and e.args[0] in args), len(plan))
+            for block, (where, x, y) in standing.items():
+                picked = any(act == "pick" and block in args for act, args in plan[:step])
+                if block != e.args[0] and where == surface and not picked:
+                    spots.append((e, x, y))
+        if spots:
+            e, x, y = spots[rng.randrange(len(spots))]
+            e.value = (x, y, e.value[2])
 
 
 def _stood_for(open_values: list[tuple[str, str, str, str]], plan: list) -> list[tuple[str, str, str, str]]:

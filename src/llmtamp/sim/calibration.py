@@ -29,15 +29,31 @@ Table counters -> the sim's answer kinds (errormodel.py), per answer of the comp
 - `num_invalid_actions` -> `p_invalid`;
 - `num_preimages_not_achieved + num_axioms_not_achieved` -> `p_precondition` (the sim breaks a precondition;
   a failed goal or derived condition is folded in until the sim has answer kinds of its own for them);
-- INTEGRATED's `num_no_samples_returned` per answer -> `p_omit_values` (capped at 1): a plan without its
-  values, which the paper profile accepts and leaves to the engineered sampler, as the reference did. The
-  reference counted a missing section twice when the plan's actions were valid, and a one-line section as no
-  values (its reader skips it), so the rate is an upper estimate of the answers that gave none;
+- INTEGRATED: `p_omit_values`, a plan without its values, which the paper profile accepts and leaves to the
+  engineered sampler, as the reference did. Where the reference's chats kept the answers (DIRECT blocked and
+  packing), it is `hash_plans_without_values / hash_plans` of `reference_integrated_refinement.csv` (the
+  answers placing a block at a '#' pose that gave no value line; the cell's base row, else both bases pooled,
+  with at least MIN_MEASURED such answers). Elsewhere (THINKING chats kept only thoughts; rovers) it is the
+  table's `num_no_samples_returned` per answer (capped at 1), an upper estimate: the reference counted a
+  missing section twice when the plan's actions were valid, a one-line section as no values (its reader skips
+  it), and every rejected plan-less answer too, which puts it near 1 in the DIRECT rows, where the chats show
+  0-18 % of such answers without values;
 - `num_samples_in_collision + num_samples_not_stable` per value -> `p_collide` (the sim's colliding or
   off-surface value); a sampler answer carries `CANDIDATES` values (the reference asked for 50 placements,
-  25 rover configurations); the INTEGRATED answers that gave values (those not omitting them) at least one
-  each, and at least as many as the table's per-value counters flagged (collision, stability, format, not
-  optimistic: their sum), so its rate is an upper estimate; with neither, 0;
+  25 rover configurations); INTEGRATED values are the `checked_values` the chats show the reference's reader
+  checked (both bases of the cell's mode and domain, at least MIN_MEASURED); without chats, the answers that
+  gave values (those not omitting them) at least one each, and at least as many as the table's per-value
+  counters flagged (collision, stability, format, not optimistic: their sum), an upper estimate; with
+  neither, 0;
+- INTEGRATED `p_conflict` (no table counter: the reference's own checks passed these answers), from
+  `reference_integrated_refinement.csv`: the share of accepted answers with values whose placements overlap
+  another block standing there at that moment (`conflict / accepted_with_values`, read from the DIRECT
+  answers), else, where the chats kept no answers (THINKING), of the value sets the answers left in the next
+  prompt whose poses overlap (`value_sets_overlap / value_sets`); the cell's base row, else both bases
+  pooled, with at least MIN_MEASURED answers or sets; else 0 (rovers, and blocked, where the reader skipped
+  the one-line sections nearly all answers gave). The sim draws it once per answer that gives values,
+  independently of the other kinds, so among the answers the planner accepts it keeps the measured share.
+  The rate is what the model answered, not an outcome: whether such plans then fail is the engine's test;
 - `num_samples_format_failures` per value -> `p_format` for samplers (the sim spoils a whole answer's values, so
   the unreadable values come in bunches but as many on average).
 
@@ -69,6 +85,7 @@ import json
 import math
 import random
 import re
+from collections.abc import Callable
 from typing import NamedTuple
 from dataclasses import dataclass
 from functools import cache
@@ -82,6 +99,10 @@ if TYPE_CHECKING:
     from llmtamp.sim.errormodel import ErrorModel
 
 CALIBRATIONS = {"gemini-2.5-flash": "reference_llm_answers.csv"}  # name -> table in sim/data/ (README there)
+# name -> its accepted INTEGRATED answers' unrefinable placements (sim/data/README.md; made by
+# benchmarks/reference_integrated_refinement.py from the reference's chats)
+REFINEMENT = {"gemini-2.5-flash": "reference_integrated_refinement.csv"}
+MIN_MEASURED = 20  # answers (or value sets) a row needs for its own conflict rate; fewer: pooled over bases
 COMPONENTS = ("pddl", "sampling", "integrated")
 MODES = ("direct", "thinking")
 CANDIDATES = {"blocked": 50, "packing": 50, "rovers": 25}  # values per sampler answer, by domain family
@@ -166,7 +187,7 @@ def _sequential(freq: dict[str, float]) -> dict[str, float]:
     precondition = freq["p_precondition"] / max(1e-12, 1 - refuse - freq["p_invalid"])
     fmt = freq["p_format"] / max(1e-12, 1 - refuse)
     out = {"p_refuse": refuse, "p_invalid": invalid, "p_precondition": precondition, "p_format": fmt,
-           "p_collide": freq["p_collide"], "p_omit_values": freq["p_omit_values"]}
+           "p_collide": freq["p_collide"], "p_omit_values": freq["p_omit_values"], "p_conflict": freq["p_conflict"]}
     return {k: min(1.0, max(0.0, v)) for k, v in out.items()}
 
 
@@ -205,6 +226,54 @@ def _refusal(name: str, component: str, mode: str, domain: str, base: str | None
 
 
 @cache
+def _refinement_rows(name: str) -> tuple[dict[str, str], ...]:
+    table = REFINEMENT.get(name)
+    if table is None:
+        return ()
+    text = resources.files("llmtamp.sim").joinpath("data", table).read_text(encoding="utf-8")
+    return tuple(csv.DictReader(text.splitlines()))
+
+
+def _measured(rows: list[dict[str, str]]) -> float | None:
+    """The rows' share of accepted answers with values whose placements conflict: read from the answers where
+    the chats kept them (DIRECT), else from the value sets the answers left in the next prompt (THINKING: the
+    reference kept only the model's thoughts); None with fewer than MIN_MEASURED of either."""
+    replayed = sum(_num(r, "accepted_with_values") for r in rows)
+    if replayed >= MIN_MEASURED:
+        return sum(_num(r, "conflict") for r in rows) / replayed
+    sets = sum(_num(r, "value_sets") for r in rows)
+    if sets >= MIN_MEASURED:
+        return sum(_num(r, "value_sets_overlap") for r in rows) / sets
+    return None
+
+
+def _own_or_pooled(name: str, mode: str, domain: str, base: str | None,
+                   rate: Callable[[list[dict[str, str]]], float | None]) -> float | None:
+    """`rate` of the refinement rows of a base (of mode and table domain), else of both bases pooled."""
+    rows = [r for r in _refinement_rows(name) if r["mode"] == mode and r["domain"] == domain]
+    own = rate([r for r in rows if r["base"] == base]) if base else None
+    return own if own is not None else rate(rows)
+
+
+def conflict_rate(name: str, mode: str, domain: str, base: str | None) -> float:
+    """`p_conflict` of an INTEGRATED cell: its base's row, else both bases' rows pooled, else 0 (rovers: the
+    reference's chats give configurations, not placements)."""
+    rate = _own_or_pooled(name, mode, domain, base, _measured)
+    return rate if rate is not None else 0.0
+
+
+def _omitted(rows: list[dict[str, str]]) -> float | None:
+    plans = sum(_num(r, "hash_plans") for r in rows)
+    return sum(_num(r, "hash_plans_without_values") for r in rows) / plans if plans >= MIN_MEASURED else None
+
+
+def _checked_values(name: str, mode: str, domain: str) -> float | None:
+    """The value lines the reference's reader checked in the chats of both bases (None below MIN_MEASURED)."""
+    values = sum(_num(r, "checked_values") for r in _refinement_rows(name) if r["mode"] == mode and r["domain"] == domain)
+    return values if values >= MIN_MEASURED else None
+
+
+@cache
 def cell(name: str, component: str, mode: str, domain: str, base: str | None = None) -> Cell | None:
     """The fitted cell, or None where the table has no answers of `component` (MODEL, other prompts)."""
     if component not in COMPONENTS:
@@ -217,8 +286,14 @@ def cell(name: str, component: str, mode: str, domain: str, base: str | None = N
     answers = total(f"{component}_answers")
     bad = total("num_samples_in_collision") + total("num_samples_not_stable")
     omit = min(1.0, total("num_no_samples_returned") / answers) if component == "integrated" else 0.0
+    if component == "integrated":  # read from the answers where the chats kept them (the table's is an upper bound)
+        measured = _own_or_pooled(name, mode, where, base, _omitted)
+        omit = measured if measured is not None else omit
+    checked = _checked_values(name, mode, where) if component == "integrated" else None
     if component == "sampling":
         values = answers * CANDIDATES[DomainId.parse(where).family]
+    elif checked is not None:  # INTEGRATED: the value lines the reference checked, counted in its chats
+        values = checked
     else:  # INTEGRATED: one value per answer that gave any, at least as many as the per-value counters flagged
         flagged = bad + total("num_samples_format_failures") + total("num_samples_not_optimistic")
         values = max(answers * (1 - omit), flagged)
@@ -230,6 +305,7 @@ def cell(name: str, component: str, mode: str, domain: str, base: str | None = N
         "p_format": total("num_samples_format_failures") / values if component == "sampling" else 0.0,
         "p_collide": bad / values if component != "pddl" and values else 0.0,
         "p_omit_values": omit,
+        "p_conflict": conflict_rate(name, mode, where, base) if component == "integrated" else 0.0,
     }
     timed = [r for r in rows if r.get(f"{component}_s_per_answer_p50")]
     weight = sum(_num(r, f"{component}_answers") for r in timed)

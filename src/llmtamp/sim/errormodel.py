@@ -11,6 +11,9 @@ A simulated model is named `sim:` plus comma-separated `key=value` settings (or 
 - `p_goal`: the plan stops short of the goal (its last step is dropped);
 - `p_omit_values`: an INTEGRATED answer gives its plan without a values section (the reference's reader left
   such values to the engineered sampler);
+- `p_conflict`: an INTEGRATED answer's placements pass every local check but cannot be refined together: one
+  block's value is another block's (both on one surface), or the spot where another block stands while it is
+  placed (the reference's accepted answers did this, `calibration.py`); drawn only for answers that give values;
 - `p_collide`: a proposed continuous value collides (a placement on another block's spot or over an edge,
   a rover position inside an obstacle);
 - `latency`: seconds each answer takes (a real wait on the server), THINKING answers take `thinking_latency`
@@ -42,7 +45,8 @@ from llmtamp.errors import ConfigError
 from llmtamp.sim import calibration
 from llmtamp.sim.calibration import CALIBRATIONS
 
-PROBABILITIES = ("p_invalid", "p_precondition", "p_refuse", "p_format", "p_collide", "p_goal", "p_omit_values")
+PROBABILITIES = ("p_invalid", "p_precondition", "p_refuse", "p_format", "p_collide", "p_goal", "p_omit_values",
+                 "p_conflict")
 PREFIX = "sim:"
 # (low, high) of each non-probability setting: an answer must stay computable and its wait sleepable
 BOUNDS = {"latency": (0.0, 3600.0), "thinking_factor": (0.0, 100.0), "thinking_latency": (0.0, 100.0),
@@ -58,6 +62,7 @@ class ErrorModel:
     p_collide: float = 0.0
     p_goal: float = 0.0
     p_omit_values: float = 0.0
+    p_conflict: float = 0.0
     latency: float = 0.0
     thinking_factor: float = 0.5
     thinking_latency: float = 2.0
