@@ -63,7 +63,7 @@ _SUPPORTED = re.compile(r"Atom supported\((\S+), (p\d+), (\S+)\)")
 INVALID_ACTIONS = "The plan you provided contains the following invalid actions"
 _FAILED = re.compile(r"following function call did not succeed: `([\w-]+):")
 COLUMNS = ("base", "mode", "domain", "runs", "chats", "answers", "hash_plans", "hash_plans_without_values", "checked_values", "accepted", "accepted_with_values",
-           "conflict", "conflict_onto_placed", "conflict_onto_standing", "conflict_reused_pose",
+           "conflict", "accepted_placing", "conflict_placing", "conflict_onto_placed", "conflict_onto_standing", "conflict_reused_pose",
            "accepted_followed", "accepted_last", "repeated_answer", "value_sets", "value_sets_overlap", "backtracking_chats", "failed_cfree_pose_pose",
            "failed_cfree_approach_pose", "failed_cfree_traj_pose", "failed_inverse_kinematics",
            "failed_plan_base_motion", "failed_sample_other")
@@ -111,8 +111,9 @@ def overlap(a: tuple[float, float, float], b: tuple[float, float, float]) -> boo
     return True
 
 
-def replay(prompt: str, answer: str) -> tuple[bool, set[str]]:
-    """(whether the answer gave a value for a placement it makes, the conflicts its placements meet)."""
+def replay(prompt: str, answer: str) -> tuple[bool, bool, set[str]]:
+    """(whether the answer gave a value for a placement it makes, whether any of its placements could be
+    replayed (a given value or a computed pose), the conflicts its placements meet)."""
     poses = {m.group(1): (float(m.group(2)), float(m.group(3)), 2 * math.atan2(float(m.group(4)), float(m.group(5))))
              for m in _POSE_OBJ.finditer(prompt)}
     at: dict[str, tuple[float, float, float] | None] = {o: poses.get(p) for o, p in _ATPOSE.findall(prompt)}
@@ -123,7 +124,7 @@ def replay(prompt: str, answer: str) -> tuple[bool, set[str]]:
         nums = [float(v) for v in re.split(r"[\s,]+", m.group(4).strip()) if v]
         if len(nums) in (3, 4):
             values[(m.group(1), m.group(2))] = (nums[0], nums[1], nums[-1])
-    gave, conflicts = False, set()
+    gave, placed, conflicts = False, False, set()
     for line in _section(answer, "--Plan--:", "--Poses--:"):
         m = _ACTION.match(line)
         if not m:
@@ -135,7 +136,7 @@ def replay(prompt: str, answer: str) -> tuple[bool, set[str]]:
         where = values.get((pose, body)) if pose.startswith("#") else poses.get(pose)
         if where is None:
             continue
-        gave = gave or pose.startswith("#")
+        gave, placed = gave or pose.startswith("#"), True
         for other, there in at.items():
             if other != body and there is not None and overlap(where, there):
                 conflicts.add("onto_placed" if other in moved else "onto_standing")
@@ -143,7 +144,7 @@ def replay(prompt: str, answer: str) -> tuple[bool, set[str]]:
                     conflicts.add("reused_pose")
         at[body] = where
         moved.add(body)
-    return gave, conflicts
+    return gave, placed, conflicts
 
 
 def value_sets(before: str, after: str) -> list[list[tuple[str, str, tuple[float, float, float]]]]:
@@ -224,7 +225,10 @@ def count(mirror: Path) -> tuple[list[dict[str, object]], str]:
             if key in seen:
                 row["repeated_answer"] += 1
             seen.add(key)
-            gave, conflicts = replay(chat[0][1], answer)
+            gave, placed, conflicts = replay(chat[0][1], answer)
+            if placed:
+                row["accepted_placing"] += 1
+                row["conflict_placing"] += bool(conflicts & {"onto_placed", "onto_standing"})
             if gave:
                 row["accepted_with_values"] += 1
                 if conflicts & {"onto_placed", "onto_standing"}:

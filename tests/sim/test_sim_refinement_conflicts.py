@@ -71,7 +71,9 @@ def _placements(text: str) -> dict[str, tuple[float, float]]:
 
 def test_the_cells_take_the_rate_measured_in_the_chats_and_fall_back_where_the_chats_lack_it():
     row = next(r for r in _rows() if (r["base"], r["mode"], r["domain"]) == ("adaptive", "direct", "packing-3"))
-    measured = int(row["conflict"]) / int(row["accepted_with_values"])
+    measured = int(row["conflict_placing"]) / int(row["accepted_placing"])
+    # the answers that gave the values themselves conflict about as often (a cross-check of the reading)
+    assert abs(int(row["conflict"]) / int(row["accepted_with_values"]) - measured) < 0.1
     c = calibration.cell(NAME, "integrated", "direct", "packing-3", "adaptive")
     assert c is not None and c.rates["p_conflict"] == pytest.approx(measured) and 0.5 < measured < 1
     # THINKING chats kept the thoughts only: the value sets the answers left in the next prompt give the rate

@@ -46,9 +46,10 @@ Table counters -> the sim's answer kinds (errormodel.py), per answer of the comp
   counters flagged (collision, stability, format, not optimistic: their sum), an upper estimate; with
   neither, 0;
 - INTEGRATED `p_conflict` (no table counter: the reference's own checks passed these answers), from
-  `reference_integrated_refinement.csv`: the share of accepted answers with values whose placements overlap
-  another block standing there at that moment (`conflict / accepted_with_values`, read from the DIRECT
-  answers), else, where the chats kept no answers (THINKING), of the value sets the answers left in the next
+  `reference_integrated_refinement.csv`: the share of accepted answers placing blocks whose placements
+  overlap another block standing there at that moment (`conflict_placing / accepted_placing`, read from the
+  DIRECT answers; placements at a value the answer gave or at a pose computed before, often an earlier
+  answer's value: the sim's answers always give fresh values, so every conflict is one of its values), else, where the chats kept no answers (THINKING), of the value sets the answers left in the next
   prompt whose poses overlap (`value_sets_overlap / value_sets`); the cell's base row, else both bases
   pooled, with at least MIN_MEASURED answers or sets; else 0 (rovers, and blocked, where the reader skipped
   the one-line sections nearly all answers gave). The sim draws it once per answer that gives values,
@@ -235,12 +236,12 @@ def _refinement_rows(name: str) -> tuple[dict[str, str], ...]:
 
 
 def _measured(rows: list[dict[str, str]]) -> float | None:
-    """The rows' share of accepted answers with values whose placements conflict: read from the answers where
+    """The rows' share of accepted answers placing blocks whose placements conflict: read from the answers where
     the chats kept them (DIRECT), else from the value sets the answers left in the next prompt (THINKING: the
     reference kept only the model's thoughts); None with fewer than MIN_MEASURED of either."""
-    replayed = sum(_num(r, "accepted_with_values") for r in rows)
+    replayed = sum(_num(r, "accepted_placing") for r in rows)
     if replayed >= MIN_MEASURED:
-        return sum(_num(r, "conflict") for r in rows) / replayed
+        return sum(_num(r, "conflict_placing") for r in rows) / replayed
     sets = sum(_num(r, "value_sets") for r in rows)
     if sets >= MIN_MEASURED:
         return sum(_num(r, "value_sets_overlap") for r in rows) / sets
