@@ -244,9 +244,14 @@ def count(mirror: Path) -> tuple[list[dict[str, object]], str]:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     ap.add_argument("--mirror", type=Path, default=MIRROR, help="bare git mirror of jorge-a-mendez/llm-pddlstream")
-    ap.add_argument("--out", type=Path, default=OUT)
+    ap.add_argument("--out", type=Path, default=OUT, help=f"CSV to write (default: {OUT})")
     args = ap.parse_args(argv)
-    rows, commit = count(args.mirror)
+    try:
+        rows, commit = count(args.mirror)
+    except subprocess.CalledProcessError as exc:
+        print(f"error: {args.mirror} is not a readable git mirror of the reference ({exc.stderr.strip() or exc})",
+              file=sys.stderr)
+        return 2
     with args.out.open("w", newline="", encoding="utf-8") as fh:
         w = csv.DictWriter(fh, fieldnames=COLUMNS, lineterminator="\n")
         w.writeheader()
