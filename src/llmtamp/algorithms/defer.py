@@ -53,7 +53,7 @@ def defer_results(state: RunState, sp: StreamPlan, replan_actions: frozenset[str
     replan_step = min([i + 1 for i, (name, _) in enumerate(sp.action_plan) if name in replan_actions] or [n + 1])
     steps = sp.steps
     if state.task.exogenous:  # PDDLStream: the first step where an exogenous result applies is a replan step too
-        assumed = [f for s in steps for f in _certified(s)]
+        assumed = [f for s in steps for f in s.certified()]
         replan_step = min([replan_step] + [at for at, _ in _first_steps(state, sp.action_plan, assumed) if at > 0])
     if replan_step > n:
         return
@@ -70,7 +70,7 @@ def defer_results(state: RunState, sp: StreamPlan, replan_actions: frozenset[str
     needed_at = dict(sp.uses)
     for i in reversed(range(len(steps))):  # consumers come after their producers
         s = steps[i]
-        at = min((needed_at.get(f, math.inf) for f in _certified(s)), default=math.inf)
+        at = min((needed_at.get(f, math.inf) for f in s.certified()), default=math.inf)
         latest[i] = int(at) if math.isfinite(at) and deferrable(s) else 0
         for d in substitute(s.stream.domain, dict(zip(s.stream.inputs, s.inputs))):
             needed_at[d] = min(latest[i], needed_at.get(d, latest[i]))
@@ -89,10 +89,6 @@ def defer_results(state: RunState, sp: StreamPlan, replan_actions: frozenset[str
                          key=lambda pair: pair[0])
     sp.steps = keep
     state.events.emit("deferred", replan_step=replan_step, results=[f"{at}:{s!r}" for at, s in sp.deferred])
-
-
-def _certified(s: Step) -> list[Fact]:
-    return substitute(s.stream.certified, dict(zip(s.stream.inputs + s.stream.outputs, s.inputs + s.outputs)))
 
 
 def _ancestors(i: int, steps: list[Step], producer: dict[str, int]) -> set[int]:

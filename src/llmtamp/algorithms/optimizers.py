@@ -27,6 +27,8 @@ import dataclasses
 from collections.abc import Iterator
 from typing import TYPE_CHECKING, Any
 
+from llmtamp.algorithms.instances import substitute
+from llmtamp.algorithms.stream_plan import Step
 from llmtamp.errors import ConfigError
 from llmtamp.pddl.model import (
     AddEffect, And, AndEffect, Atom, Axiom, Exists, Formula, FuncTerm, Increase, Not, Param, PredicateDef,
@@ -39,7 +41,6 @@ from llmtamp.streams.procedures import MINIMIZE, answers, batch, ground
 if TYPE_CHECKING:
     from llmtamp.algorithms.facts import FactStore
     from llmtamp.algorithms.run_state import RunState
-    from llmtamp.algorithms.stream_plan import Step
 
 class Cluster:
     """One combined call: its stream (`NAME#k`), the facts it hands the procedure (over `?i`/`?o` parameters),
@@ -223,9 +224,6 @@ def _cost_terms(state: RunState, action_plan: list[tuple[str, tuple[str, ...]]])
 
 
 def _cluster(state: RunState, optimizer: OptimizerDef, members: list[Step], terms: list[tuple]) -> Step:
-    from llmtamp.algorithms.instances import substitute
-    from llmtamp.algorithms.stream_plan import Step
-
     store = state.facts
     outputs = [o for st in members for o in st.outputs]
     param: dict[str, str] = {o: f"?o{k}" for k, o in enumerate(outputs)}
@@ -241,9 +239,11 @@ def _cluster(state: RunState, optimizer: OptimizerDef, members: list[Step], term
     plan_facts: list[tuple] = []
     certifiers: list[int] = []
     domain: list[tuple] = []
+    certified_here: set[tuple] = set()
     for c, st in enumerate(members):
         mapping = dict(zip(st.stream.inputs, st.inputs)) | dict(zip(st.stream.outputs, st.outputs))
-        for f in substitute(st.stream.certified, mapping):
+        for f in st.certified():
+            certified_here.add(f)
             g = (f[0],) + tuple(name_of(a) for a in f[1:])
             if g not in facts:
                 facts.append(g)
@@ -256,8 +256,6 @@ def _cluster(state: RunState, optimizer: OptimizerDef, members: list[Step], term
     for term in terms:
         if term[0] in optimizer.objectives and mine & set(term[1:]):
             facts.append((MINIMIZE, (term[0],) + tuple(name_of(a) for a in term[1:])))
-    certified_here = {f for st in members for f in substitute(
-        st.stream.certified, dict(zip(st.stream.inputs, st.inputs)) | dict(zip(st.stream.outputs, st.outputs)))}
     outside = []
     for f in domain:  # the facts the cluster rests on: its components' domains, less what the cluster certifies
         if f not in certified_here and not (set(f[1:]) & mine):

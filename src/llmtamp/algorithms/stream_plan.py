@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from llmtamp.algorithms.compile import FAILED_PREFIX
-from llmtamp.algorithms.instances import Fact, StreamResult
+from llmtamp.algorithms.instances import Fact, StreamResult, substitute
 from llmtamp.algorithms.objects import is_optimistic_name
 from llmtamp.algorithms.levels import ActiveSet
 from llmtamp.algorithms.run_state import RunState
@@ -40,6 +40,10 @@ class Step:
         # every object the step's evaluation depends on (read on ADAPTIVE's hot path, so computed once)
         object.__setattr__(self, "needs", self.inputs + tuple(a for f in self.fluent_facts for a in f[1:]))
         object.__setattr__(self, "optimistic_needs", tuple(a for a in self.needs if is_optimistic_name(a)))
+
+    def certified(self) -> list[Fact]:
+        """The facts the step certifies, over its own input and output names."""
+        return substitute(self.stream.certified, dict(zip(self.stream.inputs + self.stream.outputs, self.inputs + self.outputs)))
 
     def __repr__(self) -> str:
         outs = f"->({' '.join(self.outputs)})" if self.outputs else ""
