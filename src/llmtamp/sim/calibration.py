@@ -81,8 +81,6 @@ protocol's, not the model's.
 from __future__ import annotations
 
 import csv
-import hashlib
-import json
 import math
 import random
 import re
@@ -95,6 +93,7 @@ from typing import TYPE_CHECKING
 
 from llmtamp.errors import ConfigError
 from llmtamp.identity import DomainId
+from llmtamp.sim.seeding import keyed_random
 
 if TYPE_CHECKING:
     from llmtamp.sim.errormodel import ErrorModel
@@ -340,8 +339,7 @@ def resolve(body: str, component: str, mode: str) -> Cell | None:
 def run_level(seed: int | None, model: str, component: str, mode: str) -> random.Random:
     """The random stream of a run's latency level: one per (seed, bound name, component, mode), so every answer of
     a run shares it and two planners bound to one domain do not (the bound name carries the planner)."""
-    key = json.dumps([seed, model, component, mode])
-    return random.Random(int.from_bytes(hashlib.sha256(key.encode("utf-8")).digest()[:8], "big"))
+    return keyed_random([seed, model, component, mode])
 
 
 def draw(em: ErrorModel, component: str, mode: str, seed: int | None) -> tuple[float, int, int] | None:

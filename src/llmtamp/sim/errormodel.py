@@ -34,8 +34,6 @@ beside it, a repaired conversation (different history) draws fresh numbers, and 
 
 from __future__ import annotations
 
-import hashlib
-import json
 import math
 import random
 from dataclasses import dataclass, fields, replace
@@ -44,6 +42,7 @@ from typing import Any, TypeGuard
 from llmtamp.errors import ConfigError
 from llmtamp.sim import calibration
 from llmtamp.sim.calibration import CALIBRATIONS
+from llmtamp.sim.seeding import keyed_random
 
 PROBABILITIES = ("p_invalid", "p_precondition", "p_refuse", "p_format", "p_collide", "p_goal", "p_omit_values",
                  "p_conflict")
@@ -126,9 +125,7 @@ def is_sim(model: object) -> TypeGuard[str]:
 
 def request_rng(seed: int | None, model: str, messages: list[dict], repeat: int = 0) -> random.Random:
     """The random stream of one answer: a pure function of seed, model name, conversation and repeat."""
-    key: list[Any] = [seed, model, messages] + ([repeat] if repeat else [])
-    body = json.dumps(key, sort_keys=True, ensure_ascii=False)
-    return random.Random(int.from_bytes(hashlib.sha256(body.encode("utf-8")).digest()[:8], "big"))
+    return keyed_random([seed, model, messages] + ([repeat] if repeat else []))
 
 
 def bind(model: str, domain: str, base: str | None = None, planner: str | None = None) -> str:
