@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import re
 
 import pytest
 from llm_responders import FdResponder
@@ -18,6 +19,7 @@ from llmtamp.errors import ProviderError
 from llmtamp.identity import PlannerId
 from llmtamp.llm import ScriptedModel
 from llmtamp.llm_planners.integrated import IntegratedPlanner
+from llmtamp.llm_planners.pddl_planner import PlanCheck
 from llmtamp.llm_planners.sampler import LlmSampler
 from llmtamp.llm_planners.context import FailureCounters
 from llmtamp.records import RunSpec
@@ -131,9 +133,44 @@ def test_integrated_with_colliding_values_never_solves_from_engineered_samples_u
 
 
 def test_integrated_reads_the_reference_poses_format():
-    record = run("adaptive-direct-integrated", "packing-3", fd("packing-3", reference=True))
+    # queue: every value read is counted when bound (under task a later plan may take the task's earlier values)
+    record = run("adaptive-direct-integrated", "packing-3", fd("packing-3", reference=True),
+                 **{"protocol.integrated_substitution": "queue"})
     assert record.outcome == "solved", record.error
     assert record.counters["llm_integrated_values_used"] >= 3 and record.counters["sample_fail_format"] == 0
+
+
+# --- protocol.integrated_substitution ------------------------------------------------------------------------
+def _new_poses_in_second_chat(tmp_path, substitution):
+    """(value lines of the first accepted answer, real poses the second chat's task gained from it)."""
+    record = run("adaptive-direct-integrated", "packing-3", fd("packing-3", reference=True), tmp_path=tmp_path,
+                 **{"protocol.integrated_substitution": substitution})
+    assert record.outcome == "solved", record.error
+    chats = sorted((tmp_path / "transcripts").glob("chat_*.json"))
+    first, second = (json.loads(p.read_text()) for p in chats[:2])
+    given = first["turns"][-1]["text"].split("--Poses--:")[1].strip().splitlines()
+    initial = re.findall(r"Atom atpose\((b\d), (v\d+)\)", second["turns"][0]["user"])
+    poses = re.findall(r"Atom pose\((b\d), (v\d+)\)", second["turns"][0]["user"])
+    return len(given), len(set(poses) - set(initial))
+
+
+def test_task_substitution_makes_every_accepted_value_an_object_at_once(tmp_path):
+    given, new = _new_poses_in_second_chat(tmp_path / "task", "task")
+    assert given >= 3 and new == given  # each value line of the answer is a real pose from then on
+    given, new = _new_poses_in_second_chat(tmp_path / "queue", "queue")
+    assert new < given  # only values the refinement bound became objects
+
+
+@pytest.mark.parametrize("substitution, kept", [("task", None), ("queue", (1.0,))])
+def test_task_substitution_binds_only_the_latest_answers_values(substitution, kept):
+    inst = make_domain("packing-3", 0, "adaptive")
+    protocol = make_settings("paper", {"protocol.integrated_substitution": substitution}).protocol
+    planner = IntegratedPlanner(ScriptedModel([]), FailureCounters(), inst, protocol=protocol)
+    planner.queue.put("sample-pose", ("b1", "plate"), (1.0,))  # left by an earlier answer's failed refinement
+    planner._pending = [("sample-pose", ("b2", "plate"), (2.0,))]
+    planner.accepted(PlanCheck("ok", []))
+    assert planner.queue.pop("sample-pose", ("b1", "plate")) == kept
+    assert planner.queue.pop("sample-pose", ("b2", "plate")) == (2.0,)
 
 
 # --- protocol.refinement_feedback and protocol.culprit_hint ---------------------------------------------------------

@@ -10,7 +10,9 @@ pass wait in a `ProposalQueue` until the engine evaluates their stream instance:
 the engineered streams so that they yield queued proposals first (newest first), so the engine binds the plan's
 '#' objects to the LLM's values; under `protocol.integrated_values = llm_then_engineered` they fall back to the
 engineered sampler when no proposal is queued, under `llm_only` (the reference, which substituted the LLM's
-values into the task) they never do. A '#' value the plan uses but the answer leaves out is a `no_samples`
+values into the task) they never do. Under `protocol.integrated_substitution = task` (the reference) an accepted
+answer's values are objects of the task at once, their facts kept whether or not the refinement reaches them, and
+the queue holds only the latest answer's values; under `queue` a value becomes an object when it is bound. A '#' value the plan uses but the answer leaves out is a `no_samples`
 rejection under `protocol.unlisted_values = reject`; under `engineered` (the reference, whose reader accepted a
 plan without a `--Poses--:` section, or with a one-line one, which it skipped) it stays optimistic and the
 engineered sampler binds it. Values used, rejected and engineered for left-out objects are counted
@@ -32,6 +34,7 @@ from collections import deque
 from collections.abc import Iterator
 from typing import TYPE_CHECKING
 
+from llmtamp.algorithms.instances import StreamResult
 from llmtamp.algorithms.optimistic import named_by, offers
 from llmtamp.domains.base import DomainInstance, LlmSamplerSpec
 from llmtamp.llm.types import ChatModel, Reply
@@ -53,7 +56,6 @@ from llmtamp.settings.protocol import ProtocolSettings
 from llmtamp.streams.adapters import StreamFn, from_callable, from_list_gen_fn
 
 if TYPE_CHECKING:
-    from llmtamp.algorithms.instances import StreamResult
     from llmtamp.llm_planners.components import LlmProblem
 
 log = logging.getLogger(__name__)
@@ -80,6 +82,9 @@ class ProposalQueue:
 
     def __len__(self) -> int:
         return sum(len(q) for q in self._items.values())
+
+    def clear(self) -> None:
+        self._items.clear()
 
 
 def proposal_streams(domain: DomainInstance | LlmProblem, queue: ProposalQueue, planner: IntegratedPlanner) -> dict[str, StreamFn]:
@@ -407,11 +412,29 @@ class IntegratedPlanner(LlmTaskPlanner):
         failures.append((reason, f"{label}: {verdict.reason.replace('_', ' ')}: {verdict.message}"))
 
     def accepted(self, check: PlanCheck) -> None:
+        if self.protocol.integrated_substitution == "task":
+            self.queue.clear()  # the reference's plans bind their own answer's values, never an earlier answer's
+            self._substitute()
         for stream, inputs, outputs in self._pending:
             self.queue.put(stream, inputs, outputs)
         self.unlisted |= self._pending_unlisted
         self._pending = []
         self._pending_unlisted = set()
+
+
+    def _substitute(self) -> None:
+        """Make the accepted values objects of the task now (protocol.integrated_substitution = task): their
+        sampler's certified facts hold from here on, as initial facts (complexity 0, no achiever), whether or not
+        the refinement reaches them, as the reference's `replace_optimistic_objects` and the Pose/Supported
+        evaluations it added to the store (plan_streams.py:1880-1935, refinement.py:222-224)."""
+        if self.state is None:
+            return
+        facts, table = self.state.facts, self.state.table
+        for stream, inputs, outputs in self._pending:
+            inst = facts.instance(self.state.task.streams[stream], inputs)
+            value = StreamResult(inst, tuple(table.name(v) for v in outputs), False)
+            for fact in value.certified():
+                facts.add_real_fact(fact, 0, None)
 
 
 def read_values(text: str) -> tuple[list[tuple[tuple[str, ...], tuple[float, ...]]], list[str], bool]:

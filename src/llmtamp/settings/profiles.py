@@ -38,6 +38,7 @@ PAPER: dict[str, Any] = {
     "protocol.task_rendering": "atoms",  # Atom pred(v8, v9) facts, a Conjunction goal (get_llm_prompts_from_pddl)
     "protocol.answer_format": "reference",
     "protocol.integrated_values": "llm_only",
+    "protocol.integrated_substitution": "task",  # values become facts at acceptance (replace_optimistic_objects)
     "protocol.unlisted_values": "engineered",  # a '#' pose the answer leaves out stays optimistic (plan_streams.py)
     "protocol.refinement_feedback": "bilevel",
     "protocol.repeat_refinement_failure": True,  # error_str_backtracking stays until replaced (focused.py)

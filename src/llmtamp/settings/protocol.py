@@ -42,6 +42,17 @@ class IntegratedValues(StrEnum):
     LLM_THEN_ENGINEERED = "llm_then_engineered"  # the LLM's values first, then the engineered sampler
 
 
+class IntegratedSubstitution(StrEnum):
+    """When an accepted INTEGRATED answer's values become objects of the task, and which plans they bind."""
+
+    # the reference: at acceptance every checked value is substituted into the task, its sampler's certified
+    # facts hold from then on (kept when the plan fails to refine), and only this answer's plan binds them
+    TASK = "task"
+    # ours: checked values wait in a queue and become objects when the engine evaluates their stream instance;
+    # one the refinement did not reach binds that instance in a later plan
+    QUEUE = "queue"
+
+
 class UnlistedValues(StrEnum):
     """What an INTEGRATED plan's '#' values that the answer gives no value for mean."""
 
@@ -119,6 +130,7 @@ class ProtocolSettings:
     answer_format: AnswerFormat = AnswerFormat.LLMTAMP
     integrated_values: IntegratedValues = IntegratedValues.LLM_THEN_ENGINEERED
     unlisted_values: UnlistedValues = UnlistedValues.REJECT  # INTEGRATED values the answer leaves out
+    integrated_substitution: IntegratedSubstitution = IntegratedSubstitution.QUEUE  # when values join the task
     refinement_feedback: RefinementFeedback = RefinementFeedback.ALL
     repeat_refinement_failure: bool = False  # the latest refinement failure opens every later chat (reference)
     culprit_hint: bool = True  # refinement feedback adds "first move the objects that are in the way"
