@@ -44,6 +44,7 @@ _TARGET = re.compile(r"Target point: \(([-\d.]+), ([-\d.]+)(?:, [-\d.]+)?\)(?: \
 class Answer:
     text: str
     thoughts: str = ""
+    component: str = "other"  # what the prompt asked of the model (`component`), set by `respond`
 
 
 def component(system: str) -> str:
@@ -72,12 +73,15 @@ def respond(model: str, mode: str, seed: int | None, messages: list[dict], plann
     em = calibrated(ErrorModel.parse(model), kind, mode)
     rates = em.rates(mode)
     if kind == "model":
-        return _model_answer(users[0], rates, rng)
-    if kind in ("pddl", "integrated"):
-        return _plan_answer(kind, system, users, rates, rng, em, mode, planners)
-    if kind == "sampling":
-        return _sampler_answer(system, users, rates, rng)
-    return Answer("I can only answer planning, sampling and modelling prompts.")
+        answer = _model_answer(users[0], rates, rng)
+    elif kind in ("pddl", "integrated"):
+        answer = _plan_answer(kind, system, users, rates, rng, em, mode, planners)
+    elif kind == "sampling":
+        answer = _sampler_answer(system, users, rates, rng)
+    else:
+        answer = Answer("I can only answer planning, sampling and modelling prompts.")
+    answer.component = kind
+    return answer
 
 
 # ---- PDDL and INTEGRATED ------------------------------------------------------------------------------------

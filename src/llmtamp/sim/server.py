@@ -36,7 +36,7 @@ from typing import Any
 from llmtamp.errors import ConfigError
 from llmtamp.planners.pool import PlannerPool
 from llmtamp.sim import calibration, tokens
-from llmtamp.sim.answer import component, respond
+from llmtamp.sim.answer import respond
 from llmtamp.sim.errormodel import ErrorModel, is_sim
 
 log = logging.getLogger(__name__)
@@ -110,7 +110,7 @@ def complete(body: Any, planners: PlannerPool) -> dict:
         text = text[: len(text) * keep // max(output, 1)]
         output, finish = tokens.count(text), "length"
     delay = em.delay(mode)
-    drawn = calibration.draw(em, component("\n".join(m["content"] for m in messages if m["role"] == "system")), mode, seed)
+    drawn = calibration.draw(em, answer.component, mode, seed)
     if drawn is not None:  # a calibrated model: its latency and token counts per answer, not the text's
         delay, output, thinking = drawn
         if limit is not None and thinking + output > limit:
