@@ -131,11 +131,9 @@ def finish(state: RunState, plan: StreamPlan, mapping: dict[str, str]) -> Candid
     if any(not state.facts.is_real(a) and a not in waiting for _, args in real_plan for a in args):
         state.events.emit("unbound_plan", plan=[f"({n} {' '.join(a)})" for n, a in real_plan])
         return None
-    deferred = [(at, StreamAction(s.stream.name, tuple(mapping.get(a, a) for a in s.inputs), s.outputs))
-                for at, s in plan.deferred]
-    assumed = [f for (_, s), (_, a) in zip(plan.deferred, deferred)
-               for f in substitute(s.stream.certified, dict(zip(s.stream.inputs + s.stream.outputs,
-                                                                a.inputs + a.outputs)))]
+    bound = [(at, s.bound(mapping)) for at, s in plan.deferred]
+    deferred = [(at, StreamAction(s.stream.name, s.inputs, s.outputs)) for at, s in bound]
+    assumed = [f for _, s in bound for f in s.certified()]
     result = state.validate(real_plan, assumed=assumed)
     if not result.valid:
         state.events.emit("invalid_bound_plan", reason=result.message)

@@ -7,7 +7,7 @@ the failed-test facts that must stay false (negated tests to run on the values t
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from llmtamp.algorithms.compile import FAILED_PREFIX
 from llmtamp.algorithms.instances import Fact, StreamResult, substitute
@@ -40,6 +40,10 @@ class Step:
         # every object the step's evaluation depends on (read on ADAPTIVE's hot path, so computed once)
         object.__setattr__(self, "needs", self.inputs + tuple(a for f in self.fluent_facts for a in f[1:]))
         object.__setattr__(self, "optimistic_needs", tuple(a for a in self.needs if is_optimistic_name(a)))
+
+    def bound(self, mapping: dict[str, str]) -> Step:
+        """The step with its inputs under `mapping` (a binding); its outputs keep their names."""
+        return replace(self, inputs=tuple(mapping.get(a, a) for a in self.inputs))
 
     def certified(self) -> list[Fact]:
         """The facts the step certifies, over its own input and output names."""
