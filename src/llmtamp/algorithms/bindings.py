@@ -16,7 +16,7 @@ class Skeleton:
     plan: StreamPlan
     index: int  # creation order
     cost: float
-    affected: list[set[int]] = field(default_factory=list)  # step -> later steps that use its outputs
+    affected: list[set[int]] = field(default_factory=list)  # step -> later steps that depend on its outputs
     prebound: int = 0  # leading steps the plan was found with (reachieve): the first dive starts below them
     # PDDLStream's binding complexity (see Binding.complexity): per step, the largest complexity of the real
     # facts its domain needs, and the earlier steps whose results it needs (set by `rest_on`)
@@ -28,15 +28,22 @@ class Skeleton:
         while self.prebound < len(steps) and steps[self.prebound].planned:
             self.prebound += 1
         producer = {o: i for i, s in enumerate(steps) for o in s.outputs}
-        users: list[set[int]] = [set() for _ in steps]
+        users: list[set[int]] = [set() for _ in steps]  # step -> later steps with it among their inputs
+        readers: list[set[int]] = [set() for _ in steps]  # ... or among the objects of their fluent facts
         for j, s in enumerate(steps):
             for a in s.inputs:
                 if a in producer:
                     users[producer[a]].add(j)
+            for a in s.needs:
+                if a in producer:
+                    readers[producer[a]].add(j)
+        # A fluent step depends on the outputs its state's facts name (a motion fails where an earlier
+        # placement blocks it): a failure there makes that placement worth resampling, as in the reference,
+        # whose compute_affected_downstream reads every input object of an instance, fluent facts included.
         self.affected = [set() for _ in steps]
         for i in reversed(range(len(steps))):
             acc = {i}
-            for j in users[i]:
+            for j in readers[i]:
                 acc |= self.affected[j]
             self.affected[i] = acc
         self.incoming = [sorted(j for j in range(i) if i in users[j]) for i in range(len(steps))]
