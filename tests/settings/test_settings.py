@@ -88,3 +88,14 @@ def test_every_key_is_listed_with_its_values():
     keys = known_keys()
     assert "llm.cache_mode (one of off, record, replay, auto)" in keys
     assert "engine.search_sample_ratio (a number or inf)" in keys
+
+
+def test_lazily_resolved_hints_are_those_of_get_type_hints():
+    import typing
+
+    from llmtamp.settings import SECTIONS, _hints
+
+    full = {f"{name}.{k}": v for name, section in SECTIONS.items() for k, v in typing.get_type_hints(section).items()}
+    hints = _hints()
+    assert list(hints) == list(full) and len(hints) == len(full)
+    assert all(hints[key] == full[key] for key in full)

@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import sys
 import typing
-from collections.abc import Mapping
-from types import MappingProxyType
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -73,15 +73,49 @@ def known_keys() -> list[str]:
     return [f"{key} ({describe(hint)})" for key, hint in _hints().items()]
 
 
+class _Hints(Mapping[str, Any]):
+    """Dotted key -> type hint, each resolved on first use. The keys come from the sections' fields; a hint is
+    its field's annotation evaluated in its section's module, as typing.get_type_hints does for all of them,
+    which cost a process's first solve with keyword overrides 3-7 ms (54 annotations) where it converts one or
+    two."""
+
+    def __init__(self) -> None:
+        self._fields = {f"{name}.{f.name}": (section, f.name)
+                        for name, section in SECTIONS.items() for f in dataclasses.fields(section)}
+        self._resolved: dict[str, Any] = {}
+
+    def __getitem__(self, key: str) -> Any:
+        hint = self._resolved.get(key, _UNRESOLVED)
+        if hint is _UNRESOLVED:
+            section, fname = self._fields[key]
+            hint = self._resolved[key] = typing.get_type_hints(
+                _Annotation(section.__annotations__[fname]), vars(sys.modules[section.__module__]))["value"]
+        return hint
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._fields)
+
+    def __len__(self) -> int:
+        return len(self._fields)
+
+    def __contains__(self, key: object) -> bool:
+        return key in self._fields
+
+
+_UNRESOLVED = object()
+
+
+class _Annotation:
+    """One annotation for typing.get_type_hints to evaluate, as it would on the section's class."""
+
+    def __init__(self, annotation: Any) -> None:
+        self.__annotations__ = {"value": annotation}
+
+
 @functools.cache
 def _hints() -> Mapping[str, Any]:
-    """Dotted key -> type hint. Cached: SECTIONS is constant, and resolving the hints (typing.get_type_hints
-    compiles every annotation string) cost a solve with keyword overrides ~7 ms, most of a small solve's setup."""
-    return MappingProxyType({
-        f"{name}.{fname}": hint
-        for name, section in SECTIONS.items()
-        for fname, hint in typing.get_type_hints(section).items()
-    })
+    """The settings' type hints by dotted key (SECTIONS is constant: one mapping per process)."""
+    return _Hints()
 
 
 def resolve_keys(values: Mapping[str, Any]) -> dict[str, Any]:
