@@ -151,7 +151,7 @@ def _unified_planning_cost(domain_file: str, problem_file: str, plan_text: str) 
 
 def _ground_task_size(translator, domain_path: Path, problem_path: Path, sas: Path) -> dict[str, int]:
     status, message = translator.translate(domain_path, problem_path, sas, 60)
-    assert status == "ok", message
+    assert status in ("ok", "unsolvable"), message  # unsolvable: the translator proved it, and wrote its SAS task
     lines = sas.read_text().split("\n")
     ranges = [int(lines[i + 3]) for i, line in enumerate(lines) if line == "begin_variable"]
     return {

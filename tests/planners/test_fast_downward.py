@@ -352,3 +352,30 @@ def test_the_call_dir_of_a_process_killed_mid_call_is_swept_at_the_next_start(tm
         assert not call_dir.exists() and other.exists()
     finally:
         os.close(held)
+
+
+
+_SWITCH = """(define (domain switch) (:requirements :strips :conditional-effects :negative-preconditions)
+  (:predicates (on ?x) (off ?x) (linked ?x ?y) (match) (spare) (lit ?x))
+  (:action flip :parameters (?x ?y) :precondition (and (on ?x) (linked ?x ?y) (off ?y))
+    :effect (and (on ?y) (not (off ?y)) (not (on ?x)) (off ?x)))
+  (:action light :parameters (?x) :precondition (match)
+    :effect (and (lit ?x) (when (not (spare)) (not (match))))))"""
+
+
+def test_a_task_the_translator_proves_unsolvable_skips_the_search(planner):
+    from llmtamp.pddl import parse_domain
+
+    domain = parse_domain(_SWITCH)
+    # b is linked to nothing: the goal is not even relaxed reachable, which the translator proves
+    unreachable = parse_problem("(define (problem p) (:domain switch) (:objects a b c) "
+                                "(:init (on a) (off b) (off c) (linked a c)) (:goal (on b)))", domain)
+    result = planner.solve(domain, unreachable, time_limit=30)
+    assert (result.outcome, result.plan, result.search_s) == ("unsolvable", None, 0.0)
+    assert "no relaxed solution" in result.message.lower()
+    # relaxed reachable, and no invariant rules it out (the match goes out under a condition), but one match
+    # lights one thing: the search proves it
+    one_match = parse_problem("(define (problem p) (:domain switch) (:objects a b) (:init (match)) "
+                              "(:goal (and (lit a) (lit b))))", domain)
+    result = planner.solve(domain, one_match, time_limit=30)
+    assert result.outcome == "unsolvable" and result.search_s > 0, result

@@ -68,7 +68,9 @@ class TranslatorWorker:
         limit_memory(self.proc, self.memory_limit_mb)
 
     def translate(self, domain_path: Path, problem_path: Path, sas_path: Path, timeout: float) -> tuple[str, str]:
-        """Returns (status, message): status in ok | timeout | error | out_of_memory."""
+        """Returns (status, message): status in ok | unsolvable | timeout | error | out_of_memory; unsolvable:
+        the translator proved it (PDDLStream too plans no further on a task its instantiation finds relaxed
+        unreachable), and the SAS file it wrote is a trivially unsolvable task."""
         self.start()
         assert self.proc and self.proc.stdin and self.proc.stdout
         request = {"domain": str(domain_path), "problem": str(problem_path), "sas": str(sas_path)}
@@ -95,6 +97,8 @@ class TranslatorWorker:
             return outcome, f"translator process died (exit {code}, memory limit {self.memory_limit_mb} MB)"
         reply = json.loads(line)
         if reply["ok"]:
+            if reply.get("unsolvable"):  # the translator proved it (no relaxed solution): no search needed
+                return "unsolvable", f"the translator proved the task unsolvable: {reply['unsolvable']}"
             return "ok", ""
         if reply["error"] == "out_of_memory":
             return "out_of_memory", "translator ran out of memory"
