@@ -33,7 +33,7 @@ class Grounder:
             (tmp / "domain.pddl").write_text(write_domain(domain))
             (tmp / "problem.pddl").write_text(write_problem(problem))
             status, message = self._worker.translate(tmp / "domain.pddl", tmp / "problem.pddl", tmp / "output.sas", timeout)
-            if status != "ok":
+            if status not in ("ok", "unsolvable"):  # unsolvable: proved by the translator, its SAS task is written
                 return status, [message] if message else []
             ops = ground_operators((tmp / "output.sas").read_text())
             return "ok", sorted({"(" + " ".join(op.split()) + ")" for op in ops})
