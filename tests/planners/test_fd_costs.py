@@ -152,3 +152,50 @@ def test_forall_guard_looks_through_nested_conjunctions():
     forall = [p for p in fd_domain.actions[0].precondition.parts if isinstance(p, Forall)]
     assert len(forall) == 1
     assert [str(g) for g in forall[0].body.cond.parts[:2]] == ["(kin ?b ?p)", "(holding ?b)"]
+
+
+ROADMAP_DOMAIN = """
+(define (domain roadmap)
+  (:requirements :strips :action-costs)
+  (:predicates (Link ?a ?b) (At ?a) (Fuel ?a))
+  (:functions (Gap ?a ?b) (Refill ?a) (total-cost))
+  (:action go
+    :parameters (?a ?b)
+    :precondition (and (At ?a) (Link ?a ?b))
+    :effect (and (At ?b) (not (At ?a)) (increase (total-cost) (Gap ?a ?b))))
+  (:action refill
+    :parameters (?a)
+    :precondition (At ?a)
+    :effect (and (Fuel ?a) (increase (total-cost) (Refill ?a)))))
+"""
+
+ROADMAP_PROBLEM = """
+(define (problem p) (:domain roadmap)
+  (:objects a b c)
+  (:init (At a) (Link a b) (Link b c)
+         (= (Gap a b) 1) (= (Gap b c) 2) (= (Gap a c) 0.5) (= (Gap c a) 3)
+         (= (Refill a) 1) (= (Refill b) 1) (= (Refill c) 1) (= (total-cost) 0))
+  (:goal (and (At c) (Fuel c)))
+  (:metric minimize (total-cost)))
+"""
+
+
+def test_fd_task_leaves_out_the_costs_no_ground_action_can_read():
+    """(Gap a c) and (Gap c a) belong to no (Link ..) of the init, so no ground `go` reads them; the cost scale
+    (0.5 among the values) is chosen with them, and every (Refill ..) stays: `refill` has no static atom over ?a."""
+    from llmtamp.pddl import NumericFact, parse_domain
+
+    domain = parse_domain(ROADMAP_DOMAIN)
+    problem = parse_problem(ROADMAP_PROBLEM, domain)
+    _, fd_problem, scale = fd_task(domain, problem)
+    costs = {(f.term.name,) + f.term.args: f.value for f in fd_problem.init if isinstance(f, NumericFact)}
+    assert scale == 1000
+    assert costs == {("gap", "a", "b"): 1000, ("gap", "b", "c"): 2000, ("refill", "a"): 1000,
+                     ("refill", "b"): 1000, ("refill", "c"): 1000, ("total-cost",): 0}
+    fd = FastDownwardPlanner()
+    try:
+        result = fd.solve(domain, problem, time_limit=30)
+        assert result.outcome == "solved" and result.cost == 4.0
+        assert validate_plan(domain, problem, result.plan).cost == 4.0
+    finally:
+        fd.close()

@@ -32,11 +32,14 @@ from llmtamp.algorithms.instances import StreamInstance, StreamResult
 from llmtamp.algorithms.optimizers import combine_optimizers
 from llmtamp.algorithms.stream_plan import PlanNotSupported, Step, extract_stream_plan, order_stream_plan
 from llmtamp.errors import ConfigError, PlanningError
+from llmtamp.pddl.costs import task_size
 
 # WORK_UNITS: the search/sample balance is kept in deterministic work units (roughly milliseconds of this
 # machine) instead of wall-clock seconds, so the same seed gives the same samples, plans and counters however
 # loaded the machine is. A planner call costs PLAN_UNITS plus one unit per FACTS_PER_UNIT facts of its task
-# (Fast Downward's translation is about linear in the task); a stream call costs CALL_UNITS, plus
+# (Fast Downward's translation is about linear in the task; the costs no ground action reads are not counted,
+# pddl/costs.py task_size, as FD is not given them: a roadmap's Distance per pair of confs had made ADAPTIVE on
+# PDDLStream's motion sample 4x for planning it never did); a stream call costs CALL_UNITS, plus
 # INSTANCE_UNITS for every stream instance its new facts create (a new pose pairs with every pose so far, so
 # instantiation grows quadratically with samples and soon dominates cheap stream calls); popping a binding
 # without a call costs BOOKKEEPING_UNITS.
@@ -86,7 +89,8 @@ class SkeletonQueue:
             child = Binding(skeleton, b.depth + 1, {**b.mapping, **dict(zip(step.outputs, step.outputs))},
                             attempts=b.attempts, parent=b, history=b.history + (results[0].call_index,))
             b.children.append(child)
-            self.standby.append(b)
+            if not b.exhausted():  # (a real test's one result: nothing to draw again, nothing to wait for)
+                self.standby.append(b)
             b = child
         if b.done:
             cand = finish(self.state, skeleton.plan, b.mapping)
@@ -126,7 +130,8 @@ class SkeletonQueue:
                 return None  # cannot happen in dependency order; drop defensively
             inst = b.instance = state.facts.instance_for(step, b.mapping)
         if b.visits and (not b.worth_resampling() or (not resample_planned and b.depth < b.skeleton.prebound)):
-            self.standby.append(b)
+            if not b.exhausted():  # one that can draw nothing new is dropped: it kept a finished run queued
+                self.standby.append(b)
             return None
         b.visits += 1
         b.flagged = False
@@ -269,7 +274,8 @@ def solve_adaptive(
         active = active_set(state.facts, limit)
         problem = state.build_problem(active.complexity)
         result = state.plan(problem, active=active)
-        search_units = state.stats.search_time_s if wall_clock else search_units + PLAN_UNITS + len(problem.init) / FACTS_PER_UNIT
+        search_units = (state.stats.search_time_s if wall_clock else
+                        search_units + PLAN_UNITS + task_size(state.facts.domain, problem) / FACTS_PER_UNIT)
         state.events.emit("iteration", iteration=state.stats.iterations, complexity=limit, skeletons=len(queue.skeletons), queue=len(queue))
         if result.outcome == "error":
             raise PlanningError(f"task planner failed: {result.message}")

@@ -52,7 +52,7 @@ class FactStore:
     def __init__(self, task: Task, table: ObjectTable, *, clock: Clock, stats: Stats, events: EventLog,
                  progress: Callable[[Stats], None] | None = None, max_effort: float = math.inf,
                  uses_effort: bool = False, retract_stale: bool = True, optimistic_objects: str = "unique",
-                 unit_efforts: bool = False):
+                 unit_efforts: bool = False, eager_tests: bool = False):
         if optimistic_objects not in OPTIMISTIC_OBJECTS:
             raise ConfigError(f"engine.optimistic_objects: unknown value {optimistic_objects!r} "
                               f"(expected one of {', '.join(OPTIMISTIC_OBJECTS)})")
@@ -96,6 +96,9 @@ class FactStore:
         # engine.retract_stale: optimistic facts whose every achiever is disabled or enumerated (or rests on such
         # a fact) are kept out of the joins until an achiever is live again (`retract_stale`)
         self.retract_stale = retract_stale
+        # engine.eager_tests: a test whose inputs are all real is called when a limit reaches it (`expand`) instead
+        # of being assumed true in the optimistic task, as StreamInfo(eager=True) makes it for the streams it names
+        self.eager_tests = eager_tests
         self.retracted: dict[Fact, None] = {}  # a dict: joined again in a reproducible order
         self.opt_achievers: dict[Fact, list[StreamResult]] = {}
         self.opt_dependents: dict[Fact, list[StreamResult]] = {}  # optimistic fact -> results resting on it
@@ -329,7 +332,8 @@ class FactStore:
             info = self.task.info.get(s.name)
             effort = self.task.effort[s.name]
             real_inputs = all(self.is_real(a) for a in inst.inputs)
-            if ((info is not None and info.eager) or effort == math.inf) and real_inputs:
+            eager = (info is not None and info.eager) or (self.eager_tests and s.is_test and not s.fluents)
+            if (eager or effort == math.inf) and real_inputs:
                 self.call(inst)
                 continue
             if effort >= self.max_effort:

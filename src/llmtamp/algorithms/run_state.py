@@ -59,7 +59,7 @@ class RunState:
                  events: EventLog | None = None, stream_overrides: dict[str, Any] | None = None,
                  progress: Callable[[Stats], None] | None = None):
         """`engine` gives the settings the run itself reads (unit_costs, unit_efforts, max_effort,
-        effort_weight, retract_stale, optimistic_objects, exogenous_steps); the algorithm's own are passed to the algorithm (registry.py)."""
+        effort_weight, retract_stale, optimistic_objects, exogenous_steps, eager_tests); the algorithm's own are passed to the algorithm (registry.py)."""
         engine = engine or EngineSettings()
         self.clock = Clock(max_time)
         self.progress = progress
@@ -74,7 +74,7 @@ class RunState:
             self.task, self.table, clock=self.clock, stats=self.stats, events=self.events, progress=progress,
             max_effort=engine.max_effort, uses_effort=engine.max_effort < math.inf or engine.effort_weight is not None,
             retract_stale=engine.retract_stale, optimistic_objects=str(engine.optimistic_objects),
-            unit_efforts=engine.unit_efforts)
+            unit_efforts=engine.unit_efforts, eager_tests=engine.eager_tests)
 
     # ---- tasks and planner calls ------------------------------------------------------------------------------
     def build_problem(self, facts: Iterable[Fact], real_only: bool = False) -> Problem:

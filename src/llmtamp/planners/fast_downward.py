@@ -45,6 +45,7 @@ from llmtamp.pddl.model import (
     NumericFact,
     Problem,
 )
+from llmtamp.pddl.costs import usable_cost_facts
 from llmtamp.pddl.semantics import free_vars
 from llmtamp.pddl.walk import conjuncts, effect_leaves, map_effect
 from llmtamp.pddl.writer import write_domain, write_problem
@@ -192,8 +193,10 @@ def fd_task(domain: Domain, problem: Problem, cost_scale: int | None = None) -> 
         return e if isinstance(e.value, FuncTerm) else Increase(e.target, _scaled(e.value, scale))
 
     actions = tuple(dataclasses.replace(a, effect=map_effect(a.effect, increase=scale_increase)) for a in domain.actions)
+    usable = usable_cost_facts(domain, problem)
     scaled: tuple[Any, ...] = tuple(
         NumericFact(f.term, _scaled(f.value, scale)) if isinstance(f, NumericFact) else f for f in problem.init
+        if not isinstance(f, NumericFact) or usable(f.term)
     )
     return dataclasses.replace(domain, actions=actions), dataclasses.replace(problem, init=scaled), scale
 

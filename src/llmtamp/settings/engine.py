@@ -43,8 +43,8 @@ class EngineSettings:
     max_complexity, reachieve, complexity_pass, give_up),
     bilevel (max_step_calls, initial_complexity, reenable_disabled), focused and incremental (max_complexity);
     adaptive, bilevel and focused (stream_order, and through the optimistic task unit_efforts, max_effort,
-    effort_weight); adaptive and focused (replan_actions); all of them (unit_costs, success_cost, retract_stale,
-    optimistic_objects, exogenous_steps)."""
+    effort_weight, eager_tests); adaptive and focused (replan_actions); all of them (unit_costs, success_cost,
+    retract_stale, optimistic_objects, exogenous_steps)."""
 
     # ADAPTIVE: search time granted per unit of sampling time (packing-5, 8 seeds: 1 -> 20 s mean, 2 -> 9.3 s,
     # 4 -> 6.5 s; benchmarks/RESULTS.md)
@@ -104,6 +104,12 @@ class EngineSettings:
     # hold (PDDLStream's first_from_stream), so the plan names the evaluations that depend on its states; false:
     # the plan's actions only (llmtamp before issue 26)
     exogenous_steps: bool = True
+    # ADAPTIVE, BILEVEL, FOCUSED: a test (a stream without outputs, not fluent, not negated) whose inputs are all
+    # real is called when the complexity limit reaches it, as StreamInfo(eager=True) makes PDDLStream do for the
+    # streams it names, so the optimistic task holds its real outcome; false: it is assumed to hold until a plan
+    # uses it (PDDLStream's default, paper). PDDLStream's motion: a connect per pair of confs, 1-2% true, each plan
+    # through untested ones failing on its first (benchmarks/RESULTS.md, "motion")
+    eager_tests: bool = True
 
     def __post_init__(self) -> None:
         require(self.search_sample_ratio >= 0, "engine.search_sample_ratio", "must be >= 0 (0: greedy dives only)")
