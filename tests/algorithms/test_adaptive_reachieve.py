@@ -4,9 +4,7 @@ A problem of ours, shaped like PDDLStream's cashpoint: one sampler without input
 needs two different numbers summing to at least 13. The first plan uses the sampler's one optimistic number
 twice and can never pass; later plans can only pick among the numbers drawn so far, and the k-th number lies at
 complexity k. Without reachieve a passing pair (6 and 7 at the earliest) needs the complexity limit to reach
-it, pair by pair; with it, the skeleton planned with two small numbers draws other numbers for them. The test
-stays optimistic on real numbers (engine.eager_tests off, PDDLStream's default): called at once, it would keep
-every failing pair out of the plans, and no skeleton would rest on two small numbers.
+it, pair by pair; with it, the skeleton planned with two small numbers draws other numbers for them.
 """
 
 from __future__ import annotations
@@ -56,8 +54,7 @@ def make_problem() -> PDDLStreamProblem:
 
 @pytest.mark.parametrize("reachieve", [True, False])
 def test_a_skeleton_draws_other_values_for_the_samples_it_was_planned_with(reachieve):
-    s = solve(make_problem(), algorithm="adaptive", max_time=60, max_complexity=4, reachieve=reachieve,
-              eager_tests=False)
+    s = solve(make_problem(), algorithm="adaptive", max_time=60, max_complexity=4, reachieve=reachieve)
     if reachieve:
         assert s.solved
         (_, (x,)), (_, (x2, y)), (_, (x3, y2)) = s.plan
@@ -69,8 +66,8 @@ def test_a_skeleton_draws_other_values_for_the_samples_it_was_planned_with(reach
 
 
 def test_reachieve_solves_without_a_complexity_cap_in_fewer_planner_calls():
-    on = solve(make_problem(), algorithm="adaptive", max_time=60, reachieve=True, eager_tests=False)
-    off = solve(make_problem(), algorithm="adaptive", max_time=60, reachieve=False, eager_tests=False)
+    on = solve(make_problem(), algorithm="adaptive", max_time=60, reachieve=True)
+    off = solve(make_problem(), algorithm="adaptive", max_time=60, reachieve=False)
     assert on.solved and off.solved
     assert on.stats["planner_calls"] < off.stats["planner_calls"]
 

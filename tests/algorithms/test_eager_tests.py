@@ -9,6 +9,7 @@ kept proposing plans through links that fail, a planning call per failed link (F
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import random
 import re
@@ -18,6 +19,7 @@ import pytest
 from llmtamp import solve
 from llmtamp.algorithms.api import PDDLStreamProblem
 from llmtamp.settings import RunSettings, make_settings
+from llmtamp.examples import blocksworld
 from llmtamp.streams import from_gen_fn, from_test
 
 DOMAIN = """
@@ -59,6 +61,10 @@ def make_problem() -> PDDLStreamProblem:
     return PDDLStreamProblem(DOMAIN, STREAMS, stream_map, init, ("Reached", "goal"))
 
 
+def _offline(*args):
+    raise RuntimeError("sensor offline")
+
+
 def check(plan) -> None:
     """A valid walk: from 0, every step at most REACH, ending in the goal zone."""
     at = 0.0
@@ -89,6 +95,15 @@ def test_eager_tests_keep_failing_links_out_of_the_plans(algorithm, tmp_path):
         assert runs[True][0] * 2 < runs[False][0]
 
 
-def test_paper_profile_keeps_tests_optimistic():
+def test_both_profiles_keep_tests_optimistic_as_pddlstream():
     assert make_settings("paper").engine.eager_tests is False
-    assert RunSettings().engine.eager_tests is True
+    assert RunSettings().engine.eager_tests is False
+
+
+def test_adaptive_gives_up_when_only_bindings_of_called_tests_are_queued():
+    """A plan resting on a real test's result binds it as planned (reachieve); that binding waited in standby
+    although its test can give nothing more, so when the sampler after it failed the run never gave up."""
+    problem = blocksworld.make_problem(2)
+    problem = dataclasses.replace(problem, stream_map={**problem.stream_map, "find-spot": from_gen_fn(_offline)})
+    s = solve(problem, algorithm="adaptive", max_time=30, eager_tests=True)
+    assert s.reason == "gave_up" and s.stats["planner_calls"] < 10

@@ -68,7 +68,11 @@ class SkeletonQueue:
         self.sample_units = 0.0
 
     def __len__(self) -> int:
-        return len(self.heap) + len(self.standby)  # standby bindings can still be resampled later
+        """The bindings that can still draw a value (standby ones too: they can be resampled later). One that
+        took every result of an enumerated instance (a real test bound as planned) is left out: counted, it kept
+        a run whose space was exhausted from giving up."""
+        return (sum(1 for _, _, b in self.heap if not b.exhausted())
+                + sum(1 for b in self.standby if not b.exhausted()))
 
     def push(self, b: Binding) -> None:
         priority = (b.visits + b.attempts, b.skeleton.prebound - b.depth, b.skeleton.index)
@@ -89,8 +93,7 @@ class SkeletonQueue:
             child = Binding(skeleton, b.depth + 1, {**b.mapping, **dict(zip(step.outputs, step.outputs))},
                             attempts=b.attempts, parent=b, history=b.history + (results[0].call_index,))
             b.children.append(child)
-            if not b.exhausted():  # (a real test's one result: nothing to draw again, nothing to wait for)
-                self.standby.append(b)
+            self.standby.append(b)
             b = child
         if b.done:
             cand = finish(self.state, skeleton.plan, b.mapping)
@@ -130,8 +133,7 @@ class SkeletonQueue:
                 return None  # cannot happen in dependency order; drop defensively
             inst = b.instance = state.facts.instance_for(step, b.mapping)
         if b.visits and (not b.worth_resampling() or (not resample_planned and b.depth < b.skeleton.prebound)):
-            if not b.exhausted():  # one that can draw nothing new is dropped: it kept a finished run queued
-                self.standby.append(b)
+            self.standby.append(b)
             return None
         b.visits += 1
         b.flagged = False

@@ -91,10 +91,10 @@ class Binding:
         return results[self.calls].call_index if self.calls < len(results) else inst.num_calls
 
     def exhausted(self) -> bool:
-        """Whether this binding has taken every result its step's instance will ever give (an enumerated
-        instance: a test, a finite sampler)."""
+        """Whether this binding was visited and has taken every result its step's instance will ever give (an
+        enumerated instance: a test, a finite sampler). A visit can still flag its ancestors (`report_failure`)."""
         inst = self.instance
-        return inst is not None and inst.enumerated and self.calls >= len(inst.all_results())
+        return self.visits > 0 and inst is not None and inst.enumerated and self.calls >= len(inst.all_results())
 
     def worth_resampling(self) -> bool:
         """Only if something below it failed at a step that depends on this step's outputs.

@@ -107,9 +107,10 @@ class EngineSettings:
     # ADAPTIVE, BILEVEL, FOCUSED: a test (a stream without outputs, not fluent, not negated) whose inputs are all
     # real is called when the complexity limit reaches it, as StreamInfo(eager=True) makes PDDLStream do for the
     # streams it names, so the optimistic task holds its real outcome; false: it is assumed to hold until a plan
-    # uses it (PDDLStream's default, paper). PDDLStream's motion: a connect per pair of confs, 1-2% true, each plan
-    # through untested ones failing on its first (benchmarks/RESULTS.md, "motion")
-    eager_tests: bool = True
+    # uses it (PDDLStream's default, both profiles). PDDLStream's motion (a connect per pair of confs, 1-2% true):
+    # FOCUSED and ADAPTIVE solve it only with it; continuous_tamp/dual's ADAPTIVE needs it off (its skeletons
+    # rest on untested cfree tests that reachieve resamples): benchmarks/RESULTS.md, "motion"
+    eager_tests: bool = False
 
     def __post_init__(self) -> None:
         require(self.search_sample_ratio >= 0, "engine.search_sample_ratio", "must be >= 0 (0: greedy dives only)")

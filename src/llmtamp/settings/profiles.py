@@ -29,9 +29,6 @@ PAPER: dict[str, Any] = {
     # StreamInfo's default opt_gen_fn PartialInputs(unique=False): one shared '#o<k>' per stream output, refined
     # per plan (language/stream.py: PartialInputs, StreamInstance.next_optimistic; algorithms/refinement.py)
     "engine.optimistic_objects": "pddlstream",
-    # a test on real inputs is assumed true until a plan uses it, unless its StreamInfo says eager (focused.py's
-    # eager_externals: info.eager only)
-    "engine.eager_tests": False,
     # the LLM solver returns FAILED (plan_streams.py:1837), INFEASIBLE once instantiation is exhausted (refinement.py:223)
     "protocol.llm_failure": "exhausted",
     "protocol.never_give_up": True,
