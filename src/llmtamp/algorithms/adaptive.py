@@ -32,11 +32,14 @@ from llmtamp.algorithms.instances import StreamInstance, StreamResult
 from llmtamp.algorithms.optimizers import combine_optimizers
 from llmtamp.algorithms.stream_plan import PlanNotSupported, Step, extract_stream_plan, order_stream_plan
 from llmtamp.errors import ConfigError, PlanningError
+from llmtamp.pddl.costs import task_size
 
 # WORK_UNITS: the search/sample balance is kept in deterministic work units (roughly milliseconds of this
 # machine) instead of wall-clock seconds, so the same seed gives the same samples, plans and counters however
 # loaded the machine is. A planner call costs PLAN_UNITS plus one unit per FACTS_PER_UNIT facts of its task
-# (Fast Downward's translation is about linear in the task); a stream call costs CALL_UNITS, plus
+# (Fast Downward's translation is about linear in the task; the costs no ground action reads are not counted,
+# pddl/costs.py task_size, as FD is not given them: a roadmap's Distance per pair of confs had made ADAPTIVE on
+# PDDLStream's motion sample 4x for planning it never did); a stream call costs CALL_UNITS, plus
 # INSTANCE_UNITS for every stream instance its new facts create (a new pose pairs with every pose so far, so
 # instantiation grows quadratically with samples and soon dominates cheap stream calls); popping a binding
 # without a call costs BOOKKEEPING_UNITS.
@@ -65,7 +68,11 @@ class SkeletonQueue:
         self.sample_units = 0.0
 
     def __len__(self) -> int:
-        return len(self.heap) + len(self.standby)  # standby bindings can still be resampled later
+        """The bindings that can still draw a value (standby ones too: they can be resampled later). One that
+        took every result of an enumerated instance (a real test bound as planned) is left out: counted, it kept
+        a run whose space was exhausted from giving up."""
+        return (sum(1 for _, _, b in self.heap if not b.exhausted())
+                + sum(1 for b in self.standby if not b.exhausted()))
 
     def push(self, b: Binding) -> None:
         priority = (b.visits + b.attempts, b.skeleton.prebound - b.depth, b.skeleton.index)
@@ -269,7 +276,8 @@ def solve_adaptive(
         active = active_set(state.facts, limit)
         problem = state.build_problem(active.complexity)
         result = state.plan(problem, active=active)
-        search_units = state.stats.search_time_s if wall_clock else search_units + PLAN_UNITS + len(problem.init) / FACTS_PER_UNIT
+        search_units = (state.stats.search_time_s if wall_clock else
+                        search_units + PLAN_UNITS + task_size(state.facts.domain, problem) / FACTS_PER_UNIT)
         state.events.emit("iteration", iteration=state.stats.iterations, complexity=limit, skeletons=len(queue.skeletons), queue=len(queue))
         if result.outcome == "error":
             raise PlanningError(f"task planner failed: {result.message}")
