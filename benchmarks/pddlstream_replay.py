@@ -33,7 +33,7 @@ from __future__ import annotations
 import itertools
 import time
 from collections import defaultdict
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -158,30 +158,33 @@ class _Facts:
 
 
 def _join(atoms, inputs: tuple, facts: _Facts, objects: set[str], seed: dict[str, str] | None = None,
-          since: dict[str, int] | None = None) -> list[dict[str, str]]:
+          since: dict[str, int] | None = None, on_time: Callable[[], None] = lambda: None) -> list[dict[str, str]]:
     """Bindings of `inputs` extending `seed` under which every atom of `atoms` is among `facts` (inputs no atom
     mentions range over `objects`). With `since` (a `_Facts.mark`), only the bindings that use a fact added after
-    it: the k-th atom matches a new fact, the atoms before it old ones (semi-naive evaluation)."""
+    it: the k-th atom matches a new fact, the atoms before it old ones (semi-naive evaluation). `on_time` is called
+    between atoms (it raises past the replay's time bound)."""
     atoms = list(atoms)
     free = [i for i in inputs if not any(i in a.args for a in atoms) and i not in (seed or {})]
     start = [dict(seed or {})]
     if since is None or free:
-        found = _match(atoms, facts, start, [(0, None)] * len(atoms))
+        found = _match(atoms, facts, start, [(0, None)] * len(atoms), on_time)
     else:
         found = []
         for k in range(len(atoms)):
             cuts = [since.get(a.pred, 0) for a in atoms]
             found += _match(atoms, facts, start, [(0, c) if j < k else (c, None) if j == k else (0, None)
-                                                  for j, c in enumerate(cuts)])
+                                                  for j, c in enumerate(cuts)], on_time)
     for i in free:
         found = [{**b, i: o} for b in found for o in sorted(objects)]
     return found
 
 
-def _match(atoms, facts: _Facts, bindings: list[dict[str, str]], ranges) -> list[dict[str, str]]:
+def _match(atoms, facts: _Facts, bindings: list[dict[str, str]], ranges,
+           on_time: Callable[[], None] = lambda: None) -> list[dict[str, str]]:
     """`bindings` extended atom by atom; atom j matches the facts of its predicate in the index range ranges[j]
     (an atom whose arguments are all bound, over the whole range, is a set lookup)."""
     for atom, (lo, hi) in zip(atoms, ranges):
+        on_time()
         if lo == 0 and hi is None:
             bound = [b for b in bindings if all(not a.startswith("?") or a in b for a in atom.args)]
             if len(bound) == len(bindings):
@@ -304,11 +307,11 @@ def replay(problem: Any, plan: list, certificate: list[tuple], deadline: float |
         objects |= {o for f in static for o in f[1:]}
         mark = static.mark()
         for s in tests:
-            for b in _join(s.domain, s.inputs, static, objects, since=since):
+            for b in _join(s.domain, s.inputs, static, objects, since=since, on_time=on_time):
+                on_time()  # per binding: on a roadmap most are decided already, and they are millions
                 combo = tuple(b[i] for i in s.inputs)
                 if (s.name, combo) in decided:
                     continue
-                on_time()
                 decided.add((s.name, combo))
                 if s.kind == "rule":
                     ok = True

@@ -154,3 +154,21 @@ def test_a_stream_step_with_a_fluent_domain_is_made_in_its_state():
     assert r.valid, r.message
     early = replay(_exo_problem(), [*made, ("scan", ("a",)), ("raise", ("a", "G", "T"))], [])
     assert not early.valid and "plan step 1: the domain of stream grasp does not hold" in early.message
+
+
+def test_a_large_test_join_checks_the_time_bound_between_its_atoms():
+    # a roadmap's connect test joins every pair of confs: the bound must be consulted inside the join, not only
+    # once per undecided binding (ADAPTIVE's motion certificates ran 129-346 s past a 60 s bound)
+    from pddlstream_replay import Atom, _Facts, _join  # noqa: PLC0415
+
+    facts = _Facts(("conf", f"q{i}") for i in range(300))
+    calls = []
+
+    def bound() -> None:
+        calls.append(1)
+        if len(calls) > 1:
+            raise ReplayUnsupported("the replay ran past its time bound")
+
+    with pytest.raises(ReplayUnsupported, match="time bound"):
+        _join([Atom("conf", ("?a",)), Atom("conf", ("?b",))], ("?a", "?b"), facts, set(), on_time=bound)
+    assert len(_join([Atom("conf", ("?a",)), Atom("conf", ("?b",))], ("?a", "?b"), facts, set())) == 300 * 300
