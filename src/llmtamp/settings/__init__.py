@@ -85,11 +85,12 @@ class _Hints(Mapping[str, Any]):
         self._resolved: dict[str, Any] = {}
 
     def __getitem__(self, key: str) -> Any:
-        if key not in self._resolved:
+        hint = self._resolved.get(key, _UNRESOLVED)
+        if hint is _UNRESOLVED:
             section, fname = self._fields[key]
-            self._resolved[key] = typing.get_type_hints(
+            hint = self._resolved[key] = typing.get_type_hints(
                 _Annotation(section.__annotations__[fname]), vars(sys.modules[section.__module__]))["value"]
-        return self._resolved[key]
+        return hint
 
     def __iter__(self) -> Iterator[str]:
         return iter(self._fields)
@@ -99,6 +100,9 @@ class _Hints(Mapping[str, Any]):
 
     def __contains__(self, key: object) -> bool:
         return key in self._fields
+
+
+_UNRESOLVED = object()
 
 
 class _Annotation:
