@@ -23,10 +23,15 @@ from pathlib import Path
 from typing import Any, Callable
 
 # at module level, so the harness's forkserver preloads them and a run's scene costs milliseconds, not the
-# ~1 s of imports (the planning clock and the limit start after the scene, inside the harness's grace)
+# ~1 s of imports (the planning clock and the limit start after the scene, inside the harness's grace); the
+# algorithms and LLM planners too (~0.1 s a run otherwise; the models' SDKs: `llm.models.preload_modules`)
+import llmtamp.algorithms.registry  # noqa: F401
 import llmtamp.domains.blocked  # noqa: F401
 import llmtamp.domains.packing  # noqa: F401
 import llmtamp.domains.rovers  # noqa: F401
+import llmtamp.llm_planners.integrated  # noqa: F401
+import llmtamp.llm_planners.pddl_planner  # noqa: F401
+import llmtamp.llm_planners.sampler  # noqa: F401
 from llmtamp import outcomes, timebase
 from llmtamp.algorithms.api import solve
 from llmtamp.algorithms.instrumentation import Stats

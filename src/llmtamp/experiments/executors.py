@@ -11,7 +11,7 @@ driver, which alone writes the store.
 from __future__ import annotations
 
 import logging
-from typing import Iterable, Iterator, Protocol
+from typing import Iterable, Iterator, Protocol, Sequence
 
 from llmtamp.errors import ConfigError
 from llmtamp.experiments.isolation import Supervisor, run_one
@@ -31,10 +31,10 @@ class Executor(Protocol):
 
 
 class LocalExecutor:
-    """Run processes on this machine, `workers` at a time."""
+    """Run processes on this machine, `workers` at a time; `preload`: modules their forkserver imports once."""
 
-    def __init__(self, run_fn: str, workers: int = 1, grace_s: float = 1.0):
-        self.supervisor = Supervisor(run_fn, workers, grace_s)
+    def __init__(self, run_fn: str, workers: int = 1, grace_s: float = 1.0, preload: Sequence[str] = ()):
+        self.supervisor = Supervisor(run_fn, workers, grace_s, preload=preload)
         self.failures: list[tuple[RunSpec, str]] = []
 
     def run(self, specs: Iterable[RunSpec]) -> Iterator[RunRecord]:
@@ -44,13 +44,15 @@ class LocalExecutor:
 class DaskExecutor:
     """Runs as Dask tasks; `scheduler` is an address like tcp://host:8786, or None for a LocalCluster."""
 
-    def __init__(self, run_fn: str, workers: int = 1, grace_s: float = 1.0, scheduler: str | None = None):
+    def __init__(self, run_fn: str, workers: int = 1, grace_s: float = 1.0, scheduler: str | None = None,
+                 preload: Sequence[str] = ()):
         try:
             import distributed  # noqa: F401
         except ImportError as exc:
             raise ConfigError("executor 'dask' needs dask[distributed] installed") from exc
         Supervisor(run_fn, workers, grace_s)  # validates run_fn and workers here, not on the cluster
         self.run_fn, self.workers, self.grace_s, self.scheduler = run_fn, workers, grace_s, scheduler
+        self.preload = list(preload)
         self.failures: list[tuple[RunSpec, str]] = []
 
     def run(self, specs: Iterable[RunSpec]) -> Iterator[RunRecord]:
@@ -73,7 +75,7 @@ class DaskExecutor:
                 client = Client(cluster)
         try:
             futures = {
-                client.submit(run_one, spec, self.run_fn, self.grace_s, key=f"llmtamp-run-{spec.run_id}",
+                client.submit(run_one, spec, self.run_fn, self.grace_s, self.preload, key=f"llmtamp-run-{spec.run_id}",
                               pure=False, retries=1): spec
                 for spec in specs
             }
@@ -90,11 +92,12 @@ class DaskExecutor:
                 cluster.close()
 
 
-def make_executor(name: str, run_fn: str, workers: int, grace_s: float, scheduler: str | None = None) -> Executor:
+def make_executor(name: str, run_fn: str, workers: int, grace_s: float, scheduler: str | None = None,
+                  preload: Sequence[str] = ()) -> Executor:
     if name == "local":
         if scheduler:
             raise ConfigError("--scheduler needs --executor dask")
-        return LocalExecutor(run_fn, workers, grace_s)
+        return LocalExecutor(run_fn, workers, grace_s, preload)
     if name == "dask":
-        return DaskExecutor(run_fn, workers, grace_s, scheduler)
+        return DaskExecutor(run_fn, workers, grace_s, scheduler, preload)
     raise ConfigError(f"executor {name!r}: expected one of {', '.join(EXECUTORS)}")

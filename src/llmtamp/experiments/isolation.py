@@ -34,7 +34,7 @@ import traceback
 from dataclasses import dataclass, replace
 from multiprocessing.connection import Connection, wait
 from pathlib import Path
-from typing import Any, Iterable, Iterator
+from typing import Any, Iterable, Iterator, Sequence
 
 from llmtamp import outcomes, version
 from llmtamp.errors import ConfigError
@@ -65,7 +65,8 @@ class _Child:
 class Supervisor:
     """Runs RunSpecs in fresh child processes, at most `slots` at a time, each under hard limits."""
 
-    def __init__(self, run_fn: str, slots: int = 1, grace_s: float = 1.0, start_method: str = "forkserver"):
+    def __init__(self, run_fn: str, slots: int = 1, grace_s: float = 1.0, start_method: str = "forkserver",
+                 preload: Sequence[str] = ()):
         resolve_run_fn(run_fn)  # fail fast, in the caller, on a bad path
         if slots < 1:
             raise ConfigError(f"workers: expected a positive integer, got {slots!r}")
@@ -76,7 +77,9 @@ class Supervisor:
         self.grace_s = grace_s
         self.ctx: Any = multiprocessing.get_context(start_method)  # typeshed's BaseContext lacks Process
         if start_method == "forkserver":
-            self.ctx.set_forkserver_preload([__name__, run_fn.partition(":")[0]])
+            # `preload`: what the runs import on top (their models' SDKs, `llm.models.preload_modules`); the
+            # forkserver skips a module that does not import, and the run then reports the failure itself
+            self.ctx.set_forkserver_preload([__name__, run_fn.partition(":")[0], *preload])
             # Run processes inherit the forkserver's string-hash seed; fix it (unless the user chose one)
             # so set and dict orders, and with them the runs, repeat from one sweep to the next.
             os.environ.setdefault("PYTHONHASHSEED", "0")
@@ -182,9 +185,9 @@ class Supervisor:
         child.conn.close()
 
 
-def run_one(spec: RunSpec, run_fn: str, grace_s: float = 1.0) -> RunRecord:
+def run_one(spec: RunSpec, run_fn: str, grace_s: float = 1.0, preload: Sequence[str] = ()) -> RunRecord:
     """Run a single spec isolated and return its record (the task function of distributed executors)."""
-    return next(iter(Supervisor(run_fn, 1, grace_s).run([spec])))
+    return next(iter(Supervisor(run_fn, 1, grace_s, preload=preload).run([spec])))
 
 
 def _with_logged_llm_calls(record: RunRecord, spec: RunSpec) -> RunRecord:

@@ -103,13 +103,15 @@ def run_sweep(
     Before any run, the built-in run function's models and domains are checked (`check_runnable`).
     `retry_errors` first removes the stored rows of this sweep's runs whose outcome is `error`, so they run again.
     """
+    from llmtamp.llm.models import preload_modules
     from llmtamp.sim.launch import sweep_servers
 
     if spec.run_fn in BUILT_IN_RUN_FNS:
         check_runnable(spec)
     runs = plan_runs(spec, db)
     keys = {r.key() for r in runs}
-    ex = make_executor(executor, spec.run_fn, workers or spec.workers, spec.grace_s, scheduler)
+    ex = make_executor(executor, spec.run_fn, workers or spec.workers, spec.grace_s, scheduler,
+                       preload_modules(r.model for r in runs))
     with _sole_writer(Path(db)), ResultsStore(db) as store:
         stored = store.records()  # the one read: this driver is the store's only writer from here on
         _refuse_changed_runs(runs, stored, db)

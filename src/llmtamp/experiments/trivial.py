@@ -2,7 +2,7 @@
 
 They live in the package, not in tests/, because run processes must import them by
 "module:function" path. `trivial` measures pure harness overhead. `hasher` shows the string-hash
-seed and `quota_taker` draws on the shared token quota. The rest misbehave on purpose, so tests
+seed, `preloaded` what the forkserver imported, and `quota_taker` draws on the shared token quota. The rest misbehave on purpose, so tests
 can check that the harness contains them: `sleeper` ignores its time limit, `failing` raises,
 `crashing` dies from a signal, `spawner` leaves a helper process behind, `hog` allocates until the
 memory limit stops it.
@@ -32,6 +32,13 @@ def trivial(spec: RunSpec) -> RunRecord:
 def hasher(spec: RunSpec) -> RunRecord:
     """Report the string-hash seed in effect: the 'plan' is hash() of a fixed string."""
     return RunRecord(outcome="solved", plan_json=json.dumps([str(hash("llmtamp"))]))
+
+
+def preloaded(spec: RunSpec) -> RunRecord:
+    """Report which of options['modules'] the run process had imported before it started (the forkserver's)."""
+    import sys
+
+    return RunRecord(outcome="solved", plan_json=json.dumps([m for m in spec.options["modules"] if m in sys.modules]))
 
 
 def quota_taker(spec: RunSpec) -> RunRecord:

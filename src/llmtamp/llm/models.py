@@ -13,7 +13,7 @@ error model, a missing API key, a missing model or script file), so a command ca
 from __future__ import annotations
 
 import inspect
-from typing import Any, Callable
+from typing import Any, Callable, Iterable
 
 from llmtamp import timebase
 from llmtamp.errors import ConfigError, did_you_mean
@@ -28,6 +28,33 @@ EXAMPLE = "gemini:gemini-2.5-flash"
 # a bare model name (no provider) that says its provider: "gpt-4o" -> "did you mean openai:gpt-4o?"
 _GUESS = (("gpt", "openai"), ("o1", "openai"), ("o3", "openai"), ("o4", "openai"), ("gemini", "gemini"),
           ("smollm", "local"))
+
+
+# What opening a provider's model imports: its SDK (seconds: `openai` alone is ~1-2 s) and our backend module. A
+# sweep's forkserver imports these once (`preload_modules`), so its run processes inherit them instead of paying
+# the import run by run; `sim:` models talk to their simulator through the openai backend.
+_OPENAI = ("openai", "llmtamp.llm.openai_chat", "llmtamp.llm.bounded_http")
+_PRELOAD = {
+    "openai": _OPENAI,
+    "sim": _OPENAI + ("llmtamp.sim.launch",),
+    "gemini": ("google.genai", "llmtamp.llm.gemini_chat", "llmtamp.llm.bounded_http"),
+    "local": ("llmtamp.llm.local",),  # not llama_cpp: a broken build raises more than ImportError, which would
+                                      # stop the forkserver (it skips only ImportError); it imports in 0.2 s
+    "scripted": ("llmtamp.llm.scripted",),
+}
+
+
+def preload_modules(specs: Iterable[str]) -> list[str]:
+    """The modules the runs of these model specs import when they open their model (see `_PRELOAD`), in a fixed
+    order; "none" and malformed specs add nothing (the runs report those themselves)."""
+    out: list[str] = []
+    for spec in sorted(set(specs)):
+        try:
+            provider, _ = parse_spec(spec)
+        except ConfigError:
+            continue
+        out += [m for m in _PRELOAD[provider] if m not in out]
+    return out
 
 
 def parse_spec(spec: str) -> tuple[str, str]:
