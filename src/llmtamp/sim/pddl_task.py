@@ -28,6 +28,8 @@ _REQUIREMENTS = (
 _COST = re.compile(r"\(\s*increase\s+\(\s*total-cost\s*\)\s+(?:\([^()]*\)|[-0-9.eE]+)\s*\)", re.IGNORECASE)
 _HEADER = re.compile(r"^\s*([A-Za-z][^:()]{0,80}?)\s*(?:\([^)]*\))?\s*:\s*$")
 _CONNECTIVES = {"and", "or", "not", "imply", "exists", "forall", "when", "="}
+# a flat atom whose words the s-expression reader would split the same way (single spaces, no '?' ';' '"')
+_FLAT = re.compile(r'\((?:[^\s()?;"]+ )*[^\s()?;"]+\)')
 
 
 class PromptError(LlmTampError):
@@ -139,6 +141,12 @@ def _atoms(node: SExpr, out: dict[str, int]) -> None:
 def _declared_predicates(forms: list[str]) -> str:
     arity: dict[str, int] = {}
     for form in forms:
+        if _FLAT.fullmatch(form) and form.isprintable():  # a fact: read without the reader (~1,000 a task)
+            words = form[1:-1].split(" ")
+            head = words[0].lower()
+            if head not in _CONNECTIVES and not head.startswith(":") and head not in ("increase", "total-cost"):
+                arity[head] = len(words) - 1
+            continue
         for node in read_sexprs(form, "prompt"):
             if isinstance(node, SList) and node and str(node[0]).lower() == ":action":
                 for i, item in enumerate(node):

@@ -9,7 +9,7 @@ from __future__ import annotations
 import atexit
 import os
 import threading
-from functools import cache
+from functools import cache, lru_cache
 from typing import Any
 
 from llmtamp.llm.types import estimate_tokens
@@ -40,7 +40,9 @@ def _vocab() -> Any:
         return None
 
 
+@lru_cache(maxsize=1024)
 def count(text: str) -> int:
+    """Cached: every turn of a chat sends its earlier messages again (a task prompt can be 60 KB)."""
     vocab = _vocab()
     if vocab is None or not text:
         return estimate_tokens(len(text))
