@@ -72,7 +72,7 @@ def defer_results(state: RunState, sp: StreamPlan, replan_actions: frozenset[str
         s = steps[i]
         at = min((needed_at.get(f, math.inf) for f in s.certified()), default=math.inf)
         latest[i] = int(at) if math.isfinite(at) and deferrable(s) else 0
-        for d in substitute(s.stream.domain, dict(zip(s.stream.inputs, s.inputs))):
+        for d in s.domain_facts():
             needed_at[d] = min(latest[i], needed_at.get(d, latest[i]))
 
     producer = {o: i for i, s in enumerate(steps) for o in s.outputs}

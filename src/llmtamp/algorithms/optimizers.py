@@ -27,7 +27,6 @@ import dataclasses
 from collections.abc import Iterator
 from typing import TYPE_CHECKING, Any
 
-from llmtamp.algorithms.instances import substitute
 from llmtamp.algorithms.stream_plan import Step
 from llmtamp.errors import ConfigError
 from llmtamp.pddl.model import (
@@ -241,7 +240,6 @@ def _cluster(state: RunState, optimizer: OptimizerDef, members: list[Step], term
     domain: list[tuple] = []
     certified_here: set[tuple] = set()
     for c, st in enumerate(members):
-        mapping = dict(zip(st.stream.inputs, st.inputs)) | dict(zip(st.stream.outputs, st.outputs))
         for f in st.certified():
             certified_here.add(f)
             g = (f[0],) + tuple(name_of(a) for a in f[1:])
@@ -249,8 +247,7 @@ def _cluster(state: RunState, optimizer: OptimizerDef, members: list[Step], term
                 facts.append(g)
                 plan_facts.append(f)
                 certifiers.append(c)
-        for f in substitute(st.stream.domain, mapping):
-            domain.append(f)
+        domain += st.domain_facts()
     n_certified = len(facts)
     mine = set(outputs)
     for term in terms:

@@ -49,6 +49,10 @@ class Step:
         """The facts the step certifies, over its own input and output names."""
         return substitute(self.stream.certified, dict(zip(self.stream.inputs + self.stream.outputs, self.inputs + self.outputs)))
 
+    def domain_facts(self) -> list[Fact]:
+        """The facts the step's stream needs, over its own input names."""
+        return substitute(self.stream.domain, dict(zip(self.stream.inputs, self.inputs)))
+
     def __repr__(self) -> str:
         outs = f"->({' '.join(self.outputs)})" if self.outputs else ""
         return f"{self.stream.name}({' '.join(self.inputs)}){outs}"

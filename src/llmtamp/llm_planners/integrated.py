@@ -421,7 +421,6 @@ class IntegratedPlanner(LlmTaskPlanner):
         self._pending = []
         self._pending_unlisted = set()
 
-
     def _substitute(self) -> None:
         """Make the accepted values objects of the task now (protocol.integrated_substitution = task): their
         sampler's certified facts hold from here on, as initial facts (complexity 0, no achiever), whether or not

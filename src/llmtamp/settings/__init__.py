@@ -85,12 +85,11 @@ class _Hints(Mapping[str, Any]):
         self._resolved: dict[str, Any] = {}
 
     def __getitem__(self, key: str) -> Any:
-        hint = self._resolved.get(key, _UNRESOLVED)
-        if hint is _UNRESOLVED:
+        if key not in self._resolved:
             section, fname = self._fields[key]
-            hint = self._resolved[key] = typing.get_type_hints(
+            self._resolved[key] = typing.get_type_hints(
                 _Annotation(section.__annotations__[fname]), vars(sys.modules[section.__module__]))["value"]
-        return hint
+        return self._resolved[key]
 
     def __iter__(self) -> Iterator[str]:
         return iter(self._fields)
@@ -100,9 +99,6 @@ class _Hints(Mapping[str, Any]):
 
     def __contains__(self, key: object) -> bool:
         return key in self._fields
-
-
-_UNRESOLVED = object()
 
 
 class _Annotation:
