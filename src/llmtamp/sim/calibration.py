@@ -169,6 +169,7 @@ def _rows(name: str) -> tuple[dict[str, str], ...]:
     return tuple(csv.DictReader(text.splitlines()))
 
 
+@cache  # asked on every request (ErrorModel.parse checks the name)
 def table_domain(name: str, domain: str) -> str:
     """The table's domain that answers for `domain`: itself, else the nearest size of its family."""
     did = DomainId.parse(domain)

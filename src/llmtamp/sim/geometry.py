@@ -142,24 +142,32 @@ def _read_reference(text: str, scene: Scene) -> None:
 
 # ---- pick and place ---------------------------------------------------------------------------------------
 def _slots(scene: Scene, block: str, surface: str) -> list[tuple[float, float]]:
-    cx, cy, hx, hy = scene.surfaces[surface]
-    sx, sy = scene.blocks[block][:2]
+    """The block's candidate positions on the surface, farthest-first; the same for every request of a run."""
+    area, extents = scene.surfaces[surface], scene.blocks[block][:2]
+    return list(_slots_of(area, extents, scene.finger_reach, tuple(scene.obstacles)))
+
+
+@lru_cache(maxsize=256)  # a run asks for the same few (block, surface) pairs every answer: O(n^2) each
+def _slots_of(area: tuple[float, float, float, float], extents: tuple[float, float], finger_reach: float,
+              obstacles: tuple[Box, ...]) -> tuple[tuple[float, float], ...]:
+    cx, cy, hx, hy = area
+    sx, sy = extents
     half = max(sx, sy) / 2
-    spacing = max(2 * half, scene.finger_reach + half) + 0.015
+    spacing = max(2 * half, finger_reach + half) + 0.015
     margin = 0.005
     axes = []
     for c, h in ((cx, hx), (cy, hy)):
         lo, hi = c - h + half + margin, c + h - half - margin
         if hi < lo:
-            return []
+            return ()
         n = 2 * int((hi - lo) // spacing) + 1  # the spaced rows plus the rows between them (a quincunx)
         axes.append([c] if n == 1 else list(np.linspace(lo, hi, n)))
     free = []
     for x in axes[0]:
         for y in axes[1]:
-            if all(float(b.distance(np.array(x), np.array(y))) > half + 0.01 for b in scene.obstacles):
+            if all(float(b.distance(np.array(x), np.array(y))) > half + 0.01 for b in obstacles):
                 free.append((float(x), float(y)))
-    return _spread(free)
+    return tuple(_spread(free))
 
 
 def _spread(points: list[tuple[float, float]]) -> list[tuple[float, float]]:

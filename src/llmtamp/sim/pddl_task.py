@@ -98,6 +98,9 @@ def line_forms(lines: list[str]) -> list[str]:
     out = []
     for line in lines:
         s = atom_form(line).split(";", 1)[0].strip()
+        if s.startswith("(") and s.endswith(")") and s.count("(") == 1 and s.count(")") == 1:
+            out.append(s)  # one flat form, as most lines are (a fact): what the scan below would find
+            continue
         depth, begin = 0, None
         for i, c in enumerate(s):
             if c == "(":
