@@ -14,6 +14,7 @@ import re
 import pytest
 from llm_responders import FdResponder
 
+from llmtamp.algorithms.instances import StreamInstance
 from llmtamp.domains import make_domain
 from llmtamp.errors import ProviderError
 from llmtamp.identity import PlannerId
@@ -25,6 +26,7 @@ from llmtamp.llm_planners.context import FailureCounters
 from llmtamp.records import RunSpec
 from llmtamp.runs import execute
 from llmtamp.settings import make_settings
+from llmtamp.streams.definitions import StreamDef
 
 REFUSAL = "The goal cannot be reached with these action instances."
 
@@ -167,7 +169,8 @@ def test_task_substitution_binds_only_the_latest_answers_values(substitution, ke
     protocol = make_settings("paper", {"protocol.integrated_substitution": substitution}).protocol
     planner = IntegratedPlanner(ScriptedModel([]), FailureCounters(), inst, protocol=protocol)
     planner.queue.put("sample-pose", ("b1", "plate"), (1.0,))  # left by an earlier answer's failed refinement
-    planner._pending = [("sample-pose", ("b2", "plate"), (2.0,))]
+    sample_pose = StreamDef("sample-pose", "stream", ("?o", "?r"), (), ("?p",))
+    planner._pending = [(StreamInstance(sample_pose, ("b2", "plate")), (2.0,))]
     planner.accepted(PlanCheck("ok", []))
     assert planner.queue.pop("sample-pose", ("b1", "plate")) == kept
     assert planner.queue.pop("sample-pose", ("b2", "plate")) == (2.0,)

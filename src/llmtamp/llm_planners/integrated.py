@@ -34,7 +34,7 @@ from collections import deque
 from collections.abc import Iterator
 from typing import TYPE_CHECKING
 
-from llmtamp.algorithms.instances import StreamResult
+from llmtamp.algorithms.instances import StreamInstance, StreamResult
 from llmtamp.algorithms.optimistic import named_by, offers
 from llmtamp.domains.base import DomainInstance, LlmSamplerSpec
 from llmtamp.llm.types import ChatModel, Reply
@@ -165,7 +165,7 @@ class IntegratedPlanner(LlmTaskPlanner):
         self.instance = domain
         self.specs: dict[str, LlmSamplerSpec] = dict(domain.llm_samplers)
         self.queue = ProposalQueue()
-        self._pending: list[tuple[str, tuple[str, ...], tuple]] = []
+        self._pending: list[tuple[StreamInstance, tuple]] = []  # accepted values: (their instance, outputs)
         self._pending_unlisted: set[tuple[str, tuple[str, ...]]] = set()
         self.unlisted: set[tuple[str, tuple[str, ...]]] = set()  # (stream, inputs) the engineered sampler binds
         self._shared_index: dict[str, list[StreamResult]] | None = None  # shared '#' object -> its live offers
@@ -351,7 +351,7 @@ class IntegratedPlanner(LlmTaskPlanner):
             return PlanCheck("values", verdict.plan, feedback=render("integrated_feedback_values", failures=text))
         # the plan's accepted values wait for their instances; of a shared object, every instance's (which of them
         # the plan uses only the engine's refinement tells)
-        self._pending = [(r.instance.stream.name, r.instance.inputs, outputs) for key, (r, outputs) in accepted.items()
+        self._pending = [(r.instance, outputs) for key, (r, outputs) in accepted.items()
                          if key in needed or self._is_shared(key[0][0])]
         self._pending_unlisted = {(r.instance.stream.name, r.instance.inputs) for key, r in needed.items()
                                   if key not in accepted}  # empty unless unlisted_values = engineered
@@ -415,8 +415,8 @@ class IntegratedPlanner(LlmTaskPlanner):
         if self.protocol.integrated_substitution == "task":
             self.queue.clear()  # the reference's plans bind their own answer's values, never an earlier answer's
             self._substitute()
-        for stream, inputs, outputs in self._pending:
-            self.queue.put(stream, inputs, outputs)
+        for inst, outputs in self._pending:
+            self.queue.put(inst.stream.name, inst.inputs, outputs)
         self.unlisted |= self._pending_unlisted
         self._pending = []
         self._pending_unlisted = set()
@@ -428,12 +428,10 @@ class IntegratedPlanner(LlmTaskPlanner):
         evaluations it added to the store (plan_streams.py:1880-1935, refinement.py:222-224)."""
         if self.state is None:
             return
-        facts, table = self.state.facts, self.state.table
-        for stream, inputs, outputs in self._pending:
-            inst = facts.instance(self.state.task.streams[stream], inputs)
-            value = StreamResult(inst, tuple(table.name(v) for v in outputs), False)
+        for inst, outputs in self._pending:
+            value = StreamResult(inst, tuple(self.state.table.name(v) for v in outputs), False)
             for fact in value.certified():
-                facts.add_real_fact(fact, 0, None)
+                self.state.facts.add_real_fact(fact, 0, None)
 
 
 def read_values(text: str) -> tuple[list[tuple[tuple[str, ...], tuple[float, ...]]], list[str], bool]:
