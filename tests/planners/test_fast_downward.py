@@ -367,15 +367,41 @@ def test_a_task_the_translator_proves_unsolvable_skips_the_search(planner):
     from llmtamp.pddl import parse_domain
 
     domain = parse_domain(_SWITCH)
-    # b is linked to nothing: the goal is not even relaxed reachable, which the translator proves
+    # b is linked to nothing: the goal is not even relaxed reachable, which the translator proves (asked, without
+    # the in-process test that would prove it first)
     unreachable = parse_problem("(define (problem p) (:domain switch) (:objects a b c) "
                                 "(:init (on a) (off b) (off c) (linked a c)) (:goal (on b)))", domain)
-    result = planner.solve(domain, unreachable, time_limit=30)
+    translator_only = FastDownwardPlanner(relaxed_precheck=False)
+    try:
+        result = translator_only.solve(domain, unreachable, time_limit=30)
+    finally:
+        translator_only.close()
     assert (result.outcome, result.plan, result.search_s) == ("unsolvable", None, 0.0)
-    assert "no relaxed solution" in result.message.lower()
+    assert "translator proved the task unsolvable: no relaxed solution" in result.message.lower()
     # relaxed reachable, and no invariant rules it out (the match goes out under a condition), but one match
     # lights one thing: the search proves it
     one_match = parse_problem("(define (problem p) (:domain switch) (:objects a b) (:init (match)) "
                               "(:goal (and (lit a) (lit b))))", domain)
     result = planner.solve(domain, one_match, time_limit=30)
     assert result.outcome == "unsolvable" and result.search_s > 0, result
+
+
+def test_a_relaxed_unreachable_goal_is_proved_before_fast_downward(planner, monkeypatch):
+    from llmtamp.pddl import parse_domain
+    from llmtamp.planners.fast_downward import RELAXED_UNREACHABLE
+
+    domain = parse_domain(_SWITCH)
+    unreachable = parse_problem("(define (problem p) (:domain switch) (:objects a b c) "
+                                "(:init (on a) (off b) (off c) (linked a c)) (:goal (on b)))", domain)
+    reachable = parse_problem("(define (problem p) (:domain switch) (:objects a b) (:init (on a) (off b) "
+                              "(linked a b)) (:goal (on b)))", domain)
+
+    def no_translator(*args, **kwargs):
+        raise AssertionError("the translator was asked")
+
+    monkeypatch.setattr(planner._worker, "translate", no_translator)
+    result = planner.solve(domain, unreachable, time_limit=30)
+    assert (result.outcome, result.plan, result.search_s, result.message) == ("unsolvable", None, 0.0,
+                                                                              RELAXED_UNREACHABLE)
+    monkeypatch.undo()
+    assert planner.solve(domain, reachable, time_limit=30).solved

@@ -46,6 +46,7 @@ from llmtamp.pddl.model import (
     Problem,
 )
 from llmtamp.pddl.costs import usable_cost_facts
+from llmtamp.pddl.reachability import goal_relaxed_reachable
 from llmtamp.pddl.semantics import free_vars
 from llmtamp.pddl.walk import conjuncts, effect_leaves, map_effect
 from llmtamp.pddl.writer import write_domain, write_problem
@@ -73,6 +74,8 @@ DEFAULT_SEARCH = (
 _SEARCH_CODES = {11: "unsolvable", 12: "unsolvable", 13: "unsolvable", 22: "out_of_memory", 23: "timeout",
                  24: "out_of_memory"}
 _PLAN_FOUND_CODES = (0, 1, 2, 3)
+RELAXED_UNREACHABLE = ("the goal is not reachable even ignoring deletes (checked before Fast Downward, whose "
+                       "translator would find no relaxed solution)")
 # Longer limits (inf included) are clamped: poll() takes its timeout as a 32-bit count of milliseconds.
 MAX_TIME_LIMIT = 1e6
 
@@ -266,15 +269,20 @@ class FastDownwardPlanner(TaskPlanner):
         work_dir: str | Path | None = None,
         cost_scale: int | None = REFERENCE_COST_SCALE,
         translator: TranslatorWorker | None = None,
+        relaxed_precheck: bool = True,
     ):
         """`cost_scale`: the factor costs are multiplied by, or None for exact (module docstring). `translator`:
-        an already started translator process to use (and close) instead of a new one."""
+        an already started translator process to use (and close) instead of a new one. `relaxed_precheck`: test
+        the goal's delete-relaxed reachability in-process first (pddl/reachability.py) and report `unsolvable`
+        without Fast Downward when it fails; the test is weaker than the translator's, so outcomes are the same
+        either way, only ~10-40 ms a call sooner."""
         if cost_scale is not None and cost_scale < 1:
             raise PlanningError(f"cost_scale must be a positive integer, got {cost_scale}")
         if not search.strip():
             raise PlanningError("the Fast Downward search string is empty (leave it out for the default search)")
         self.search = search
         self.cost_scale = cost_scale
+        self.relaxed_precheck = relaxed_precheck
         self.memory_limit_mb = memory_limit_mb
         self.keep_files = keep_files
         self.work_dir = Path(work_dir) if work_dir is not None else default_work_dir()
@@ -328,6 +336,9 @@ class FastDownwardPlanner(TaskPlanner):
             fd_domain, fd_problem, scale = fd_task(domain, problem, self.cost_scale)
         except PlanningError as exc:
             return PlanResult("error", message=str(exc))
+        if self.relaxed_precheck and goal_relaxed_reachable(fd_domain, fd_problem) is False:
+            checked_s = time.perf_counter() - start  # counted as translation: it stands in for the translator's proof
+            return PlanResult("unsolvable", time_s=checked_s, translate_s=checked_s, message=RELAXED_UNREACHABLE)
         scaled_bound = max_cost * scale
         bound = "infinity" if scaled_bound > FD_MAX_COST else str(max(int(math.ceil(scaled_bound)), 0))
         # plain replacement, not str.format: a search string may contain other braces
