@@ -80,6 +80,16 @@ def test_a_forall_effect_variable_shadowing_a_parameter_ranges_over_every_object
     assert goal_relaxed_reachable(domain, problem) is True
 
 
+def test_rules_that_cannot_matter_to_the_goal_are_not_explored():
+    domain = parse_domain("""(define (domain j) (:predicates (p ?x) (q ?x) (junk ?x ?y ?z))
+      (:action spam :parameters (?x ?y ?z) :precondition (and) :effect (junk ?x ?y ?z))
+      (:action a :parameters (?x) :precondition (p ?x) :effect (q ?x)))""")
+    objects = " ".join(f"o{i}" for i in range(10))
+    problem = parse_problem(f"(define (problem t) (:domain j) (:objects {objects}) (:init (p o1)) (:goal (q o1)))",
+                            domain)
+    assert goal_relaxed_reachable(domain, problem, budget=500) is True  # spam's 1000 facts are never made
+
+
 def test_the_budget_bounds_the_work():
     assert _check("(p o1)", "(s)", budget=1) is None
 

@@ -99,7 +99,9 @@ class _Rule:
         self.starts = [[atom] + body[:i] + body[i + 1:] for i, atom in enumerate(body)]
 
 
-def _rules(domain: Domain) -> list[_Rule]:
+def _rules(domain: Domain, goal: list[Pattern]) -> list[_Rule]:
+    """The actions' and axioms' rules that can matter to `goal`: those adding a predicate the goal needs, or a
+    predicate the body of such a rule needs, and so on back (the others cannot change the answer)."""
     fresh = itertools.count()
     rules = []
     for action in domain.actions:
@@ -109,12 +111,22 @@ def _rules(domain: Domain) -> list[_Rule]:
     for axiom in domain.axioms:
         head = (axiom.name, tuple(p.name for p in axiom.params))
         rules.append(_Rule(required_atoms(axiom.body, fresh), [head]))
-    return rules
+    relevant = {pred for pred, _ in goal}
+    kept: list[_Rule] = []
+    while True:
+        more = [r for r in rules if r not in kept and any(pred in relevant for pred, _ in r.heads)]
+        if not more:
+            return [r for r in rules if r in kept]  # in the domain's order
+        kept.extend(more)
+        relevant.update(pred for r in more for pred, _ in r.full)
 
 
 def _type_facts(domain: Domain, problem: Problem) -> Iterator[Pattern]:
+    supertypes: dict[str, list[str]] = {}
     for obj in tuple(domain.constants) + tuple(problem.objects):
-        for t in domain.supertypes(obj.type):
+        if obj.type not in supertypes:
+            supertypes[obj.type] = domain.supertypes(obj.type)
+        for t in supertypes[obj.type]:
             yield t, (obj.name,)
 
 
@@ -212,11 +224,17 @@ def goal_relaxed_reachable(domain: Domain, problem: Problem, budget: int = DEFAU
         if facts.add(pred, args):
             delta.setdefault(pred, []).append(args)
     goal = required_atoms(problem.goal, itertools.count())
-    rules = _rules(domain)
+    rules = _rules(domain, goal)
+    # a goal of ground atoms (the usual case) is settled the moment its last atom is found, mid-round
+    missing = None if any(is_var(t) for _, args in goal for t in args) else set(goal)
     first_round = True
     try:
         while True:
-            if next(facts.bindings(goal, {}), None) is not None:  # goal: ground atoms, mostly
+            if missing is not None:
+                missing -= {atom for atom in missing if atom[1] in facts.by_pred.get(atom[0], ())}
+                if not missing:
+                    return True
+            elif next(facts.bindings(goal, {}), None) is not None:
                 return True
             found: list[tuple[str, tuple[str, ...]]] = []
             for rule in rules:
@@ -227,7 +245,12 @@ def goal_relaxed_reachable(domain: Domain, problem: Problem, budget: int = DEFAU
                              if order[0][0] in delta]
                 for binding in itertools.chain.from_iterable(joins):
                     for pred, args in rule.heads:
-                        found.extend((pred, ground) for ground in facts.ground(args, binding))
+                        for ground in facts.ground(args, binding):
+                            found.append((pred, ground))
+                            if missing is not None and (pred, ground) in missing:
+                                missing.discard((pred, ground))
+                                if not missing:
+                                    return True
             delta = {}
             for pred, args in found:
                 if facts.add(pred, args):
