@@ -405,3 +405,31 @@ def test_a_relaxed_unreachable_goal_is_proved_before_fast_downward(planner, monk
                                                                               RELAXED_UNREACHABLE)
     monkeypatch.undo()
     assert planner.solve(domain, reachable, time_limit=30).solved
+
+
+def test_the_search_starts_while_the_worker_translates_and_a_failed_start_leaves_no_stale_reply(monkeypatch):
+    from llmtamp.pddl import parse_domain
+
+    domain = parse_domain(_SWITCH)
+    reachable = parse_problem("(define (problem p) (:domain switch) (:objects a b) (:init (on a) (off b) "
+                              "(linked a b)) (:goal (on b)))", domain)
+    fd = FastDownwardPlanner()
+    try:
+        order: list[str] = []
+        send, start_search = fd._worker.send, fd._start_search
+        monkeypatch.setattr(fd._worker, "send", lambda *a: order.append("send") or send(*a))
+        monkeypatch.setattr(fd, "_start_search", lambda *a: order.append("search") or start_search(*a))
+        assert fd.solve(domain, reachable, time_limit=30).solved
+        assert order == ["send", "search"]  # the request first: the search's start-up is off the critical path
+
+        def no_search(*args):
+            raise OSError("no search binary")
+
+        monkeypatch.setattr(fd, "_start_search", no_search)
+        with pytest.raises(OSError):
+            fd.solve(domain, reachable, time_limit=30)
+        monkeypatch.setattr(fd, "_start_search", start_search)
+        result = fd.solve(domain, reachable, time_limit=30)  # a fresh worker, not the abandoned task's reply
+        assert result.solved and result.plan == [("flip", ("a", "b"))]
+    finally:
+        fd.close()

@@ -349,9 +349,16 @@ class FastDownwardPlanner(TaskPlanner):
         try:
             (tmp / "domain.pddl").write_text(write_domain(fd_domain))
             (tmp / "problem.pddl").write_text(write_problem(fd_problem))
-            # start the search binary now: its start-up overlaps the translation; it waits for the task on stdin
-            search = self._start_search(config, tmp)
-            status, msg = self._worker.translate(tmp / "domain.pddl", tmp / "problem.pddl", tmp / "output.sas", time_limit)
+            failed = self._worker.send(tmp / "domain.pddl", tmp / "problem.pddl", tmp / "output.sas")
+            if failed is None:
+                # start the search binary while the worker translates (~0.6 ms off each call's critical path): its
+                # start-up overlaps the translation; it waits for the task on stdin
+                try:
+                    search = self._start_search(config, tmp)
+                except BaseException:
+                    self._worker.close()  # its reply would be read as the next call's
+                    raise
+            status, msg = self._worker.receive(time_limit) if failed is None else failed
             translate_s = time.perf_counter() - start
             if status != "ok":
                 return PlanResult(status, time_s=translate_s, message=msg, translate_s=translate_s)
@@ -365,6 +372,7 @@ class FastDownwardPlanner(TaskPlanner):
             if remaining <= 0:
                 return PlanResult("timeout", time_s=translate_s, translate_s=translate_s, ground_actions=ground)
             s0 = time.perf_counter()
+            assert search is not None  # the worker took the task, so the search was started
             code, log = _finish_search(search, sas, remaining + 0.5)
             search = None
             search_s = time.perf_counter() - s0

@@ -71,8 +71,15 @@ class TranslatorWorker:
         """Returns (status, message): status in ok | unsolvable | timeout | error | out_of_memory; unsolvable:
         the translator proved it (PDDLStream too plans no further on a task its instantiation finds relaxed
         unreachable), and the SAS file it wrote is a trivially unsolvable task."""
+        sent = self.send(domain_path, problem_path, sas_path)
+        return self.receive(timeout) if sent is None else sent
+
+    def send(self, domain_path: Path, problem_path: Path, sas_path: Path) -> tuple[str, str] | None:
+        """Hand the worker a task and return at once (None), so the caller can work while it translates; every
+        send that returns None must be followed by `receive` (or `close`) before the next. Returns the
+        failure instead when the worker could not take it."""
         self.start()
-        assert self.proc and self.proc.stdin and self.proc.stdout
+        assert self.proc and self.proc.stdin
         request = {"domain": str(domain_path), "problem": str(problem_path), "sas": str(sas_path)}
         try:
             self.proc.stdin.write(json.dumps(request) + "\n")
@@ -80,6 +87,11 @@ class TranslatorWorker:
         except BrokenPipeError:
             self.close()
             return "error", "translator process died"
+        return None
+
+    def receive(self, timeout: float) -> tuple[str, str]:
+        """The outcome of the task last sent, as `translate` returns it."""
+        assert self.proc and self.proc.stdout
         # poll, not select: select() fails on descriptors above 1023, which busy processes reach
         waiter = select.poll()
         waiter.register(self.proc.stdout, select.POLLIN)
