@@ -9,8 +9,10 @@ It must never call a goal unreachable that Fast Downward's exploration reaches, 
 explores a relaxation of Fast Downward's relaxation: an action (or axiom) fires when the atoms its precondition
 *must* contain are reachable, where a formula must contain the atoms of its `and`/`exists` skeleton only;
 negations, disjunctions, implications, universal quantifiers, equality and the conditions of conditional effects
-are taken as true. Every atom Fast Downward's exploration reaches is then reached here too (its rules require at
-least these atoms), so "unreachable" here implies "unreachable" there. Types are facts as in Fast Downward (every
+are taken as true, and a variable repeated within one atom need not repeat (Fast Downward's exploration does not
+enforce that either: see required_atoms). Every atom Fast Downward's exploration reaches is then reached here too
+(its rules require at least these atoms), so "unreachable" here implies "unreachable" there; the tests check it
+against the translator on random ADL tasks. Types are facts as in Fast Downward (every
 object has an atom for its type and each supertype), so a precondition on a type name is reachable as it is
 there; a parameter no required atom binds ranges over every object, typed or not.
 
@@ -48,8 +50,8 @@ class _OverBudget(Exception):
 
 
 def required_atoms(f: Formula, fresh: Iterator[int]) -> list[Pattern]:
-    """The atoms every state satisfying `f` must contain, read from its `and`/`exists` skeleton (module
-    docstring); an existential's variables are renamed apart (`fresh` numbers them), as they are new join
+    """The atoms a state satisfying `f` must contain, read from its `and`/`exists` skeleton and relaxed as the
+    module docstring says; an existential's variables are renamed apart (`fresh` numbers them), as they are new join
     variables. `=` is left out (a constraint this test may ignore)."""
     if isinstance(f, Atom):
         if f.pred == "=":
