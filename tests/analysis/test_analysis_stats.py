@@ -23,6 +23,14 @@ def test_wilson_hand_computed():
         wilson_interval(11, 10)
 
 
+def test_wilson_holds_the_rate_exactly():
+    for n in range(1, 201):
+        for s in range(n + 1):
+            lo, hi = wilson_interval(s, n)
+            assert lo <= s / n <= hi
+            assert (lo == 0.0) == (s == 0) and (hi == 1.0) == (s == n)
+
+
 def test_wilson_matches_statsmodels():
     proportion_confint = pytest.importorskip("statsmodels.stats.proportion").proportion_confint
     for n in (1, 5, 20, 50):

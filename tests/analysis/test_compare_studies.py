@@ -96,3 +96,15 @@ def test_several_models_need_a_choice(studies, tmp_path, capsys):
     assert {c.planner: c.b.runs for c in comparison.cells}["adaptive-direct-pddl"] == 5
     assert main(["compare-studies", str(studies[0]), str(tmp_path / "none.sqlite"), "--out", str(tmp_path / "z")]) == 2
     assert capsys.readouterr().err.startswith("error: ")
+
+
+def test_cells_that_all_succeed_or_all_fail_plot(tmp_path):
+    # 13 of 13 and 0 of 10: Wilson ends that missed the rate by an ulp made the error bars negative (a crash)
+    a = _store(tmp_path / "a.sqlite", _runs("adaptive", "blocked", "none", ["solved"] * 13)
+               + _runs("bilevel", "blocked", "none", ["timeout"] * 10))
+    b = _store(tmp_path / "b.sqlite", _runs("adaptive", "blocked", "none", ["solved"] * 10 + ["timeout"] * 3)
+               + _runs("bilevel", "blocked", "none", ["solved"] * 10))
+    comparison = write_comparison(a, b, tmp_path / "cmp")
+    assert {c.planner: c.a.ci for c in comparison.cells} == {"adaptive": (wilson_interval(13, 13)[0], 1.0),
+                                                              "bilevel": (0.0, wilson_interval(0, 10)[1])}
+    assert (tmp_path / "cmp" / "studies_scatter.png").stat().st_size > 1000
