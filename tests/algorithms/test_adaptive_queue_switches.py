@@ -17,6 +17,7 @@ from test_adaptive_reachieve import make_problem
 from llmtamp import solve
 from llmtamp.algorithms.adaptive import SkeletonQueue
 from llmtamp.algorithms.api import PDDLStreamProblem
+from llmtamp.errors import ConfigError
 from llmtamp.settings import make_settings
 from llmtamp.streams import from_gen_fn
 
@@ -111,3 +112,32 @@ def test_give_up_is_a_checked_setting_and_paper_takes_the_references():
         make_settings("llmtamp", {"engine.give_up": "never"})
     assert make_settings("paper").engine.give_up == "nothing_new"
     assert make_settings("llmtamp").engine.give_up == "empty_queue"
+
+
+@pytest.mark.parametrize("priority", ["attempts", "pddlstream"])
+def test_both_binding_priorities_solve(priority):
+    assert solve(make_problem(), algorithm="adaptive", max_time=60, search_sample_ratio=0, reachieve=False,
+                 complexity_pass=True, results_per_visit=0, binding_priority=priority).solved
+
+
+def test_pddlstream_priority_puts_a_fresh_deepest_binding_first(monkeypatch):
+    tops = []
+    original = SkeletonQueue.push
+
+    def spy(self, b):
+        original(self, b)
+        priority = next(p for p, _, x in self.heap if x is b)
+        tops.append((priority, b.visits, b.depth, self.heap[0][0]))
+
+    monkeypatch.setattr(SkeletonQueue, "push", spy)
+    assert solve(make_problem(), algorithm="adaptive", max_time=60, search_sample_ratio=0, reachieve=False,
+                 complexity_pass=True, results_per_visit=0, binding_priority="pddlstream").solved
+    greedy = [t for t in tops if t[0][0] is False]
+    assert greedy and all(visits == 0 for _, visits, _, _ in greedy)
+    assert all(top[0] is False for *_, top in greedy)  # a greedy binding is never behind a non-greedy one
+    assert any(t[0][0] is True and t[1] == 0 for t in tops)  # a fresh binding that is not the deepest waits
+
+
+def test_an_unknown_binding_priority_is_refused():
+    with pytest.raises(ConfigError, match="binding_priority"):
+        make_settings("paper", {"engine.binding_priority": "random"})

@@ -54,11 +54,14 @@ BALANCES = ("work_units", "wall_clock")
 # when an exhausted optimistic space ends a run: once no binding is queued, or (PDDLStream's, skeleton.py
 # `process` and `process_until_new`) once a pass over the queue draws no new value
 GIVE_UP = ("empty_queue", "nothing_new")
+BINDING_PRIORITIES = ("attempts", "pddlstream")  # engine.binding_priority
 
 
 class SkeletonQueue:
-    def __init__(self, state: RunState, wall_clock: bool = False, results_per_visit: int = 1):
+    def __init__(self, state: RunState, wall_clock: bool = False, results_per_visit: int = 1,
+                 priority: str = "attempts"):
         self.state = state
+        self.priority = priority  # engine.binding_priority
         self.results_per_visit = results_per_visit  # 0: every result drawn so far at once
         self.wall_clock = wall_clock  # sample_units are then seconds spent sampling
         self.heap: list = []
@@ -66,6 +69,7 @@ class SkeletonQueue:
         self.tie = itertools.count()
         self.skeletons: list[Skeleton] = []
         self.sample_units = 0.0
+        self.deepest: dict[int, Binding] = {}  # per skeleton (its index), the first binding to reach its depth
 
     def __len__(self) -> int:
         """The bindings that can still draw a value (standby ones too: they can be resampled later). One that
@@ -75,7 +79,16 @@ class SkeletonQueue:
                 + sum(1 for b in self.standby if not b.exhausted()))
 
     def push(self, b: Binding) -> None:
-        priority = (b.visits + b.attempts, b.skeleton.prebound - b.depth, b.skeleton.index)
+        priority: tuple
+        if self.priority == "pddlstream":  # skeleton.py Binding.get_priority, is_greedy and update_best
+            best = self.deepest.get(b.skeleton.index)
+            if best is None or best.depth < b.depth:
+                best = self.deepest[b.skeleton.index] = b
+            greedy = b.visits == 0 and best is b
+            priority = (not greedy, b.complexity() + max(0, b.visits - b.calls_drawn()), b.visits,
+                        len(b.skeleton.plan.steps) - b.depth, b.skeleton.index)
+        else:
+            priority = (b.visits + b.attempts, b.skeleton.prebound - b.depth, b.skeleton.index)
         heapq.heappush(self.heap, (priority, next(self.tie), b))
 
     def add(self, skeleton: Skeleton) -> Candidate | None:
@@ -256,14 +269,18 @@ def solve_adaptive(
     complexity_pass: bool = False,
     give_up: str = "empty_queue",
     replan_actions: Collection[str] = (),
+    binding_priority: str = "attempts",
 ) -> Candidate | None:
+    if binding_priority not in BINDING_PRIORITIES:
+        raise ConfigError(f"adaptive: unknown binding_priority {binding_priority!r} "
+                          f"(expected one of {', '.join(BINDING_PRIORITIES)})")
     if balance not in BALANCES:
         raise ConfigError(f"adaptive: unknown balance {balance!r} (expected one of {', '.join(BALANCES)})")
     if give_up not in GIVE_UP:
         raise ConfigError(f"adaptive: unknown give_up {give_up!r} (expected one of {', '.join(GIVE_UP)})")
     replan = check_replan_actions(state, replan_actions)
     wall_clock = balance == "wall_clock"
-    queue = SkeletonQueue(state, wall_clock, results_per_visit)
+    queue = SkeletonQueue(state, wall_clock, results_per_visit, binding_priority)
     limit = initial_complexity
     best: Candidate | None = None
     search_units = 0.0

@@ -23,7 +23,8 @@ RUNNERS: dict[Base, Runner] = {
         state, search_sample_ratio=e.search_sample_ratio, balance=e.balance, results_per_visit=e.results_per_visit,
         stream_order=e.stream_order, initial_complexity=e.initial_complexity, max_complexity=e.max_complexity,
         success_cost=e.success_cost, reachieve=e.reachieve,
-        complexity_pass=e.complexity_pass, give_up=e.give_up, replan_actions=e.replan_actions),
+        complexity_pass=e.complexity_pass, give_up=e.give_up, replan_actions=e.replan_actions,
+        binding_priority=e.binding_priority),
     Base.BILEVEL: lambda state, e: solve_bilevel(
         state, max_step_calls=e.max_step_calls, stream_order=e.stream_order, initial_complexity=e.initial_complexity,
         success_cost=e.success_cost, reenable_disabled=e.reenable_disabled),

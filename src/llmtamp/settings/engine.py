@@ -30,6 +30,13 @@ class OptimisticObjects(StrEnum):
     UNIQUE = "unique"  # every instance its own objects from the start (PartialInputs(unique=True) for every stream)
 
 
+class BindingPriority(StrEnum):
+    """The order of ADAPTIVE's skeleton queue (algorithms/adaptive.py, SkeletonQueue.push)."""
+
+    ATTEMPTS = "attempts"  # visits + the call indices bound so far, then depth (both profiles)
+    PDDLSTREAM = "pddlstream"  # (not greedy, complexity + visits - calls, visits, remaining steps): skeleton.py
+
+
 class GiveUp(StrEnum):
     """When ADAPTIVE gives up on an exhausted optimistic space (algorithms/adaptive.py, GIVE_UP)."""
 
@@ -40,7 +47,7 @@ class GiveUp(StrEnum):
 @dataclass(frozen=True)
 class EngineSettings:
     """Which field an algorithm reads: adaptive (search_sample_ratio, balance, results_per_visit, initial_complexity,
-    max_complexity, reachieve, complexity_pass, give_up),
+    max_complexity, reachieve, complexity_pass, give_up, binding_priority),
     bilevel (max_step_calls, initial_complexity, reenable_disabled), focused and incremental (max_complexity);
     adaptive, bilevel and focused (stream_order, and through the optimistic task unit_efforts, max_effort,
     effort_weight, eager_tests); adaptive and focused (replan_actions); all of them (unit_costs, success_cost,
@@ -89,6 +96,13 @@ class EngineSettings:
     # queue until a binding draws a new value draws none (nothing_new: PDDLStream's process_until_new, the
     # reference, paper; a binding waiting for a failure below it that never comes draws nothing)
     give_up: GiveUp = GiveUp.EMPTY_QUEUE
+    # ADAPTIVE: the order bindings are visited in. attempts: visits + the sum of the call indices a binding bound,
+    # then the deeper first (both profiles, for now); pddlstream: PDDLStream's Binding.get_priority, a fresh binding
+    # that is its skeleton's deepest first, then complexity + visits - calls, visits, fewer steps left. Under
+    # `paper`'s results_per_visit = 0, attempts let packing-5 seeds 5 and 7 grow a 384k-binding queue and time
+    # out (the reference solved 50/50); pddlstream solved seeds 0-9 but timed out on seeds 10 and 12
+    # (benchmarks/RESULTS.md): not yet paper's
+    binding_priority: BindingPriority = BindingPriority.ATTEMPTS
     # Stream effort (algorithms/effort.py), PDDLStream's solve() keywords with its defaults:
     unit_efforts: bool = False  # every finite stream effort counts 1 (p_success=0 stays infinite)
     max_effort: float = math.inf  # optimistic results whose total effort reaches this are not used
