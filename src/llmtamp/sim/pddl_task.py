@@ -144,11 +144,8 @@ def _atoms(node: SExpr, out: dict[str, int]) -> None:
 def _declared_predicates(forms: list[str]) -> str:
     arity: dict[str, int] = {}
     for form in forms:
-        if _FLAT.fullmatch(form) and form.isprintable():  # a fact: read without the reader (~1,000 a task)
-            words = form[1:-1].split(" ")
-            head = words[0].lower()
-            if head not in _CONNECTIVES and not head.startswith(":") and head not in ("increase", "total-cost"):
-                arity[head] = len(words) - 1
+        if _FLAT.fullmatch(form) and form.isprintable():  # a fact: split without the reader (~1,000 a task)
+            _atoms(SList(form[1:-1].split(" ")), arity)
             continue
         for node in read_sexprs(form, "prompt"):
             if isinstance(node, SList) and node and str(node[0]).lower() == ":action":
