@@ -217,7 +217,7 @@ class SkeletonQueue:
         while self.heap and cand is None:
             self.state.clock.check()
             _, _, b = heapq.heappop(self.heap)
-            if b.complexity() > limit:
+            if b.floor > limit or b.complexity() > limit:
                 beyond.append(b)
             else:
                 cand = self._visit(b, resample_planned)

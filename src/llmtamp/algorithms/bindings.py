@@ -22,6 +22,7 @@ class Skeleton:
     # facts its domain needs, and the earlier steps whose results it needs (set by `rest_on`)
     preimage: list[int] = field(default_factory=list)
     incoming: list[list[int]] = field(default_factory=list)
+    _rows: list[tuple[int, tuple[int, ...], bool]] | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         steps = self.plan.steps
@@ -55,6 +56,15 @@ class Skeleton:
             mapping = dict(zip(s.stream.inputs, s.inputs))
             known = [complexity_of(f) for f in substitute(s.stream.domain, mapping)]
             self.preimage[i] = max((c for c in known if c is not None), default=0)
+        self._rows = None
+
+    def complexity_rows(self) -> list[tuple[int, tuple[int, ...], bool]]:
+        """Per step, what Binding.complexity reads (its preimage's complexity, the steps it needs, whether its
+        stream has outputs), built once: that loop runs for every queued binding of a complexity pass."""
+        if self._rows is None:
+            self._rows = [(self.preimage[i], tuple(self.incoming[i]), bool(s.stream.outputs))
+                          for i, s in enumerate(self.plan.steps)]
+        return self._rows
 
 
 @dataclass
@@ -70,23 +80,40 @@ class Binding:
     flagged: bool = False  # a failure below, at a step that depends on this step's outputs, since last visit
     instance: StreamInstance | None = None  # the current step's instance under `mapping`, found on the first visit
     history: tuple[int, ...] = ()  # per bound step, the call of its instance that gave the value bound
+    _complexity: tuple[int, int] | None = field(default=None, repr=False)  # (calls drawn, complexity) last computed
+    # a lower bound of `complexity` from the bound steps alone (their calls + 1), kept from the parent in O(1):
+    # a pass skips a binding beyond its limit without the whole plan's sum (PDDLStream's `check_complexity`)
+    floor: int = field(default=0, init=False)
+
+    def __post_init__(self) -> None:
+        p = self.parent
+        if p is not None:
+            self.floor = max(p.floor, self.history[-1] + 1) if p.step().stream.outputs else p.floor
 
     def complexity(self) -> int:
         """PDDLStream's binding complexity (skeleton.py `compute_complexity`): per step, the largest complexity
         its domain rests on (real facts, earlier steps) plus, for a stream with outputs, its calls + 1 — a bound
         step's the call that gave its value, the current step's the calls it has drawn from, a later step's none;
-        the largest over the plan. It grows with every call a binding draws, so a pass within a limit ends."""
-        sk, steps = self.skeleton, self.skeleton.plan.steps
-        c = [0] * len(steps)
-        for i, s in enumerate(steps):
-            if i < self.depth:
-                calls = self.history[i]
-            elif i == self.depth:
-                calls = self.calls_drawn()
-            else:
-                calls = 0
-            c[i] = max([sk.preimage[i]] + [c[j] for j in sk.incoming[i]]) + (calls + 1 if s.stream.outputs else 0)
-        return max(c, default=0)
+        the largest over the plan. It grows with every call a binding draws, so a pass within a limit ends.
+        Only the current step's calls change once a binding exists, so the value is kept until they do (as
+        PDDLStream keeps it until `update_bindings`): a complexity pass reads every queued binding, and recomputing
+        each one's whole plan every pass was most of engineered ADAPTIVE's time on packing-5."""
+        drawn = self.calls_drawn()
+        if self._complexity is not None and self._complexity[0] == drawn:
+            return self._complexity[1]
+        rows = self.skeleton.complexity_rows()
+        history, depth = self.history, self.depth
+        c = [0] * len(rows)
+        for i, (level, incoming, outputs) in enumerate(rows):
+            for j in incoming:
+                if c[j] > level:
+                    level = c[j]
+            if outputs:
+                level += (history[i] if i < depth else drawn if i == depth else 0) + 1
+            c[i] = level
+        value = max(c, default=0)
+        self._complexity = (drawn, value)
+        return value
 
     def calls_drawn(self) -> int:
         """Calls of the current step's instance this binding has used: those whose results it took, or all of
