@@ -19,7 +19,7 @@ from llmtamp.algorithms.adaptive import SkeletonQueue
 from llmtamp.algorithms.api import PDDLStreamProblem
 from llmtamp.errors import ConfigError
 from llmtamp.settings import make_settings
-from llmtamp.streams import from_gen_fn
+from llmtamp.streams import from_gen_fn, from_list_gen_fn, from_test
 
 
 def _spy_passes(monkeypatch) -> list[tuple[int, list]]:
@@ -141,3 +141,78 @@ def test_pddlstream_priority_puts_a_fresh_deepest_binding_first(monkeypatch):
 def test_an_unknown_binding_priority_is_refused():
     with pytest.raises(ConfigError, match="binding_priority"):
         make_settings("paper", {"engine.binding_priority": "random"})
+
+
+# --- the first dive and the cached complexity ----------------------------------------------------------------------
+BATCH_DOMAIN = """
+(define (domain batches)
+  (:requirements :strips)
+  (:predicates (Pair ?a ?b) (Good ?a ?b) (Done))
+  (:action finish
+    :parameters (?a ?b)
+    :precondition (and (Pair ?a ?b) (Good ?a ?b))
+    :effect (Done)))
+"""
+
+BATCH_STREAMS = """
+(define (stream batches)
+  (:stream pick-a :outputs (?a) :certified (A ?a))
+  (:stream pick-b :inputs (?a) :domain (A ?a) :outputs (?b) :certified (Pair ?a ?b))
+  (:stream test-good :inputs (?a ?b) :domain (Pair ?a ?b) :certified (Good ?a ?b)))
+"""
+
+
+def _batches() -> PDDLStreamProblem:
+    """Each sampler gives four values in one call (as a grasp list does); only a = 3, b = 30 passes the test."""
+    stream_map = {"pick-a": from_list_gen_fn(lambda: iter([[(1,), (2,), (3,), (4,)]])),
+                  "pick-b": from_list_gen_fn(lambda a: iter([[(10 * a + 1,), (20,), (30,), (40,)]])),
+                  "test-good": from_test(lambda a, b: (a, b) == (3, 30))}
+    return PDDLStreamProblem(BATCH_DOMAIN, BATCH_STREAMS, stream_map, [], ("Done",))
+
+
+@pytest.mark.parametrize("priority", ["attempts", "pddlstream"])
+def test_the_first_dive_follows_one_path_however_many_values_a_call_gives(monkeypatch, priority):
+    dives: list[list[int]] = []
+    original_greedy, original_process = SkeletonQueue.greedy, SkeletonQueue.process
+    diving: list[list[int]] = []
+
+    def greedy(self, skeleton):
+        diving.append([])
+        try:
+            return original_greedy(self, skeleton)
+        finally:
+            dives.append(diving.pop())
+
+    def process(self, b, resample_planned=True):
+        if diving:
+            diving[-1].append(b.depth)
+        return original_process(self, b, resample_planned)
+
+    monkeypatch.setattr(SkeletonQueue, "greedy", greedy)
+    monkeypatch.setattr(SkeletonQueue, "process", process)
+    s = solve(_batches(), algorithm="adaptive", max_time=60, results_per_visit=0, complexity_pass=True,
+              binding_priority=priority)
+    assert s.solved and [args for _, args in s.plan if len(args) == 2][-1] == (3, 30)
+    assert dives
+    for depths in dives:  # one binding per depth, each deeper than the last (PDDLStream's is_greedy)
+        assert depths == sorted(set(depths)), depths
+
+
+def test_a_bindings_kept_complexity_is_the_one_its_calls_give(monkeypatch):
+    seen: list = []
+    original = SkeletonQueue.complexity_pass
+
+    def spy(self, limit, resample_planned=True):
+        cand = original(self, limit, resample_planned)
+        seen.extend(b for _, _, b in self.heap)
+        return cand
+
+    monkeypatch.setattr(SkeletonQueue, "complexity_pass", spy)
+    assert solve(make_problem(), algorithm="adaptive", max_time=60, search_sample_ratio=1, complexity_pass=True,
+                 results_per_visit=0).solved
+    assert seen
+    for b in seen:
+        kept = b.complexity()
+        b._complexity = None  # recomputed from the plan
+        assert b.complexity() == kept
+        assert b.floor <= kept  # the pass's shortcut never skips a binding within its limit

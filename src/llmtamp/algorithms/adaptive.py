@@ -78,13 +78,20 @@ class SkeletonQueue:
         return (sum(1 for _, _, b in self.heap if not b.exhausted())
                 + sum(1 for b in self.standby if not b.exhausted()))
 
+    def deepen(self, b: Binding) -> bool:
+        """Whether `b` is its skeleton's deepest binding, the first to reach its depth (skeleton.py
+        `update_best`, called for every binding made): only that one is greedy, so a skeleton's first dive
+        follows one path however many results a step's instance gives at once."""
+        best = self.deepest.get(b.skeleton.index)
+        if best is None or best.depth < b.depth:
+            best = self.deepest[b.skeleton.index] = b
+        return best is b
+
     def push(self, b: Binding) -> None:
         priority: tuple
-        if self.priority == "pddlstream":  # skeleton.py Binding.get_priority, is_greedy and update_best
-            best = self.deepest.get(b.skeleton.index)
-            if best is None or best.depth < b.depth:
-                best = self.deepest[b.skeleton.index] = b
-            greedy = b.visits == 0 and best is b
+        deepest = self.deepen(b)
+        if self.priority == "pddlstream":  # skeleton.py Binding.get_priority and is_greedy
+            greedy = b.visits == 0 and deepest
             priority = (not greedy, b.complexity() + max(0, b.visits - b.calls_drawn()), b.visits,
                         len(b.skeleton.plan.steps) - b.depth, b.skeleton.index)
         else:
@@ -117,11 +124,15 @@ class SkeletonQueue:
         return self.greedy(skeleton)
 
     def greedy(self, skeleton: Skeleton) -> Candidate | None:
-        """Dive down a new skeleton one sample per step until the first failure."""
+        """Dive down a new skeleton one sample per step until the first failure: only the skeleton's deepest
+        binding, never yet visited, is taken (PDDLStream's `greedily_process` and `is_greedy`). A grasp sampler
+        gives its whole list in one call, so under `engine.results_per_visit = 0` taking every fresh binding
+        dove into every sibling too (engineered ADAPTIVE packing-5 seed 7 under `paper`: 59 bindings from the
+        first skeleton's dive, 11 as one path)."""
         deepest = 0
         while self.heap:
             b = self.heap[0][2]
-            if b.skeleton is not skeleton or b.visits > 0:
+            if b.skeleton is not skeleton or b.visits > 0 or self.deepest.get(skeleton.index) is not b:
                 break
             heapq.heappop(self.heap)
             deepest = max(deepest, b.depth)
@@ -166,6 +177,7 @@ class SkeletonQueue:
                             history=b.history + (r.call_index,))
             b.children.append(child)
             if child.done:
+                self.deepen(child)
                 cand = finish(state, child.skeleton.plan, child.mapping)
                 if cand is not None:
                     return cand
