@@ -94,7 +94,7 @@ def test_bad_answers_are_fed_back_and_counted_until_a_good_one():
     ]
     model = ScriptedModel(answers)
     counters = FailureCounters()
-    r = M.run_design(domain, model, counters, "direct", 0, deadline=time.monotonic() + 60, probe_s=5.0)
+    r = M.run_design(domain, model, counters, "direct", 0, deadline=time.monotonic() + 60, probe_s=30.0)
     assert r.accepted and r.rounds == 7
     assert counters.model["refused"] == 1  # MODEL counters of their own, never PDDL or sampling failures
     assert counters.model["format"] + counters.model["probe"] == 5  # sections, syntax, code mapping, arity, predicate

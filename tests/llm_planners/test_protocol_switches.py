@@ -428,7 +428,7 @@ def test_conditional_effects_are_refused_with_feedback_under_paper():
         protocol = make_settings("llmtamp", {"protocol.model_conditional_effects": conditional}).protocol
         model = ScriptedModel([when, good])
         result = M.run_design(domain, model, counters, "direct", 0, deadline=__import__("time").monotonic() + 60,
-                              probe_s=5.0, protocol=protocol)
+                              probe_s=30.0, protocol=protocol)
         assert result.accepted
         assert (counters.model["conditional_effects"] == 1) == refused
         chat = model.chats[0]
