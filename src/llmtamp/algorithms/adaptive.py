@@ -87,6 +87,9 @@ class SkeletonQueue:
             best = self.deepest[b.skeleton.index] = b
         return best is b
 
+    def is_deepest(self, b: Binding) -> bool:
+        return self.deepest.get(b.skeleton.index) is b
+
     def push(self, b: Binding) -> None:
         priority: tuple
         deepest = self.deepen(b)
@@ -110,9 +113,8 @@ class SkeletonQueue:
             if not results or results[0].outputs != step.outputs:
                 break  # (cannot happen: a planned step's instance holds its result) bind it as any step
             b.visits = b.calls = 1
-            child = Binding(skeleton, b.depth + 1, {**b.mapping, **dict(zip(step.outputs, step.outputs))},
-                            attempts=b.attempts, parent=b, history=b.history + (results[0].call_index,))
-            b.children.append(child)
+            child = Binding(skeleton, b.depth + 1, tuple(zip(step.outputs, step.outputs)),
+                            attempts=b.attempts, parent=b, call_index=results[0].call_index)
             self.standby.append(b)
             b = child
         if b.done:
@@ -132,7 +134,7 @@ class SkeletonQueue:
         deepest = 0
         while self.heap:
             b = self.heap[0][2]
-            if b.skeleton is not skeleton or b.visits > 0 or self.deepest.get(skeleton.index) is not b:
+            if b.skeleton is not skeleton or b.visits > 0 or not self.is_deepest(b):
                 break
             heapq.heappop(self.heap)
             deepest = max(deepest, b.depth)
@@ -168,14 +170,11 @@ class SkeletonQueue:
         new = results[b.calls:b.calls + self.results_per_visit] if self.results_per_visit else results[b.calls:]
         b.calls += len(new)
         for r in new:
-            mapping = dict(b.mapping)
-            mapping.update(zip(step.outputs, r.outputs))
             # the value a real step (reachieve) was planned with costs no attempt: the first dive binds the
             # plan as planned, at the priority it had when real facts were no steps
             drawn = 0 if step.planned and r.outputs == step.outputs else r.call_index
-            child = Binding(b.skeleton, b.depth + 1, mapping, attempts=b.attempts + drawn, parent=b,
-                            history=b.history + (r.call_index,))
-            b.children.append(child)
+            child = Binding(b.skeleton, b.depth + 1, tuple(zip(step.outputs, r.outputs)), attempts=b.attempts + drawn,
+                            parent=b, call_index=r.call_index)
             if child.done:
                 self.deepen(child)
                 cand = finish(state, child.skeleton.plan, child.mapping)

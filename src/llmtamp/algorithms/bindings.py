@@ -67,19 +67,24 @@ class Skeleton:
         return self._rows
 
 
-@dataclass
+@dataclass(slots=True, eq=False)
 class Binding:
+    """One partial binding of a skeleton's stream plan. A queue holds millions of them on a hard packing-5 seed,
+    most never visited, so a binding keeps only what its own step bound and the call that gave it; its whole
+    mapping is built (and kept) when it is first read, and its history is read through its ancestors."""
+
     skeleton: Skeleton
     depth: int  # number of steps already bound
-    mapping: dict[str, str] = field(default_factory=dict)
+    bound: tuple[tuple[str, str], ...] = ()  # what the parent's step bound: (optimistic object, value)
     calls: int = 0  # results of the current step's instance already turned into children
     visits: int = 0
     attempts: int = 0  # sum of call indices used so far: how far down the generators this binding went
-    children: list["Binding"] = field(default_factory=list)
     parent: "Binding | None" = None
+    call_index: int = 0  # the call of the parent step's instance that gave `bound`
+    has_children: bool = False
     flagged: bool = False  # a failure below, at a step that depends on this step's outputs, since last visit
     instance: StreamInstance | None = None  # the current step's instance under `mapping`, found on the first visit
-    history: tuple[int, ...] = ()  # per bound step, the call of its instance that gave the value bound
+    _mapping: dict[str, str] | None = field(default=None, repr=False)
     _complexity: tuple[int, int] | None = field(default=None, repr=False)  # (calls drawn, complexity) last computed
     # a lower bound of `complexity` from the bound steps alone (their calls + 1), kept from the parent in O(1):
     # a pass skips a binding beyond its limit without the whole plan's sum (PDDLStream's `check_complexity`)
@@ -88,7 +93,27 @@ class Binding:
     def __post_init__(self) -> None:
         p = self.parent
         if p is not None:
-            self.floor = max(p.floor, self.history[-1] + 1) if p.step().stream.outputs else p.floor
+            p.has_children = True
+            self.floor = max(p.floor, self.call_index + 1) if p.step().stream.outputs else p.floor
+
+    @property
+    def mapping(self) -> dict[str, str]:
+        """Every optimistic object bound so far -> its value."""
+        if self._mapping is None:
+            m = dict(self.parent.mapping) if self.parent is not None else {}
+            m.update(self.bound)
+            self._mapping = m
+        return self._mapping
+
+    @property
+    def history(self) -> tuple[int, ...]:
+        """Per bound step, the call of its instance that gave the value bound."""
+        calls = []
+        b: Binding | None = self
+        while b is not None and b.parent is not None:
+            calls.append(b.call_index)
+            b = b.parent
+        return tuple(reversed(calls))
 
     def complexity(self) -> int:
         """PDDLStream's binding complexity (skeleton.py `compute_complexity`): per step, the largest complexity
@@ -137,7 +162,7 @@ class Binding:
         independent steps (the reference's check_downstream). Failures mark their ancestors as they happen
         (`report_failure`), so this check is O(1).
         """
-        return not self.children or self.flagged
+        return not self.has_children or self.flagged
 
     def report_failure(self, any_step: bool = False) -> None:
         """Flag the ancestors whose outputs this binding's step depends on (all of them with `any_step`,
